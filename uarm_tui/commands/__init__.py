@@ -1,0 +1,1 @@
+"""Subcommands of the ``uarm-tui`` CLI, one module each."""

@@ -1,0 +1,14 @@
+"""``uarm-tui train``: NOT YET IMPLEMENTED (placeholder so the CLI skeleton imports)."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("train", help="(not yet implemented)")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    raise SystemExit("uarm-tui train: not implemented yet")

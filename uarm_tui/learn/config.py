@@ -1,0 +1,62 @@
+"""Learning settings, with the seed report's defaults (its ``config.py``)."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any, Mapping
+
+from uarm_tui.errors import UarmError
+from uarm_tui.settings import Range, build, read_toml, setting, to_mapping, validate_ranges
+
+UNIT = Range(0.0, 1.0)
+AGENTS = ("qlearning", "random")
+
+
+@dataclasses.dataclass(frozen=True)
+class LearnConfig:
+    """Tabular Q-learning with linearly decaying epsilon-greedy exploration.
+
+    ``epsilon`` for episode k (1-based) is ``max(0, epsilon - (k - 1) * decay)``,
+    the report's schedule; ``epsilon_decay`` defaults to ``epsilon * 1e-4``.
+    """
+
+    epsilon: float = setting(0.3, "initial share of exploratory actions", UNIT)
+    epsilon_decay: float | None = setting(None, "epsilon lost per episode (default epsilon * 1e-4)", UNIT)
+    discount: float = setting(0.8, "weight of the next state's best value", UNIT)
+    learn_rate: float = setting(0.5, "step size of each update", Range(0.0, 1.0, lo_open=True))
+    q_init: float = setting(0.0, "initial value of every state-action pair", Range(-1e6, 1e6))
+    max_episodes: int = setting(10_000, "most episodes in total", Range(1, 100_000_000))
+    min_episodes: int = setting(2_500, "episodes before the stopping rule may fire", Range(0, 100_000_000))
+
+    def __post_init__(self) -> None:
+        validate_ranges(self)
+
+    @property
+    def decay(self) -> float:
+        return self.epsilon * 1e-4 if self.epsilon_decay is None else self.epsilon_decay
+
+    def epsilon_for(self, episode: int) -> float:
+        """Exploration rate of episode ``episode`` (1-based)."""
+        return max(0.0, self.epsilon - (episode - 1) * self.decay)
+
+    def to_dict(self) -> dict[str, Any]:
+        return to_mapping(self)
+
+
+def learn_from_mapping(data: Mapping[str, Any], where: str | None = None) -> LearnConfig:
+    return build(LearnConfig, data, where, prefix="learn.")
+
+
+def load_learn(path: str | Path | None) -> LearnConfig:
+    """The ``[learn]`` table of a TOML config file, or the defaults."""
+    if path is None:
+        return LearnConfig()
+    data = read_toml(path)
+    unknown = sorted(set(data) - {"scene", "learn"})
+    if unknown:
+        raise UarmError(f"unknown table [{unknown[0]}] (known tables: [scene], [learn])", path)
+    table = data.get("learn", {})
+    if not isinstance(table, Mapping):
+        raise UarmError("[learn] must be a table", path)
+    return learn_from_mapping(table, str(path))

@@ -1,0 +1,125 @@
+"""Running one episode through the Gymnasium interface, optionally recording every step."""
+
+from __future__ import annotations
+
+import dataclasses
+import random
+from typing import Any, Callable
+
+from uarm_tui.learn.agents import QLearningAgent
+
+Point = tuple[float, float, float]
+
+
+@dataclasses.dataclass(frozen=True)
+class StepRecord:
+    """One action of a recorded episode: what was chosen, what happened, where things were."""
+
+    index: int
+    action: int
+    label: str
+    explored: bool
+    reward: float
+    rule: int
+    rule_name: str
+    obs: int
+    next_obs: int
+    q_values: tuple[float, ...]
+    gripper: Point
+    engaged: bool
+    holding: bool
+    object: Point | None
+    object_status: str
+    bin: tuple[float, float, float]
+    path: tuple[Point, ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class EpisodeResult:
+    episode: int
+    success: bool
+    reward: float
+    actions: int
+    explorations: int
+    epsilon: float
+    rule: int
+    truncated: bool
+    steps: tuple[StepRecord, ...] | None = None
+
+
+def episode_seed(seed: int, episode: int) -> str:
+    """Each episode's generator is seeded from (run seed, episode number), so a
+    resumed run draws exactly what an uninterrupted one would."""
+    return f"uarm-tui:{seed}:{episode}"
+
+
+def run_episode(
+    env: Any,
+    agent: QLearningAgent,
+    episode: int,
+    epsilon: float,
+    rng: random.Random,
+    learn: bool = True,
+    greedy: bool = False,
+    record: bool = False,
+    on_step: Callable[[StepRecord], None] | None = None,
+    reset_seed: int | None = None,
+) -> EpisodeResult:
+    """Play one episode. ``greedy`` uses the test policy (no exploration, no
+    random ties); ``record`` keeps a :class:`StepRecord` per action."""
+    obs, info = env.reset(seed=reset_seed)
+    total = 0.0
+    explorations = 0
+    steps: list[StepRecord] = []
+    keep = record or on_step is not None
+    n = 0
+    rule = 0
+    truncated = False
+    success = False
+    while True:
+        if greedy:
+            action, explored = agent.greedy(obs), False
+        else:
+            action, explored = agent.act(obs, epsilon, rng)
+        q_before = tuple(agent.table.values(obs)) if keep else ()
+        next_obs, reward, terminated, truncated, info = env.step(action)
+        if learn:
+            agent.learn(obs, action, reward, next_obs, terminated)
+        n += 1
+        total += reward
+        explorations += explored
+        rule = info["rule"]
+        if keep:
+            rec = _record(env, n, action, explored, reward, info, obs, next_obs, q_before)
+            if record:
+                steps.append(rec)
+            if on_step is not None:
+                on_step(rec)
+        obs = next_obs
+        if terminated or truncated:
+            success = bool(info["is_success"])
+            break
+    return EpisodeResult(episode, success, total, n, explorations, epsilon, rule, truncated, tuple(steps) if record else None)
+
+
+def _record(env: Any, n: int, action: int, explored: bool, reward: float, info: dict, obs: int, next_obs: int, q: tuple) -> StepRecord:
+    state = info["state"]
+    return StepRecord(
+        index=n,
+        action=int(action),
+        label=env.action_label(action),
+        explored=bool(explored),
+        reward=float(reward),
+        rule=int(info["rule"]),
+        rule_name=str(info["rule_name"]),
+        obs=int(obs),
+        next_obs=int(next_obs),
+        q_values=q,
+        gripper=tuple(info["gripper"]),
+        engaged=bool(state["engaged"]),
+        holding=state["object"] == "held",
+        object=None if info["object"] is None else tuple(info["object"]),
+        object_status=str(state["object"]),
+        bin=tuple(info["bin"]),
+        path=tuple(tuple(p) for p in info["path"]),
+    )

@@ -1,0 +1,176 @@
+"""Strict, validated settings: frozen dataclasses filled from TOML tables or flags.
+
+Every config dataclass declares its fields with :func:`setting`, which records a
+valid range. :func:`build` turns a TOML table into an instance, refusing unknown
+keys, wrong types, NaN/infinity and out-of-range values with a message that names
+the key and its valid range, so a typo is never silently ignored.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import sys
+import typing
+from pathlib import Path
+from typing import Any, Mapping, TypeVar
+
+from uarm_tui.errors import UarmError
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - exercised only on Python 3.10
+    import tomli as tomllib
+
+T = TypeVar("T")
+
+MAX_CONFIG_BYTES = 1_000_000
+
+
+@dataclasses.dataclass(frozen=True)
+class Range:
+    """A numeric interval; ``None`` means unbounded on that side."""
+
+    lo: float | None = None
+    hi: float | None = None
+    lo_open: bool = False
+    hi_open: bool = False
+
+    def contains(self, value: float) -> bool:
+        if self.lo is not None and (value < self.lo or (self.lo_open and value == self.lo)):
+            return False
+        if self.hi is not None and (value > self.hi or (self.hi_open and value == self.hi)):
+            return False
+        return True
+
+    def __str__(self) -> str:
+        if self.hi is None:
+            return f"{'>' if self.lo_open else '>='} {self.lo:g}"
+        if self.lo is None:
+            return f"{'<' if self.hi_open else '<='} {self.hi:g}"
+        left = "(" if self.lo_open else "["
+        right = ")" if self.hi_open else "]"
+        return f"{left}{self.lo:g}, {self.hi:g}{right}"
+
+
+def setting(default: Any, doc: str = "", valid: Range | None = None) -> Any:
+    """A dataclass field with a documented meaning and an optional valid range."""
+    return dataclasses.field(default=default, metadata={"doc": doc, "range": valid})
+
+
+def check_number(name: str, value: Any, valid: Range | None, integer: bool, where: str | None) -> float | int:
+    """Validate one number (type, finiteness, range); return it with the right type."""
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        kind = "an integer" if integer else "a number"
+        raise UarmError(f"{name} must be {kind}, got {value!r}", where)
+    if integer and not isinstance(value, int):
+        if not float(value).is_integer():
+            raise UarmError(f"{name} must be an integer, got {value!r}", where)
+        value = int(value)
+    if isinstance(value, float) and not math.isfinite(value):
+        raise UarmError(f"{name} must be finite, got {value!r}", where)
+    if valid is not None and not valid.contains(value):
+        raise UarmError(f"{name} must be in {valid}, got {value!r}", where)
+    return value if integer else float(value)
+
+
+def _convert(name: str, value: Any, hint: Any, valid: Range | None, where: str | None) -> Any:
+    origin = typing.get_origin(hint)
+    args = typing.get_args(hint)
+    if origin in (typing.Union, getattr(__import__("types"), "UnionType", None)) and type(None) in args:
+        if value is None:
+            return None
+        (inner,) = [a for a in args if a is not type(None)]
+        return _convert(name, value, inner, valid, where)
+    if dataclasses.is_dataclass(hint):
+        if not isinstance(value, Mapping):
+            raise UarmError(f"{name} must be a table, got {value!r}", where)
+        return build(hint, value, where, prefix=f"{name}.")
+    if hint is bool:
+        if not isinstance(value, bool):
+            raise UarmError(f"{name} must be true or false, got {value!r}", where)
+        return value
+    if hint is int:
+        return check_number(name, value, valid, True, where)
+    if hint is float:
+        return check_number(name, value, valid, False, where)
+    if hint is str:
+        if not isinstance(value, str):
+            raise UarmError(f"{name} must be a string, got {value!r}", where)
+        return value
+    if origin is tuple:
+        if not isinstance(value, (list, tuple)) or len(value) != len(args):
+            raise UarmError(f"{name} must be a list of {len(args)} numbers, got {value!r}", where)
+        return tuple(_convert(f"{name}[{i}]", v, a, valid, where) for i, (v, a) in enumerate(zip(value, args)))
+    raise TypeError(f"unsupported setting type {hint!r} for {name}")  # a programming error
+
+
+def build(cls: type[T], data: Mapping[str, Any], where: str | None = None, prefix: str = "") -> T:
+    """Make ``cls`` from a mapping, strictly: unknown keys and bad values are errors."""
+    if not isinstance(data, Mapping):
+        raise UarmError(f"{prefix.rstrip('.') or 'config'} must be a table", where)
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(data) - set(fields))
+    if unknown:
+        known = ", ".join(sorted(fields))
+        raise UarmError(f"unknown key {prefix}{unknown[0]} (known keys: {known})", where)
+    kwargs = {}
+    for key, value in data.items():
+        f = fields[key]
+        kwargs[key] = _convert(prefix + key, value, hints[key], f.metadata.get("range"), where)
+    try:
+        return cls(**kwargs)
+    except ValueError as exc:
+        raise UarmError(str(exc), where) from None
+
+
+def validate_ranges(obj: Any, where: str | None = None, prefix: str = "") -> None:
+    """Check every ranged field of an already-built dataclass (for values given in code)."""
+    hints = typing.get_type_hints(type(obj))
+    for f in dataclasses.fields(obj):
+        value = getattr(obj, f.name)
+        if dataclasses.is_dataclass(value):
+            validate_ranges(value, where, prefix=f"{prefix}{f.name}.")
+        else:
+            _convert(prefix + f.name, value, hints[f.name], f.metadata.get("range"), where)
+
+
+def to_mapping(obj: Any) -> dict[str, Any]:
+    """A dataclass as plain TOML/JSON-compatible data (tuples become lists)."""
+
+    def plain(v: Any) -> Any:
+        if dataclasses.is_dataclass(v):
+            return {f.name: plain(getattr(v, f.name)) for f in dataclasses.fields(v)}
+        if isinstance(v, tuple):
+            return [plain(x) for x in v]
+        return v
+
+    return plain(obj)
+
+
+def read_toml(path: str | Path) -> dict[str, Any]:
+    """Read a TOML file, turning every way it can be wrong into a one-line error."""
+    p = Path(path)
+    try:
+        if p.is_dir():
+            raise UarmError("is a directory, not a TOML file", p)
+        if not p.exists():
+            raise UarmError("no such file", p)
+        if not p.is_file():
+            raise UarmError("not a regular file", p)
+        if p.stat().st_size > MAX_CONFIG_BYTES:
+            raise UarmError(f"too large for a config file (over {MAX_CONFIG_BYTES} bytes)", p)
+        raw = p.read_bytes()
+    except PermissionError:
+        raise UarmError("permission denied", p) from None
+    except OSError as exc:
+        raise UarmError(exc.strerror or str(exc), p) from None
+    try:
+        return tomllib.loads(raw.decode("utf-8"))
+    except UnicodeDecodeError:
+        raise UarmError("not UTF-8 text", p) from None
+    except tomllib.TOMLDecodeError as exc:
+        raise UarmError(f"invalid TOML: {exc}", p) from None
+    except RecursionError:
+        raise UarmError("invalid TOML: nested too deeply", p) from None

@@ -1,0 +1,117 @@
+"""The discrete physical state and its single-integer encoding (as Gymnasium's Taxi does).
+
+Between actions every body is at rest at an exactly known place, so the state
+below *is* the physical state of every non-terminal step:
+
+* the gripper's lattice cell and whether it is engaged (the report's state);
+* where the object is: standing at a lattice xy, held (with the grasp height,
+  which fixes where the held object hangs), or one of the terminal outcomes;
+* whether the object was already grasped this episode. The report's state
+  leaves this out, but reward rule 6 (+5 the *first* time) depends on it, so
+  without it the same observation and action could give +5 or -1.
+
+Terminal codes carry no object position (slot 0, grasped False).
+The bin never appears: any contact with it ends the episode, so in every
+non-terminal state it stands untouched at its home pose.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import cached_property
+from typing import NamedTuple
+
+from uarm_tui.sim.lattice import Lattice
+
+STANDING = "standing"
+HELD = "held"
+IN_BIN = "in_bin"
+TOPPLED = "toppled"
+OUTSIDE = "outside"
+BIN_DISPLACED = "bin_displaced"
+TERMINAL_PLACES = (IN_BIN, TOPPLED, OUTSIDE, BIN_DISPLACED)
+
+
+class ArmState(NamedTuple):
+    """One discrete state. ``slot`` is the object's xy cell when standing, the grasp
+    level (1 = one step above the object's base) when held, and 0 otherwise."""
+
+    gripper: int
+    engaged: bool
+    place: str
+    slot: int
+    grasped: bool
+
+    @property
+    def terminal(self) -> bool:
+        return self.place in TERMINAL_PLACES
+
+    @property
+    def holding(self) -> bool:
+        return self.place == HELD
+
+
+@dataclasses.dataclass(frozen=True)
+class StateCodec:
+    """``encode``/``decode`` between :class:`ArmState` and ``0 <= obs < n``.
+
+    ``obs = (gripper_cell * 2 + engaged) * n_object_codes + object_code`` where the
+    object code is ``xy * 2 + grasped`` for a standing object, then one code per
+    grasp level for a held object, then one per terminal outcome.
+    """
+
+    lattice: Lattice
+
+    @cached_property
+    def grasp_levels(self) -> int:
+        return self.lattice.scene.levels(self.lattice.scene.object.height, "object.height") - 1
+
+    @cached_property
+    def n_object_codes(self) -> int:
+        return 2 * self.lattice.n_xy + self.grasp_levels + len(TERMINAL_PLACES)
+
+    @property
+    def n(self) -> int:
+        return self.lattice.n_cells * 2 * self.n_object_codes
+
+    def object_code(self, s: ArmState) -> int:
+        standing = 2 * self.lattice.n_xy
+        if s.place == STANDING:
+            return s.slot * 2 + int(s.grasped)
+        if s.place == HELD:
+            return standing + s.slot - 1
+        return standing + self.grasp_levels + TERMINAL_PLACES.index(s.place)
+
+    def encode(self, s: ArmState) -> int:
+        return (s.gripper * 2 + int(s.engaged)) * self.n_object_codes + self.object_code(s)
+
+    def decode(self, obs: int) -> ArmState:
+        if not 0 <= obs < self.n:
+            raise ValueError(f"observation {obs} is outside [0, {self.n})")
+        rest, code = divmod(int(obs), self.n_object_codes)
+        gripper, engaged = divmod(rest, 2)
+        standing = 2 * self.lattice.n_xy
+        if code < standing:
+            xy, grasped = divmod(code, 2)
+            return ArmState(gripper, bool(engaged), STANDING, xy, bool(grasped))
+        code -= standing
+        if code < self.grasp_levels:
+            return ArmState(gripper, bool(engaged), HELD, code + 1, True)
+        place = TERMINAL_PLACES[code - self.grasp_levels]
+        return ArmState(gripper, bool(engaged), place, 0, False)
+
+    def describe(self, s: ArmState) -> dict[str, object]:
+        """The decoded state as plain data (for ``info`` and replays)."""
+        lat = self.lattice
+        out: dict[str, object] = {
+            "gripper": list(lat.cell_point(s.gripper)),
+            "gripper_cell": list(lat.cell_indices(s.gripper)),
+            "engaged": s.engaged,
+            "object": s.place,
+            "grasped_before": s.grasped,
+        }
+        if s.place == STANDING:
+            out["object_xy"] = list(lat.xy_point(s.slot))
+        if s.place == HELD:
+            out["grasp_level"] = s.slot
+        return out
