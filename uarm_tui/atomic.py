@@ -1,26 +1,59 @@
-"""Atomic file writes: a temporary file in the same directory, fsync, then ``os.replace``.
+"""Safe files: atomic writes (a temporary file in the same directory, fsync, then
+``os.replace``), streamed writes committed the same way, and the path checks that
+turn a directory, a device or a dangling link into one clear line.
 
 A reader therefore sees either the previous complete file or the new complete
 file, never a partial one. Temporary files are named ``.<name>.tmp-<random>`` so
-that no loader or listing mistakes them for real files.
+that no loader or listing mistakes them for real files (:func:`is_temporary`).
+
+Writes have two phases, so a caller can make several files appear together:
+:func:`prepare_atomic` writes and fsyncs the temporary file (the slow part, safe
+to interrupt: nothing is visible yet), :meth:`PreparedFile.commit` renames it
+into place (one ``os.replace``).
 """
 
 from __future__ import annotations
 
 import errno
 import os
+import stat
 import tempfile
 import time
 from pathlib import Path
-from typing import Callable, IO
+from typing import IO, Callable
 
 from uarm_tui.errors import UarmError
 
 TMP_MARK = ".tmp-"
 
-# Test-only pause point: when UARM_TUI_PAUSE_IN_SAVE names a file suffix (or "*"),
-# a save sleeps after writing half of its data, so a test can SIGKILL it mid-write.
-_PAUSE_ENV = "UARM_TUI_PAUSE_IN_SAVE"
+# Test-only pause point, so a test can kill a process in the middle of a save:
+#   UARM_TUI_PAUSE_IN_SAVE=<suffix>|*        pause after writing half of a file whose name ends so
+#   UARM_TUI_PAUSE_IN_SAVE=commit:<suffix>|commit:*   pause just before its os.replace
+# UARM_TUI_PAUSE_MARKER names a file written (with the target's path) when paused;
+# UARM_TUI_PAUSE_SECONDS is how long to sleep (default 30).
+PAUSE_ENV = "UARM_TUI_PAUSE_IN_SAVE"
+PAUSE_MARKER_ENV = "UARM_TUI_PAUSE_MARKER"
+PAUSE_SECONDS_ENV = "UARM_TUI_PAUSE_SECONDS"
+COMMIT_STAGE = "commit:"
+_PAUSE_ENV = PAUSE_ENV  # the old private name
+
+
+def current_umask() -> int:
+    """The process umask (reading it means setting it, so set it straight back)."""
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+_umask = current_umask  # the old private name
+
+
+def _use_umask(fd: int) -> None:
+    """mkstemp makes 0600 files; a saved file gets the mode a plain ``open`` would give."""
+    try:
+        os.fchmod(fd, 0o666 & ~current_umask())
+    except OSError:
+        pass
 
 
 def is_temporary(path: str | Path) -> bool:
@@ -30,77 +63,113 @@ def is_temporary(path: str | Path) -> bool:
 
 
 def describe_os_error(exc: OSError) -> str:
-    if exc.errno == errno.ENOSPC:
+    if exc.errno == errno.ENOSPC or exc.errno == errno.EDQUOT:
         return "no space left on device"
-    if exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+    if exc.errno == errno.EROFS:
+        return "read-only file system"
+    if exc.errno in (errno.EACCES, errno.EPERM):
         return "permission denied (read-only?)"
     return exc.strerror or str(exc)
 
 
-def ensure_dir(directory: str | Path) -> Path:
-    """Create an output directory, or explain in one line why it cannot be used."""
-    d = Path(directory)
+def _dangling(path: Path) -> str:
     try:
-        if d.exists() and not d.is_dir():
-            raise UarmError("exists and is not a directory", d)
+        return f"is a symbolic link to nowhere (-> {os.readlink(path)})"
+    except OSError:
+        return "is a symbolic link to nowhere"
+
+
+def check_regular_file(path: str | Path, kind: str = "file") -> os.stat_result:
+    """The ``stat`` of an existing regular file to read, or one line saying what it is instead:
+    missing, a dangling link, a directory, a device or pipe (``/dev/null``, ``/dev/full``)."""
+    p = Path(path)
+    try:
+        st = os.stat(p)
+    except FileNotFoundError:
+        if os.path.islink(p):
+            raise UarmError(_dangling(p), p) from None
+        raise UarmError("no such file", p) from None
+    except PermissionError:
+        raise UarmError("permission denied", p) from None
+    except OSError as exc:  # a loop of links, a name too long, ...
+        raise UarmError(describe_os_error(exc), p) from None
+    if stat.S_ISDIR(st.st_mode):
+        raise UarmError(f"is a directory, not a {kind}", p)
+    if not stat.S_ISREG(st.st_mode):
+        raise UarmError(f"is not a regular file (a device or a pipe?); expected a {kind}", p)
+    return st
+
+
+def ensure_dir(directory: str | Path) -> Path:
+    """Create an output directory, or explain in one line why it cannot be used.
+
+    Writability is probed by creating (and removing) a temporary file, because
+    permission bits say nothing for root and nothing about read-only mounts."""
+    d = Path(directory)
+    if os.path.islink(d) and not d.exists():
+        raise UarmError(_dangling(d), d)
+    if d.exists() and not d.is_dir():
+        raise UarmError("exists and is not a directory", d)
+    try:
         d.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
         raise UarmError(f"cannot create directory: {describe_os_error(exc)}", d) from None
-    if not os.access(d, os.W_OK | os.X_OK):
-        raise UarmError("directory is not writable", d)
+    try:
+        fd, probe = tempfile.mkstemp(prefix=f".uarm-write-check{TMP_MARK}", dir=d)
+    except OSError as exc:
+        raise UarmError(f"directory is not writable: {describe_os_error(exc)}", d) from None
+    os.close(fd)
+    try:
+        os.unlink(probe)
+    except OSError:
+        pass
     return d
 
 
-def _maybe_pause(target: Path, handle: IO[bytes]) -> None:
-    wanted = os.environ.get(_PAUSE_ENV)
-    if wanted and (wanted == "*" or target.name.endswith(wanted)):
-        handle.flush()
-        marker = os.environ.get("UARM_TUI_PAUSE_MARKER")
-        if marker:
-            Path(marker).write_text(str(target))
-        time.sleep(float(os.environ.get("UARM_TUI_PAUSE_SECONDS", "30")))
-
-
-def write_atomic(target: str | Path, write: Callable[[IO[bytes]], None]) -> Path:
-    """Write ``target`` atomically; ``write`` receives a binary file handle."""
+def check_writable_target(target: str | Path) -> Path:
+    """Refuse targets that are not (yet) regular files: replacing a device node such
+    as /dev/full, a directory or a dangling link would destroy or hide something.
+    A link to a regular file is followed, so the link keeps pointing at the new file."""
     target = Path(target)
-    directory = target.parent if str(target.parent) else Path(".")
+    if target.is_symlink():
+        if not target.exists():
+            raise UarmError(_dangling(target), target)
+        target = target.resolve()
     if target.is_dir():
         raise UarmError("is a directory", target)
-    fd = -1
-    tmp_name = ""
-    try:
-        fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}{TMP_MARK}", dir=directory)
-        with os.fdopen(fd, "wb") as handle:
-            fd = -1
-            write(_PausingWriter(handle, target))
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp_name, target)
-        tmp_name = ""
-        _fsync_dir(directory)
-    except OSError as exc:
-        raise UarmError(f"cannot write: {describe_os_error(exc)}", target) from None
-    finally:
-        if fd >= 0:
-            os.close(fd)
-        if tmp_name:
-            try:
-                os.unlink(tmp_name)
-            except OSError:
-                pass
+    if target.exists() and not target.is_file():
+        raise UarmError("is not a regular file (a device or a pipe?)", target)
+    parent = target.parent if str(target.parent) else Path(".")
+    if not parent.is_dir():
+        raise UarmError("directory does not exist", parent)
     return target
 
 
-def write_bytes_atomic(target: str | Path, data: bytes) -> Path:
-    return write_atomic(target, lambda h: h.write(data))
+def _pause_wanted(target: Path, stage: str) -> bool:
+    wanted = os.environ.get(PAUSE_ENV)
+    if not wanted:
+        return False
+    if stage == "commit":
+        if not wanted.startswith(COMMIT_STAGE):
+            return False
+        wanted = wanted[len(COMMIT_STAGE):]
+    elif wanted.startswith(COMMIT_STAGE):
+        return False
+    return wanted == "*" or target.name.endswith(wanted)
 
 
-def write_text_atomic(target: str | Path, text: str) -> Path:
-    return write_bytes_atomic(target, text.encode("utf-8"))
+def _maybe_pause(target: Path, stage: str = "write") -> None:
+    """The test-only pause point (see ``PAUSE_ENV``); does nothing unless asked for."""
+    if not _pause_wanted(target, stage):
+        return
+    marker = os.environ.get(PAUSE_MARKER_ENV)
+    if marker:
+        Path(marker).write_text(str(target))
+    time.sleep(float(os.environ.get(PAUSE_SECONDS_ENV, "30")))
 
 
 def _fsync_dir(directory: Path) -> None:
+    """Make a rename durable (best effort: some file systems cannot fsync a directory)."""
     try:
         dfd = os.open(directory, os.O_RDONLY)
     except OSError:
@@ -113,6 +182,169 @@ def _fsync_dir(directory: Path) -> None:
         os.close(dfd)
 
 
+fsync_dir = _fsync_dir
+
+
+def _directory_of(target: Path) -> Path:
+    return target.parent if str(target.parent) else Path(".")
+
+
+def _new_temporary(target: Path) -> tuple[int, Path]:
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}{TMP_MARK}", dir=_directory_of(target))
+    except OSError as exc:
+        raise UarmError(f"cannot write: {describe_os_error(exc)}", target) from None
+    _use_umask(fd)
+    return fd, Path(tmp)
+
+
+def _unlink_quietly(path: Path) -> None:
+    try:
+        os.unlink(path)
+    except OSError:
+        pass
+
+
+class PreparedFile:
+    """A complete, fsynced temporary file waiting to replace ``target``."""
+
+    def __init__(self, target: Path, tmp: Path) -> None:
+        self.target = target
+        self.tmp = tmp
+        self.done = False
+
+    def commit(self) -> Path:
+        """Rename into place; on failure the temporary file is removed and ``target`` is untouched."""
+        if self.done:
+            raise RuntimeError(f"{self.target}: already committed or discarded")
+        try:
+            _maybe_pause(self.target, "commit")
+            os.replace(self.tmp, self.target)
+        except OSError as exc:
+            self.discard()
+            raise UarmError(f"cannot write: {describe_os_error(exc)}", self.target) from None
+        except BaseException:
+            self.discard()
+            raise
+        self.done = True
+        _fsync_dir(_directory_of(self.target))
+        return self.target
+
+    def discard(self) -> None:
+        if not self.done:
+            self.done = True
+            _unlink_quietly(self.tmp)
+
+
+def prepare_atomic(target: str | Path, write: Callable[[IO[bytes]], None]) -> PreparedFile:
+    """Write the new content of ``target`` to a temporary file (``write`` gets a binary
+    handle) and fsync it; nothing is visible under ``target`` until ``commit()``."""
+    target = check_writable_target(target)
+    fd, tmp = _new_temporary(target)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            fd = -1
+            write(_PausingWriter(handle, target))
+            handle.flush()
+            os.fsync(handle.fileno())
+    except OSError as exc:
+        if fd >= 0:
+            os.close(fd)
+        _unlink_quietly(tmp)
+        raise UarmError(f"cannot write: {describe_os_error(exc)}", target) from None
+    except BaseException:  # Ctrl-C, or a bug in ``write``: never leave the temporary file
+        if fd >= 0:
+            os.close(fd)
+        _unlink_quietly(tmp)
+        raise
+    return PreparedFile(target, tmp)
+
+
+def write_atomic(target: str | Path, write: Callable[[IO[bytes]], None]) -> Path:
+    """Write ``target`` atomically; ``write`` receives a binary file handle."""
+    return prepare_atomic(target, write).commit()
+
+
+def write_bytes_atomic(target: str | Path, data: bytes) -> Path:
+    return write_atomic(target, lambda h: h.write(data))
+
+
+def write_text_atomic(target: str | Path, text: str) -> Path:
+    return write_bytes_atomic(target, text.encode("utf-8"))
+
+
+class StreamingFile:
+    """A text file written bit by bit (a CSV row per episode) to a temporary name,
+    then committed atomically: ``finish()`` (flush, fsync, close) and ``commit()``
+    (rename), or ``close_and_commit()`` for both; ``abort()`` drops it.
+
+    A write that fails (full disk) aborts the file and raises the one-line error."""
+
+    def __init__(self, target: str | Path) -> None:
+        self.target = check_writable_target(target)
+        fd, self.tmp = _new_temporary(self.target)
+        self.handle: IO[str] = os.fdopen(fd, "w", encoding="utf-8", newline="\n")
+        self.finished = False
+        self.done = False
+
+    def _fail(self, exc: OSError) -> UarmError:
+        self.abort()
+        return UarmError(f"cannot write: {describe_os_error(exc)}", self.target)
+
+    def write(self, text: str) -> None:
+        try:
+            self.handle.write(text)
+        except OSError as exc:
+            raise self._fail(exc) from None
+
+    def copy_from(self, source: Path, chunk: int = 1 << 16) -> None:
+        """Append a whole text file, chunk by chunk (never read into memory at once).
+        Reading errors propagate as they are (OSError, UnicodeDecodeError); a failed
+        write aborts this file with the one-line error."""
+        with source.open("r", encoding="utf-8", newline="") as src:
+            while True:
+                text = src.read(chunk)
+                if not text:
+                    return
+                self.write(text)
+
+    def finish(self) -> None:
+        """Flush, fsync and close the temporary file: everything is on disk, nothing is visible."""
+        if self.finished:
+            return
+        try:
+            _maybe_pause(self.target)
+            self.handle.flush()
+            os.fsync(self.handle.fileno())
+            self.handle.close()
+        except OSError as exc:
+            raise self._fail(exc) from None
+        self.finished = True
+
+    def commit(self) -> Path:
+        """Rename the finished file into place (``finish()`` first if needed)."""
+        self.finish()
+        prepared = PreparedFile(self.target, self.tmp)
+        try:
+            prepared.commit()
+        finally:
+            self.done = True
+        return self.target
+
+    close_and_commit = commit
+
+    def abort(self) -> None:
+        """Drop the temporary file; the target (if any) is untouched."""
+        if self.done:
+            return
+        self.done = True
+        try:
+            self.handle.close()
+        except OSError:
+            pass
+        _unlink_quietly(self.tmp)
+
+
 class _PausingWriter:
     """Wraps a file handle so the test-only pause point fires after the first half."""
 
@@ -122,11 +354,12 @@ class _PausingWriter:
         self._paused = False
 
     def write(self, data: bytes) -> int:
-        if not self._paused and os.environ.get(_PAUSE_ENV):
+        if not self._paused and _pause_wanted(self._target, "write"):
             half = len(data) // 2
             self._handle.write(data[:half])
             self._paused = True
-            _maybe_pause(self._target, self._handle)
+            self._handle.flush()
+            _maybe_pause(self._target)
             return half + self._handle.write(data[half:])
         return self._handle.write(data)
 

@@ -44,13 +44,33 @@ class Range:
         return True
 
     def __str__(self) -> str:
+        lo, hi = format_bound(self.lo), format_bound(self.hi)
         if self.hi is None:
-            return f"{'>' if self.lo_open else '>='} {self.lo:g}"
+            return f"{'>' if self.lo_open else '>='} {lo}"
         if self.lo is None:
-            return f"{'<' if self.hi_open else '<='} {self.hi:g}"
+            return f"{'<' if self.hi_open else '<='} {hi}"
         left = "(" if self.lo_open else "["
         right = ")" if self.hi_open else "]"
-        return f"{left}{self.lo:g}, {self.hi:g}{right}"
+        return f"{left}{lo}, {hi}{right}"
+
+
+def format_bound(x: float | None) -> str:
+    """A bound as people write it: ``100000000`` and ``-1000000``, not ``1e+08``;
+    ``0.5`` and ``1e-06`` for fractions."""
+    if x is None:
+        return ""
+    if float(x).is_integer() and abs(x) < 1e18:
+        return str(int(x))
+    return f"{x:g}"
+
+
+def show_value(value: Any, most: int = 40) -> str:
+    """A bad value for an error message, shortened so the message stays one readable line."""
+    text = repr(value)
+    return text if len(text) <= most else text[: most - 3] + "..."
+
+
+SEED_RANGE = Range(0, 2**32 - 1)  # run seeds: flags, table manifests
 
 
 def setting(default: Any, doc: str = "", valid: Range | None = None) -> Any:
@@ -60,18 +80,27 @@ def setting(default: Any, doc: str = "", valid: Range | None = None) -> Any:
 
 def check_number(name: str, value: Any, valid: Range | None, integer: bool, where: str | None) -> float | int:
     """Validate one number (type, finiteness, range); return it with the right type."""
+    kind = "an integer" if integer else "a number"
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        kind = "an integer" if integer else "a number"
-        raise UarmError(f"{name} must be {kind}, got {value!r}", where)
+        raise UarmError(f"{name} must be {kind}{_in(valid)}, got {show_value(value)}", where)
     if integer and not isinstance(value, int):
-        if not float(value).is_integer():
-            raise UarmError(f"{name} must be an integer, got {value!r}", where)
+        if not math.isfinite(value) or not float(value).is_integer():
+            raise UarmError(f"{name} must be an integer{_in(valid)}, got {show_value(value)}", where)
         value = int(value)
     if isinstance(value, float) and not math.isfinite(value):
-        raise UarmError(f"{name} must be finite, got {value!r}", where)
+        raise UarmError(f"{name} must be a finite number{_in(valid)}, got {show_value(value)}", where)
     if valid is not None and not valid.contains(value):
-        raise UarmError(f"{name} must be in {valid}, got {value!r}", where)
-    return value if integer else float(value)
+        raise UarmError(f"{name} must be in {valid}, got {show_value(value)}", where)
+    if integer:
+        return value
+    try:
+        return float(value)
+    except OverflowError:  # an integer with hundreds of digits
+        raise UarmError(f"{name} is too large, got {show_value(value)}", where) from None
+
+
+def _in(valid: Range | None) -> str:
+    return "" if valid is None else (f" {valid}" if valid.lo is None or valid.hi is None else f" in {valid}")
 
 
 def _convert(name: str, value: Any, hint: Any, valid: Range | None, where: str | None) -> Any:
@@ -151,26 +180,25 @@ def to_mapping(obj: Any) -> dict[str, Any]:
 
 def read_toml(path: str | Path) -> dict[str, Any]:
     """Read a TOML file, turning every way it can be wrong into a one-line error."""
+    from uarm_tui.atomic import check_regular_file
+
     p = Path(path)
+    if check_regular_file(p, "TOML file").st_size > MAX_CONFIG_BYTES:
+        raise UarmError(f"too large for a config file (over {MAX_CONFIG_BYTES} bytes)", p)
     try:
-        if p.is_dir():
-            raise UarmError("is a directory, not a TOML file", p)
-        if not p.exists():
-            raise UarmError("no such file", p)
-        if not p.is_file():
-            raise UarmError("not a regular file", p)
-        if p.stat().st_size > MAX_CONFIG_BYTES:
-            raise UarmError(f"too large for a config file (over {MAX_CONFIG_BYTES} bytes)", p)
-        raw = p.read_bytes()
+        with p.open("rb") as handle:
+            raw = handle.read(MAX_CONFIG_BYTES + 1)  # bounded even if the file grows meanwhile
     except PermissionError:
         raise UarmError("permission denied", p) from None
     except OSError as exc:
         raise UarmError(exc.strerror or str(exc), p) from None
+    if len(raw) > MAX_CONFIG_BYTES:
+        raise UarmError(f"too large for a config file (over {MAX_CONFIG_BYTES} bytes)", p)
     try:
         return tomllib.loads(raw.decode("utf-8"))
     except UnicodeDecodeError:
         raise UarmError("not UTF-8 text", p) from None
-    except tomllib.TOMLDecodeError as exc:
-        raise UarmError(f"invalid TOML: {exc}", p) from None
+    except ValueError as exc:  # TOMLDecodeError, or an integer with thousands of digits
+        raise UarmError(f"invalid TOML: {str(exc)[:200]}", p) from None
     except RecursionError:
         raise UarmError("invalid TOML: nested too deeply", p) from None

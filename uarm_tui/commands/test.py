@@ -1,14 +1,171 @@
-"""``uarm-tui test``: NOT YET IMPLEMENTED (placeholder so the CLI skeleton imports)."""
+"""``uarm-tui test``: load a table and run the greedy policy (the report's ``--test``).
+
+Prints the report's fields: success, total steps, exploratory steps, total
+reward. The default table is ``saved_tables/default.npz`` in the current
+directory, else the copy shipped inside the package, so it works right after
+``pip install``.
+"""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+from typing import Any
+
+from uarm_tui.commands.common import TEST_EPISODES_RANGE, add_config, add_episodes, add_output, add_seed, check_flag, number_type
+from uarm_tui.learn.config import UNIT
+
+DEFAULT_RECORD = "-"  # sentinel: --record with no PATH
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("test", help="(not yet implemented)")
+    p = sub.add_parser(
+        "test",
+        help="run the greedy policy of a saved table and print the result",
+        description="Load a table and run greedy test episodes (no learning). Prints success, total steps, "
+        "exploratory steps and total reward.",
+    )
+    p.add_argument(
+        "--table", type=Path, metavar="PATH",
+        help="table to test (default saved_tables/default.npz if present, else the packaged default table)",
+    )
+    add_seed(p, "seed of the exploratory choices when --epsilon > 0; default 0")
+    add_config(p)
+    add_episodes(p, "test episodes to run (default 1)", TEST_EPISODES_RANGE)
+    p.add_argument(
+        "--epsilon", type=number_type("--epsilon", UNIT, False), metavar="X",
+        help=f"share of random actions during the test, in {UNIT} (default 0: purely greedy, ties to the lowest action)",
+    )
+    p.add_argument(
+        "--record", nargs="?", const=DEFAULT_RECORD, metavar="PATH",
+        help="save the (first) test episode as a replay (default PATH replays/<table-stem>-test.jsonl)",
+    )
+    p.add_argument("--force", action="store_true", help="overwrite an existing --record file")
+    add_output(p)
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    raise SystemExit("uarm-tui test: not implemented yet")
+    import random
+
+    from uarm_tui.commands.common import (
+        build_learn,
+        build_scene,
+        default_table,
+        episode_json,
+        episode_line,
+        print_json,
+        read_config,
+        resolve_episodes,
+        resolve_seed,
+    )
+    from uarm_tui.errors import UarmError
+    from uarm_tui.learn.agents import make_agent
+    from uarm_tui.learn.episode import run_episode
+    from uarm_tui.learn.storage import load_table, table_checksum
+    from uarm_tui.sim.env import PickPlaceEnv
+
+    file_scene, file_learn = read_config(args.config)
+    table_path = args.table if args.table is not None else default_table()
+    loaded = load_table(table_path)
+    scene = build_scene(args, file_scene, loaded.scene)
+    if scene.digest() != loaded.scene.digest():
+        raise UarmError(
+            f"made for a different scene (table {loaded.scene.digest()}, config {scene.digest()})", table_path
+        )
+    learn = build_learn(args, file_learn, loaded.learn)  # validates the [learn] table; a test never learns
+    epsilon = 0.0 if args.epsilon is None else check_flag("--epsilon", args.epsilon, UNIT, False)
+    seed = resolve_seed(args, 0)
+    n = resolve_episodes(args, TEST_EPISODES_RANGE) or 1
+    record_path = _record_path(args, table_path)
+
+    env = PickPlaceEnv(scene)
+    agent = make_agent("qlearning", loaded.table, learn)
+    results = []
+    for k in range(1, n + 1):
+        rng = random.Random(f"uarm-tui-test:{seed}:{k}")
+        keep = record_path is not None and k == 1
+        greedy = epsilon == 0.0  # greedy episodes are numbered 0, as Trainer.test_episode does
+        results.append(run_episode(env, agent, 0 if greedy else k, epsilon, rng, learn=False, greedy=greedy, record=keep))
+    replay = None
+    if record_path is not None:
+        trained = loaded.manifest["progress"]["episodes"]
+        header_seed = loaded.seed if epsilon == 0.0 else seed  # a greedy test draws nothing: name the table's seed
+        replay = _save_replay(record_path, results[0], scene, learn, header_seed, trained, lambda: table_checksum(loaded.table), args.force)
+
+    first = results[0]
+    m = loaded.manifest
+    optimum = m.get("optimum") if isinstance(m.get("optimum"), dict) else None
+    out: dict[str, Any] = {
+        "command": "test",
+        "table": str(table_path),
+        "trained_episodes": m["progress"]["episodes"],
+        "seed": m["seed"],
+        "epsilon": epsilon,
+        **episode_json(first),
+        "episodes": n,
+        "successes": sum(r.success for r in results),
+        "results": [episode_json(r) for r in results] if n > 1 else None,
+        "least_actions": optimum.get("least_actions") if optimum else None,
+        "replay": None if replay is None else str(replay),
+    }
+    if args.json:
+        print_json(out)
+        return 0
+    what = "greedy test" if epsilon == 0.0 else f"test (epsilon {epsilon:g})"
+    if args.quiet:
+        print(episode_line(first, what) if n == 1 else _many_line(results, what))
+        return 0
+    from rich.console import Console
+    from rich.table import Table
+
+    console = Console(highlight=False)
+    t = Table(title=f"{what} of {table_path}", show_header=False, title_justify="left")
+    t.add_column(style="bold")
+    t.add_column()
+    t.add_row("table", f"{m['progress']['episodes']} episodes trained, seed {m['seed']}, agent {m['agent']}")
+    t.add_row("success", "yes" if first.success else "no" + (" (truncated)" if first.truncated else ""))
+    t.add_row("total steps", str(first.actions) + (f" (the least possible is {out['least_actions']})" if optimum else ""))
+    t.add_row("exploratory steps", str(first.explorations))
+    t.add_row("total reward", f"{first.reward:+g}")
+    if n > 1:
+        t.add_row("all episodes", _many_line(results, what))
+    if replay is not None:
+        t.add_row("replay", str(replay))
+    console.print(t)
+    return 0
+
+
+def _many_line(results: list, what: str) -> str:
+    wins = sum(r.success for r in results)
+    mean = sum(r.reward for r in results) / len(results)
+    return f"{what}: {wins}/{len(results)} episodes succeeded, mean reward {mean:+.3g}"
+
+
+def _record_path(args: argparse.Namespace, table_path: Path) -> Path | None:
+    from uarm_tui.errors import UarmError
+
+    if args.record is None:
+        return None
+    path = Path("replays") / f"{table_path.stem}-test.jsonl" if args.record == DEFAULT_RECORD else Path(args.record)
+    if path.is_dir():
+        raise UarmError("is a directory; give --record a file name", path)
+    if path.exists() and not args.force:
+        raise UarmError("already exists (pass --force to overwrite it)", path)
+    return path
+
+
+def _save_replay(path: Path, result: Any, scene: Any, learn: Any, seed: int, trained: int, checksum: Any, force: bool) -> Path:
+    """The first test episode as a replay at ``path`` (refused if it exists, unless ``--force``)."""
+    from uarm_tui.atomic import ensure_dir
+    from uarm_tui.replay.recorder import ReplayRecorder
+
+    ensure_dir(path.parent)
+    if force:  # the recorder never replaces a file; --force asks for exactly that
+        from uarm_tui.replay.format import make_header, save_replay
+
+        header = make_header(result, scene=scene, learn=learn, seed=seed, agent="qlearning", tag="test",
+                             episode=trained, table_checksum=checksum())
+        return save_replay(path, header, result.steps, overwrite=True)
+    recorder = ReplayRecorder(path.parent, scene=scene, learn=learn, seed=seed, agent="qlearning", checksum=checksum)
+    return recorder.save(result, "test", episode=trained, path=path)

@@ -1,14 +1,62 @@
-"""``uarm-tui tui``: NOT YET IMPLEMENTED (placeholder so the CLI skeleton imports)."""
+"""``uarm-tui tui`` (and bare ``uarm-tui``): the Textual dashboard.
+
+Every flag, the config file and the table are validated here, before Textual
+takes over the terminal, so a mistake is a one-line error and exit status 2
+rather than a screen that flashes and vanishes.
+"""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+
+from uarm_tui.commands.common import add_config, add_seed
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("tui", help="(not yet implemented)")
+    p = sub.add_parser(
+        "tui",
+        help="the dashboard: watch the arm learn, read its Q-table, step through replays (default command)",
+        description="Open the dashboard on the default scene with an empty table, or on the scene of --config "
+        "and the table of --table (training continues it). Keys are listed in the footer and in the "
+        "command palette (ctrl+p).",
+    )
+    add_config(p)
+    p.add_argument("--table", type=Path, metavar="PATH", help="a saved table (.npz) to show and continue training")
+    add_seed(p, "run seed for a new table (default 0, or the table's)")
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    raise SystemExit("uarm-tui tui: not implemented yet")
+    from uarm_tui.commands.common import build_learn, build_scene, read_config, resolve_seed
+    from uarm_tui.errors import UarmError
+
+    file_scene, file_learn = read_config(args.config)
+    loaded = None
+    if args.table is not None:
+        from uarm_tui.learn.storage import load_table
+
+        loaded = load_table(args.table)
+    scene = build_scene(args, file_scene, loaded.scene if loaded else None)
+    if loaded is not None and scene.digest() != loaded.scene.digest():
+        raise UarmError(
+            f"made for a different scene (table {loaded.scene.digest()}, --config {scene.digest()}); "
+            "drop the [scene] table or train a new table",
+            args.table,
+        )
+    learn = build_learn(args, file_learn, loaded.learn if loaded else None)
+    seed = resolve_seed(args, loaded.seed if loaded else 0)
+    _check_terminal()
+
+    from uarm_tui.ui.app import run_dashboard
+
+    return run_dashboard(scene, learn, args.table, seed, loaded=loaded)
+
+
+def _check_terminal() -> None:
+    import sys
+
+    from uarm_tui.errors import UarmError
+
+    if not (sys.stdin.isatty() and sys.stdout.isatty()):
+        raise UarmError("the dashboard needs a terminal (stdin and stdout); use train/test/replay --print for scripts")

@@ -103,23 +103,25 @@ def run_episode(
 
 
 def _record(env: Any, n: int, action: int, explored: bool, reward: float, info: dict, obs: int, next_obs: int, q: tuple) -> StepRecord:
+    """Positional and without copies: this runs for every step of a recorded episode."""
     state = info["state"]
+    place = state["object"]
     return StepRecord(
-        index=n,
-        action=int(action),
-        label=env.action_label(action),
-        explored=bool(explored),
-        reward=float(reward),
-        rule=int(info["rule"]),
-        rule_name=str(info["rule_name"]),
-        obs=int(obs),
-        next_obs=int(next_obs),
-        q_values=q,
-        gripper=tuple(info["gripper"]),
-        engaged=bool(state["engaged"]),
-        holding=state["object"] == "held",
-        object=None if info["object"] is None else tuple(info["object"]),
-        object_status=str(state["object"]),
-        bin=tuple(info["bin"]),
-        path=tuple(tuple(p) for p in info["path"]),
+        n,
+        action,
+        env.action_label(action),
+        explored,
+        reward,
+        info["rule"],
+        info["rule_name"],
+        obs,
+        next_obs,
+        q,
+        info["gripper"],
+        state["engaged"],
+        place == "held",
+        info["object"],
+        place,
+        info["bin"],
+        info["path"],
     )

@@ -81,12 +81,13 @@ class SceneConfig:
     physics: PhysicsSpec = dataclasses.field(default_factory=PhysicsSpec)
 
     def __post_init__(self) -> None:
-        validate_ranges(self)
+        validate_ranges(self, prefix="scene.")
         check_geometry(self)
 
     def counts(self) -> tuple[int, int, int]:
         """Lattice points along x, y and z."""
-        return tuple(_count(r, self.step, n) for r, n in zip(self.ranges(), ("x_range", "y_range", "z_range")))  # type: ignore[return-value]
+        names = ("scene.x_range", "scene.y_range", "scene.z_range")
+        return tuple(_count(r, self.step, n) for r, n in zip(self.ranges(), names))  # type: ignore[return-value]
 
     def ranges(self) -> tuple[tuple[float, float], ...]:
         return (self.x_range, self.y_range, self.z_range)
@@ -123,40 +124,57 @@ def _on_lattice(value: float, lo: float, step: float) -> bool:
 
 
 def check_geometry(s: SceneConfig) -> None:
-    """Refuse scenes that cannot be simulated, naming the offending field."""
+    """Refuse scenes that cannot be simulated, naming the offending field (as its
+    TOML key) and, where it helps, the valid values."""
     nx, ny, nz = s.counts()
-    if nx < 3 or ny < 3 or nz < 3:
-        raise ValueError("the active space needs at least 3 lattice points on each axis (interior targets)")
+    for name, n in zip(("scene.x_range", "scene.y_range", "scene.z_range"), (nx, ny, nz)):
+        if n < 3:
+            raise ValueError(f"{name} spans only {n} lattice points with scene.step = {s.step:g}; at least 3 are needed (moves go to interior points)")
     if nx * ny * nz > 1_000_000:
-        raise ValueError(f"the lattice has {nx * ny * nz} points; at most 1,000,000 are supported")
-    for name, value, (lo, hi) in zip(("start[0]", "start[1]", "start[2]"), s.start, s.ranges()):
+        raise ValueError(f"scene.step = {s.step:g} makes {nx * ny * nz:,} lattice points; at most 1,000,000 are supported")
+    if abs(s.z_range[0]) > EPS:
+        raise ValueError(f"scene.z_range starts at {s.z_range[0]:g}; it must start at 0 (the floor the object and the bin stand on)")
+    for name, value, (lo, hi) in zip(("scene.start[0]", "scene.start[1]", "scene.start[2]"), s.start, s.ranges()):
         if not (lo - EPS <= value <= hi + EPS) or not _on_lattice(value, lo, s.step):
             raise ValueError(f"{name} = {value:g} is off the lattice (from {lo:g} to {hi:g} in steps of {s.step:g})")
     o, b = s.object, s.bin
     (x0, x1), (y0, y1), _ = s.ranges()
-    s.levels(o.height, "object.height")
-    s.levels(b.height, "bin.height")
+    s.levels(o.height, "scene.object.height")
+    s.levels(b.height, "scene.bin.height")
     if not (x0 < o.x - o.radius and o.x + o.radius < x1 and y0 < o.y - o.radius and o.y + o.radius < y1):
-        raise ValueError(f"object at ({o.x:g}, {o.y:g}) with radius {o.radius:g} is outside the active space")
+        raise ValueError(
+            f"scene.object at ({o.x:g}, {o.y:g}) with radius {o.radius:g} is outside the active space "
+            f"(x from {x0:g} to {x1:g}, y from {y0:g} to {y1:g})"
+        )
     ix, iy = (o.x - x0) / s.step, (o.y - y0) / s.step
     if not (_on_lattice(o.x, x0, s.step) and _on_lattice(o.y, y0, s.step)) or not (
         0.5 < ix < nx - 1.5 and 0.5 < iy < ny - 1.5
     ):
-        raise ValueError(f"object at ({o.x:g}, {o.y:g}) must stand on an interior lattice xy, where the gripper can reach")
+        raise ValueError(
+            f"scene.object at ({o.x:g}, {o.y:g}) must stand on an interior lattice xy, where the gripper can reach "
+            f"(x from {x0 + s.step:g} to {x1 - s.step:g}, y from {y0 + s.step:g} to {y1 - s.step:g}, in steps of {s.step:g})"
+        )
     if b.wall * 2 >= min(b.half_width, b.half_depth) * 2:
-        raise ValueError("bin.wall is too thick: the bin would have no opening")
+        raise ValueError(f"scene.bin.wall = {b.wall:g} is too thick: the bin would have no opening")
     if not (x0 <= b.x - b.half_width and b.x + b.half_width <= x1 and y0 <= b.y - b.half_depth and b.y + b.half_depth <= y1):
-        raise ValueError(f"bin at ({b.x:g}, {b.y:g}) does not fit inside the active space")
+        raise ValueError(
+            f"scene.bin at ({b.x:g}, {b.y:g}), {2 * b.half_width:g} x {2 * b.half_depth:g}, does not fit inside the "
+            f"active space (x from {x0:g} to {x1:g}, y from {y0:g} to {y1:g})"
+        )
     if min(b.half_width, b.half_depth) - b.wall <= o.radius:
-        raise ValueError("bin opening is narrower than the object")
+        raise ValueError("scene.bin opening is narrower than the object (scene.object.radius)")
     dx = max(abs(o.x - b.x) - b.half_width, 0.0)
     dy = max(abs(o.y - b.y) - b.half_depth, 0.0)
     if math.hypot(dx, dy) <= o.radius + s.gripper.radius:
-        raise ValueError("bin overlaps the object (leave room for the gripper between them)")
-    if s.physics.substep > min(b.wall, o.radius, s.gripper.radius):
         raise ValueError(
-            f"physics.substep = {s.physics.substep:g} is longer than the thinnest body "
-            f"({min(b.wall, o.radius, s.gripper.radius):g}); moves could tunnel through walls"
+            f"scene.bin at ({b.x:g}, {b.y:g}) overlaps scene.object at ({o.x:g}, {o.y:g}) "
+            "(leave room for the gripper between them)"
+        )
+    thinnest = min(b.wall, o.radius, s.gripper.radius)
+    if s.physics.substep > thinnest:
+        raise ValueError(
+            f"scene.physics.substep = {s.physics.substep:g} is longer than the thinnest body "
+            f"({thinnest:g}); moves could tunnel through walls"
         )
 
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Mapping
 
 import gymnasium as gym
 from gymnasium import spaces
@@ -76,6 +76,8 @@ class PickPlaceEnv(gym.Env):
         self.state: ArmState = self.model.start_state
         self.steps = 0
         self.last: Transition | None = None
+        self.start_obs = self.codec.encode(self.model.start_state)
+        self._max_actions = self.scene.max_actions
 
     # --- encode / decode -----------------------------------------------------------
     def encode(self, state: ArmState) -> int:
@@ -93,15 +95,16 @@ class PickPlaceEnv(gym.Env):
         self.state = self.model.start_state
         self.steps = 0
         self.last = None
-        return self.codec.encode(self.state), self._info(None)
+        return self.start_obs, _copy_info(self.model.start_info)
 
     def step(self, action: int) -> tuple[int, float, bool, bool, dict[str, Any]]:
         t = self.model.step(self.state, int(action))
         self.state = t.state
         self.steps += 1
         self.last = t
-        truncated = not t.terminated and self.steps >= self.scene.max_actions
-        return self.codec.encode(t.state), t.reward, t.terminated, truncated, self._info(t)
+        ends = t.rule.ends
+        truncated = not ends and self.steps >= self._max_actions
+        return t.obs, t.reward, ends, truncated, _copy_info(t.info)
 
     def transition(self, obs: int, action: int) -> Transition:
         """The model's outcome of ``action`` in ``obs``, without changing the episode.
@@ -116,10 +119,6 @@ class PickPlaceEnv(gym.Env):
 
     reward_table = RULES
 
-    @property
-    def start_obs(self) -> int:
-        return self.codec.encode(self.model.start_state)
-
     def snapshot(self) -> SceneSnapshot:
         """Positions of everything now, for drawings."""
         t = self.last
@@ -128,20 +127,15 @@ class PickPlaceEnv(gym.Env):
         bin_pose = t.bin if t is not None else (self.scene.bin.x, self.scene.bin.y, 0.0)
         return SceneSnapshot(self.lattice.cell_point(s.gripper), s.engaged, s.holding, obj, s.place, bin_pose)
 
-    def _info(self, t: Transition | None) -> dict[str, Any]:
-        snap = self.snapshot()
-        return {
-            "state": self.codec.describe(self.state),
-            "gripper": snap.gripper,
-            "object": snap.object,
-            "bin": snap.bin,
-            "rule": 0 if t is None else t.rule.number,
-            "rule_name": "reset" if t is None else t.rule.name,
-            "path": () if t is None else t.path,
-            "is_success": False if t is None else t.success,
-        }
-
     def render(self) -> str | None:
         if self.render_mode != "ansi":
             return None
         return "\n".join(draw(self.scene, self.snapshot())) + "\n"
+
+
+def _copy_info(info: Mapping[str, Any]) -> dict[str, Any]:
+    """A caller's own copy of a precomputed ``info`` (its values are immutable
+    tuples; only the nested ``state`` dict needs copying too)."""
+    out = dict(info)
+    out["state"] = dict(out["state"])
+    return out

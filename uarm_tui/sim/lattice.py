@@ -79,8 +79,13 @@ class Lattice:
         ix, iy = divmod(ixy, ny)
         return ix, iy, iz
 
+    @cached_property
+    def _cell_points(self) -> tuple[Point, ...]:
+        return tuple(self.point(*self.cell_indices(c)) for c in range(self.n_cells))
+
     def cell_point(self, cell: int) -> Point:
-        return self.point(*self.cell_indices(cell))
+        """The lattice point of ``cell`` (from a table: this runs on every step)."""
+        return self._cell_points[cell]
 
     def cell_of_point(self, p: Point) -> int:
         return self.cell(*(self.index_of(v, a) for a, v in enumerate(p)))
@@ -91,9 +96,12 @@ class Lattice:
     def xy_indices(self, xy: int) -> tuple[int, int]:
         return divmod(xy, self.shape[1])
 
+    @cached_property
+    def _xy_points(self) -> tuple[tuple[float, float], ...]:
+        return tuple((self.coord(ix, 0), self.coord(iy, 1)) for ix, iy in map(self.xy_indices, range(self.n_xy)))
+
     def xy_point(self, xy: int) -> tuple[float, float]:
-        ix, iy = self.xy_indices(xy)
-        return self.coord(ix, 0), self.coord(iy, 1)
+        return self._xy_points[xy]
 
     def xy_of_point(self, x: float, y: float) -> int:
         return self.xy_cell(self.index_of(x, 0), self.index_of(y, 1))
@@ -111,8 +119,17 @@ class Lattice:
         tx, ty, _ = self.target_shape
         return ((iz - 1) * ty + (iy - 1)) * tx + (ix - 1)
 
+    @cached_property
+    def _targets(self) -> tuple[Point, ...]:
+        return tuple(self.point(*self.target_indices(a)) for a in range(self.n_moves))
+
+    @cached_property
+    def target_cells(self) -> tuple[int, ...]:
+        """The gripper cell after each move action."""
+        return tuple(self.cell(*self.target_indices(a)) for a in range(self.n_moves))
+
     def target(self, action: int) -> Point:
-        return self.point(*self.target_indices(action))
+        return self._targets[action]
 
     def is_move(self, action: int) -> bool:
         return 0 <= action < self.n_moves

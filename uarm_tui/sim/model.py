@@ -3,12 +3,17 @@
 This is the whole MDP, deterministic and Markov: the outcome depends only on the
 state and the action. :class:`SceneModel` optionally memoises transitions in an
 exact cache keyed on the full physical state (:class:`~uarm_tui.sim.state.ArmState`).
+
+Each :class:`Transition` also carries its encoded next state and the environment's
+``info`` for it, built once when the transition is simulated, so that a cached
+``PickPlaceEnv.step`` is a dictionary lookup plus a small copy.
 """
 
 from __future__ import annotations
 
 import dataclasses
 from functools import cached_property
+from typing import Any, Mapping
 
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.lattice import Lattice, Point
@@ -31,7 +36,11 @@ _TERMINAL_PLACE = {1: OUTSIDE, 2: TOPPLED, 3: BIN_DISPLACED, 7: IN_BIN}
 @dataclasses.dataclass(frozen=True)
 class Transition:
     """One action's outcome. Positions in metres; ``object`` is the object's base
-    centre (where it landed, for terminal outcomes); ``bin`` is (x, y, angle)."""
+    centre (where it landed, for terminal outcomes); ``bin`` is (x, y, angle).
+
+    ``obs`` is ``state`` encoded; ``info`` is the environment's ``info`` for this
+    step (see :func:`step_info`). Both are functions of the other fields, so
+    ``info`` is left out of comparisons and hashing; treat it as read-only."""
 
     state: ArmState
     reward: float
@@ -39,6 +48,8 @@ class Transition:
     path: tuple[Point, ...]
     object: Point | None
     bin: tuple[float, float, float]
+    obs: int = -1
+    info: Mapping[str, Any] = dataclasses.field(default_factory=dict, compare=False, repr=False)
 
     @property
     def terminated(self) -> bool:
@@ -47,6 +58,28 @@ class Transition:
     @property
     def success(self) -> bool:
         return self.rule.success
+
+
+def step_info(
+    codec: StateCodec,
+    state: ArmState,
+    rule: Rule | None,
+    path: tuple[Point, ...],
+    obj: Point | None,
+    bin_pose: tuple[float, float, float],
+) -> dict[str, Any]:
+    """The ``info`` of a step that ended in ``state`` (``rule=None`` after a reset).
+    Every value is immutable (tuples), so copies of it can share them."""
+    return {
+        "state": codec.describe(state),
+        "gripper": codec.lattice.cell_point(state.gripper),
+        "object": obj,
+        "bin": bin_pose,
+        "rule": 0 if rule is None else rule.number,
+        "rule_name": "reset" if rule is None else rule.name,
+        "path": path,
+        "is_success": False if rule is None else rule.success,
+    }
 
 
 class SceneModel:
@@ -60,11 +93,18 @@ class SceneModel:
         self.cache_enabled = cache
         self._cache: dict[tuple[ArmState, int], Transition] = {}
         self.simulated = 0
+        self.n_actions = self.lattice.n_actions
 
     @cached_property
     def start_state(self) -> ArmState:
         lat, o = self.lattice, self.scene.object
         return ArmState(lat.cell_of_point(self.scene.start), False, STANDING, lat.xy_of_point(o.x, o.y), False)
+
+    @cached_property
+    def start_info(self) -> Mapping[str, Any]:
+        """The ``info`` that ``reset`` returns (read-only; copy it)."""
+        s = self.start_state
+        return step_info(self.codec, s, None, (), self.object_position(s), (self.scene.bin.x, self.scene.bin.y, 0.0))
 
     @property
     def cache_size(self) -> int:
@@ -115,17 +155,18 @@ class SceneModel:
 
     # --- the transition function ---------------------------------------------------
     def step(self, s: ArmState, action: int) -> Transition:
+        if self.cache_enabled:
+            hit = self._cache.get((s, action))
+            if hit is not None:  # only valid (state, action) pairs are ever stored
+                return hit
         if s.terminal:
             raise ValueError("the episode has ended; reset before stepping again")
-        if not 0 <= action < self.lattice.n_actions:
-            raise ValueError(f"action {action} is outside [0, {self.lattice.n_actions})")
+        if not 0 <= action < self.n_actions:
+            raise ValueError(f"action {action} is outside [0, {self.n_actions})")
+        t = self._simulate(s, action)
         if self.cache_enabled:
-            key = (s, action)
-            hit = self._cache.get(key)
-            if hit is None:
-                hit = self._cache[key] = self._simulate(s, action)
-            return hit
-        return self._simulate(s, action)
+            self._cache[(s, action)] = t
+        return t
 
     def _simulate(self, s: ArmState, action: int) -> Transition:
         self.simulated += 1
@@ -179,7 +220,7 @@ class SceneModel:
             bin_displaced=res.bin_hit,
             engaged_empty=s.engaged and not s.holding,
         )
-        nxt = s._replace(gripper=lat.cell_of_point(target))
+        nxt = s._replace(gripper=lat.target_cells[action])
         dropped = None if res.object_xy is None else (res.object_xy[0], res.object_xy[1], 0.0)
         return self._finish(nxt, decide(facts), res.path, res.bin_pose, dropped=dropped)
 
@@ -195,5 +236,7 @@ class SceneModel:
         if place is not None:
             obj = dropped if dropped is not None else self.object_position(nxt)
             nxt = ArmState(nxt.gripper, nxt.engaged and place != IN_BIN, place, 0, False)
-            return Transition(nxt, rule.reward, rule, path, obj, bin_pose)
-        return Transition(nxt, rule.reward, rule, path, self.object_position(nxt), bin_pose)
+        else:
+            obj = self.object_position(nxt)
+        info = step_info(self.codec, nxt, rule, path, obj, bin_pose)
+        return Transition(nxt, rule.reward, rule, path, obj, bin_pose, self.codec.encode(nxt), info)

@@ -15,36 +15,56 @@ that scale); everything outside this module is in metres.
   any contact with the bin displaces it.
 
 Speed without losing exactness: every non-terminal action is contact-free
-(a contact always topples the object or displaces the bin), so moves first run
-in a reusable space in which contacts are detected but not resolved. The first
-time a contact would be resolved, the whole move is run again in a freshly
-built space, from the same exact start, with contacts resolved and bodies left
-to settle. Terminal outcomes therefore never depend on earlier episodes.
+(a contact always topples the object or displaces the bin). So every move
+first runs in a reusable Pymunk space in which contacts are detected but not
+resolved. The first time a contact would be resolved, the whole move is run
+again in a freshly built space, from the same exact start, with contacts
+resolved and bodies left to settle. Terminal outcomes therefore never depend
+on earlier episodes.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
+from typing import Any, Callable
 
 import pymunk
 
 from uarm_tui.sim.config import SceneConfig
 
-try:  # Chipmunk's own step: pymunk's wrapper adds ~2 us of bookkeeping per call for
-    # adding/removing bodies during a step, which this module never does.
+try:  # Chipmunk's own calls: pymunk's wrappers add ~2 us of bookkeeping per step (for
+    # adding/removing bodies during a step, which this module never does) and build
+    # a Vec2d per velocity read.
     from pymunk._chipmunk import lib as _cp
 
     _RAW_STEP = _cp.cpSpaceStep
+    _RAW_VELOCITY = _cp.cpBodyGetVelocity
+    _RAW_SPIN = _cp.cpBodyGetAngularVelocity
 except (ImportError, AttributeError):  # pragma: no cover - other pymunk builds
-    _RAW_STEP = None
+    _RAW_STEP = _RAW_VELOCITY = _RAW_SPIN = None
 
 MM = 1000.0
 GRIPPER, OBJECT, HELD_OBJECT, BIN = 1, 2, 3, 4  # collision types
 CAT = {GRIPPER: 1, OBJECT: 2, HELD_OBJECT: 4, BIN: 8}  # filter category bits
-H_EPS = 1e-9
 Point = tuple[float, float, float]
 MAX_PATH_POINTS = 30
+H_EPS = 1e-9  # m: heights closer than this are equal (resting on a rim is no contact)
+Window = tuple[float, float]
+
+
+def height_windows(scene: SceneConfig, hang: float) -> tuple[Window, Window, Window]:
+    """Open intervals of tip height ``z`` in which the fingers overlap the bin's and
+    the object's height ranges, and a held object (``hang`` below the tip) overlaps
+    the bin's. Overlap is open: resting on a rim is no contact."""
+    gh, oh, bh = scene.gripper.height, scene.object.height, scene.bin.height
+    return (H_EPS - gh, bh - H_EPS), (H_EPS - gh, oh - H_EPS), (hang + H_EPS - oh, hang + bh - H_EPS)
+
+
+def filters_vary(sz: float, tz: float, windows: tuple[Window, ...]) -> bool:
+    """Whether any window boundary lies between the two ends of a move (z is monotone)."""
+    return any((lo < sz < hi) != (lo < tz < hi) or (sz <= lo) != (tz <= lo) for lo, hi in windows)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,11 +77,6 @@ class MoveResult:
     bin_hit: bool
     object_xy: tuple[float, float] | None
     bin_pose: tuple[float, float, float]
-
-
-def overlaps(a0: float, a1: float, b0: float, b1: float) -> bool:
-    """Open-interval overlap: resting on a rim or a lid is not contact."""
-    return a0 < b1 - H_EPS and b0 < a1 - H_EPS
 
 
 class _Rig:
@@ -100,35 +115,28 @@ class _Rig:
             w.filter = pymunk.ShapeFilter(categories=CAT[BIN])
             w.friction = 0.5
         space.add(self.bin, *walls)
-        # per-move state read by the handlers
-        self.z = 0.0
+        # per-move state (hang and surround shape the height filters; the rest is
+        # written by the contact handler)
         self.hang = 0.0
         self.surround = False
         self.contact = False
         self.knocked = False
         self.bin_hit = False
         # the height filters admit only pairs whose height ranges overlap, so the
-        # first touch of an admitted pair is a contact
-        space.on_collision(GRIPPER, OBJECT, begin=self._knock)
-        space.on_collision(GRIPPER, BIN, begin=self._push_bin)
-        space.on_collision(HELD_OBJECT, BIN, begin=self._push_bin)
-        space.on_collision(OBJECT, BIN, begin=self._object_bin)
+        # first touch of an admitted pair is a contact. One handler for every pair
+        # (registering one costs a fraction of four): the possible pairs are
+        # fingers-object, fingers-bin, held object-bin and object-bin.
+        space.on_collision(None, None, begin=self._touch)
 
-    def _touch(self, arbiter: pymunk.Arbiter, knock: bool, bin_hit: bool) -> None:
+    def _touch(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+        """A standing object in a contact is knocked over; a bin in one is displaced."""
         self.contact = True
         if self.resolve:
-            self.knocked |= knock
-            self.bin_hit |= bin_hit
+            a, b = arbiter.shapes
+            kinds = (a.collision_type, b.collision_type)
+            self.knocked |= OBJECT in kinds
+            self.bin_hit |= BIN in kinds
         arbiter.process_collision = self.resolve
-
-    def _knock(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
-        self._touch(arbiter, knock=True, bin_hit=False)
-
-    def _push_bin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
-        self._touch(arbiter, knock=False, bin_hit=True)
-
-    def _object_bin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
-        self._touch(arbiter, knock=True, bin_hit=True)
 
     # --- running a move -----------------------------------------------------------
     def place(self, start: Point, object_xy: tuple[float, float] | None) -> None:
@@ -137,13 +145,6 @@ class _Rig:
         if self.object is not None and object_xy is not None:
             self.object.position = (object_xy[0] * MM, object_xy[1] * MM)
         self.contact = self.knocked = self.bin_hit = False
-
-    def _windows(self) -> tuple[tuple[float, float], tuple[float, float], tuple[float, float]]:
-        """Open intervals of tip height ``z`` in which the fingers overlap the bin's and
-        the object's height ranges, and the held object overlaps the bin's. Overlap is
-        open: resting on a rim is no contact."""
-        gh, oh, bh, hang = self.scene.gripper.height, self.scene.object.height, self.scene.bin.height, self.hang
-        return (H_EPS - gh, bh - H_EPS), (H_EPS - gh, oh - H_EPS), (hang + H_EPS - oh, hang + bh - H_EPS)
 
     def _mask_at(self, z: float, w: tuple[tuple[float, float], ...]) -> tuple[int, int]:
         finger = (CAT[BIN] if w[0][0] < z < w[0][1] else 0) | (
@@ -166,35 +167,32 @@ class _Rig:
         changes, and not at all when start and end are on the same side."""
         sx, sy, sz = start
         tx, ty, tz = target
+        dz = tz - sz
         self.gripper.velocity = ((tx - sx) * MM / (n * dt), (ty - sy) * MM / (n * dt))
         path: list[Point] = [start]
-        handle = self.space._space
-        windows = self._windows()
+        step, handle, resolve = _stepper(self.space), self.space._space, self.resolve
+        windows = height_windows(self.scene, self.hang)
         current = self._mask_at(sz, windows)
         self._set_masks(current)
         # z is monotone along a move, so if no window lies between the two ends
         # (each end inside it or both on the same side) the filters never change
-        varies = any((lo < sz < hi) != (lo < tz < hi) or (sz <= lo) != (tz <= lo) for lo, hi in windows)
-        for k in range(1, n + 1):
-            z = sz + (tz - sz) * k / n
-            self.z = z
+        varies = filters_vary(sz, tz, windows)
+        for k in range(1, n + 1):  # the tip height at substep k is sz + dz * k / n
             if varies:
-                masks = self._mask_at(z, windows)
+                masks = self._mask_at(sz + dz * k / n, windows)
                 if masks != current:
                     self._set_masks(masks)
                     current = masks
-            _step(self.space, handle, dt)
-            if self.contact and not self.resolve:
+            step(handle, dt)
+            if not resolve and self.contact:
                 return None
-            if k in keep:
-                if self.resolve:
-                    p = self.gripper.position
-                    path.append((p.x / MM, p.y / MM, z))
-                else:  # the kinematic body's position, without a round trip through pymunk
-                    f = k / n
-                    path.append((sx + (tx - sx) * f, sy + (ty - sy) * f, z))
+            if resolve and k in keep:
+                p = self.gripper.position
+                path.append((p.x / MM, p.y / MM, sz + dz * k / n))
         self.gripper.velocity = (0.0, 0.0)
         self.gripper.position = (tx * MM, ty * MM)
+        if not resolve:  # the kinematic body's positions, without a round trip through pymunk
+            return straight_path(start, target, keep, n)
         path[-1] = target
         return path
 
@@ -203,30 +201,66 @@ class _Rig:
         ignored contact from its cache, so it cannot hide a contact in a later move."""
         self.gripper.velocity = (0.0, 0.0)
         self.gripper.position = (1e9, 1e9)
+        step, handle = _stepper(self.space), self.space._space
         for _ in range(self.space.collision_persistence + 2):
-            _step(self.space, self.space._space, dt)
+            step(handle, dt)
 
     def settle(self, dt: float) -> None:
-        """Let pushed bodies slide to rest (floor friction is the space's damping)."""
+        """Let pushed bodies slide to rest (floor friction is the space's damping);
+        rest is checked every 4 steps."""
         rest = self.scene.physics.rest_speed * MM
         bodies = [b for b in (self.object, self.bin) if b is not None]
+        at_rest = _at_rest_check(bodies, rest)
+        step, handle = _stepper(self.space), self.space._space
         for i in range(self.scene.physics.settle_steps):
-            if i % 4 == 0 and all(b.velocity.length < rest and abs(b.angular_velocity) < 1e-4 for b in bodies):
+            if i % 4 == 0 and at_rest():
                 break
-            _step(self.space, self.space._space, dt)
+            step(handle, dt)
 
     def bin_pose(self) -> tuple[float, float, float]:
         p = self.bin.position
         return (p.x / MM, p.y / MM, self.bin.angle)
 
 
-def _step(space: pymunk.Space, handle: object, dt: float) -> None:
-    if _RAW_STEP is None:
-        space.step(dt)
-    else:
-        _RAW_STEP(handle, dt)
+def _stepper(space: pymunk.Space) -> Callable[[Any, float], None]:
+    """``step(handle, dt)``: Chipmunk's step where available, else pymunk's."""
+    if _RAW_STEP is not None:
+        return _RAW_STEP
+    return lambda handle, dt: space.step(dt)  # pragma: no cover - other pymunk builds
 
 
+def _at_rest_check(bodies: list[pymunk.Body], rest: float) -> Callable[[], bool]:
+    """``at_rest()``: every body slower than ``rest`` and turning slower than 1e-4 rad/s.
+    The speed is computed exactly as pymunk's ``Vec2d.length`` does."""
+    if _RAW_VELOCITY is None:  # pragma: no cover - other pymunk builds
+        return lambda: all(b.velocity.length < rest and abs(b.angular_velocity) < 1e-4 for b in bodies)
+    handles = [b._body for b in bodies]
+    velocity, spin, sqrt = _RAW_VELOCITY, _RAW_SPIN, math.sqrt
+
+    def at_rest() -> bool:
+        for h in handles:
+            v = velocity(h)
+            if not (sqrt(v.x**2 + v.y**2) < rest and abs(spin(h)) < 1e-4):
+                return False
+        return True
+
+    return at_rest
+
+
+def straight_path(start: Point, target: Point, keep: frozenset[int], n: int) -> list[Point]:
+    """The gripper at the recorded substeps of a contact-free move, ending on ``target``."""
+    sx, sy, sz = start
+    tx, ty, tz = target
+    dz = tz - sz
+    path = [start]
+    for k in sorted(keep):
+        f = k / n
+        path.append((sx + (tx - sx) * f, sy + (ty - sy) * f, sz + dz * k / n))
+    path[-1] = target
+    return path
+
+
+@functools.lru_cache(maxsize=None)
 def _thinned(n: int) -> frozenset[int]:
     """Substep indices to record: at most MAX_PATH_POINTS - 1 of them, always the last."""
     stride = max(1, math.ceil(n / (MAX_PATH_POINTS - 1)))
@@ -235,7 +269,8 @@ def _thinned(n: int) -> frozenset[int]:
 
 class World:
     """Simulates moves for one scene. Reuses two contact-detecting spaces (gripper
-    empty / holding) and builds a fresh resolving space whenever a contact occurs."""
+    empty / holding) and builds a fresh resolving space whenever a contact occurs;
+    ``full_runs`` counts the resolving runs."""
 
     def __init__(self, scene: SceneConfig) -> None:
         self.scene = scene
@@ -272,7 +307,7 @@ class World:
         )
         rig = self._fast[holding]
         rig.place(start, object_xy)
-        rig.z, rig.hang, rig.surround = start[2], hang or 0.0, surround
+        rig.hang, rig.surround = hang or 0.0, surround
         path = rig.run(start, target, keep, n, dt)
         if path is not None:
             return MoveResult(tuple(path), False, False, object_xy, self.bin_home)
@@ -280,7 +315,7 @@ class World:
         self.full_runs += 1
         full = _Rig(self.scene, holding, resolve=True)
         full.place(start, object_xy)
-        full.z, full.hang, full.surround = start[2], hang or 0.0, surround
+        full.hang, full.surround = hang or 0.0, surround
         path = full.run(start, target, keep, n, dt)
         assert path is not None
         full.settle(dt)

@@ -101,17 +101,17 @@ class StateCodec:
         return ArmState(gripper, bool(engaged), place, 0, False)
 
     def describe(self, s: ArmState) -> dict[str, object]:
-        """The decoded state as plain data (for ``info`` and replays)."""
+        """The decoded state as plain, immutable data (for ``info`` and replays)."""
         lat = self.lattice
         out: dict[str, object] = {
-            "gripper": list(lat.cell_point(s.gripper)),
-            "gripper_cell": list(lat.cell_indices(s.gripper)),
+            "gripper": lat.cell_point(s.gripper),
+            "gripper_cell": lat.cell_indices(s.gripper),
             "engaged": s.engaged,
             "object": s.place,
             "grasped_before": s.grasped,
         }
         if s.place == STANDING:
-            out["object_xy"] = list(lat.xy_point(s.slot))
+            out["object_xy"] = lat.xy_point(s.slot)
         if s.place == HELD:
             out["grasp_level"] = s.slot
         return out

@@ -1,0 +1,173 @@
+"""Training speed inside the dashboard vs headless, and key latency while training.
+
+Run:  python bench/bench_ui.py                 (about a minute)
+      python bench/bench_ui.py --repeat 2 --episodes 3000   (quicker, noisier)
+
+Speed: the same training (seed 0, default settings except that the stopping
+rule may not fire before ``--episodes``, which is also the maximum, so every
+run trains exactly that many episodes) runs
+
+* headless: ``Trainer.episodes()`` in a plain loop;
+* dashboard: the training screen under ``App.run_test()`` (120x40 headless
+  terminal, everything drawn as for a user), started with the space key's
+  action, timed until the worker reports the end.
+
+Each is run ``--repeat`` times, alternating, in two settings: cold (a fresh
+environment per run: physics fills the transition cache, what a user sees) and
+warm (the cache already full: only the learning loop is timed, the worst case
+for the ratio). The figure is the ratio of medians; the floor (issue 5) is 0.5.
+
+Key latency: with training running at full speed (long enough not to end),
+``--presses`` key presses (the heatmap view key ``v``) are sent at random
+intervals, through the terminal driver as real input (and ``pilot.press``) is;
+for each we time from sending the key to (a) its handler running and (b) the
+heatmap having been redrawn with the new view. The floor is 0.1 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import random
+import statistics
+import sys
+import time
+
+from textual import events
+
+from uarm_tui.learn.config import LearnConfig
+from uarm_tui.learn.trainer import Trainer
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.env import PickPlaceEnv
+from uarm_tui.sim.model import SceneModel
+from uarm_tui.ui.app import UarmApp
+from uarm_tui.ui.context import DashboardContext
+from uarm_tui.ui.widgets.heatmap import Heatmap
+
+SIZE = (120, 40)
+SPEED_FLOOR = 0.5
+LATENCY_FLOOR = 0.1
+
+
+def fixed_run(episodes: int) -> LearnConfig:
+    return LearnConfig(min_episodes=episodes, max_episodes=episodes)
+
+
+def headless(config: LearnConfig, model: SceneModel | None) -> float:
+    env = PickPlaceEnv(SceneConfig(), model=model)
+    trainer = Trainer(env, config, seed=0)
+    t0 = time.perf_counter()
+    n = sum(1 for _ in trainer.episodes())
+    dt = time.perf_counter() - t0
+    assert n == config.max_episodes, n
+    return n / dt
+
+
+async def _dashboard(config: LearnConfig, model: SceneModel | None) -> float:
+    app = UarmApp(DashboardContext(SceneConfig(), config, 0, model=model))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        screen = app.screen
+        session = screen.session
+        t0 = time.perf_counter()
+        screen.action_toggle()
+        while session.running or session.progress.episodes < config.max_episodes:
+            await asyncio.sleep(0.002)
+        dt = time.perf_counter() - t0
+        await pilot.pause(0.2)
+        assert screen.history.count == config.max_episodes, (screen.history.count, config.max_episodes)
+        session.close()
+    return config.max_episodes / dt
+
+
+def dashboard(config: LearnConfig, model: SceneModel | None) -> float:
+    return asyncio.run(_dashboard(config, model))
+
+
+async def _latency(presses: int, seed: int) -> tuple[list[float], list[float], int]:
+    """Seconds from key to handler, and from key to redrawn heatmap, while training runs."""
+    config = LearnConfig(min_episodes=10**7, max_episodes=10**7)
+    app = UarmApp(DashboardContext(SceneConfig(), config, 0))
+    rng = random.Random(seed)
+    handled: list[float] = []
+    drawn: list[float] = []
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        screen = app.screen
+        heat = screen.query_one(Heatmap)
+        marks: dict[str, float | None] = {"handler": None, "drawn": None}
+        original_view, original_build = screen.action_view, heat.build
+
+        def timed_view() -> None:
+            marks["handler"] = time.perf_counter()
+            original_view()
+
+        def timed_build(width: int, height: int):
+            lines = original_build(width, height)
+            if marks["handler"] is not None and marks["drawn"] is None:
+                marks["drawn"] = time.perf_counter()
+            return lines
+
+        screen.action_view = timed_view
+        heat.build = timed_build
+        screen.action_toggle()
+        await asyncio.sleep(1.0)  # let training reach full speed (past the cold start)
+        for _ in range(presses):
+            await asyncio.sleep(rng.uniform(0.05, 0.25))
+            marks["handler"] = marks["drawn"] = None
+            sent = time.perf_counter()
+            app._driver.send_message(events.Key("v", "v"))  # the path of real input and of pilot.press
+            while marks["drawn"] is None and time.perf_counter() - sent < 5:
+                await asyncio.sleep(0.001)
+            handled.append((marks["handler"] or sent + 5) - sent)
+            drawn.append((marks["drawn"] or sent + 5) - sent)
+        episodes = screen.session.progress.episodes
+        screen.session.close()
+    return handled, drawn, episodes
+
+
+def summary(xs: list[float]) -> str:
+    xs = sorted(xs)
+    p95 = xs[min(len(xs) - 1, int(round(0.95 * (len(xs) - 1))))]
+    return f"median {statistics.median(xs) * 1000:6.1f} ms   p95 {p95 * 1000:6.1f} ms   max {xs[-1] * 1000:6.1f} ms"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--episodes", type=int, default=5000, help="episodes per training run (default 5000)")
+    ap.add_argument("--repeat", type=int, default=3, help="runs of each variant (default 3)")
+    ap.add_argument("--presses", type=int, default=40, help="key presses for the latency test (default 40)")
+    args = ap.parse_args(argv)
+
+    config = fixed_run(args.episodes)
+    print(f"training speed: {args.episodes} episodes, seed 0, terminal {SIZE[0]}x{SIZE[1]}, {args.repeat} runs each")
+    ratios = {}
+    for setting in ("cold", "warm"):
+        model = None
+        if setting == "warm":
+            model = SceneModel(SceneConfig())
+            headless(config, model)  # fill the cache
+        h, d = [], []
+        for _ in range(args.repeat):
+            h.append(headless(config, model))
+            d.append(dashboard(config, model))
+        ratio = statistics.median(d) / statistics.median(h)
+        ratios[setting] = ratio
+        print(
+            f"  {setting}: headless {statistics.median(h):8,.0f} episodes/s (best {max(h):,.0f})   "
+            f"dashboard {statistics.median(d):8,.0f} episodes/s (best {max(d):,.0f})   ratio {ratio:.2f}"
+        )
+    handled, drawn, episodes = asyncio.run(_latency(args.presses, 1))
+    print(f"key latency while training at full speed ({args.presses} presses of 'v', {episodes:,} episodes meanwhile):")
+    print(f"  key -> handler:          {summary(handled)}")
+    print(f"  key -> heatmap redrawn:  {summary(drawn)}")
+    worst_ratio = min(ratios.values())
+    ok_speed = worst_ratio >= SPEED_FLOOR
+    ok_latency = statistics.median(drawn) <= LATENCY_FLOOR and max(handled) <= LATENCY_FLOOR
+    print(f"speed ratio (worst setting) {worst_ratio:.2f} (floor {SPEED_FLOOR}): {'ok' if ok_speed else 'BELOW FLOOR'}")
+    print(f"latency (median redraw {statistics.median(drawn) * 1000:.0f} ms, worst handler {max(handled) * 1000:.0f} ms; floor {LATENCY_FLOOR * 1000:.0f} ms): {'ok' if ok_latency else 'ABOVE FLOOR'}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,242 @@
+"""The training screen driven through App.run_test() and Pilot: training moves the
+numbers and charts, stepping runs one action, the heatmap shows a known table,
+saving/loading use saved tables, quitting asks before losing learning."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from uarm_tui.learn.config import LearnConfig
+from uarm_tui.learn.qtable import QTable
+from uarm_tui.learn.storage import LoadedTable, load_table
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.model import SceneModel
+from uarm_tui.ui.app import UarmApp
+from uarm_tui.ui.context import DashboardContext
+from uarm_tui.ui.heatmap_model import ACTIONS, POSITIONS
+from uarm_tui.ui.screens.dialogs import ConfirmDiscard, FilePicker
+from uarm_tui.ui.screens.training import TrainingScreen
+from uarm_tui.ui.widgets.chart import EpisodeChart
+from uarm_tui.ui.widgets.heatmap import Heatmap
+from uarm_tui.ui.widgets.metrics import MetricsPanel
+from uarm_tui.ui.widgets.scene_view import SceneView
+
+from ui_helpers import run_async, screen_text, wait_for
+
+SCENE = SceneConfig()
+SIZE = (120, 40)
+
+
+@pytest.fixture(scope="module")
+def model() -> SceneModel:
+    return SceneModel(SCENE)
+
+
+def make_app(tmp_path: Path, model: SceneModel, learn: LearnConfig = LearnConfig(), loaded=None) -> UarmApp:
+    return UarmApp(DashboardContext(SCENE, learn, 0, loaded=loaded, table_dir=tmp_path / "tables", replay_dir=tmp_path / "replays", model=model))
+
+
+def training(app: UarmApp) -> TrainingScreen:
+    screen = app.screen
+    assert isinstance(screen, TrainingScreen)
+    return screen
+
+
+@run_async
+async def test_training_moves_the_episode_count_and_the_charts(tmp_path, model):
+    app = make_app(tmp_path, model, LearnConfig(min_episodes=400, max_episodes=400))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        reward = screen.query_one("#reward-chart", EpisodeChart)
+        assert "(no episodes yet)" in reward.text and "episode   0 /" in screen.query_one(MetricsPanel).text
+        await pilot.press("space")
+        await wait_for(pilot, lambda: not screen.session.running and screen.history.count == 400, what="400 episodes")
+        assert screen.session.progress.episodes == 400
+        assert len(reward.values) == 400 and reward.episodes[-1] == 400
+        assert "ep 400" in reward.text and "episode   400 / 400" in screen.query_one(MetricsPanel).text
+        # the charts show what the same training gives headless (seed 0, same settings)
+        from uarm_tui.learn.trainer import Trainer
+        from uarm_tui.sim.env import PickPlaceEnv
+
+        headless = list(Trainer(PickPlaceEnv(model=model), LearnConfig(min_episodes=400, max_episodes=400), 0).episodes())
+        assert list(reward.values) == [r.reward for r in headless]
+        assert list(screen.query_one("#actions-chart", EpisodeChart).values) == [r.actions for r in headless]
+        last100 = sum(r.success for r in headless[-100:]) / 100
+        assert screen.query_one("#success-chart", EpisodeChart).values[-1] == pytest.approx(last100)
+        assert "max_episodes (400) reached" in screen.note
+        text = screen_text(app)
+        assert "PAUSED" in text and "last 500 episodes" in text.lower()
+
+
+@run_async
+async def test_pause_then_step_one_action(tmp_path, model):
+    app = make_app(tmp_path, model, LearnConfig(min_episodes=10**6, max_episodes=10**6))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        await pilot.press("space")
+        await wait_for(pilot, lambda: screen.history.count > 0, what="some episodes")
+        await pilot.press("space")
+        await wait_for(pilot, lambda: not screen.session.running, what="pause")
+        await pilot.pause(0.2)
+        episodes, generation = screen.session.progress.episodes, screen.session.generation
+        await pilot.press("a")
+        await wait_for(pilot, lambda: screen.session.generation == generation + 1, what="one action")
+        await pilot.pause(0.2)
+        assert screen.session.generation == generation + 1  # exactly one, then it waits
+        assert screen.session.progress.episodes in (episodes, episodes + 1)  # +1 only if that action ended it
+        assert screen.frame is not None and screen.frame.in_episode
+        assert f"episode {episodes + 1}, step 1:" in screen.query_one(SceneView).text
+
+
+@run_async
+async def test_heatmap_reflects_a_known_table(tmp_path, model):
+    from uarm_tui.sim.env import PickPlaceEnv
+
+    env = PickPlaceEnv(model=model)
+    lat, codec = env.lattice, env.codec
+    table = QTable(codec.n, lat.n_actions)
+    row = table.row(env.start_obs)
+    target = lat.move_action(1, 1, 1)  # just above the object's base
+    row[target] = 3.5
+    row[lat.engage] = -2.25
+    row[lat.move_action(5, 2, 6)] = -9.75
+    elsewhere = lat.cell(3, 2, 4)
+    table.row(codec.encode(codec.decode(env.start_obs)._replace(gripper=elsewhere)))[7] = 8.125
+    loaded = LoadedTable(table, {"progress": {"episodes": 3, "successes": 0, "steps": 9, "first_success": None, "first_optimal": None}, "stop_reason": None, "agent": "qlearning", "seed": 0}, tmp_path / "hand.npz", SCENE, LearnConfig())
+    app = make_app(tmp_path, model, loaded=loaded)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        heat = screen.query_one(Heatmap)
+        assert heat.data.view == ACTIONS and heat.data.best == target
+        assert heat.data.cell(target).value == 3.5 and heat.data.cell(lat.engage).value == -2.25
+        text = heat.text
+        assert "*3.50" in text.replace(" ", "") and "-9.75" in text and "-2.25" in text
+        assert heat.cursor == target and "Q = 3.5" in screen.query_one("#cursor").render().plain
+        await pilot.press("right")  # the cursor moves to the next target along x
+        assert heat.cursor == lat.move_action(2, 1, 1)
+        assert "move (-0.28, -0.10, 0.02)  Q = 0.0" in str(screen.query_one("#cursor").render())
+        await pilot.press("v")
+        assert heat.data.view == POSITIONS and heat.data.best == elsewhere
+        assert heat.data.cell(elsewhere).value == 8.125 and heat.data.cell(env.codec.decode(env.start_obs).gripper).value == 3.5
+        assert heat.data.cell(lat.cell(0, 0, 0)).value is None
+        assert "*8.1" in heat.text.replace(" ", "")  # as many digits as the cell width allows
+
+
+@run_async
+async def test_save_writes_a_new_table_and_load_brings_it_back(tmp_path, model):
+    app = make_app(tmp_path, model, LearnConfig(min_episodes=50, max_episodes=50))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        await pilot.press("space")
+        await wait_for(pilot, lambda: not screen.session.running and screen.history.count == 50, what="50 episodes")
+        trained = screen.session.trainer.table.copy()
+        await pilot.press("s")
+        saved = tmp_path / "tables" / "dashboard-seed0-ep00050.npz"
+        await wait_for(pilot, lambda: saved.exists() and not screen.session.unsaved, what="the save")
+        assert load_table(saved, SCENE).table == trained
+        await pilot.press("s")  # a second save never overwrites the first
+        await wait_for(pilot, lambda: (tmp_path / "tables" / "dashboard-seed0-ep00050-2.npz").exists(), what="second save")
+        await pilot.press("r")  # saved: no question asked
+        await wait_for(pilot, lambda: len(screen.session.trainer.table) == 0, what="reset")
+        await pilot.press("l")
+        await wait_for(pilot, lambda: isinstance(app.screen, FilePicker), what="the picker")
+        await pilot.press("enter")
+        await wait_for(pilot, lambda: screen.session.progress.episodes == 50, what="the load")
+        assert screen.session.trainer.table == trained and not screen.session.unsaved
+
+
+@run_async
+async def test_quit_asks_when_learning_is_unsaved(tmp_path, model):
+    app = make_app(tmp_path, model)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        await pilot.press("e")
+        await wait_for(pilot, lambda: screen.history.count == 1, what="one episode")
+        await pilot.press("q")
+        await wait_for(pilot, lambda: isinstance(app.screen, ConfirmDiscard), what="the question")
+        assert "unsaved learning" in screen_text(app)
+        await pilot.press("escape")  # cancel: still here, still training-ready
+        await wait_for(pilot, lambda: app.screen is screen, what="back")
+        await pilot.press("q")
+        await wait_for(pilot, lambda: isinstance(app.screen, ConfirmDiscard), what="the question again")
+        await pilot.press("s")  # save first, then quit
+        await wait_for(pilot, lambda: app.return_code is not None or not app.is_running, what="exit")
+    saved = list((tmp_path / "tables").glob("*.npz"))
+    assert [p.name for p in saved] == ["dashboard-seed0-ep00001.npz"]
+
+
+@run_async
+async def test_quit_without_unsaved_learning_just_quits(tmp_path, model):
+    app = make_app(tmp_path, model)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        await pilot.press("q")
+        await wait_for(pilot, lambda: not app.is_running, what="exit")
+
+
+@run_async
+async def test_compact_layout_at_80x24_still_draws_everything(tmp_path, model):
+    app = make_app(tmp_path, model, LearnConfig(min_episodes=30, max_episodes=30))
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        assert screen.has_class("-compact")
+        await pilot.press("space")
+        await wait_for(pilot, lambda: screen.history.count == 30, what="30 episodes")
+        text = screen_text(app)
+        for words in ("top view", "side view", "episode", "reward per episode", "Q of each action", "run/pause"):
+            assert words in text, words
+        await pilot.press("z", "z", "z")  # zoom the Q-table panel
+        assert screen.maximized is not None and screen.maximized.id == "heat-panel"
+        await pilot.press("z", "z")
+        assert screen.maximized is None
+
+
+@run_async
+async def test_palette_lists_the_screen_keys(tmp_path, model):
+    app = make_app(tmp_path, model)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        titles = [c.title for c in app.get_system_commands(app.screen)]
+        for want in ("Start or pause training", "Run one action of the current episode", "Save the table to saved_tables/ under a new name"):
+            assert want in titles
+        help_texts = [c.help for c in app.get_system_commands(app.screen)]
+        assert "key: space" in help_texts
+        screen = training(app)
+        toggle = next(c for c in app.get_system_commands(screen) if c.title == "Start or pause training")
+        await toggle.callback()  # what choosing it in the palette does
+        assert screen.session.running
+        await toggle.callback()
+        assert not screen.session.running
+
+
+
+@run_async
+async def test_animated_mode_draws_each_move_along_its_path(tmp_path, model):
+    app = make_app(tmp_path, model, LearnConfig(min_episodes=10**6, max_episodes=10**6))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        scene = screen.query_one(SceneView)
+        shown = []
+        original = scene.show
+        scene.show = lambda frame: (shown.append(frame), original(frame))
+        await pilot.press("m")
+        assert "animated" in screen.query_one(MetricsPanel).text
+        moves_before = len(shown)
+        for _ in range(3):  # three actions, at least one of them a move (an engage has no path)
+            generation = screen.session.generation
+            await pilot.press("a")
+            await wait_for(pilot, lambda: screen.session.generation == generation + 1, what="an animated action")
+        await pilot.pause(0.6)
+        trails = [f.trail for f in shown[moves_before:] if f.trail]
+        assert trails, "no move was drawn"
+        growing = [t for t in trails if any(len(t) < len(u) and u[: len(t)] == t for u in trails)]
+        assert growing, "moves jumped straight to their end"  # a trail that is a prefix of a longer one

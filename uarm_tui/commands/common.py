@@ -1,0 +1,220 @@
+"""Flags and settings shared by ``train``, ``test`` and ``solve``.
+
+Settings come, lowest priority first, from: the defaults, the table being
+resumed or tested (its manifest), the ``--config`` TOML file, and the flags.
+Every value is validated by the same code as the config file
+(:func:`uarm_tui.settings.check_number` with the field's own range), so a flag
+and a TOML key give the same one-line message. Kept free of heavy imports:
+``register`` runs for ``uarm-tui --help``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import typing
+from pathlib import Path
+from typing import Any, Callable, Mapping
+
+from uarm_tui.errors import UarmError
+from uarm_tui.learn.config import LearnConfig
+from uarm_tui.settings import SEED_RANGE, Range, check_number, show_value
+
+EPISODES_RANGE = Range(1, 100_000_000)  # train --episodes (as learn.max_episodes)
+TEST_EPISODES_RANGE = Range(1, 100_000)  # test --episodes: results are kept for the JSON output
+DEFAULT_TABLE_DIR = Path("saved_tables")
+DEFAULT_TABLE = DEFAULT_TABLE_DIR / "default.npz"
+PACKAGED_TABLE = "data/default.npz"
+
+# LearnConfig field -> flag
+LEARN_FLAGS = {
+    "epsilon": "--epsilon",
+    "epsilon_decay": "--epsilon-decay",
+    "discount": "--discount",
+    "learn_rate": "--learn-rate",
+    "q_init": "--q-init",
+    "max_episodes": "--max-episodes",
+    "min_episodes": "--min-episodes",
+}
+MAX_ACTIONS_FLAG = "--max-actions"
+# SceneConfig.max_actions's range, repeated here because importing the simulator
+# would slow ``uarm-tui --help``; a test checks that the two agree.
+MAX_ACTIONS_RANGE = Range(1, 100_000)
+
+
+def _field(cls: type, name: str) -> dataclasses.Field:
+    return {f.name: f for f in dataclasses.fields(cls)}[name]
+
+
+def _is_int(cls: type, name: str) -> bool:
+    return typing.get_type_hints(cls)[name] is int
+
+
+def number_type(flag: str, valid: Range | None, integer: bool) -> Callable[[str], Any]:
+    """An argparse ``type`` that parses and range-checks a flag, so a bad value is
+    refused while parsing with the valid range in the message:
+    ``argument --seed: must be an integer in [0, 4294967295], got 'abc'``."""
+
+    def parse(text: str) -> Any:
+        try:
+            value: Any = int(text, 10) if integer else float(text)
+        except ValueError:
+            kind = "an integer" if integer else "a number"
+            where = "" if valid is None else (f" in {valid}" if valid.lo is not None and valid.hi is not None else f" {valid}")
+            raise argparse.ArgumentTypeError(f"must be {kind}{where}, got {show_value(text)}") from None
+        try:
+            return check_number(flag, value, valid, integer, None)
+        except UarmError as exc:
+            raise argparse.ArgumentTypeError(exc.problem.removeprefix(f"{flag} ")) from None
+
+    parse.__name__ = "integer" if integer else "number"
+    return parse
+
+
+def add_seed(p: argparse.ArgumentParser, what: str) -> None:
+    p.add_argument("--seed", type=number_type("--seed", SEED_RANGE, True), metavar="N", help=f"{what}; an integer in {SEED_RANGE}")
+
+
+def add_episodes(p: argparse.ArgumentParser, what: str, valid: Range = EPISODES_RANGE) -> None:
+    p.add_argument("--episodes", type=number_type("--episodes", valid, True), metavar="N", help=f"{what}; in {valid}")
+
+
+def add_config(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--config", type=Path, metavar="FILE.toml",
+        help="settings file with [scene] and [learn] tables (unknown tables or keys are errors); flags override it",
+    )
+
+
+def add_output(p: argparse.ArgumentParser) -> None:
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--quiet", action="store_true", help="print only a one-line result (no progress bar, no table)")
+    g.add_argument("--json", action="store_true", help="print one JSON object on stdout instead of human output")
+
+
+def add_max_actions(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        MAX_ACTIONS_FLAG, type=number_type(MAX_ACTIONS_FLAG, MAX_ACTIONS_RANGE, True), metavar="N",
+        help=f"actions before an episode is truncated (scene.max_actions, default 100); in {MAX_ACTIONS_RANGE}",
+    )
+
+
+def add_learn_flags(p: argparse.ArgumentParser, fields: tuple[str, ...] = tuple(LEARN_FLAGS)) -> None:
+    """One flag per learning setting, its help taken from the setting's own doc and range."""
+    g = p.add_argument_group("learning settings (override the [learn] table; default shown)")
+    for name in fields:
+        f = _field(LearnConfig, name)
+        integer = _is_int(LearnConfig, name)
+        rng = f.metadata.get("range")
+        doc = f.metadata["doc"]
+        default = "" if "default" in doc else f" (default {f.default:g})"
+        g.add_argument(
+            LEARN_FLAGS[name], dest=name, type=number_type(LEARN_FLAGS[name], rng, integer), metavar="N" if integer else "X",
+            help=f"{doc}; in {rng}{default}",
+        )
+
+
+def check_flag(flag: str, value: Any, valid: Range | None, integer: bool) -> Any:
+    """Validate one flag value like a config key: ``--epsilon must be in [0, 1], got 2.0``."""
+    return check_number(flag, value, valid, integer, None)
+
+
+def read_config(path: Path | None) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The ``[scene]`` and ``[learn]`` tables of a config file (empty if none)."""
+    if path is None:
+        return {}, {}
+    from uarm_tui.settings import read_toml
+
+    data = read_toml(path)
+    unknown = sorted(set(data) - {"scene", "learn"})
+    if unknown:
+        raise UarmError(f"unknown table [{unknown[0]}] (known tables: [scene], [learn])", path)
+    tables = []
+    for name in ("scene", "learn"):
+        table = data.get(name, {})
+        if not isinstance(table, Mapping):
+            raise UarmError(f"{name} must be a table ([{name}])", path)
+        tables.append(dict(table))
+    return tables[0], tables[1]
+
+
+def build_scene(args: argparse.Namespace, file_scene: Mapping[str, Any], base: Any = None) -> Any:
+    """The scene: the config file's [scene] (over the defaults) if it has one,
+    else ``base`` (the table's scene) or the defaults; then ``--max-actions``."""
+    from uarm_tui.settings import build
+    from uarm_tui.sim.config import SceneConfig
+
+    if file_scene:
+        scene = build(SceneConfig, file_scene, str(args.config), prefix="scene.")
+    else:
+        scene = base if base is not None else SceneConfig()
+    value = getattr(args, "max_actions", None)
+    if value is not None:
+        f = _field(SceneConfig, "max_actions")
+        scene = dataclasses.replace(scene, max_actions=check_flag(MAX_ACTIONS_FLAG, value, f.metadata["range"], True))
+    return scene
+
+
+def build_learn(args: argparse.Namespace, file_learn: Mapping[str, Any], base: LearnConfig | None = None) -> LearnConfig:
+    """The learning settings: ``base`` (defaults or the table's), then the file's [learn] keys, then the flags."""
+    from uarm_tui.settings import build
+
+    values = (base or LearnConfig()).to_dict()
+    if file_learn:
+        parsed = build(LearnConfig, file_learn, str(args.config), prefix="learn.")  # validates each key
+        values.update({k: getattr(parsed, k) for k in file_learn})
+    for name, flag in LEARN_FLAGS.items():
+        value = getattr(args, name, None)
+        if value is not None:
+            f = _field(LearnConfig, name)
+            values[name] = check_flag(flag, value, f.metadata.get("range"), _is_int(LearnConfig, name))
+    return build(LearnConfig, values, str(args.config) if args.config else None, prefix="learn.")
+
+
+def resolve_seed(args: argparse.Namespace, default: int = 0) -> int:
+    if args.seed is None:
+        return default
+    return check_flag("--seed", args.seed, SEED_RANGE, True)
+
+
+def resolve_episodes(args: argparse.Namespace, valid: Range = EPISODES_RANGE) -> int | None:
+    if args.episodes is None:
+        return None
+    return check_flag("--episodes", args.episodes, valid, True)
+
+
+def default_table() -> Path:
+    """``saved_tables/default.npz`` in the current directory if present, else the packaged copy."""
+    if DEFAULT_TABLE.is_file():
+        return DEFAULT_TABLE
+    from importlib.resources import files
+
+    return Path(str(files("uarm_tui") / PACKAGED_TABLE))
+
+
+def print_json(obj: Mapping[str, Any]) -> None:
+    """The one JSON object of ``--json`` output."""
+    sys.stdout.write(json.dumps(obj, sort_keys=False, allow_nan=False) + "\n")
+    sys.stdout.flush()
+
+
+def episode_json(r: Any) -> dict[str, Any]:
+    """The report's test fields of an episode."""
+    return {
+        "success": bool(r.success),
+        "steps": int(r.actions),
+        "reward": float(r.reward),
+        "explorations": int(r.explorations),
+        "rule": int(r.rule),
+        "truncated": bool(r.truncated),
+    }
+
+
+def episode_line(r: Any, what: str = "greedy test") -> str:
+    outcome = "success" if r.success else ("truncated" if r.truncated else "failure")
+    return (
+        f"{what}: {outcome}, {r.actions} steps ({r.explorations} exploratory), "
+        f"total reward {r.reward:+g}"
+    )

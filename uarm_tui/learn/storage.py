@@ -1,0 +1,362 @@
+"""Q-table files: one ``NAME.npz`` holding the visited rows and a JSON manifest.
+
+Saving is atomic (the previous file stays intact until the new one is
+complete) and loading never unpickles: the archive is opened as a plain zip,
+every member's ``.npy`` header is checked (dtype, shape, no object arrays,
+sizes bounded by the file and by the scene's states x actions) *before* any
+array is read, then the manifest, the checksum and the scene are verified.
+A file that fails any check is refused with one line naming it and the problem.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import hashlib
+import io
+import json
+import math
+import zipfile
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+from numpy.lib import format as npy_format
+
+from uarm_tui import __version__
+from uarm_tui.atomic import PreparedFile, check_regular_file, is_temporary, prepare_atomic
+from uarm_tui.errors import UarmError
+from uarm_tui.learn.config import LearnConfig, learn_from_mapping
+from uarm_tui.learn.qtable import QTable
+from uarm_tui.settings import check_number
+from uarm_tui.sim.config import SceneConfig, scene_from_mapping
+
+FORMAT = "uarm-tui-qtable"
+FORMAT_VERSION = 1
+SUFFIX = ".npz"
+MAX_TABLE_BYTES = 2 * 1024**3  # far above any lattice we support; refuses absurd files early
+MAX_MANIFEST_BYTES = 1_000_000
+
+# member name -> (dtype, number of dimensions)
+_MEMBERS: dict[str, tuple[np.dtype, int]] = {
+    "states": (np.dtype("<i8"), 1),
+    "values": (np.dtype("<f8"), 2),
+    "manifest": (np.dtype("u1"), 1),
+}
+_REQUIRED: dict[str, type | tuple[type, ...]] = {
+    "format": str,
+    "format_version": int,
+    "package_version": str,
+    "scene": dict,
+    "scene_digest": str,
+    "learn": dict,
+    "seed": int,
+    "agent": str,
+    "progress": dict,
+    "checksum": str,
+    "created": str,
+    "n_states": int,
+    "n_actions": int,
+}
+PROGRESS_KEYS = ("episodes", "successes", "steps", "first_success", "first_optimal")
+SHA256_HEX = frozenset("0123456789abcdef")
+
+
+@dataclasses.dataclass(frozen=True)
+class LoadedTable:
+    """A validated table file: the table, its manifest, and the configs it was made with."""
+
+    table: QTable
+    manifest: dict[str, Any]
+    path: Path
+    scene: SceneConfig
+    learn: LearnConfig
+
+    @property
+    def seed(self) -> int:
+        return int(self.manifest["seed"])
+
+    @property
+    def agent(self) -> str:
+        return str(self.manifest["agent"])
+
+    @property
+    def progress(self) -> dict[str, Any]:
+        """The ``Progress`` fields (episodes, successes, steps, first_success, first_optimal)."""
+        return {k: self.manifest["progress"][k] for k in PROGRESS_KEYS}
+
+    @property
+    def csv_sha256(self) -> str | None:
+        """Digest of the episode CSV committed with this table (``None``: not recorded)."""
+        info = self.manifest.get("episode_csv")
+        return info["sha256"] if isinstance(info, dict) else None
+
+
+def _arrays(table: QTable) -> tuple[np.ndarray, np.ndarray]:
+    states, values = table.to_arrays()
+    return np.ascontiguousarray(states, dtype="<i8"), np.ascontiguousarray(values, dtype="<f8")
+
+
+def _checksum(states: np.ndarray, values: np.ndarray) -> str:
+    return hashlib.sha256(states.tobytes() + values.tobytes()).hexdigest()
+
+
+def table_checksum(table: QTable) -> str:
+    """sha256 (hex) of the little-endian ``states`` bytes followed by the ``values`` bytes."""
+    return _checksum(*_arrays(table))
+
+
+def make_manifest(
+    scene: SceneConfig,
+    learn: LearnConfig,
+    seed: int,
+    agent: str,
+    progress: Mapping[str, Any],
+    stop_reason: str | None,
+    **extra: Any,
+) -> dict[str, Any]:
+    """The caller-supplied part of a manifest; :func:`save_table` adds the rest."""
+    return {
+        "scene": scene.to_dict(),
+        "scene_digest": scene.digest(),
+        "learn": learn.to_dict(),
+        "seed": int(seed),
+        "agent": agent,
+        "progress": {k: progress[k] for k in PROGRESS_KEYS},
+        "stop_reason": stop_reason,
+        **extra,
+    }
+
+
+def prepare_table(path: Path, table: QTable, manifest: dict) -> PreparedFile:
+    """Write the table file under a temporary name (see :func:`save_table`);
+    ``commit()`` the result to make it appear, e.g. together with its CSV and log."""
+    path = Path(path)
+    states, values = _arrays(table)
+    full = dict(manifest)
+    full.update(
+        format=FORMAT,
+        format_version=FORMAT_VERSION,
+        package_version=__version__,
+        checksum=_checksum(states, values),
+        n_states=int(table.n_states),
+        n_actions=int(table.n_actions),
+        q_init=float(table.q_init),
+    )
+    full.setdefault("created", datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"))
+    try:
+        text = json.dumps(full, sort_keys=True, allow_nan=False)
+    except ValueError as exc:  # NaN or infinity in the manifest: it would not load back
+        raise UarmError(f"cannot save table: {exc}", path) from None
+    blob = np.frombuffer(text.encode("utf-8"), dtype=np.uint8)
+    buffer = io.BytesIO()
+    np.savez(buffer, states=states, values=values, manifest=blob)
+    data = buffer.getvalue()
+    return prepare_atomic(path, lambda h: h.write(data))
+
+
+def save_table(path: Path, table: QTable, manifest: dict) -> Path:
+    """Write ``table`` atomically as one ``.npz`` (no pickle) with its manifest.
+
+    ``format``, ``format_version``, ``package_version``, ``checksum``,
+    ``n_states``, ``n_actions``, ``q_init`` and ``created`` (unless given) are
+    filled in here, so every saved file is self-describing."""
+    return prepare_table(path, table, manifest).commit()
+
+
+def load_table(path: Path | str, scene: SceneConfig | None = None) -> LoadedTable:
+    """Read and validate a table file; ``scene`` (if given) must be the one it was made for.
+
+    Any problem, whatever the bytes, is a one-line :class:`UarmError`."""
+    path = Path(path)
+    size = _check_file(path)
+    try:
+        with zipfile.ZipFile(path) as archive:
+            headers = _check_members(path, archive, size)
+            manifest = _read_manifest(path, archive, headers["manifest"])
+            made_for = _check_manifest(path, manifest, scene)
+            n_states, n_actions = _space_sizes(made_for)
+            _check_sizes(path, manifest, headers, n_states, n_actions)
+            states = _read_array(path, archive, "states")
+            values = _read_array(path, archive, "values")
+    except zipfile.BadZipFile:
+        raise UarmError("not a uarm-tui table (not a valid .npz archive; truncated or corrupt?)", path) from None
+    except UarmError:
+        raise
+    except (OSError, EOFError, ValueError, RuntimeError, NotImplementedError, OverflowError) as exc:
+        # zip/npy read failures on damaged bytes (the checks above catch what they can by name)
+        raise UarmError(f"corrupt table file ({type(exc).__name__}: {str(exc)[:120]})", path) from None
+    if _checksum(states, values) != manifest["checksum"]:
+        raise UarmError("checksum mismatch: the table's arrays were changed or damaged", path)
+    _check_values(path, states, values, n_states)
+    learn = learn_from_mapping(manifest["learn"], f"{path}: manifest")
+    q_init = learn.q_init
+    if "q_init" in manifest:
+        q_init = check_number("q_init", manifest["q_init"], _Q_INIT_RANGE, False, f"{path}: manifest")
+    table = QTable.from_arrays(n_states, n_actions, float(q_init), states, values)
+    return LoadedTable(table, manifest, path, made_for, learn)
+
+
+def _check_file(path: Path) -> int:
+    if is_temporary(path):
+        raise UarmError("is the temporary file of a save that was interrupted (.NAME.tmp-...), not a table", path)
+    size = check_regular_file(path, "table file").st_size
+    try:
+        with path.open("rb"):
+            pass
+    except PermissionError:
+        raise UarmError("permission denied", path) from None
+    except OSError as exc:
+        raise UarmError(exc.strerror or str(exc), path) from None
+    if size == 0:
+        raise UarmError("empty file, not a table", path)
+    if size > MAX_TABLE_BYTES:
+        raise UarmError(f"too large for a table file ({size} bytes; at most {MAX_TABLE_BYTES})", path)
+    return size
+
+
+@dataclasses.dataclass(frozen=True)
+class _Header:
+    shape: tuple[int, ...]
+    dtype: np.dtype
+    data_bytes: int
+
+
+def _check_members(path: Path, archive: zipfile.ZipFile, file_size: int) -> dict[str, _Header]:
+    """Each member's .npy header, checked without reading its data."""
+    names = {info.filename: info for info in archive.infolist()}
+    expected = {f"{m}.npy" for m in _MEMBERS}
+    if set(names) != expected:
+        missing = sorted(expected - set(names))
+        what = f"missing {missing[0]}" if missing else f"unexpected member {sorted(set(names) - expected)[0]}"
+        raise UarmError(f"not a uarm-tui table ({what})", path)
+    headers = {}
+    for member, (dtype, ndim) in _MEMBERS.items():
+        info = names[f"{member}.npy"]
+        if info.compress_type != zipfile.ZIP_STORED:
+            raise UarmError(f"{member}: compressed members are not accepted", path)
+        if info.file_size > file_size:
+            raise UarmError(f"{member}: claims {info.file_size} bytes, more than the whole file", path)
+        with archive.open(info) as handle:
+            header = _read_header(path, member, handle)
+            offset = handle.tell()
+        if header.dtype.hasobject:
+            raise UarmError(f"{member}: object arrays are refused (they would need pickle)", path)
+        if header.dtype != dtype or len(header.shape) != ndim:
+            raise UarmError(f"{member}: expected a {ndim}-d {dtype} array, found {len(header.shape)}-d {header.dtype}", path)
+        if offset + header.data_bytes != info.file_size:
+            raise UarmError(f"{member}: size does not match its shape {header.shape} (truncated?)", path)
+        headers[member] = header
+    return headers
+
+
+def _read_header(path: Path, member: str, handle: Any) -> _Header:
+    try:
+        version = npy_format.read_magic(handle)
+        if version == (1, 0):
+            shape, fortran, dtype = npy_format.read_array_header_1_0(handle)
+        elif version == (2, 0):
+            shape, fortran, dtype = npy_format.read_array_header_2_0(handle)
+        else:
+            raise ValueError(f"npy version {version}")
+    except (ValueError, EOFError, SyntaxError) as exc:
+        raise UarmError(f"{member}: not a valid .npy array ({exc})", path) from None
+    if fortran and len(shape) > 1:
+        raise UarmError(f"{member}: Fortran-ordered arrays are not written by uarm-tui", path)
+    if any(not isinstance(n, int) or n < 0 for n in shape):
+        raise UarmError(f"{member}: invalid shape {shape}", path)
+    return _Header(tuple(shape), dtype, math.prod(shape) * dtype.itemsize)
+
+
+def _read_manifest(path: Path, archive: zipfile.ZipFile, header: _Header) -> dict[str, Any]:
+    if header.data_bytes > MAX_MANIFEST_BYTES:
+        raise UarmError(f"manifest too large ({header.data_bytes} bytes)", path)
+    raw = _read_array(path, archive, "manifest").tobytes()
+    try:
+        manifest = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant)
+    except (UnicodeDecodeError, ValueError, RecursionError):  # JSONDecodeError is a ValueError
+        raise UarmError("manifest is not valid UTF-8 JSON", path) from None
+    if not isinstance(manifest, dict):
+        raise UarmError("manifest is not a JSON object", path)
+    return manifest
+
+
+def _reject_constant(name: str) -> Any:
+    raise ValueError(f"{name} is not JSON")
+
+
+_Q_INIT_RANGE = {f.name: f for f in dataclasses.fields(LearnConfig)}["q_init"].metadata["range"]
+
+
+def _check_manifest(path: Path, m: dict[str, Any], scene: SceneConfig | None) -> SceneConfig:
+    """Format, version, required keys and the scene; returns the scene the table was made for."""
+    if m.get("format") != FORMAT:
+        raise UarmError(f"not a uarm-tui table (format {m.get('format')!r}, expected {FORMAT!r})", path)
+    version = m.get("format_version")
+    if version != FORMAT_VERSION:
+        newer = isinstance(version, int) and not isinstance(version, bool) and version > FORMAT_VERSION
+        hint = " (made by a newer uarm-tui; upgrade to read it)" if newer else ""
+        raise UarmError(f"unsupported table format version {version!r}; this uarm-tui reads version {FORMAT_VERSION}{hint}", path)
+    for key, kind in _REQUIRED.items():
+        value = m.get(key)
+        if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+            raise UarmError(f"manifest: {key} is missing or not a {getattr(kind, '__name__', kind)}", path)
+    progress = m["progress"]
+    for key in PROGRESS_KEYS:
+        value = progress.get(key)
+        optional = key.startswith("first_")
+        if not (optional and value is None) and (not isinstance(value, int) or isinstance(value, bool) or value < 0):
+            raise UarmError(f"manifest: progress.{key} must be a non-negative integer", path)
+    csv = m.get("episode_csv")
+    if csv is not None:
+        digest = csv.get("sha256") if isinstance(csv, dict) else None
+        if not (isinstance(digest, str) and len(digest) == 64 and set(digest) <= SHA256_HEX):
+            raise UarmError("manifest: episode_csv.sha256 is missing or not a sha256 hex digest", path)
+    made_for = scene_from_mapping(m["scene"], f"{path}: manifest")
+    if made_for.digest() != m["scene_digest"]:
+        raise UarmError("manifest: scene does not match its scene_digest (edited or damaged)", path)
+    if scene is not None and scene.digest() != m["scene_digest"]:
+        raise UarmError(
+            f"made for a different scene (table scene {m['scene_digest']}, this scene {scene.digest()}); "
+            "train a new table for this scene",
+            path,
+        )
+    return made_for
+
+
+def _space_sizes(scene: SceneConfig) -> tuple[int, int]:
+    """Observation and action counts of ``scene``, asked of the environment itself."""
+    import gymnasium
+
+    from uarm_tui import ENV_ID
+
+    env = gymnasium.make(ENV_ID, scene=scene, cache=False)
+    try:
+        return int(env.observation_space.n), int(env.action_space.n)
+    finally:
+        env.close()
+
+
+def _check_sizes(path: Path, m: dict[str, Any], h: dict[str, _Header], n_states: int, n_actions: int) -> None:
+    if (m["n_states"], m["n_actions"]) != (n_states, n_actions):
+        raise UarmError(
+            f"manifest says {m['n_states']} states x {m['n_actions']} actions, its scene has {n_states} x {n_actions}", path
+        )
+    (rows,) = h["states"].shape
+    if h["values"].shape != (rows, n_actions):
+        raise UarmError(f"values has shape {h['values'].shape}, expected ({rows}, {n_actions})", path)
+    if rows > n_states:
+        raise UarmError(f"{rows} rows, more than the scene's {n_states} states", path)
+
+
+def _read_array(path: Path, archive: zipfile.ZipFile, member: str) -> np.ndarray:
+    with archive.open(f"{member}.npy") as handle:
+        array = npy_format.read_array(handle, allow_pickle=False)
+    return np.ascontiguousarray(array, dtype=_MEMBERS[member][0])
+
+
+def _check_values(path: Path, states: np.ndarray, values: np.ndarray, n_states: int) -> None:
+    if states.size and (states[0] < 0 or states[-1] >= n_states or np.any(np.diff(states) <= 0)):
+        raise UarmError(f"states must be distinct observations in [0, {n_states}), sorted", path)
+    if not np.all(np.isfinite(values)):
+        raise UarmError("values contain NaN or infinity", path)

@@ -1,0 +1,139 @@
+"""Choosing which training episodes become replays, and saving them under telling names.
+
+Keeping step records costs time, so a training run keeps them only for the
+episodes that may be saved: every episode until the first success has been
+seen (any of them may be it), and every ``every``-th episode. The greedy test
+episodes (first optimal, final test) are replayed separately, with
+``Trainer.test_episode(record=True)``.
+
+File names say what they hold: ``seed0-ep01366-first-success.jsonl``. An
+existing replay is never replaced: a second run into the same directory gets
+``seed0-ep01366-first-success-2.jsonl`` (then ``-3``, ...). A path chosen by the
+user (``test --record PATH``) that already exists is refused instead.
+"""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+from typing import Any, Callable
+
+from uarm_tui.atomic import ensure_dir
+from uarm_tui.errors import UarmError
+from uarm_tui.learn.config import LearnConfig
+from uarm_tui.learn.episode import EpisodeResult
+from uarm_tui.replay.format import SUFFIX, TAGS, ReplayExistsError, make_header, save_replay
+from uarm_tui.sim.config import SceneConfig
+
+MAX_NAME_ATTEMPTS = 10_000
+
+
+def replay_name(seed: int, episode: int, tag: str, copy: int = 1) -> str:
+    """``seed0-ep01234-first-success.jsonl``; copies 2, 3, ... get ``-2``, ``-3``."""
+    suffix = "" if copy == 1 else f"-{copy}"
+    return f"seed{seed}-ep{episode:05d}-{tag}{suffix}{SUFFIX}"
+
+
+class ReplayRecorder:
+    """Saves a training or test run's replays into ``directory`` (created if needed).
+
+    ``checksum`` is called at each save and gives the table's checksum at that
+    moment (``None`` when there is no table to name)."""
+
+    def __init__(
+        self,
+        directory: Path,
+        *,
+        scene: SceneConfig,
+        learn: LearnConfig,
+        seed: int,
+        agent: str,
+        every: int | None = None,
+        checksum: Callable[[], str | None] | None = None,
+    ) -> None:
+        if every is not None and (isinstance(every, bool) or not isinstance(every, int) or every < 1):
+            raise UarmError(f"must be a positive whole number of episodes, got {every!r}", "--record-every")
+        self.directory = ensure_dir(directory)
+        self.scene = scene
+        self.learn = learn
+        self.seed = seed
+        self.agent = agent
+        self.every = every
+        self.checksum = checksum
+        self.saved: list[Path] = []
+        self.last_episode = 0  # the latest training episode passed to wants()
+
+    def wants(self, episode: int, first_success_seen: bool) -> bool:
+        """Keep step records for training episode ``episode``?"""
+        self.last_episode = episode
+        return not first_success_seen or (self.every is not None and episode % self.every == 0)
+
+    def save(
+        self,
+        result: EpisodeResult,
+        tag: str,
+        *,
+        episode: int | None = None,
+        path: Path | None = None,
+        rng: str | None = None,
+    ) -> Path:
+        """Save a recorded episode as a replay and return its path.
+
+        ``episode`` names the training episode a greedy test (``result.episode``
+        0) belongs to; by default the last one :meth:`wants` saw. ``path``
+        chooses the file instead of a generated name; it must not exist.
+        ``rng`` is the episode generator's seed string when it is not the
+        trainer's ``episode_seed(seed, result.episode)``."""
+        if result.steps is None:
+            raise ValueError("this episode kept no step records; run it with record=True")
+        if tag not in TAGS:
+            raise ValueError(f"unknown replay tag {tag!r}; known tags: {', '.join(TAGS)}")
+        if episode is None:
+            episode = result.episode if result.episode != 0 else self.last_episode
+        header = make_header(
+            result,
+            scene=self.scene,
+            learn=self.learn,
+            seed=self.seed,
+            agent=self.agent,
+            tag=tag,
+            episode=episode,
+            table_checksum=self.checksum() if self.checksum is not None else None,
+            rng=rng,
+        )
+        if path is not None:
+            saved = save_replay(path, header, result.steps)
+        else:
+            saved = self._save_new(header, result, episode, tag)
+        self.saved.append(saved)
+        return saved
+
+    def _save_new(self, header: dict[str, Any], result: EpisodeResult, episode: int, tag: str) -> Path:
+        assert result.steps is not None
+        for copy in itertools.count(1):
+            if copy > MAX_NAME_ATTEMPTS:
+                break
+            target = self.directory / replay_name(self.seed, episode, tag, copy)
+            try:
+                return save_replay(target, header, result.steps)
+            except ReplayExistsError:
+                continue
+        raise UarmError(f"{MAX_NAME_ATTEMPTS} replays of this episode already exist", self.directory)
+
+    def after_episode(self, trainer: Any, result: EpisodeResult) -> list[Path]:
+        """The default recording of a training run, to call after each episode.
+
+        Saves the first successful episode, every ``every``-th one, and, right
+        after the episode at which the greedy policy first became optimal, a
+        greedy test episode (``first-optimal``). ``trainer`` is a
+        :class:`~uarm_tui.learn.trainer.Trainer` (``progress``, ``test_episode``)."""
+        out: list[Path] = []
+        p = trainer.progress
+        if result.steps is not None:
+            if result.success and p.first_success == result.episode:
+                out.append(self.save(result, "first-success"))
+            if self.every is not None and result.episode % self.every == 0:
+                out.append(self.save(result, "every"))
+        if p.first_optimal == result.episode:
+            out.append(self.save(trainer.test_episode(record=True), "first-optimal", episode=result.episode))
+        return out

@@ -1,0 +1,27 @@
+"""The replay format's names and limits (version 1), shared by the writer and the checks."""
+
+from __future__ import annotations
+
+from uarm_tui.sim.state import HELD, STANDING, TERMINAL_PLACES
+
+FORMAT = "uarm-tui-replay"
+VERSION = 1
+SUFFIX = ".jsonl"
+TAGS = ("first-success", "first-optimal", "every", "test")
+MAX_FILE_BYTES = 64 * 1024 * 1024  # ~20x a 100-action episode of a big scene
+MAX_LINE_BYTES = 4 * 1024 * 1024  # one step: 62 Q-values and <= 30 path points take ~4 kB
+MAX_SEED = 2**63
+MAX_EPISODE = 10**12
+MAX_REWARD = 1e6
+OBJECT_STATUSES = (STANDING, HELD, *TERMINAL_PLACES)
+
+HEADER_KEYS = (
+    "format", "version", "package_version", "created", "tag", "agent", "seed", "episode",
+    "greedy", "epsilon", "rng", "table_checksum", "outcome", "scene_digest", "scene", "learn",
+)  # fmt: skip
+OUTCOME_KEYS = ("success", "return", "actions", "explorations", "truncated", "rule", "rule_name")
+STEP_KEYS = (
+    "index", "action", "label", "explored", "reward", "rule", "rule_name", "obs", "next_obs",
+    "q_values", "gripper", "gripper_level", "engaged", "holding", "object", "object_status",
+    "bin", "path",
+)  # fmt: skip

@@ -1,0 +1,151 @@
+"""``replay --verify``: re-run a replay and report the first thing that differs.
+
+Two independent checks, step by step:
+
+* the simulator: a fresh :class:`~uarm_tui.sim.env.PickPlaceEnv` built from the
+  recorded scene is reset and given the recorded actions; every reward, rule,
+  observation, label, grip state, object status and position (gripper, object,
+  bin, the move's path; within ``POSITION_TOLERANCE``) and the episode's end
+  must match;
+* the agent: from the recorded generator seed (``rng``) and epsilon, and the recorded
+  Q-values of each state, the agent class named in the header must choose the
+  recorded action and exploration flag (the greedy policy for test episodes).
+
+So every saved replay doubles as a determinism check of simulator and learner.
+The Q-values themselves come from the table and are not re-derived.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import random
+from typing import Any
+
+from uarm_tui.learn.agents import make_agent
+from uarm_tui.learn.qtable import QTable
+from uarm_tui.replay.format import Replay
+from uarm_tui.sim.env import PickPlaceEnv
+
+POSITION_TOLERANCE = 1e-9  # metres (a nanometre): exact in practice, robust to last-bit float noise
+
+
+@dataclasses.dataclass(frozen=True)
+class Difference:
+    step: int
+    field: str
+    recorded: Any
+    actual: Any
+    source: str = "a fresh simulator"
+
+    def describe(self) -> str:
+        return f"step {self.step}: {self.field} differs: the replay says {_show(self.recorded)}, {self.source} gives {_show(self.actual)}"
+
+
+@dataclasses.dataclass(frozen=True)
+class Verification:
+    replay: Replay
+    difference: Difference | None
+    steps_checked: int
+    largest_deviation: float  # metres, over every compared position
+
+    @property
+    def ok(self) -> bool:
+        return self.difference is None
+
+    def summary(self) -> str:
+        if self.difference is not None:
+            return f"{self.replay.path}: MISMATCH at {self.difference.describe()}"
+        o = self.replay.outcome
+        h = self.replay.header
+        policy = "greedy" if h["greedy"] else f"generator {h['rng']!r}, epsilon {h['epsilon']:.4g}"
+        result = "success" if o["success"] else f"no success ({o['rule_name']})"
+        return (
+            f"{self.replay.path}: OK: all {self.steps_checked} steps match a fresh simulator "
+            f"(rewards, rules, observations, positions within {POSITION_TOLERANCE:g} m, largest difference "
+            f"{self.largest_deviation:.3g} m) and the {h['agent']} agent's choices ({policy}); "
+            f"return {o['return']:+g}, {result} in {o['actions']} actions"
+        )
+
+
+def _show(v: Any) -> str:
+    if isinstance(v, float):
+        return repr(v)
+    if isinstance(v, tuple) and len(v) > 4:
+        return f"{len(v)} points"
+    return repr(v)
+
+
+def _deviation(a: Any, b: Any) -> float:
+    """Largest coordinate difference between two points (or point lists); inf if shapes differ."""
+    if a is None or b is None:
+        return 0.0 if a is None and b is None else math.inf
+    if len(a) != len(b):
+        return math.inf
+    if a and isinstance(a[0], tuple):
+        return max((_deviation(p, q) for p, q in zip(a, b)), default=0.0)
+    return max((abs(float(x) - float(y)) for x, y in zip(a, b)), default=0.0)
+
+
+def verify_replay(replay: Replay) -> Verification:
+    h = replay.header
+    env = PickPlaceEnv(replay.scene)
+    obs, _ = env.reset()  # as training does; the scene has no randomness yet
+    table = QTable(env.observation_space.n, env.action_space.n, replay.learn.q_init)
+    agent = make_agent(h["agent"], table, replay.learn)
+    rng = random.Random(h["rng"])  # None for greedy episodes, which draw nothing
+    largest = 0.0
+    n = len(replay.steps)
+
+    def done(diff: Difference | None, checked: int) -> Verification:
+        return Verification(replay, diff, checked, largest)
+
+    for rec in replay.steps:
+        k = rec.index
+        if rec.obs != obs:
+            return done(Difference(k, "obs", rec.obs, obs), k - 1)
+        table.rows[obs] = list(rec.q_values)
+        if h["greedy"]:
+            action, explored = agent.greedy(obs), False
+        else:
+            action, explored = agent.act(obs, h["epsilon"], rng)
+        source = f"the {h['agent']} agent (recorded generator, epsilon and Q-values)"
+        if action != rec.action:
+            return done(Difference(k, "action", f"{rec.action} ({rec.label})", f"{action} ({env.action_label(action)})", source), k - 1)
+        if explored != rec.explored:
+            return done(Difference(k, "explored", rec.explored, explored, source), k - 1)
+        next_obs, reward, terminated, truncated, info = env.step(rec.action)
+        state = info["state"]
+        exact = (
+            ("reward", rec.reward, float(reward)),
+            ("rule", rec.rule, int(info["rule"])),
+            ("rule_name", rec.rule_name, info["rule_name"]),
+            ("next_obs", rec.next_obs, int(next_obs)),
+            ("label", rec.label, env.action_label(rec.action)),
+            ("engaged", rec.engaged, bool(state["engaged"])),
+            ("holding", rec.holding, state["object"] == "held"),
+            ("object_status", rec.object_status, str(state["object"])),
+        )
+        for name, recorded, actual in exact:
+            if recorded != actual:
+                return done(Difference(k, name, recorded, actual), k - 1)
+        positions = (
+            ("gripper", rec.gripper, tuple(info["gripper"])),
+            ("object", rec.object, None if info["object"] is None else tuple(info["object"])),
+            ("bin", rec.bin, tuple(info["bin"])),
+            ("path", rec.path, tuple(tuple(p) for p in info["path"])),
+        )
+        for name, recorded, actual in positions:
+            dev = _deviation(recorded, actual)
+            if not dev <= POSITION_TOLERANCE:
+                return done(Difference(k, name, recorded, actual), k - 1)
+            largest = max(largest, dev)
+        ended = terminated or truncated
+        if ended and k < n:
+            return done(Difference(k, "episode end", "more steps follow", "the episode ends here"), k - 1)
+        if not ended and k == n:
+            return done(Difference(k, "episode end", "the episode ends here", "the episode goes on"), k - 1)
+        obs = next_obs
+    if bool(info["is_success"]) != bool(replay.outcome["success"]):
+        return done(Difference(n, "success", replay.outcome["success"], bool(info["is_success"])), n)
+    return done(None, n)

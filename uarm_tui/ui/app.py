@@ -1,0 +1,111 @@
+"""The dashboard application, and the two ways into it (``uarm-tui tui`` and
+``uarm-tui replay PATH``).
+
+The command palette (ctrl+p) lists every key of the current screen, built from
+the screen's own bindings, so the footer, the palette and the keys never disagree.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import sys
+from pathlib import Path
+from typing import Iterable
+
+from textual.app import App, SystemCommand
+from textual.screen import Screen
+
+from uarm_tui.learn.config import LearnConfig
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.ui.context import DashboardContext
+
+UI_DIR = Path(__file__).parent
+# The training worker is a Python thread; the event loop needs the GIL back after
+# every wait. With CPython's default 5 ms switch interval each of those waits can
+# last 5 ms and a key press crosses several of them (~100 ms in all); at 1 ms keys
+# answer in a few ms and training keeps ~3/4 of its speed (bench/bench_ui.py).
+SWITCH_INTERVAL = 0.001
+STYLES = ["dashboard.tcss", "replay.tcss", "dialogs.tcss"]
+
+
+class UarmApp(App):
+    TITLE = "uarm-tui"
+    CSS_PATH = [str(UI_DIR / name) for name in STYLES]
+    ENABLE_COMMAND_PALETTE = True
+
+    def __init__(self, ctx: DashboardContext | None = None, replay=None) -> None:
+        super().__init__()
+        self.ctx = ctx
+        self.replay = replay
+        self.sessions: list = []  # training sessions started here, closed for sure at the end
+
+    def close_sessions(self) -> None:
+        """Stop every training worker: the interpreter waits for worker threads at exit."""
+        for session in self.sessions:
+            session.close()
+
+    def on_mount(self) -> None:
+        self._switch_interval = sys.getswitchinterval()
+        sys.setswitchinterval(SWITCH_INTERVAL)
+        if self.replay is not None:
+            from uarm_tui.ui.screens.replay import ReplayScreen
+
+            self.push_screen(ReplayScreen(self.replay, self.ctx.replay_dir if self.ctx else None, standalone=True))
+        else:
+            from uarm_tui.ui.screens.training import TrainingScreen
+
+            assert self.ctx is not None
+            self.push_screen(TrainingScreen(self.ctx))
+
+    def on_unmount(self) -> None:
+        self.close_sessions()
+        sys.setswitchinterval(getattr(self, "_switch_interval", 0.005))
+
+    async def action_quit(self) -> None:
+        """Every way of quitting (q, ctrl+q, the palette) asks the training screen
+        first, which confirms before unsaved learning is discarded."""
+        from uarm_tui.ui.screens.training import TrainingScreen
+
+        training = next((s for s in self.screen_stack if isinstance(s, TrainingScreen)), None)
+        if training is None:
+            self.exit()
+            return
+        while self.screen is not training:
+            self.pop_screen()
+        training.action_quit()
+
+    def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
+        for binding in getattr(type(screen), "BINDINGS", ()):
+            key = self.get_key_display(dataclasses.replace(binding, key=binding.key.split(",")[0]))
+            what = binding.tooltip or binding.description
+            yield SystemCommand(what[0].upper() + what[1:], f"key: {key}", functools.partial(screen.run_action, binding.action))
+        yield from super().get_system_commands(screen)
+
+
+def run_dashboard(scene: SceneConfig, learn: LearnConfig, table_path: Path | None, seed: int, *, loaded=None, agent: str = "qlearning") -> int:
+    """Open the training screen. ``table_path`` is loaded (and validated) here unless
+    the caller passes it already ``loaded``; a bad table raises UarmError before
+    the terminal is taken over."""
+    if table_path is not None and loaded is None:
+        from uarm_tui.learn.storage import load_table
+
+        loaded = load_table(table_path, scene)
+    if loaded is not None:
+        agent = loaded.agent
+    app = UarmApp(DashboardContext(scene, learn, seed, agent, loaded))
+    try:
+        app.run()
+    finally:
+        app.close_sessions()
+    return 0
+
+
+def run_replay(path: Path | str) -> int:
+    """Open the replay screen on one file (validated first: errors are one line, no TUI)."""
+    from uarm_tui.replay.format import load_replay
+
+    replay = load_replay(path)
+    ctx = DashboardContext(replay.scene, replay.learn, int(replay.header["seed"]), replay_dir=Path(path).parent)
+    UarmApp(ctx, replay=replay).run()
+    return 0

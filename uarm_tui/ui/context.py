@@ -1,0 +1,25 @@
+"""What the dashboard was opened on: scene, settings, seed, and an optional table."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+from uarm_tui.learn.config import LearnConfig
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.ui.table_files import TABLE_DIR
+
+REPLAY_DIR = Path("replays")
+
+
+@dataclasses.dataclass(frozen=True)
+class DashboardContext:
+    scene: SceneConfig
+    learn: LearnConfig
+    seed: int
+    agent: str = "qlearning"
+    loaded: Any = None  # a storage.LoadedTable to continue, or None for an empty table
+    table_dir: Path = TABLE_DIR
+    replay_dir: Path = REPLAY_DIR
+    model: Any = None  # a SceneModel to share (its exact transition cache), e.g. between tests

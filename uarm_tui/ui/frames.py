@@ -1,0 +1,64 @@
+"""What the scene view draws: a snapshot, the gripper's trail, a caption.
+
+Training (animated mode) and replays both animate a move from a recorded
+:class:`~uarm_tui.learn.episode.StepRecord`, so both use :func:`move_frames`
+and agree on what a move looks like. No textual import: the training worker
+builds frames on its own thread.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from uarm_tui.replay.frames import start_snapshot, step_snapshot
+from uarm_tui.sim.lattice import Point
+from uarm_tui.sim.render import SceneSnapshot
+from uarm_tui.sim.state import HELD
+
+__all__ = ["SceneFrame", "start_snapshot", "snapshot_of", "caption_of", "move_frames"]
+
+
+@dataclasses.dataclass(frozen=True)
+class SceneFrame:
+    """One picture of the scene. ``trail`` is the gripper's path so far in the
+    current move (empty between moves)."""
+
+    snapshot: SceneSnapshot
+    trail: tuple[Point, ...] = ()
+    caption: str = ""
+
+
+def snapshot_of(rec: Any) -> SceneSnapshot:
+    """The scene after a recorded step (a ``StepRecord``)."""
+    return step_snapshot(rec)
+
+
+def caption_of(rec: Any, total: int | None = None) -> str:
+    """``step 3/5 move (...) · exploit · -1 (rule 8 default)``."""
+    of = f"/{total}" if total else ""
+    how = "explored" if rec.explored else "exploited"
+    return f"step {rec.index}{of}: {rec.label} · {how} · reward {rec.reward:+g} (rule {rec.rule} {rec.rule_name})"
+
+
+def move_frames(before: SceneSnapshot, rec: Any, n_frames: int, caption: str = "") -> list[SceneFrame]:
+    """Frames of the gripper travelling ``rec.path``, ending with the outcome.
+
+    A held object travels with the gripper; everything else stays put until the
+    final frame, which shows where the physics left it (toppled, in the bin...).
+    """
+    final = SceneFrame(snapshot_of(rec), tuple(rec.path), caption)
+    path = tuple(rec.path)
+    if n_frames <= 1 or len(path) < 2:
+        return [final]
+    carried = before.holding and before.object is not None
+    offset = tuple(o - g for o, g in zip(before.object, before.gripper)) if carried else None
+    picks = sorted({round(i * (len(path) - 1) / n_frames) for i in range(1, n_frames)})
+    frames = []
+    for i in picks:
+        g = path[i]
+        obj = tuple(gv + ov for gv, ov in zip(g, offset)) if offset is not None else before.object
+        snap = dataclasses.replace(before, gripper=g, object=obj, object_status=HELD if carried else before.object_status)
+        frames.append(SceneFrame(snap, path[: i + 1], caption))
+    frames.append(final)
+    return frames

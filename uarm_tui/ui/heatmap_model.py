@@ -1,0 +1,131 @@
+"""The numbers behind the Q-table heatmap, laid out on the lattice (no drawing here).
+
+Two views of one table:
+
+* ``action_view``: the Q-values of one state, the move actions placed at their
+  target on the lattice (one panel per height level, x across, y up) plus the
+  two grip actions;
+* ``position_view``: for the current object status and grip state, the best
+  value ``max_a Q`` with the gripper at every lattice cell: where the arm
+  "wants" to go.
+
+The widget draws a :class:`HeatmapData`; tests read it directly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Sequence
+
+from uarm_tui.sim.lattice import Lattice
+from uarm_tui.sim.state import ArmState, StateCodec
+
+ACTIONS, POSITIONS = "actions", "positions"
+
+
+@dataclasses.dataclass(frozen=True)
+class HeatCell:
+    """One coloured cell; ``value`` is None when there is nothing to show (a state never visited)."""
+
+    key: int
+    label: str
+    value: float | None
+
+
+@dataclasses.dataclass(frozen=True)
+class HeatPanel:
+    """A grid of cells, ``rows[0]`` drawn at the top."""
+
+    title: str
+    rows: tuple[tuple[HeatCell, ...], ...]
+
+
+@dataclasses.dataclass(frozen=True)
+class HeatmapData:
+    view: str
+    title: str
+    panels: tuple[HeatPanel, ...]
+    extras: tuple[HeatCell, ...] = ()
+    best: int | None = None  # key of the greedy action / the best position
+    chosen: int | None = None  # key of the action actually taken (replays)
+    current: int | None = None  # key of the gripper's own cell (position view)
+    note: str = ""
+
+    def cells(self) -> list[HeatCell]:
+        return [c for p in self.panels for row in p.rows for c in row] + list(self.extras)
+
+    def cell(self, key: int) -> HeatCell:
+        for c in self.cells():
+            if c.key == key:
+                return c
+        raise KeyError(key)
+
+    def value_range(self) -> tuple[float, float] | None:
+        vals = [c.value for c in self.cells() if c.value is not None]
+        return (min(vals), max(vals)) if vals else None
+
+
+def greedy_index(values: Sequence[float]) -> int:
+    """The test policy's choice: the first highest value (as ``np.argmax``)."""
+    best = max(values)
+    return list(values).index(best)
+
+
+def action_view(lattice: Lattice, values: Sequence[float], title: str, chosen: int | None = None, note: str = "") -> HeatmapData:
+    """The Q-values of one state, moves laid out at their targets."""
+    tx, ty, tz = lattice.target_shape
+    panels = []
+    for jz in range(tz):
+        iz = jz + 1
+        rows = []
+        for iy in reversed(range(1, ty + 1)):
+            rows.append(tuple(
+                HeatCell(a, lattice.label(a), float(values[a]))
+                for a in (lattice.move_action(ix, iy, iz) for ix in range(1, tx + 1))
+            ))
+        panels.append(HeatPanel(f"z={lattice.coord(iz, 2):.2f}", tuple(rows)))
+    extras = tuple(HeatCell(a, lattice.label(a), float(values[a])) for a in (lattice.engage, lattice.disengage))
+    return HeatmapData(ACTIONS, title, tuple(panels), extras, greedy_index(values), chosen, None, note)
+
+
+def position_view(lattice: Lattice, codec: StateCodec, table, state: ArmState, title: str) -> HeatmapData:
+    """``max_a Q`` with the gripper at every cell, everything else as in ``state``.
+
+    Cells whose state was never visited show no value (they are at ``q_init``
+    only because nothing was learnt there)."""
+    nx, ny, nz = lattice.shape
+    rows_of = getattr(table, "rows", {})
+    best_key, best_val = None, None
+    panels = []
+    for iz in range(nz):
+        rows = []
+        for iy in reversed(range(ny)):
+            row = []
+            for ix in range(nx):
+                cell = lattice.cell(ix, iy, iz)
+                obs = codec.encode(state._replace(gripper=cell))
+                value = table.best_value(obs) if obs in rows_of else None
+                if value is not None and (best_val is None or value > best_val):
+                    best_key, best_val = cell, value
+                row.append(HeatCell(cell, _cell_label(lattice, cell), value))
+            rows.append(tuple(row))
+        panels.append(HeatPanel(f"z={lattice.coord(iz, 2):.2f}", tuple(rows)))
+    return HeatmapData(POSITIONS, title, tuple(panels), (), best_key, None, state.gripper)
+
+
+def _cell_label(lattice: Lattice, cell: int) -> str:
+    x, y, z = lattice.cell_point(cell)
+    return f"gripper at ({x:.2f}, {y:.2f}, {z:.2f})"
+
+
+def describe_state(codec: StateCodec, state: ArmState) -> str:
+    """A short name for the grip/object situation a position view holds fixed."""
+    grip = "holding" if state.holding else ("engaged" if state.engaged else "open")
+    if state.holding:
+        obj = f"object held (grasp level {state.slot})"
+    elif state.place == "standing":
+        x, y = codec.lattice.xy_point(state.slot)
+        obj = f"object standing at ({x:.2f}, {y:.2f})" + (", grasped before" if state.grasped else "")
+    else:
+        obj = f"object {state.place}"
+    return f"gripper {grip}, {obj}"

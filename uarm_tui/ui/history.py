@@ -1,0 +1,82 @@
+"""Episode metrics for the charts: totals over the whole run, series over a bounded window.
+
+Every finished episode is added (none is dropped), but only the last
+``window`` episodes are kept for drawing, so memory stays bounded however long
+training runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections import deque
+from typing import Any
+
+CLEAN_SUCCESS, EXPLORED_SUCCESS, FAILURE = "clean", "explored", "failure"
+
+
+@dataclasses.dataclass(frozen=True)
+class EpisodeSummary:
+    """What the dashboard keeps of one episode (small: thousands are posted per second)."""
+
+    episode: int
+    success: bool
+    explorations: int
+    reward: float
+    actions: int
+    epsilon: float
+    rule: int
+    truncated: bool
+
+    @classmethod
+    def of(cls, r: Any) -> "EpisodeSummary":
+        return cls(r.episode, r.success, r.explorations, r.reward, r.actions, r.epsilon, r.rule, r.truncated)
+
+    @property
+    def outcome(self) -> str:
+        """The report's legend: success with only exploitation, with some exploration, failure."""
+        if not self.success:
+            return FAILURE
+        return EXPLORED_SUCCESS if self.explorations else CLEAN_SUCCESS
+
+
+class EpisodeHistory:
+    """Totals plus bounded series (reward, actions, rolling success rate, outcome)."""
+
+    def __init__(self, window: int = 500, rolling: int = 100) -> None:
+        self.window = window
+        self.rolling = rolling
+        self.clear()
+
+    def clear(self) -> None:
+        self.count = 0
+        self.successes = 0
+        self.clean_successes = 0
+        self.steps = 0
+        self.last: EpisodeSummary | None = None
+        self.episodes: deque[int] = deque(maxlen=self.window)
+        self.rewards: deque[float] = deque(maxlen=self.window)
+        self.actions: deque[int] = deque(maxlen=self.window)
+        self.success_rate: deque[float] = deque(maxlen=self.window)
+        self.outcomes: deque[str] = deque(maxlen=self.window)
+        self._recent: deque[bool] = deque(maxlen=self.rolling)
+        self._recent_hits = 0
+
+    def add(self, s: EpisodeSummary) -> None:
+        self.count += 1
+        self.successes += s.success
+        self.clean_successes += s.success and not s.explorations
+        self.steps += s.actions
+        self.last = s
+        if len(self._recent) == self.rolling:
+            self._recent_hits -= self._recent[0]
+        self._recent.append(s.success)
+        self._recent_hits += s.success
+        self.episodes.append(s.episode)
+        self.rewards.append(s.reward)
+        self.actions.append(s.actions)
+        self.success_rate.append(self._recent_hits / len(self._recent))
+        self.outcomes.append(s.outcome)
+
+    def extend(self, batch: list[EpisodeSummary] | tuple[EpisodeSummary, ...]) -> None:
+        for s in batch:
+            self.add(s)

@@ -1,0 +1,1 @@
+"""The dashboard's screens: training, replay, and the small dialogs."""

@@ -1,0 +1,70 @@
+"""Small modal dialogs: confirm before losing learning, and pick a file from a list."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.screen import ModalScreen
+from textual.widgets import Button, Label, OptionList
+from textual.widgets.option_list import Option
+
+SAVE, DISCARD, CANCEL = "save", "discard", "cancel"
+
+
+class ConfirmDiscard(ModalScreen[str]):
+    """Asks what to do with unsaved learning: save first, discard it, or cancel."""
+
+    BINDINGS = [
+        Binding("s", "choose('save')", "save first"),
+        Binding("d", "choose('discard')", "discard"),
+        Binding("escape,c", "choose('cancel')", "cancel"),
+    ]
+
+    def __init__(self, question: str, discard_label: str = "Discard") -> None:
+        super().__init__()
+        self.question = question
+        self.discard_label = discard_label
+
+    def compose(self) -> ComposeResult:
+        with Vertical(id="dialog"):
+            yield Label(self.question, id="question")
+            with Horizontal(id="buttons"):
+                yield Button("Save first (s)", id=SAVE, variant="primary")
+                yield Button(f"{self.discard_label} (d)", id=DISCARD, variant="error")
+                yield Button("Cancel (esc)", id=CANCEL)
+
+    def on_button_pressed(self, event: Button.Pressed) -> None:
+        self.dismiss(str(event.button.id))
+
+    def action_choose(self, choice: str) -> None:
+        self.dismiss(choice)
+
+
+class FilePicker(ModalScreen[Path | None]):
+    """A list of files with one line about each; enter opens, escape cancels."""
+
+    BINDINGS = [Binding("escape", "cancel", "cancel")]
+
+    def __init__(self, title: str, entries: list[tuple[Path, str]], empty: str) -> None:
+        super().__init__()
+        self.title_text = title
+        self.entries = entries
+        self.empty = empty
+
+    def compose(self) -> ComposeResult:
+        with Vertical(id="dialog"):
+            yield Label(self.title_text, id="question")
+            if self.entries:
+                yield OptionList(*(Option(f"{p.name}  [dim]{about}[/dim]", id=str(i)) for i, (p, about) in enumerate(self.entries)), id="files")
+            else:
+                yield Label(self.empty, id="empty")
+            yield Label("enter: open   escape: cancel", classes="hint")
+
+    def on_option_list_option_selected(self, event: OptionList.OptionSelected) -> None:
+        self.dismiss(self.entries[int(event.option.id or 0)][0])
+
+    def action_cancel(self) -> None:
+        self.dismiss(None)

@@ -1,0 +1,258 @@
+"""The replay screen: step through a recorded episode, move by move.
+
+Position 0 is the start; position k shows the scene after action k (its move
+animated along the recorded path when stepping forward), the action and
+whether it explored, its reward and the rule that decided it, and the
+Q-values the agent saw when it chose it, the chosen action marked ``>``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from rich.table import Table
+from rich.text import Text
+from textual.app import App, ComposeResult
+from textual.binding import Binding
+from textual import events
+from textual.containers import Grid, VerticalScroll
+from textual.screen import Screen
+from textual.widgets import Footer, Static
+
+from uarm_tui.errors import UarmError
+from uarm_tui.sim.lattice import Lattice
+from uarm_tui.ui.frames import SceneFrame, caption_of, move_frames, snapshot_of, start_snapshot
+from uarm_tui.ui.heatmap_model import HeatmapData, action_view
+from uarm_tui.ui.screens.dialogs import FilePicker
+from uarm_tui.ui.widgets.heatmap import Heatmap
+from uarm_tui.ui.widgets.panel import Panel
+from uarm_tui.ui.widgets.scene_view import SceneView
+
+TICK = 1 / 20  # animation frame interval, s
+PACES = (0.1, 0.25, 0.5, 1.0, 2.0)  # seconds per step when playing
+DEFAULT_PACE = 0.5
+
+
+class ReplayScreen(Screen):
+    BINDINGS = [
+        # priority: the heatmap's cursor keeps shift+arrows, plain arrows step
+        Binding("left", "step(-1)", "back", tooltip="previous step", priority=True),
+        Binding("right", "step(1)", "forward", tooltip="next step (its move animated)", priority=True),
+        Binding("home", "jump(0)", "start", tooltip="jump to the start", priority=True),
+        Binding("end", "jump(-1)", "end", tooltip="jump to the last step", priority=True),
+        Binding("space", "play", "play/pause", tooltip="play or pause"),
+        Binding("minus", "pace(1)", "slower", tooltip="play slower"),
+        Binding("plus,equals_sign", "pace(-1)", "faster", tooltip="play faster"),
+        Binding("o", "open", "open", tooltip="open another replay from replays/"),
+        Binding("escape,q", "back", "back", tooltip="leave the replay"),
+    ]
+
+    def __init__(self, replay, replay_dir: Path | None = None, standalone: bool = False) -> None:
+        super().__init__()
+        self.replay = replay
+        self.replay_dir = replay_dir or Path("replays")
+        self.standalone = standalone
+        self.lattice = Lattice(replay.scene)
+        self.steps = replay.steps
+        self.position = 0
+        self.playing = False
+        self.pace = DEFAULT_PACE
+        self._pending: list[SceneFrame] = []
+        self._held = 0.0
+
+    def compose(self) -> ComposeResult:
+        yield Static(self._title(), id="title")
+        with Grid(id="replay"):
+            with Panel(id="replay-scene-panel", classes="panel", title="Scene"):
+                yield SceneView(self.replay.scene, self._frame_at(0), id="replay-scene")
+            with Panel(id="step-panel", classes="panel", title="Step"):
+                yield Static(id="step-info")
+            with Panel(id="replay-heat-panel", classes="panel", title="Q-values of this step"):
+                with VerticalScroll(id="replay-heat-scroll"):
+                    yield Heatmap(id="replay-heatmap")
+                yield Static("cursor: -", id="replay-cursor")
+        yield Footer()
+
+    def _title(self) -> str:
+        h = self.replay.header
+        o = h["outcome"]
+        what = "success" if o["success"] else ("truncated" if o["truncated"] else "failure")
+        kind = "greedy test" if h.get("greedy") else f"training episode {h['episode']}"
+        return (
+            f"replay {self.replay.path.name} · {what}, return {o['return']:+g} in {o['actions']} actions · "
+            f"{kind} · {h['tag']} · seed {h['seed']}"
+        )
+
+    def on_mount(self) -> None:
+        self.query_one(Heatmap).focus()
+        self.set_interval(TICK, self._tick)
+        self._show()
+
+    def on_resize(self, event: events.Resize) -> None:
+        self.set_class(event.size.width < 100 or event.size.height < 34, "-compact")
+
+    # --- what a position shows ----------------------------------------------------------
+    def _frame_at(self, k: int) -> SceneFrame:
+        if k == 0:
+            return SceneFrame(start_snapshot(self.replay.scene), caption="start (before step 1)")
+        rec = self.steps[k - 1]
+        return SceneFrame(snapshot_of(rec), tuple(rec.path), caption_of(rec, len(self.steps)))
+
+    def heatmap_data(self) -> HeatmapData:
+        k = max(self.position, 1)
+        rec = self.steps[k - 1]
+        title = "Q-values before step 1 (at the start)" if self.position == 0 else f"Q-values when choosing step {k}"
+        return action_view(self.lattice, rec.q_values, title, chosen=rec.action, note="> taken  * greedy")
+
+    def step_text(self) -> Table:
+        t = Table.grid(padding=(0, 1))
+        t.add_column(style="grey62", no_wrap=True)
+        t.add_column()
+        n = len(self.steps)
+        k = self.position
+        t.add_row("position", f"{'start' if k == 0 else f'step {k}'} of {n}   pace {self.pace:g} s/step{'   PLAYING' if self.playing else ''}")
+        if k == 0:
+            t.add_row("action", "(none yet)")
+        else:
+            rec = self.steps[k - 1]
+            t.add_row("action", f"{rec.label}")
+            t.add_row("chosen by", Text("EXPLORATION (random)", style="bold deep_sky_blue1") if rec.explored else Text("exploitation (best Q)"))
+            t.add_row("reward", Text(f"{rec.reward:+g}", style="bold green" if rec.reward > 0 else "bold red"))
+            t.add_row("rule", f"{rec.rule} {rec.rule_name}: {_rule_text(rec.rule)}")
+            so_far = sum(s.reward for s in self.steps[:k])
+            t.add_row("return", f"{so_far:+g} so far (episode: {self.replay.outcome['return']:+g})")
+        t.add_row("steps", _timeline(self.steps, k))
+        return t
+
+    def _show(self) -> None:
+        self.query_one("#step-info", Static).update(self.step_text())
+        heat = self.query_one(Heatmap)
+        heat.show(self.heatmap_data())
+        self.query_one("#replay-cursor", Static).update(heat.cursor_text())
+
+    def on_heatmap_cursor_moved(self, message: Heatmap.CursorMoved) -> None:
+        self.query_one("#replay-cursor", Static).update(message.heatmap.cursor_text())
+
+    # --- moving ----------------------------------------------------------------------------
+    def go(self, k: int, animate: bool) -> None:
+        k = max(0, min(len(self.steps), k))
+        before = self._frame_at(self.position).snapshot
+        forward = k == self.position + 1
+        self.position = k
+        scene = self.query_one(SceneView)
+        if animate and forward and k > 0:
+            frames_per_move = max(1, round(min(self.pace, 0.6) / TICK))
+            rec = self.steps[k - 1]
+            self._pending = move_frames(before, rec, frames_per_move, caption_of(rec, len(self.steps)))
+            scene.show(self._pending.pop(0))
+        else:
+            self._pending = []
+            scene.show(self._frame_at(k))
+        self._show()
+
+    @property
+    def animating(self) -> bool:
+        return bool(self._pending)
+
+    def _tick(self) -> None:
+        if self._pending:
+            self.query_one(SceneView).show(self._pending.pop(0))
+            return
+        if self.playing:
+            self._held += TICK
+            if self._held >= self.pace / 2:
+                self._held = 0.0
+                if self.position >= len(self.steps):
+                    self.playing = False
+                    self._show()
+                else:
+                    self.go(self.position + 1, animate=True)
+
+    def action_step(self, delta: int) -> None:
+        self.playing = False
+        self.go(self.position + delta, animate=delta > 0)
+
+    def action_jump(self, where: int) -> None:
+        self.playing = False
+        self.go(len(self.steps) if where < 0 else where, animate=False)
+
+    def action_play(self) -> None:
+        if not self.playing and self.position >= len(self.steps):
+            self.go(0, animate=False)
+        self.playing = not self.playing
+        self._held = 0.0
+        self._show()
+
+    def action_pace(self, direction: int) -> None:
+        i = min(range(len(PACES)), key=lambda j: abs(PACES[j] - self.pace))
+        self.pace = PACES[max(0, min(len(PACES) - 1, i + direction))]
+        self._show()
+
+    def action_open(self) -> None:
+        self.playing = False
+        open_replay_picker(self.app, self.replay_dir, replace=self)
+
+    def action_back(self) -> None:
+        if self.standalone:
+            self.app.exit()
+        else:
+            self.app.pop_screen()
+
+
+def _rule_text(number: int) -> str:
+    from uarm_tui.sim.rules import RULE_BY_NUMBER
+
+    return RULE_BY_NUMBER[number].text
+
+
+def _timeline(steps, k: int) -> Text:
+    """One mark per step (+ reward green, - red, explored ◆), the current one highlighted."""
+    out = Text(no_wrap=False)
+    for i, s in enumerate(steps, start=1):
+        ch = "◆" if s.explored else "●"
+        style = ("green" if s.reward > 0 else "red") + (" reverse bold" if i == k else "")
+        out.append(ch, style)
+    return out
+
+
+def _about(header: dict) -> str:
+    o = header["outcome"]
+    what = "success" if o["success"] else "failure"
+    return f"{header['tag']}, episode {header['episode']}, {what} {o['return']:+g} in {o['actions']}"
+
+
+def open_replay_picker(app: App, directory: Path, scene=None, replace: Screen | None = None) -> None:
+    """List the valid replays of ``directory`` (off the event loop), then open the chosen one."""
+
+    def listing() -> None:
+        from uarm_tui.replay.listing import list_replays
+
+        try:
+            entries = [(p, _about(h)) for p, h in list_replays(directory)]
+        except UarmError:
+            entries = []
+        app.call_from_thread(app.push_screen, FilePicker(f"Open a replay from {directory}/", entries, f"no replays in {directory}/ (uarm-tui train records some)"), chosen)
+
+    def chosen(path: Path | None) -> None:
+        if path is not None:
+            app.run_worker(lambda: load(path), thread=True, group="replay-load")
+
+    def load(path: Path) -> None:
+        from uarm_tui.replay.format import load_replay
+
+        try:
+            replay = load_replay(path)
+        except UarmError as exc:
+            app.call_from_thread(app.notify, str(exc), title="cannot open replay", severity="error", timeout=8)
+            return
+
+        def show() -> None:
+            standalone = bool(replace and replace.standalone)
+            if replace is not None:
+                app.switch_screen(ReplayScreen(replay, directory, standalone))
+            else:
+                app.push_screen(ReplayScreen(replay, directory, standalone))
+
+        app.call_from_thread(show)
+
+    app.run_worker(listing, thread=True, group="replay-list")

@@ -1,0 +1,385 @@
+"""The training screen: controls, live metrics and charts, the scene, the Q-table heatmap.
+
+Training runs in a thread worker (:class:`~uarm_tui.ui.session.TrainingSession`)
+that posts messages here. Handlers only store what arrived; a timer redraws the
+charts, metrics and heatmap at most ``UI_HZ`` times a second, so however fast
+episodes finish, the event loop stays free for keys.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime
+import functools
+from pathlib import Path
+
+from textual import work
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual import events
+from textual.containers import Grid, VerticalScroll
+from textual.screen import Screen
+from textual.widgets import Footer, Static
+from textual.worker import Worker, WorkerState
+
+from uarm_tui.errors import UarmError
+from uarm_tui.learn.trainer import Progress
+from uarm_tui.sim.env import PickPlaceEnv
+from uarm_tui.ui.context import DashboardContext
+from uarm_tui.ui.frames import SceneFrame, start_snapshot
+from uarm_tui.ui.heatmap_model import ACTIONS, POSITIONS, HeatmapData, action_view, describe_state, position_view
+from uarm_tui.ui.history import EpisodeHistory
+from uarm_tui.ui.messages import EpisodesFinished, FrameReady, ScreenPublisher, SessionNotice
+from uarm_tui.ui.rates import RateMeter
+from uarm_tui.ui.screens.dialogs import CANCEL, SAVE, ConfirmDiscard, FilePicker
+from uarm_tui.ui.session import PACES, LiveFrame, TrainingSession
+from uarm_tui.ui.table_files import describe_table, save_new_table, table_files, table_stem
+from uarm_tui.ui.widgets.chart import EpisodeChart
+from uarm_tui.ui.widgets.heatmap import Heatmap
+from uarm_tui.ui.widgets.metrics import MetricsPanel, MetricsState
+from uarm_tui.ui.widgets.panel import Panel
+from uarm_tui.ui.widgets.scene_view import SceneView
+from uarm_tui.ui.widgets.strip import EpisodeStrip
+
+UI_HZ = 10  # metrics and the scene, at most
+COMPACT_BELOW = (100, 34)  # narrower or shorter terminals get the compact layout
+PANELS = ("scene-panel", "metrics-panel", "heat-panel", "charts-panel")
+HEAVY_EVERY = 3  # charts and heatmap every 3rd tick while training at full speed
+CHART_WINDOW = 500  # episodes kept for the charts (bounded memory)
+ROLLING = 100  # episodes in the rolling success rate
+
+
+class TrainingScreen(Screen):
+    BINDINGS = [
+        Binding("space", "toggle", "run/pause", tooltip="start or pause training"),
+        Binding("e", "episode", "episode", tooltip="run one episode"),
+        Binding("a", "action", "action", tooltip="run one action of the current episode"),
+        Binding("m", "animate", "animate", tooltip="switch between full speed and animated moves"),
+        Binding("v", "view", "view", tooltip="heatmap: Q of each action here / best Q at each position"),
+        Binding("z", "zoom", "zoom", tooltip="zoom a panel to the whole screen (again: the next one, then back)"),
+        Binding("s", "save", "save", tooltip="save the table to saved_tables/ under a new name"),
+        Binding("l", "load", "load", tooltip="load a table from saved_tables/"),
+        Binding("r", "reset", "reset", tooltip="start again from an empty table"),
+        Binding("o", "replays", "replays", tooltip="open a replay from replays/"),
+        Binding("minus", "pace(1)", "slower", show=False, tooltip="animated mode: slower moves"),
+        Binding("plus,equals_sign", "pace(-1)", "faster", show=False, tooltip="animated mode: faster moves"),
+        Binding("q", "quit", "quit", tooltip="quit (asks first if the table has unsaved learning)"),
+    ]
+
+    def __init__(self, ctx: DashboardContext) -> None:
+        super().__init__()
+        self.ctx = ctx
+        self.env = PickPlaceEnv(ctx.scene, model=ctx.model)
+        loaded = ctx.loaded
+        self.session = TrainingSession(
+            self.env,
+            ctx.learn,
+            ctx.seed,
+            agent=ctx.agent,
+            table=loaded.table if loaded else None,
+            progress=Progress(**loaded.progress) if loaded else None,
+            stop_reason=loaded.manifest.get("stop_reason") if loaded else None,
+        )
+        self.history = EpisodeHistory(CHART_WINDOW, ROLLING)
+        self.rates = RateMeter()
+        self.frame: LiveFrame | None = None
+        self.view = ACTIONS
+        self.table_name = loaded.path.name if loaded else "new (empty)"
+        self.note = ""
+        self.quitting = False
+        self._charts_dirty = True
+        self._heat_dirty = True
+        self._scene_dirty = False
+        self._ticks = 0
+        self._after_save = None  # what "save first" continues with, once the save succeeded
+        self.worker: Worker | None = None
+
+    # --- layout ------------------------------------------------------------------------
+    def compose(self) -> ComposeResult:
+        yield Static(self._title(), id="title")
+        with Grid(id="training"):
+            with Panel(id="scene-panel", classes="panel", title="Scene (2D plus height)"):
+                yield SceneView(self.ctx.scene, SceneFrame(start_snapshot(self.ctx.scene), caption="ready"), id="scene")
+            with Panel(id="metrics-panel", classes="panel", title="Learning"):
+                yield MetricsPanel(id="metrics")
+                yield EpisodeStrip(id="strip")
+            with Panel(id="heat-panel", classes="panel", title="Q-table"):
+                with VerticalScroll(id="heat-scroll"):
+                    yield Heatmap(id="heatmap")
+                yield Static("cursor: -", id="cursor")
+            with Panel(id="charts-panel", classes="panel", title=f"Last {CHART_WINDOW} episodes"):
+                yield EpisodeChart("reward per episode", id="reward-chart")
+                yield EpisodeChart("actions per episode", lo=0, id="actions-chart")
+                yield EpisodeChart(f"success rate (last {ROLLING})", lo=0, hi=1, id="success-chart")
+        yield Footer()
+
+    def _title(self) -> str:
+        c = self.ctx
+        return f"uarm-tui · training · scene {c.scene.digest()} · seed {self.session.seed} · {self.session.trainer.agent.name}"
+
+    def on_mount(self) -> None:
+        getattr(self.app, "sessions", []).append(self.session)
+        self.query_one(Heatmap).focus()
+        publisher = ScreenPublisher(self)
+        self.worker = self.run_worker(functools.partial(self.session.run, publisher), name="training", thread=True, exit_on_error=True)
+        self.set_interval(1 / UI_HZ, self._redraw)
+        self._update_metrics()
+        self._update_heatmap()
+
+    def on_resize(self, event: events.Resize) -> None:
+        w, h = COMPACT_BELOW
+        self.set_class(event.size.width < w or event.size.height < h, "-compact")
+
+    # --- messages from the worker ------------------------------------------------------
+    def on_episodes_finished(self, message: EpisodesFinished) -> None:
+        self.history.extend(message.batch)
+        self.rates.add(self.history.count, self.history.steps)
+        self._charts_dirty = True
+        self._heat_dirty = True
+
+    def on_frame_ready(self, message: FrameReady) -> None:
+        self.frame = message.frame
+        self._heat_dirty = True
+        if self._full_speed():
+            self._scene_dirty = True  # drawn by the next tick
+        else:
+            self.query_one(SceneView).show(message.frame.scene)  # animation and steps: at once
+            if message.frame.in_episode or not self.session.running:
+                self._redraw(force=True)
+
+    def on_session_notice(self, message: SessionNotice) -> None:
+        kind, text = message.kind, message.text
+        if kind == "saved":
+            self.table_name = Path(text).name
+            self.notify(f"saved {text}", title="table saved")
+            then, self._after_save = self._after_save, None
+            if then is not None:
+                then()
+        elif kind == "error":
+            if self._after_save is not None:
+                self._after_save = None
+                text += " (so nothing else was done: the learning is still here, unsaved)"
+            self.notify(text, title="error", severity="error", timeout=10)
+        elif kind == "stopped":
+            self.note = text
+            self.notify(text, title="training paused")
+        elif kind == "replaced":
+            self.history.clear()
+            self.rates.reset()
+            self.note = ""
+            self.notify(text)
+            self.query_one("#title", Static).update(self._title())
+        self._charts_dirty = True
+        self._update_metrics()
+
+    def on_worker_state_changed(self, event: Worker.StateChanged) -> None:
+        if event.worker is self.worker and event.state in (WorkerState.SUCCESS, WorkerState.ERROR, WorkerState.CANCELLED):
+            if self.quitting:
+                self.app.exit()
+
+    def on_heatmap_cursor_moved(self, message: Heatmap.CursorMoved) -> None:
+        self.query_one("#cursor", Static).update(message.heatmap.cursor_text())
+
+    # --- drawing -------------------------------------------------------------------------
+    def _full_speed(self) -> bool:
+        return self.session.running and not self.session.animated
+
+    def _redraw(self, force: bool = False) -> None:
+        """Redraw what changed; while training at full speed, the costly panels only
+        every ``HEAVY_EVERY`` ticks, which leaves the worker most of the CPU."""
+        self._ticks += 1
+        heavy = force or not self._full_speed() or self._ticks % HEAVY_EVERY == 0
+        if self._scene_dirty and self.frame is not None:
+            self._scene_dirty = False
+            self.query_one(SceneView).show(self.frame.scene)
+        if self._charts_dirty and heavy:
+            self._charts_dirty = False
+            h = self.history
+            self.query_one("#reward-chart", EpisodeChart).show(h.episodes, h.rewards)
+            self.query_one("#actions-chart", EpisodeChart).show(h.episodes, h.actions)
+            self.query_one("#success-chart", EpisodeChart).show(h.episodes, h.success_rate)
+            self.query_one(EpisodeStrip).show(h.outcomes)
+            self._update_metrics()
+        elif self.session.running:
+            self._update_metrics()
+        if self._heat_dirty and heavy:
+            self._heat_dirty = False
+            self._update_heatmap()
+
+    def _update_metrics(self) -> None:
+        s = self.session
+        p = self.frame.progress if self.frame else s.progress
+        running = s.running
+        mode = "running" if running else "paused"
+        pace = f"animated, {s.pace:g} s per move" if s.animated else "full speed"
+        self.query_one(MetricsPanel).show(
+            MetricsState(
+                progress=p,
+                epsilon=s.config.epsilon_for(p.episodes + 1),
+                max_episodes=s.config.max_episodes,
+                table_rows=len(s.trainer.table),
+                mode=mode,
+                pace=pace,
+                rates=self.rates.rates() if running else None,
+                table_name=self.table_name,
+                unsaved=s.unsaved,
+                stop_note=self.note,
+            ),
+            self.history,
+        )
+
+    def heatmap_data(self) -> HeatmapData:
+        """What the heatmap shows now (tests read it too)."""
+        codec, lattice = self.env.codec, self.env.lattice
+        if self.frame is None:
+            table, obs, title = self.session.trainer.table, self.env.start_obs, "start state"
+        else:
+            table, obs, title = self.frame.table, self.frame.q_obs, self.frame.q_title
+        state = codec.decode(obs)
+        situation = describe_state(codec, state)
+        if self.view == ACTIONS:
+            visited = obs in table.rows
+            note = situation if visited else f"{situation} (not visited yet)"
+            return action_view(lattice, table.values(obs), f"Q of each action · {title}", note=note)
+        data = position_view(lattice, codec, table, state, "best Q at each gripper position (@ gripper, * best)")
+        return dataclasses.replace(data, note=situation)
+
+    def _update_heatmap(self) -> None:
+        heat = self.query_one(Heatmap)
+        heat.show(self.heatmap_data())
+        self.query_one("#cursor", Static).update(heat.cursor_text())
+
+    # --- actions -------------------------------------------------------------------------
+    def action_toggle(self) -> None:
+        if self.session.toggle():
+            self.note = ""
+            self.rates.reset()
+        self._update_metrics()
+
+    def action_episode(self) -> None:
+        self.session.step_episode()
+
+    def action_action(self) -> None:
+        self.session.step_action()
+
+    def action_animate(self) -> None:
+        self.session.set_animated(not self.session.animated)
+        self._update_metrics()
+
+    def action_pace(self, direction: int) -> None:
+        paces = PACES
+        i = min(range(len(paces)), key=lambda k: abs(paces[k] - self.session.pace))
+        self.session.set_pace(paces[max(0, min(len(paces) - 1, i + direction))])
+        self._update_metrics()
+
+    def action_zoom(self) -> None:
+        """Maximise the panels in turn, then back to all four."""
+        current = self.maximized.id if self.maximized is not None else None
+        nxt = PANELS[0] if current not in PANELS else (PANELS[PANELS.index(current) + 1] if current != PANELS[-1] else None)
+        if nxt is None:
+            self.minimize()
+        else:
+            self.maximize(self.query_one(f"#{nxt}"), container=False)
+        self._redraw(force=True)
+
+    def action_view(self) -> None:
+        self.view = POSITIONS if self.view == ACTIONS else ACTIONS
+        self._update_heatmap()
+
+    def action_save(self) -> None:
+        c = self.ctx
+
+        def save(table, progress, stop_reason):
+            agent = self.session.trainer.agent.name
+            stem = table_stem(self.session.seed, agent, progress.episodes)
+            return save_new_table(
+                c.table_dir, stem, table, scene=c.scene, learn=self.session.config, seed=self.session.seed,
+                agent=agent, progress=progress, stop_reason=stop_reason,
+            )
+
+        self.session.save(save)
+
+    def _after_confirm(self, question: str, then, discard_label: str = "Discard") -> None:
+        """Run ``then()`` now, or after asking when the table has unsaved learning."""
+        if not self.session.unsaved:
+            then()
+            return
+
+        def answered(choice: str | None) -> None:
+            if choice in (None, CANCEL):
+                return
+            if choice == SAVE:
+                self._after_save = then  # only once the save succeeded
+                self.action_save()
+            else:
+                then()
+
+        self.app.push_screen(ConfirmDiscard(question, discard_label), answered)
+
+    def action_reset(self) -> None:
+        def reset() -> None:
+            self.session.pause()
+            self.table_name = "new (empty)"
+            self.session.replace(None, None, None, "reset to an empty table")
+
+        self._after_confirm("The table has unsaved learning. Reset to an empty table?", reset, "Reset anyway")
+
+    def action_load(self) -> None:
+        entries = [(p, _file_note(p)) for p in table_files(self.ctx.table_dir)]
+        self._after_confirm("The table has unsaved learning. Load another table?", lambda: self._pick_table(entries), "Load anyway")
+
+    def _pick_table(self, entries: list[tuple[Path, str]]) -> None:
+        self.app.push_screen(
+            FilePicker(f"Load a table from {self.ctx.table_dir}/", entries, f"no tables in {self.ctx.table_dir}/ yet (s saves one)"),
+            lambda path: path and self._load_table(path),
+        )
+
+    @work(thread=True, exclusive=True, group="load")
+    def _load_table(self, path: Path) -> None:
+        """Reading and validating a table takes a moment: off the event loop."""
+        from uarm_tui.learn.storage import load_table
+
+        try:
+            loaded = load_table(path, self.ctx.scene)
+        except UarmError as exc:
+            self.app.call_from_thread(self.notify, str(exc), title="cannot load", severity="error", timeout=8)
+            return
+        self.app.call_from_thread(self._install_table, loaded)
+
+    def _install_table(self, loaded) -> None:
+        self.session.pause()
+        self.table_name = loaded.path.name
+        self.session.replace(
+            loaded.table, Progress(**loaded.progress), loaded.manifest.get("stop_reason"),
+            f"loaded {loaded.path} ({describe_table(loaded.manifest)})",
+            config=loaded.learn, seed=loaded.seed, agent=loaded.agent,
+        )
+
+    def action_replays(self) -> None:
+        from uarm_tui.ui.screens.replay import open_replay_picker
+
+        self.session.pause()
+        self._update_metrics()
+        open_replay_picker(self.app, self.ctx.replay_dir, self.ctx.scene)
+
+    def action_quit(self) -> None:
+        def leave() -> None:
+            self.quitting = True
+            self.session.close()
+            if self.worker is None or self.worker.is_finished:
+                self.app.exit()
+
+        self._after_confirm("The table has unsaved learning. Quit anyway?", leave, "Quit without saving")
+
+    def on_unmount(self) -> None:
+        self.session.close()
+
+
+
+def _file_note(path: Path) -> str:
+    try:
+        st = path.stat()
+    except OSError:
+        return ""
+    when = datetime.datetime.fromtimestamp(st.st_mtime).strftime("%Y-%m-%d %H:%M")
+    return f"{st.st_size / 1024:.0f} kB, {when}"

@@ -1,0 +1,405 @@
+"""The training session: a :class:`~uarm_tui.learn.trainer.Trainer` driven by a worker
+thread, commanded from the UI thread.
+
+Why a separate thread that *posts* results: training is CPU-bound Python, so it
+must not run on Textual's event loop, and Textual objects are not thread-safe.
+The worker therefore only publishes immutable data (episode summaries, frames,
+notices) through a :class:`Publisher`; the UI only sets flags and queues
+commands. The lock is held for flag changes only (never for an episode or a
+file write), so a key handler never waits on training.
+
+* Full speed: episodes run back to back; their summaries are batched and
+  published at most ``frame_hz`` times a second (every episode is in exactly one
+  batch, none is dropped), each batch followed by one frame.
+* Stepping and animated mode: each action passes through a gate that draws it
+  (along its recorded path when animated) and then waits until it may go on.
+* Table commands (save, reset, load) run on the worker at a safe point, so the
+  table is never read while it is being written. A save in the middle of an
+  episode writes the table as it was when the episode began, whose progress
+  counter matches it, so a resumed run replays that episode exactly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import threading
+import time
+from collections import deque
+from pathlib import Path
+from typing import Any, Callable, Protocol
+
+from uarm_tui.errors import UarmError
+from uarm_tui.learn.config import LearnConfig
+from uarm_tui.learn.qtable import QTable
+from uarm_tui.learn.trainer import STOP_RULE, Progress, Trainer
+from uarm_tui.sim.state import ArmState
+from uarm_tui.ui.frames import SceneFrame, caption_of, move_frames, snapshot_of, start_snapshot
+from uarm_tui.ui.history import EpisodeSummary
+
+DEFAULT_PACE = 0.4  # seconds per animated move
+PACES = (0.05, 0.1, 0.2, 0.4, 0.8, 1.6)
+FRAMES_PER_MOVE = 8
+
+
+@dataclasses.dataclass(frozen=True)
+class LiveFrame:
+    """Everything the training screen draws about "now"."""
+
+    scene: SceneFrame
+    table: QTable
+    q_obs: int  # the state whose Q-values the heatmap shows
+    q_state: ArmState
+    q_title: str
+    chosen: int | None
+    progress: Progress
+    epsilon: float
+    in_episode: bool
+
+
+class Publisher(Protocol):
+    def episodes(self, batch: tuple[EpisodeSummary, ...]) -> None: ...
+    def frame(self, frame: LiveFrame) -> None: ...
+    def notice(self, kind: str, text: str) -> None: ...
+
+
+class _Aborted(Exception):
+    """Unwinds an episode that a reset, a load or quitting makes pointless."""
+
+
+@dataclasses.dataclass(frozen=True)
+class _Save:
+    save: Callable[[QTable, Progress, str | None], Path]
+
+
+@dataclasses.dataclass(frozen=True)
+class _Replace:
+    table: QTable | None
+    progress: Progress | None
+    stop_reason: str | None
+    text: str
+    config: LearnConfig | None
+    seed: int | None
+    agent: str | None
+
+
+class TrainingSession:
+    def __init__(
+        self,
+        env: Any,
+        config: LearnConfig,
+        seed: int,
+        agent: str = "qlearning",
+        table: QTable | None = None,
+        progress: Progress | None = None,
+        stop_reason: str | None = None,
+        frame_hz: float = 15.0,
+    ) -> None:
+        self.env = env
+        self.config = config
+        self.seed = seed
+        self.agent_name = agent
+        self.frame_interval = 1.0 / frame_hz
+        self._cond = threading.Condition()
+        self.running = False
+        self.animated = False
+        self.pace = DEFAULT_PACE
+        self._want_episodes = 0
+        self._want_actions = 0
+        self._commands: deque[_Save | _Replace] = deque()
+        self._closing = False
+        self._in_episode = False
+        self._boundary: tuple[QTable, Progress, int] | None = None
+        self.publisher: Publisher | None = None
+        self._install(table, progress, stop_reason)
+
+    # --- state -------------------------------------------------------------------
+    def _install(self, table: QTable | None, progress: Progress | None, stop_reason: str | None) -> None:
+        old = getattr(self, "trainer", None)
+        optimum = old._optimum if old is not None else None  # same scene: reuse the solved optimum
+        self.trainer = Trainer(self.env, self.config, self.seed, self.agent_name, table=table, progress=progress, optimum=optimum)
+        self.trainer.stop_reason = stop_reason
+        self.rule_armed = stop_reason != STOP_RULE  # once met, the stopping rule no longer pauses
+        self.generation = 0  # learning updates (actions) applied since install
+        self.saved_generation = 0
+
+    @property
+    def unsaved(self) -> bool:
+        """Has the table learnt anything since it was loaded, reset or saved?"""
+        return self.generation != self.saved_generation
+
+    @property
+    def progress(self) -> Progress:
+        return self.trainer.progress
+
+    # --- commands from the UI thread (never block) -------------------------------
+    def _set(self, **changes: Any) -> None:
+        with self._cond:
+            for k, v in changes.items():
+                setattr(self, k, v)
+            self._cond.notify_all()
+
+    def start(self) -> None:
+        self._set(running=True)
+
+    def pause(self) -> None:
+        self._set(running=False, _want_episodes=0, _want_actions=0)
+
+    def toggle(self) -> bool:
+        (self.pause if self.running else self.start)()
+        return self.running
+
+    def step_episode(self) -> None:
+        with self._cond:
+            self._want_episodes += 1
+            self._cond.notify_all()
+
+    def step_action(self) -> None:
+        with self._cond:
+            self._want_actions += 1
+            self._cond.notify_all()
+
+    def set_animated(self, animated: bool) -> None:
+        self._set(animated=animated)
+
+    def set_pace(self, pace: float) -> None:
+        self._set(pace=pace)
+
+    def save(self, save: Callable[[QTable, Progress, str | None], Path]) -> None:
+        """Queue a save; the publisher reports ``notice("saved", path)`` or ``("error", text)``."""
+        self._queue(_Save(save))
+
+    def replace(
+        self,
+        table: QTable | None,
+        progress: Progress | None,
+        stop_reason: str | None,
+        text: str,
+        config: LearnConfig | None = None,
+        seed: int | None = None,
+        agent: str | None = None,
+    ) -> None:
+        """Queue a switch to another table (``None``: an empty one); a loaded table
+        brings its own settings, seed and agent, so training continues it exactly."""
+        self._queue(_Replace(table, progress, stop_reason, text, config, seed, agent))
+
+    def _queue(self, cmd: _Save | _Replace) -> None:
+        with self._cond:
+            self._commands.append(cmd)
+            self._cond.notify_all()
+
+    def close(self) -> None:
+        self._set(_closing=True, running=False)
+
+    @property
+    def busy(self) -> bool:
+        """Is there still work queued (commands or requested steps)?"""
+        return bool(self._commands or self._want_actions or self._want_episodes)
+
+    # --- the worker thread ---------------------------------------------------------
+    def run(self, publisher: Publisher) -> None:
+        """The worker's body: returns after :meth:`close`."""
+        self.publisher = publisher
+        self._publish_between(SceneFrame(start_snapshot(self.env.scene), caption="ready"))
+        while True:
+            with self._cond:
+                while not (self._closing or self._commands or self._demand()):
+                    self._cond.wait()
+                commands = self._take_commands()
+                closing = self._closing
+            if closing:  # a save queued with the quit still happens
+                for cmd in commands:
+                    if isinstance(cmd, _Save):
+                        self._execute(cmd)
+                return
+            if commands:
+                for cmd in commands:
+                    self._execute(cmd)
+                continue
+            if self._at_limit():
+                continue
+            try:
+                if self.animated or self._want_actions:
+                    self._gated_episode()
+                else:
+                    self._fast_batch()
+            except _Aborted:
+                pass
+
+    def _demand(self) -> bool:
+        return self.running or self._want_episodes > 0 or self._want_actions > 0
+
+    def _take_commands(self) -> list[_Save | _Replace]:
+        out = list(self._commands)
+        self._commands.clear()
+        return out
+
+    def _execute(self, cmd: _Save | _Replace) -> None:
+        assert self.publisher is not None
+        if isinstance(cmd, _Save):
+            table, progress, gen = self._boundary or (self.trainer.table, dataclasses.replace(self.progress), self.generation)
+            try:
+                path = cmd.save(table, progress, self.trainer.stop_reason)
+            except UarmError as exc:
+                self.publisher.notice("error", str(exc))
+                return
+            self.saved_generation = gen
+            self.publisher.notice("saved", str(path))
+        else:
+            self.config = cmd.config or self.config
+            self.seed = self.seed if cmd.seed is None else cmd.seed
+            self.agent_name = cmd.agent or self.agent_name
+            self._install(cmd.table, cmd.progress, cmd.stop_reason)
+            self.publisher.notice("replaced", cmd.text)
+            self._publish_between(SceneFrame(start_snapshot(self.env.scene), caption=cmd.text))
+
+    def _pause_with(self, kind: str, text: str) -> None:
+        self.pause()
+        assert self.publisher is not None
+        self.publisher.notice(kind, text)
+
+    def _at_limit(self) -> bool:
+        if self.progress.episodes < self.config.max_episodes:
+            return False
+        self._pause_with("stopped", f"max_episodes ({self.config.max_episodes}) reached; raise it in the config to go on")
+        return True
+
+    def _after_episode(self, r: Any) -> bool:
+        """The trainer's stopping rule pauses training once; ``max_episodes`` always."""
+        t = self.trainer
+        if self.rule_armed and t.stopping_rule(r):
+            t.stop_reason = STOP_RULE
+            t.stopped_by_rule = True
+            self.rule_armed = False
+            self._pause_with(
+                "stopped",
+                f"stopping rule met at episode {r.episode}: optimal, no exploration; space trains on",
+            )
+            return True
+        if t.progress.episodes >= self.config.max_episodes:
+            self._pause_with("stopped", f"max_episodes ({self.config.max_episodes}) reached")
+            return True
+        return False
+
+    def _consume_episode_request(self) -> None:
+        if self._want_episodes:
+            with self._cond:
+                self._want_episodes = max(0, self._want_episodes - 1)
+
+    def _fast_batch(self) -> None:
+        """Episodes back to back for one frame interval, then one batch and one frame."""
+        assert self.publisher is not None
+        t = self.trainer
+        deadline = time.perf_counter() + self.frame_interval
+        batch: list[EpisodeSummary] = []
+        while True:
+            r = t.run_one()
+            self.generation += 1
+            batch.append(EpisodeSummary.of(r))
+            self._consume_episode_request()
+            if self._after_episode(r):
+                break
+            if (
+                not self._demand()
+                or self.animated
+                or self._want_actions
+                or self._commands
+                or self._closing
+                or time.perf_counter() >= deadline
+            ):
+                break
+        self.publisher.episodes(tuple(batch))
+        self._publish_between(SceneFrame(self.env.snapshot(), caption=_episode_caption(batch[-1])))
+
+    def _gated_episode(self) -> None:
+        """One episode whose every action is drawn and may wait for the user."""
+        assert self.publisher is not None
+        t = self.trainer
+        k = t.progress.episodes + 1
+        self._boundary = (t.table.copy(), dataclasses.replace(t.progress), self.generation)
+        self._in_episode = True
+        before = [start_snapshot(self.env.scene)]
+
+        def on_step(rec: Any) -> None:
+            self.generation += 1
+            self._draw_step(before[0], rec, k)
+            before[0] = snapshot_of(rec)
+            self._gate()
+
+        try:
+            r = t.run_one(on_step=on_step)
+        finally:
+            self._in_episode = False
+            self._boundary = None
+        self._consume_episode_request()
+        summary = EpisodeSummary.of(r)
+        self.publisher.episodes((summary,))
+        self._after_episode(r)
+        self._publish_between(SceneFrame(before[0], caption=_episode_caption(summary)))
+
+    def _draw_step(self, before: Any, rec: Any, episode: int) -> None:
+        caption = f"episode {episode}, " + caption_of(rec)
+        frames = move_frames(before, rec, FRAMES_PER_MOVE if self.animated else 1, caption)
+        if self.animated:
+            pause = self.pace / len(frames) if rec.path else self.pace / 2
+            for f in frames[:-1]:
+                if not self._demand() or self._closing:
+                    break  # paused mid-move: jump to the outcome
+                self._publish_step(f, rec)
+                self._sleep(pause)
+            self._publish_step(frames[-1], rec)
+            if self._demand() and self.running:
+                self._sleep(pause)
+        else:
+            self._publish_step(frames[-1], rec)
+
+    def _sleep(self, seconds: float) -> None:
+        """Wait, but wake at once for a pause, a command or quitting."""
+        with self._cond:
+            self._cond.wait(timeout=seconds)
+
+    def _gate(self) -> None:
+        """After an action: go on if wanted; run saves; abort for a reset, a load or quit."""
+        with self._cond:
+            if self._want_actions:
+                self._want_actions -= 1  # the action just taken was the one requested
+        while True:
+            with self._cond:
+                while not (self._closing or self._commands or self._demand()):
+                    self._cond.wait()
+                saves = [c for c in self._commands if isinstance(c, _Save)]
+                for c in saves:
+                    self._commands.remove(c)
+                abort = self._closing or bool(self._commands)
+                go = self._demand()
+            for cmd in saves:  # before any abort: the boundary table is still at hand
+                self._execute(cmd)
+            if abort:
+                raise _Aborted
+            if go and not saves:
+                return
+
+    # --- frames ----------------------------------------------------------------------
+    def _publish_step(self, frame: SceneFrame, rec: Any) -> None:
+        assert self.publisher is not None
+        codec = self.env.codec
+        state = codec.decode(rec.next_obs)
+        if state.terminal:
+            obs, state, title = self.env.start_obs, codec.decode(self.env.start_obs), "start state (episode ended)"
+        else:
+            obs, title = rec.next_obs, f"after step {rec.index}"
+        self.publisher.frame(self._frame(frame, obs, state, title, rec.action, True))
+
+    def _publish_between(self, frame: SceneFrame) -> None:
+        assert self.publisher is not None
+        obs = self.env.start_obs
+        self.publisher.frame(self._frame(frame, obs, self.env.codec.decode(obs), "start state (next episode)", None, False))
+
+    def _frame(self, scene: SceneFrame, obs: int, state: ArmState, title: str, chosen: int | None, in_episode: bool) -> LiveFrame:
+        p = self.progress
+        eps = self.config.epsilon_for(p.episodes + 1)  # the running (or next) episode's
+        return LiveFrame(scene, self.trainer.table, obs, state, title, chosen, dataclasses.replace(p), eps, in_episode)
+
+
+def _episode_caption(s: EpisodeSummary) -> str:
+    what = "success" if s.success else ("truncated" if s.truncated else "failure")
+    return f"episode {s.episode}: {what}, reward {s.reward:+g} in {s.actions} actions"

@@ -1,0 +1,102 @@
+"""A small bar chart over episodes, with a labelled y axis (min, max) and x axis
+(first and last episode), readable without a legend.
+
+Each column is the mean of the episodes it covers (the window is resampled to
+the width), drawn from the bottom in eighth blocks; values below zero are red.
+"""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+from uarm_tui.ui.widgets.lines import Line, LinesWidget
+
+BLOCKS = " ▁▂▃▄▅▆▇█"
+AXIS = 7  # width of the y labels plus the axis line
+
+
+def _label(v: float) -> str:
+    if abs(v) >= 1000:
+        return f"{v:.0f}"[-6:]
+    if v == int(v):
+        return f"{v:.0f}"
+    return f"{v:.2f}" if abs(v) < 10 else f"{v:.1f}"
+
+
+def resample(values: Sequence[float], width: int) -> list[float]:
+    """Bucket means so that ``len(out) <= width``."""
+    n = len(values)
+    if n <= width:
+        return [float(v) for v in values]
+    out = []
+    for i in range(width):
+        a, b = i * n // width, (i + 1) * n // width
+        chunk = values[a:b] if b > a else values[a : a + 1]
+        out.append(sum(chunk) / len(chunk))
+    return out
+
+
+def draw_chart(
+    title: str,
+    episodes: Sequence[int],
+    values: Sequence[float],
+    width: int,
+    height: int,
+    lo: float | None = None,
+    hi: float | None = None,
+    unit: str = "",
+) -> list[Line]:
+    """Title line, ``height - 2`` plot rows with y labels, and an x axis line."""
+    vals = list(values)
+    last = f"  last {_label(vals[-1])}{unit}" if vals else ""
+    lines = [Line(f"{title}{last}", "bold")]
+    rows = max(height - 2, 1)
+    plot_w = max(width - AXIS, 1)
+    if not vals:
+        lines.append(Line("(no episodes yet)", "grey50"))
+        return lines[:height]
+    lo = min(vals) if lo is None else lo
+    hi = max(vals) if hi is None else hi
+    if hi <= lo:
+        hi = lo + 1.0
+    cols = resample(vals, plot_w)
+    grid = [[" "] * len(cols) for _ in range(rows)]
+    styles = []
+    for j, v in enumerate(cols):
+        level = (min(max(v, lo), hi) - lo) / (hi - lo) * rows * 8
+        full, part = divmod(int(round(level)), 8)
+        for r in range(rows):
+            k = rows - 1 - r  # 0 = bottom row
+            grid[r][j] = "█" if k < full else (BLOCKS[part] if k == full else " ")
+        styles.append("red" if v < 0 else "green")
+    zero_row = rows - 1 - int((0 - lo) / (hi - lo) * rows) if lo < 0 < hi else None
+    for r in range(rows):
+        label = _label(hi) if r == 0 else (_label(lo) if r == rows - 1 else ("0" if r == zero_row else ""))
+        line = Line(label.rjust(AXIS - 1)[: AXIS - 1] + ("┼" if r == zero_row else "┤"), "grey62")
+        for j, ch in enumerate(grid[r]):
+            line.append(ch, styles[j])
+        lines.append(line)
+    first, end = f"ep {episodes[0]}", f"ep {episodes[-1]}"
+    axis = " " * (AXIS - 1) + "└" + first + " " * max(1, len(cols) - len(first) - len(end)) + end
+    lines.append(Line(axis, "grey62"))
+    return lines[:height]
+
+
+class EpisodeChart(LinesWidget):
+    """One series over the recent episodes; ``show`` replaces the data."""
+
+    DEFAULT_CSS = "EpisodeChart { height: 1fr; min-height: 3; }"
+
+    def __init__(self, title: str, lo: float | None = None, hi: float | None = None, unit: str = "", **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.title = title
+        self.lo, self.hi, self.unit = lo, hi, unit
+        self.episodes: Sequence[int] = ()
+        self.values: Sequence[float] = ()
+
+    def show(self, episodes: Sequence[int], values: Sequence[float]) -> None:
+        self.episodes, self.values = tuple(episodes), tuple(values)
+        self.redraw()
+
+    def build(self, width: int, height: int) -> list[Line]:
+        return draw_chart(self.title, self.episodes, self.values, width, height, self.lo, self.hi, self.unit)

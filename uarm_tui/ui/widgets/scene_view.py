@@ -1,0 +1,226 @@
+"""The scene, "2D plus height": a top-down view beside a side view, drawn to fit.
+
+Drawn from a :class:`~uarm_tui.ui.frames.SceneFrame` by sampling the scene's
+geometry at every character cell, so the drawing scales with the panel, a
+displaced (shifted or turned) bin is drawn where it really is, and the
+gripper's path during a move shows as a trail. Letters follow
+:mod:`uarm_tui.sim.render` (G open, E engaged and empty, H holding).
+"""
+
+from __future__ import annotations
+
+import math
+
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.render import SceneSnapshot, gripper_char
+from uarm_tui.ui.frames import SceneFrame
+from uarm_tui.ui.widgets.lines import Canvas, Line, LinesWidget
+
+STYLE = {
+    "grid": "grey42",
+    "wall": "bold dark_orange3",
+    "wall_bad": "bold white on red3",
+    "inside": "on grey19",
+    "object": "bold yellow",
+    "toppled": "bold white on red3",
+    "in_bin": "bold green",
+    "trail": "cyan",
+    "gripper": "bold black on cyan",
+    "engaged": "bold black on magenta",
+    "holding": "bold black on green",
+    "finger": "bold cyan",
+    "label": "grey62",
+}
+SCALES = ((8, 4), (6, 3), (4, 2), (3, 1), (2, 1))  # (columns, rows) per lattice step
+MARGIN = 5  # axis labels such as "-.12 "
+GAP = 2
+LEGEND = "G open  E engaged  H holding  ● object  ✕ toppled  ▒ bin  · path"
+
+
+def _gripper_style(s: SceneSnapshot) -> str:
+    return STYLE["holding"] if s.holding else (STYLE["engaged"] if s.engaged else STYLE["gripper"])
+
+
+class _Grid:
+    """Maps lattice coordinates to canvas cells for one view."""
+
+    def __init__(self, lo_h: float, lo_v: float, hi_v: float, step: float, cols: int, rows: int, left: int, top: int) -> None:
+        self.lo_h, self.lo_v, self.hi_v, self.step = lo_h, lo_v, hi_v, step
+        self.cols, self.rows, self.left, self.top = cols, rows, left, top
+
+    def col(self, h: float) -> int:
+        return self.left + round((h - self.lo_h) / self.step * self.cols)
+
+    def row(self, v: float) -> int:
+        return self.top + round((self.hi_v - v) / self.step * self.rows)
+
+    def world(self, c: int, r: int) -> tuple[float, float]:
+        return (self.lo_h + (c - self.left) * self.step / self.cols, self.hi_v - (r - self.top) * self.step / self.rows)
+
+
+def _fit(scene: SceneConfig, width: int, height: int, extra_rows: int) -> tuple[int, int, bool, bool] | None:
+    """The largest scale that fits: (columns, rows per step, side by side?, x labels?)."""
+    nx, ny, nz = scene.counts()
+    for cols, rows in SCALES:
+        w = (nx - 1) * cols + 1 + MARGIN
+        h_top, h_side = (ny - 1) * rows + 1, (nz - 1) * rows + 1
+        for labels in (True, False):
+            if 2 * w + GAP <= width and max(h_top, h_side) + 1 + labels + extra_rows <= height:
+                return cols, rows, True, labels
+        if w <= width and h_top + h_side + 3 + extra_rows <= height:
+            return cols, rows, False, True
+    return None
+
+
+def draw_scene(scene: SceneConfig, frame: SceneFrame, width: int, height: int) -> list[Line]:
+    """Lines of text, at most ``width`` x ``height``: views, then status lines."""
+    status = status_lines(scene, frame)
+    fit = _fit(scene, width, height, 2)  # the caption and the legend only where there is room
+    if fit is None:  # too small for any drawing: words only
+        return [Line(s) for s in status][: max(height, 1)]
+    cols, rows, side_by_side, labels = fit
+    nx, ny, nz = scene.counts()
+    (x0, x1), (y0, y1), (z0, z1) = scene.ranges()
+    w_view = (nx - 1) * cols + 1
+    h_top, h_side = (ny - 1) * rows + 1, (nz - 1) * rows + 1
+    top = _Grid(x0, y0, y1, scene.step, cols, rows, MARGIN, 1)
+    if side_by_side:
+        canvas = Canvas(min(width, 2 * (w_view + MARGIN) + GAP), max(h_top, h_side) + 1 + labels)
+        side = _Grid(x0, z0, z1, scene.step, cols, rows, 2 * MARGIN + w_view + GAP, 1)
+    else:
+        canvas = Canvas(min(width, w_view + MARGIN), h_top + h_side + 3)
+        side = _Grid(x0, z0, z1, scene.step, cols, rows, MARGIN, h_top + 2)
+    canvas.text(top.left - MARGIN, top.top - 1, "top view (x→ y↑)", STYLE["label"])
+    canvas.text(side.left - MARGIN, side.top - 1, "side view (x→ z↑)", STYLE["label"])
+    _draw_top(canvas, top, scene, frame, nx, ny)
+    _draw_side(canvas, side, scene, frame, nx, nz)
+    if labels:
+        bottom = canvas.height - 1
+        for g in (top, side) if side_by_side else (side,):
+            canvas.text(g.left, bottom, _axis(x0), STYLE["label"])
+            canvas.text(g.col(x1) - 3, bottom, _axis(x1), STYLE["label"])
+    lines = canvas.lines()
+    lines += [Line(s) for s in status]
+    if len(lines) < height:
+        lines.append(Line(LEGEND, STYLE["label"]))
+    return lines[:height]
+
+
+def _axis(v: float) -> str:
+    """A 4-character axis label: ``-.32``, ``+.14``."""
+    return f"{v:+.2f}".replace("0.", ".")
+
+
+def _bin_local(scene: SceneConfig, pose: tuple[float, float, float], x: float, y: float) -> tuple[float, float]:
+    bx, by, angle = pose
+    c, s = math.cos(angle), math.sin(angle)
+    return (x - bx) * c + (y - by) * s, -(x - bx) * s + (y - by) * c
+
+
+def _bin_displaced(scene: SceneConfig, pose: tuple[float, float, float]) -> bool:
+    b = scene.bin
+    return math.hypot(pose[0] - b.x, pose[1] - b.y) > 1e-4 or abs(pose[2]) > 1e-3
+
+
+def _draw_top(c: Canvas, g: _Grid, scene: SceneConfig, frame: SceneFrame, nx: int, ny: int) -> None:
+    s = frame.snapshot
+    b = scene.bin
+    (x0, _), (y0, y1), _ = scene.ranges()
+    dx, dy = scene.step / g.cols / 2, scene.step / g.rows / 2
+    wall = STYLE["wall_bad"] if _bin_displaced(scene, s.bin) else STYLE["wall"]
+    for r in range(g.row(y1), g.row(y0) + 1):
+        for col in range(g.col(x0), g.left + (nx - 1) * g.cols + 1):
+            x, y = g.world(col, r)
+            u, v = _bin_local(scene, s.bin, x, y)
+            outer = abs(u) <= b.half_width + dx and abs(v) <= b.half_depth + dy
+            inner = abs(u) < b.half_width - b.wall - dx and abs(v) < b.half_depth - b.wall - dy
+            on_point = (col - g.left) % g.cols == 0 and (r - g.top) % g.rows == 0
+            if outer and not inner:
+                c.put(col, r, "▒", wall)
+            elif outer:
+                c.put(col, r, "·" if on_point else " ", STYLE["inside"])
+            elif on_point:
+                c.put(col, r, "·", STYLE["grid"])
+        if (r - g.top) % g.rows == 0:
+            c.text(g.left - MARGIN, r, _axis(g.world(g.left, r)[1]), STYLE["label"])
+    for p in frame.trail:
+        c.put(g.col(p[0]), g.row(p[1]), "•", STYLE["trail"])
+    if s.object is not None and not s.holding:
+        ch, style = {"toppled": ("✕", STYLE["toppled"]), "in_bin": ("●", STYLE["in_bin"])}.get(s.object_status, ("●", STYLE["object"]))
+        c.put(g.col(s.object[0]), g.row(s.object[1]), ch, style)
+    c.put(g.col(s.gripper[0]), g.row(s.gripper[1]), gripper_char(s), _gripper_style(s))
+
+
+def _draw_side(c: Canvas, g: _Grid, scene: SceneConfig, frame: SceneFrame, nx: int, nz: int) -> None:
+    s = frame.snapshot
+    b, o = scene.bin, scene.object
+    (x0, _), _, (z0, z1) = scene.ranges()
+    dx = scene.step / g.cols / 2
+    wall = STYLE["wall_bad"] if _bin_displaced(scene, s.bin) else STYLE["wall"]
+    bx = s.bin[0]
+    for r in range(g.row(z1), g.row(z0) + 1):
+        for col in range(g.col(x0), g.left + (nx - 1) * g.cols + 1):
+            x, z = g.world(col, r)
+            in_wall = (abs(x - (bx - b.half_width + b.wall / 2)) <= b.wall / 2 + dx or abs(x - (bx + b.half_width - b.wall / 2)) <= b.wall / 2 + dx)
+            if in_wall and z < b.height - 1e-9:
+                c.put(col, r, "▒", wall)
+            elif (col - g.left) % g.cols == 0 and (r - g.top) % g.rows == 0:
+                c.put(col, r, "·", STYLE["grid"])
+        if (r - g.top) % g.rows == 0:
+            c.text(g.left - MARGIN, r, _axis(g.world(g.left, r)[1]), STYLE["label"])
+    for p in frame.trail:
+        c.put(g.col(p[0]), g.row(p[2]), "•", STYLE["trail"])
+    if s.object is not None:
+        ox, _, oz = s.object
+        if s.object_status == "toppled":
+            for col in range(g.col(ox - o.height / 2), g.col(ox + o.height / 2) + 1):
+                c.put(col, g.row(max(oz, z0)), "▬", STYLE["toppled"])
+        else:
+            style = STYLE["in_bin"] if s.object_status == "in_bin" else STYLE["object"]
+            for r in range(g.row(oz + o.height), g.row(oz) + 1):
+                c.put(g.col(ox), r, "█", style)
+    gx, _, gz = s.gripper
+    for r in range(max(g.row(gz + scene.gripper.height), g.row(z1)), g.row(gz)):
+        c.put(g.col(gx), r, "┃", STYLE["finger"])
+    c.put(g.col(gx), g.row(gz), gripper_char(s), _gripper_style(s))
+
+
+def status_lines(scene: SceneConfig, frame: SceneFrame) -> list[str]:
+    """The words under the picture: gripper height and grip; object and bin; caption."""
+    s = frame.snapshot
+    grip = "holding" if s.holding else ("engaged, empty" if s.engaged else "open")
+    x, y, z = s.gripper
+    lines = [f"gripper ({x:+.2f}, {y:+.2f})  height {z:.2f} m  {grip}"]
+    if s.object is None:
+        obj = f"object {s.object_status}"
+    else:
+        ox, oy, oz = s.object
+        where = {"held": "held", "in_bin": "IN THE BIN", "toppled": "TOPPLED", "outside": "OUTSIDE"}.get(s.object_status, "standing")
+        obj = f"object {where} ({ox:+.3f}, {oy:+.3f}" + (f", {oz:.2f})" if oz > 1e-9 else ")")
+    if _bin_displaced(scene, s.bin):
+        b = scene.bin
+        moved = math.hypot(s.bin[0] - b.x, s.bin[1] - b.y) * 1000
+        lines.append(f"{obj}  bin DISPLACED {moved:.1f} mm {math.degrees(s.bin[2]):+.0f}°")
+    else:
+        lines.append(f"{obj}  bin in place")
+    if frame.caption:
+        lines.append(frame.caption)
+    return lines
+
+
+class SceneView(LinesWidget):
+    """Shows the latest frame; cheap to refresh (one canvas per frame)."""
+
+    DEFAULT_CSS = "SceneView { height: 1fr; }"
+
+    def __init__(self, scene: SceneConfig, frame: SceneFrame, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.scene = scene
+        self.frame = frame
+
+    def show(self, frame: SceneFrame) -> None:
+        self.frame = frame
+        self.redraw()
+
+    def build(self, width: int, height: int) -> list[Line]:
+        return draw_scene(self.scene, self.frame, width, height)
