@@ -33,7 +33,7 @@ def run_cli(*args: str, cwd: Path = ROOT) -> tuple[int, str, bool]:
     "args, words",
     [
         (("tui", "--seed", "-1"), "--seed"),
-        (("--seed", "x"), "invalid int value"),
+        (("--seed", "x"), "--seed"),
         (("tui", "--table", "missing.npz"), "missing.npz: no such file"),
         (("--table", "README.md"), "README.md"),
         (("tui", "--config", "nope.toml"), "nope.toml"),

@@ -159,7 +159,7 @@ async def test_quit_asks_when_learning_is_unsaved(tmp_path, model):
         screen = training(app)
         await pilot.press("e")
         await wait_for(pilot, lambda: screen.history.count == 1, what="one episode")
-        await pilot.press("q")
+        await pilot.press("ctrl+q")  # Textual's own quit key asks too
         await wait_for(pilot, lambda: isinstance(app.screen, ConfirmDiscard), what="the question")
         assert "unsaved learning" in screen_text(app)
         await pilot.press("escape")  # cancel: still here, still training-ready

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import random
+from collections.abc import Sequence
 from typing import Any, Callable
 
 from uarm_tui.learn.agents import QLearningAgent
@@ -44,7 +45,36 @@ class EpisodeResult:
     epsilon: float
     rule: int
     truncated: bool
-    steps: tuple[StepRecord, ...] | None = None
+    steps: Sequence[StepRecord] | None = None
+
+
+class LazySteps(Sequence):
+    """Step records built only when read: training keeps the raw facts of every
+    episode until its first success, but saves just one of them as a replay."""
+
+    def __init__(self, env: Any, raw: list[tuple]) -> None:
+        self._env = env
+        self._raw = raw
+        self._built: tuple[StepRecord, ...] | None = None
+
+    def _records(self) -> tuple[StepRecord, ...]:
+        if self._built is None:
+            self._built = tuple(_record(self._env, *r) for r in self._raw)
+            self._env = None
+            self._raw = []
+        return self._built
+
+    def __getitem__(self, i):  # type: ignore[override]
+        return self._records()[i]
+
+    def __len__(self) -> int:
+        return len(self._built) if self._built is not None else len(self._raw)
+
+    def __eq__(self, other: object) -> bool:
+        return isinstance(other, Sequence) and tuple(self) == tuple(other)
+
+    def __repr__(self) -> str:
+        return f"LazySteps({len(self)} steps)"
 
 
 def episode_seed(seed: int, episode: int) -> str:
@@ -70,7 +100,7 @@ def run_episode(
     obs, info = env.reset(seed=reset_seed)
     total = 0.0
     explorations = 0
-    steps: list[StepRecord] = []
+    raw: list[tuple] = []
     keep = record or on_step is not None
     n = 0
     rule = 0
@@ -89,17 +119,16 @@ def run_episode(
         total += reward
         explorations += explored
         rule = info["rule"]
-        if keep:
-            rec = _record(env, n, action, explored, reward, info, obs, next_obs, q_before)
-            if record:
-                steps.append(rec)
-            if on_step is not None:
-                on_step(rec)
+        if record:
+            raw.append((n, action, explored, reward, info, obs, next_obs, q_before))
+        if on_step is not None:
+            on_step(_record(env, n, action, explored, reward, info, obs, next_obs, q_before))
         obs = next_obs
         if terminated or truncated:
             success = bool(info["is_success"])
             break
-    return EpisodeResult(episode, success, total, n, explorations, epsilon, rule, truncated, tuple(steps) if record else None)
+    steps = LazySteps(env, raw) if record else None
+    return EpisodeResult(episode, success, total, n, explorations, epsilon, rule, truncated, steps)
 
 
 def _record(env: Any, n: int, action: int, explored: bool, reward: float, info: dict, obs: int, next_obs: int, q: tuple) -> StepRecord:

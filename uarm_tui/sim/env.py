@@ -87,7 +87,8 @@ class PickPlaceEnv(gym.Env):
         return self.codec.decode(obs)
 
     def action_label(self, action: int) -> str:
-        return self.lattice.label(int(action))
+        """E.g. ``move (-0.24, -0.08, 0.06)`` or ``engage`` (precomputed: replays ask per step)."""
+        return self.lattice.labels[int(action)]
 
     # --- the Gymnasium API -----------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[int, dict[str, Any]]:

@@ -26,7 +26,7 @@ UI_DIR = Path(__file__).parent
 # last 5 ms and a key press crosses several of them (~100 ms in all); at 1 ms keys
 # answer in a few ms and training keeps ~3/4 of its speed (bench/bench_ui.py).
 SWITCH_INTERVAL = 0.001
-STYLES = ["dashboard.tcss", "replay.tcss", "dialogs.tcss"]
+STYLES = ["widgets.tcss", "dashboard.tcss", "replay.tcss", "dialogs.tcss"]
 
 
 class UarmApp(App):

@@ -221,7 +221,7 @@ def _about(header: dict) -> str:
     return f"{header['tag']}, episode {header['episode']}, {what} {o['return']:+g} in {o['actions']}"
 
 
-def open_replay_picker(app: App, directory: Path, scene=None, replace: Screen | None = None) -> None:
+def open_replay_picker(app: App, directory: Path, replace: Screen | None = None) -> None:
     """List the valid replays of ``directory`` (off the event loop), then open the chosen one."""
 
     def listing() -> None:

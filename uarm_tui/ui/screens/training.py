@@ -360,7 +360,7 @@ class TrainingScreen(Screen):
 
         self.session.pause()
         self._update_metrics()
-        open_replay_picker(self.app, self.ctx.replay_dir, self.ctx.scene)
+        open_replay_picker(self.app, self.ctx.replay_dir)
 
     def action_quit(self) -> None:
         def leave() -> None:

@@ -85,7 +85,6 @@ def draw_chart(
 class EpisodeChart(LinesWidget):
     """One series over the recent episodes; ``show`` replaces the data."""
 
-    DEFAULT_CSS = "EpisodeChart { height: 1fr; min-height: 3; }"
 
     def __init__(self, title: str, lo: float | None = None, hi: float | None = None, unit: str = "", **kwargs) -> None:
         super().__init__(**kwargs)

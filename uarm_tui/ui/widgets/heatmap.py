@@ -56,7 +56,6 @@ class _Box:
 class Heatmap(LinesWidget, can_focus=True):
     """Shows one :class:`HeatmapData`; ``cursor`` is the key of the cell under the cursor."""
 
-    DEFAULT_CSS = "Heatmap { height: auto; }"
     BINDINGS = [
         Binding("left,shift+left", "move_cursor(-1, 0)", "cursor left", show=False),
         Binding("right,shift+right", "move_cursor(1, 0)", "cursor right", show=False),

@@ -69,7 +69,6 @@ def metrics_lines(m: MetricsState, h: EpisodeHistory, width: int) -> list[Line]:
 
 
 class MetricsPanel(LinesWidget):
-    DEFAULT_CSS = "MetricsPanel { height: auto; }"
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)

@@ -211,7 +211,6 @@ def status_lines(scene: SceneConfig, frame: SceneFrame) -> list[str]:
 class SceneView(LinesWidget):
     """Shows the latest frame; cheap to refresh (one canvas per frame)."""
 
-    DEFAULT_CSS = "SceneView { height: 1fr; }"
 
     def __init__(self, scene: SceneConfig, frame: SceneFrame, **kwargs) -> None:
         super().__init__(**kwargs)

@@ -32,7 +32,6 @@ def draw_strip(outcomes: Sequence[str], width: int, height: int) -> list[Line]:
 
 
 class EpisodeStrip(LinesWidget):
-    DEFAULT_CSS = "EpisodeStrip { height: 4; }"
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
