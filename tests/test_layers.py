@@ -61,14 +61,28 @@ def test_importing_learn_loads_no_ui():
     assert loaded.isdisjoint({"uarm_tui.ui", "textual"}), loaded
 
 
-def test_the_parser_loads_no_textual_and_nothing_heavy_but_the_registration():
-    """Building the CLI parser imports every command module. The package itself
-    imports gymnasium (and so numpy) to register the environment; light modules
-    such as ``uarm_tui.learn.config`` are fine; the simulator, the dashboard and
-    the other heavy libraries are not."""
+def test_the_parser_loads_nothing_heavy():
+    """Building the CLI parser imports every command module, and must stay light
+    so that ``uarm-tui --help`` answers at once: light modules such as
+    ``uarm_tui.learn.config`` are fine; the simulator, the dashboard and the
+    heavy libraries (even gymnasium and numpy) are not."""
     loaded = loaded_after("import uarm_tui.cli; uarm_tui.cli.build_parser()")
     assert "uarm_tui.commands" in loaded
-    assert loaded.isdisjoint({"textual", "rich", "pymunk", "uarm_tui.ui", "uarm_tui.sim"}), loaded
+    assert loaded.isdisjoint({"textual", "rich", "pymunk", "numpy", "gymnasium", "uarm_tui.ui", "uarm_tui.sim"}), loaded
+
+
+@pytest.mark.parametrize(
+    "code",
+    [
+        "import uarm_tui, gymnasium",  # the import hook registers it
+        "import gymnasium, uarm_tui",  # gymnasium already loaded: registered at once
+        "import uarm_tui; from gymnasium.envs.registration import registry",
+    ],
+)
+def test_importing_the_package_registers_the_environment(code):
+    script = f"{code}\nimport gymnasium\nprint(gymnasium.make(uarm_tui.ENV_ID).unwrapped.__class__.__name__)"
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "PickPlaceEnv"
 
 
 @pytest.mark.parametrize("name", HEADLESS_COMMANDS)
@@ -139,8 +153,8 @@ def test_static_probe_sees_imports():
     found = {(m, n) for m, n, _, _ in imports_of(PACKAGE / "sim" / "env.py")}
     assert ("gymnasium", None) in found
     assert ("uarm_tui.sim.model", ("SceneModel", "Transition")) in found
-    lazy = [top for m, _, _, top in imports_of(PACKAGE / "__init__.py") if m == "gymnasium.envs.registration"]
-    assert lazy == [False]  # inside _register(): not module level
+    lazy = [top for m, _, _, top in imports_of(PACKAGE / "commands" / "solve.py") if m == "uarm_tui.learn.solver"]
+    assert lazy == [False]  # inside run(): not module level
 
 
 def test_only_ui_imports_textual():

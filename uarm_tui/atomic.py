@@ -20,7 +20,7 @@ import stat
 import tempfile
 import time
 from pathlib import Path
-from typing import IO, Callable
+from typing import IO, Callable, Iterable
 
 from uarm_tui.errors import UarmError
 
@@ -36,6 +36,11 @@ PAUSE_MARKER_ENV = "UARM_TUI_PAUSE_MARKER"
 PAUSE_SECONDS_ENV = "UARM_TUI_PAUSE_SECONDS"
 COMMIT_STAGE = "commit:"
 _PAUSE_ENV = PAUSE_ENV  # the old private name
+
+# Every file this module writes is created and opened through these two names, so a
+# test can stand in a full or read-only disk for all saves at once.
+_mkstemp = tempfile.mkstemp
+_fdopen = os.fdopen
 
 
 def current_umask() -> int:
@@ -115,7 +120,7 @@ def ensure_dir(directory: str | Path) -> Path:
     except OSError as exc:
         raise UarmError(f"cannot create directory: {describe_os_error(exc)}", d) from None
     try:
-        fd, probe = tempfile.mkstemp(prefix=f".uarm-write-check{TMP_MARK}", dir=d)
+        fd, probe = _mkstemp(prefix=f".uarm-write-check{TMP_MARK}", dir=d)
     except OSError as exc:
         raise UarmError(f"directory is not writable: {describe_os_error(exc)}", d) from None
     os.close(fd)
@@ -191,7 +196,7 @@ def _directory_of(target: Path) -> Path:
 
 def _new_temporary(target: Path) -> tuple[int, Path]:
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{target.name}{TMP_MARK}", dir=_directory_of(target))
+        fd, tmp = _mkstemp(prefix=f".{target.name}{TMP_MARK}", dir=_directory_of(target))
     except OSError as exc:
         raise UarmError(f"cannot write: {describe_os_error(exc)}", target) from None
     _use_umask(fd)
@@ -230,6 +235,35 @@ class PreparedFile:
         _fsync_dir(_directory_of(self.target))
         return self.target
 
+    def commit_new(self, candidates: Iterable[str | Path]) -> Path | None:
+        """Give the file the first of ``candidates`` (names in the same directory) that is
+        free, never replacing an existing file, even one created by another process
+        meanwhile: a hard link fails if the name is taken. ``None`` if all are taken.
+        (On a file system without hard links, a rename after a check is the fallback.)"""
+        if self.done:
+            raise RuntimeError(f"{self.target}: already committed or discarded")
+        try:
+            for candidate in candidates:
+                target = Path(candidate)
+                if os.path.lexists(target):
+                    continue
+                _maybe_pause(target, "commit")
+                try:
+                    os.link(self.tmp, target)
+                except FileExistsError:
+                    continue
+                except OSError:  # no hard links here
+                    if os.path.lexists(target):
+                        continue
+                    os.replace(self.tmp, target)
+                _fsync_dir(_directory_of(target))
+                return target
+            return None
+        except OSError as exc:
+            raise UarmError(f"cannot write: {describe_os_error(exc)}", self.target) from None
+        finally:
+            self.discard()
+
     def discard(self) -> None:
         if not self.done:
             self.done = True
@@ -242,7 +276,7 @@ def prepare_atomic(target: str | Path, write: Callable[[IO[bytes]], None]) -> Pr
     target = check_writable_target(target)
     fd, tmp = _new_temporary(target)
     try:
-        with os.fdopen(fd, "wb") as handle:
+        with _fdopen(fd, "wb") as handle:
             fd = -1
             write(_PausingWriter(handle, target))
             handle.flush()
@@ -283,7 +317,12 @@ class StreamingFile:
     def __init__(self, target: str | Path) -> None:
         self.target = check_writable_target(target)
         fd, self.tmp = _new_temporary(self.target)
-        self.handle: IO[str] = os.fdopen(fd, "w", encoding="utf-8", newline="\n")
+        try:
+            self.handle: IO[str] = _fdopen(fd, "w", encoding="utf-8", newline="\n")
+        except BaseException:
+            os.close(fd)
+            _unlink_quietly(self.tmp)
+            raise
         self.finished = False
         self.done = False
 

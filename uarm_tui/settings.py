@@ -64,6 +64,18 @@ def format_bound(x: float | None) -> str:
     return f"{x:g}"
 
 
+def one_line(text: Any, most: int = 200) -> str:
+    """Text for an error message: whitespace (newlines too) collapsed, length capped,
+    so the message stays the one line the CLI promises."""
+    flat = " ".join(str(text).split())
+    return flat if len(flat) <= most else flat[: most - 3] + "..."
+
+
+def show_key(key: Any) -> str:
+    """A TOML/JSON key as typed, or quoted when it holds anything odd (spaces, newlines)."""
+    return key if isinstance(key, str) and key.isidentifier() else show_value(key)
+
+
 def show_value(value: Any, most: int = 40) -> str:
     """A bad value for an error message, shortened so the message stays one readable line."""
     text = repr(value)
@@ -143,7 +155,7 @@ def build(cls: type[T], data: Mapping[str, Any], where: str | None = None, prefi
     unknown = sorted(set(data) - set(fields))
     if unknown:
         known = ", ".join(sorted(fields))
-        raise UarmError(f"unknown key {prefix}{unknown[0]} (known keys: {known})", where)
+        raise UarmError(f"unknown key {prefix}{show_key(unknown[0])} (known keys: {known})", where)
     kwargs = {}
     for key, value in data.items():
         f = fields[key]
@@ -151,7 +163,9 @@ def build(cls: type[T], data: Mapping[str, Any], where: str | None = None, prefi
     try:
         return cls(**kwargs)
     except ValueError as exc:
-        raise UarmError(str(exc), where) from None
+        raise UarmError(one_line(exc), where) from None
+    except ArithmeticError as exc:  # e.g. a length of 1e308 metres: a lattice count overflows
+        raise UarmError(f"{prefix.rstrip('.') or 'config'}: values too extreme to use ({one_line(exc)})", where) from None
 
 
 def validate_ranges(obj: Any, where: str | None = None, prefix: str = "") -> None:
@@ -199,6 +213,6 @@ def read_toml(path: str | Path) -> dict[str, Any]:
     except UnicodeDecodeError:
         raise UarmError("not UTF-8 text", p) from None
     except ValueError as exc:  # TOMLDecodeError, or an integer with thousands of digits
-        raise UarmError(f"invalid TOML: {str(exc)[:200]}", p) from None
+        raise UarmError(f"invalid TOML: {one_line(exc)}", p) from None
     except RecursionError:
         raise UarmError("invalid TOML: nested too deeply", p) from None

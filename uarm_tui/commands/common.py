@@ -70,6 +70,7 @@ def number_type(flag: str, valid: Range | None, integer: bool) -> Callable[[str]
             raise argparse.ArgumentTypeError(exc.problem.removeprefix(f"{flag} ")) from None
 
     parse.__name__ = "integer" if integer else "number"
+    parse.flag, parse.valid, parse.integer = flag, valid, integer  # type: ignore[attr-defined]  # for the tests and docs
     return parse
 
 
@@ -125,12 +126,12 @@ def read_config(path: Path | None) -> tuple[dict[str, Any], dict[str, Any]]:
     """The ``[scene]`` and ``[learn]`` tables of a config file (empty if none)."""
     if path is None:
         return {}, {}
-    from uarm_tui.settings import read_toml
+    from uarm_tui.settings import read_toml, show_key
 
     data = read_toml(path)
     unknown = sorted(set(data) - {"scene", "learn"})
     if unknown:
-        raise UarmError(f"unknown table [{unknown[0]}] (known tables: [scene], [learn])", path)
+        raise UarmError(f"unknown table [{show_key(unknown[0])}] (known tables: [scene], [learn])", path)
     tables = []
     for name in ("scene", "learn"):
         table = data.get(name, {})

@@ -147,10 +147,16 @@ def _record_path(args: argparse.Namespace, table_path: Path) -> Path | None:
 
     if args.record is None:
         return None
+    import os
+
+    from uarm_tui.atomic import check_writable_target
+
     path = Path("replays") / f"{table_path.stem}-test.jsonl" if args.record == DEFAULT_RECORD else Path(args.record)
     if path.is_dir():
         raise UarmError("is a directory; give --record a file name", path)
-    if path.exists() and not args.force:
+    if os.path.lexists(path):
+        check_writable_target(path)  # a device (/dev/full), a dangling link: refused, even with --force
+    if os.path.lexists(path) and not args.force:
         raise UarmError("already exists (pass --force to overwrite it)", path)
     return path
 

@@ -3,9 +3,12 @@
 Every episode's randomness derives from (seed, episode number), and the table's
 manifest carries the episode count, so a resumed run continues exactly where
 an uninterrupted one would be. Outputs (``NAME.npz``, ``NAME.episodes.csv``,
-``NAME.log``) are refused up front if they exist (unless ``--force``), streamed
-to temporary files while training and committed atomically at the end; Ctrl-C
-stops after the current episode and still saves a consistent table.
+``NAME.log``) are refused up front if they exist (unless ``--force``) or are
+not regular files, streamed to temporary files while training, and committed
+together at the end: everything is written and fsynced first, then three
+renames (CSV, log, table). Ctrl-C stops after the current episode and still
+saves all three, consistent (exit status 130); a second Ctrl-C quits at once,
+leaving the previous files as they were (docs/reliability.md).
 """
 
 from __future__ import annotations
@@ -88,12 +91,11 @@ def check_name(name: str) -> str:
 def run(args: argparse.Namespace) -> int:
     import dataclasses
     import logging
+    import os
     import sys
     import time
 
     from uarm_tui import __version__
-    import os
-
     from uarm_tui.atomic import check_writable_target, ensure_dir
     from uarm_tui.commands.common import (
         build_learn,
@@ -162,6 +164,7 @@ def run(args: argparse.Namespace) -> int:
     start_episode = progress.episodes
     successes_before = progress.successes
     steps_before = progress.steps
+    leftovers = _leftovers(out_dir, outputs)  # before this run makes its own temporary files
     stop = _SigintLatch(quiet=args.json)
     prepared = None
     with stop:
@@ -173,6 +176,11 @@ def run(args: argparse.Namespace) -> int:
         show_bar = not (args.quiet or args.json) and sys.stderr.isatty()
         pause_at = _pause_episode()
         try:
+            if leftovers:
+                _warn(
+                    f"uarm-tui: warning: {out_dir}: leftover temporary files of an interrupted save "
+                    f"(never read; safe to delete): {', '.join(leftovers)}"
+                )
             if records.previous_csv_missing:
                 _warn(f"uarm-tui: warning: {csv_path(args.table)}: not found; the new episode CSV starts at episode {start_episode + 1}")
             if records.log.debug:
@@ -232,6 +240,7 @@ def run(args: argparse.Namespace) -> int:
                 f"the episode CSV to {csv_file} and the run log to {log_file} "
                 f"(resume with: uarm-tui train --table {table_file} --force)"
             )
+        stop.raise_if_pending()  # a second Ctrl-C during the renames: quit now that they are done
 
     test = trainer.test_episode(record=recorder is not None)
     if recorder is not None:
@@ -275,6 +284,18 @@ def _warn(message: str) -> None:
     import sys
 
     print(message, file=sys.stderr, flush=True)
+
+
+def _leftovers(directory: Path, outputs: tuple[Path, ...]) -> list[str]:
+    """Temporary files that a killed save of these outputs left behind (pointed out,
+    never deleted: another run may still own them)."""
+    from uarm_tui.atomic import is_temporary
+
+    prefixes = tuple(f".{o.name}" for o in outputs)
+    try:
+        return sorted(p.name for p in directory.iterdir() if is_temporary(p) and p.name.startswith(prefixes))
+    except OSError:
+        return []
 
 
 # Test-only pause point: after episode UARM_TUI_PAUSE_AT_EPISODE, write the marker file
@@ -340,12 +361,16 @@ class _SigintLatch:
 
     @contextlib.contextmanager
     def deferred(self) -> Iterator[None]:
+        """Hold a second Ctrl-C back (see :meth:`raise_if_pending`)."""
         self._deferring = True
         try:
             yield
         finally:
             self._deferring = False
+
+    def raise_if_pending(self) -> None:
         if self._pending:
+            self._pending = False
             raise KeyboardInterrupt
 
     def __exit__(self, *exc: Any) -> None:

@@ -16,6 +16,7 @@ import hashlib
 import io
 import json
 import math
+import tokenize
 import zipfile
 from pathlib import Path
 from typing import Any, Mapping
@@ -26,9 +27,9 @@ from numpy.lib import format as npy_format
 from uarm_tui import __version__
 from uarm_tui.atomic import PreparedFile, check_regular_file, is_temporary, prepare_atomic
 from uarm_tui.errors import UarmError
-from uarm_tui.learn.config import LearnConfig, learn_from_mapping
+from uarm_tui.learn.config import AGENTS, LearnConfig, learn_from_mapping
 from uarm_tui.learn.qtable import QTable
-from uarm_tui.settings import check_number
+from uarm_tui.settings import SEED_RANGE, check_number, one_line, show_value
 from uarm_tui.sim.config import SceneConfig, scene_from_mapping
 
 FORMAT = "uarm-tui-qtable"
@@ -147,7 +148,7 @@ def prepare_table(path: Path, table: QTable, manifest: dict) -> PreparedFile:
     try:
         text = json.dumps(full, sort_keys=True, allow_nan=False)
     except ValueError as exc:  # NaN or infinity in the manifest: it would not load back
-        raise UarmError(f"cannot save table: {exc}", path) from None
+        raise UarmError(f"cannot save table: {one_line(exc)}", path) from None
     blob = np.frombuffer(text.encode("utf-8"), dtype=np.uint8)
     buffer = io.BytesIO()
     np.savez(buffer, states=states, values=values, manifest=blob)
@@ -185,7 +186,7 @@ def load_table(path: Path | str, scene: SceneConfig | None = None) -> LoadedTabl
         raise
     except (OSError, EOFError, ValueError, RuntimeError, NotImplementedError, OverflowError) as exc:
         # zip/npy read failures on damaged bytes (the checks above catch what they can by name)
-        raise UarmError(f"corrupt table file ({type(exc).__name__}: {str(exc)[:120]})", path) from None
+        raise UarmError(f"corrupt table file ({type(exc).__name__}: {one_line(exc, 120)})", path) from None
     if _checksum(states, values) != manifest["checksum"]:
         raise UarmError("checksum mismatch: the table's arrays were changed or damaged", path)
     _check_values(path, states, values, n_states)
@@ -259,8 +260,9 @@ def _read_header(path: Path, member: str, handle: Any) -> _Header:
             shape, fortran, dtype = npy_format.read_array_header_2_0(handle)
         else:
             raise ValueError(f"npy version {version}")
-    except (ValueError, EOFError, SyntaxError) as exc:
-        raise UarmError(f"{member}: not a valid .npy array ({exc})", path) from None
+    except (ValueError, EOFError, SyntaxError, TypeError, tokenize.TokenError, RecursionError, MemoryError) as exc:
+        # numpy parses the header's Python literal itself; damaged bytes fail in many ways
+        raise UarmError(f"{member}: not a valid .npy array ({type(exc).__name__}: {one_line(exc, 80)})", path) from None
     if fortran and len(shape) > 1:
         raise UarmError(f"{member}: Fortran-ordered arrays are not written by uarm-tui", path)
     if any(not isinstance(n, int) or n < 0 for n in shape):
@@ -285,7 +287,9 @@ def _reject_constant(name: str) -> Any:
     raise ValueError(f"{name} is not JSON")
 
 
-_Q_INIT_RANGE = {f.name: f for f in dataclasses.fields(LearnConfig)}["q_init"].metadata["range"]
+_LEARN_RANGES = {f.name: f.metadata.get("range") for f in dataclasses.fields(LearnConfig)}
+_Q_INIT_RANGE = _LEARN_RANGES["q_init"]
+MAX_EPISODES = int(_LEARN_RANGES["max_episodes"].hi)  # no table has trained more episodes
 
 
 def _check_manifest(path: Path, m: dict[str, Any], scene: SceneConfig | None) -> SceneConfig:
@@ -303,10 +307,26 @@ def _check_manifest(path: Path, m: dict[str, Any], scene: SceneConfig | None) ->
             raise UarmError(f"manifest: {key} is missing or not a {getattr(kind, '__name__', kind)}", path)
     progress = m["progress"]
     for key in PROGRESS_KEYS:
-        value = progress.get(key)
+        if key not in progress:
+            raise UarmError(f"manifest: progress.{key} is missing", path)
+        value = progress[key]
         optional = key.startswith("first_")
         if not (optional and value is None) and (not isinstance(value, int) or isinstance(value, bool) or value < 0):
             raise UarmError(f"manifest: progress.{key} must be a non-negative integer", path)
+    episodes = progress["episodes"]
+    if episodes > MAX_EPISODES:
+        raise UarmError(f"manifest: progress.episodes = {episodes} is more than any run can train ({MAX_EPISODES})", path)
+    if progress["successes"] > episodes:
+        raise UarmError(f"manifest: progress.successes ({progress['successes']}) exceeds the episodes ({episodes})", path)
+    for key in ("first_success", "first_optimal"):
+        if progress[key] is not None and not 1 <= progress[key] <= episodes:
+            raise UarmError(f"manifest: progress.{key} = {progress[key]} is not one of the {episodes} episodes", path)
+    check_number("seed", m["seed"], SEED_RANGE, True, f"{path}: manifest")
+    if m["agent"] not in AGENTS:
+        raise UarmError(f"manifest: unknown agent {show_value(m['agent'])} (known: {', '.join(AGENTS)})", path)
+    for key, kind in (("history", list), ("optimum", dict)):
+        if key in m and not isinstance(m[key], kind):
+            raise UarmError(f"manifest: {key} is not a {kind.__name__}", path)
     csv = m.get("episode_csv")
     if csv is not None:
         digest = csv.get("sha256") if isinstance(csv, dict) else None
