@@ -182,7 +182,6 @@ def test_full_disk_anywhere_in_a_run_is_one_line_and_keeps_the_old_files(work, f
     assert failed_in == {".episodes.csv", ".log", ".npz", ".jsonl"}, failed_in
 
 
-@pytest.mark.xfail(strict=True, reason="replay helper: save_replay names its staged temporary file in errors (see report)")
 def test_full_disk_during_a_replay_save_names_the_replay(work, fake_disk):
     fake_disk(free=0)
     rc, _, err = cli("test", "--table", "out/seed0.npz", "--record", "replays/mine.jsonl")

@@ -236,7 +236,6 @@ def test_unknown_tables_and_keys_via_the_cli(work):
             refused([command, "--config", "c.toml", "--out-dir", "out"][: 3 if command == "solve" else 5], "c.toml", *words)
 
 
-@pytest.mark.xfail(strict=True, reason="sim helper: load_scene ignores unknown top-level tables (see report)")
 def test_load_scene_refuses_an_unknown_table(tmp_path):
     p = tmp_path / "c.toml"
     p.write_text("[scen]\nmax_actions = 5\n")

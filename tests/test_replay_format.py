@@ -150,6 +150,7 @@ def test_sample_is_a_successful_episode(sample: Path) -> None:
         (lambda ls: ls[2].update(reward="big"), "line 3: reward must be a number"),
         (lambda ls: ls[2].update(extra=1), "line 3: unknown field 'extra'"),
         (lambda ls: ls[2].update(action=N_ACTIONS), "line 3: action must be in"),
+        (lambda ls: ls[0].update(episode=10**13), "line 1: episode must be in [0, 1000000000000], got"),
         (lambda ls: ls[2].update(label="disengage"), "line 3: label 'disengage' does not match action 60"),
         (lambda ls: ls[2].update(index=5), "line 3: step index 5 out of order"),
         (lambda ls: ls[2].update(q_values=[0.0] * 3), "line 3: q_values must be a list of 62 numbers"),
@@ -213,6 +214,14 @@ def test_files_that_are_not_replays(tmp_path: Path) -> None:
         assert "line 1: " in refused(tmp_path / name) and "replay" in refused(tmp_path / name)
     assert refused(tmp_path).endswith("is a directory, not a replay file")
     assert refused(tmp_path / "missing.jsonl").endswith("no such file")
+
+
+def test_interrupted_writes_and_dangling_links_are_named_as_such(sample: Path, tmp_path: Path) -> None:
+    leftover = tmp_path / ".a.jsonl.tmp-1234abcd"
+    leftover.write_bytes(sample.read_bytes())  # even complete bytes: the name says it was never committed
+    assert refused(leftover).endswith("an interrupted write, not a replay")
+    (tmp_path / "dangling.jsonl").symlink_to(tmp_path / "nowhere.jsonl")
+    assert "symbolic link to nowhere" in refused(tmp_path / "dangling.jsonl")
 
 
 def test_save_never_overwrites(sample: Path, tmp_path: Path) -> None:

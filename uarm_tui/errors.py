@@ -15,6 +15,11 @@ class UarmError(Exception):
     exit_code = 2
 
     def __init__(self, problem: str, where: str | Path | None = None) -> None:
-        self.problem = problem
-        self.where = None if where is None else str(where)
-        super().__init__(f"{self.where}: {problem}" if self.where else problem)
+        self.problem = _one_line(problem)
+        self.where = None if where is None else _one_line(str(where))
+        super().__init__(f"{self.where}: {self.problem}" if self.where else self.problem)
+
+
+def _one_line(text: str) -> str:
+    """File names and bad values may hold line breaks; the message must stay one line."""
+    return text.replace("\r", "\\r").replace("\n", "\\n")

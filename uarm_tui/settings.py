@@ -216,3 +216,20 @@ def read_toml(path: str | Path) -> dict[str, Any]:
         raise UarmError(f"invalid TOML: {one_line(exc)}", p) from None
     except RecursionError:
         raise UarmError("invalid TOML: nested too deeply", p) from None
+
+
+CONFIG_TABLES = ("scene", "learn")
+
+
+def config_table(path: str | Path, name: str) -> Mapping[str, Any]:
+    """One table of a config file (``{}`` when absent). The file may hold only the
+    known tables, so a typo such as ``[scen]`` is an error, never silently ignored."""
+    data = read_toml(path)
+    unknown = sorted(set(data) - set(CONFIG_TABLES), key=str)
+    if unknown:
+        known = ", ".join(f"[{t}]" for t in CONFIG_TABLES)
+        raise UarmError(f"unknown table [{show_key(unknown[0])}] (known tables: {known})", path)
+    table = data.get(name, {})
+    if not isinstance(table, Mapping):
+        raise UarmError(f"[{name}] must be a table", path)
+    return table

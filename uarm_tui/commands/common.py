@@ -174,6 +174,34 @@ def build_learn(args: argparse.Namespace, file_learn: Mapping[str, Any], base: L
     return build(LearnConfig, values, str(args.config) if args.config else None, prefix="learn.")
 
 
+@dataclasses.dataclass(frozen=True)
+class RunSettings:
+    """What a run that may continue a saved table starts from."""
+
+    scene: Any
+    learn: LearnConfig
+    seed: int
+    loaded: Any  # a storage.LoadedTable, or None for a new table
+
+
+def resolve_run(args: argparse.Namespace) -> RunSettings:
+    """Defaults < the table's manifest (``--table``) < ``--config`` < flags; a table
+    made for another scene than the one asked for is refused."""
+    from uarm_tui.learn.storage import load_table
+
+    file_scene, file_learn = read_config(args.config)
+    loaded = load_table(args.table) if args.table is not None else None
+    scene = build_scene(args, file_scene, loaded.scene if loaded else None)
+    if loaded is not None and scene.digest() != loaded.scene.digest():
+        raise UarmError(
+            f"made for a different scene (table {loaded.scene.digest()}, requested {scene.digest()}); "
+            "drop the [scene]/--max-actions overrides or train a new table",
+            args.table,
+        )
+    learn = build_learn(args, file_learn, loaded.learn if loaded else None)
+    return RunSettings(scene, learn, resolve_seed(args, loaded.seed if loaded else 0), loaded)
+
+
 def resolve_seed(args: argparse.Namespace, default: int = 0) -> int:
     if args.seed is None:
         return default

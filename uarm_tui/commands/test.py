@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     agent = make_agent("qlearning", loaded.table, learn)
     results = []
     for k in range(1, n + 1):
-        rng = random.Random(f"uarm-tui-test:{seed}:{k}")
+        rng = random.Random(_rng_seed(seed, k))
         keep = record_path is not None and k == 1
         greedy = epsilon == 0.0  # greedy episodes are numbered 0, as Trainer.test_episode does
         results.append(run_episode(env, agent, 0 if greedy else k, epsilon, rng, learn=False, greedy=greedy, record=keep))
@@ -91,7 +91,10 @@ def run(args: argparse.Namespace) -> int:
     if record_path is not None:
         trained = loaded.manifest["progress"]["episodes"]
         header_seed = loaded.seed if epsilon == 0.0 else seed  # a greedy test draws nothing: name the table's seed
-        replay = _save_replay(record_path, results[0], scene, learn, header_seed, trained, lambda: table_checksum(loaded.table), args.force)
+        rng_seed = None if epsilon == 0.0 else _rng_seed(seed, 1)  # the recorded episode's generator, for --verify
+        replay = _save_replay(
+            record_path, results[0], scene, learn, header_seed, trained, lambda: table_checksum(loaded.table), args.force, rng_seed
+        )
 
     first = results[0]
     m = loaded.manifest
@@ -136,6 +139,11 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _rng_seed(seed: int, k: int) -> str:
+    """Seed string of test episode ``k``'s generator (recorded in its replay's header)."""
+    return f"uarm-tui-test:{seed}:{k}"
+
+
 def _many_line(results: list, what: str) -> str:
     wins = sum(r.success for r in results)
     mean = sum(r.reward for r in results) / len(results)
@@ -161,7 +169,9 @@ def _record_path(args: argparse.Namespace, table_path: Path) -> Path | None:
     return path
 
 
-def _save_replay(path: Path, result: Any, scene: Any, learn: Any, seed: int, trained: int, checksum: Any, force: bool) -> Path:
+def _save_replay(
+    path: Path, result: Any, scene: Any, learn: Any, seed: int, trained: int, checksum: Any, force: bool, rng: str | None
+) -> Path:
     """The first test episode as a replay at ``path`` (refused if it exists, unless ``--force``)."""
     from uarm_tui.atomic import ensure_dir
     from uarm_tui.replay.recorder import ReplayRecorder
@@ -171,7 +181,7 @@ def _save_replay(path: Path, result: Any, scene: Any, learn: Any, seed: int, tra
         from uarm_tui.replay.format import make_header, save_replay
 
         header = make_header(result, scene=scene, learn=learn, seed=seed, agent="qlearning", tag="test",
-                             episode=trained, table_checksum=checksum())
+                             episode=trained, table_checksum=checksum(), rng=rng)
         return save_replay(path, header, result.steps, overwrite=True)
     recorder = ReplayRecorder(path.parent, scene=scene, learn=learn, seed=seed, agent="qlearning", checksum=checksum)
-    return recorder.save(result, "test", episode=trained, path=path)
+    return recorder.save(result, "test", episode=trained, path=path, rng=rng)

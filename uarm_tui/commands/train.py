@@ -97,32 +97,15 @@ def run(args: argparse.Namespace) -> int:
 
     from uarm_tui import __version__
     from uarm_tui.atomic import check_writable_target, ensure_dir
-    from uarm_tui.commands.common import (
-        build_learn,
-        build_scene,
-        episode_json,
-        print_json,
-        read_config,
-        resolve_episodes,
-        resolve_seed,
-    )
+    from uarm_tui.commands.common import episode_json, print_json, resolve_episodes, resolve_run
     from uarm_tui.learn.records import RunRecords, csv_path, log_path, trace_updates
-    from uarm_tui.learn.storage import load_table, make_manifest, prepare_table, table_checksum
+    from uarm_tui.learn.storage import make_manifest, prepare_table, table_checksum
     from uarm_tui.learn.trainer import INTERRUPTED, Progress, Trainer
     from uarm_tui.sim.env import PickPlaceEnv
 
     started = time.perf_counter()
-    file_scene, file_learn = read_config(args.config)
-    loaded = load_table(args.table) if args.table is not None else None
-    scene = build_scene(args, file_scene, loaded.scene if loaded else None)
-    if loaded is not None and scene.digest() != loaded.scene.digest():
-        raise UarmError(
-            f"made for a different scene (table {loaded.scene.digest()}, requested {scene.digest()}); "
-            "drop the [scene]/--max-actions overrides or train a new table",
-            args.table,
-        )
-    learn = build_learn(args, file_learn, loaded.learn if loaded else None)
-    seed = resolve_seed(args, loaded.seed if loaded else 0)
+    run_settings = resolve_run(args)
+    scene, learn, seed, loaded = run_settings.scene, run_settings.learn, run_settings.seed, run_settings.loaded
     agent = args.agent or (loaded.agent if loaded else "qlearning")
     budget = resolve_episodes(args)
     every = None if args.record_every is None else check_flag("--record-every", args.record_every, RECORD_EVERY_RANGE, True)
@@ -149,7 +132,10 @@ def run(args: argparse.Namespace) -> int:
         table = loaded.table
         table.q_init = learn.q_init  # rows not yet visited start at the (possibly new) initial value
     trainer = Trainer(env, learn, seed, agent, table=table, progress=progress)
-    optimum = trainer.optimum
+    try:
+        optimum = trainer.optimum  # before any training: the stopping rule needs it
+    except UarmError as exc:
+        raise UarmError(exc.problem, args.config or args.table) from None
 
     recorder = None
     if not args.no_replays:

@@ -28,29 +28,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from uarm_tui.commands.common import build_learn, build_scene, read_config, resolve_seed
-    from uarm_tui.errors import UarmError
+    from uarm_tui.commands.common import resolve_run
 
-    file_scene, file_learn = read_config(args.config)
-    loaded = None
-    if args.table is not None:
-        from uarm_tui.learn.storage import load_table
-
-        loaded = load_table(args.table)
-    scene = build_scene(args, file_scene, loaded.scene if loaded else None)
-    if loaded is not None and scene.digest() != loaded.scene.digest():
-        raise UarmError(
-            f"made for a different scene (table {loaded.scene.digest()}, --config {scene.digest()}); "
-            "drop the [scene] table or train a new table",
-            args.table,
-        )
-    learn = build_learn(args, file_learn, loaded.learn if loaded else None)
-    seed = resolve_seed(args, loaded.seed if loaded else 0)
+    settings = resolve_run(args)
     _check_terminal()
 
     from uarm_tui.ui.app import run_dashboard
 
-    return run_dashboard(scene, learn, args.table, seed, loaded=loaded)
+    return run_dashboard(settings.scene, settings.learn, args.table, settings.seed, loaded=settings.loaded)
 
 
 def _check_terminal() -> None:

@@ -6,8 +6,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any, Mapping
 
-from uarm_tui.errors import UarmError
-from uarm_tui.settings import Range, build, read_toml, setting, to_mapping, validate_ranges
+from uarm_tui.settings import Range, build, config_table, setting, to_mapping, validate_ranges
 
 UNIT = Range(0.0, 1.0)
 AGENTS = ("qlearning", "random")
@@ -52,11 +51,4 @@ def load_learn(path: str | Path | None) -> LearnConfig:
     """The ``[learn]`` table of a TOML config file, or the defaults."""
     if path is None:
         return LearnConfig()
-    data = read_toml(path)
-    unknown = sorted(set(data) - {"scene", "learn"})
-    if unknown:
-        raise UarmError(f"unknown table [{unknown[0]}] (known tables: [scene], [learn])", path)
-    table = data.get("learn", {})
-    if not isinstance(table, Mapping):
-        raise UarmError("[learn] must be a table", path)
-    return learn_from_mapping(table, str(path))
+    return learn_from_mapping(config_table(path, "learn"), str(path))

@@ -19,6 +19,8 @@ import dataclasses
 import heapq
 from typing import Any
 
+from uarm_tui.errors import UarmError
+
 
 @dataclasses.dataclass(frozen=True)
 class Optimum:
@@ -38,8 +40,9 @@ class Optimum:
         return sum(self.rewards)
 
 
-class NoSolution(Exception):
-    """The scene has no successful episode within its action limit."""
+class NoSolution(UarmError):
+    """The scene has no successful episode within its action limit: bad input, so
+    the CLI reports it in one line with exit status 2."""
 
 
 def _rewards(env: Any) -> tuple[float, float, float]:
@@ -87,7 +90,7 @@ def _search(env: Any, bound: Any, limit: int) -> tuple[tuple[int, ...], tuple[fl
             best[o] = key
             counter += 1
             heapq.heappush(heap, (p, -len(new_acts), counter, o, new_acts, new_rews, False))
-    raise NoSolution(f"no successful episode within {limit} actions")
+    raise NoSolution(f"the scene cannot be solved: no successful episode within {limit} actions")
 
 
 def solve(env: Any, max_depth: int | None = None) -> Optimum:

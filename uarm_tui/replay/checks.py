@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any, Iterable, NoReturn
 
 from uarm_tui.errors import UarmError
+from uarm_tui.settings import format_bound
 
 MAX_TEXT = 200  # longest string field (labels, versions, dates)
 MAX_COORD = 1_000.0  # metres: far outside any scene, refuses absurd positions
@@ -105,9 +106,7 @@ class Fields:
     # --- helpers ------------------------------------------------------------------
     def _range(self, key: str, v: float, lo: float | None, hi: float | None) -> None:
         if (lo is not None and v < lo) or (hi is not None and v > hi):
-            lo_s = "-inf" if lo is None else f"{lo:g}"
-            hi_s = "inf" if hi is None else f"{hi:g}"
-            self.fail(f"{self.name(key)} must be in [{lo_s}, {hi_s}], got {v!r}")
+            self.fail(f"{self.name(key)} must be in {_interval(lo, hi)}, got {v!r}")
 
     def _number(self, name: str, v: Any, lo: float | None, hi: float | None) -> float:
         if isinstance(v, bool) or not isinstance(v, (int, float)):
@@ -119,7 +118,7 @@ class Fields:
         if not math.isfinite(f):
             self.fail(f"{name} must be finite, got {_show(v)}")
         if (lo is not None and f < lo) or (hi is not None and f > hi):
-            self.fail(f"{name} must be in [{lo:g}, {hi:g}], got {f!r}")
+            self.fail(f"{name} must be in {_interval(lo, hi)}, got {f!r}")
         return f
 
     def _numbers(self, name: str, v: Any, length: int, limit: float | None) -> tuple[float, ...]:
@@ -131,6 +130,11 @@ class Fields:
                 return tuple(v)
         lo = None if limit is None else -limit
         return tuple(self._number(f"{name}[{i}]", x, lo, limit) for i, x in enumerate(v))
+
+
+def _interval(lo: float | None, hi: float | None) -> str:
+    """``[0, 1000000000000]``: bounds written as the settings write them (no ``1e+12``)."""
+    return f"[{'-inf' if lo is None else format_bound(lo)}, {'inf' if hi is None else format_bound(hi)}]"
 
 
 def _show(v: Any, most: int = 40) -> str:

@@ -20,13 +20,11 @@ import datetime
 import io
 import json
 import os
-import secrets
-import stat
 from pathlib import Path
 from typing import Any, Iterable, Iterator, Sequence
 
 from uarm_tui import __version__
-from uarm_tui.atomic import TMP_MARK, _fsync_dir, describe_os_error, write_bytes_atomic
+from uarm_tui.atomic import check_regular_file, describe_os_error, is_temporary, prepare_atomic
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed
@@ -166,31 +164,15 @@ def save_replay(path: str | Path, header: dict[str, Any], steps: Sequence[StepRe
     parse_replay(_split(data), path)
     if path.is_dir():
         raise UarmError("is a directory, not a replay file", path)
-    if overwrite:
-        return write_bytes_atomic(path, data)
-    if os.path.lexists(path):
+    if not overwrite and os.path.lexists(path):
         raise ReplayExistsError("already exists; not overwriting a replay", path)
-    # Complete the file under a temporary name, then hard-link it into place:
-    # the link fails if the name was taken meanwhile, so nothing is replaced.
-    staged = path.with_name(f".{path.name}{TMP_MARK}{secrets.token_hex(4)}{SUFFIX}")
-    write_bytes_atomic(staged, data)
-    try:
-        try:
-            os.link(staged, path)
-        except FileExistsError:
-            raise ReplayExistsError("already exists; not overwriting a replay", path) from None
-        except OSError:  # a file system without hard links
-            if os.path.lexists(path):
-                raise ReplayExistsError("already exists; not overwriting a replay", path) from None
-            os.replace(staged, path)
-        _fsync_dir(path.parent if str(path.parent) else Path("."))
-    except OSError as exc:
-        raise UarmError(f"cannot write: {describe_os_error(exc)}", path) from None
-    finally:
-        try:
-            os.unlink(staged)
-        except OSError:
-            pass
+    prepared = prepare_atomic(path, lambda h: h.write(data))
+    if overwrite:
+        return prepared.commit()
+    # commit_new hard-links the complete file into place: it fails if the name
+    # was taken meanwhile (even by another process), so nothing is replaced.
+    if prepared.commit_new([path]) is None:
+        raise ReplayExistsError("already exists; not overwriting a replay", path)
     return path
 
 
@@ -198,16 +180,9 @@ def save_replay(path: str | Path, header: dict[str, Any], steps: Sequence[StepRe
 def load_replay(path: str | Path) -> Replay:
     """Read and validate a replay file; any problem is a one-line UarmError."""
     p = Path(path)
-    try:
-        st = os.stat(p)
-    except FileNotFoundError:
-        raise UarmError("no such file", p) from None
-    except OSError as exc:
-        raise UarmError(describe_os_error(exc), p) from None
-    if stat.S_ISDIR(st.st_mode):
-        raise UarmError("is a directory, not a replay file", p)
-    if not stat.S_ISREG(st.st_mode):
-        raise UarmError("not a regular file", p)
+    if is_temporary(p):
+        raise UarmError("is the temporary file of an interrupted write, not a replay", p)
+    st = check_regular_file(p, "replay file")
     if st.st_size > MAX_FILE_BYTES:
         raise UarmError(f"too large for a replay ({st.st_size} bytes; at most {MAX_FILE_BYTES})", p)
     try:

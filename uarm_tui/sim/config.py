@@ -14,8 +14,7 @@ import math
 from pathlib import Path
 from typing import Any, Mapping
 
-from uarm_tui.errors import UarmError
-from uarm_tui.settings import Range, build, read_toml, setting, to_mapping, validate_ranges
+from uarm_tui.settings import Range, build, config_table, setting, to_mapping, validate_ranges
 
 POSITIVE = Range(0.0, None, lo_open=True)
 NON_NEGATIVE = Range(0.0, None)
@@ -186,8 +185,4 @@ def load_scene(path: str | Path | None) -> SceneConfig:
     """The ``[scene]`` table of a TOML config file, or the default scene."""
     if path is None:
         return SceneConfig()
-    data = read_toml(path)
-    table = data.get("scene", {})
-    if not isinstance(table, Mapping):
-        raise UarmError("[scene] must be a table", path)
-    return scene_from_mapping(table, str(path))
+    return scene_from_mapping(config_table(path, "scene"), str(path))

@@ -1,7 +1,7 @@
 """The dashboard's table files: listing them, and saving under a name no other table has.
 
 A dashboard save never replaces an existing file: the table is written
-completely under a temporary name (``.NAME.tmp-XXXX.npz``, skipped by every
+completely under a temporary name (``.NAME.npz.tmp-XXXX``, skipped by every
 listing), then hard-linked to the first free ``NAME.npz``, ``NAME-2.npz``, ...;
 the link fails if the name was taken meanwhile, even by another process.
 """
@@ -9,15 +9,14 @@ the link fails if the name was taken meanwhile, even by another process.
 from __future__ import annotations
 
 import os
-import secrets
 from pathlib import Path
 from typing import Any
 
-from uarm_tui.atomic import TMP_MARK, _fsync_dir, describe_os_error, ensure_dir, is_temporary
+from uarm_tui.atomic import ensure_dir, is_temporary
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.qtable import QTable
-from uarm_tui.learn.storage import SUFFIX, make_manifest, save_table
+from uarm_tui.learn.storage import SUFFIX, make_manifest, prepare_table
 from uarm_tui.learn.trainer import Progress
 from uarm_tui.sim.config import SceneConfig
 
@@ -46,31 +45,15 @@ def save_new_table(
     """Save atomically to the first free name in ``directory``; returns the path."""
     d = ensure_dir(directory)
     manifest = make_manifest(scene, learn, seed, agent, vars(progress), stop_reason, saved_by="dashboard")
-    staged = d / f".{stem}{TMP_MARK}{secrets.token_hex(4)}{SUFFIX}"
-    save_table(staged, table, manifest)
-    try:
-        for copy in range(1, MAX_COPIES + 1):
-            target = d / (f"{stem}{SUFFIX}" if copy == 1 else f"{stem}-{copy}{SUFFIX}")
-            if os.path.lexists(target):
-                continue
-            try:
-                os.link(staged, target)
-            except FileExistsError:
-                continue
-            except OSError:  # no hard links here: the small window between check and replace remains
-                if os.path.lexists(target):
-                    continue
-                os.replace(staged, target)
-            _fsync_dir(d)
-            return target
+    names = [d / (f"{stem}{SUFFIX}" if copy == 1 else f"{stem}-{copy}{SUFFIX}") for copy in range(1, MAX_COPIES + 1)]
+    free = next((i for i, name in enumerate(names) if not os.path.lexists(name)), None)
+    if free is None:
         raise UarmError(f"{MAX_COPIES} tables named {stem}-N already; clean up", d)
-    except OSError as exc:
-        raise UarmError(f"cannot write: {describe_os_error(exc)}", d) from None
-    finally:
-        try:
-            os.unlink(staged)
-        except OSError:
-            pass
+    # staged next to the first free name (which errors then name), linked to it or a later free one
+    saved = prepare_table(names[free], table, manifest).commit_new(names[free:])
+    if saved is None:
+        raise UarmError(f"{MAX_COPIES} tables named {stem}-N already; clean up", d)
+    return saved
 
 
 def table_files(directory: Path = TABLE_DIR) -> list[Path]:
