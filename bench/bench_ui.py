@@ -33,7 +33,7 @@ import statistics
 import sys
 import time
 
-from textual import events
+
 
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.trainer import Trainer
@@ -42,7 +42,7 @@ from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.model import SceneModel
 from uarm_tui.ui.app import UarmApp
 from uarm_tui.ui.context import DashboardContext
-from uarm_tui.ui.widgets.heatmap import Heatmap
+from key_latency import KeyProbe
 
 SIZE = (120, 40)
 SPEED_FLOOR = 0.5
@@ -94,33 +94,14 @@ async def _latency(presses: int, seed: int) -> tuple[list[float], list[float], i
     async with app.run_test(size=SIZE) as pilot:
         await pilot.pause()
         screen = app.screen
-        heat = screen.query_one(Heatmap)
-        marks: dict[str, float | None] = {"handler": None, "drawn": None}
-        original_view, original_build = screen.action_view, heat.build
-
-        def timed_view() -> None:
-            marks["handler"] = time.perf_counter()
-            original_view()
-
-        def timed_build(width: int, height: int):
-            lines = original_build(width, height)
-            if marks["handler"] is not None and marks["drawn"] is None:
-                marks["drawn"] = time.perf_counter()
-            return lines
-
-        screen.action_view = timed_view
-        heat.build = timed_build
+        probe = KeyProbe(app)
         screen.action_toggle()
         await asyncio.sleep(1.0)  # let training reach full speed (past the cold start)
         for _ in range(presses):
             await asyncio.sleep(rng.uniform(0.05, 0.25))
-            marks["handler"] = marks["drawn"] = None
-            sent = time.perf_counter()
-            app._driver.send_message(events.Key("v", "v"))  # the path of real input and of pilot.press
-            while marks["drawn"] is None and time.perf_counter() - sent < 5:
-                await asyncio.sleep(0.001)
-            handled.append((marks["handler"] or sent + 5) - sent)
-            drawn.append((marks["drawn"] or sent + 5) - sent)
+            to_handler, to_drawn = await probe.press()
+            handled.append(to_handler)
+            drawn.append(to_drawn)
         episodes = screen.session.progress.episodes
         screen.session.close()
     return handled, drawn, episodes

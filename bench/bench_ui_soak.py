@@ -31,13 +31,13 @@ import tempfile
 import time
 from pathlib import Path
 
-from textual import events
+
 
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.ui.app import UarmApp
 from uarm_tui.ui.context import DashboardContext
-from uarm_tui.ui.widgets.heatmap import Heatmap
+from key_latency import KeyProbe
 
 SIZE = (120, 40)
 LATENCY_FLOOR = 0.1
@@ -64,22 +64,7 @@ async def soak(minutes: float, every: float, presses: int, seed: int) -> list[di
     async with app.run_test(size=SIZE) as pilot:
         await pilot.pause()
         screen = app.screen
-        heat = screen.query_one(Heatmap)
-        marks: dict[str, float | None] = {"handler": None, "drawn": None}
-        original_view, original_build = screen.action_view, heat.build
-
-        def timed_view() -> None:
-            marks["handler"] = time.perf_counter()
-            original_view()
-
-        def timed_build(width: int, height: int):
-            lines = original_build(width, height)
-            if marks["handler"] is not None and marks["drawn"] is None:
-                marks["drawn"] = time.perf_counter()
-            return lines
-
-        screen.action_view = timed_view
-        heat.build = timed_build
+        probe = KeyProbe(app)
         screen.action_toggle()  # full speed
         t0 = time.perf_counter()
         last_t, last_episodes = t0, 0
@@ -92,13 +77,9 @@ async def soak(minutes: float, every: float, presses: int, seed: int) -> list[di
             start = time.perf_counter()
             for at in slots:
                 await asyncio.sleep(max(0.0, start + at - time.perf_counter()))
-                marks["handler"] = marks["drawn"] = None
-                sent = time.perf_counter()
-                app.post_message(events.Key("v", "v"))
-                while marks["drawn"] is None and time.perf_counter() - sent < 5:
-                    await asyncio.sleep(0.001)
-                handled.append((marks["handler"] or sent + 5) - sent)
-                drawn.append((marks["drawn"] or sent + 5) - sent)
+                to_handler, to_drawn = await probe.press()
+                handled.append(to_handler)
+                drawn.append(to_drawn)
             await asyncio.sleep(max(0.0, next_sample - time.perf_counter()))
             now = time.perf_counter()
             episodes = screen.session.progress.episodes

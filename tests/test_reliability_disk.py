@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import contextlib
 import errno
-import io
 import os
 import shutil
 import subprocess
@@ -26,22 +25,14 @@ import pytest
 
 from uarm_tui import atomic
 from uarm_tui.atomic import is_temporary
-from uarm_tui.cli import main
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.storage import load_table, save_table
 from uarm_tui.replay.format import load_replay
+from cli_helpers import cli
 
 TRAIN = ["train", "--out-dir", "out", "--replays-dir", "replays", "--json"]
 
 
-def cli(*args: str) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            rc = main(list(args))
-        except SystemExit as exc:
-            rc = exc.code
-    return rc, out.getvalue(), err.getvalue()
 
 
 def snapshot(*dirs: Path) -> dict[str, bytes]:

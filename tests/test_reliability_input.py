@@ -8,9 +8,7 @@ new flag or key without validation fails here.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
-import io
 import os
 import subprocess
 import sys
@@ -19,26 +17,19 @@ from pathlib import Path
 
 import pytest
 
-from uarm_tui.cli import build_parser, main
+from uarm_tui.cli import build_parser
 from uarm_tui.commands.common import MAX_ACTIONS_RANGE
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import LearnConfig, load_learn
 from uarm_tui.settings import Range
 from uarm_tui.sim.config import SceneConfig, load_scene
+from cli_helpers import cli
 
 REPO = Path(__file__).resolve().parents[1]
 TABLE = REPO / "saved_tables" / "default.npz"
 REPLAY = REPO / "replays" / "default-test.jsonl"
 
 
-def cli(*args: str) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        try:
-            rc = main(list(args))
-        except SystemExit as exc:
-            rc = exc.code
-    return rc, out.getvalue(), err.getvalue()
 
 
 def refused(args: list[str], *words: str) -> str:

@@ -22,12 +22,12 @@ import numpy as np
 import pytest
 
 from uarm_tui.atomic import is_temporary
-from uarm_tui.cli import main
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.storage import load_table
 from uarm_tui.replay.format import load_replay
 from uarm_tui.replay.listing import list_replays, scan_replays
 from uarm_tui.ui.table_files import table_files
+from cli_helpers import cli
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="POSIX signals")
 
@@ -35,15 +35,6 @@ LONG = ["--min-episodes", "100000000", "--max-episodes", "100000000"]  # only a 
 TIMEOUT = 60  # seconds: a liveness bound, never a speed assertion
 
 
-def cli(*args: str) -> tuple[int, str, str]:
-    """Run the CLI in-process (faster than a subprocess for the reference runs)."""
-    import contextlib
-    import io
-
-    out, err = io.StringIO(), io.StringIO()
-    with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
-        rc = main(list(args))
-    return rc, out.getvalue(), err.getvalue()
 
 
 class Proc:
