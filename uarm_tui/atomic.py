@@ -303,10 +303,6 @@ def write_bytes_atomic(target: str | Path, data: bytes) -> Path:
     return write_atomic(target, lambda h: h.write(data))
 
 
-def write_text_atomic(target: str | Path, text: str) -> Path:
-    return write_bytes_atomic(target, text.encode("utf-8"))
-
-
 class StreamingFile:
     """A text file written bit by bit (a CSV row per episode) to a temporary name,
     then committed atomically: ``finish()`` (flush, fsync, close) and ``commit()``

@@ -9,8 +9,6 @@ for the dashboard.
 
 from __future__ import annotations
 
-from typing import Iterable
-
 import numpy as np
 
 
@@ -49,9 +47,6 @@ class QTable:
 
     def visited(self) -> list[int]:
         return sorted(self.rows)
-
-    def best_values(self, states: Iterable[int]) -> np.ndarray:
-        return np.array([self.best_value(s) for s in states], dtype=np.float64)
 
     def to_arrays(self) -> tuple[np.ndarray, np.ndarray]:
         """``(states, values)``: sorted visited observations and their rows."""

@@ -110,9 +110,6 @@ class SceneModel:
     def cache_size(self) -> int:
         return len(self._cache)
 
-    def clear_cache(self) -> None:
-        self._cache.clear()
-
     # --- geometry of a state -------------------------------------------------------
     def hang(self, s: ArmState) -> float:
         """How far below the tip a held object's base hangs."""
