@@ -25,8 +25,6 @@ what keeping one CSV row per episode in memory would cost (for scale).
 from __future__ import annotations
 
 import argparse
-import os
-import resource
 import shutil
 import sys
 import tempfile
@@ -34,24 +32,11 @@ import time
 import tracemalloc
 from pathlib import Path
 
+from process_memory import rss_now, rss_peak
+
 from uarm_tui.atomic import is_temporary
 from uarm_tui.cli import main as cli_main
 from uarm_tui.learn import records as records_mod
-
-PAGE = os.sysconf("SC_PAGE_SIZE") if hasattr(os, "sysconf") else 4096
-
-
-def rss_now() -> int:
-    try:
-        return int(Path("/proc/self/statm").read_text().split()[1]) * PAGE
-    except OSError:
-        return 0
-
-
-def rss_peak() -> int:
-    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
-    return peak if sys.platform == "darwin" else peak * 1024
-
 
 def mib(n: float) -> str:
     return f"{n / 2**20:8.2f} MiB"

@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import asyncio
 import gc
-import os
 import random
 import shutil
 import statistics
@@ -38,19 +37,10 @@ from uarm_tui.sim.config import SceneConfig
 from uarm_tui.ui.app import UarmApp
 from uarm_tui.ui.context import DashboardContext
 from key_latency import KeyProbe
+from process_memory import rss_now
 
 SIZE = (120, 40)
 LATENCY_FLOOR = 0.1
-PAGE = os.sysconf("SC_PAGE_SIZE") if hasattr(os, "sysconf") else 4096
-
-
-def rss() -> int:
-    try:
-        return int(Path("/proc/self/statm").read_text().split()[1]) * PAGE
-    except OSError:
-        return 0
-
-
 def ms(xs: list[float]) -> str:
     return f"median {statistics.median(xs) * 1000:5.1f} ms, max {max(xs) * 1000:6.1f} ms"
 
@@ -85,7 +75,7 @@ async def soak(minutes: float, every: float, presses: int, seed: int) -> list[di
             episodes = screen.session.progress.episodes
             sample = {
                 "t": now - t0, "episodes": episodes, "rate": (episodes - last_episodes) / max(now - last_t, 1e-9),
-                "rss": rss(), "objects": len(gc.get_objects()), "chart": len(screen.history.episodes),
+                "rss": rss_now(), "objects": len(gc.get_objects()), "chart": len(screen.history.episodes),
                 "handled": handled, "drawn": drawn, "states": len(screen.session.trainer.table),
             }
             samples.append(sample)

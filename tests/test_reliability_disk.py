@@ -204,19 +204,12 @@ def test_full_disk_at_fsync_is_caught_too(work, monkeypatch):
     assert snapshot(work / "out") == before and not temporaries(work / "out")
 
 
+@pytest.mark.parametrize("directory", ["out", "replays"])  # --out-dir, --replays-dir
 @pytest.mark.parametrize("code, words", [(errno.EROFS, "read-only file system"), (errno.EACCES, "permission denied")])
-def test_read_only_out_dir_is_refused_before_training(work, fake_disk, code, words):
+def test_read_only_output_dir_is_refused_before_training(work, fake_disk, directory, code, words):
     before = snapshot(work / "out", work / "replays")
-    fake_disk(refuse=code, where=(work / "out",))
-    refused([*TRAIN, "--force", "--episodes", "20"], "out", "not writable", words)
-    assert snapshot(work / "out", work / "replays") == before
-
-
-@pytest.mark.parametrize("code, words", [(errno.EROFS, "read-only file system"), (errno.EACCES, "permission denied")])
-def test_read_only_replays_dir_is_refused_before_training(work, fake_disk, code, words):
-    before = snapshot(work / "out", work / "replays")
-    fake_disk(refuse=code, where=(work / "replays",))
-    refused([*TRAIN, "--force", "--episodes", "20"], "replays", "not writable", words)
+    fake_disk(refuse=code, where=(work / directory,))
+    refused([*TRAIN, "--force", "--episodes", "20"], directory, "not writable", words)
     assert snapshot(work / "out", work / "replays") == before
 
 
