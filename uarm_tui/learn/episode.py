@@ -184,7 +184,7 @@ def greedy_within(env: PlanningEnv, agent: Agent, limit: int, layout: int | None
     obs = env.start_obs if layout is None else env.layout_start_obs(layout)
     total = 0.0
     for n in range(1, limit + 1):
-        t = env.transition(obs, agent.greedy(obs))
+        t = env.transition(obs, agent.greedy(env.observe(obs)))
         total += t.reward
         if t.terminated:
             return bool(t.success), n, total

@@ -145,17 +145,22 @@ def follow(env: Any, policy: Any, start: int | None = None) -> GreedyPath:
     return GreedyPath(tuple(pairs), tuple(rewards), success)
 
 
+def _table_policy(table: QTable, env: Any) -> Any:
+    """The table's greedy action in a state code (through what it observes there)."""
+    return lambda code: table.greedy(env.observe(code))
+
+
 def distance(table: QTable, env: Any, discount: float, qstar: QStar | None = None) -> float:
     """The largest ``|Q - Q*|`` over the pairs the table's greedy policy uses from
     the start (``qstar``'s; unvisited rows count at the table's ``q_init``)."""
     qs = qstar or QStar.compute(env, discount)
-    path = follow(env, table.greedy, qs.start)
-    return max(abs(table.values(s)[a] - qs.value(s, a)) for s, a in path.pairs)
+    path = follow(env, _table_policy(table, env), qs.start)
+    return max(abs(table.values(env.observe(s))[a] - qs.value(s, a)) for s, a in path.pairs)
 
 
 def greedy_optimal(table: QTable, env: Any, discount: float, qstar: QStar | None = None) -> bool:
     """Whether the table's greedy policy succeeds from the start taking a Q*-optimal
     action (within ``TIE``) in every state it passes through."""
     qs = qstar or QStar.compute(env, discount)
-    path = follow(env, table.greedy, qs.start)
+    path = follow(env, _table_policy(table, env), qs.start)
     return path.success and all(qs.is_optimal(s, a) for s, a in path.pairs)

@@ -32,7 +32,7 @@ from uarm_tui.replay.schema import (
     VERSION,
 )
 from uarm_tui.sim.config import SceneConfig, scene_from_mapping
-from uarm_tui.sim.interface import state_codec
+from uarm_tui.sim.interface import space_sizes, state_codec
 from uarm_tui.sim.lattice import Lattice
 from uarm_tui.sim.physics import MAX_PATH_POINTS
 from uarm_tui.sim.rules import RULE_BY_NUMBER
@@ -65,6 +65,11 @@ def _learn(text: str) -> LearnConfig:
 def _lattice(scene: SceneConfig) -> tuple[Lattice, StateCodec]:
     codec = state_codec(scene)
     return codec.lattice, codec
+
+
+@functools.lru_cache(maxsize=32)
+def _n_observations(scene: SceneConfig) -> int:
+    return space_sizes(scene)[0]
 
 
 def check_header(obj: dict[str, Any], path: Path) -> Context:
@@ -140,10 +145,11 @@ def check_step(obj: Any, n: int, path: Path, ctx: Context, prev: StepRecord | No
     reward = f.number("reward", -MAX_REWARD, MAX_REWARD)
     rule = f.integer("rule", 1, len(RULE_BY_NUMBER))
     f.text("rule_name", [RULE_BY_NUMBER[rule].name])
-    obs = f.integer("obs", 0, codec.n - 1)
+    n_obs = _n_observations(scene)
+    obs = f.integer("obs", 0, n_obs - 1)
     if prev is not None and obs != prev.next_obs:
         f.fail(f"obs {obs} does not continue from step {prev.index}'s next_obs {prev.next_obs}")
-    next_obs = f.integer("next_obs", 0, codec.n - 1)
+    next_obs = f.integer("next_obs", 0, n_obs - 1)
     q_values = f.numbers("q_values", lat.n_actions)
     gripper = f.point("gripper")
     assert gripper is not None

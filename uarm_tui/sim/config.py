@@ -33,6 +33,8 @@ MAX_LAYOUTS = 400  # each is solved exactly before training
 MIN_SUBSTEP = 0.0005  # m: a move of the whole space stays a few thousand physics steps
 MISSABLE_DEPTH = 1e-4  # m: the deepest overlap a contact can have and still fall between two physics steps
 LAYOUT_MODE = Choice(("fixed", "random"))
+ACTION_SET = Choice(("lattice", "relative"))
+OBSERVATION = Choice(("absolute", "egocentric"))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -85,10 +87,20 @@ class LayoutSpec:
 
     object: str = setting("fixed", '"fixed" or "random": any lattice xy the gripper reaches straight down', LAYOUT_MODE)
     bin: str = setting("fixed", '"fixed" or "random": any whole number of steps from scene.bin, inside the space', LAYOUT_MODE)
+    held_out: float = setting(0.0, "share of the layouts kept out of training, for test --layouts held-out", Range(0.0, 0.9))
+    split_seed: int = setting(0, "seed of the held-out split (which layouts are held out)", Range(0, 2**32 - 1))
 
     @property
     def random(self) -> bool:
         return self.object == "random" or self.bin == "random"
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain data; the split keys only when there is a split (digests made
+        before the split existed stay what they were)."""
+        out = to_mapping(self)
+        if self.held_out == 0.0:
+            del out["held_out"], out["split_seed"]
+        return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,6 +113,8 @@ class SceneConfig:
     z_range: tuple[float, float] = setting((0.00, 0.14), "active space z min, max (m), within [0, 1]")
     start: tuple[float, float, float] = setting((-0.30, -0.10, 0.14), "gripper start position (m), on the lattice")
     max_actions: int = setting(100, "actions before an episode is truncated", Range(1, 100_000))
+    actions: str = setting("lattice", '"lattice" (move to any interior point, the report\'s) or "relative" (one step along an axis)', ACTION_SET)
+    observation: str = setting("absolute", '"absolute" (where everything is) or "egocentric" (offsets from the gripper)', OBSERVATION)
     gripper: GripperSpec = dataclasses.field(default_factory=GripperSpec)
     object: ObjectSpec = dataclasses.field(default_factory=ObjectSpec)
     bin: BinSpec = dataclasses.field(default_factory=BinSpec)
@@ -132,7 +146,20 @@ class SceneConfig:
         out = to_mapping(self)
         if self.layout == LayoutSpec():
             del out["layout"]
+        else:
+            out["layout"] = self.layout.to_dict()
+        for key, default in (("actions", "lattice"), ("observation", "absolute")):
+            if out[key] == default:
+                del out[key]
         return out
+
+    @property
+    def relative(self) -> bool:
+        return self.actions == "relative"
+
+    @property
+    def egocentric(self) -> bool:
+        return self.observation == "egocentric"
 
     def digest(self) -> str:
         """A short stable hash: tables and replays made for another scene are refused."""
@@ -171,10 +198,10 @@ def check_geometry(s: SceneConfig) -> None:
             f"at most {MAX_LATTICE_POINTS:,} are supported (a larger step or a smaller space)"
         )
     moves = (nx - 2) * (ny - 2) * (nz - 2)
-    if moves > MAX_MOVES:
+    if moves > MAX_MOVES and not s.relative:
         raise ValueError(
             f"scene.step = {s.step:g} makes {moves:,} move targets ({nx - 2} x {ny - 2} x {nz - 2} interior points); "
-            f"at most {MAX_MOVES:,} are supported (a larger step or a smaller space)"
+            f"at most {MAX_MOVES:,} are supported (a larger step, a smaller space, or scene.actions = \"relative\")"
         )
     if abs(s.z_range[0]) > EPS:
         raise ValueError(f"scene.z_range starts at {s.z_range[0]:g}; it must start at 0 (the floor the object and the bin stand on)")
@@ -244,6 +271,10 @@ def check_layouts(s: SceneConfig) -> None:
     that fits (the geometric part; ``SceneModel`` also keeps only solvable ones)."""
     from uarm_tui.sim.layouts import enumerate_layouts, observation_count
 
+    if s.layout.held_out and not s.layout.random:
+        raise ValueError(
+            f"scene.layout.held_out = {s.layout.held_out:g} needs random layouts (scene.layout.object or bin = \"random\")"
+        )
     layouts = enumerate_layouts(s)
     if not layouts.layouts:
         raise ValueError(
@@ -256,6 +287,11 @@ def check_layouts(s: SceneConfig) -> None:
             "(each is solved exactly: a larger step or a smaller space)"
         )
     n = observation_count(s, len(layouts.bins))
+    if s.egocentric:
+        from uarm_tui.sim.egocentric import EgocentricView
+        from uarm_tui.sim.lattice import Lattice
+
+        n = max(n, EgocentricView(Lattice(s), layouts.bins).n)
     if n > MAX_OBSERVATIONS:
         raise ValueError(f"the scene makes {n:,} observations; at most {MAX_OBSERVATIONS:,} are supported")
 

@@ -9,7 +9,9 @@ import gymnasium as gym
 from gymnasium import spaces
 
 from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.egocentric import EgocentricView
 from uarm_tui.sim.interface import LayoutInfo, StepInfo, TransitionResult
+from uarm_tui.sim.layouts import held_out_split
 from uarm_tui.sim.model import SceneModel, Transition
 from uarm_tui.sim.render import SceneSnapshot, draw
 from uarm_tui.sim.rules import RULES
@@ -80,7 +82,8 @@ class PickPlaceEnv(gym.Env):
         self.lattice = self.model.lattice
         self.codec = self.model.codec
         self.render_mode = render_mode
-        self.observation_space = spaces.Discrete(self.codec.n)
+        self.view = EgocentricView(self.lattice, self.model.bins) if self.scene.egocentric else None
+        self.observation_space = spaces.Discrete(self.codec.n if self.view is None else self.view.n)
         self.action_space = spaces.Discrete(self.lattice.n_actions)
         self.state: ArmState = self.model.start_state
         self.steps = 0
@@ -89,8 +92,10 @@ class PickPlaceEnv(gym.Env):
         self._max_actions = self.scene.max_actions
         self.layouts: tuple[LayoutInfo, ...] = tuple(lay.info() for lay in self.model.layouts)
         self.layout = 0
+        self.training_layouts, self.held_out_layouts = held_out_split(self.scene.layout, len(self.layouts))
         self._starts: dict[int, tuple[ArmState, int, StepInfo]] = {}
-        self._several = len(self.layouts) > 1
+        self._several = len(self.training_layouts) > 1
+        self._seen: dict[int, int] = {}
         self._memo: dict[int, ArmState] = {}
         self._bounds: dict[int, int] = {}
 
@@ -105,6 +110,18 @@ class PickPlaceEnv(gym.Env):
             s = self._memo[obs] = self.codec.decode(obs)
         return s
 
+    def observe(self, code: int) -> int:
+        """What an agent observes in the state ``code``: the code itself with
+        ``observation = "absolute"``; its egocentric view otherwise. The planning
+        interface (``transition``, ``start_obs``, ``lower_bound``) speaks in state
+        codes; ``reset`` and ``step`` return observations."""
+        if self.view is None:
+            return code
+        obs = self._seen.get(code)
+        if obs is None:
+            obs = self._seen[code] = self.view.observe(self.decode(code))
+        return obs
+
     def action_label(self, action: int) -> str:
         """E.g. ``move (-0.24, -0.08, 0.06)`` or ``engage`` (precomputed: replays ask per step)."""
         return self.lattice.labels[int(action)]
@@ -116,7 +133,7 @@ class PickPlaceEnv(gym.Env):
         start = self._starts.get(k)
         if start is None:  # built once per layout: a reset is a lookup
             state = self.model.start_state_of(k)
-            start = self._starts[k] = (state, self.codec.encode(state), self.model.start_info_of(k))
+            start = self._starts[k] = (state, self.observe(self.codec.encode(state)), self.model.start_info_of(k))
         self.state, obs, info = start
         self.steps = 0
         self.last = None
@@ -129,7 +146,8 @@ class PickPlaceEnv(gym.Env):
             if isinstance(k, bool) or not hasattr(k, "__index__") or not 0 <= operator.index(k) < n:
                 raise ValueError(f"options['layout'] must be an integer in [0, {n - 1}], got {k!r}")
             return operator.index(k)
-        return int(self.np_random.integers(n)) if n > 1 else 0
+        pool = self.training_layouts
+        return pool[int(self.np_random.integers(len(pool)))] if len(pool) > 1 else pool[0]
 
     def layout_start_obs(self, layout: int) -> int:
         """The start observation of ``layouts[layout]``."""
@@ -142,7 +160,7 @@ class PickPlaceEnv(gym.Env):
         self.last = t
         ends = t.rule.ends
         truncated = not ends and self.steps >= self._max_actions
-        return t.obs, t.reward, ends, truncated, self._copy_info(t.info)
+        return self.observe(t.obs), t.reward, ends, truncated, self._copy_info(t.info)
 
     def _copy_info(self, info: StepInfo) -> StepInfo:
         """A caller's own copy of a precomputed ``info`` (its values are immutable

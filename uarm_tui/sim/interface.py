@@ -163,6 +163,11 @@ class PlanningEnv(LearningEnv, Protocol):
 
     def decode(self, obs: int) -> Any: ...
 
+    # the planning interface speaks in state codes (``start_obs``, ``transition``);
+    # an agent's table is indexed by what it observes in them (the code itself
+    # unless [scene] observation = "egocentric")
+    def observe(self, code: int) -> int: ...
+
 
 def make_env(scene: "SceneConfig | None" = None) -> PlanningEnv:
     """A fresh environment for ``scene``: the factory for callers that may not
@@ -176,6 +181,11 @@ def space_sizes(scene: "SceneConfig") -> tuple[int, int]:
     """``(observations, actions)`` of ``scene``, from its lattice and state codec
     alone: no physics is built (table files are checked against these)."""
     codec = state_codec(scene)
+    if scene.egocentric:
+        from uarm_tui.sim.egocentric import EgocentricView
+        from uarm_tui.sim.layouts import enumerate_layouts
+
+        return EgocentricView(codec.lattice, enumerate_layouts(scene).bins).n, codec.lattice.n_actions
     return codec.n, codec.lattice.n_actions
 
 

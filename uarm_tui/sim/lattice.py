@@ -1,9 +1,14 @@
 """The discrete geometry: lattice points, gripper cells, move targets and the action list.
 
 Cells index every lattice point (``cell = (ix * ny + iy) * nz + iz``). Move targets
-are the interior points; action ``a < n_moves`` moves to target ``a`` (ordered by
-height level, then y, then x, so each height is one contiguous block for the
-heatmap), then come "engage" and "disengage".
+are the interior points. With ``scene.actions = "lattice"`` (the report's set)
+action ``a < n_moves`` moves to target ``a`` (ordered by height level, then y,
+then x, so each height is one contiguous block for the heatmap). With
+``"relative"`` the six moves are one lattice step along +x, -x, +y, -y, +z, -z
+from wherever the gripper is; a step whose end is not an interior point (off the
+edge of the targets, or along x or y from the start on the top plane) is
+*blocked*: the gripper stays where it is and the action costs what any move
+costs. Then come "engage" and "disengage".
 """
 
 from __future__ import annotations
@@ -14,6 +19,16 @@ from functools import cached_property
 from uarm_tui.sim.config import SceneConfig
 
 Point = tuple[float, float, float]
+
+# the relative moves, in action order: (axis, direction, label)
+RELATIVE_MOVES: tuple[tuple[int, int, str], ...] = (
+    (0, 1, "+x"),
+    (0, -1, "-x"),
+    (1, 1, "+y"),
+    (1, -1, "-y"),
+    (2, 1, "up"),
+    (2, -1, "down"),
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -41,7 +56,13 @@ class Lattice:
         return nx - 2, ny - 2, nz - 2
 
     @property
+    def relative(self) -> bool:
+        return self.scene.relative
+
+    @property
     def n_moves(self) -> int:
+        if self.relative:
+            return len(RELATIVE_MOVES)
         tx, ty, tz = self.target_shape
         return tx * ty * tz
 
@@ -107,17 +128,49 @@ class Lattice:
         return self.xy_cell(self.index_of(x, 0), self.index_of(y, 1))
 
     # --- actions -----------------------------------------------------------------
+    def is_target(self, ix: int, iy: int, iz: int) -> bool:
+        """Is (ix, iy, iz) an interior point (where a move may end)?"""
+        nx, ny, nz = self.shape
+        return 0 < ix < nx - 1 and 0 < iy < ny - 1 and 0 < iz < nz - 1
+
+    def relative_target(self, cell: int, action: int) -> int:
+        """The cell a relative move from ``cell`` ends in: ``cell`` itself when blocked."""
+        axis, sign, _ = RELATIVE_MOVES[action]
+        idx = list(self.cell_indices(cell))
+        idx[axis] += sign
+        return self.cell(*idx) if self.is_target(*idx) else cell
+
+    @cached_property
+    def _relative_targets(self) -> tuple[tuple[int, ...], ...]:
+        return tuple(tuple(self.relative_target(c, a) for a in range(len(RELATIVE_MOVES))) for c in range(self.n_cells))
+
+    def move_targets(self, cell: int) -> tuple[int, ...]:
+        """The gripper cell after each move action from ``cell`` (a blocked relative
+        move leaves it in ``cell``). From a table: this runs on every planning step."""
+        return self._relative_targets[cell] if self.relative else self.target_cells
+
+    def move_target(self, cell: int, action: int) -> int:
+        return self.move_targets(cell)[action]
+
+    def blocked(self, cell: int, action: int) -> bool:
+        """A relative move that cannot leave ``cell`` (never for lattice moves)."""
+        return self.relative and self.move_target(cell, action) == cell
+
     def target_indices(self, action: int) -> tuple[int, int, int]:
-        """Lattice indices (ix, iy, iz) of a move action's target."""
+        """Lattice indices (ix, iy, iz) of a lattice move action's target."""
         tx, ty, _ = self.target_shape
         izy, jx = divmod(action, tx)
         jz, jy = divmod(izy, ty)
         return jx + 1, jy + 1, jz + 1
 
     def move_action(self, ix: int, iy: int, iz: int) -> int:
-        """The move action whose target is the interior point (ix, iy, iz)."""
+        """The lattice move action whose target is the interior point (ix, iy, iz)."""
         tx, ty, _ = self.target_shape
         return ((iz - 1) * ty + (iy - 1)) * tx + (ix - 1)
+
+    def relative_action(self, axis: int, sign: int) -> int:
+        """The relative move one step along ``axis`` (0 x, 1 y, 2 z) in direction ``sign``."""
+        return next(a for a, (ax, sg, _) in enumerate(RELATIVE_MOVES) if (ax, sg) == (axis, sign))
 
     @cached_property
     def _targets(self) -> tuple[Point, ...]:
@@ -125,21 +178,27 @@ class Lattice:
 
     @cached_property
     def target_cells(self) -> tuple[int, ...]:
-        """The gripper cell after each move action."""
+        """The gripper cell after each lattice move action (empty for relative moves,
+        whose target depends on where the gripper is: see ``move_targets``)."""
+        if self.relative:
+            return ()
         return tuple(self.cell(*self.target_indices(a)) for a in range(self.n_moves))
 
     def target(self, action: int) -> Point:
+        """Where a lattice move action goes (relative moves: ``move_target``)."""
         return self._targets[action]
 
     def is_move(self, action: int) -> bool:
         return 0 <= action < self.n_moves
 
     def label(self, action: int) -> str:
-        """A readable name, e.g. ``move (-0.24, -0.08, 0.06)`` or ``engage``."""
+        """A readable name, e.g. ``move (-0.24, -0.08, 0.06)``, ``move +x`` or ``engage``."""
         if action == self.engage:
             return "engage"
         if action == self.disengage:
             return "disengage"
+        if self.relative:
+            return f"move {RELATIVE_MOVES[action][2]}"
         x, y, z = self.target(action)
         return f"move ({x:.2f}, {y:.2f}, {z:.2f})"
 

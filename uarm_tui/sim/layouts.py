@@ -22,7 +22,7 @@ from typing import TYPE_CHECKING
 from uarm_tui.sim.interface import TERMINAL_PLACES, LayoutInfo
 
 if TYPE_CHECKING:  # a cycle at run time: config validates layouts lazily
-    from uarm_tui.sim.config import SceneConfig
+    from uarm_tui.sim.config import LayoutSpec, SceneConfig
 
 XY = tuple[float, float]
 H_EPS = 1e-9  # m: lengths closer than this are equal
@@ -139,8 +139,21 @@ def enumerate_layouts(scene: SceneConfig) -> LayoutSet:
     return LayoutSet(kept_bins, tuple(Layout(i, o, bins[k], slot[k]) for i, (o, k) in enumerate(pairs)))
 
 
+def held_out_split(spec: "LayoutSpec", n: int) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """``(training, held_out)`` layout indices: ``round(held_out * n)`` layouts (at
+    least one when ``held_out > 0``, never all) chosen by a permutation seeded with
+    ``split_seed``, each part in index order. Without a split every layout trains."""
+    import numpy as np
+
+    if spec.held_out <= 0 or n < 2:
+        return tuple(range(n)), ()
+    k = min(max(1, round(spec.held_out * n)), n - 1)
+    held = sorted(int(i) for i in np.random.default_rng(spec.split_seed).permutation(n)[:k])
+    return tuple(i for i in range(n) if i not in set(held)), tuple(held)
+
+
 def observation_count(scene: SceneConfig, n_bins: int) -> int:
-    """The size of the observation space (``StateCodec.n``), from the settings alone."""
+    """The size of the state space (``StateCodec.n``), from the settings alone."""
     nx, ny, nz = scene.counts()
     grasp_levels = max(int(round(scene.object.height / scene.step)) - 1, 0)
     n_object_codes = 2 * nx * ny + grasp_levels + len(TERMINAL_PLACES)

@@ -21,6 +21,7 @@ from uarm_tui.sim.interface import BinPose, Place, StepInfo
 from uarm_tui.sim.lattice import Lattice, Point
 from uarm_tui.sim.layouts import XY, Layout, enumerate_layouts, fits_in_opening, touches_bin
 from uarm_tui.sim.physics import MoveResult, World
+from uarm_tui.sim.relative import relative_lower_bound
 from uarm_tui.sim.rules import Facts, Rule, decide
 from uarm_tui.sim.state import ArmState, StateCodec
 
@@ -191,6 +192,8 @@ class SceneModel:
         admissible A* heuristic; the tests check it against exhaustive search."""
         if s.terminal:
             return 0 if s.place == Place.IN_BIN else self.scene.max_actions + 1
+        if self.lattice.relative:
+            return relative_lower_bound(self, s)
         x, y, z = self.lattice.cell_point(s.gripper)
         if s.holding:
             return 1 if fits_in_opening(self.scene, x, y, self.bins[s.bin]) else 2
@@ -223,7 +226,7 @@ class SceneModel:
         if (s, action) in self._failures:
             return None
         self._check(s, action)
-        if not self.lattice.is_move(action):
+        if not self.lattice.is_move(action) or self.lattice.blocked(s.gripper, action):
             return self.step(s, action)
         self.simulated += 1
         res = self._world_move(s, action, resolve=False)
@@ -246,7 +249,7 @@ class SceneModel:
         self._check(s, action)
         if not self.lattice.is_move(action):
             return self.step(s, action)
-        nxt = s._replace(gripper=self.lattice.target_cells[action])
+        nxt = s._replace(gripper=self.lattice.move_target(s.gripper, action))
         return Prediction(self._move_reward[s.engaged and not s.holding], self.codec.encode(nxt))
 
     def predict_all(self, s: ArmState) -> list[Transition | Prediction]:
@@ -259,7 +262,7 @@ class SceneModel:
         reward = self._move_reward[s.engaged and not s.holding]
         cache, key = self._cache, s
         out: list[Transition | Prediction] = []
-        for a, cell in enumerate(self.lattice.target_cells):
+        for a, cell in enumerate(self.lattice.move_targets(s.gripper)):
             hit = cache.get((key, a))
             out.append(hit if hit is not None else Prediction(reward, base + cell * stride))
         out.append(self.step(s, self.lattice.engage))
@@ -281,6 +284,8 @@ class SceneModel:
         self.simulated += 1
         lat = self.lattice
         bin_pose = self.bin_pose(s)
+        if lat.is_move(action) and lat.blocked(s.gripper, action):  # stays: no physics
+            return self._finish(s, decide(Facts(engaged_empty=s.engaged and not s.holding)), (), bin_pose)
         if lat.is_move(action):
             res = self._world_move(s, action, resolve=True)
             assert res is not None
@@ -313,7 +318,7 @@ class SceneModel:
         standing = self.object_position(s) if s.place == Place.STANDING else None
         return self.world.move(
             lat.cell_point(s.gripper),
-            lat.target(action),
+            lat.cell_point(lat.move_target(s.gripper, action)),
             s.engaged,
             self.hang(s) if s.holding else None,
             None if standing is None else standing[:2],
@@ -334,7 +339,7 @@ class SceneModel:
             bin_displaced=res.bin_hit,
             engaged_empty=s.engaged and not s.holding,
         )
-        nxt = s._replace(gripper=lat.target_cells[action])
+        nxt = s._replace(gripper=lat.move_target(s.gripper, action))
         dropped = None if res.object_xy is None else (res.object_xy[0], res.object_xy[1], 0.0)
         return self._finish(nxt, decide(facts), res.path, res.bin_pose, dropped=dropped)
 

@@ -1,0 +1,159 @@
+"""The egocentric observation: what the gripper sees relative to itself.
+
+With ``[scene] observation = "egocentric"`` an agent is not told where anything
+is, only where it is *from the gripper*, in lattice steps: the offset to the
+standing object and the offset to the bin. The rest of the observation is what
+the physics still depends on: the gripper's height level (the floor and the top
+plane are absolute), whether its x and y neighbours are move targets (which
+relative moves are blocked), the grip, and the object's place (standing, and
+whether it was grasped before; held, at which grasp level; or a terminal outcome).
+
+So a layout shifted by whole lattice steps looks the same wherever the arm is
+relative to it, and what is learned in one layout applies in another: the
+point of relative moves with this view.
+
+Where it is Markov: the outcome of every action (next observation, reward and
+rule) depends only on relative positions, the height, the blocked moves and the
+grip, with one exception. A move that knocks the standing object over ends the
+episode with -10 either way, but the rule that decides it is "object outside
+the active space" when the knocked object lands beyond an edge and "toppled"
+otherwise, and the view does not say how far the edges are from the *object*.
+The reward, the termination and the next observation are the same; only the
+rule's name (and number) can differ. ``tests/test_sim_egocentric.py`` checks both
+claims.
+
+Encoding: one integer, a mixed-radix number of these digits (terminal outcomes
+set every digit but the place to 0).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from functools import cached_property
+
+from uarm_tui.sim.interface import TERMINAL_PLACES, Place
+from uarm_tui.sim.lattice import Lattice
+from uarm_tui.sim.layouts import XY
+from uarm_tui.sim.state import ArmState
+
+
+@dataclasses.dataclass(frozen=True)
+class EgocentricView:
+    """Encodes an :class:`ArmState` as its egocentric observation (many states, one
+    observation: there is no ``decode``)."""
+
+    lattice: Lattice
+    bins: tuple[XY, ...]
+
+    @cached_property
+    def grasp_levels(self) -> int:
+        scene = self.lattice.scene
+        return scene.levels(scene.object.height, "object.height") - 1
+
+    @cached_property
+    def n_places(self) -> int:
+        return 2 + self.grasp_levels + len(TERMINAL_PLACES)
+
+    @cached_property
+    def _bin_fraction(self) -> tuple[float, float]:
+        """Every bin position is a whole number of steps from the configured one,
+        so its offset from any lattice xy has the same fractional part in steps."""
+        lat = self.lattice
+        bx, by = self.bins[0]
+        return tuple(_frac((v - lat.scene.ranges()[a][0]) / lat.scene.step) for a, v in enumerate((bx, by)))  # type: ignore[return-value]
+
+    def bin_offset(self, slot: int, ix: int, iy: int) -> tuple[int, int]:
+        """The bin's centre from the gripper's xy, in whole lattice steps (after the
+        fraction every bin shares)."""
+        lat = self.lattice
+        step = lat.scene.step
+        (bx, by), (fx, fy) = self.bins[slot], self._bin_fraction
+        return (
+            int(round((bx - lat.coord(ix, 0)) / step - fx)),
+            int(round((by - lat.coord(iy, 1)) / step - fy)),
+        )
+
+    @cached_property
+    def _bin_ranges(self) -> tuple[tuple[int, int], tuple[int, int]]:
+        nx, ny, _ = self.lattice.shape
+        xs = [self.bin_offset(k, ix, 0)[0] for k in range(len(self.bins)) for ix in range(nx)]
+        ys = [self.bin_offset(k, 0, iy)[1] for k in range(len(self.bins)) for iy in range(ny)]
+        return (min(xs), max(xs)), (min(ys), max(ys))
+
+    @cached_property
+    def radices(self) -> tuple[int, ...]:
+        """The digits, most significant first: place, object dx, dy, bin dx, dy,
+        height, x edges, y edges, grip."""
+        nx, ny, nz = self.lattice.shape
+        (bx0, bx1), (by0, by1) = self._bin_ranges
+        return (self.n_places, 2 * nx - 1, 2 * ny - 1, bx1 - bx0 + 1, by1 - by0 + 1, nz, 4, 4, 2)
+
+    @cached_property
+    def n(self) -> int:
+        out = 1
+        for r in self.radices:
+            out *= r
+        return out
+
+    def place_digit(self, s: ArmState) -> int:
+        if s.place == Place.STANDING:
+            return int(s.grasped)
+        if s.place == Place.HELD:
+            return 1 + s.slot
+        return 2 + self.grasp_levels + TERMINAL_PLACES.index(s.place)
+
+    def edges(self, i: int, n: int) -> int:
+        """Bit 0: the step to i - 1 is blocked; bit 1: the step to i + 1 is."""
+        return int(i - 1 < 1) | int(i + 1 > n - 2) << 1
+
+    def digits(self, s: ArmState) -> tuple[int, ...]:
+        place = self.place_digit(s)
+        if s.terminal:
+            return (place, 0, 0, 0, 0, 0, 0, 0, 0)
+        lat = self.lattice
+        nx, ny, _ = lat.shape
+        ix, iy, iz = lat.cell_indices(s.gripper)
+        if s.place == Place.STANDING:
+            ox, oy = lat.xy_indices(s.slot)
+            odx, ody = ox - ix + nx - 1, oy - iy + ny - 1
+        else:
+            odx, ody = nx - 1, ny - 1  # held: it is where the gripper is
+        (bx0, _), (by0, _) = self._bin_ranges
+        bdx, bdy = self.bin_offset(s.bin, ix, iy)
+        return (place, odx, ody, bdx - bx0, bdy - by0, iz, self.edges(ix, nx), self.edges(iy, ny), int(s.engaged))
+
+    def observe(self, s: ArmState) -> int:
+        out = 0
+        for digit, radix in zip(self.digits(s), self.radices):
+            out = out * radix + digit
+        return out
+
+    def split(self, obs: int) -> tuple[int, ...]:
+        """The digits of ``obs`` (for drawings and tests)."""
+        if not 0 <= obs < self.n:
+            raise ValueError(f"observation {obs} is outside [0, {self.n})")
+        out = []
+        for radix in reversed(self.radices):
+            obs, d = divmod(obs, radix)
+            out.append(d)
+        return tuple(reversed(out))
+
+    def describe(self, obs: int) -> str:
+        """E.g. ``object 2 +x 1 -y, bin 5 +x 0 y, height 3, open``."""
+        place, odx, ody, bdx, bdy, iz, _, _, engaged = self.split(obs)
+        nx, ny, _ = self.lattice.shape
+        (bx0, _), (by0, _) = self._bin_ranges
+        grip = "closed" if engaged else "open"
+        if place >= 2 + self.grasp_levels:
+            return str(TERMINAL_PLACES[place - 2 - self.grasp_levels])
+        where = "held" if place >= 2 else f"object {_steps(odx - nx + 1, 'x')} {_steps(ody - ny + 1, 'y')}"
+        return f"{where}, bin {_steps(bdx + bx0, 'x')} {_steps(bdy + by0, 'y')}, height {iz}, {grip}"
+
+
+def _frac(v: float) -> float:
+    f = v - round(v)
+    return 0.0 if abs(f) < 1e-6 else f
+
+
+def _steps(d: int, axis: str) -> str:
+    return f"{abs(d)} {'+' if d > 0 else '-' if d < 0 else ''}{axis}"

@@ -1,0 +1,53 @@
+"""The solver's bound for relative moves, where every move is one lattice step.
+
+With lattice moves any point is one action away, so ``SceneModel.lower_bound``
+counts whole moves. With relative moves a plan is as long as the distance it
+covers, so the bound counts lattice steps (a Manhattan distance): to the object's
+column and down to a grasp level, the engage (after a disengage, if closed), the
+lift that brings the object's base up to the rim, the steps to the nearest drop
+point and the release. Each part is a step no successful plan can skip, and no
+action lowers the bound by more than its own cost, so A* with it stays exact.
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from uarm_tui.sim.layouts import drop_points
+from uarm_tui.sim.state import ArmState
+
+if TYPE_CHECKING:
+    from uarm_tui.sim.model import SceneModel
+
+
+def _drop_xy(model: SceneModel, slot: int) -> list[tuple[int, int]]:
+    cache = model.__dict__.setdefault("_drop_xy", {})
+    hit = cache.get(slot)
+    if hit is None:
+        lat = model.lattice
+        hit = cache[slot] = [(lat.index_of(x, 0), lat.index_of(y, 1)) for x, y in drop_points(model.scene, model.bins[slot])]
+    return hit
+
+
+def _to_drop(model: SceneModel, slot: int, ix: int, iy: int) -> int:
+    drops = _drop_xy(model, slot)
+    if not drops:
+        return model.scene.max_actions + 1
+    return min(abs(ix - dx) + abs(iy - dy) for dx, dy in drops)
+
+
+def relative_lower_bound(model: SceneModel, s: ArmState) -> int:
+    """At least this many actions are needed to succeed from the non-terminal ``s``."""
+    lat, scene = model.lattice, model.scene
+    ix, iy, iz = lat.cell_indices(s.gripper)
+    rim = scene.levels(scene.bin.height, "bin.height")
+    if s.holding:
+        over = _to_drop(model, s.bin, ix, iy)
+        if over == 0:
+            return 1
+        return over + max(0, rim + s.slot - iz) + 1
+    top_grasp = scene.levels(scene.object.height, "object.height") - 1
+    ox, oy = lat.xy_indices(s.slot)
+    reach = abs(ix - ox) + abs(iy - oy) + max(0, iz - top_grasp)
+    grip = 2 if s.engaged else 1
+    return reach + grip + rim + _to_drop(model, s.bin, ox, oy) + 1
