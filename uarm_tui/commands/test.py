@@ -17,7 +17,6 @@ from uarm_tui.learn.config import UNIT
 from uarm_tui.paths import REPLAY_DIR
 
 DEFAULT_RECORD = "-"  # sentinel: --record with no PATH
-LAYOUT_SETS = ("all",)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -44,9 +43,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--force", action="store_true", help="overwrite an existing --record file")
     p.add_argument(
-        "--layouts", nargs="?", const="all", choices=LAYOUT_SETS, metavar="SET",
+        "--layouts", nargs="?", const="all", choices=("all", "training", "held-out"), metavar="SET",
         help="run the greedy policy once from every start layout (random scenes) and report success and optimal "
-        "rates, extra actions and the worst layouts",
+        "rates, extra actions and the worst layouts; SET: all (default), or the training or held-out part of the "
+        "scene's [scene.layout] held_out split",
     )
     add_output(p)
     p.set_defaults(run=run)

@@ -4,6 +4,8 @@ Each layout is one deterministic greedy episode, compared with that layout's
 exact optimum (solved here): success rate, optimal rate (the layout's own least
 actions and best return reached), mean extra actions over the successes, and
 the worst layouts by name (failures first, then the most extra actions).
+``--layouts training`` and ``--layouts held-out`` take the two parts of the
+scene's held-out split (``[scene.layout] held_out``); ``all`` (the default) both.
 """
 
 from __future__ import annotations
@@ -13,6 +15,20 @@ from pathlib import Path
 from typing import Any
 
 WORST_SHOWN = 5
+
+
+def chosen_layouts(env: Any, which: str, where: Path) -> list[int]:
+    """The layout indices of ``which`` set, refusing an empty one in one line."""
+    from uarm_tui.errors import UarmError
+
+    if which == "all":
+        return list(range(len(env.layouts)))
+    picked = list(env.training_layouts if which == "training" else env.held_out_layouts)
+    if not picked:
+        raise UarmError(
+            f"--layouts {which}: the scene has no held-out split (set [scene.layout] held_out, e.g. 0.2)", where
+        )
+    return picked
 
 
 def _where(xy: Any) -> str:
@@ -31,7 +47,7 @@ def report_layouts(args: argparse.Namespace, table_path: Path, loaded: Any, scen
 
     env = make_env(scene)
     trainer = Trainer(env, learn, loaded.seed, loaded.agent, table=loaded.table)
-    results = trainer.test_layouts()
+    results = trainer.test_layouts(chosen_layouts(env, args.layouts, table_path))
     n = len(results)
     successes = [r for r in results if r.result.success]
     optimal = sum(r.optimal for r in results)
@@ -52,6 +68,7 @@ def report_layouts(args: argparse.Namespace, table_path: Path, loaded: Any, scen
     out = {
         "command": "test",
         "table": str(table_path),
+        "set": args.layouts,
         "layouts": rows,
         "success_rate": len(successes) / n,
         "optimal_rate": optimal / n,
@@ -62,7 +79,7 @@ def report_layouts(args: argparse.Namespace, table_path: Path, loaded: Any, scen
         print_json(out)
         return 0
     line = (
-        f"{table_path}: greedy policy on {plural(n, 'layout')}: {len(successes)}/{n} succeed ({out['success_rate']:.0%}), "
+        f"{table_path}: greedy policy on {plural(n, 'layout')}{_set_name(args.layouts)}: {len(successes)}/{n} succeed ({out['success_rate']:.0%}), "
         f"{optimal}/{n} optimal ({out['optimal_rate']:.0%})"
         + (f", {mean_extra:.2f} extra actions on average" if mean_extra is not None else "")
     )
@@ -77,3 +94,7 @@ def report_layouts(args: argparse.Namespace, table_path: Path, loaded: Any, scen
         )
         print(f"  worst: {_layout_name(r)}: {what}")
     return 0
+
+
+def _set_name(which: str) -> str:
+    return "" if which == "all" else f" ({which})"

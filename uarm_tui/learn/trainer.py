@@ -6,9 +6,10 @@ a typed constant), and none of its actions was exploratory. :meth:`Trainer.after
 is the one place that decides a stop; the headless run and the dashboard both call it.
 
 With random layouts (several start layouts) the rule generalises: stop when, after
-``min_episodes``, the greedy policy is optimal on *every* layout (each layout's own
-least actions and best return), checked exactly every :data:`LAYOUT_CHECK_EVERY`
-episodes. The report's rule is the one-layout case.
+``min_episodes``, the greedy policy is optimal on *every* training layout (each
+layout's own least actions and best return; a held-out split is never trained
+on, so never checked), exactly, every :data:`LAYOUT_CHECK_EVERY` episodes. The
+report's rule is the one-layout case.
 """
 
 from __future__ import annotations
@@ -87,6 +88,7 @@ class Trainer:
         self.agent: Agent = make_agent(agent, self.table, config)
         self.progress = progress or Progress()
         self.layouts = len(env.layouts)
+        self.training_layouts: tuple[int, ...] = tuple(getattr(env, "training_layouts", range(self.layouts)))
         if optima is None and optimum is not None and self.layouts == 1:
             info = env.layouts[0]
             optima = (LayoutOptimum(0, tuple(info["object"]), tuple(info["bin"]), optimum),)  # type: ignore[arg-type]
@@ -139,9 +141,9 @@ class Trainer:
 
     def greedy_is_optimal(self) -> bool:
         """Does the greedy policy succeed in the least actions with the best return,
-        on every layout? Each try is bounded by that layout's optimum, so it costs
-        a few cached steps per layout."""
-        for opt in self.optima:
+        on every training layout (all but a held-out split)? Each try is bounded by
+        that layout's optimum, so it costs a few cached steps per layout."""
+        for opt in (self.optima[k] for k in self.training_layouts):
             layout = None if self.layouts == 1 else opt.index
             success, actions, ret = greedy_within(self.env, self.agent, opt.least_actions, layout)
             if not reaches(opt, success, actions, ret):

@@ -60,7 +60,39 @@ def _succeeds(model: SceneModel, s: ArmState, plan: list[int]) -> bool:
 
 def _witness_plans(model: SceneModel, start: ArmState) -> Iterator[list[int]]:
     """Plain pick-and-place plans: above the object at the top level, down to a
-    grasp level, engage, up to a carrying level, over a drop point, release."""
+    grasp level, engage, up to a carrying level, over a drop point, release. With
+    relative moves each leg becomes its lattice steps (z first when leaving the
+    top plane, then x before y or y before x)."""
+    if model.lattice.relative:
+        for plan in _lattice_plans(model, start, waypoints=True):
+            yield from _relative_plans(model, start, plan)
+        return
+    yield from _lattice_plans(model, start)
+
+
+Waypoint = tuple[int, int, int]
+
+
+def _relative_plans(model: SceneModel, start: ArmState, plan: list) -> Iterator[list[int]]:
+    lat = model.lattice
+    for xy_order in ((0, 1), (1, 0)):
+        at = lat.cell_indices(start.gripper)
+        out: list[int] = []
+        for step in plan:
+            if isinstance(step, int):  # engage or disengage
+                out.append(step)
+                continue
+            top = at[2] == lat.shape[2] - 1
+            for axis in ((2,) + xy_order) if top or step[2] > at[2] else (xy_order + (2,)):
+                d = step[axis] - at[axis]
+                out += [lat.relative_action(axis, 1 if d > 0 else -1)] * abs(d)
+            at = step
+        yield out
+
+
+def _lattice_plans(model: SceneModel, start: ArmState, waypoints: bool = False) -> Iterator[list]:
+    """The lattice-move plans (or, with ``waypoints``, their targets as lattice
+    indices, engage and disengage as actions)."""
     lat, scene = model.lattice, model.scene
     _, _, tz = lat.target_shape
     ox, oy = lat.xy_indices(start.slot)
@@ -68,18 +100,13 @@ def _witness_plans(model: SceneModel, start: ArmState) -> Iterator[list[int]]:
     grasp_levels = [iz for iz in range(1, tz + 1) if model.can_grasp(start._replace(gripper=lat.cell(ox, oy, iz)))]
     drops = [(lat.index_of(x, 0), lat.index_of(y, 1)) for x, y in drop_points(scene, model.bins[start.bin])]
     rim = lat.index_of(scene.bin.height, 2)
+    move = (lambda ix, iy, iz: (ix, iy, iz)) if waypoints else lat.move_action
     for g in grasp_levels:
         carry = [iz for iz in range(1, tz + 1) if iz - g >= rim]  # the held object's base clears the rim
         for cz in carry[:1] + carry[-1:] if len(carry) > 1 else carry:
-            approach = [] if (sx, sy) == (ox, oy) else [lat.move_action(ox, oy, tz)]
+            approach = [] if (sx, sy) == (ox, oy) else [move(ox, oy, tz)]
             for dx, dy in drops:
-                yield approach + [
-                    lat.move_action(ox, oy, g),
-                    lat.engage,
-                    lat.move_action(ox, oy, cz),
-                    lat.move_action(dx, dy, cz),
-                    lat.disengage,
-                ]
+                yield approach + [move(ox, oy, g), lat.engage, move(ox, oy, cz), move(dx, dy, cz), lat.disengage]
 
 
 def _search(model: SceneModel, start: ArmState, limit: int) -> bool:
