@@ -80,6 +80,7 @@ def run(scene: SceneConfig, learn: LearnConfig, seed: int, agent: str = "qlearni
     wall = time.perf_counter() - t0
     tested = trainer.test_layouts()
     return {
+        "trainer": trainer,
         "layouts": len(env.layouts),
         "env": t_env,
         "solve": t_solve,

@@ -66,6 +66,7 @@ def run(args: argparse.Namespace) -> int:
         {"step": i, "action": a, "label": env.action_label(a), "reward": r}
         for i, (a, r) in enumerate(zip(opt.actions, opt.rewards), start=1)
     ]
+    travel_steps, travel_m = _travel(env, opt.actions)
     if args.json:
         print_json({
             "command": "solve",
@@ -74,6 +75,8 @@ def run(args: argparse.Namespace) -> int:
             "shortest_return": opt.shortest_return,
             "best_return": opt.best_return,
             "actions": steps,
+            "travel_steps": travel_steps,
+            "travel_m": round(travel_m, 6),
             "expanded": opt.expanded,
             "wall_time": round(wall, 4),
         })
@@ -87,8 +90,31 @@ def run(args: argparse.Namespace) -> int:
         print(f"{s['step']:>3}. {s['label']:<{width}}  {s['reward']:+g}")
     print(f"total: {opt.least_actions} {_actions(opt.least_actions)}, return {opt.shortest_return:+g}")
     print(f"best return of any episode: {opt.best_return:+g}")
+    print(f"gripper travel: {travel_steps:,} lattice {_plural_steps(travel_steps)} of {scene.step:g} m, {travel_m:.3f} m in all")
     print(f"({opt.expanded:,} states expanded in {wall:.2f} s)")
     return 0
+
+
+def _travel(env: Any, actions: Any) -> tuple[int, float]:
+    """How far the gripper goes along the optimum: lattice steps (summed over the
+    axes) and metres (straight moves), replayed through the environment."""
+    import math
+
+    lat = env.lattice
+    env.reset(options={"layout": 0} if len(env.layouts) > 1 else None)
+    at = lat.cell_indices(env.state.gripper)
+    steps, metres = 0, 0.0
+    for a in actions:
+        env.step(a)
+        nxt = lat.cell_indices(env.state.gripper)
+        steps += sum(abs(i - j) for i, j in zip(at, nxt))
+        metres += math.dist(lat.point(*at), lat.point(*nxt))
+        at = nxt
+    return steps, metres
+
+
+def _plural_steps(n: int) -> str:
+    return "step" if n == 1 else "steps"
 
 
 def _xy(p: Any) -> str:

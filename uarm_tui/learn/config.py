@@ -38,6 +38,9 @@ class LearnConfig:
         Range(0.0, 1e6),
     )
     priority_threshold: float = setting(1e-6, "smallest change prioritized sweeping queues", Range(0.0, 1e6))
+    exploring_starts: float = setting(
+        0.0, "share of training episodes that start with the gripper above a random point (tests never do)", UNIT
+    )
 
     def __post_init__(self) -> None:
         validate_ranges(self)
@@ -57,7 +60,12 @@ class LearnConfig:
         return max(0.0, self.epsilon - (episode - 1) * self.decay)
 
     def to_dict(self) -> dict[str, Any]:
-        return to_mapping(self)
+        """Plain data; ``exploring_starts`` only when used (so the manifests and
+        sweep keys made before it existed stay what they were)."""
+        out = to_mapping(self)
+        if self.exploring_starts == 0.0:
+            del out["exploring_starts"]
+        return out
 
 
 def learn_from_mapping(data: Mapping[str, Any], where: str | None = None) -> LearnConfig:

@@ -6,7 +6,7 @@ import dataclasses
 import hashlib
 import random
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Callable, Protocol
+from typing import TYPE_CHECKING, Any, Callable, Protocol
 
 from uarm_tui.sim.interface import BinPose, LearningEnv, Outcome, Place, PlanningEnv, Point, StepInfo
 
@@ -120,6 +120,17 @@ def reset_seed(seed: int, episode: int) -> int:
     return int.from_bytes(digest[:8], "little")
 
 
+def exploring_start(seed: int, episode: int, share: float, starts: Sequence[tuple[int, int, int]]) -> tuple[int, int, int] | None:
+    """Where episode ``episode``'s gripper starts under exploring starts: with
+    probability ``share`` one of ``starts`` (uniformly), else ``None`` (the scene's
+    start). Its own generator, from (run seed, episode), so the episode's other
+    draws are what they would be without it."""
+    if share <= 0.0 or not starts:
+        return None
+    rng = random.Random(f"{episode_seed(seed, episode)}:start")
+    return starts[rng.randrange(len(starts))] if rng.random() < share else None
+
+
 def run_episode(
     env: LearningEnv,
     agent: Agent,
@@ -132,11 +143,18 @@ def run_episode(
     on_step: Callable[[StepRecord], None] | None = None,
     reset_seed: int | None = None,
     layout: int | None = None,
+    gripper: tuple[int, int, int] | None = None,
 ) -> EpisodeResult:
     """Play one episode. ``greedy`` uses the test policy (no exploration, no
     random ties); ``record`` keeps a :class:`StepRecord` per action. The start
-    layout is ``layout``, or drawn by the environment from ``reset_seed``."""
-    obs, info = env.reset(seed=reset_seed, options=None if layout is None else {"layout": layout})
+    layout is ``layout``, or drawn by the environment from ``reset_seed``; the
+    gripper starts at the scene's start, or at lattice point ``gripper``."""
+    options: dict[str, Any] = {}
+    if layout is not None:
+        options["layout"] = layout
+    if gripper is not None:
+        options["gripper"] = gripper
+    obs, info = env.reset(seed=reset_seed, options=options or None)
     start_layout = info["layout"]["index"] if "layout" in info else 0
     if learn:
         agent.begin_episode()

@@ -20,7 +20,16 @@ from typing import Callable, Iterator
 
 from uarm_tui.learn.agents import make_agent
 from uarm_tui.learn.config import LearnConfig
-from uarm_tui.learn.episode import Agent, EpisodeResult, StepRecord, episode_seed, greedy_within, reset_seed, run_episode
+from uarm_tui.learn.episode import (
+    Agent,
+    EpisodeResult,
+    StepRecord,
+    episode_seed,
+    exploring_start,
+    greedy_within,
+    reset_seed,
+    run_episode,
+)
 from uarm_tui.learn.qtable import QTable
 from uarm_tui.learn.solver import LayoutOptimum, Optimum, Progress as SolveProgress, solve_layouts
 from uarm_tui.sim.interface import PlanningEnv
@@ -162,8 +171,10 @@ class Trainer:
         k = p.episodes + 1
         rng = random.Random(episode_seed(self.seed, k))
         start = None if self.layouts == 1 else reset_seed(self.seed, k)  # one layout: nothing to draw
+        gripper = exploring_start(self.seed, k, self.config.exploring_starts, getattr(self.env, "start_positions", ()))
         r = run_episode(
-            self.env, self.agent, k, self.config.epsilon_for(k), rng, record=record, on_step=on_step, reset_seed=start
+            self.env, self.agent, k, self.config.epsilon_for(k), rng, record=record, on_step=on_step, reset_seed=start,
+            gripper=gripper,
         )
         p.episodes = k
         p.steps += r.actions

@@ -114,6 +114,7 @@ class SceneConfig:
     start: tuple[float, float, float] = setting((-0.30, -0.10, 0.14), "gripper start position (m), on the lattice")
     max_actions: int = setting(100, "actions before an episode is truncated", Range(1, 100_000))
     actions: str = setting("lattice", '"lattice" (move to any interior point, the report\'s) or "relative" (one step along an axis)', ACTION_SET)
+    bin_sight: int = setting(0, "egocentric: before the grasp, see the bin only within this many steps (0: always)", Range(0, 1000))
     observation: str = setting("absolute", '"absolute" (where everything is) or "egocentric" (offsets from the gripper)', OBSERVATION)
     gripper: GripperSpec = dataclasses.field(default_factory=GripperSpec)
     object: ObjectSpec = dataclasses.field(default_factory=ObjectSpec)
@@ -148,7 +149,7 @@ class SceneConfig:
             del out["layout"]
         else:
             out["layout"] = self.layout.to_dict()
-        for key, default in (("actions", "lattice"), ("observation", "absolute")):
+        for key, default in (("actions", "lattice"), ("observation", "absolute"), ("bin_sight", 0)):
             if out[key] == default:
                 del out[key]
         return out
@@ -253,7 +254,26 @@ def check_geometry(s: SceneConfig) -> None:
             f"scene.physics.substep = {s.physics.substep:g} could miss a contact deeper than {MISSABLE_DEPTH * 1000:g} mm "
             f"between two physics steps; with these bodies it must be in [{MIN_SUBSTEP:g}, {longest:.4g}]"
         )
+    check_view(s)
     check_layouts(s)
+
+
+def least_bin_sight(s: SceneConfig) -> int:
+    """The shortest ``bin_sight`` (lattice steps) at which no single move from out
+    of sight can touch the bin: its half-size plus the fingers' radius, plus a step."""
+    b = s.bin
+    return math.ceil((max(b.half_width, b.half_depth) + s.gripper.radius) / s.step - 1e-6) + 1
+
+
+def check_view(s: SceneConfig) -> None:
+    if s.bin_sight and not s.egocentric:
+        raise ValueError(f"scene.bin_sight = {s.bin_sight} needs scene.observation = \"egocentric\"")
+    least = least_bin_sight(s)
+    if 0 < s.bin_sight < least:
+        raise ValueError(
+            f"scene.bin_sight = {s.bin_sight} is within one move of the bin; use 0 (always seen) or at least {least} "
+            "(so that a bin out of sight cannot be touched by the next move)"
+        )
 
 
 def longest_substep(s: SceneConfig) -> float:

@@ -4,7 +4,7 @@ With ``[scene] observation = "egocentric"`` an agent is not told where anything
 is, only where it is *from the gripper*, in lattice steps: the offset to the
 standing object and the offset to the bin. The rest of the observation is what
 the physics still depends on: the gripper's height level (the floor and the top
-plane are absolute), whether its x and y neighbours are move targets (which
+plane are absolute), whether it is on a face of the active space (which
 relative moves are blocked), the grip, and the object's place (standing, and
 whether it was grasped before; held, at which grasp level; or a terminal outcome).
 
@@ -21,6 +21,17 @@ otherwise, and the view does not say how far the edges are from the *object*.
 The reward, the termination and the next observation are the same; only the
 rule's name (and number) can differ. ``tests/test_sim_egocentric.py`` checks both
 claims.
+
+``[scene] bin_sight = N`` (N > 0) trades that for transfer: before the grasp the
+bin is seen only within N lattice steps of the gripper (one "out of sight" code
+beyond). The bin only matters before the grasp when the gripper could touch it,
+so states that differ only in where a far bin is share their values, and a
+layout whose object-to-bin displacement never occurred in training still looks
+familiar until the grasp. The price: when the bin comes into sight, *which*
+offset it appears at is not determined by the observation (the next observation
+is not Markov there). Reward and termination stay Markov: N is refused below
+the reach of one move (a far bin cannot be touched by the next move), and while
+the object is held the bin is always seen exactly.
 
 Encoding: one integer, a mixed-radix number of these digits (terminal outcomes
 set every digit but the place to 0).
@@ -86,7 +97,7 @@ class EgocentricView:
         height, x edges, y edges, grip."""
         nx, ny, nz = self.lattice.shape
         (bx0, bx1), (by0, by1) = self._bin_ranges
-        return (self.n_places, 2 * nx - 1, 2 * ny - 1, bx1 - bx0 + 1, by1 - by0 + 1, nz, 4, 4, 2)
+        return (self.n_places, 2 * nx - 1, 2 * ny - 1, bx1 - bx0 + 2, by1 - by0 + 1, nz, 4, 4, 2)
 
     @cached_property
     def n(self) -> int:
@@ -103,8 +114,8 @@ class EgocentricView:
         return 2 + self.grasp_levels + TERMINAL_PLACES.index(s.place)
 
     def edges(self, i: int, n: int) -> int:
-        """Bit 0: the step to i - 1 is blocked; bit 1: the step to i + 1 is."""
-        return int(i - 1 < 1) | int(i + 1 > n - 2) << 1
+        """Bit 0: the step to i - 1 leaves the lattice (blocked); bit 1: the step to i + 1 does."""
+        return int(i == 0) | int(i == n - 1) << 1
 
     def digits(self, s: ArmState) -> tuple[int, ...]:
         place = self.place_digit(s)
@@ -118,8 +129,11 @@ class EgocentricView:
             odx, ody = ox - ix + nx - 1, oy - iy + ny - 1
         else:
             odx, ody = nx - 1, ny - 1  # held: it is where the gripper is
-        (bx0, _), (by0, _) = self._bin_ranges
+        (bx0, bx1), (by0, _) = self._bin_ranges
         bdx, bdy = self.bin_offset(s.bin, ix, iy)
+        reach = self.lattice.scene.bin_sight
+        if reach and not s.holding and max(abs(bdx), abs(bdy)) > reach:
+            bdx, bdy = bx1 + 1, by0  # out of sight: one code
         return (place, odx, ody, bdx - bx0, bdy - by0, iz, self.edges(ix, nx), self.edges(iy, ny), int(s.engaged))
 
     def observe(self, s: ArmState) -> int:

@@ -12,7 +12,7 @@ from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.egocentric import EgocentricView
 from uarm_tui.sim.interface import LayoutInfo, StepInfo, TransitionResult
 from uarm_tui.sim.layouts import held_out_split
-from uarm_tui.sim.model import SceneModel, Transition
+from uarm_tui.sim.model import SceneModel, Transition, step_info
 from uarm_tui.sim.render import SceneSnapshot, draw
 from uarm_tui.sim.rules import RULES
 from uarm_tui.sim.state import ArmState
@@ -130,10 +130,13 @@ class PickPlaceEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[int, StepInfo]:
         super().reset(seed=seed)  # seeds self.np_random
         self.layout = k = self._choose_layout(options) if options or self._several else 0
-        start = self._starts.get(k)
-        if start is None:  # built once per layout: a reset is a lookup
-            state = self.model.start_state_of(k)
-            start = self._starts[k] = (state, self.observe(self.codec.encode(state)), self.model.start_info_of(k))
+        if options and "gripper" in options:
+            start = self._start_at(k, options["gripper"])
+        else:
+            start = self._starts.get(k)
+            if start is None:  # built once per layout: a reset is a lookup
+                state = self.model.start_state_of(k)
+                start = self._starts[k] = (state, self.observe(self.codec.encode(state)), self.model.start_info_of(k))
         self.state, obs, info = start
         self.steps = 0
         self.last = None
@@ -148,6 +151,30 @@ class PickPlaceEnv(gym.Env):
             return operator.index(k)
         pool = self.training_layouts
         return pool[int(self.np_random.integers(len(pool)))] if len(pool) > 1 else pool[0]
+
+    @property
+    def start_positions(self) -> tuple[tuple[int, int, int], ...]:
+        """Where ``reset(options={"gripper": (ix, iy, iz)})`` may start the gripper:
+        every lattice xy at the scene's start height (interior xy only for lattice
+        moves, which never reach the faces), when that height is above the object
+        and the bin (so nothing touches at rest); else only the start."""
+        lat, scene = self.lattice, self.scene
+        iz = lat.index_of(scene.start[2], 2)
+        if scene.start[2] < max(scene.object.height, scene.bin.height) - 1e-9:
+            return (lat.cell_indices(self.model.start_state.gripper),)
+        nx, ny, _ = lat.shape
+        edge = 0 if lat.relative else 1
+        return tuple((ix, iy, iz) for ix in range(edge, nx - edge) for iy in range(edge, ny - edge))
+
+    def _start_at(self, layout: int, gripper: Any) -> tuple[ArmState, int, StepInfo]:
+        """Layout ``layout``'s start with the gripper at lattice point ``gripper``."""
+        allowed = self.start_positions
+        where = tuple(gripper) if isinstance(gripper, (tuple, list)) else None
+        if where not in allowed:
+            raise ValueError(f"options['gripper'] must be one of the start positions (env.start_positions), got {gripper!r}")
+        state = self.model.start_state_of(layout)._replace(gripper=self.lattice.cell(*where))
+        info = step_info(self.codec, state, None, (), self.model.object_position(state), self.model.bin_pose(state))
+        return state, self.observe(self.codec.encode(state)), info
 
     def layout_start_obs(self, layout: int) -> int:
         """The start observation of ``layouts[layout]``."""

@@ -5,10 +5,11 @@ are the interior points. With ``scene.actions = "lattice"`` (the report's set)
 action ``a < n_moves`` moves to target ``a`` (ordered by height level, then y,
 then x, so each height is one contiguous block for the heatmap). With
 ``"relative"`` the six moves are one lattice step along +x, -x, +y, -y, +z, -z
-from wherever the gripper is; a step whose end is not an interior point (off the
-edge of the targets, or along x or y from the start on the top plane) is
-*blocked*: the gripper stays where it is and the action costs what any move
-costs. Then come "engage" and "disengage".
+from wherever the gripper is, to any lattice point above the floor level (the
+faces of the active space included: the start is on its top face). A step that
+would leave the lattice, or put the tip on the floor, is *blocked*: the gripper
+stays where it is and the action costs what any move costs. Then come "engage"
+and "disengage".
 """
 
 from __future__ import annotations
@@ -133,12 +134,17 @@ class Lattice:
         nx, ny, nz = self.shape
         return 0 < ix < nx - 1 and 0 < iy < ny - 1 and 0 < iz < nz - 1
 
+    def is_relative_target(self, ix: int, iy: int, iz: int) -> bool:
+        """Can a relative move end at (ix, iy, iz)? Any lattice point above the floor."""
+        nx, ny, nz = self.shape
+        return 0 <= ix < nx and 0 <= iy < ny and 0 < iz < nz
+
     def relative_target(self, cell: int, action: int) -> int:
         """The cell a relative move from ``cell`` ends in: ``cell`` itself when blocked."""
         axis, sign, _ = RELATIVE_MOVES[action]
         idx = list(self.cell_indices(cell))
         idx[axis] += sign
-        return self.cell(*idx) if self.is_target(*idx) else cell
+        return self.cell(*idx) if self.is_relative_target(*idx) else cell
 
     @cached_property
     def _relative_targets(self) -> tuple[tuple[int, ...], ...]:

@@ -4,7 +4,9 @@ Two views of one table:
 
 * ``action_view``: the Q-values of one state, the move actions placed at their
   target on the lattice (one panel per height level, x across, y up) plus the
-  two grip actions;
+  two grip actions; with relative moves (``[scene] actions = "relative"``) a
+  *compass* instead: the x/y steps around the gripper (+y up, -y down, -x left,
+  +x right), up and down, and the two grip actions;
 * ``position_view``: for the current object status and grip state, the best
   value ``max_a Q`` with the gripper at every lattice cell: where the arm
   "wants" to go.
@@ -15,13 +17,17 @@ The widget draws a :class:`HeatmapData`; tests read it directly.
 from __future__ import annotations
 
 import dataclasses
-from typing import Sequence
+from typing import Callable, Collection, Sequence
 
 from uarm_tui.sim.interface import Place
-from uarm_tui.sim.lattice import Lattice
+from uarm_tui.sim.lattice import RELATIVE_MOVES, Lattice
 from uarm_tui.sim.state import ArmState, StateCodec
 
 ACTIONS, POSITIONS = "actions", "positions"
+GRID, COMPASS = "grid", "compass"  # how the widget lays the panels out
+# the compass's panels: which relative move sits where (by its RELATIVE_MOVES label)
+COMPASS_XY = (("+y",), ("-x", "+x"), ("-y",))  # rows of the x/y panel, seen from above
+COMPASS_Z = (("up",), ("down",))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -51,6 +57,8 @@ class HeatmapData:
     chosen: int | None = None  # key of the action actually taken (replays)
     current: int | None = None  # key of the gripper's own cell (position view)
     note: str = ""
+    shape: str = GRID  # GRID: panels of cells side by side; COMPASS: the relative moves around the gripper
+    blocked: tuple[int, ...] = ()  # compass: the moves that cannot leave the gripper's cell
 
     def cells(self) -> list[HeatCell]:
         return [c for p in self.panels for row in p.rows for c in row] + list(self.extras)
@@ -72,8 +80,15 @@ def greedy_index(values: Sequence[float]) -> int:
     return list(values).index(best)
 
 
-def action_view(lattice: Lattice, values: Sequence[float], title: str, chosen: int | None = None, note: str = "") -> HeatmapData:
-    """The Q-values of one state, moves laid out at their targets."""
+def action_view(
+    lattice: Lattice, values: Sequence[float], title: str, chosen: int | None = None, note: str = "",
+    blocked: Collection[int] = (),
+) -> HeatmapData:
+    """The Q-values of one state, moves laid out at their targets (relative moves:
+    as a compass, see :func:`compass_view`; ``blocked`` names the moves that
+    cannot leave the gripper's cell)."""
+    if lattice.relative:
+        return compass_view(lattice, values, title, chosen, note, blocked)
     tx, ty, tz = lattice.target_shape
     panels = []
     for jz in range(tz):
@@ -89,8 +104,48 @@ def action_view(lattice: Lattice, values: Sequence[float], title: str, chosen: i
     return HeatmapData(ACTIONS, title, tuple(panels), extras, greedy_index(values), chosen, None, note)
 
 
-def position_view(lattice: Lattice, codec: StateCodec, table, state: ArmState, title: str) -> HeatmapData:
-    """``max_a Q`` with the gripper at every cell, everything else as in ``state``.
+def compass_view(
+    lattice: Lattice, values: Sequence[float], title: str, chosen: int | None = None, note: str = "",
+    blocked: Collection[int] = (),
+) -> HeatmapData:
+    """The eight Q-values of a relative-move state: panel ``x/y`` (rows +y; -x, +x;
+    -y, as seen from above), panel ``height`` (up; down), the grip actions as extras.
+    A blocked move keeps its value (the table has one) and says so in its label."""
+    by_name = {name: a for a, (_, _, name) in enumerate(RELATIVE_MOVES)}
+
+    def cell(a: int) -> HeatCell:
+        label = lattice.label(a) + (" (blocked here)" if a in blocked else "")
+        return HeatCell(a, label, float(values[a]))
+
+    def panel(title: str, rows: tuple[tuple[str, ...], ...]) -> HeatPanel:
+        return HeatPanel(title, tuple(tuple(cell(by_name[n]) for n in row) for row in rows))
+
+    panels = (panel("x/y (from above)", COMPASS_XY), panel("height", COMPASS_Z))
+    extras = tuple(cell(a) for a in (lattice.engage, lattice.disengage))
+    return HeatmapData(
+        ACTIONS, title, panels, extras, greedy_index(values), chosen, None, note, COMPASS, tuple(sorted(blocked)),
+    )
+
+
+def blocked_moves(lattice: Lattice, cell: int) -> frozenset[int]:
+    """The relative moves that cannot leave ``cell`` (none for lattice moves)."""
+    if not lattice.relative:
+        return frozenset()
+    return frozenset(a for a in range(lattice.n_moves) if lattice.blocked(cell, a))
+
+
+def _same(code: int) -> int:
+    return code
+
+
+def position_view(
+    lattice: Lattice, codec: StateCodec, table, state: ArmState, title: str,
+    observe: Callable[[int], int] = _same,
+) -> HeatmapData:
+    """``max_a Q`` with the gripper at every cell, everything else as in ``state``:
+    the value at a cell is ``table.best_value(observe(code))`` of the state with
+    the gripper there (``observe``: the env's, state code to observation; the
+    identity for absolute observations).
 
     Cells whose state was never visited show no value (they are at ``q_init``
     only because nothing was learnt there)."""
@@ -104,7 +159,7 @@ def position_view(lattice: Lattice, codec: StateCodec, table, state: ArmState, t
             row = []
             for ix in range(nx):
                 cell = lattice.cell(ix, iy, iz)
-                obs = codec.encode(state._replace(gripper=cell))
+                obs = observe(codec.encode(state._replace(gripper=cell)))
                 value = table.best_value(obs) if obs in rows_of else None
                 if value is not None and (best_val is None or value > best_val):
                     best_key, best_val = cell, value
@@ -146,11 +201,21 @@ class HeatViews:
         return self.positions if view == POSITIONS else self.actions
 
 
-def heat_views(lattice: Lattice, codec: StateCodec, table, obs: int, title: str) -> HeatViews:
-    """The action view of state ``obs`` and the position view of its situation."""
-    state = codec.decode(obs)
+def heat_views(
+    lattice: Lattice, codec: StateCodec, table, code: int, title: str,
+    observe: Callable[[int], int] = _same, view=None,
+) -> HeatViews:
+    """The action view of the state ``code`` (a state code, not an observation)
+    and the position view of its situation. ``observe`` maps a state code to the
+    observation the table is indexed by (``env.observe``); ``view`` is the env's
+    egocentric view (``env.view``, None for absolute observations), whose
+    description of the observation the action view's note adds."""
+    state = codec.decode(code)
+    obs = observe(code)
     situation = describe_state(codec, state)
-    note = situation if obs in table.rows else f"{situation} (not visited yet)"
-    actions = action_view(lattice, table.values(obs), f"Q of each action · {title}", note=note)
-    positions = position_view(lattice, codec, table, state, "best Q at each gripper position (@ gripper, * best)")
+    seen = situation if view is None else f"{situation} · sees: {view.describe(obs)}"
+    note = seen if obs in table.rows else f"{seen} (not visited yet)"
+    blocked = blocked_moves(lattice, state.gripper)
+    actions = action_view(lattice, table.values(obs), f"Q of each action · {title}", note=note, blocked=blocked)
+    positions = position_view(lattice, codec, table, state, "best Q at each gripper position (@ gripper, * best)", observe)
     return HeatViews(actions, dataclasses.replace(positions, note=situation))

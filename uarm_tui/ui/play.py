@@ -1,7 +1,9 @@
 """Play mode without Textual: a person chooses every action of one episode.
 
-The person steers a target cursor over the lattice's move targets and sends the
-gripper there, or engages and disengages; every action goes through the same
+With the report's lattice actions the person steers a target cursor over the
+lattice's move targets and sends the gripper there; with relative moves
+(``[scene] actions = "relative"``) each key is one step along an axis (``step_move``);
+either way the person engages and disengages too; every action goes through the same
 environment and physics as training (an environment of its own, so the
 training worker's is never touched). At the end the episode is compared with
 the exact optimum and with the current greedy policy, and it can be saved as a
@@ -81,12 +83,34 @@ class PlayEpisode:
         self.cursor = self._clamp(ix + dx, iy + dy, iz + dz)
 
     @property
+    def relative(self) -> bool:
+        """Relative moves: no target cursor, one step per key (``step_move``)."""
+        return self.lattice.relative
+
+    @property
     def target_action(self) -> int:
+        if self.relative:
+            raise RuntimeError("relative moves have no target: use step_move")
         return self.lattice.move_action(*self.cursor)
 
     @property
-    def target(self) -> tuple[float, float, float]:
-        return self.lattice.target(self.target_action)
+    def target(self) -> tuple[float, float, float] | None:
+        """Where ``move`` would send the gripper (``None`` with relative moves)."""
+        return None if self.relative else self.lattice.target(self.target_action)
+
+    @property
+    def gripper_cell(self) -> int:
+        return self.lattice.cell_of_point(self.snapshot.gripper)
+
+    def blocked_moves(self) -> tuple[str, ...]:
+        """Relative moves: the names (``+x``, ``up``...) of the steps that cannot leave
+        the gripper's cell (they cost a move and leave it where it is)."""
+        if not self.relative or self.done:
+            return ()
+        from uarm_tui.sim.lattice import RELATIVE_MOVES
+
+        cell = self.gripper_cell
+        return tuple(RELATIVE_MOVES[a][2] for a in range(self.lattice.n_moves) if self.lattice.blocked(cell, a))
 
     # --- acting ------------------------------------------------------------------------
     def step(self, action: int) -> StepRecord:
@@ -111,6 +135,10 @@ class PlayEpisode:
     def move(self) -> StepRecord:
         return self.step(self.target_action)
 
+    def step_move(self, axis: int, sign: int) -> StepRecord:
+        """Relative moves: one lattice step along ``axis`` (0 x, 1 y, 2 z) in direction ``sign``."""
+        return self.step(self.lattice.relative_action(axis, sign))
+
     def engage(self) -> StepRecord:
         return self.step(self.lattice.engage)
 
@@ -120,11 +148,12 @@ class PlayEpisode:
     # --- what it shows and leaves ---------------------------------------------------------
     def frame(self) -> SceneFrame:
         """The scene after the last action, with the cursor's target marked."""
+        layout = self.layout if len(self.env.layouts) > 1 else None  # random layouts: where this one put the bin
         if not self.records:
-            return SceneFrame(self.snapshot, caption="your move", target=self.target)
+            return SceneFrame(self.snapshot, caption="your move", target=self.target, layout=layout)
         rec = self.records[-1]
         caption = caption_of(rec, chooser=CHOOSER)
-        return SceneFrame(self.snapshot, tuple(rec.path), caption, target=None if self.done else self.target)
+        return SceneFrame(self.snapshot, tuple(rec.path), caption, target=None if self.done else self.target, layout=layout)
 
     def score(self) -> Score:
         return Score(len(self.records), self.reward, self.success)

@@ -4,8 +4,8 @@ its own, so that neither the event loop nor training waits for it.
 Why its own thread and environment: value iteration asks the exact model about
 every reachable pair (the default scene: 589 states, 36,518 pairs, ~15 s of
 physics on a cold cache); the training worker keeps training meanwhile, and the
-Pymunk world of its environment is never shared between threads. Scenes whose
-observation space is larger than :data:`STATE_LIMIT` are not attempted: the
+Pymunk world of its environment is never shared between threads. Scenes with
+more state codes than :data:`STATE_LIMIT` are not attempted: the
 chart says so instead. For measurement only: no learner reads Q*.
 """
 
@@ -16,7 +16,7 @@ from typing import Any
 
 from uarm_tui.numbers import count
 
-STATE_LIMIT = 50_000  # observations; more, and Q* is not computed
+STATE_LIMIT = 50_000  # state codes; more, and Q* is not computed
 
 _LOCK = threading.Lock()
 _WATCHES: dict[tuple[str, float], "QStarWatch"] = {}
@@ -51,7 +51,7 @@ class QStarWatch:
         from uarm_tui.sim.env import PickPlaceEnv
 
         env = PickPlaceEnv(self.scene)  # its own model: a Pymunk world is not shared between threads
-        states = int(env.observation_space.n)
+        states = int(env.codec.n)  # Q* is over state codes (an egocentric scene has more observations than states)
         if states > STATE_LIMIT:
             self.note = f"Q* not computed: up to {count(states)} states here (the limit is {count(STATE_LIMIT)})"
             return

@@ -59,7 +59,7 @@ class LiveFrame:
     scene: SceneFrame
     heat: HeatViews  # both heatmap views of the table at this moment
     table_rows: int  # visited states
-    q_obs: int  # the state whose Q-values the heatmap shows
+    q_obs: int  # the observation (the table's key) whose Q-values the heatmap shows
     chosen: int | None
     progress: Progress
     epsilon: float
@@ -463,12 +463,16 @@ class TrainingSession:
 
     # --- frames ----------------------------------------------------------------------
     def _publish_step(self, frame: SceneFrame, rec: Any) -> None:
+        """The frame after step ``rec``; the heatmap shows the state the env is in now
+        (its state code: ``rec.next_obs`` is an observation, which in an egocentric
+        scene is not a state code), or the start once the episode is over."""
         assert self.publisher is not None
-        if self.env.codec.decode(rec.next_obs).terminal:
-            obs, title = self._start_of(self.layout_now()), "start (episode over)"
+        state = self.env.state  # on the worker, between this step and the next: the state after ``rec``
+        if state.terminal:
+            code, title = self._start_of(self.layout_now()), "start (episode over)"
         else:
-            obs, title = rec.next_obs, f"after step {rec.index}"
-        self.publisher.frame(self._frame(frame, obs, title, rec.action, True))
+            code, title = rec.next_obs, f"after step {rec.index}"
+        self.publisher.frame(self._frame(frame, code, title, rec.action, True))
 
     def _publish_between(self, frame: SceneFrame) -> None:
         assert self.publisher is not None
@@ -504,16 +508,19 @@ class TrainingSession:
         return self._frame(frame, self._start_of(frame.layout), f"layout {k + 1}'s start", None, False)
 
     def _start_of(self, layout: dict[str, Any] | None) -> int:
-        """The start observation of ``layout`` (the scene's start when there is one layout)."""
+        """The start state code of ``layout`` (the scene's start when there is one
+        layout); ``env.observe`` of it is the table's key."""
         return self.env.start_obs if layout is None else self.env.layout_start_obs(layout["index"])
 
-    def _frame(self, scene: SceneFrame, obs: int, title: str, chosen: int | None, in_episode: bool) -> LiveFrame:
+    def _frame(self, scene: SceneFrame, code: int, title: str, chosen: int | None, in_episode: bool) -> LiveFrame:
+        """``code`` is a state code; the heatmap reads the table at ``env.observe(code)``."""
         p = self.progress
         eps = self.config.epsilon_for(p.episodes + 1)  # the running (or next) episode's
         table = self.trainer.table
-        heat = heat_views(self.env.lattice, self.env.codec, table, obs, title)
+        env = self.env
+        heat = heat_views(env.lattice, env.codec, table, code, title, env.observe, env.view)
         return LiveFrame(
-            scene, heat, len(table), obs, chosen, dataclasses.replace(p), eps, in_episode,
+            scene, heat, len(table), env.observe(code), chosen, dataclasses.replace(p), eps, in_episode,
             self._picks, tuple(self._distances), self.qstar_note(),
         )
 

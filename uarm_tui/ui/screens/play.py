@@ -8,6 +8,11 @@ shown after each one. At the end: your actions and return beside the exact
 optimum and the current greedy policy's (``you: 7 actions, +8 · optimum: 5,
 +12 · the arm: 5, +12``), and the episode is saved as a replay of agent
 ``human``.
+
+With relative moves (``[scene] actions = "relative"``) there is no cursor:
+:class:`RelativePlayScreen` steps the gripper one lattice step per key (arrows
+for -x/+x/+y/-y, ``u`` or page up for up, ``d`` or page down for down);
+:func:`play_screen` picks the screen for the scene.
 """
 
 from __future__ import annotations
@@ -110,12 +115,21 @@ class PlayScreen(Screen):
         self._table_ready.set()
 
     # --- drawing -----------------------------------------------------------------------
+    KEYS_TEXT = "arrows aim in x and y, u/d higher/lower, enter moves there; e engages, r releases; esc leaves"
+
+    def where_rows(self) -> list[tuple[str, str, str]]:
+        """The rows about where the next move goes (the target cursor)."""
+        p = self.play
+        if p.done:
+            return [("target", "-", "bold magenta")]
+        x, y, z = p.target
+        return [("target", f"+ at ({x:.2f}, {y:.2f}, {z:.2f})", "bold magenta")]
+
     def info_rows(self) -> list[tuple[str, str, str]]:
         p = self.play
-        x, y, z = p.target
         rows = [
-            ("keys", "arrows aim in x and y, u/d higher/lower, enter moves there; e engages, r releases; esc leaves", "grey62"),
-            ("target", f"+ at ({x:.2f}, {y:.2f}, {z:.2f})" if not p.done else "-", "bold magenta"),
+            ("keys", self.KEYS_TEXT, "grey62"),
+            *self.where_rows(),
             ("actions", f"{count(len(p.records))} of at most {count(self.scene.max_actions)}", ""),
             ("return", signed(p.reward), ""),
         ]
@@ -188,4 +202,41 @@ class PlayScreen(Screen):
         return bool(self.result_line)
 
 
-__all__ = ["PlayScreen", "PlayInfo", "Score"]
+class RelativePlayScreen(PlayScreen, inherit_bindings=False):
+    """Play mode with relative moves: each key is one lattice step of the gripper."""
+
+    BINDINGS = [
+        Binding("left", "step(0, -1)", "-x", tooltip="play: one step along -x"),
+        Binding("right", "step(0, 1)", "+x", tooltip="play: one step along +x"),
+        Binding("up", "step(1, 1)", "+y", tooltip="play: one step along +y"),
+        Binding("down", "step(1, -1)", "-y", tooltip="play: one step along -y"),
+        Binding("u,pageup", "step(2, 1)", "up", tooltip="play: one step up"),
+        Binding("d,pagedown", "step(2, -1)", "down", tooltip="play: one step down"),
+        Binding("e", "engage", "engage", tooltip="play: engage the gripper"),
+        Binding("r", "release", "release", tooltip="play: disengage the gripper"),
+        Binding("escape,q", "leave", "back", tooltip="back to training"),
+    ]
+    KEYS_TEXT = "one step per key: arrows -x/+x/+y/-y, u or page up: up, d or page down: down; e engages, r releases; esc leaves"
+
+    def where_rows(self) -> list[tuple[str, str, str]]:
+        p = self.play
+        if p.done:
+            return []
+        x, y, z = p.snapshot.gripper
+        rows = [("gripper", f"at ({x:.2f}, {y:.2f}, {z:.2f})", "bold")]
+        blocked = p.blocked_moves()
+        if blocked:
+            rows.append(("blocked", f"{', '.join(blocked)} (would cost a move and stay put)", "grey62"))
+        return rows
+
+    def action_step(self, axis: int, sign: int) -> None:
+        self._act(lambda: self.play.step_move(axis, sign))
+
+
+def play_screen(scene: SceneConfig, learn: LearnConfig, seed: int, agent: str, replay_dir: Path, episodes: int, session=None) -> PlayScreen:
+    """The play screen for ``scene``: a target cursor (lattice actions) or one step per key (relative moves)."""
+    cls = RelativePlayScreen if scene.relative else PlayScreen
+    return cls(scene, learn, seed, agent, replay_dir, episodes, session)
+
+
+__all__ = ["PlayScreen", "RelativePlayScreen", "PlayInfo", "Score", "play_screen"]

@@ -446,12 +446,12 @@ class TrainingScreen(Screen):
         open_replay_picker(self.app, self.ctx.replay_dir)
 
     def action_play(self) -> None:
-        from uarm_tui.ui.screens.play import PlayScreen
+        from uarm_tui.ui.screens.play import play_screen
 
         self.session.pause()
         self._update_metrics()
         s = self.session
-        self.app.push_screen(PlayScreen(self.ctx.scene, s.config, s.seed, s.agent_name, self.ctx.replay_dir, self.frame.progress.episodes, s))
+        self.app.push_screen(play_screen(self.ctx.scene, s.config, s.seed, s.agent_name, self.ctx.replay_dir, self.frame.progress.episodes, s))
 
     def action_quit(self) -> None:
         def leave() -> None:

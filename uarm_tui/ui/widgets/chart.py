@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import Sequence
 
 from uarm_tui.numbers import count
-from uarm_tui.ui.widgets.lines import Line, LinesWidget
+from uarm_tui.ui.widgets.lines import Line, LinesWidget, wrap
 
 BLOCKS = " ▁▂▃▄▅▆▇█"
 AXIS = 7  # width of the y labels plus the axis line
@@ -56,7 +56,7 @@ def draw_chart(
     rows = max(height - 2, 1)
     plot_w = max(width - AXIS, 1)
     if not vals:
-        lines.append(Line(empty, "grey50"))
+        lines += wrap([(empty, "grey50")], width)  # a long note (why no Q*) wraps, never cut
         return lines[:height]
     lo = min(vals) if lo is None else lo
     hi = max(vals) if hi is None else hi

@@ -36,7 +36,9 @@ STYLE = {
     "label": "grey62",
     "start": "yellow",
 }
-SCALES = ((8, 4), (6, 3), (4, 2), (3, 1), (2, 1))  # (columns, rows) per lattice step
+# (columns, rows) per lattice step; half a row per step (two levels a line) only for
+# fine lattices that fit no whole-row scale
+SCALES = ((8, 4), (6, 3), (4, 2), (3, 1), (2, 1), (2, 0.5), (1, 0.5))
 MARGIN = 5  # axis labels such as "-.12 "
 GAP = 2
 LEGEND = "G open  E engaged  H holding  ● object  ✕ toppled  ▒ bin  · path"
@@ -59,7 +61,9 @@ class _Grid:
         return self.left + round((h - self.lo_h) / self.step * self.cols)
 
     def row(self, v: float) -> int:
-        return self.top + round((self.hi_v - v) / self.step * self.rows)
+        if isinstance(self.rows, int):
+            return self.top + round((self.hi_v - v) / self.step * self.rows)
+        return self.top + _half_up(round((self.hi_v - v) / self.step, 6) * self.rows)
 
     def world(self, c: int, r: int) -> tuple[float, float]:
         return (self.lo_h + (c - self.left) * self.step / self.cols, self.hi_v - (r - self.top) * self.step / self.rows)
@@ -68,7 +72,7 @@ class _Grid:
 @dataclasses.dataclass(frozen=True)
 class _Fit:
     cols: int  # characters per lattice step, across
-    rows: int  # lines per lattice step, up
+    rows: float  # lines per lattice step, up (an int, or 0.5 for fine lattices)
     side_by_side: bool
     labels: bool  # the x axis labelled under the views
     titles_below: bool  # both titles in the free space under the (shorter) top view
@@ -78,9 +82,11 @@ def _fit(scene: SceneConfig, width: int, height: int, extra_rows: int) -> _Fit |
     """The largest drawing that leaves ``extra_rows`` lines for the status."""
     nx, ny, nz = scene.counts()
     for cols, rows in SCALES:
+        if not isinstance(rows, int) and ((ny - 1) % 2 or (nz - 1) % 2):
+            continue  # half a row per step only where every line is a lattice level, both ends included
         w = (nx - 1) * cols + 1 + MARGIN
-        h_top, h_side = (ny - 1) * rows + 1, (nz - 1) * rows + 1
-        if 2 * w + GAP <= width:
+        h_top, h_side = _span(ny, rows), _span(nz, rows)
+        if 2 * w + GAP <= width and w >= len(TOP_TITLE) + 1:  # the two titles side by side do not run together
             for labels in (True, False):
                 if max(h_top, h_side) + 1 + labels + extra_rows <= height:
                     return _Fit(cols, rows, True, labels, False)
@@ -89,6 +95,15 @@ def _fit(scene: SceneConfig, width: int, height: int, extra_rows: int) -> _Fit |
         if w <= width and h_top + h_side + 3 + extra_rows <= height:
             return _Fit(cols, rows, False, True, False)
     return None
+
+
+def _half_up(v: float) -> int:
+    return math.floor(v + 0.5)
+
+
+def _span(n: int, rows: float) -> int:
+    """Lines that ``n`` lattice points take at ``rows`` lines per step."""
+    return (n - 1) * rows + 1 if isinstance(rows, int) else _half_up((n - 1) * rows) + 1
 
 
 TOP_TITLE, SIDE_TITLE = "top view (x→ y↑)", "side view (x→ z↑)"
@@ -114,7 +129,7 @@ def draw_scene(scene: SceneConfig, frame: SceneFrame, width: int, height: int) -
     nx, ny, nz = scene.counts()
     (x0, x1), (y0, y1), (z0, z1) = scene.ranges()
     w_view = (nx - 1) * cols + 1
-    h_top, h_side = (ny - 1) * rows + 1, (nz - 1) * rows + 1
+    h_top, h_side = _span(ny, rows), _span(nz, rows)
     first = 0 if fit.titles_below else 1  # the row the views start at
     top = _Grid(x0, y0, y1, scene.step, cols, rows, MARGIN, first)
     if fit.side_by_side:
@@ -208,7 +223,7 @@ def _draw_top(c: Canvas, g: _Grid, scene: SceneConfig, frame: SceneFrame, nx: in
 def _draw_side(c: Canvas, g: _Grid, scene: SceneConfig, frame: SceneFrame, nx: int, nz: int) -> None:
     s = frame.snapshot
     b, o = scene.bin, scene.object
-    (x0, _), _, (z0, z1) = scene.ranges()
+    (x0, x1), _, (z0, z1) = scene.ranges()
     dx = scene.step / g.cols / 2
     wall = STYLE["wall_bad"] if _bin_displaced(scene, frame) else STYLE["wall"]
     bx = s.bin[0]
@@ -229,7 +244,8 @@ def _draw_side(c: Canvas, g: _Grid, scene: SceneConfig, frame: SceneFrame, nx: i
     if s.object is not None:
         ox, _, oz = s.object
         if s.object_status == Place.TOPPLED:
-            for col in range(g.col(ox - o.height / 2), g.col(ox + o.height / 2) + 1):
+            lo_col, hi_col = g.col(max(ox - o.height / 2, x0)), g.col(min(ox + o.height / 2, x1))  # not over the axis labels
+            for col in range(lo_col, hi_col + 1):
                 c.put(col, g.row(max(oz, z0)), "▬", STYLE["toppled"])
         else:
             style = STYLE["in_bin"] if s.object_status == Place.IN_BIN else STYLE["object"]
