@@ -7,8 +7,10 @@ Run:  python bench/bench_large.py                  (seeds 0 to 2)
 
 Part "fine" (``scenes/fine.toml``: step 0.01, relative moves): training with the
 scene's learning settings until the stopping rule, on one core: episodes, wall
-time, visited states, the table's saved size, and whether the greedy policy is
-the solver's optimum; beside the report's lattice actions on the same lattice
+time, visited states, the table's saved size, the first episode after which the
+greedy policy was the solver's optimum ("first opt"), and whether it still is at
+the stop ("train opt": the report's rule stops on an episode whose greedy
+choices broke ties at random, the test breaks them to the lowest action); beside the report's lattice actions on the same lattice
 (717 actions) given ``--baseline-episodes`` episodes.
 
 Part "transfer" (``scenes/wide-transfer.toml``: the wide scene's 60 layouts with
@@ -33,13 +35,13 @@ sys.path.insert(0, str(ROOT / "bench"))
 from bench_layouts import run  # noqa: E402
 from bench_sim import pin_to_one_core  # noqa: E402
 
-from uarm_tui.learn.config import LearnConfig, load_learn  # noqa: E402
-from uarm_tui.sim.config import SceneConfig, load_scene  # noqa: E402
+from uarm_tui.learn.config import load_learn  # noqa: E402
+from uarm_tui.sim.config import load_scene  # noqa: E402
 
 FINE = ROOT / "scenes" / "fine.toml"
 TRANSFER = ROOT / "scenes" / "wide-transfer.toml"
 HEADER = (
-    f"{'variant':>24} {'seed':>4} {'episodes':>9} {'stop':>14} {'wall s':>7} {'states':>8} {'table KB':>9} "
+    f"{'variant':>24} {'seed':>4} {'episodes':>9} {'first opt':>9} {'stop':>14} {'wall s':>7} {'states':>8} {'table KB':>9} "
     f"{'pymunk':>7} {'train opt':>9} {'held-out ok':>11} {'held-out opt':>12}"
 )
 
@@ -55,8 +57,9 @@ def line(name: str, seed: int, r: dict, held: tuple[int, int, int] | None) -> st
     n_train = len(trainer.training_layouts)
     trained = sum(trainer.test_layouts([k])[0].optimal for k in trainer.training_layouts) if held else r["optimal"]
     tail = f"{held[0]:>5}/{held[2]:<5} {held[1]:>6}/{held[2]:<5}" if held else f"{'-':>11} {'-':>12}"
+    first = trainer.progress.first_optimal
     return (
-        f"{name:>24} {seed:>4} {r['episodes']:>9,} {r['stop']:>14} {r['wall']:>7.2f} {r['states']:>8,} "
+        f"{name:>24} {seed:>4} {r['episodes']:>9,} {'-' if first is None else f'{first:,}':>9} {r['stop']:>14} {r['wall']:>7.2f} {r['states']:>8,} "
         f"{r['bytes'] / 1000:>9,.1f} {r['physics']:>7.1%} {trained:>4}/{n_train:<4} {tail}"
     )
 
@@ -94,7 +97,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--quick", action="store_true", help="seed 0 only")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--part", choices=("fine", "transfer", "both"), default="both")
-    p.add_argument("--baseline-episodes", type=int, default=2_000, help="episodes given to lattice actions on the fine lattice")
+    p.add_argument("--baseline-episodes", type=int, default=10_000, help="episodes given to lattice actions on the fine lattice")
     p.add_argument("--cpu", type=int, default=None)
     args = p.parse_args(argv)
     print(pin_to_one_core(args.cpu), f"· Python {platform.python_version()}")

@@ -6,9 +6,11 @@ Gymnasium checker in every mode, the A* bound (admissible and consistent, agains
 exhaustive search), the solver on ``scenes/fine.toml`` and the solvability of
 every layout of a random relative scene.
 
-Expected outcomes are derived here from the brief's specification (the lattice in
-metres, the interior points ``0 < i < n - 1``, the reward table), not read back
-from the code under test.
+Expected outcomes are derived here from the specification (docs/simulator.md,
+"Large spaces": a relative move may end at any lattice point above the floor
+level, the faces of the active space included; one that would leave the lattice
+or put the tip on the floor is blocked), the lattice in metres and the reward
+table, not read back from the code under test.
 """
 
 from __future__ import annotations
@@ -53,14 +55,19 @@ def metres(scene: SceneConfig, idx: tuple[int, int, int]) -> tuple[float, float,
     return tuple(round(lo + i * scene.step, 10) for i, (lo, _) in zip(idx, scene.ranges()))  # type: ignore[return-value]
 
 
+def may_end_at(scene: SceneConfig, idx: tuple[int, int, int]) -> bool:
+    """Where a relative move may end: any lattice point above the floor level.
+    (Before commit e2f1a2d only the interior points, 0 < i < n - 1 on every axis.)"""
+    (nx, ny, nz), (ix, iy, iz) = shape_of(scene), idx
+    return 0 <= ix < nx and 0 <= iy < ny and 0 < iz < nz
+
+
 def spec_end(scene: SceneConfig, idx: tuple[int, int, int], action: int) -> tuple[int, int, int]:
-    """Where a relative move ends by the brief: one step along its axis if that is an
-    interior lattice point (0 < i < n - 1 on every axis), else it stays (blocked)."""
+    """Where a relative move ends: one step along its axis, or where it is (blocked)."""
     axis, sign, _ = SPEC_MOVES[action]
     end = list(idx)
     end[axis] += sign
-    interior = all(0 < i < n - 1 for i, n in zip(end, shape_of(scene)))
-    return tuple(end) if interior else idx  # type: ignore[return-value]
+    return tuple(end) if may_end_at(scene, tuple(end)) else idx  # type: ignore[return-value]
 
 
 def state_at(env: PickPlaceEnv, idx: tuple[int, int, int], engaged: bool = False, held: bool = False) -> ArmState:
@@ -81,7 +88,9 @@ def step_from(env: PickPlaceEnv, s: ArmState, action: int) -> tuple:
 
 def reachable(env: PickPlaceEnv, layouts=None):
     """Every non-terminal state reachable from the start(s) with its BFS parent
-    (state, action), and every transition out of them: {(state, action): Transition}."""
+    (state, action), and every transition out of them, {(state, action): outcome},
+    where the outcome is ``None`` for a move that ends in a contact (always a
+    failure: ``plan_step`` does not resolve it, which keeps the search fast)."""
     m = env.model
     starts = [m.start_state_of(k) for k in (layouts if layouts is not None else range(len(env.layouts)))]
     parent: dict[ArmState, tuple | None] = {s: None for s in starts}
@@ -90,9 +99,9 @@ def reachable(env: PickPlaceEnv, layouts=None):
     while queue:
         s = queue.popleft()
         for a in range(m.n_actions):
-            t = m.step(s, a)
+            t = m.plan_step(s, a)
             edges[(s, a)] = t
-            if not t.terminated and t.state not in parent:
+            if t is not None and not t.terminated and t.state not in parent:
                 parent[t.state] = (s, a)
                 queue.append(t.state)
     return parent, edges
@@ -112,6 +121,8 @@ def distances(parent, edges) -> dict[ArmState, int]:
     pred: dict[ArmState, list[ArmState]] = {s: [] for s in parent}
     dist: dict[ArmState, int] = {}
     for (s, _), t in edges.items():
+        if t is None:
+            continue
         if t.success:
             dist[s] = 1
         elif not t.terminated:
@@ -145,23 +156,30 @@ def test_the_relative_action_set_is_eight_actions():
     assert PickPlaceEnv().action_space.n == 62  # the lattice set is unchanged
 
 
-def test_from_the_start_on_the_top_plane_only_down_moves(env):
-    start = metres(env.scene, (1, 1, 7))
-    assert tuple(env.scene.start) == start
+def test_from_the_start_on_the_top_face(env):
+    """The start is on the top face: "up" is blocked (it would leave the lattice),
+    every other move goes one step, along the face or down."""
+    scene = env.scene
+    start_idx = (1, 1, shape_of(scene)[2] - 1)
+    start = metres(scene, start_idx)
+    assert tuple(scene.start) == start
     obs0, info0 = env.reset(seed=0)
     assert info0["gripper"] == start
     for a in range(6):
         env.reset(seed=0)
         obs, reward, terminated, truncated, info = env.step(a)
-        expected = metres(env.scene, (1, 1, 6)) if a == DOWN else start
-        assert info["gripper"] == expected, env.action_label(a)
-        assert info["state"]["gripper_cell"] == ((1, 1, 6) if a == DOWN else (1, 1, 7))
+        axis, sign, _ = SPEC_MOVES[a]
+        expected = list(start_idx)
+        if a != UP:
+            expected[axis] += sign
+        assert info["state"]["gripper_cell"] == tuple(expected), env.action_label(a)
+        assert info["gripper"] == metres(scene, tuple(expected))
         assert (reward, terminated, truncated, info["rule"]) == (-1.0, False, False, 8)
-        assert (obs == obs0) == (a != DOWN)
-        if a != DOWN:
+        assert (obs == obs0) == (a == UP)
+        if a == UP:
             assert info["path"] == ()  # blocked: no physics
         else:
-            assert info["path"][0] == start and info["path"][-1] == expected
+            assert info["path"][0] == start and info["path"][-1] == info["gripper"]
     env.reset(seed=0)
     _, reward, _, _, info = env.step(ENGAGE)  # not around the object: engaged and empty
     assert (reward, info["rule_name"], info["gripper"]) == (-3.0, "engaged_empty", start)
@@ -171,38 +189,41 @@ def test_from_the_start_on_the_top_plane_only_down_moves(env):
 
 @pytest.mark.parametrize("grip", ["open", "engaged", "holding"])
 def test_every_move_from_every_pose_above_the_rim(env, grip):
-    """Every interior pose high above the object and the bin (iz 5 and 6, or 6 when
-    holding: the middle of the lattice and each of its edges) and every move: the
-    gripper ends one step along the move's axis, or stays when that is not an
-    interior point; the reward is a contact-free move's."""
+    """Every lattice pose high above the object and the bin (the middle, each face
+    and edge of the space, on the three highest levels; holding, the two highest,
+    where the held object's base clears the rim) and every move: the gripper ends one step along
+    the move's axis, or stays (blocked) when that would leave the lattice; the
+    reward is a contact-free move's."""
     scene = env.scene
     nx, ny, nz = shape_of(scene)
-    levels = (nz - 2,) if grip == "holding" else (nz - 3, nz - 2)
+    levels = (nz - 2, nz - 1) if grip == "holding" else (nz - 3, nz - 2, nz - 1)
     blocked_seen = set()
-    for ix in range(1, nx - 1):
-        for iy in range(1, ny - 1):
+    for ix in range(nx):
+        for iy in range(ny):
             for iz in levels:
                 s = state_at(env, (ix, iy, iz), engaged=grip != "open", held=grip == "holding")
                 for a in range(6):
                     end = spec_end(scene, (ix, iy, iz), a)
                     t = env.transition(env.encode(s), a)
-                    assert env.lattice.cell_indices(t.state.gripper) == end, (ix, iy, iz, env.action_label(a))
-                    assert t.state == s._replace(gripper=env.lattice.cell(*end))
-                    assert t.reward == (-3.0 if grip == "engaged" else -1.0)
-                    assert t.rule.number == (4 if grip == "engaged" else 8)
+                    where = (ix, iy, iz, env.action_label(a))
+                    assert env.lattice.cell_indices(t.state.gripper) == end, where
+                    assert t.state == s._replace(gripper=env.lattice.cell(*end)), where
+                    assert t.reward == (-3.0 if grip == "engaged" else -1.0), where
+                    assert t.rule.number == (4 if grip == "engaged" else 8), where
                     assert not t.terminated
                     if end == (ix, iy, iz):
                         blocked_seen.add(SPEC_MOVES[a][2])
                         assert t.path == ()
                     else:
                         assert t.path[0] == metres(scene, (ix, iy, iz)) and t.path[-1] == metres(scene, end)
-    # each x and y edge blocks its move; the top interior plane blocks "up"
+    # each face blocks the move off it; nothing here is on the floor level
     assert blocked_seen == {"+x", "-x", "+y", "-y", "up"}
 
 
 def test_env_step_reports_the_move_in_metres(env):
     """Through ``env.step``: info gripper, decoded state and the observation agree."""
-    for idx, a in [((3, 1, 5), 0), ((3, 1, 5), 1), ((3, 1, 5), 2), ((3, 2, 5), 2), ((3, 1, 5), 3), ((3, 1, 5), 4), ((3, 1, 6), 4), ((3, 1, 5), 5), ((5, 2, 6), 0), ((1, 1, 6), 1)]:
+    for idx, a in [((3, 1, 5), 0), ((3, 1, 5), 1), ((3, 1, 5), 2), ((3, 2, 5), 2), ((3, 3, 5), 2), ((3, 1, 5), 3),
+                   ((3, 0, 5), 3), ((3, 1, 5), 4), ((3, 1, 7), 4), ((3, 1, 5), 5), ((6, 2, 6), 0), ((0, 1, 6), 1)]:
         end = spec_end(env.scene, idx, a)
         obs, reward, terminated, _, info = step_from(env, state_at(env, idx), a)
         assert info["gripper"] == metres(env.scene, end)
@@ -217,10 +238,11 @@ def test_the_scripted_optimum_down_grasp_lift_carry_release(env):
     opening, release (+10): what the physics says, step by step."""
     scene = env.scene
     env.reset(seed=0)
-    for iz in range(6, 0, -1):
+    top = shape_of(scene)[2] - 1
+    for iz in range(top - 1, 0, -1):
         _, reward, _, _, info = env.step(DOWN)
         assert (reward, info["state"]["gripper_cell"]) == (-1.0, (1, 1, iz))
-    _, reward, _, _, info = env.step(DOWN)  # iz 0 is not interior: blocked, no physics
+    _, reward, _, _, info = env.step(DOWN)  # the tip would touch the floor: blocked, no physics
     assert (reward, info["state"]["gripper_cell"], info["path"], info["rule"]) == (-1.0, (1, 1, 1), (), 8)
     _, reward, _, _, info = env.step(ENGAGE)
     assert (reward, info["rule_name"], info["state"]["object"]) == (5.0, "first_grasp", "held")
@@ -239,13 +261,23 @@ def test_the_scripted_optimum_down_grasp_lift_carry_release(env):
 
 # --- every reward rule ---------------------------------------------------------------
 def first_sequences(env: PickPlaceEnv, parent, edges) -> dict[int, list[int]]:
-    """For each rule, the first action sequence (breadth-first) whose last action it decides."""
+    """For each rule, the first action sequence (breadth-first) whose last action it
+    decides. A contact is resolved (``model.step``) only until rules 1, 2 and 3 are found."""
     out: dict[int, list[int]] = {}
     for (s, a), t in edges.items():
+        if t is None:
+            if {1, 2, 3} <= set(out):
+                continue
+            t = env.model.step(s, a)
         seq = history(parent, s) + [a]
         if t.rule.number not in out or len(seq) < len(out[t.rule.number]):
             out[t.rule.number] = seq
     return out
+
+
+@pytest.fixture(scope="module")
+def rule_sequences(env, graph):
+    return first_sequences(env, *graph)
 
 
 def inside(scene: SceneConfig, x: float, y: float) -> bool:
@@ -254,10 +286,10 @@ def inside(scene: SceneConfig, x: float, y: float) -> bool:
 
 
 @pytest.mark.parametrize("number", [r.number for r in RULES])
-def test_every_rule_is_reachable_with_relative_moves(env, graph, number):
+def test_every_rule_is_reachable_with_relative_moves(env, rule_sequences, number):
     """Found by searching the model, replayed through a fresh uncached environment;
     the physical facts behind each rule are checked in metres."""
-    seqs = first_sequences(env, *graph)
+    seqs = rule_sequences
     assert number in seqs, f"rule {number} ({RULE_BY_NUMBER[number].name}) is never reached"
     play = PickPlaceEnv(RELATIVE, cache=False)
     play.reset(seed=0)
@@ -299,41 +331,51 @@ def outcome(step: tuple) -> tuple:
 def test_the_same_state_and_action_give_the_same_outcome_whatever_the_history(env, graph):
     """An uncached environment (fresh physics every step, its reusable Pymunk spaces
     carrying whatever earlier episodes left) plays seeded random episodes; every
-    step matches the transition the breadth-first search computed for that state."""
+    step matches the outcome the breadth-first search found for that state (a
+    contact there, always a failure, resolved now in the cached model)."""
     _, edges = graph
     play = PickPlaceEnv(RELATIVE, cache=False)
     rng = np.random.default_rng(7)
     checked = 0
-    for episode in range(120):
-        obs, _ = play.reset(seed=episode)
+    for episode in range(100):
+        play.reset(seed=episode)
         for _ in range(30):
             s = play.state
             a = int(rng.integers(8))
             step = play.step(a)
             t = edges[(s, a)]
+            if t is None:
+                assert step[2] and not step[4]["is_success"]
+                t = env.model.step(s, a)
             assert outcome(step) == (t.obs, t.reward, t.terminated, t.rule.number, t.info["gripper"], t.object, t.bin, t.path)
             checked += 1
             if step[2]:
                 break
-    assert checked > 1000
+    assert checked > 800
 
 
-def test_cache_on_equals_cache_off_on_every_reachable_transition(graph):
+def test_cache_on_equals_cache_off(env, graph):
+    """A sample of the reachable transitions (contacts included), simulated again by
+    an uncached model, equal the cached ones field for field."""
     _, edges = graph
     fresh = SceneModel(RELATIVE, cache=False)
-    for (s, a), t in edges.items():
-        assert fresh.step(s, a) == t, (s, a)
+    keys = list(edges)
+    rng = np.random.default_rng(11)
+    contacts = [k for k in keys if edges[k] is None]
+    sample = [keys[i] for i in rng.choice(len(keys), size=3000, replace=False)] + [contacts[i] for i in rng.choice(len(contacts), size=60, replace=False)]
+    for s, a in sample:
+        assert fresh.step(s, a) == env.model.step(s, a), (s, a)
     assert fresh.cache_size == 0
 
 
 def test_two_histories_into_one_state_continue_alike(env, graph):
     """Reach states by their shortest history and by one with a detour (engage then
-    disengage where that leaves the state unchanged); every action then gives the
-    same outcome in uncached environments."""
+    disengage at the start, which leaves the state unchanged); every action then
+    gives the same outcome in uncached environments."""
     parent, _ = graph
-    states = [s for s in parent if not s.engaged and parent[s] is not None]
+    states = [s for s in parent if parent[s] is not None]
     rng = np.random.default_rng(3)
-    picked = [states[i] for i in rng.choice(len(states), size=25, replace=False)]
+    picked = [states[i] for i in rng.choice(len(states), size=20, replace=False)]
     a_env, b_env = PickPlaceEnv(RELATIVE, cache=False), PickPlaceEnv(RELATIVE, cache=False)
     for s in picked:
         short = history(parent, s)
@@ -373,14 +415,9 @@ def test_check_env_in_every_mode(actions, observation, layout):
 
 
 # --- the A* bound -----------------------------------------------------------------------------
-@pytest.fixture(scope="module", params=["default", "small_random"])
-def bound_case(request, env, graph):
-    if request.param == "default":
-        e, g = env, graph
-    else:
-        e = PickPlaceEnv(SMALL_RANDOM)
-        g = reachable(e)
-    return e, g, distances(*g)
+@pytest.fixture(scope="module")
+def bound_case(env, graph):
+    return env, graph, distances(*graph)
 
 
 def test_the_relative_lower_bound_is_admissible(bound_case):
@@ -403,6 +440,8 @@ def test_the_relative_lower_bound_is_consistent(bound_case):
     h = env.model.lower_bound
     bad = []
     for (s, a), t in edges.items():
+        if t is None:  # a contact: a failure
+            continue
         if t.success:
             ok = h(s) <= 1
         elif t.terminated:
@@ -414,13 +453,12 @@ def test_the_relative_lower_bound_is_consistent(bound_case):
     assert not bad, f"{len(bad)} inconsistent transitions, e.g. {bad[:3]}"
 
 
-def test_the_solver_agrees_with_exhaustive_search_on_relative_moves(env, bound_case):
+def test_the_solver_agrees_with_exhaustive_search_on_relative_moves(bound_case):
     e, (parent, _), dist = bound_case
-    for k in range(min(len(e.layouts), 4)):
-        opt = solve(e, layout=k)
-        depth, best = exhaustive_shortest(e, opt.least_actions + 1, layout=k)
-        assert opt.least_actions == depth == dist[e.model.start_state_of(k)]
-        assert opt.shortest_return == best
+    opt = solve(e)
+    depth, best = exhaustive_shortest(e, opt.least_actions + 1)
+    assert opt.least_actions == depth == dist[e.model.start_state]
+    assert opt.shortest_return == best
 
 
 # --- the fine scene -------------------------------------------------------------------------

@@ -70,6 +70,7 @@ class EpisodeResult:
     steps: Sequence[StepRecord] | None = None
     greedy: bool = False
     layout: int = 0  # the start layout's index (always 0 for a fixed scene)
+    start: tuple[int, int, int] | None = None  # the gripper's start lattice point, if not the scene's (exploring starts)
 
     @property
     def outcome(self) -> Outcome:
@@ -189,7 +190,8 @@ def run_episode(
             break
     steps = LazySteps(env, raw) if record else None
     return EpisodeResult(
-        episode, success, total, n, explorations, epsilon, rule, truncated, steps, greedy=greedy, layout=start_layout
+        episode, success, total, n, explorations, epsilon, rule, truncated, steps, greedy=greedy, layout=start_layout,
+        start=None if gripper is None else tuple(gripper),  # type: ignore[arg-type]
     )
 
 

@@ -112,6 +112,7 @@ def make_header(
         "scene": scene.to_dict(),
         "learn": learn.to_dict(),
         **({"layout": int(result.layout)} if scene.layout.random else {}),
+        **({"start": [int(i) for i in result.start]} if getattr(result, "start", None) is not None else {}),
     }
 
 

@@ -6,6 +6,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 from uarm_tui.learn.episode import StepRecord
 from uarm_tui.replay.format import Replay
 from uarm_tui.sim.config import SceneConfig
@@ -15,12 +17,13 @@ from uarm_tui.sim.render import SceneSnapshot
 from uarm_tui.sim.state import STANDING
 
 
-def start_snapshot(scene: SceneConfig, layout: LayoutInfo | None = None) -> SceneSnapshot:
-    """Where everything is after ``reset``: gripper at the start, open; object standing,
-    bin in place, both where ``layout`` (random scenes) or the scene puts them."""
+def start_snapshot(scene: SceneConfig, layout: LayoutInfo | None = None, start: Sequence[int] | None = None) -> SceneSnapshot:
+    """Where everything is after ``reset``: gripper at the start (or at lattice point
+    ``start``: an exploring start), open; object standing, bin in place, both where
+    ``layout`` (random scenes) or the scene puts them."""
     lat = Lattice(scene)
     o, b = scene.object, scene.bin
-    gripper = lat.cell_point(lat.cell_of_point(scene.start))
+    gripper = lat.cell_point(lat.cell_of_point(scene.start) if start is None else lat.cell(*start))
     (ox, oy), (bx, by) = (layout["object"], layout["bin"]) if layout is not None else ((o.x, o.y), (b.x, b.y))
     ox, oy = lat.xy_point(lat.xy_of_point(ox, oy))
     return SceneSnapshot(gripper, False, False, (ox, oy, 0.0), STANDING, (float(bx), float(by), 0.0))
@@ -45,4 +48,4 @@ def step_snapshot(step: StepRecord) -> SceneSnapshot:
 
 def snapshots(replay: Replay) -> list[SceneSnapshot]:
     """Frame 0 is the start; frame k is the state after step k."""
-    return [start_snapshot(replay.scene, replay_layout(replay))] + [step_snapshot(s) for s in replay.steps]
+    return [start_snapshot(replay.scene, replay_layout(replay), replay.header.get("start"))] + [step_snapshot(s) for s in replay.steps]

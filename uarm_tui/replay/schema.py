@@ -20,6 +20,7 @@ HEADER_KEYS = (
     "format", "version", "package_version", "created", "tag", "agent", "seed", "episode",
     "greedy", "epsilon", "rng", "table_checksum", "outcome", "scene_digest", "scene", "learn",
     "layout",  # only for scenes with random layouts: the episode's start layout
+    "start",  # only for exploring starts: the gripper's start lattice point [ix, iy, iz]
 )  # fmt: skip
 OUTCOME_KEYS = ("success", "return", "actions", "explorations", "truncated", "rule", "rule_name")
 STEP_KEYS = (

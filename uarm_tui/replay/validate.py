@@ -122,6 +122,12 @@ def check_header(obj: dict[str, Any], path: Path) -> Context:
     if "layout" in obj:
         f.integer("layout", 0, MAX_EPISODE)
     lattice, codec = _lattice(scene)
+    if "start" in obj:
+        start = obj["start"]
+        if not (isinstance(start, list) and len(start) == 3 and all(type(i) is int for i in start)) or not all(
+            0 <= i < n for i, n in zip(start, lattice.shape)
+        ):
+            f.fail(f"start must be a lattice point [ix, iy, iz] within {list(lattice.shape)}, got {start!r}")
     return Context(obj, scene, learn, lattice, codec)
 
 

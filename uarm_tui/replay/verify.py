@@ -104,8 +104,8 @@ def _deviation(a: Any, b: Any) -> float:
 def verify_replay(replay: Replay) -> Verification:
     h = replay.header
     env = PickPlaceEnv(replay.scene)
-    layout = h.get("layout")
-    obs, _ = env.reset(options=None if layout is None else {"layout": layout})  # the recorded start layout
+    options = {k: v for k, v in (("layout", h.get("layout")), ("gripper", h.get("start"))) if v is not None}
+    obs, _ = env.reset(options=options or None)  # the recorded start layout (and exploring start)
     table = QTable(env.observation_space.n, env.action_space.n, replay.learn.q_init)
     human = h["agent"] == HUMAN  # a person chose every action: only the simulator is checked
     agent = None if human else make_agent(h["agent"], table, replay.learn)

@@ -12,17 +12,24 @@ So a layout shifted by whole lattice steps looks the same wherever the arm is
 relative to it, and what is learned in one layout applies in another: the
 point of relative moves with this view.
 
-Where it is Markov: the outcome of every action (next observation, reward and
-rule) depends only on relative positions, the height, the blocked moves and the
-grip, with one exception. A move that knocks the standing object over ends the
-episode with -10 either way, but the rule that decides it is "object outside
-the active space" when the knocked object lands beyond an edge and "toppled"
-otherwise, and the view does not say how far the edges are from the *object*.
-The reward, the termination and the next observation are the same; only the
-rule's name (and number) can differ. ``tests/test_sim_egocentric.py`` checks both
-claims.
+Where it is Markov, and where not, with relative moves (``tests/test_sim_egocentric.py``
+checks both ways): two states with the same observation give every action the
+same reward and the same termination, always. Their next observations agree in
+every digit but two:
 
-``[scene] bin_sight = N`` (N > 0) trades that for transfer: before the grasp the
+* the face flags of the axis just moved along: they say only whether the
+  gripper is on a face *now*, so a step along x can bring one of two look-alike
+  states onto a face and not the other (how far the faces are is exactly what
+  an egocentric view leaves out);
+* the terminal place of a move that knocks the standing object over: -10 and
+  the end either way, but "outside the active space" when the knocked object
+  lands beyond an edge and "toppled" otherwise.
+
+With the report's lattice moves (absolute targets) the view is not Markov at
+all: one action is a different move from each of two look-alike states. The
+combination runs (and passes ``check_env``) but is only a baseline.
+
+``[scene] bin_sight = N`` (N > 0) adds a third exception, for transfer: before the grasp the
 bin is seen only within N lattice steps of the gripper (one "out of sight" code
 beyond). The bin only matters before the grasp when the gripper could touch it,
 so states that differ only in where a far bin is share their values, and a

@@ -471,7 +471,7 @@ class TrainingSession:
         if state.terminal:
             code, title = self._start_of(self.layout_now()), "start (episode over)"
         else:
-            code, title = rec.next_obs, f"after step {rec.index}"
+            code, title = self.env.encode(state), f"after step {rec.index}"
         self.publisher.frame(self._frame(frame, code, title, rec.action, True))
 
     def _publish_between(self, frame: SceneFrame) -> None:

@@ -117,7 +117,7 @@ class ReplayScreen(Screen):
         if k == 0:
             return SceneFrame(start_snapshot(self.replay.scene, self.start_layout), caption="start (before step 1)", layout=self.start_layout)
         rec = self.steps[k - 1]
-        return SceneFrame(snapshot_of(rec), tuple(rec.path), caption_of(rec, len(self.steps)), layout=self.start_layout)
+        return SceneFrame(snapshot_of(rec), tuple(rec.path), caption_of(rec, len(self.steps), chooser=self._chooser), layout=self.start_layout)
 
     def heatmap_data(self) -> HeatmapData:
         k = max(self.position, 1)
@@ -126,6 +126,11 @@ class ReplayScreen(Screen):
         note = "> taken  (a person chose: no Q-values)" if self.by_person else "> taken  * greedy"
         data = action_view(self.lattice, rec.q_values, title, chosen=rec.action, note=note)
         return dataclasses.replace(data, best=None) if self.by_person else data  # no greedy choice to mark
+
+    @property
+    def _chooser(self) -> str | None:
+        """How a step's caption says who chose it: a person, or (None) explored/exploited."""
+        return "chosen by a person" if self.by_person else None
 
     @property
     def by_person(self) -> bool:
@@ -174,7 +179,7 @@ class ReplayScreen(Screen):
         if animate and forward and k > 0:
             frames_per_move = max(1, round(min(self.pace, 0.6) / TICK))
             rec = self.steps[k - 1]
-            self._pending = [dataclasses.replace(f, layout=self.start_layout) for f in move_frames(before, rec, frames_per_move, caption_of(rec, len(self.steps)))]
+            self._pending = [dataclasses.replace(f, layout=self.start_layout) for f in move_frames(before, rec, frames_per_move, caption_of(rec, len(self.steps), chooser=self._chooser))]
             scene.show(self._pending.pop(0))
         else:
             self._pending = []

@@ -25,7 +25,7 @@ def draw_multichart(title: str, series: Sequence[Series], width: int, height: in
     legend = wrap([(f"• {name}", COLOURS[i % len(COLOURS)]) for i, (name, _, _) in enumerate(series)], width)
     points = [(e, v) for _, eps, vals in series for e, v in zip(eps, vals)]
     if not points:
-        return (lines + legend + [Line(empty, "grey50")])[:height]
+        return (lines + legend + wrap([(empty, "grey50")], width))[:height]  # a long note wraps, never cut
     rows = max(height - 2 - len(legend), 1)
     plot_w = max(width - AXIS, 1)
     first, last = min(e for e, _ in points), max(e for e, _ in points)
