@@ -17,7 +17,8 @@ Part "transfer" (``scenes/wide-transfer.toml``: the wide scene's 60 layouts with
 relative moves, the egocentric view and an 80/20 held-out split): training on
 the training layouts only, then the greedy policy on the 12 held-out layouts
 (success and optimal rates), beside the same run with the absolute view and
-with the report's lattice actions (absolute view). Goals (issue 12): fine scene
+with the report's lattice actions (absolute view), each given as many episodes.
+Goals (issue 12): fine scene
 learned in under 60 s; at least 90 % success on held-out layouts.
 """
 
@@ -79,17 +80,21 @@ def fine(seeds: list[int], baseline_episodes: int) -> None:
 
 def transfer(seeds: list[int]) -> None:
     scene, learn = load_scene(TRANSFER), load_learn(TRANSFER)
-    variants = {
-        "relative, egocentric": scene,
-        "relative, absolute": dataclasses.replace(scene, observation="absolute"),
-        "lattice, absolute": dataclasses.replace(scene, observation="absolute", actions="lattice"),
+    absolute = dataclasses.replace(scene, observation="absolute", bin_sight=0)
+    baselines = {
+        "relative, absolute": absolute,
+        "lattice, absolute": dataclasses.replace(absolute, actions="lattice"),
     }
-    print(f"transfer: {TRANSFER.name}, held-out share {scene.layout.held_out:g} (split seed {scene.layout.split_seed})")
+    print(f"transfer: {TRANSFER.name}, held-out share {scene.layout.held_out:g} (split seed {scene.layout.split_seed}); "
+          "each baseline gets the episodes the egocentric run of its seed used")
     print(HEADER)
-    for name, variant in variants.items():
-        for seed in seeds:
-            r = run(variant, learn, seed)
-            print(line(name, seed, r, held_out(r["trainer"])), flush=True)
+    for seed in seeds:
+        r = run(scene, learn, seed)
+        print(line("relative, egocentric", seed, r, held_out(r["trainer"])), flush=True)
+        budget = dataclasses.replace(learn, max_episodes=r["episodes"])
+        for name, variant in baselines.items():
+            b = run(variant, budget, seed)
+            print(line(name, seed, b, held_out(b["trainer"])), flush=True)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -8,9 +8,12 @@ Run:  python bench/bench_layouts.py                 (wide + default, seeds 0 to 
                                                      against swept geometry)
 
 For each scene and seed, on one core (pinned where the OS allows it): the time to
-solve every layout exactly, then training with the default learning settings
-(``[learn]`` of ``--learn-config`` if given) until the stopping rule, the
-episode cap or ``--max-episodes``: wall time, episodes, why it stopped,
+solve every layout exactly, then training with the scene's learning settings
+(the report's defaults for the fixed scene, ``scenes/wide.toml``'s ``[learn]``
+table for the wide one; ``[learn]`` of ``--learn-config`` if given) until the
+stopping rule, the episode cap or ``--max-episodes``; beside them the wide
+layouts with the report's lattice actions and absolute view, given
+``--baseline-episodes``: wall time, episodes, why it stopped,
 visited states, the table's size saved (compressed ``.npz`` bytes, as
 ``train`` writes it) and the share of wall time spent in Pymunk (inside
 ``World.move``). Goals (issue 11): under 60 s on one core, table under 20 MB.
@@ -122,25 +125,39 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--max-episodes", type=int, default=None, help="cap each run (default: the learning settings')")
     p.add_argument("--learn-config", type=Path, default=None, help="a TOML file whose [learn] table to train with")
     p.add_argument("--agent", default="qlearning", help="the learner (as train --agent)")
+    p.add_argument("--baseline-episodes", type=int, default=10_000, help="episodes for the report's actions on the wide layouts")
     p.add_argument("--contacts", action="store_true", help="check every move for missed contacts instead")
     p.add_argument("--cpu", type=int, default=None)
     args = p.parse_args(argv)
     print(pin_to_one_core(args.cpu), f"· Python {platform.python_version()}")
     if args.contacts:
         return contacts()
-    learn = load_learn(args.learn_config) if args.learn_config else LearnConfig()
-    if args.max_episodes is not None:
-        import dataclasses
+    import dataclasses
 
-        learn = dataclasses.replace(learn, max_episodes=args.max_episodes)
+    wide_file = ROOT / "scenes" / "wide.toml"
+    wide = load_scene(wide_file)
+    learn_of = {  # each scene's own [learn] table (the defaults for the report's scene)
+        "default (fixed)": LearnConfig(),
+        "wide (random)": load_learn(wide_file),
+        "wide, lattice, absolute": LearnConfig(max_episodes=args.baseline_episodes, min_episodes=0),
+    }
+    if args.learn_config:
+        learn_of = {name: load_learn(args.learn_config) for name in learn_of}
+    if args.max_episodes is not None:
+        learn_of = {name: dataclasses.replace(v, max_episodes=args.max_episodes) for name, v in learn_of.items()}
     seeds = [0] if args.quick else args.seeds
-    scenes = {"default (fixed)": SceneConfig(), "wide (random)": load_scene(ROOT / "scenes" / "wide.toml")}
-    print(f"{'scene':>16} {'seed':>4} {'layouts':>7} {'solve s':>8} {'train s':>8} {'wall s':>7} {'episodes':>9} "
+    scenes = {
+        "default (fixed)": SceneConfig(),
+        "wide (random)": wide,
+        "wide, lattice, absolute": dataclasses.replace(wide, actions="lattice", observation="absolute", bin_sight=0),
+    }
+    width = max(len(n) for n in scenes)
+    print(f"{'scene':>{width}} {'seed':>4} {'layouts':>7} {'solve s':>8} {'train s':>8} {'wall s':>7} {'episodes':>9} "
           f"{'stop':>14} {'states':>8} {'table KB':>9} {'pymunk':>7} {'optimal':>9}")
     for name, scene in scenes.items():
         for seed in seeds:
-            r = run(scene, learn, seed, args.agent)
-            print(f"{name:>16} {seed:>4} {r['layouts']:>7} {r['solve']:>8.2f} {r['train']:>8.2f} {r['wall']:>7.2f} "
+            r = run(scene, learn_of[name], seed, args.agent)
+            print(f"{name:>{width}} {seed:>4} {r['layouts']:>7} {r['solve']:>8.2f} {r['train']:>8.2f} {r['wall']:>7.2f} "
                   f"{r['episodes']:>9,} {r['stop']:>14} {r['states']:>8,} {r['bytes'] / 1000:>9,.1f} "
                   f"{r['physics']:>7.1%} {r['optimal']:>4}/{r['layouts']:<4}")
     return 0

@@ -36,7 +36,7 @@ X_MOVES, Y_MOVES = (0, 1), (2, 3)
 
 
 def wide(**layout) -> SceneConfig:
-    scene = dataclasses.replace(load_scene(SCENES / "wide.toml"), actions="relative", observation="egocentric")
+    scene = dataclasses.replace(load_scene(SCENES / "wide.toml"), actions="relative", observation="egocentric", bin_sight=0)
     return dataclasses.replace(scene, layout=dataclasses.replace(scene.layout, **layout)) if layout else scene
 
 
