@@ -91,6 +91,17 @@ class EgocentricView:
             int(round((by - lat.coord(iy, 1)) / step - fy)),
         )
 
+    def out_of_sight(self, slot: int, ix: int, iy: int) -> bool:
+        """Is the bin's centre more than ``bin_sight`` steps from the gripper along x
+        or y (never, with ``bin_sight = 0``)?"""
+        lat = self.lattice
+        reach = lat.scene.bin_sight
+        if not reach:
+            return False
+        bx, by = self.bins[slot]
+        far = max(abs(bx - lat.coord(ix, 0)), abs(by - lat.coord(iy, 1)))
+        return far > reach * lat.scene.step + 1e-9
+
     @cached_property
     def _bin_ranges(self) -> tuple[tuple[int, int], tuple[int, int]]:
         nx, ny, _ = self.lattice.shape
@@ -138,8 +149,7 @@ class EgocentricView:
             odx, ody = nx - 1, ny - 1  # held: it is where the gripper is
         (bx0, bx1), (by0, _) = self._bin_ranges
         bdx, bdy = self.bin_offset(s.bin, ix, iy)
-        reach = self.lattice.scene.bin_sight
-        if reach and not s.holding and max(abs(bdx), abs(bdy)) > reach:
+        if not s.holding and self.out_of_sight(s.bin, ix, iy):
             bdx, bdy = bx1 + 1, by0  # out of sight: one code
         return (place, odx, ody, bdx - bx0, bdy - by0, iz, self.edges(ix, nx), self.edges(iy, ny), int(s.engaged))
 
