@@ -47,6 +47,18 @@ HEADER = (
 )
 
 
+def table_memory(trainer) -> str:
+    """The sparse table's memory (its dict, row lists and floats), beside the size
+    of the observation space it would take densely."""
+    table = trainer.table
+    n = sys.getsizeof(table.rows) + sum(sys.getsizeof(r) + sum(sys.getsizeof(v) for v in r) for r in table.rows.values())
+    dense = table.n_states * table.n_actions * 8
+    return (
+        f"memory: {len(table):,} visited states take {n / 1e6:.1f} MB in memory ({n / max(len(table), 1):.0f} B each); "
+        f"a dense float64 table of all {table.n_states:,} observations would take {dense / 1e6:,.0f} MB"
+    )
+
+
 def held_out(trainer) -> tuple[int, int, int]:
     """(successes, optimal, layouts) of the greedy policy on the held-out layouts."""
     tested = trainer.test_layouts(list(trainer.env.held_out_layouts))
@@ -71,7 +83,9 @@ def fine(seeds: list[int], baseline_episodes: int) -> None:
     print(f"fine: {FINE.name}, {scene.counts()} lattice points; relative moves (8 actions) beside lattice moves")
     print(HEADER)
     for seed in seeds:
-        print(line("relative (fine.toml)", seed, run(scene, learn, seed), None), flush=True)
+        r = run(scene, learn, seed)
+        print(line("relative (fine.toml)", seed, r, None), flush=True)
+    print(table_memory(r["trainer"]))
     for seed in seeds:
         capped = dataclasses.replace(learn, max_episodes=baseline_episodes, min_episodes=0)
         r = run(lattice, capped, seed)
@@ -91,6 +105,7 @@ def transfer(seeds: list[int]) -> None:
     for seed in seeds:
         r = run(scene, learn, seed)
         print(line("relative, egocentric", seed, r, held_out(r["trainer"])), flush=True)
+        print(table_memory(r["trainer"]))
         budget = dataclasses.replace(learn, max_episodes=r["episodes"])
         for name, variant in baselines.items():
             b = run(variant, budget, seed)
