@@ -192,3 +192,11 @@ def test_replays_of_exploring_starts_record_the_start_and_verify(capsys, work):
     assert started, "every recorded training episode started at the scene's start"
     for r in replays:
         assert verify_replay(r).ok
+    from uarm_tui.replay.frames import snapshots
+    from uarm_tui.sim.lattice import Lattice
+
+    r = started[0]
+    first = snapshots(r)[0].gripper
+    assert first == Lattice(r.scene).point(*r.header["start"])  # drawn where it started
+    moved = [rec for rec in r.steps[:1] if rec.path]
+    assert all(tuple(rec.path[0]) == first for rec in moved)  # the first move leaves from there

@@ -115,7 +115,8 @@ class ReplayScreen(Screen):
     # --- what a position shows ----------------------------------------------------------
     def _frame_at(self, k: int) -> SceneFrame:
         if k == 0:
-            return SceneFrame(start_snapshot(self.replay.scene, self.start_layout), caption="start (before step 1)", layout=self.start_layout)
+            start = start_snapshot(self.replay.scene, self.start_layout, self.replay.header.get("start"))
+            return SceneFrame(start, caption="start (before step 1)", layout=self.start_layout)
         rec = self.steps[k - 1]
         return SceneFrame(snapshot_of(rec), tuple(rec.path), caption_of(rec, len(self.steps), chooser=self._chooser), layout=self.start_layout)
 
