@@ -226,3 +226,25 @@ async def test_an_egocentric_scene_trains_and_steps_in_the_dashboard(tmp_path, e
         else:
             assert here.value is None
         assert "Traceback" not in screen_text(app)
+
+
+def test_the_pick_from_map_counts_held_out_layouts_apart():
+    """With a held-out split, the map's summary says how the greedy policy does on
+    the layouts it never trained on (measured like the rest, through test_layouts)."""
+    import dataclasses as dc
+
+    from uarm_tui.learn.config import LearnConfig
+    from uarm_tui.learn.trainer import Trainer
+    from uarm_tui.sim.config import LayoutSpec, SceneConfig
+    from uarm_tui.sim.env import PickPlaceEnv
+    from uarm_tui.ui.pickmap_model import pick_map
+    from uarm_tui.ui.widgets.pickmap import summary
+
+    scene = dc.replace(SceneConfig(), actions="relative", layout=LayoutSpec(object="random", held_out=0.25))
+    trainer = Trainer(PickPlaceEnv(scene), LearnConfig(max_episodes=50, min_episodes=0), seed=0)
+    list(trainer.episodes())
+    picks = pick_map(trainer)
+    held = trainer.env.held_out_layouts
+    assert picks.held_out == held and [m.index for m in picks.held_out_marks()] == list(held)
+    won = sum(trainer.test_layouts([k])[0].result.success for k in held)
+    assert f"held out (never trained on): {won} of {len(held)} succeed" in summary(picks)

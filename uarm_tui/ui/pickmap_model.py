@@ -30,6 +30,11 @@ class LayoutMark:
 class PickMap:
     episode: int  # measured after this many episodes
     marks: tuple[LayoutMark, ...]
+    held_out: tuple[int, ...] = ()  # layout indices never trained on (the scene's split)
+
+    def held_out_marks(self) -> tuple[LayoutMark, ...]:
+        chosen = set(self.held_out)
+        return tuple(m for m in self.marks if m.index in chosen)
 
     @property
     def successes(self) -> int:
@@ -60,4 +65,5 @@ def pick_map(trainer: Any) -> PickMap:
     for lr in trainer.test_layouts():
         o, r = lr.optimum, lr.result
         marks.append(LayoutMark(o.index, tuple(o.object), tuple(o.bin), bool(r.success), lr.optimal, int(r.actions), o.least_actions))
-    return PickMap(trainer.progress.episodes, tuple(marks))
+    held = tuple(getattr(trainer.env, "held_out_layouts", ()))
+    return PickMap(trainer.progress.episodes, tuple(marks), held)

@@ -42,10 +42,15 @@ def percent(part: int, whole: int) -> str:
 
 def summary(picks: PickMap) -> str:
     n = len(picks.marks)
-    return (
+    line = (
         f"{count(n)} layout{'s' if n != 1 else ''}: greedy succeeds on {count(picks.successes)} ({percent(picks.successes, n)}), "
         f"optimal on {count(picks.optimal)} ({percent(picks.optimal, n)}) · after episode {count(picks.episode)}"
     )
+    held = picks.held_out_marks()
+    if held:
+        won = sum(m.success for m in held)
+        line += f" · held out (never trained on): {count(won)} of {count(len(held))} succeed ({percent(won, len(held))})"
+    return line
 
 
 def _grid(scene, title: str, groups: dict, width_cells: int) -> list[Line]:
