@@ -14,8 +14,8 @@ table for the wide one; ``[learn]`` of ``--learn-config`` if given) until the
 stopping rule, the episode cap or ``--max-episodes``; beside them the wide
 layouts with the report's lattice actions and absolute view, given
 ``--baseline-episodes``: wall time, episodes, why it stopped,
-visited states, the table's size saved (compressed ``.npz`` bytes, as
-``train`` writes it) and the share of wall time spent in Pymunk (inside
+visited states, the table's size saved (``.npz`` bytes, as ``train`` writes
+it) and the share of wall time spent in Pymunk (inside
 ``World.move``). Goals (issue 11): under 60 s on one core, table under 20 MB.
 """
 
@@ -62,9 +62,11 @@ class PhysicsClock:
 
 
 def table_bytes(trainer: Trainer) -> int:
+    """The bytes of the table file ``train`` writes (uncompressed ``.npz``: loading
+    refuses compressed members), but for its few-hundred-byte manifest."""
     states, values = trainer.table.to_arrays()
     buf = io.BytesIO()
-    np.savez_compressed(buf, states=states, values=values)
+    np.savez(buf, states=states, values=values)
     return len(buf.getvalue())
 
 

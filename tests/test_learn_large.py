@@ -7,6 +7,7 @@ import dataclasses
 import json
 import math
 import random
+import re
 
 import pytest
 from cli_helpers import run_cli
@@ -103,11 +104,13 @@ def test_relative_moves_learn_the_report_scene_to_the_stopping_rule(default_opti
 
 def test_the_stopping_rule_ignores_held_out_layouts_and_test_layouts_reports_them(capsys, work):
     (work / "small.toml").write_text(SMALL_TRANSFER)
-    rc, out, err = run_cli(capsys, "train", "--config", "small.toml", "--json", "--out-dir", "out", "--name", "t")
+    rc, out, err = run_cli(capsys, "train", "--config", "small.toml", "--out-dir", "out", "--name", "t")
     assert rc == 0, err
-    summary = json.loads(out)
-    assert summary["stop_reason"] == "stopping_rule"
     env = PickPlaceEnv(load_scene(work / "small.toml"))
+    flat = " ".join(out.replace("│", " ").split())
+    assert "stopping rule (the greedy policy optimal on every training layout" in flat
+    optimal_all = re.search(rf"optimal on (\d+) of {len(env.layouts)} layouts", flat)
+    assert optimal_all is not None
     assert len(env.held_out_layouts) == 1 and len(env.training_layouts) == len(env.layouts) - 1
     results = {}
     for which in ("training", "held-out", "all"):
@@ -119,6 +122,7 @@ def test_the_stopping_rule_ignores_held_out_layouts_and_test_layouts_reports_the
     assert [r["index"] for r in results["training"]["layouts"]] == list(env.training_layouts)
     assert results["training"]["optimal_rate"] == 1.0  # what the stopping rule checked
     assert len(results["all"]["layouts"]) == len(env.layouts)
+    assert int(optimal_all.group(1)) == sum(r["optimal"] for r in results["all"]["layouts"])
     rc, out, err = run_cli(capsys, "test", "--config", "small.toml", "--table", "out/t.npz", "--layouts", "held-out")
     assert rc == 0 and "(held-out)" in out
 

@@ -18,6 +18,7 @@ STOP_TEXT = {
     "episode_budget": "--episodes budget used",
     "interrupted": "interrupted (Ctrl-C); saved what was learnt",
 }
+LAYOUTS_RULE = "stopping rule (the greedy policy optimal on every training layout, after the minimum episodes)"
 
 
 def warn(message: str) -> None:
@@ -136,11 +137,20 @@ def print_summary(result: dict, test: Any, replays_dir: Path | None, *, quiet: b
     first, last = result["first_episode"], result["total_episodes"]
     t.add_row("episodes", f"{result['episodes']:,} this run (episodes {first:,} to {last:,}), {last:,} in total")
     t.add_row("successes", f"{result['successes']:,} this run, {result['total_successes']:,} in total")
-    t.add_row("stopped by", STOP_TEXT.get(result["stop_reason"], str(result["stop_reason"])))
+    several = result["layouts"] > 1
+    reason = result["stop_reason"]
+    t.add_row("stopped by", LAYOUTS_RULE if several and reason == "stopping_rule" else STOP_TEXT.get(reason, str(reason)))
     t.add_row("first success", _episode_or_none(result["first_success"]))
     t.add_row("first optimal policy", _episode_or_none(result["first_optimal"]))
     opt = result["optimum"]
-    t.add_row("optimum", f"{opt['least_actions']} actions, best return {opt['best_return']:+g}")
+    if several:
+        t.add_row(
+            "optimum",
+            f"layout 0: {opt['least_actions']} actions, best return {opt['best_return']:+g}; the greedy policy is "
+            f"optimal on {result['optimal_layouts']:,} of {result['layouts']:,} layouts",
+        )
+    else:
+        t.add_row("optimum", f"{opt['least_actions']} actions, best return {opt['best_return']:+g}")
     speed = result["steps"] / result["wall_time"] if result["wall_time"] else 0.0
     t.add_row("steps", f"{result['steps']:,} this run ({speed:,.0f} per second of wall time)")
     t.add_row("wall time", f"{result['wall_time']:.2f} s")
