@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import operator
+from functools import cached_property
 from typing import Any, Sequence
 
 import gymnasium as gym
@@ -152,7 +153,7 @@ class PickPlaceEnv(gym.Env):
         pool = self.training_layouts
         return pool[int(self.np_random.integers(len(pool)))] if len(pool) > 1 else pool[0]
 
-    @property
+    @cached_property
     def start_positions(self) -> tuple[tuple[int, int, int], ...]:
         """Where ``reset(options={"gripper": (ix, iy, iz)})`` may start the gripper:
         every lattice xy at the scene's start height (interior xy only for lattice

@@ -19,7 +19,7 @@ from uarm_tui.errors import UarmError
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.interface import BinPose, Place, StepInfo
 from uarm_tui.sim.lattice import Lattice, Point
-from uarm_tui.sim.layouts import XY, Layout, enumerate_layouts, fits_in_opening, touches_bin
+from uarm_tui.sim.layouts import XY, Layout, drop_points, enumerate_layouts, fits_in_opening, touches_bin
 from uarm_tui.sim.physics import MoveResult, World
 from uarm_tui.sim.relative import relative_lower_bound
 from uarm_tui.sim.rules import Facts, Rule, decide
@@ -104,6 +104,7 @@ class SceneModel:
         self.cache_enabled = cache
         self._cache: dict[tuple[ArmState, int], Transition] = {}
         self._failures: set[tuple[ArmState, int]] = set()  # plan_step's unresolved contacts
+        self._drops: dict[int, tuple[tuple[int, int], ...]] = {}
         self.simulated = 0
         self.n_actions = self.lattice.n_actions
         self.layouts: tuple[Layout, ...] = candidates.layouts
@@ -157,6 +158,15 @@ class SceneModel:
         """Where the bin stands, untouched (x, y, angle)."""
         x, y = self.bins[s.bin]
         return (x, y, 0.0)
+
+    def drop_xy(self, slot: int) -> tuple[tuple[int, int], ...]:
+        """The lattice xy indices from which a released object lands in bin ``slot``."""
+        hit = self._drops.get(slot)
+        if hit is None:
+            lat = self.lattice
+            points = drop_points(self.scene, self.bins[slot])
+            hit = self._drops[slot] = tuple((lat.index_of(x, 0), lat.index_of(y, 1)) for x, y in points)
+        return hit
 
     def hang(self, s: ArmState) -> float:
         """How far below the tip a held object's base hangs."""

@@ -13,24 +13,14 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
-from uarm_tui.sim.layouts import drop_points
 from uarm_tui.sim.state import ArmState
 
 if TYPE_CHECKING:
     from uarm_tui.sim.model import SceneModel
 
 
-def _drop_xy(model: SceneModel, slot: int) -> list[tuple[int, int]]:
-    cache = model.__dict__.setdefault("_drop_xy", {})
-    hit = cache.get(slot)
-    if hit is None:
-        lat = model.lattice
-        hit = cache[slot] = [(lat.index_of(x, 0), lat.index_of(y, 1)) for x, y in drop_points(model.scene, model.bins[slot])]
-    return hit
-
-
 def _to_drop(model: SceneModel, slot: int, ix: int, iy: int) -> int:
-    drops = _drop_xy(model, slot)
+    drops = model.drop_xy(slot)
     if not drops:
         return model.scene.max_actions + 1
     return min(abs(ix - dx) + abs(iy - dy) for dx, dy in drops)

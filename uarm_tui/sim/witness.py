@@ -12,7 +12,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING, Iterator
 
-from uarm_tui.sim.layouts import Layout, drop_points
+from uarm_tui.sim.layouts import Layout
 from uarm_tui.sim.state import ArmState
 
 if TYPE_CHECKING:
@@ -98,7 +98,7 @@ def _lattice_plans(model: SceneModel, start: ArmState, waypoints: bool = False) 
     ox, oy = lat.xy_indices(start.slot)
     sx, sy, _ = lat.cell_indices(start.gripper)
     grasp_levels = [iz for iz in range(1, tz + 1) if model.can_grasp(start._replace(gripper=lat.cell(ox, oy, iz)))]
-    drops = [(lat.index_of(x, 0), lat.index_of(y, 1)) for x, y in drop_points(scene, model.bins[start.bin])]
+    drops = model.drop_xy(start.bin)
     rim = lat.index_of(scene.bin.height, 2)
     move = (lambda ix, iy, iz: (ix, iy, iz)) if waypoints else lat.move_action
     for g in grasp_levels:
