@@ -6,10 +6,11 @@ solver). Documented exceptions (docs/learners.md):
 
 * ``random`` never uses its table, never succeeds, so its run ends at
   ``max_episodes`` and nothing is claimed about its greedy policy.
-* ``double-q`` reaches an optimal greedy policy on every seed, but its two
-  half-updated, pessimistic estimates let the stopping episode's own updates
-  flip a near-tie on the path (seed 4): it is required to have *reached* the
-  optimum, and to hold it at the end on the other seeds.
+
+A stop by the rule now also requires the greedy test policy to be optimal after
+the stopping episode's own updates; before, ``double-q``'s stopping episode could
+flip a near-tie on the path (seed 4 stopped at episode 4,102 with a greedy
+policy that was not optimal; now it stops at 4,147 with one that is).
 """
 
 from __future__ import annotations
@@ -20,7 +21,6 @@ from uarm_tui.learn.config import AGENTS, LearnConfig
 from uarm_tui.learn.trainer import Trainer
 
 SEEDS = range(5)
-DOUBLE_Q_FLIPS = {4}
 # The defaults, but the rule may fire from the first episode: for the new learners an
 # episode without exploration is the test episode, so the rule alone proves the policy.
 # Q-learning keeps the report's min_episodes: its rule counts random tie-breaks as
@@ -51,8 +51,7 @@ def test_learner_converges_to_the_optimum(env, optimum, agent: str) -> None:
             reached = reached or trainer.progress.first_optimal is not None
         g = trainer.test_episode()
         assert reached or trainer.greedy_is_optimal(), (agent, seed)
-        if agent == "double-q" and seed in DOUBLE_Q_FLIPS:
-            continue
+        assert trainer.stopped_by_rule, (agent, seed)
         assert (g.success, g.actions, g.reward) == (True, optimum.least_actions, optimum.best_return), (agent, seed)
 
 

@@ -2,7 +2,12 @@
 
 Stop after an episode when all four hold: at least ``min_episodes`` have run,
 it succeeded, it used the least number of actions (from the exact optimum, not
-a typed constant), and none of its actions was exploratory. :meth:`Trainer.after_episode`
+a typed constant), and none of its actions was exploratory; and the greedy test
+policy (ties to the lowest action) is then optimal too. The report's four
+conditions alone can stop on an episode whose ties were broken at random while
+the test policy, breaking them to the lowest action, loops (relative moves on
+``scenes/fine.toml``, seeds 1 and 2); in the report's scene the fifth never
+changed a stop. :meth:`Trainer.after_episode`
 is the one place that decides a stop; the headless run and the dashboard both call it.
 
 With random layouts (several start layouts) the rule generalises: stop when, after
@@ -131,7 +136,10 @@ class Trainer:
             return False
         if self.layouts > 1:
             return self._all_optimal_at == r.episode
-        return r.success and r.explorations == 0 and r.actions == self.optimum.least_actions
+        report = r.success and r.explorations == 0 and r.actions == self.optimum.least_actions
+        # ... and the test policy (ties to the lowest action) does it too: an episode without
+        # exploration broke its ties at random, so by itself it does not show that
+        return report and self.greedy_is_optimal()
 
     def after_episode(self, r: EpisodeResult, budget_used: bool = False) -> str | None:
         """The stop decision after training episode ``r``: :data:`STOP_RULE`, then
