@@ -9,8 +9,7 @@ Part "fine" (``scenes/fine.toml``: step 0.01, relative moves): training with the
 scene's learning settings until the stopping rule, on one core: episodes, wall
 time, visited states, the table's saved size, the first episode after which the
 greedy policy was the solver's optimum ("first opt"), and whether it still is at
-the stop ("train opt": the report's rule stops on an episode whose greedy
-choices broke ties at random, the test breaks them to the lowest action); beside the report's lattice actions on the same lattice
+the end ("train opt"); beside the report's lattice actions on the same lattice
 (717 actions) given ``--baseline-episodes`` episodes.
 
 Part "transfer" (``scenes/wide-transfer.toml``: the wide scene's 60 layouts with
