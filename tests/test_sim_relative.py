@@ -24,6 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
+from test_sim_search import distances_to_success
 
 from uarm_tui.learn.solver import exhaustive_shortest, solve
 from uarm_tui.sim.config import LayoutSpec, SceneConfig, load_scene
@@ -118,23 +119,16 @@ def history(parent, s: ArmState) -> list[int]:
 def distances(parent, edges) -> dict[ArmState, int]:
     """The exact least number of actions to success from each reachable state
     (backward BFS over the transition graph; unsolvable states are absent)."""
-    pred: dict[ArmState, list[ArmState]] = {s: [] for s in parent}
-    dist: dict[ArmState, int] = {}
+    succ: dict[ArmState, set[ArmState]] = {s: set() for s in parent}
+    wins: dict[ArmState, bool] = {s: False for s in parent}
     for (s, _), t in edges.items():
         if t is None:
             continue
         if t.success:
-            dist[s] = 1
+            wins[s] = True
         elif not t.terminated:
-            pred[t.state].append(s)
-    queue = deque(dist)
-    while queue:
-        s = queue.popleft()
-        for p in pred[s]:
-            if p not in dist:
-                dist[p] = dist[s] + 1
-                queue.append(p)
-    return dist
+            succ[s].add(t.state)
+    return distances_to_success(succ, wins)
 
 
 @pytest.fixture(scope="module")
