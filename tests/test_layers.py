@@ -156,7 +156,7 @@ def test_static_probe_sees_imports():
     """The checker itself: it must find imports this package is known to have."""
     found = {(m, n) for m, n, _, _ in imports_of(PACKAGE / "sim" / "env.py")}
     assert ("gymnasium", None) in found
-    assert ("uarm_tui.sim.model", ("SceneModel", "Transition", "step_info")) in found
+    assert ("uarm_tui.sim.model", ("SceneModel", "Transition")) in found
     lazy = [top for m, _, _, top in imports_of(PACKAGE / "commands" / "solve.py") if m == "uarm_tui.learn.solver"]
     assert lazy == [False]  # inside run(): not module level
 

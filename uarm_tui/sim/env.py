@@ -13,7 +13,7 @@ from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.egocentric import EgocentricView
 from uarm_tui.sim.interface import LayoutInfo, StepInfo, TransitionResult
 from uarm_tui.sim.layouts import held_out_split
-from uarm_tui.sim.model import SceneModel, Transition, step_info
+from uarm_tui.sim.model import SceneModel, Transition
 from uarm_tui.sim.render import SceneSnapshot, draw
 from uarm_tui.sim.rules import RULES
 from uarm_tui.sim.state import ArmState
@@ -174,8 +174,7 @@ class PickPlaceEnv(gym.Env):
         if where not in allowed:
             raise ValueError(f"options['gripper'] must be one of the start positions (env.start_positions), got {gripper!r}")
         state = self.model.start_state_of(layout)._replace(gripper=self.lattice.cell(*where))
-        info = step_info(self.codec, state, None, (), self.model.object_position(state), self.model.bin_pose(state))
-        return state, self.observe(self.codec.encode(state)), info
+        return state, self.observe(self.codec.encode(state)), self.model.reset_info(state)
 
     def layout_start_obs(self, layout: int) -> int:
         """The start observation of ``layouts[layout]``."""

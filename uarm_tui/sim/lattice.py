@@ -162,6 +162,12 @@ class Lattice:
         """A relative move that cannot leave ``cell`` (never for lattice moves)."""
         return self.relative and self.move_target(cell, action) == cell
 
+    def blocked_moves(self, cell: int) -> tuple[int, ...]:
+        """Every move action that cannot leave ``cell`` (none for lattice moves)."""
+        if not self.relative:
+            return ()
+        return tuple(a for a in range(self.n_moves) if self.blocked(cell, a))
+
     def target_indices(self, action: int) -> tuple[int, int, int]:
         """Lattice indices (ix, iy, iz) of a lattice move action's target."""
         tx, ty, _ = self.target_shape

@@ -138,7 +138,10 @@ class SceneModel:
 
     def start_info_of(self, layout: int) -> StepInfo:
         """The ``info`` that ``reset`` returns in ``layouts[layout]`` (without ``layout``)."""
-        s = self.start_state_of(layout)
+        return self.reset_info(self.start_state_of(layout))
+
+    def reset_info(self, s: ArmState) -> StepInfo:
+        """The ``info`` of a reset into the start state ``s`` (without ``layout``)."""
         return step_info(self.codec, s, None, (), self.object_position(s), self.bin_pose(s))
 
     @cached_property

@@ -127,13 +127,6 @@ def compass_view(
     )
 
 
-def blocked_moves(lattice: Lattice, cell: int) -> frozenset[int]:
-    """The relative moves that cannot leave ``cell`` (none for lattice moves)."""
-    if not lattice.relative:
-        return frozenset()
-    return frozenset(a for a in range(lattice.n_moves) if lattice.blocked(cell, a))
-
-
 def _same(code: int) -> int:
     return code
 
@@ -215,7 +208,7 @@ def heat_views(
     situation = describe_state(codec, state)
     seen = situation if view is None else f"{situation} · sees: {view.describe(obs)}"
     note = seen if obs in table.rows else f"{seen} (not visited yet)"
-    blocked = blocked_moves(lattice, state.gripper)
+    blocked = lattice.blocked_moves(state.gripper)
     actions = action_view(lattice, table.values(obs), f"Q of each action · {title}", note=note, blocked=blocked)
     positions = position_view(lattice, codec, table, state, "best Q at each gripper position (@ gripper, * best)", observe)
     return HeatViews(actions, dataclasses.replace(positions, note=situation))

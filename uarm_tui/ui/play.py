@@ -109,8 +109,7 @@ class PlayEpisode:
             return ()
         from uarm_tui.sim.lattice import RELATIVE_MOVES
 
-        cell = self.gripper_cell
-        return tuple(RELATIVE_MOVES[a][2] for a in range(self.lattice.n_moves) if self.lattice.blocked(cell, a))
+        return tuple(RELATIVE_MOVES[a][2] for a in self.lattice.blocked_moves(self.gripper_cell))
 
     # --- acting ------------------------------------------------------------------------
     def step(self, action: int) -> StepRecord:
