@@ -102,7 +102,7 @@ def run(scene: SceneConfig, learn: LearnConfig, seed: int, agent: str = "qlearni
 
 def contacts() -> int:
     """Every move of several scenes against the swept-geometry check of the tests."""
-    from test_sim_contacts import SCENES, check_moves, every_move
+    from test_sim_physics import SCENES, check_moves, every_move
 
     from uarm_tui.sim.config import scene_from_mapping
 

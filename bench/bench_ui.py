@@ -41,7 +41,7 @@ from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.model import SceneModel
 from uarm_tui.ui.app import UarmApp
-from uarm_tui.ui.context import DashboardContext
+from uarm_tui.ui.models.context import DashboardContext
 from key_latency import KeyProbe
 
 SIZE = (120, 40)

@@ -35,7 +35,7 @@ from pathlib import Path
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.ui.app import UarmApp
-from uarm_tui.ui.context import DashboardContext
+from uarm_tui.ui.models.context import DashboardContext
 from key_latency import KeyProbe
 from process_memory import rss_now
 

@@ -28,7 +28,7 @@ import uarm_tui
 
 PACKAGE = Path(uarm_tui.__file__).resolve().parent
 HEAVY = ("numpy", "gymnasium", "pymunk", "rich", "textual")
-HEADLESS_COMMANDS = ("train", "test", "solve", "replay", "robot", "sweep", "compare")
+HEADLESS_COMMANDS = ("train", "greedy_test", "solve", "replay", "robot", "sweep", "compare")
 LEARN_MAY_USE = ("uarm_tui.sim.config", "uarm_tui.sim.interface")
 
 

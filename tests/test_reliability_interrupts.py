@@ -26,7 +26,7 @@ from uarm_tui.errors import UarmError
 from uarm_tui.learn.storage import load_table
 from uarm_tui.replay.format import load_replay
 from uarm_tui.replay.listing import list_replays, scan_replays
-from uarm_tui.ui.table_files import table_files
+from uarm_tui.ui.models.table_files import table_files
 from cli_helpers import cli
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="POSIX signals")
@@ -286,7 +286,7 @@ from pathlib import Path
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.ui.app import UarmApp
-from uarm_tui.ui.context import DashboardContext
+from uarm_tui.ui.models.context import DashboardContext
 
 async def main(d):
     ctx = DashboardContext(SceneConfig(), LearnConfig(min_episodes=10**8, max_episodes=10**8), 0,

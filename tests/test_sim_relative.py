@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
-from test_sim_search import distances_to_success
+from test_learn_solver import distances_to_success
 
 from uarm_tui.learn.solver import exhaustive_shortest, solve
 from uarm_tui.sim.config import LayoutSpec, SceneConfig, load_scene

@@ -14,7 +14,7 @@ from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.model import SceneModel
 from uarm_tui.ui.app import UarmApp
-from uarm_tui.ui.context import DashboardContext
+from uarm_tui.ui.models.context import DashboardContext
 from uarm_tui.ui.screens.play import PlayScreen
 from uarm_tui.ui.screens.training import TrainingScreen
 
@@ -136,7 +136,7 @@ def test_play_in_a_random_scene_is_scored_against_its_own_layout():
     and the optimum it is compared with is that layout's (not the first one's)."""
     from uarm_tui.learn.solver import solve
     from uarm_tui.sim.config import scene_from_mapping
-    from uarm_tui.ui.play import PlayEpisode, benchmarks
+    from uarm_tui.ui.models.play import PlayEpisode, benchmarks
 
     scene = scene_from_mapping({"layout": {"object": "random"}})
     seeds = {PlayEpisode(scene, seed).layout["index"]: seed for seed in range(40)}

@@ -15,7 +15,7 @@ from uarm_tui.sim.config import SceneConfig, load_scene, scene_from_mapping
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.model import SceneModel
 from uarm_tui.ui.app import UarmApp
-from uarm_tui.ui.context import DashboardContext
+from uarm_tui.ui.models.context import DashboardContext
 from uarm_tui.ui.screens.dialogs import RacePicker
 from uarm_tui.ui.screens.race import LaneView, RaceScreen
 from uarm_tui.ui.screens.training import TrainingScreen
@@ -66,7 +66,7 @@ async def test_the_pick_from_map_is_the_headless_greedy_policy_on_every_layout(t
     assert f"{len(expected)} layouts: greedy succeeds on {sum(e[2] for e in expected)}" in text
     assert "object positions" in text and "bin positions" in text
     # the heatmaps in random mode: the state shown carries its layout, its values are the headless table's
-    from uarm_tui.ui.heatmap_model import POSITIONS
+    from uarm_tui.ui.models.heatmap_model import POSITIONS
 
     positions = frame.heat.of(POSITIONS)
     assert positions.cell(positions.current).value == pytest.approx(max(headless.table.values(frame.q_obs)))
@@ -161,7 +161,7 @@ async def test_the_race_picker_wants_two_to_four_learners(tmp_path):
 
 
 def test_a_scene_too_large_for_qstar_says_so(tmp_path):
-    from uarm_tui.ui.qstar_watch import STATE_LIMIT, QStarWatch
+    from uarm_tui.ui.models.qstar_watch import STATE_LIMIT, QStarWatch
 
     wide = load_scene(ROOT / "scenes" / "wide.toml")
     watch = QStarWatch.of(wide, 0.8)
@@ -183,7 +183,7 @@ class _Ready:
 
 def test_the_session_samples_the_distance_to_qstar_every_few_episodes():
     from uarm_tui.learn.qstar import follow
-    from uarm_tui.ui.session import DISTANCE_EVERY, TrainingSession
+    from uarm_tui.ui.models.session import DISTANCE_EVERY, TrainingSession
 
     env = PickPlaceEnv(SceneConfig())
     session = TrainingSession(env, LEARN, 0)

@@ -14,8 +14,8 @@ from uarm_tui.sim.config import SceneConfig, load_scene
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.model import SceneModel
 from uarm_tui.ui.app import UarmApp
-from uarm_tui.ui.context import DashboardContext
-from uarm_tui.ui.heatmap_model import ACTIONS, COMPASS, POSITIONS, describe_state, heat_views
+from uarm_tui.ui.models.context import DashboardContext
+from uarm_tui.ui.models.heatmap_model import ACTIONS, COMPASS, POSITIONS, describe_state, heat_views
 from uarm_tui.ui.screens.play import PlayScreen, RelativePlayScreen
 from uarm_tui.ui.screens.training import TrainingScreen
 from uarm_tui.ui.widgets.heatmap import Heatmap, layout
@@ -104,7 +104,7 @@ async def test_fine_scene_heatmap_is_a_compass_of_the_eight_actions(tmp_path, fi
 @pytest.mark.parametrize("width", [30, 38, 50, 80])
 def test_compass_fits_narrow_and_wide_panels(width):
     from uarm_tui.sim.lattice import Lattice
-    from uarm_tui.ui.heatmap_model import action_view
+    from uarm_tui.ui.models.heatmap_model import action_view
 
     lat = Lattice(FINE)
     values = [-1.25, -2.5, 3.75, -10.25, 0.0, 12.0, -3.0, -2.0]
@@ -237,7 +237,7 @@ def test_the_pick_from_map_counts_held_out_layouts_apart():
     from uarm_tui.learn.trainer import Trainer
     from uarm_tui.sim.config import LayoutSpec, SceneConfig
     from uarm_tui.sim.env import PickPlaceEnv
-    from uarm_tui.ui.pickmap_model import pick_map
+    from uarm_tui.ui.models.pickmap_model import pick_map
     from uarm_tui.ui.widgets.pickmap import summary
 
     scene = dc.replace(SceneConfig(), actions="relative", layout=LayoutSpec(object="random", held_out=0.25))

@@ -13,8 +13,8 @@ from uarm_tui.learn.config import LearnConfig
 from uarm_tui.replay.format import load_replay
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.ui.app import UarmApp, run_replay
-from uarm_tui.ui.context import DashboardContext
-from uarm_tui.ui.pace import PACES
+from uarm_tui.ui.models.context import DashboardContext
+from uarm_tui.ui.models.pace import PACES
 from uarm_tui.ui.screens.dialogs import FilePicker
 from uarm_tui.ui.screens.replay import ReplayScreen
 from uarm_tui.ui.widgets.heatmap import Heatmap

@@ -18,12 +18,12 @@ from uarm_tui.learn.trainer import Progress, Trainer
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.model import SceneModel
-from uarm_tui.ui.heatmap_model import POSITIONS, action_view, greedy_index, position_view
-from uarm_tui.ui.history import CLEAN_SUCCESS, EXPLORED_SUCCESS, FAILURE, EpisodeHistory, EpisodeSummary
-from uarm_tui.ui.session import TrainingSession
+from uarm_tui.ui.models.heatmap_model import POSITIONS, action_view, greedy_index, position_view
+from uarm_tui.ui.models.history import CLEAN_SUCCESS, EXPLORED_SUCCESS, FAILURE, EpisodeHistory, EpisodeSummary
+from uarm_tui.ui.models.session import TrainingSession
 from uarm_tui.learn.run import TrainingRun
 from uarm_tui.learn.session_history import SessionHistory
-from uarm_tui.ui.table_files import save_new_table, table_files, table_stem
+from uarm_tui.ui.models.table_files import save_new_table, table_files, table_stem
 
 SCENE = SceneConfig()
 

@@ -17,7 +17,7 @@ from uarm_tui.replay.format import load_replay
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.model import SceneModel
 from uarm_tui.ui.app import UarmApp
-from uarm_tui.ui.context import DashboardContext
+from uarm_tui.ui.models.context import DashboardContext
 
 from ui_helpers import wait_for
 

@@ -14,8 +14,8 @@ from uarm_tui.learn.storage import LoadedTable, load_table
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.model import SceneModel
 from uarm_tui.ui.app import UarmApp
-from uarm_tui.ui.context import DashboardContext
-from uarm_tui.ui.heatmap_model import ACTIONS, POSITIONS
+from uarm_tui.ui.models.context import DashboardContext
+from uarm_tui.ui.models.heatmap_model import ACTIONS, POSITIONS
 from uarm_tui.ui.screens.dialogs import ConfirmDiscard, FilePicker
 from uarm_tui.ui.screens.training import TrainingScreen
 from uarm_tui.ui.widgets.chart import EpisodeChart

@@ -13,8 +13,8 @@ from uarm_tui.learn.episode import run_episode
 from uarm_tui.learn.qtable import QTable
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.env import PickPlaceEnv
-from uarm_tui.ui.frames import SceneFrame, move_frames, snapshot_of, start_snapshot
-from uarm_tui.ui.history import CLEAN_SUCCESS, EXPLORED_SUCCESS, FAILURE
+from uarm_tui.ui.models.frames import SceneFrame, move_frames, snapshot_of, start_snapshot
+from uarm_tui.ui.models.history import CLEAN_SUCCESS, EXPLORED_SUCCESS, FAILURE
 from uarm_tui.ui.widgets.chart import draw_chart, resample
 from uarm_tui.ui.widgets.heatmap import fmt
 from uarm_tui.ui.widgets.lines import plain
@@ -156,7 +156,7 @@ def test_a_constant_series_still_draws_its_bars():
 
 
 def test_numbers_on_screen_are_for_people():
-    from uarm_tui.ui.frames import caption_of
+    from uarm_tui.ui.models.frames import caption_of
     from uarm_tui.numbers import count, signed, value
 
     assert value(5.943999999999999) == "5.944" and value(0.1 + 0.2) == "0.3" and value(-0.0) == "0"
@@ -168,7 +168,7 @@ def test_numbers_on_screen_are_for_people():
 
 
 def test_heatmap_cursor_shows_a_value_without_float_noise():
-    from uarm_tui.ui.heatmap_model import action_view
+    from uarm_tui.ui.models.heatmap_model import action_view
     from uarm_tui.ui.widgets.heatmap import Heatmap
 
     env = PickPlaceEnv(SCENE)

@@ -53,7 +53,7 @@ def save_trained(directory, trainer, csv_results=None):
     manifest, CSV and log); ``csv_results`` fill the CSV (default: none)."""
     from uarm_tui.learn.run import TrainingRun
     from uarm_tui.learn.session_history import SessionHistory
-    from uarm_tui.ui.table_files import save_new_table
+    from uarm_tui.ui.models.table_files import save_new_table
 
     run = TrainingRun(
         trainer.env, trainer.config, trainer.seed, trainer.agent.name, table=trainer.table,

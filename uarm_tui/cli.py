@@ -1,6 +1,6 @@
 """The ``uarm-tui`` command line: a thin dispatcher.
 
-Each subcommand lives in ``uarm_tui/commands/<name>.py`` and exposes
+Each subcommand lives in a module of ``uarm_tui/commands/`` (``MODULES``) and exposes
 ``register(subparsers)``; modules import their heavy dependencies inside
 ``run`` so that ``uarm-tui --help`` answers at once and headless commands never
 import textual.
@@ -17,6 +17,8 @@ from uarm_tui import __version__
 from uarm_tui.errors import UarmError
 
 COMMANDS = ("train", "test", "solve", "replay", "tui", "robot", "sweep", "compare")
+# ``test`` lives in greedy_test.py, so that no tool or reader takes it for a test file.
+MODULES = {name: name for name in COMMANDS} | {"test": "greedy_test"}
 
 
 class OneLineParser(argparse.ArgumentParser):
@@ -35,7 +37,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"uarm-tui {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
     for name in COMMANDS:
-        importlib.import_module(f"uarm_tui.commands.{name}").register(sub)
+        importlib.import_module(f"uarm_tui.commands.{MODULES[name]}").register(sub)
     return parser
 
 

@@ -18,7 +18,7 @@ from textual.screen import Screen
 
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.sim.config import SceneConfig
-from uarm_tui.ui.context import DashboardContext
+from uarm_tui.ui.models.context import DashboardContext
 
 UI_DIR = Path(__file__).parent
 # The training worker is a Python thread; the event loop needs the GIL back after

@@ -10,8 +10,8 @@ from pathlib import Path
 
 from textual.message import Message
 
-from uarm_tui.ui.history import EpisodeSummary
-from uarm_tui.ui.session import LiveFrame
+from uarm_tui.ui.models.history import EpisodeSummary
+from uarm_tui.ui.models.session import LiveFrame
 
 
 class EpisodesFinished(Message):
@@ -62,7 +62,7 @@ class TableReplaced(Message):
 
 
 class ScreenPublisher:
-    """The session's :class:`~uarm_tui.ui.session.Publisher`: posts to a widget (thread-safe)."""
+    """The session's :class:`~uarm_tui.ui.models.session.Publisher`: posts to a widget (thread-safe)."""
 
     def __init__(self, target) -> None:
         self.target = target

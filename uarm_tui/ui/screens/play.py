@@ -31,9 +31,9 @@ from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.interface import Outcome
-from uarm_tui.ui.frames import rule_text
+from uarm_tui.ui.models.frames import rule_text
 from uarm_tui.numbers import count, signed
-from uarm_tui.ui.play import PlayEpisode, Score, benchmarks, comparison, save_play_replay
+from uarm_tui.ui.models.play import PlayEpisode, Score, benchmarks, comparison, save_play_replay
 from uarm_tui.ui.screens.sizing import adapt
 from uarm_tui.ui.widgets.keybar import KeyBar
 from uarm_tui.ui.widgets.lines import Line, LinesWidget, wrap

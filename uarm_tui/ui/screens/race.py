@@ -1,5 +1,5 @@
 """The race screen: 2 to 4 learners train side by side on the same scene and seed
-(:class:`~uarm_tui.ui.race.RaceSession`), each with a compact panel (episodes,
+(:class:`~uarm_tui.ui.models.race.RaceSession`), each with a compact panel (episodes,
 first optimal greedy policy, the greedy policy now), and their curves on shared
 charts (return, success rate, distance to Q*), one colour per learner.
 
@@ -20,8 +20,8 @@ from textual.screen import Screen
 from textual.widgets import Footer, Static
 
 from uarm_tui.numbers import count, plural, signed
-from uarm_tui.ui.history import EpisodeHistory
-from uarm_tui.ui.race import LaneUpdate, RaceSession
+from uarm_tui.ui.models.history import EpisodeHistory
+from uarm_tui.ui.models.race import LaneUpdate, RaceSession
 from uarm_tui.ui.screens.sizing import adapt
 from uarm_tui.ui.widgets.keybar import KeyBar
 from uarm_tui.ui.widgets.lines import Line, LinesWidget, wrap
@@ -108,7 +108,7 @@ class RaceScreen(Screen):
         model = SceneModel(ctx.scene)  # the race's own (its worker is its only user)
         qstar = None
         if ctx.measure_qstar:
-            from uarm_tui.ui.qstar_watch import QStarWatch
+            from uarm_tui.ui.models.qstar_watch import QStarWatch
 
             qstar = QStarWatch.of(ctx.scene, config.discount)
         self.qstar = qstar

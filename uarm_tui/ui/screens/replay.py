@@ -24,11 +24,11 @@ from uarm_tui.errors import UarmError
 from uarm_tui.sim.interface import Outcome
 from uarm_tui.sim.lattice import Lattice
 from uarm_tui.replay.frames import replay_layout
-from uarm_tui.ui.frames import SceneFrame, caption_of, move_frames, rule_text, snapshot_of, start_snapshot
-from uarm_tui.ui.heatmap_model import HeatmapData, action_view
+from uarm_tui.ui.models.frames import SceneFrame, caption_of, move_frames, rule_text, snapshot_of, start_snapshot
+from uarm_tui.ui.models.heatmap_model import HeatmapData, action_view
 from uarm_tui.numbers import count, plural, seconds, signed
-from uarm_tui.ui.pace import DEFAULT_PACE, next_pace
-from uarm_tui.ui.play import HUMAN
+from uarm_tui.ui.models.pace import DEFAULT_PACE, next_pace
+from uarm_tui.ui.models.play import HUMAN
 from uarm_tui.ui.screens.dialogs import FilePicker
 from uarm_tui.ui.screens.sizing import adapt
 from uarm_tui.ui.widgets.heatmap import Heatmap

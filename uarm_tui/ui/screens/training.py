@@ -1,6 +1,6 @@
 """The training screen: controls, live metrics and charts, the scene, the Q-table heatmap.
 
-Training runs in a thread worker (:class:`~uarm_tui.ui.session.TrainingSession`)
+Training runs in a thread worker (:class:`~uarm_tui.ui.models.session.TrainingSession`)
 that posts messages here. Handlers only store what arrived; a timer redraws the
 charts, metrics and heatmap at most ``UI_HZ`` times a second, so however fast
 episodes finish, the event loop stays free for keys.
@@ -25,19 +25,19 @@ from textual.worker import Worker, WorkerState
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.trainer import Progress
 from uarm_tui.sim.env import PickPlaceEnv
-from uarm_tui.ui.context import DashboardContext
-from uarm_tui.ui.frames import SceneFrame, start_snapshot
-from uarm_tui.ui.heatmap_model import ACTIONS, POSITIONS, HeatmapData
-from uarm_tui.ui.history import EpisodeHistory
+from uarm_tui.ui.models.context import DashboardContext
+from uarm_tui.ui.models.frames import SceneFrame, start_snapshot
+from uarm_tui.ui.models.heatmap_model import ACTIONS, POSITIONS, HeatmapData
+from uarm_tui.ui.models.history import EpisodeHistory
 from uarm_tui.ui.messages import EpisodesFinished, FrameReady, ScreenPublisher, SessionFailed, TableReplaced, TableSaved, TrainingStopped
 from uarm_tui.numbers import seconds
-from uarm_tui.ui.pace import next_pace
-from uarm_tui.ui.past_episodes import read_history
-from uarm_tui.ui.rates import RateMeter
+from uarm_tui.ui.models.pace import next_pace
+from uarm_tui.ui.models.past_episodes import read_history
+from uarm_tui.ui.models.rates import RateMeter
 from uarm_tui.ui.screens.dialogs import CANCEL, SAVE, ConfirmDiscard, FilePicker, LearnerPicker, RacePicker
 from uarm_tui.ui.screens.sizing import adapt
-from uarm_tui.ui.session import LiveFrame, TrainingSession
-from uarm_tui.ui.table_files import describe_table, table_files
+from uarm_tui.ui.models.session import LiveFrame, TrainingSession
+from uarm_tui.ui.models.table_files import describe_table, table_files
 from uarm_tui.ui.widgets.chart import EpisodeChart
 from uarm_tui.ui.widgets.heatmap import Heatmap
 from uarm_tui.ui.widgets.keybar import KeyBar

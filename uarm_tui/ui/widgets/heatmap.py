@@ -1,7 +1,7 @@
 """The Q-table heatmap: panels of coloured cells with their numbers, a colour
 scale, markers for the greedy choice, and a cursor that shows a cell's exact value.
 
-Draws a :class:`~uarm_tui.ui.heatmap_model.HeatmapData`; the layout adapts to
+Draws a :class:`~uarm_tui.ui.models.heatmap_model.HeatmapData`; the layout adapts to
 the width (wider cells and more panels per row when there is room). Markers:
 ``*`` greedy action / best position, ``>`` action taken (replays), ``@`` the
 gripper's own cell (position view). Arrow keys (or shift+arrows, for screens
@@ -16,7 +16,7 @@ from textual.binding import Binding
 from textual.geometry import Region, Size
 from textual.message import Message
 
-from uarm_tui.ui.heatmap_model import COMPASS, POSITIONS, HeatCell, HeatmapData
+from uarm_tui.ui.models.heatmap_model import COMPASS, POSITIONS, HeatCell, HeatmapData
 from uarm_tui.numbers import value as number
 from uarm_tui.ui.widgets.lines import Line, LinesWidget, wrap
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import dataclasses
 
 from uarm_tui.learn.trainer import Progress
-from uarm_tui.ui.history import EpisodeHistory
+from uarm_tui.ui.models.history import EpisodeHistory
 from uarm_tui.sim.interface import Outcome
 from uarm_tui.numbers import count, plural, signed
 from uarm_tui.ui.widgets.lines import Line, LinesWidget, Phrase, wrap

@@ -12,7 +12,7 @@ all; ``·`` is a lattice point no layout uses.
 from __future__ import annotations
 
 from uarm_tui.numbers import count
-from uarm_tui.ui.pickmap_model import LayoutMark, PickMap
+from uarm_tui.ui.models.pickmap_model import LayoutMark, PickMap
 from uarm_tui.ui.widgets.lines import Canvas, Line, LinesWidget, wrap
 
 MARKS = {

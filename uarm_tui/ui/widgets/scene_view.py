@@ -1,6 +1,6 @@
 """The scene, "2D plus height": a top-down view beside a side view, drawn to fit.
 
-Drawn from a :class:`~uarm_tui.ui.frames.SceneFrame` by sampling the scene's
+Drawn from a :class:`~uarm_tui.ui.models.frames.SceneFrame` by sampling the scene's
 geometry at every character cell, so the drawing scales with the panel, a
 displaced (shifted or turned) bin is drawn where it really is, and the
 gripper's path during a move shows as a trail. Letters follow
@@ -15,7 +15,7 @@ import math
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.interface import Place
 from uarm_tui.sim.render import SceneSnapshot, gripper_char
-from uarm_tui.ui.frames import SceneFrame, layout_text
+from uarm_tui.ui.models.frames import SceneFrame, layout_text
 from uarm_tui.numbers import value
 from uarm_tui.ui.widgets.lines import Canvas, Line, LinesWidget, Phrase, wrap
 

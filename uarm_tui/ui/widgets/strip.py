@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Sequence
 
-from uarm_tui.ui.history import CLEAN_SUCCESS, EXPLORED_SUCCESS, FAILURE
+from uarm_tui.ui.models.history import CLEAN_SUCCESS, EXPLORED_SUCCESS, FAILURE
 from uarm_tui.ui.widgets.lines import Line, LinesWidget
 
 COLOURS = {CLEAN_SUCCESS: "green3", EXPLORED_SUCCESS: "deep_sky_blue1", FAILURE: "red3"}

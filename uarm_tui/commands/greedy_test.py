@@ -82,7 +82,7 @@ def run(args: argparse.Namespace) -> int:
     seed = resolve_seed(args, 0)
     n = resolve_episodes(args, TEST_EPISODES_RANGE) or 1
     if args.layouts is not None:
-        from uarm_tui.commands.test_layouts import report_layouts
+        from uarm_tui.commands.greedy_test_layouts import report_layouts
 
         return report_layouts(args, table_path, loaded, scene, learn)
     record = _record_path(args, table_path)

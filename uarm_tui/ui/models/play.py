@@ -21,7 +21,7 @@ from uarm_tui.learn.episode import EpisodeResult, StepRecord, step_record
 from uarm_tui.replay.schema import HUMAN  # the replay's agent
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.env import PickPlaceEnv
-from uarm_tui.ui.frames import SceneFrame, caption_of, snapshot_of, start_snapshot
+from uarm_tui.ui.models.frames import SceneFrame, caption_of, snapshot_of, start_snapshot
 from uarm_tui.numbers import count, signed
 
 if TYPE_CHECKING:

@@ -21,9 +21,9 @@ from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.run import TrainingRun
 from uarm_tui.learn.trainer import Progress
 from uarm_tui.numbers import count
-from uarm_tui.ui.history import EpisodeSummary
-from uarm_tui.ui.pickmap_model import PickMap, pick_map
-from uarm_tui.ui.session import DISTANCE_EVERY, DISTANCE_KEPT, MAP_INTERVAL
+from uarm_tui.ui.models.history import EpisodeSummary
+from uarm_tui.ui.models.pickmap_model import PickMap, pick_map
+from uarm_tui.ui.models.session import DISTANCE_EVERY, DISTANCE_KEPT, MAP_INTERVAL
 
 
 @dataclasses.dataclass(frozen=True)

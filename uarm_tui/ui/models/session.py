@@ -38,13 +38,13 @@ from uarm_tui.learn.run import TrainingRun
 from uarm_tui.learn.session_history import SessionHistory
 from uarm_tui.learn.trainer import MAX_EPISODES, STOP_RULE, Progress, Trainer
 from uarm_tui.sim.interface import Outcome
-from uarm_tui.ui.frames import SceneFrame, caption_of, move_frames, snapshot_of, start_snapshot
-from uarm_tui.ui.heatmap_model import HeatViews, heat_views
-from uarm_tui.ui.pickmap_model import PickMap, pick_map
-from uarm_tui.ui.history import EpisodeSummary
+from uarm_tui.ui.models.frames import SceneFrame, caption_of, move_frames, snapshot_of, start_snapshot
+from uarm_tui.ui.models.heatmap_model import HeatViews, heat_views
+from uarm_tui.ui.models.pickmap_model import PickMap, pick_map
+from uarm_tui.ui.models.history import EpisodeSummary
 from uarm_tui.numbers import count, plural, signed
-from uarm_tui.ui.pace import DEFAULT_PACE
-from uarm_tui.ui.table_files import save_new_table
+from uarm_tui.ui.models.pace import DEFAULT_PACE
+from uarm_tui.ui.models.table_files import save_new_table
 
 FRAMES_PER_MOVE = 8
 MAP_INTERVAL = 0.5  # s: the pick-from map (every layout tried greedily) at most this often
@@ -172,7 +172,7 @@ class TrainingSession:
         self.rule_armed = stop_reason != STOP_RULE  # once met, the stopping rule no longer pauses
         self.qstar = None
         if self.measure_qstar:
-            from uarm_tui.ui.qstar_watch import QStarWatch
+            from uarm_tui.ui.models.qstar_watch import QStarWatch
 
             self.qstar = QStarWatch.of(self.env.scene, self.config.discount)
         self._distances: deque[tuple[int, float]] = deque(maxlen=DISTANCE_KEPT)
