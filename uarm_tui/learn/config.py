@@ -6,10 +6,12 @@ import dataclasses
 from pathlib import Path
 from typing import Any, Mapping
 
+from uarm_tui.learn.network_config import NetworkConfig
 from uarm_tui.settings import Range, build, config_table, register_table, setting, to_mapping, validate_ranges
 
 UNIT = Range(0.0, 1.0)
 AGENTS = ("qlearning", "random", "sarsa", "expected-sarsa", "double-q", "dyna-q", "prioritized-sweeping")
+FUNCTION_AGENTS = ("linear-q", "dqn")  # learners over the feature observation (no table)
 PLANNERS = ("dyna-q", "prioritized-sweeping")  # learners with a model, for which the bonus defaults on
 PLANNER_BONUS = 1.0
 
@@ -41,6 +43,7 @@ class LearnConfig:
     exploring_starts: float = setting(
         0.0, "share of training episodes that start with the gripper above a random point (tests never do)", UNIT
     )
+    network: NetworkConfig = NetworkConfig()  # [learn.network]: linear-q and dqn only
 
     def __post_init__(self) -> None:
         validate_ranges(self)
@@ -60,11 +63,13 @@ class LearnConfig:
         return max(0.0, self.epsilon - (episode - 1) * self.decay)
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain data; ``exploring_starts`` only when used (so the manifests and
+        """Plain data; ``exploring_starts`` and ``network`` only when used (so the manifests and
         sweep keys made before it existed stay what they were)."""
         out = to_mapping(self)
         if self.exploring_starts == 0.0:
             del out["exploring_starts"]
+        if self.network == NetworkConfig():
+            del out["network"]
         return out
 
 

@@ -306,22 +306,7 @@ def _check_manifest(path: Path, m: dict[str, Any], scene: SceneConfig | None) ->
         value = m.get(key)
         if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
             raise UarmError(f"manifest: {key} is missing or not a {getattr(kind, '__name__', kind)}", path)
-    progress = m["progress"]
-    for key in PROGRESS_KEYS:
-        if key not in progress:
-            raise UarmError(f"manifest: progress.{key} is missing", path)
-        value = progress[key]
-        optional = key.startswith("first_")
-        if not (optional and value is None) and (not isinstance(value, int) or isinstance(value, bool) or value < 0):
-            raise UarmError(f"manifest: progress.{key} must be a non-negative integer", path)
-    episodes = progress["episodes"]
-    if episodes > MAX_EPISODES:
-        raise UarmError(f"manifest: progress.episodes = {episodes} is more than any run can train ({MAX_EPISODES})", path)
-    if progress["successes"] > episodes:
-        raise UarmError(f"manifest: progress.successes ({progress['successes']}) exceeds the episodes ({episodes})", path)
-    for key in ("first_success", "first_optimal"):
-        if progress[key] is not None and not 1 <= progress[key] <= episodes:
-            raise UarmError(f"manifest: progress.{key} = {progress[key]} is not one of the {episodes} episodes", path)
+    check_progress(path, m["progress"])
     check_number("seed", m["seed"], SEED_RANGE, True, f"{path}: manifest")
     if m["agent"] not in AGENTS:
         raise UarmError(f"manifest: unknown agent {show_value(m['agent'])} (known: {', '.join(AGENTS)})", path)
@@ -339,6 +324,25 @@ def _check_manifest(path: Path, m: dict[str, Any], scene: SceneConfig | None) ->
     if scene is not None:
         require_scene(made_for, scene, path)
     return made_for
+
+
+def check_progress(path: Path, progress: dict[str, Any]) -> None:
+    """A manifest's ``progress``: every counter a non-negative integer, consistent with the episodes."""
+    for key in PROGRESS_KEYS:
+        if key not in progress:
+            raise UarmError(f"manifest: progress.{key} is missing", path)
+        value = progress[key]
+        optional = key.startswith("first_")
+        if not (optional and value is None) and (not isinstance(value, int) or isinstance(value, bool) or value < 0):
+            raise UarmError(f"manifest: progress.{key} must be a non-negative integer", path)
+    episodes = progress["episodes"]
+    if episodes > MAX_EPISODES:
+        raise UarmError(f"manifest: progress.episodes = {episodes} is more than any run can train ({MAX_EPISODES})", path)
+    if progress["successes"] > episodes:
+        raise UarmError(f"manifest: progress.successes ({progress['successes']}) exceeds the episodes ({episodes})", path)
+    for key in ("first_success", "first_optimal"):
+        if progress[key] is not None and not 1 <= progress[key] <= episodes:
+            raise UarmError(f"manifest: progress.{key} = {progress[key]} is not one of the {episodes} episodes", path)
 
 
 def require_scene(made_for: SceneConfig, scene: SceneConfig, path: Path, fix: str = "train a new table for this scene") -> None:

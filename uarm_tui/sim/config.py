@@ -34,7 +34,7 @@ MIN_SUBSTEP = 0.0005  # m: a move of the whole space stays a few thousand physic
 MISSABLE_DEPTH = 1e-4  # m: the deepest overlap a contact can have and still fall between two physics steps
 LAYOUT_MODE = Choice(("fixed", "random"))
 ACTION_SET = Choice(("lattice", "relative"))
-OBSERVATION = Choice(("absolute", "egocentric"))
+OBSERVATION = Choice(("absolute", "egocentric", "features"))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -115,7 +115,12 @@ class SceneConfig:
     max_actions: int = setting(100, "actions before an episode is truncated", Range(1, 100_000))
     actions: str = setting("lattice", '"lattice" (move to any interior point, the report\'s) or "relative" (one step along an axis)', ACTION_SET)
     bin_sight: int = setting(0, "egocentric: before the grasp, see the bin only within this many steps (0: always)", Range(0, 1000))
-    observation: str = setting("absolute", '"absolute" (where everything is) or "egocentric" (offsets from the gripper)', OBSERVATION)
+    observation: str = setting(
+        "absolute",
+        '"absolute" (where everything is), "egocentric" (offsets from the gripper) or "features" '
+        "(a float vector, for linear-q and dqn)",
+        OBSERVATION,
+    )
     gripper: GripperSpec = dataclasses.field(default_factory=GripperSpec)
     object: ObjectSpec = dataclasses.field(default_factory=ObjectSpec)
     bin: BinSpec = dataclasses.field(default_factory=BinSpec)
@@ -161,6 +166,11 @@ class SceneConfig:
     @property
     def egocentric(self) -> bool:
         return self.observation == "egocentric"
+
+    @property
+    def features(self) -> bool:
+        """The observation is a float vector (``sim/features.py``), not a table index."""
+        return self.observation == "features"
 
     def digest(self) -> str:
         """A short stable hash: tables and replays made for another scene are refused."""

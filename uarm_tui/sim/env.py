@@ -7,10 +7,12 @@ from functools import cached_property
 from typing import Any, Sequence
 
 import gymnasium as gym
+import numpy as np
 from gymnasium import spaces
 
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.egocentric import EgocentricView
+from uarm_tui.sim.features import N_FEATURES, FeatureView
 from uarm_tui.sim.interface import LayoutInfo, StepInfo, TransitionResult
 from uarm_tui.sim.layouts import held_out_split
 from uarm_tui.sim.model import SceneModel, Transition
@@ -39,6 +41,15 @@ class PickPlaceEnv(gym.Env):
     outcome) and whether the object was already grasped this episode. Use
     ``decode``/``encode`` to convert. Every non-terminal physical state is exactly
     described by its observation (the environment is Markov).
+
+    With ``[scene] observation = "egocentric"``, ``Discrete(n)`` of the offsets
+    from the gripper (``sim/egocentric.py``). With ``observation = "features"``,
+    ``Box(-1, 1, (23,), float32)``: the gripper's lattice position and grip, a
+    one-hot of the object's place, the grasp flag and level, the object's and the
+    bin's positions, and the offsets gripper-to-object, gripper-to-bin and
+    object-to-bin, each scaled to [-1, 1] (the layout is
+    ``uarm_tui.sim.features.FEATURE_NAMES``). It is a function of the full state,
+    so this view is Markov too.
 
     ## Rewards
     The report's table in priority order: -10 object outside the active space,
@@ -84,7 +95,11 @@ class PickPlaceEnv(gym.Env):
         self.codec = self.model.codec
         self.render_mode = render_mode
         self.view = EgocentricView(self.lattice, self.model.bins) if self.scene.egocentric else None
-        self.observation_space = spaces.Discrete(self.codec.n if self.view is None else self.view.n)
+        self.features = FeatureView(self.lattice, self.model.bins) if self.scene.features else None
+        if self.features is not None:
+            self.observation_space: spaces.Space = spaces.Box(-1.0, 1.0, (N_FEATURES,), dtype=np.float32)
+        else:
+            self.observation_space = spaces.Discrete(self.codec.n if self.view is None else self.view.n)
         self.action_space = spaces.Discrete(self.lattice.n_actions)
         self.state: ArmState = self.model.start_state
         self.steps = 0
@@ -116,11 +131,16 @@ class PickPlaceEnv(gym.Env):
         ``observation = "absolute"``; its egocentric view otherwise. The planning
         interface (``transition``, ``start_obs``, ``lower_bound``) speaks in state
         codes; ``reset`` and ``step`` return observations."""
-        if self.view is None:
+        if self.view is None and self.features is None:
             return code
         obs = self._seen.get(code)
         if obs is None:
-            obs = self._seen[code] = self.view.observe(self.decode(code))
+            if self.features is not None:
+                obs = self.features.features(self.decode(code))
+                obs.flags.writeable = False  # remembered and shared: nobody may change it
+            else:
+                obs = self.view.observe(self.decode(code))  # type: ignore[union-attr]
+            self._seen[code] = obs
         return obs
 
     def action_label(self, action: int) -> str:
@@ -141,7 +161,7 @@ class PickPlaceEnv(gym.Env):
         self.state, obs, info = start
         self.steps = 0
         self.last = None
-        return obs, self._copy_info(info)
+        return self._own(obs), self._copy_info(info)
 
     def _choose_layout(self, options: dict[str, Any] | None) -> int:
         n = len(self.layouts)
@@ -187,7 +207,12 @@ class PickPlaceEnv(gym.Env):
         self.last = t
         ends = t.rule.ends
         truncated = not ends and self.steps >= self._max_actions
-        return self.observe(t.obs), t.reward, ends, truncated, self._copy_info(t.info)
+        return self._own(self.observe(t.obs)), t.reward, ends, truncated, self._copy_info(t.info)
+
+    def _own(self, obs: Any) -> Any:
+        """What ``reset`` and ``step`` hand out: a feature vector is the caller's own
+        copy (``observe`` shares a remembered, read-only one); an integer is itself."""
+        return obs.copy() if self.features is not None else obs
 
     def _copy_info(self, info: StepInfo) -> StepInfo:
         """A caller's own copy of a precomputed ``info`` (its values are immutable

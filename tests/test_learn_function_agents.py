@@ -1,0 +1,161 @@
+"""The function learners, linear-q and dqn: each update rule against a step computed
+by hand (numpy, independent of the learner's code), determinism, and the
+missing-torch message."""
+
+from __future__ import annotations
+
+import random
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from uarm_tui.learn.agents.linear_q import LinearQAgent
+from uarm_tui.learn.config import LearnConfig
+from uarm_tui.learn.network_config import NetworkConfig
+
+torch = pytest.importorskip("torch")
+
+from uarm_tui.learn.agents.dqn import DQNAgent, parameter_shapes  # noqa: E402  (needs torch at test time)
+
+
+def features(*values: float) -> np.ndarray:
+    return np.array(values, dtype=np.float32)
+
+
+def test_linear_q_step_is_the_normalised_semi_gradient_by_hand():
+    cfg = LearnConfig(discount=0.8, network=NetworkConfig(linear_rate=0.5, untried_first=False))
+    agent = LinearQAgent(3, 2, cfg, seed=0)
+    agent.weights[:] = [[0.1, -0.2, 0.3], [0.5, 0.0, -0.5]]
+    agent.bias[:] = [0.05, -0.05]
+    x, x2 = features(1.0, 0.5, -1.0), features(0.0, 1.0, 0.5)
+    q = lambda w, b, v: w @ v.astype(np.float64) + b  # noqa: E731
+    w, b = agent.weights.copy(), agent.bias.copy()
+    target = -1.0 + 0.8 * max(q(w, b, x2))
+    delta = target - q(w, b, x)[1]
+    step = 0.5 * delta / (float(x.astype(np.float64) @ x) + 1.0)
+    agent.learn(x, 1, -1.0, x2, terminated=False)
+    np.testing.assert_allclose(agent.weights[1], w[1] + step * x, rtol=1e-12)
+    np.testing.assert_allclose(agent.bias[1], b[1] + step, rtol=1e-12)
+    np.testing.assert_array_equal(agent.weights[0], w[0])  # only the action taken moves
+    agent.learn(x, 0, 10.0, x2, terminated=True)  # terminal: the reward alone
+    delta0 = 10.0 - q(w, b, x)[0]
+    np.testing.assert_allclose(agent.bias[0], b[0] + 0.5 * delta0 / (float(x.astype(np.float64) @ x) + 1.0))
+
+
+def test_untried_pairs_are_valued_at_q_init_for_exploration_only():
+    cfg = LearnConfig(q_init=0.0)
+    agent = LinearQAgent(2, 3, cfg, seed=0)
+    agent.bias[:] = [-1.0, -2.0, -3.0]
+    x = features(0.0, 0.0)
+    assert agent.greedy_action(x) == 0  # the test policy reads the learned values
+    np.testing.assert_array_equal(agent.behaviour_values(x), [0.0, 0.0, 0.0])
+    agent.note_tried(x, 1)
+    np.testing.assert_array_equal(agent.behaviour_values(x), [0.0, -2.0, 0.0])
+
+
+def numpy_dqn_step(params, target_params, batch, discount, lr, double):
+    """One DQN step by hand: forward, Double-DQN target, Huber gradient, backprop,
+    gradient clipping (not reached here) and Adam's first step."""
+    obs, action, reward, nxt, done = batch
+
+    def forward(p, x):
+        h = x
+        acts = [h]
+        for k in range(0, len(p) - 2, 2):
+            h = np.maximum(p[k] @ h.T + p[k + 1][:, None], 0).T
+            acts.append(h)
+        return (p[-2] @ h.T + p[-1][:, None]).T, acts
+
+    q_next_online, _ = forward(params, nxt)
+    q_next_target, _ = forward(target_params, nxt)
+    best = q_next_online.argmax(1) if double else q_next_target.argmax(1)
+    y = reward + discount * (1 - done) * q_next_target[np.arange(len(best)), best]
+    q, acts = forward(params, obs)
+    diff = q[np.arange(len(action)), action] - y
+    dloss = np.where(np.abs(diff) < 1, diff, np.sign(diff)) / len(diff)  # smooth_l1, mean
+    grad_out = np.zeros_like(q)
+    grad_out[np.arange(len(action)), action] = dloss
+    grads = [None] * len(params)
+    g = grad_out
+    for k in range(len(params) - 2, -1, -2):
+        grads[k] = g.T @ acts[k // 2]
+        grads[k + 1] = g.sum(0)
+        if k:
+            g = (g @ params[k]) * (acts[k // 2] > 0)
+    eps = 1e-8  # Adam's first step: m_hat = g, v_hat = g^2
+    return [p - lr * gr / (np.sqrt(gr * gr) + eps) for p, gr in zip(params, grads)]
+
+
+@pytest.mark.parametrize("double", [True, False])
+def test_dqn_step_is_the_double_dqn_huber_adam_step_by_hand(double):
+    net = NetworkConfig(hidden_units=4, hidden_layers=1, batch_size=3, learning_starts=3, target_update=1000,
+                        learn_rate=0.01, double=double, untried_first=False)
+    agent = DQNAgent(3, 2, LearnConfig(discount=0.8, network=net), seed=7)
+    gen = np.random.default_rng(1)
+    with torch.no_grad():  # a target network unlike the online one, so the two roles show
+        for p in agent.target.parameters():
+            p.copy_(torch.from_numpy(gen.normal(size=tuple(p.shape)).astype(np.float32)))
+    params = [p.detach().numpy().astype(np.float64).copy() for p in agent.online.parameters()]
+    target_params = [p.detach().numpy().astype(np.float64).copy() for p in agent.target.parameters()]
+    steps = [(gen.normal(size=3), a, r, gen.normal(size=3), d) for a, r, d in ((0, -1.0, 0.0), (1, 5.0, 0.0), (1, 10.0, 1.0))]
+    draw = random.Random(3)  # the generator the minibatch is drawn from, replayed
+    for x, a, r, x2, d in steps[:2]:
+        agent.learn(x.astype(np.float32), a, r, x2.astype(np.float32), bool(d))
+    agent._rng = random.Random(3)
+    x, a, r, x2, d = steps[2]
+    agent.learn(x.astype(np.float32), a, r, x2.astype(np.float32), bool(d))  # the third fills the batch: one step
+    idx = [draw.randrange(3) for _ in range(3)]
+    f32 = lambda v: np.array(v, dtype=np.float32).astype(np.float64)  # noqa: E731  (the buffer stores float32)
+    batch = (
+        np.stack([f32(steps[i][0]) for i in idx]), np.array([steps[i][1] for i in idx]),
+        np.array([steps[i][2] for i in idx]), np.stack([f32(steps[i][3]) for i in idx]), np.array([steps[i][4] for i in idx]),
+    )
+    expected = numpy_dqn_step(params, target_params, batch, 0.8, 0.01, double)
+    assert agent.gradient_steps == 1
+    for got, want in zip(agent.online.parameters(), expected):
+        np.testing.assert_allclose(got.detach().numpy(), want, rtol=1e-4, atol=1e-5)
+
+
+def test_parameter_shapes_are_the_state_dicts():
+    agent = DQNAgent(5, 3, LearnConfig(network=NetworkConfig(hidden_units=7, hidden_layers=2)), seed=0)
+    assert [(n, tuple(t.shape)) for n, t in agent.online.state_dict().items()] == parameter_shapes((5, 7, 7, 3))
+
+
+def train_a_little(seed: int) -> dict[str, np.ndarray]:
+    net = NetworkConfig(hidden_units=8, batch_size=4, learning_starts=4, target_update=3)
+    agent = DQNAgent(4, 3, LearnConfig(network=net), seed=seed)
+    rng = random.Random(f"episode:{seed}")
+    x = np.zeros(4, dtype=np.float32)
+    for step in range(40):
+        action, _ = agent.act(x, 0.5, rng)
+        x2 = np.array([np.sin(step), np.cos(step), (step % 5) / 5, action / 3], dtype=np.float32)
+        agent.learn(x, action, -1.0 if action else 1.0, x2, step % 9 == 8)
+        x = x2
+    return agent.to_arrays()
+
+
+def test_the_same_seed_gives_byte_identical_weights_and_another_seed_does_not():
+    a, b, c = train_a_little(0), train_a_little(0), train_a_little(1)
+    assert a.keys() == b.keys()
+    assert all(a[k].tobytes() == b[k].tobytes() for k in a)
+    assert any(a[k].tobytes() != c[k].tobytes() for k in a if k.startswith("online"))
+
+
+def test_weights_do_not_touch_torchs_global_generator():
+    before = torch.random.get_rng_state().clone()
+    train_a_little(0)
+    assert torch.equal(before, torch.random.get_rng_state())
+
+
+def test_without_torch_dqn_says_how_to_install_it_in_one_line():
+    code = (
+        "import sys; sys.modules['torch'] = None\n"
+        "from uarm_tui.learn.agents.dqn import DQNAgent\n"
+        "from uarm_tui.learn.config import LearnConfig\n"
+        "from uarm_tui.errors import UarmError\n"
+        "try:\n    DQNAgent(3, 2, LearnConfig(), 0)\nexcept UarmError as e:\n    print(e)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.count("\n") == 1 and "pip install 'uarm-tui[deep]'" in out and "torch==2.13.0" in out

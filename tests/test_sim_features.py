@@ -1,0 +1,97 @@
+"""The feature observation (``[scene] observation = "features"``, ``sim/features.py``).
+
+Its docstring claims: a fixed-length float vector in [-1, 1], a function of the
+full state (so as Markov as the absolute view, which is), laid out as
+``FEATURE_NAMES`` says. Checked over every state reachable through the public
+``transition`` (a breadth-first search of our own) in the default scene and a
+scene of random layouts: distinct states never share a vector (so the vector
+determines the state, and with it every outcome), every component is in
+[-1, 1], and the start state's vector is what the README's geometry gives by
+hand.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections import deque
+
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from uarm_tui.sim.config import LayoutSpec, SceneConfig
+from uarm_tui.sim.env import PickPlaceEnv
+from uarm_tui.sim.features import FEATURE_NAMES, N_FEATURES
+
+FEATURES = dataclasses.replace(SceneConfig(), observation="features")
+RANDOM = dataclasses.replace(FEATURES, actions="relative", layout=LayoutSpec(object="random", bin="random"))
+
+
+def reachable_codes(env: PickPlaceEnv, limit: int = 200_000) -> set[int]:
+    """Every state code reachable from every layout's start, breadth first."""
+    starts = [env.layout_start_obs(k) for k in range(len(env.layouts))]
+    seen, queue = set(starts), deque(starts)
+    while queue:
+        code = queue.popleft()
+        if env.decode(code).terminal:
+            continue
+        for a in range(env.action_space.n):
+            t = env.transition(code, a)
+            if t.obs not in seen:
+                seen.add(t.obs)
+                queue.append(t.obs)
+        assert len(seen) < limit
+    return seen
+
+
+@pytest.mark.parametrize("scene", [FEATURES, RANDOM], ids=["default", "random-layouts"])
+def test_every_reachable_state_has_its_own_vector_in_bounds(scene):
+    env = PickPlaceEnv(scene)
+    codes = reachable_codes(env)
+    vectors = {}
+    for code in codes:
+        x = env.observe(code)
+        assert x.shape == (N_FEATURES,) and x.dtype == np.float32
+        assert np.all(x >= -1.0) and np.all(x <= 1.0), (env.decode(code), x)
+        vectors.setdefault(x.tobytes(), []).append(code)
+    # terminal codes share a vector by design (nothing follows them): only one per place
+    clashes = [cs for cs in vectors.values() if len(cs) > 1 and not all(env.decode(c).terminal for c in cs)]
+    assert not clashes, [[env.decode(c) for c in cs] for cs in clashes[:3]]
+    assert len(codes) > 100
+
+
+def test_start_vector_is_the_readme_geometry_by_hand():
+    # x from -0.32 to -0.20 (7 points), y from -0.12 to -0.06 (4), z 0 to 0.14 (8);
+    # gripper at (-0.30, -0.10, 0.14): indices (1, 1, 7); object below it; bin at (-0.23, -0.09): (4.5, 1.5)
+    env = PickPlaceEnv(FEATURES)
+    obs, _ = env.reset(seed=0)
+    by_name = dict(zip(FEATURE_NAMES, obs.tolist()))
+    expect = {
+        "gripper_x": 2 * 1 / 6 - 1, "gripper_y": 2 * 1 / 3 - 1, "gripper_z": 1.0, "engaged": 0.0,
+        "standing": 1.0, "held": 0.0, "grasped_before": 0.0, "grasp_level": 0.0,
+        "object_x": 2 * 1 / 6 - 1, "object_y": 2 * 1 / 3 - 1, "bin_x": 2 * 4.5 / 6 - 1, "bin_y": 0.0,
+        "object_dx": 0.0, "object_dy": 0.0, "object_dz": -7 / 7,
+        "bin_dx": 3.5 / 6, "bin_dy": 0.5 / 3, "bin_from_object_dx": 3.5 / 6, "bin_from_object_dy": 0.5 / 3,
+    }
+    for name, value in expect.items():
+        assert by_name[name] == pytest.approx(value, abs=1e-6), name
+
+
+def test_the_feature_env_passes_gymnasiums_checker_and_hands_out_copies():
+    env = PickPlaceEnv(FEATURES)
+    check_env(env, skip_render_check=True)
+    a, _ = env.reset(seed=0)
+    a[0] = 99.0  # the caller's own copy: the next reset is unchanged
+    b, _ = env.reset(seed=0)
+    assert b[0] != 99.0
+
+
+def test_the_vector_follows_a_grasp_and_a_carry():
+    env = PickPlaceEnv(FEATURES)
+    env.reset(seed=0)
+    names = FEATURE_NAMES
+    x, *_ = env.step(0)  # straight down onto the object
+    assert x[names.index("object_dz")] == pytest.approx(-1 / 7)
+    x, r, *_ = env.step(env.lattice.engage)
+    assert r == 5.0 and x[names.index("held")] == 1.0 and x[names.index("grasped_before")] == 1.0
+    assert x[names.index("grasp_level")] == 1.0 and x[names.index("object_dx")] == 0.0

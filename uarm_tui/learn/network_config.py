@@ -1,0 +1,50 @@
+"""Settings of the function-approximation learners (``linear-q``, ``dqn``): ``[learn.network]``.
+
+Exploration keeps ``[learn]``'s epsilon schedule and the discount is ``[learn]``'s
+``discount``, so a table and a network on the same scene are compared under the
+same task; everything below is what only a network has.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from uarm_tui.settings import Range, setting, to_mapping, validate_ranges
+
+MAX_PARAMETERS = 2_000_000  # a network larger than this is refused before it is built
+
+
+@dataclasses.dataclass(frozen=True)
+class NetworkConfig:
+    """DQN's multilayer perceptron, replay buffer and target network (defaults in
+    docs/learners.md), and linear-q's step size."""
+
+    hidden_units: int = setting(64, "units in each hidden layer of the MLP", Range(1, 1024))
+    hidden_layers: int = setting(2, "hidden layers of the MLP", Range(1, 4))
+    learn_rate: float = setting(1e-3, "Adam's step size (dqn)", Range(0.0, 1.0, lo_open=True))
+    batch_size: int = setting(64, "transitions per gradient step (dqn)", Range(1, 4096))
+    replay_size: int = setting(20_000, "transitions the replay buffer keeps, oldest dropped first (dqn)", Range(1, 1_000_000))
+    learning_starts: int = setting(500, "transitions collected before the first gradient step (dqn)", Range(0, 1_000_000))
+    train_every: int = setting(1, "environment steps per gradient step (dqn)", Range(1, 1000))
+    target_update: int = setting(250, "gradient steps between copies of the online network to the target (dqn)", Range(1, 10_000_000))
+    double: bool = setting(True, "Double-DQN target: the online network picks the next action, the target values it")
+    max_grad_norm: float = setting(10.0, "gradients are clipped to this norm (dqn)", Range(0.0, 1e6, lo_open=True))
+    untried_first: bool = setting(
+        True, "optimism for untried pairs: exploration and targets value a pair never tried in its state at q_init, "
+        "as an unvisited table row does (the test policy reads the learned values alone)"
+    )
+    linear_rate: float = setting(0.1, "linear-q's normalised step size (divided by |features|^2 + 1)", Range(0.0, 1.0, lo_open=True))
+
+    def __post_init__(self) -> None:
+        validate_ranges(self)
+
+    def layer_sizes(self, n_features: int, n_actions: int) -> tuple[int, ...]:
+        return (n_features, *([self.hidden_units] * self.hidden_layers), n_actions)
+
+    def parameter_count(self, n_features: int, n_actions: int) -> int:
+        sizes = self.layer_sizes(n_features, n_actions)
+        return sum((a + 1) * b for a, b in zip(sizes, sizes[1:]))
+
+    def to_dict(self) -> dict[str, Any]:
+        return to_mapping(self)
