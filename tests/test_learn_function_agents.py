@@ -92,14 +92,14 @@ def numpy_dqn_step(params, target_params, batch, discount, lr, double):
 def test_dqn_step_is_the_double_dqn_huber_adam_step_by_hand(double):
     net = NetworkConfig(hidden_units=4, hidden_layers=1, batch_size=3, learning_starts=3, target_update=1000,
                         learn_rate=0.01, double=double, untried_first=False)
-    agent = DQNAgent(3, 2, LearnConfig(discount=0.8, network=net), seed=7)
+    agent = DQNAgent(3, 4, LearnConfig(discount=0.8, network=net), seed=7)
     gen = np.random.default_rng(1)
     with torch.no_grad():  # a target network unlike the online one, so the two roles show
         for p in agent.target.parameters():
             p.copy_(torch.from_numpy(gen.normal(size=tuple(p.shape)).astype(np.float32)))
     params = [p.detach().numpy().astype(np.float64).copy() for p in agent.online.parameters()]
     target_params = [p.detach().numpy().astype(np.float64).copy() for p in agent.target.parameters()]
-    steps = [(gen.normal(size=3), a, r, gen.normal(size=3), d) for a, r, d in ((0, -1.0, 0.0), (1, 5.0, 0.0), (1, 10.0, 1.0))]
+    steps = [(gen.normal(size=3), a, r, gen.normal(size=3), d) for a, r, d in ((0, -1.0, 0.0), (3, 5.0, 0.0), (1, 10.0, 1.0))]
     draw = random.Random(3)  # the generator the minibatch is drawn from, replayed
     for x, a, r, x2, d in steps[:2]:
         agent.learn(x.astype(np.float32), a, r, x2.astype(np.float32), bool(d))
@@ -113,6 +113,8 @@ def test_dqn_step_is_the_double_dqn_huber_adam_step_by_hand(double):
         np.array([steps[i][2] for i in idx]), np.stack([f32(steps[i][3]) for i in idx]), np.array([steps[i][4] for i in idx]),
     )
     expected = numpy_dqn_step(params, target_params, batch, 0.8, 0.01, double)
+    other = numpy_dqn_step(params, target_params, batch, 0.8, 0.01, not double)
+    assert any(not np.allclose(e, o) for e, o in zip(expected, other))  # the batch tells the two targets apart
     assert agent.gradient_steps == 1
     for got, want in zip(agent.online.parameters(), expected):
         np.testing.assert_allclose(got.detach().numpy(), want, rtol=1e-4, atol=1e-5)
