@@ -91,7 +91,7 @@ def numpy_dqn_step(params, target_params, batch, discount, lr, double):
 @pytest.mark.parametrize("double", [True, False])
 def test_dqn_step_is_the_double_dqn_huber_adam_step_by_hand(double):
     net = NetworkConfig(hidden_units=4, hidden_layers=1, batch_size=3, learning_starts=3, target_update=1000,
-                        learn_rate=0.01, double=double, untried_first=False)
+                        learn_rate=0.01, double=double, untried_first=False, prioritized=False)
     agent = DQNAgent(3, 4, LearnConfig(discount=0.8, network=net), seed=7)
     gen = np.random.default_rng(1)
     with torch.no_grad():  # a target network unlike the online one, so the two roles show

@@ -70,8 +70,8 @@ def test_start_vector_is_the_readme_geometry_by_hand():
         "gripper_x": 2 * 1 / 6 - 1, "gripper_y": 2 * 1 / 3 - 1, "gripper_z": 1.0, "engaged": 0.0,
         "standing": 1.0, "held": 0.0, "grasped_before": 0.0, "grasp_level": 0.0,
         "object_x": 2 * 1 / 6 - 1, "object_y": 2 * 1 / 3 - 1, "bin_x": 2 * 4.5 / 6 - 1, "bin_y": 0.0,
-        "object_dx": 0.0, "object_dy": 0.0, "object_dz": -7 / 7,
-        "bin_dx": 3.5 / 6, "bin_dy": 0.5 / 3, "bin_from_object_dx": 3.5 / 6, "bin_from_object_dy": 0.5 / 3,
+        "object_dx": 0.0, "object_dy": 0.0, "object_dz": -7 / 8,
+        "bin_dx": 3.5 / 4.5, "bin_dy": 0.5 / 1.5, "bin_from_object_dx": 3.5 / 4.5, "bin_from_object_dy": 0.5 / 1.5,
     }
     for name, value in expect.items():
         assert by_name[name] == pytest.approx(value, abs=1e-6), name
@@ -91,7 +91,7 @@ def test_the_vector_follows_a_grasp_and_a_carry():
     env.reset(seed=0)
     names = FEATURE_NAMES
     x, *_ = env.step(0)  # straight down onto the object
-    assert x[names.index("object_dz")] == pytest.approx(-1 / 7)
+    assert x[names.index("object_dz")] == pytest.approx(-1 / 2)
     x, r, *_ = env.step(env.lattice.engage)
     assert r == 5.0 and x[names.index("held")] == 1.0 and x[names.index("grasped_before")] == 1.0
     assert x[names.index("grasp_level")] == 1.0 and x[names.index("object_dx")] == 0.0

@@ -28,6 +28,9 @@ class NetworkConfig:
     learning_starts: int = setting(500, "transitions collected before the first gradient step (dqn)", Range(0, 1_000_000))
     train_every: int = setting(1, "environment steps per gradient step (dqn)", Range(1, 1000))
     target_update: int = setting(250, "gradient steps between copies of the online network to the target (dqn)", Range(1, 10_000_000))
+    prioritized: bool = setting(True, "prioritized replay: draw transitions in proportion to |TD error|^priority_alpha (dqn)")
+    priority_alpha: float = setting(0.6, "how strongly priorities skew the draw (0: uniform) (dqn)", Range(0.0, 1.0))
+    priority_beta: float = setting(0.4, "importance-sampling correction of prioritized draws (1: full) (dqn)", Range(0.0, 1.0))
     double: bool = setting(True, "Double-DQN target: the online network picks the next action, the target values it")
     max_grad_norm: float = setting(10.0, "gradients are clipped to this norm (dqn)", Range(0.0, 1e6, lo_open=True))
     untried_first: bool = setting(

@@ -19,16 +19,17 @@ state. Every component lies in [-1, 1]:
 12-13 object_x, _y                 the standing object's xy (a held one: the
                                    gripper's), scaled to [-1, 1]; 0 when terminal
 14-15 bin_x, _y                    the bin's centre, scaled to [-1, 1]
-16-18 object_dx, _dy, _dz          object minus gripper: lattice steps / the
-                                   lattice's extent (z: from the tip to the
+16-18 object_dx, _dy, _dz          object minus gripper in lattice steps ``d``,
+                                   as ``d / (1 + |d|)`` (z: from the tip to the
                                    object's base); 0 when held or terminal
 19-20 bin_dx, _dy                  bin centre minus gripper, scaled the same way
 21-22 bin_from_object_dx, _dy      bin centre minus object, scaled the same way
 ====  ==========================  ==================================================
 
 Scaling: an index ``i`` of ``n`` points maps to ``2 i / (n - 1) - 1``; a
-difference of ``d`` steps maps to ``d / (n - 1)``; a bin centre (which may sit
-between lattice points) is scaled like an index. A terminal state keeps only its
+difference of ``d`` steps maps to ``d / (1 + |d|)`` (one step is a large
+difference, far is saturated: a grasp needs 0 against 1, never 7 against 8); a
+bin centre (which may sit between lattice points) is scaled like an index. A terminal state keeps only its
 one-hot place: nothing follows it.
 """
 
@@ -62,7 +63,10 @@ def _scaled_index(i: float, n: int) -> float:
 
 
 def _scaled_offset(d: float, n: int) -> float:
-    return 0.0 if n <= 1 else d / (n - 1)
+    """``d`` lattice steps as ``d / (1 + |d|)``: in (-1, 1), one step is half the
+    range and far offsets saturate, so what matters for a grasp (0 against 1 step)
+    is a large difference, not a 1/(n-1) sliver of it."""
+    return d / (1.0 + abs(d))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -22,6 +22,8 @@ from uarm_tui.errors import UarmError
 from uarm_tui.learn.agents.function_base import FunctionAgent, as_features
 from uarm_tui.learn.network_config import MAX_PARAMETERS, NetworkConfig
 
+PRIORITY_FLOOR = 1e-3  # a transition with no TD error left is still drawn now and then
+
 INSTALL_HINT = "--agent dqn needs PyTorch: pip install 'uarm-tui[deep]' (torch==2.13.0, the CPU build)"
 
 
@@ -43,7 +45,10 @@ class DQNAgent(FunctionAgent):
     ``y = r + discount * (1 - done) * Q_target(x', argmax_a' Q(x'; theta))``
     (Double DQN; with ``double = false``, ``max_a' Q_target(x', a')``; pairs never
     tried in ``x'`` count at ``q_init`` in both, see ``behaviour_values``), and Adam
-    takes one step on the Huber loss ``smooth_l1(Q(x, a; theta), y)``.
+    takes one step on the Huber loss ``smooth_l1(Q(x, a; theta), y)``. With
+    ``prioritized`` (the default) minibatches favour transitions with a large TD
+    error, weighted back by importance sampling (Schaul et al. 2016): the one
+    transition that shows the grasp is otherwise drowned by thousands of moves.
     A truncated step is not ``done``: it bootstraps, as for the tables."""
 
     name = "dqn"
@@ -68,6 +73,7 @@ class DQNAgent(FunctionAgent):
         self.buffer_action = np.zeros(cap, dtype=np.int64)
         self.buffer_reward = np.zeros(cap, dtype=np.float32)
         self.buffer_done = np.zeros(cap, dtype=np.float32)
+        self.priority = np.zeros(cap, dtype=np.float64)  # prioritized replay: |TD error| + PRIORITY_FLOOR
         self.stored = 0  # transitions ever stored (the buffer holds the last ``cap``)
         self.env_steps = 0
         self.gradient_steps = 0
@@ -88,6 +94,7 @@ class DQNAgent(FunctionAgent):
         self.buffer_action[i] = action
         self.buffer_reward[i] = reward
         self.buffer_done[i] = float(terminated)
+        self.priority[i] = self.priority[: min(self.stored, net.replay_size)].max(initial=1.0)  # new: sampled soon
         self.stored += 1
         self.env_steps += 1
         if self.stored >= max(net.learning_starts, 1) and self.env_steps % net.train_every == 0:
@@ -97,8 +104,7 @@ class DQNAgent(FunctionAgent):
         """One gradient step on a minibatch drawn by the episode's generator; the loss."""
         torch, net = self.torch, self.config.network
         held = min(self.stored, net.replay_size)
-        rng = self._rng
-        idx = np.fromiter((rng.randrange(held) for _ in range(net.batch_size)), dtype=np.int64, count=net.batch_size)
+        idx, weights = self._sample(held)
         obs = torch.from_numpy(self.buffer_obs[idx])
         nxt = torch.from_numpy(self.buffer_next[idx])
         action = torch.from_numpy(self.buffer_action[idx])
@@ -117,7 +123,10 @@ class DQNAgent(FunctionAgent):
                 next_value = target_next.max(dim=1).values
             target = reward + self.config.discount * (1.0 - done) * next_value
         value = self.online(obs).gather(1, action.unsqueeze(1)).squeeze(1)
-        loss = torch.nn.functional.smooth_l1_loss(value, target)
+        losses = torch.nn.functional.smooth_l1_loss(value, target, reduction="none")
+        loss = (losses * torch.from_numpy(weights)).mean()
+        if net.prioritized:
+            self.priority[idx] = np.abs((value - target).detach().double().numpy()) + PRIORITY_FLOOR
         self.optimizer.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(self.online.parameters(), net.max_grad_norm)
@@ -126,6 +135,22 @@ class DQNAgent(FunctionAgent):
         if self.gradient_steps % net.target_update == 0:
             self.target.load_state_dict(self.online.state_dict())
         return float(loss.detach())
+
+    def _sample(self, held: int) -> tuple[np.ndarray, np.ndarray]:
+        """A minibatch's indices and importance weights, drawn by the episode's
+        generator: uniform, or with ``prioritized`` proportional to priority^alpha
+        (Schaul et al. 2016), weighted by ``(held * P(i))^-beta`` over its maximum."""
+        net = self.config.network
+        rng = self._rng
+        if not net.prioritized:
+            idx = np.fromiter((rng.randrange(held) for _ in range(net.batch_size)), dtype=np.int64, count=net.batch_size)
+            return idx, np.ones(net.batch_size, dtype=np.float32)
+        p = self.priority[:held] ** net.priority_alpha
+        cumulative = np.cumsum(p)
+        draws = np.fromiter((rng.random() for _ in range(net.batch_size)), dtype=np.float64, count=net.batch_size)
+        idx = np.minimum(np.searchsorted(cumulative, draws * cumulative[-1], side="right"), held - 1)
+        weights = (held * p[idx] / cumulative[-1]) ** -net.priority_beta
+        return idx, (weights / weights.max()).astype(np.float32)
 
     # --- saving --------------------------------------------------------------------------
     def _layers(self) -> list[tuple[str, Any]]:
