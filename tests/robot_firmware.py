@@ -1,51 +1,189 @@
 """A fake uArm Swift Pro firmware on a pseudo-terminal, for the robot command's tests.
 
-It speaks the protocol the real firmware speaks (uArm Swift Pro protocol,
-firmware 4.x): it reads ``#N COMMAND`` lines, parses the command (``G0`` with
-X, Y, Z and F, ``M2232 V0``/``V1``, ``G2004 P..``), records it, sends an
-unsolicited ``@`` report now and then, and answers ``$N ok`` (or ``$N E20``
-for a command it does not know). A test can make it answer something else, or
-nothing, for any line.
+Written from the firmware's C source (SwiftProForArduino, github.com/uArm-Developer/SwiftProForArduino,
+tags V4.1.0 to V4.10.0), never from uarm_tui's code, so the tests check uarm_tui
+against something it did not write. Each behaviour names its file and tag:
+
+- the banner printed at start-up (``src/uarm_swift.c``, ``uarm_swift_init``):
+  V4.1.0 prints only ``@1``; V4.2.0 adds ``soft ver``, ``api ver`` and
+  ``work mode`` lines before it; V4.4.0 adds ``device name`` first;
+- the line protocol (``src/uarm_protocol.c``, ``receive_cmd_line`` and
+  ``add_result_to_report``): ``#N`` lines, ``$N ok`` or ``$N E2x``; ``P`` and
+  ``S`` commands answered at once (the "asyn" pack), ``G`` and ``M`` in order;
+- ``G0`` (``src/motion_control.c``, ``mc_line``): E27 when the motors are
+  detached (V4.10.0), E22 when ``coord_to_angle``'s angles fail
+  ``is_angle_legal`` (``src/uarm_coord_convert.c``); F0 leaves the arm where it is;
+- the kinematics per release (``src/uarm_coord_convert.c``; ``.h`` in V4.10.0):
+  arm lengths, shoulder height, the -4° minimum and the lower-arm sign rule of
+  V4.8.0; before V4.8.0 an elbow-below-shoulder target is solved with the elbow
+  above, so the arm ends up elsewhere (``P2220`` then says where);
+- ``G2004 P<ms>`` (``src/uarm_peripheral.c``, ``gcode_cmd_delay``, and
+  ``parse_cmd_line``): answered at once, then no queued command is parsed until
+  the pause is over;
+- ``P2220`` (``uarm_cmd_p2220``): ``$N ok X.. Y.. Z..`` with four decimals
+  (``dtostrf(x, 5, 4, ..)``); ``P2203``: the version; ``P2400``: ``V<work mode>``;
+- ``S1000 V0`` / ``V1`` (suspend / resume motion) from V4.5.0 (its README:
+  "Add S1000 start/stop motion interface"); E20 before.
+
+The firmware computes in 32-bit floats (AVR); this model uses Python's floats.
+A test can make it answer something else, or nothing, for any line.
 """
 
 from __future__ import annotations
 
+import fcntl
+import math
 import os
 import re
 import select
+import struct
+import termios
 import threading
+import time
+import tty
 from typing import Callable
 
 NUMBER = r"-?\d+(?:\.\d+)?"
-COMMANDS = (
-    re.compile(rf"G0 X({NUMBER}) Y({NUMBER}) Z({NUMBER}) F({NUMBER})"),
-    re.compile(r"M2232 V[01]"),
-    re.compile(r"G2004 P\d+"),
-)
+G0 = re.compile(rf"G0 X({NUMBER}) Y({NUMBER}) Z({NUMBER}) F({NUMBER})")
 LINE = re.compile(r"#(\d+) (.*)")
+MODEL = object()  # an answer function returns this for "as the firmware would answer"
+FRONT, HEIGHT = 56.65, 74.55  # DEFAULT_NORMAL_FRONT / _HEIGHT, work mode 0 (src/uarm_common.h, every 4.x tag)
+RAD_TO_DEG = 180.0 / math.pi
 
-# answer(n, command) -> bytes to write back, or None to stay silent
-Answer = Callable[[int, str], "bytes | None"]
+# answer(n, command) -> bytes to write back, None to stay silent, or MODEL
+Answer = Callable[[int, str], object]
 
 
-def standard_answer(n: int, command: str) -> bytes:
-    """What the firmware says: a power report first (as it does now and then), then ok or E20."""
-    known = any(p.fullmatch(command) for p in COMMANDS)
-    return b"@5 V1\r\n" + (f"${n} ok\r\n" if known else f"${n} E20\r\n").encode()
+def standard_answer(n: int, command: str) -> object:
+    return MODEL
+
+
+def version_of(text: str) -> tuple[int, ...]:
+    return tuple(int(v) for v in text.lstrip("V").split("."))
+
+
+class Kinematics:
+    """``src/uarm_coord_convert.c`` of one release, Swift Pro branch (not UARM_MINI, not UARM_2500)."""
+
+    def __init__(self, version: tuple[int, ...]) -> None:
+        if version < (4, 2):  # V4.1.0
+            self.arm_a, self.arm_b, self.z_basic, self.min_a, self.min_b = 142.0, 158.8, 106.1, 1.0, 1.0
+        elif version < (4, 8):  # V4.2.0 .. V4.7.0
+            self.arm_a, self.arm_b, self.z_basic, self.min_a, self.min_b = 142.07, 158.81, 107.4, 0.0, 0.0
+        else:  # V4.8.0 .. V4.10.0: ARMA_MIN_ANGLE = ARMB_MIN_ANGLE = -4.0
+            self.arm_a, self.arm_b, self.z_basic, self.min_a, self.min_b = 142.07, 158.81, 107.4, -4.0, -4.0
+        self.sign_rule = version >= (4, 8)
+        self.center = 13.2  # length_center_to_origin
+
+    def is_angle_legal(self, a: float, b: float, c: float) -> bool:
+        if any(math.isnan(v) for v in (a, b, c)):
+            return False
+        if a > 135.6 or a < self.min_a or b > 119.9 or b < self.min_b:
+            return False
+        if 180 - a - b > 151 or 180 - a - b < 10:
+            return False
+        return -90 <= c <= 90
+
+    def coord_to_angle(self, x: float, y: float, z: float) -> tuple[float, float, float]:
+        stretch = math.sqrt(x * x + y * y) - self.center
+        height = z - self.z_basic
+        a2, b2 = self.arm_a ** 2, self.arm_b ** 2
+        xx = stretch * stretch + height * height
+        xxx = a2 - b2 + xx
+        anglea = _acos_deg((stretch * xxx - height * _sqrt(4.0 * a2 * xx - xxx * xxx)) / (xx * 2.0 * self.arm_a) if xx else math.nan)
+        xxx = b2 - a2 + xx
+        angleb = _acos_deg((stretch * xxx + height * _sqrt(4.0 * b2 * xx - xxx * xxx)) / (xx * 2.0 * self.arm_b) if xx else math.nan)
+        if height > self.arm_a * math.sin(anglea / RAD_TO_DEG):
+            angleb = -angleb
+        if self.sign_rule and abs(height) > self.arm_b * math.sin(angleb / RAD_TO_DEG) and height < 0.0:
+            anglea = -anglea  # V4.8.0
+        if x == 0:
+            anglec = 90.0 if y > 0 else -90.0
+        elif x < 0:
+            anglec = math.nan
+        else:
+            anglec = math.atan(y / x) * RAD_TO_DEG
+        return anglea, angleb, anglec
+
+    def accepts(self, x: float, y: float, z: float) -> bool:
+        """Whether ``G0`` to the effector target (x, y, z) passes (no E22)."""
+        return self.is_angle_legal(*self.coord_to_angle(*effect2arm(x, y, z)))
+
+    def lands(self, x: float, y: float, z: float) -> tuple[float, float, float]:
+        """Where the effector ends up after an accepted ``G0`` to (x, y, z)."""
+        return arm2effect(*self.angle_to_coord(*self.coord_to_angle(*effect2arm(x, y, z))))
+
+    def angle_to_coord(self, a: float, b: float, c: float) -> tuple[float, float, float]:
+        ra, rb, rc = a / RAD_TO_DEG, b / RAD_TO_DEG, c / RAD_TO_DEG
+        stretch = math.cos(ra) * self.arm_a + math.cos(rb) * self.arm_b
+        height = math.sin(ra) * self.arm_a - math.sin(rb) * self.arm_b
+        return ((stretch + self.center) * math.cos(rc), (stretch + self.center) * math.sin(rc), height + self.z_basic)
+
+
+def _sqrt(v: float) -> float:
+    return math.sqrt(v) if v >= 0 else math.nan  # C's sqrt of a negative number is NaN
+
+
+def _acos_deg(v: float) -> float:
+    return math.acos(v) * RAD_TO_DEG if -1.0 <= v <= 1.0 else math.nan  # C's acos outside [-1, 1] is NaN
+
+
+def _base(x: float, y: float) -> float:
+    if x == 0:
+        return (90 if y > 0 else -90) / RAD_TO_DEG
+    return math.nan if x < 0 else math.atan(y / x)
+
+
+def effect2arm(x: float, y: float, z: float) -> tuple[float, float, float]:
+    """``coord_effect2arm``: the wrist of an effector target."""
+    c = _base(x, y)
+    return x - FRONT * math.cos(c), y - FRONT * math.sin(c), z + HEIGHT
+
+
+def arm2effect(x: float, y: float, z: float) -> tuple[float, float, float]:
+    """``coord_arm2effect``: the effector of a wrist position."""
+    c = _base(x, y)
+    return x + FRONT * math.cos(c), y + FRONT * math.sin(c), z - HEIGHT
 
 
 class FakeFirmware:
     """Use as a context manager; ``path`` is the serial device to give ``--port``."""
 
-    def __init__(self, answer: Answer = standard_answer, on_line: Callable[[int, str], None] | None = None) -> None:
+    def __init__(
+        self,
+        answer: Answer = standard_answer,
+        on_line: Callable[[int, str], None] | None = None,
+        *,
+        version: str = "V4.10.0",
+        work_mode: int = 0,
+        banner: bool = True,
+        pose: tuple[float, float, float] = (170.0, -10.0, 140.0),
+        motors_attached: bool = True,
+    ) -> None:
         self.answer = answer
         self.on_line = on_line
+        self.version = version
+        self.kin = Kinematics(version_of(version))
+        self.work_mode = work_mode
+        self.banner = banner
+        self.pose = pose  # the effector, as P2220 reports it
+        self.motors_attached = motors_attached
+        self.suspended = False  # after S1000 V0
         self.received: list[str] = []  # the commands, in order, without "#N "
         self.ids: list[int] = []
         self.malformed: list[bytes] = []  # lines that were not "#N COMMAND"
+        self.replies: list[tuple[float, bytes]] = []  # what was written back, with when
         self._master, self._slave = os.openpty()
+        tty.setraw(self._slave)  # as pyserial sets it: no echo, no line editing, from the first byte
+        # packet mode: the master learns when the other side flushes its input, which pyserial does as it opens
+        # the port; the fake boots then, as the real board restarts when the port opens (DTR)
+        fcntl.ioctl(self._master, termios.TIOCPKT, struct.pack("i", 1))
         self.path = os.ttyname(self._slave)
+        self._wake_r, self._wake_w = os.pipe()
         self._stop = threading.Event()
+        self._arrived = threading.Condition()
+        self._busy_until = 0.0  # a G2004 pause holds queued commands back until then (monotonic)
+        self._due: list[tuple[float, bytes]] = []  # replies to write at a time
         self._thread = threading.Thread(target=self._run, daemon=True)
 
     def __enter__(self) -> "FakeFirmware":
@@ -54,24 +192,53 @@ class FakeFirmware:
 
     def __exit__(self, *exc: object) -> None:
         self._stop.set()
-        self._thread.join(2)
-        os.close(self._master)
-        os.close(self._slave)
+        os.write(self._wake_w, b"x")  # wake the select at once
+        self._thread.join(30)
+        assert not self._thread.is_alive(), "the fake firmware's thread did not stop"
+        for fd in (self._master, self._slave, self._wake_r, self._wake_w):  # closed only once the thread is gone
+            os.close(fd)
+
+    def wait_received(self, count: int, timeout: float = 10.0) -> bool:
+        """Block until ``count`` lines have arrived (True), or ``timeout`` passes (False)."""
+        with self._arrived:
+            return self._arrived.wait_for(lambda: len(self.ids) >= count, timeout)
+
+    def _banner_text(self) -> bytes:
+        v = version_of(self.version)
+        lines = []
+        if v >= (4, 4):
+            lines.append("device name : SwiftPro\r\n")
+        if v >= (4, 2):
+            lines += [f"soft ver : {self.version}\r\n", "api ver : V4.0.5\r\n", f"work mode : {self.work_mode}\r\n"]
+        return ("".join(lines) + "@1\n").encode()
 
     def _run(self) -> None:
         buffer = b""
         while not self._stop.is_set():
-            ready, _, _ = select.select([self._master], [], [], 0.02)
-            if not ready:
+            now = time.monotonic()
+            for due in [d for d in self._due if d[0] <= now]:
+                self._due.remove(due)
+                self._write(due[1])
+            wait = min([0.02] + [d[0] - now for d in self._due])
+            ready, _, _ = select.select([self._master, self._wake_r], [], [], max(wait, 0.0))
+            if self._master not in ready:
                 continue
             try:
-                chunk = os.read(self._master, 4096)
+                packet = os.read(self._master, 4096)
             except OSError:  # the other side closed; the slave fd we hold keeps it usable
                 continue
-            buffer += chunk
+            if packet[:1] != b"\0":  # a control packet: the port was opened (its input flushed)
+                if self.banner:
+                    self._write(self._banner_text())
+                continue
+            buffer += packet[1:]
             while b"\n" in buffer:
                 raw, _, buffer = buffer.partition(b"\n")
                 self._line(raw.rstrip(b"\r"))
+
+    def _write(self, data: bytes) -> None:
+        self.replies.append((time.monotonic(), data))
+        os.write(self._master, data)
 
     def _line(self, raw: bytes) -> None:
         m = LINE.fullmatch(raw.decode("ascii", errors="replace"))
@@ -79,10 +246,52 @@ class FakeFirmware:
             self.malformed.append(raw)
             return
         n, command = int(m.group(1)), m.group(2)
-        self.ids.append(n)
-        self.received.append(command)
+        with self._arrived:
+            self.ids.append(n)
+            self.received.append(command)
+            self._arrived.notify_all()
         if self.on_line is not None:
             self.on_line(n, command)
         reply = self.answer(n, command)
-        if reply:
-            os.write(self._master, reply)
+        if reply is MODEL:
+            self._respond(n, command)
+        elif reply:
+            self._write(reply)  # type: ignore[arg-type]
+
+    def _respond(self, n: int, command: str) -> None:
+        """What the firmware says: queries and system commands at once, G and M after any pause."""
+        if command[:1] in "PS":
+            self._write(f"${n} {self._execute(command)}\n".encode())
+            return
+        when = max(time.monotonic(), self._busy_until)
+        result = self._execute(command)
+        if command.startswith("G2004 P"):
+            self._busy_until = when + int(command[7:]) / 1000.0
+        self._due.append((when, f"@5 V1\r\n${n} {result}\n".encode()))  # a power report now and then, then the answer
+
+    def _execute(self, command: str) -> str:
+        v = version_of(self.version)
+        if command == "P2220":
+            x, y, z = self.pose
+            return f"ok X{x:.4f} Y{y:.4f} Z{z:.4f}"
+        if command == "P2203":
+            return f"ok {self.version}"
+        if command == "P2400":
+            return f"ok V{self.work_mode}"
+        if command in ("S1000 V0", "S1000 V1") and v >= (4, 5):
+            self.suspended = command.endswith("V0")
+            return "ok"
+        if re.fullmatch(r"M2232 V[01]", command) or re.fullmatch(r"G2004 P\d+", command):
+            return "ok"
+        m = G0.fullmatch(command)
+        if m is None:
+            return "E20"
+        if not self.motors_attached and v >= (4, 10):
+            return "E27"
+        x, y, z, f = (float(g) for g in m.groups())
+        angles = self.kin.coord_to_angle(*effect2arm(x, y, z))
+        if not self.kin.is_angle_legal(*angles):
+            return "E22"
+        if f != 0:  # mc_line: with F0 nothing moves
+            self.pose = arm2effect(*self.kin.angle_to_coord(*angles))
+        return "ok"

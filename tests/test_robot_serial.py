@@ -1,13 +1,17 @@
 """``uarm-tui robot --port``: the program sent to a fake Swift Pro firmware on a pseudo-terminal.
 
 Each test runs the real command line (``uarm_tui.cli.main``) against
-:class:`robot_firmware.FakeFirmware`, which records every line it receives and
-answers ``ok``, an error, garbage or nothing, as the test asks.
+:class:`robot_firmware.FakeFirmware`, a model of the Swift Pro firmware written
+from its C source, which records every line it receives and answers as the
+firmware would, or with an error, garbage or nothing, as the test asks. The
+shipped replay carries the object level with the bin's rim, so these tests run
+it with ``[robot] clearance = 0`` (test_robot_program.py checks the refusal).
 """
 
 from __future__ import annotations
 
-import os
+import math
+import re
 import signal
 import sys
 from pathlib import Path
@@ -15,19 +19,37 @@ from pathlib import Path
 import pytest
 
 from cli_helpers import cli
-from robot_firmware import FakeFirmware, standard_answer
+from robot_firmware import MODEL, FakeFirmware
+from uarm_tui.robot import serial_link
 
 serial = pytest.importorskip("serial")
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = str(ROOT / "replays" / "default-test.jsonl")
-FAST = ("--startup-wait", "0")
+
+
+@pytest.fixture(scope="module")
+def zero(tmp_path_factory) -> Path:
+    """A config that lets the shipped episode's carry pass level with the bin's rim."""
+    path = tmp_path_factory.mktemp("robot") / "zero.toml"
+    path.write_text("[robot]\nclearance = 0\n")
+    return path
+
+
+def config(tmp_path: Path, text: str) -> str:
+    path = tmp_path / "robot.toml"
+    path.write_text("[robot]\nclearance = 0\n" + text)
+    return str(path)
 
 
 def program_lines(*args: str) -> list[str]:
     rc, out, err = cli("robot", *args, "--gcode")
     assert rc == 0, err
     return out.splitlines()
+
+
+def send(fw: FakeFirmware, cfg: Path | str, *more: str) -> tuple[int, str, str]:
+    return cli("robot", SHIPPED, "--config", str(cfg), "--port", fw.path, "--startup-wait", "5", *more)
 
 
 def one_error_line(err: str) -> str:
@@ -37,13 +59,13 @@ def one_error_line(err: str) -> str:
     return lines[0]
 
 
-def test_the_shipped_replay_arrives_complete_and_in_order():
-    expected = program_lines(SHIPPED)
-    with FakeFirmware() as fw:
-        rc, out, err = cli("robot", SHIPPED, "--port", fw.path, "--timeout", "2", *FAST)
+def test_the_shipped_replay_arrives_complete_and_in_order(zero):
+    expected = program_lines(SHIPPED, "--config", str(zero))
+    with FakeFirmware() as fw:  # the arm already at the start pose: the approach is the start pose's line
+        rc, out, err = send(fw, zero, "--timeout", "2")
     assert rc == 0, err
-    assert fw.received == expected  # every line, in order, nothing else
-    assert fw.ids == list(range(1, len(expected) + 1))  # numbered #1, #2, ... so each ok is matched
+    assert fw.received == ["P2220", *expected]  # where is the arm? then every line, in order, nothing else
+    assert fw.ids == [0, *range(1, len(expected) + 1)]  # numbered #1, #2, ... so each ok is matched
     assert fw.malformed == []
     # one progress line per acknowledged line, then the summary
     acks = [line for line in out.splitlines() if " ok  " in line]
@@ -53,79 +75,212 @@ def test_the_shipped_replay_arrives_complete_and_in_order():
     assert err == ""
 
 
-def test_an_error_reply_stops_sending_with_one_line():
-    def refuse_third(n: int, command: str) -> bytes:
-        return b"$3 E22\n" if n == 3 else standard_answer(n, command)
+def test_an_error_reply_stops_sending_with_one_line(zero):
+    def refuse_third(n: int, command: str) -> object:
+        return b"$3 E22\n" if n == 3 else MODEL
 
-    expected = program_lines(SHIPPED)
+    expected = program_lines(SHIPPED, "--config", str(zero))
     with FakeFirmware(refuse_third) as fw:
-        rc, out, err = cli("robot", SHIPPED, "--port", fw.path, "--timeout", "2", *FAST)
+        rc, out, err = send(fw, zero, "--timeout", "2")
     assert rc == 2
     line = one_error_line(err)
     assert f"the arm refused line 3 ({expected[2]}): E22 (the position is out of reach)" in line
     assert "2 of" in line and "lines were acknowledged" in line
-    assert fw.received == expected[:3]  # nothing after the refused line
+    assert fw.received == ["P2220", *expected[:3]]  # nothing after the refused line
 
 
-def test_silence_is_a_timeout_with_one_line():
-    def silent_second(n: int, command: str) -> bytes | None:
-        return None if n == 2 else standard_answer(n, command)
+@pytest.mark.parametrize(
+    "code, meaning",
+    [
+        ("E24", "the power supply is not connected"),
+        ("E25", "the operation failed"),
+        ("E26", "the encoder communication failed"),
+        ("E27", "the motors are disabled (detached); attach them with M17"),
+    ],
+)
+def test_the_protocol_s_error_codes_are_printed_with_their_meaning(zero, code, meaning):
+    with FakeFirmware(lambda n, c: f"${n} {code}\n".encode() if n == 3 else MODEL) as fw:
+        rc, out, err = send(fw, zero, "--timeout", "2")
+    assert rc == 2
+    assert f"the arm refused line 3 (G0 X170 Y-10 Z140 F100): {code} ({meaning})" in one_error_line(err)
 
-    expected = program_lines(SHIPPED)
+
+def test_detached_motors_are_refused_by_the_firmware_model_with_e27(zero):
+    with FakeFirmware(motors_attached=False) as fw:  # mc_line returns UARM_ENABLE_ERROR (V4.10.0)
+        rc, out, err = send(fw, zero, "--timeout", "2")
+    assert rc == 2 and "E27 (the motors are disabled" in one_error_line(err)
+
+
+def test_silence_is_a_timeout_with_one_line(zero):
+    def silent_second(n: int, command: str) -> object:
+        return None if n == 2 else MODEL
+
+    expected = program_lines(SHIPPED, "--config", str(zero))
     with FakeFirmware(silent_second) as fw:
-        rc, out, err = cli("robot", SHIPPED, "--port", fw.path, "--timeout", "0.3", *FAST)
+        rc, out, err = send(fw, zero, "--timeout", "0.3")
     assert rc == 2
     line = one_error_line(err)
     assert f"no reply to line 2 ({expected[1]}) within 0.3 s" in line
     assert "1 of" in line
-    assert fw.received == expected[:2]
+    assert fw.received == ["P2220", *expected[:2]]
 
 
-def test_garbage_as_from_a_wrong_baud_rate_is_one_line():
+def test_a_pause_gives_the_next_line_more_time(tmp_path):
+    """G2004 is answered at once; the firmware then holds the next command until the pause is over."""
+    cfg = config(tmp_path, "grip_wait = 1200\n")
+    with FakeFirmware() as fw:
+        rc, out, err = send(fw, cfg, "--timeout", "0.8")  # 1.2 s pause > 0.8 s timeout: allowed for
+    assert rc == 0, err
+    # the line after the first pause was answered more than --timeout after it was sent: the model paused
+    pause = fw.received.index("G2004 P1200")  # its line number (P2220 is #0)
+    paused_at = [t for t, data in fw.replies if f"${pause} ok".encode() in data][0]
+    answered_at = [t for t, data in fw.replies if f"${pause + 1} ok".encode() in data][0]
+    assert answered_at - paused_at >= 1.2
+
+
+def test_garbage_as_from_a_wrong_baud_rate_is_one_line(zero):
     with FakeFirmware(lambda n, c: b"\xf8\x80\x1c~\xfe\r\n") as fw:
-        rc, out, err = cli("robot", SHIPPED, "--port", fw.path, "--timeout", "0.5", *FAST)
+        rc, out, err = send(fw, zero, "--timeout", "0.5")
     assert rc == 2
     line = one_error_line(err)
-    assert "unexpected reply to line 1" in line and "wrong baud rate" in line
+    assert "unexpected reply to line 0 (P2220)" in line and "wrong baud rate" in line
     assert len(fw.received) == 1
 
 
-def test_a_reply_for_another_line_is_refused():
+def test_a_reply_for_another_line_is_refused(zero):
     with FakeFirmware(lambda n, c: f"${n + 1} ok\n".encode()) as fw:
-        rc, out, err = cli("robot", SHIPPED, "--port", fw.path, "--timeout", "0.5", *FAST)
+        rc, out, err = send(fw, zero, "--timeout", "0.5")
     assert rc == 2
-    assert "expected '$1 ok'" in one_error_line(err)
+    assert "expected '$0 ok'" in one_error_line(err)
     assert len(fw.received) == 1
 
 
-def test_ctrl_c_stops_at_once_and_names_the_last_acknowledged_step():
-    expected = program_lines(SHIPPED)
+def interrupt_while_waiting_for(monkeypatch, fw: FakeFirmware, line: int) -> None:
+    """A real SIGINT in the main thread, raised once the fake has line ``line`` and the sender waits for its ok.
 
-    def interrupt_at_fourth(n: int, command: str) -> None:
-        if n == 4:  # the command is waiting for line 4's ok: Ctrl-C now
-            os.kill(os.getpid(), signal.SIGINT)
+    Deterministic: the signal is raised by the thread that handles it, at a known
+    point (``signal.raise_signal`` runs the handler before it returns), never by
+    another thread at a random moment."""
+    original = serial_link.wait_ok
 
-    with FakeFirmware(lambda n, c: None if n == 4 else standard_answer(n, c), on_line=interrupt_at_fourth) as fw:
-        rc, out, err = cli("robot", SHIPPED, "--port", fw.path, "--timeout", "5", *FAST)
+    def waiting(reader, n, command, *rest, **kw):
+        if n == line:
+            assert fw.wait_received(line + 1)  # P2220 (#0), then lines 1 .. line
+            signal.raise_signal(signal.SIGINT)
+        return original(reader, n, command, *rest, **kw)
+
+    monkeypatch.setattr(serial_link, "wait_ok", waiting)
+
+
+def test_ctrl_c_stops_at_once_and_names_the_last_acknowledged_step(zero, monkeypatch):
+    expected = program_lines(SHIPPED, "--config", str(zero))
+    with FakeFirmware(lambda n, c: None if n == 4 else MODEL) as fw:  # line 4 keeps running
+        interrupt_while_waiting_for(monkeypatch, fw, 4)
+        rc, out, err = send(fw, zero, "--timeout", "5")
     assert rc == 130
     lines = err.splitlines()
     assert len(lines) == 1, err
+    assert "the arm acknowledged the stop command (S1000 V0) and holds where it is" in lines[0]
     assert f"the last acknowledged was line 3/{len(expected)} ({expected[2]};" in lines[0]
-    assert f"line 4 ({expected[3]}) had been sent and may still be running" in lines[0]
-    assert fw.received == expected[:4]  # nothing was sent after the interrupt
+    assert f"line 4 ({expected[3]}) had been sent" in lines[0]
+    assert fw.received == ["P2220", *expected[:4], "S1000 V0"]  # the stop command, and nothing else after line 4
+    assert fw.suspended
 
 
-def test_a_missing_port_is_one_line(tmp_path):
-    rc, out, err = cli("robot", SHIPPED, "--port", str(tmp_path / "ttyACM9"), *FAST)
+def test_ctrl_c_on_firmware_without_a_stop_command_says_so(zero, monkeypatch):
+    with FakeFirmware(lambda n, c: None if n == 4 else MODEL, version="V4.4.0") as fw:
+        interrupt_while_waiting_for(monkeypatch, fw, 4)
+        rc, out, err = send(fw, zero, "--timeout", "5")
+    assert rc == 130
+    assert "this firmware has no stop command (S1000 came with 4.5.0)" in one_line(err)
+    assert "S1000 V0" not in fw.received
+
+
+def one_line(err: str) -> str:
+    lines = err.splitlines()
+    assert len(lines) == 1, err
+    return lines[0]
+
+
+# --- start-up -------------------------------------------------------------------------
+def test_no_banner_is_a_timeout_with_one_line(zero):
+    with FakeFirmware(banner=False) as fw:
+        rc, out, err = cli("robot", SHIPPED, "--config", str(zero), "--port", fw.path, "--startup-wait", "0.3")
+    assert rc == 2
+    assert "the arm did not start within 0.3 s (no '@1' after opening the port)" in one_error_line(err)
+    assert fw.received == []
+
+
+def test_an_arm_in_another_work_mode_is_refused_before_it_moves(zero):
+    with FakeFirmware(work_mode=3) as fw:
+        rc, out, err = send(fw, zero)
+    assert rc == 2
+    line = one_error_line(err)
+    assert "the arm is in work mode 3, but the program assumes work mode 0" in line and "M2400 S0" in line
+    assert fw.received == []
+
+
+def test_firmware_4_1_prints_only_at_1_so_its_version_and_mode_are_asked(zero):
+    expected = program_lines(SHIPPED, "--config", str(zero))
+    with FakeFirmware(version="V4.1.1") as fw:
+        rc, out, err = send(fw, zero, "--timeout", "2")
+    assert rc == 0, err
+    assert fw.received == ["P2203", "P2400", "P2220", *expected]
+    assert "firmware V4.1.1, work mode 0" in out
+
+
+def test_an_arm_with_other_firmware_than_configured_is_refused(tmp_path):
+    cfg = config(tmp_path, 'firmware = "4.10"\n')
+    with FakeFirmware(version="V4.5.0") as fw:
+        rc, out, err = send(fw, cfg)
+    assert rc == 2
+    assert 'the arm runs firmware V4.5.0, but the reach check assumed [robot] firmware = "4.10"' in one_error_line(err)
+    assert fw.received == []
+    with FakeFirmware(version="V3.2.0") as fw:
+        rc, out, err = send(fw, cfg)
+    assert rc == 2 and "uarm-tui knows the Swift Pro firmware 4.1 to 4.10 only" in one_error_line(err)
+
+
+# --- the first move -------------------------------------------------------------------
+def test_the_first_move_rises_straight_up_then_crosses_above_the_scene(zero):
+    """From wherever the arm is (P2220), never one G0 through the scene."""
+    expected = program_lines(SHIPPED, "--config", str(zero))
+    with FakeFirmware(pose=(230.0, 40.0, 10.0)) as fw:  # low, beside the bin
+        rc, out, err = send(fw, zero, "--timeout", "2")
+    assert rc == 0, err
+    moves = [tuple(float(v) for v in re.findall(r"[XYZ](-?[\d.]+)", c)) for c in fw.received if c.startswith("G0")]
+    approach = moves[: moves.index((170.0, -10.0, 140.0)) + 1]
+    lift = [m for m in approach if m[:2] == (230.0, 40.0)]
+    assert [m[2] for m in lift] == sorted(m[2] for m in lift) and lift[-1][2] == 140.0  # straight up to Z=140
+    assert all(m[2] == 140.0 for m in approach[len(lift):])  # then across at that height to the start pose
+    assert len(approach) > len(lift) > 1
+    here = (230.0, 40.0, 10.0)
+    for m in approach:  # every piece at most max_segment (20 mm)
+        assert math.dist(here, m) <= 20.0 + 1e-6
+        here = m
+    assert fw.received[fw.received.index("G2004 P500") + 1 + len(approach):] == expected[3:]  # then the program
+
+
+def test_an_approach_out_of_reach_is_refused_before_the_arm_moves(zero):
+    with FakeFirmware(pose=(40.0, 0.0, 10.0)) as fw:  # folded in close to the base
+        rc, out, err = send(fw, zero, "--timeout", "2")
+    assert rc == 2
+    line = one_error_line(err)
+    assert "refused, nothing moved: the arm is at X=40 Y=0 Z=10 (P2220), and the approach from there fails" in line
+    assert fw.received == ["P2220"]
+
+
+def test_a_missing_port_is_one_line(tmp_path, zero):
+    rc, out, err = cli("robot", SHIPPED, "--config", str(zero), "--port", str(tmp_path / "ttyACM9"))
     assert rc == 2
     assert "cannot open the serial port: no such device" in one_error_line(err)
 
 
-def test_a_busy_port_is_one_line():
+def test_a_busy_port_is_one_line(zero):
     with FakeFirmware() as fw:
         holder = serial.Serial(fw.path, exclusive=True)  # another program has the arm
         try:
-            rc, out, err = cli("robot", SHIPPED, "--port", fw.path, *FAST)
+            rc, out, err = cli("robot", SHIPPED, "--config", str(zero), "--port", fw.path)
         finally:
             holder.close()
         assert rc == 2
@@ -133,12 +288,12 @@ def test_a_busy_port_is_one_line():
         assert fw.received == []
 
 
-def test_without_pyserial_sending_says_how_to_install_it(monkeypatch):
+def test_without_pyserial_sending_says_how_to_install_it(monkeypatch, zero):
     monkeypatch.setitem(sys.modules, "serial", None)  # import serial now raises ImportError
-    rc, out, err = cli("robot", SHIPPED, "--port", "/dev/ttyACM0", *FAST)
+    rc, out, err = cli("robot", SHIPPED, "--config", str(zero), "--port", "/dev/ttyACM0")
     assert rc == 2
     assert err == "uarm-tui: error: pyserial is not installed: pip install 'uarm-tui[robot]'\n"
-    rc, out, err = cli("robot", SHIPPED, "--gcode")  # printing the program needs no pyserial
+    rc, out, err = cli("robot", SHIPPED, "--gcode", "--config", str(zero))  # printing the program needs no pyserial
     assert rc == 0 and out.startswith("M2232 V0\n")
 
 
@@ -151,7 +306,7 @@ def test_out_of_reach_is_refused_before_the_port_is_opened(tmp_path, monkeypatch
 
     with FakeFirmware() as fw:
         monkeypatch.setattr(serial, "Serial", no_opening)
-        rc, out, err = cli("robot", SHIPPED, "--config", str(config), "--port", fw.path, *FAST)
+        rc, out, err = cli("robot", SHIPPED, "--config", str(config), "--port", fw.path)
     assert rc == 2
     line = one_error_line(err)
     assert "refused, nothing sent: step 0 (start pose) goes to X=600.0 Y=-10.0 Z=140.0 mm" in line

@@ -1,10 +1,12 @@
 """``uarm-tui robot``: run a learned episode on a real uArm Swift Pro.
 
 Turns a replay (or a table's greedy episode) into the arm's serial G-code,
-checks every target against the Swift Pro's reach, and either lists the
-program (default), prints it bare (``--gcode``) or sends it over USB serial
-(``--port``), one line at a time, waiting for each ``ok``. Nothing is sent, and
-the port is never opened, unless every target is reachable. docs/robot.md.
+checks every target against the Swift Pro's reach and every carried move
+against the bin's walls, and either lists the program (default), prints it bare
+(``--gcode``) or sends it over USB serial (``--port``): after the arm's start-up
+banner and a query of its pose, one line at a time, waiting for each ``ok``.
+Nothing is sent, and the port is never opened, unless every check passes.
+docs/robot.md.
 """
 
 from __future__ import annotations
@@ -21,9 +23,9 @@ from uarm_tui.settings import Range
 
 TIMEOUT_RANGE = Range(0.0, 600.0, lo_open=True)  # seconds to wait for each ok
 BAUD_RANGE = Range(min(BAUD_RATES), max(BAUD_RATES))
-STARTUP_RANGE = Range(0.0, 30.0)  # seconds the arm's board needs after the port opens
+STARTUP_RANGE = Range(0.0, 60.0, lo_open=True)  # seconds the arm's board may take to print its banner
 DEFAULT_TIMEOUT = 30.0
-DEFAULT_STARTUP_WAIT = 3.0
+DEFAULT_STARTUP_WAIT = 10.0
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -32,8 +34,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="turn an episode into uArm Swift Pro G-code; list it, print it or send it over serial",
         description="Turn a replay (or the greedy episode of a table) into uArm Swift Pro G-code: G0 per move "
         "(mm in the arm's base frame, the [robot] table of --config), M2232 V1 / V0 to close / open the gripper. "
-        "Every target is checked against the arm's reach first; a program with any point outside it is refused "
-        "and nothing is sent. Without --gcode or --port it lists the program and sends nothing.",
+        "Every target is checked against the arm's reach first, and every carried move against the bin's walls "
+        "([robot] clearance); a program that fails either is refused and nothing is sent. Without --gcode or --port it lists the program and sends nothing.",
     )
     p.add_argument("replay", nargs="?", type=Path, metavar="REPLAY.jsonl", help="the episode to run (a replay file)")
     p.add_argument(
@@ -61,8 +63,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--startup-wait", type=number_type("--startup-wait", STARTUP_RANGE, False), default=DEFAULT_STARTUP_WAIT,
         metavar="SECONDS",
-        help=f"pause after opening the port, while the arm's board restarts; in {STARTUP_RANGE}, "
-        f"default {DEFAULT_STARTUP_WAIT:g}",
+        help=f"longest wait, after opening the port, for the arm's start-up banner (its '@1'); the board restarts "
+        f"when the port opens; in {STARTUP_RANGE}, default {DEFAULT_STARTUP_WAIT:g}",
     )
     p.set_defaults(run=run)
 
@@ -70,6 +72,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from uarm_tui.errors import UarmError
     from uarm_tui.robot.config import load_robot
+    from uarm_tui.robot.clearance import first_shortfall
     from uarm_tui.robot.gcode import build_program
     from uarm_tui.robot.reach import first_unreachable
 
@@ -78,13 +81,14 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_robot(args.config)
     episode = _episode(args)
     program = build_program(episode.steps, episode.start, cfg)
-    bad = first_unreachable(program.lines, cfg)
-    if bad is not None:
-        line, problem = bad
-        a = line.arm
+    _refuse_unreachable(program.lines, cfg, "refused, nothing sent", episode.source)
+    short = first_shortfall(episode.steps, episode.start, episode.scene, cfg.clearance / 1000.0)
+    if short is not None:
+        x, y, z = short.where
         raise UarmError(
-            f"refused, nothing sent: step {line.step} ({line.what}) goes to X={a.x:.1f} Y={a.y:.1f} Z={a.z:.1f} mm, "
-            f"out of the Swift Pro's reach: {problem}",
+            f"refused, nothing sent: step {short.step} ({short.label}) carries the object's base {short.gap * 1000:.1f} mm "
+            f"over the bin wall's top (at ({x:.3f}, {y:.3f}, {z:.3f}) m), less than [robot] clearance = "
+            f"{cfg.clearance:g} mm",
             episode.source,
         )
     if args.gcode:
@@ -93,7 +97,23 @@ def run(args: argparse.Namespace) -> int:
     if args.port is None:
         _print_listing(program, episode, cfg)
         return 0
-    return _send(program, args)
+    return _send(program, args, cfg)
+
+
+def _refuse_unreachable(lines: Any, cfg: Any, what: str, where: Any) -> None:
+    """A one-line error naming the first line out of the arm's reach, if any."""
+    from uarm_tui.errors import UarmError
+    from uarm_tui.robot.reach import first_unreachable
+
+    bad = first_unreachable(lines, cfg)
+    if bad is not None:
+        line, problem = bad
+        a = line.arm
+        raise UarmError(
+            f"{what}: step {line.step} ({line.what}) goes to X={a.x:.1f} Y={a.y:.1f} Z={a.z:.1f} mm, "
+            f"out of the Swift Pro's reach: {problem}",
+            where,
+        )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -102,6 +122,7 @@ class _Episode:
 
     steps: Any
     start: Any
+    scene: Any
     source: Path
     summary: str
     success: bool
@@ -118,7 +139,7 @@ def _episode(args: argparse.Namespace) -> _Episode:
             f"{o['actions']} actions, {_outcome(o['success'], o['truncated'])}, return {o['return']:+g} "
             f"(agent {h['agent']}, seed {h['seed']}, episode {h['episode']:,})"
         )
-        return _Episode(replay.steps, replay.scene.start, Path(args.replay), summary, bool(o["success"]))
+        return _Episode(replay.steps, replay.scene.start, replay.scene, Path(args.replay), summary, bool(o["success"]))
     return _greedy_episode(args.table)
 
 
@@ -138,7 +159,7 @@ def _greedy_episode(table: Path | None) -> _Episode:
     agent = make_agent("qlearning", loaded.table, loaded.learn)
     r = run_episode(env, agent, 0, 0.0, random.Random(0), learn=False, greedy=True, record=True)
     summary = f"greedy episode: {r.actions} actions, {_outcome(r.success, r.truncated)}, return {r.reward:+g}"
-    return _Episode(r.steps, loaded.scene.start, Path(path), summary, bool(r.success))
+    return _Episode(r.steps, loaded.scene.start, loaded.scene, Path(path), summary, bool(r.success))
 
 
 def _outcome(success: bool, truncated: bool) -> str:
@@ -151,12 +172,13 @@ def _point(p: Any, digits: int) -> str:
 
 def _print_listing(program: Any, episode: _Episode, cfg: Any) -> None:
     """The program with, per line, its step, action and target in both frames; then the reach margins."""
+    from uarm_tui.robot.gcode import mm
     from uarm_tui.robot.reach import joint_path_deviation, slack
 
     print(f"{episode.source}: {episode.summary}")
     print(
         f"frame: arm base at ({cfg.base_x:.3f}, {cfg.base_y:.3f}) m facing {cfg.rotation:g}°, "
-        f"tool offset {cfg.tool_offset:g} mm, feed {cfg.feed_rate:,.0f} mm/min"
+        f"tool offset {cfg.tool_offset:g} mm, feed F{mm(cfg.feed_rate)} (joint-space rate), firmware {cfg.firmware}"
     )
     rows = [("line", "step", "action", "scene (m)", "arm (mm)", "G-code")]
     for i, line in enumerate(program.lines, start=1):
@@ -175,37 +197,50 @@ def _print_listing(program: Any, episode: _Episode, cfg: Any) -> None:
     if len(moves) > 1:
         worst = max(joint_path_deviation(a.arm, b.arm, cfg) for a, b in zip(moves, moves[1:]))
         print(f"paths: G0 turns the joints together, so a move strays up to {worst:.1f} mm from the simulator's straight line")
+    print(f"carry: every carried move keeps the object at least {cfg.clearance:g} mm clear of the bin's walls")
     if not episode.success:
         print("note: this episode did not succeed in the simulator; the arm would repeat its mistake")
     print("nothing sent: --gcode prints only the program, --port DEVICE sends it")
 
 
-def _send(program: Any, args: argparse.Namespace) -> int:
+def _send(program: Any, args: argparse.Namespace, cfg: Any) -> int:
+    """Open the port, wait for the arm's banner, check its firmware and work mode, query its pose, send
+    the program with a safe approach from that pose; Ctrl-C sends the stop command."""
     from uarm_tui.errors import UarmError
-    from uarm_tui.robot.serial_link import Progress, import_serial, open_port, send_program
+    from uarm_tui.robot.serial_link import Link, Progress, import_serial, open_port
 
     import_serial()  # a missing pyserial is reported before anything else
-    lines = program.lines
-    total = len(lines)
-    progress = Progress(total)
-
-    def report(i: int) -> None:
-        line = lines[i]
-        print(f"{i + 1:>{len(str(total))}}/{total} ok  {line.text:<34} step {line.step}: {line.what}", flush=True)
-
     port = open_port(args.port, args.baud)
+    progress: Any = None
+    lines: Any = ()
+    stoppable = False
     try:
-        print(f"sending {total} lines to {args.port} at {args.baud} baud (up to {args.timeout:g} s for each ok)", flush=True)
+        link = Link(port, args.port)
         try:
-            send_program(
-                port, [line.text for line in lines], timeout=args.timeout, where=args.port, progress=progress,
-                on_ok=report, startup_wait=args.startup_wait,
+            banner = link.startup(args.startup_wait)
+            stoppable = _check_banner(banner, cfg, args.port)
+            here = link.pose(args.timeout)
+            lines = _with_approach(program, here, cfg, args.port)
+            total = len(lines)
+            progress = Progress(total)
+
+            def report(i: int) -> None:
+                line = lines[i]
+                print(f"{i + 1:>{len(str(total))}}/{total} ok  {line.text:<34} step {line.step}: {line.what}", flush=True)
+
+            print(
+                f"sending {total} lines to {args.port} at {args.baud} baud (firmware {banner.version}, work mode "
+                f"{banner.work_mode}; the arm is at X={here[0]:g} Y={here[1]:g} Z={here[2]:g}; up to {args.timeout:g} s "
+                "for each ok)",
+                flush=True,
             )
+            link.send_program([line.text for line in lines], timeout=args.timeout, progress=progress, on_ok=report)
         except UarmError as exc:
-            done = f"{progress.acknowledged} of {total} lines were acknowledged"
-            raise UarmError(f"{exc.problem}; {done}", exc.where) from None
+            done = "" if progress is None else f"; {progress.acknowledged} of {progress.total} lines were acknowledged"
+            raise UarmError(f"{exc.problem}{done}", exc.where) from None
         except KeyboardInterrupt:
-            print(f"uarm-tui: interrupted: {_stopped(progress, lines)}", file=sys.stderr, flush=True)
+            stop = _stop(link, progress, stoppable)
+            print(f"uarm-tui: interrupted: {_stopped(progress, lines, stop)}", file=sys.stderr, flush=True)
             return 130
     finally:
         port.close()
@@ -213,8 +248,61 @@ def _send(program: Any, args: argparse.Namespace) -> int:
     return 0
 
 
-def _stopped(progress: Any, lines: Any) -> str:
+def _check_banner(banner: Any, cfg: Any, where: str) -> bool:
+    """Refuse an arm whose firmware or work mode the program was not checked for; True if it has a stop command."""
+    from uarm_tui.errors import UarmError
+    from uarm_tui.robot.firmware import ANY, has_stop_command, model_of, version_tuple
+
+    try:
+        arm = model_of(banner.version)
+    except ValueError:
+        raise UarmError(
+            f"the arm runs firmware {banner.version!r}; uarm-tui knows the Swift Pro firmware 4.1 to 4.10 only "
+            "(docs/robot.md)", where,
+        ) from None
+    if cfg.firmware != ANY and model_of(cfg.firmware) != arm:
+        raise UarmError(
+            f"the arm runs firmware {banner.version}, but the reach check assumed [robot] firmware = "
+            f'"{cfg.firmware}" (other joint limits): set firmware = "any" or the arm\'s release; nothing was moved',
+            where,
+        )
+    if banner.work_mode != 0:
+        raise UarmError(
+            f"the arm is in work mode {banner.work_mode}, but the program assumes work mode 0 (the firmware's default "
+            f"end-effector offsets, {cfg.effector_front:g} mm ahead and {cfg.effector_height:g} mm below the wrist): "
+            "switch it with M2400 S0 (uArm Studio, or a serial terminal); nothing was moved",
+            where,
+        )
+    return has_stop_command(version_tuple(banner.version) or ())
+
+
+def _with_approach(program: Any, here: Any, cfg: Any, where: str) -> Any:
+    """The program's lines as sent: the approach from the queried pose instead of the single start G0."""
+    from uarm_tui.robot.gcode import approach
+
+    lines = approach(here, program, cfg).lines
+    start = next(k for k, line in enumerate(lines) if line.arm is not None)
+    approach_lines = [line for line in lines[start:] if line.step == 0]
+    _refuse_unreachable(
+        approach_lines, cfg, f"refused, nothing moved: the arm is at X={here[0]:g} Y={here[1]:g} Z={here[2]:g} (P2220), "
+        "and the approach from there fails", where,
+    )
+    return lines
+
+
+def _stop(link: Any, progress: Any, stoppable: bool) -> str:
+    """After Ctrl-C: the stop command if a line may be running, and what became of it."""
+    if progress is None or (progress.in_flight is None and progress.acknowledged == 0):
+        return "nothing was moving"
+    if not stoppable:
+        return "this firmware has no stop command (S1000 came with 4.5.0): switch the arm off to stop it at once"
+    return link.stop(progress)
+
+
+def _stopped(progress: Any, lines: Any, stop: str) -> str:
     """Which step was last acknowledged, and which one may still be running."""
+    if progress is None:
+        return f"stopped before sending the program; {stop}"
     n = progress.acknowledged
     last = "no line was acknowledged" if n == 0 else (
         f"the last acknowledged was line {n}/{progress.total} ({lines[n - 1].text}; step {lines[n - 1].step}: {lines[n - 1].what})"
@@ -222,5 +310,5 @@ def _stopped(progress: Any, lines: Any) -> str:
     running = ""
     if progress.in_flight is not None:
         k = progress.in_flight
-        running = f"; line {k + 1} ({lines[k].text}) had been sent and may still be running"
-    return f"stopped sending; {last}{running}"
+        running = f"; line {k + 1} ({lines[k].text}) had been sent"
+    return f"stopped sending; {stop}; {last}{running}"

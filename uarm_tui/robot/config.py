@@ -13,12 +13,15 @@ import dataclasses
 from pathlib import Path
 from typing import Any, Mapping
 
-from uarm_tui.settings import Range, build, config_table, register_table, setting, to_mapping, validate_ranges
+from uarm_tui.robot.firmware import ANY, RELEASES
+from uarm_tui.settings import Choice, Range, build, config_table, register_table, setting, to_mapping, validate_ranges
 
 SCENE_SPAN = Range(-10.0, 10.0)  # metres: any sane table
 ANGLE = Range(-180.0, 180.0)
 OFFSET_MM = Range(-200.0, 200.0)
-FEED_RANGE = Range(1.0, 6000.0)  # mm/min; 6000 mm/min is 100 mm/s
+# The protocol documents F = 0~200 for G0; F0 makes the 4.x firmware skip the move (mc_line: ``if(feed_rate!=0)``)
+FEED_RANGE = Range(0.0, 200.0, lo_open=True)
+FIRMWARE = Choice((ANY, *RELEASES))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -29,7 +32,10 @@ class RobotConfig:
     base_y: float = setting(-0.09, "y of the arm's base axis in the scene, m", SCENE_SPAN)
     rotation: float = setting(0.0, "direction the arm faces (its +X), degrees counter-clockwise from the scene's +x", ANGLE)
     tool_offset: float = setting(0.0, "added to every Z, mm: the firmware's Z at which the gripper's fingertips touch the table", OFFSET_MM)
-    feed_rate: float = setting(1500.0, "speed of every move (G0 F), mm/min", FEED_RANGE)
+    feed_rate: float = setting(
+        100.0, "speed of every move (G0 F): the rate of Grbl's planner in joint space, 6400 motor steps (80° of "
+        "joint rotation) per unit per minute, not mm/min (docs/robot.md)", FEED_RANGE,
+    )
     max_segment: float = setting(
         20.0, "longest G0, mm: longer moves are split so the arm keeps to the simulator's straight line; 0: one G0 per move",
         Range(0.0, 1000.0),
@@ -38,6 +44,13 @@ class RobotConfig:
     effector_front: float = setting(56.65, "end-effector offset forward of the wrist, mm (firmware default for work mode 0)", Range(0.0, 200.0))
     effector_height: float = setting(74.55, "end-effector offset below the wrist, mm (firmware default for work mode 0)", Range(0.0, 200.0))
     angle_margin: float = setting(2.0, "how far inside every joint limit each target must stay, degrees", Range(0.0, 20.0))
+    firmware: str = setting(
+        ANY, 'the arm\'s firmware release, "4.1" to "4.10"; "any": a target must suit every 4.x release', FIRMWARE,
+    )
+    clearance: float = setting(
+        3.0, "least gap between a carried object and the bin's walls, mm: every carried move is checked",
+        Range(0.0, 50.0),
+    )
 
     def __post_init__(self) -> None:
         validate_ranges(self, prefix="robot.")

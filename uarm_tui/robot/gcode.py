@@ -16,7 +16,7 @@ import math
 from typing import Any, Iterable, Sequence
 
 from uarm_tui.robot.config import RobotConfig
-from uarm_tui.robot.transform import ArmPoint, to_arm
+from uarm_tui.robot.transform import ArmPoint, to_arm, to_scene
 
 CLOSE, OPEN = "M2232 V1", "M2232 V0"  # the Swift Pro gripper: V1 closes (grabs), V0 opens
 
@@ -85,7 +85,7 @@ def _moves(src: Sequence[float] | None, dst: Sequence[float], step: int, what: s
 def build_program(steps: Iterable[Any], start: Sequence[float], cfg: RobotConfig) -> Program:
     """The program of an episode: ``steps`` are step records (``label``, ``gripper``)."""
     lines = _grip(OPEN, 0, "start: open the gripper", cfg)
-    lines += _moves(None, start, 0, "start pose", cfg)
+    lines += _moves(None, start, 0, START_POSE, cfg)
     here: Sequence[float] = start
     for k, rec in enumerate(steps, start=1):
         if rec.label == "engage":
@@ -96,3 +96,29 @@ def build_program(steps: Iterable[Any], start: Sequence[float], cfg: RobotConfig
             lines += _moves(here, rec.gripper, k, rec.label, cfg)
             here = rec.gripper
     return Program(tuple(lines))
+
+
+START_POSE = "start pose"
+
+
+def approach(current: Sequence[float], program: Program, cfg: RobotConfig) -> Program:
+    """``program`` with its single ``G0`` to the start pose replaced by a safe approach from ``current``
+    (the arm's pose, mm in its frame, as ``P2220`` reports it).
+
+    From an unknown pose one ``G0`` would swing the gripper through the scene (the
+    joints turn together), so the arm first rises straight up to the safe height
+    (the start pose's Z, or where it already is if higher), crosses at that height
+    to above the start pose, and comes straight down to it: three straight lines,
+    split as every move is."""
+    i, start = next((k, line) for k, line in enumerate(program.lines) if line.what == START_POSE)
+    here = ArmPoint(*(float(v) for v in current))
+    safe = max(here.z, start.arm.z)  # type: ignore[union-attr]
+    corners = [here, ArmPoint(here.x, here.y, safe), ArmPoint(start.arm.x, start.arm.y, safe), start.arm]  # type: ignore[union-attr]
+    labels = (f"approach: straight up to Z={mm(safe)}", "approach: across to above the start pose", "approach: down to the start pose")
+    lines: list[ProgramLine] = []
+    for a, b, what in zip(corners, corners[1:], labels):
+        if math.dist(a, b) > 0.01:
+            lines += _moves(to_scene(a, cfg), to_scene(b, cfg), 0, what, cfg)
+    if not lines or math.dist(lines[-1].arm, start.arm) > 1e-6:  # type: ignore[arg-type]
+        lines.append(start)
+    return Program(program.lines[:i] + tuple(lines) + program.lines[i + 1:])

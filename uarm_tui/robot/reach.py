@@ -1,13 +1,18 @@
 """The Swift Pro's reach: the firmware's own inverse kinematics and joint limits.
 
 A point is reachable exactly when the Swift Pro firmware (Grbl-based 4.x,
-``uarm_coord_convert.c``) would accept it: it removes the end-effector offsets,
-solves the two arm angles and the base angle, and refuses the move (``E22``)
-when an angle leaves its range. We run the same arithmetic here, before
-anything is sent, with a margin inside every limit. The limits are linear in
-the angles, so the set of legal joint angles is convex: a ``G0`` move, which
-the firmware runs as one straight line in joint space between two legal
-targets, never leaves it on the way.
+``src/uarm_coord_convert.c``) accepts it *and* drives the arm to it: it removes
+the end-effector offsets, solves the two arm angles and the base angle, and
+refuses the move (``E22``) when an angle leaves its range. We run the same
+arithmetic here, before anything is sent, with a margin inside every limit,
+for the firmware release ``[robot] firmware`` names (every 4.x release for
+``"any"``; :mod:`uarm_tui.robot.firmware`). The angles are the arm's true,
+signed angles: where the elbow is below the shoulder the lower-arm angle is
+negative, as 4.8.0 and later compute it (earlier releases keep the positive
+angle and move elsewhere, so a negative angle is refused for them). The limits
+are linear in the angles, so the set of legal joint angles is convex: a ``G0``
+move, which the firmware runs as one straight line in joint space between two
+legal targets, never leaves it on the way.
 """
 
 from __future__ import annotations
@@ -16,17 +21,14 @@ import math
 from typing import Any, NamedTuple
 
 from uarm_tui.robot.config import RobotConfig
+from uarm_tui.robot.firmware import V4_8, ArmModel, models
 from uarm_tui.robot.transform import ArmPoint
 
-# uArm Swift Pro geometry and limits, from the firmware (uarm_coord_convert.c, non-mini arm)
-LOWER_ARM = 142.07  # mm, ARM_A
-UPPER_ARM = 158.81  # mm, ARM_B
-SHOULDER_HEIGHT = 107.4  # mm, Z_BASIC: the shoulder axis above the base frame's origin
-SHOULDER_FORWARD = 13.2  # mm, length_center_to_origin: the shoulder axis ahead of the base axis
-LOWER_LIMITS = (0.0, 135.6)  # degrees, ARMA_MIN/MAX_ANGLE (firmware 4.9+ allows -4; we keep 0)
-UPPER_LIMITS = (0.0, 119.9)  # degrees, ARMB_MIN/MAX_ANGLE
-BETWEEN_LIMITS = (10.0, 151.0)  # degrees, 180 - lower - upper: ARMA_ARMB_MIN/MAX_ANGLE
-BASE_LIMITS = (-90.0, 90.0)  # degrees, BASE_MIN/MAX_ANGLE
+# The Swift Pro of firmware 4.2 and later (src/uarm_coord_convert.c); uarm_tui.robot.firmware has every release
+LOWER_ARM = V4_8.lower_arm  # mm, ARM_A
+UPPER_ARM = V4_8.upper_arm  # mm, ARM_B
+SHOULDER_HEIGHT = V4_8.shoulder_height  # mm, Z_BASIC: the shoulder axis above the base frame's origin
+SHOULDER_FORWARD = V4_8.shoulder_forward  # mm, length_center_to_origin: the shoulder axis ahead of the base axis
 
 
 class Joints(NamedTuple):
@@ -45,72 +47,104 @@ def wrist_point(p: ArmPoint, cfg: RobotConfig) -> tuple[float, float, float] | N
     return (p.x - cfg.effector_front * math.cos(base), p.y - cfg.effector_front * math.sin(base), p.z + cfg.effector_height)
 
 
-def joints(p: ArmPoint, cfg: RobotConfig) -> Joints | None:
-    """The firmware's ``coord_to_angle`` for an effector target, or None where it has no solution."""
+def joints(p: ArmPoint, cfg: RobotConfig, arm: ArmModel = V4_8) -> Joints | None:
+    """The angles ``arm``'s firmware computes for an effector target (``coord_to_angle``), or None where it has none."""
     w = wrist_point(p, cfg)
     if w is None:
         return None
     x, y, z = w
-    stretch = math.hypot(x, y) - SHOULDER_FORWARD
-    height = z - SHOULDER_HEIGHT
+    stretch = math.hypot(x, y) - arm.shoulder_forward
+    height = z - arm.shoulder_height
     xx = stretch * stretch + height * height
     if xx == 0:
         return None
-    a2, b2 = LOWER_ARM * LOWER_ARM, UPPER_ARM * UPPER_ARM
+    a2, b2 = arm.lower_arm * arm.lower_arm, arm.upper_arm * arm.upper_arm
     ka = a2 - b2 + xx
     kb = b2 - a2 + xx
     ra, rb = 4.0 * a2 * xx - ka * ka, 4.0 * b2 * xx - kb * kb
     if ra < 0 or rb < 0:  # farther than both arms stretched out, or closer than they fold
         return None
-    ca = (stretch * ka - height * math.sqrt(ra)) / (xx * 2.0 * LOWER_ARM)
-    cb = (stretch * kb + height * math.sqrt(rb)) / (xx * 2.0 * UPPER_ARM)
+    ca = (stretch * ka - height * math.sqrt(ra)) / (xx * 2.0 * arm.lower_arm)
+    cb = (stretch * kb + height * math.sqrt(rb)) / (xx * 2.0 * arm.upper_arm)
     if not (-1.0 <= ca <= 1.0 and -1.0 <= cb <= 1.0):
         return None
     lower = math.degrees(math.acos(ca))
     upper = math.degrees(math.acos(cb))
-    if height > LOWER_ARM * math.sin(math.radians(lower)):
+    if height > arm.lower_arm * math.sin(math.radians(lower)):
         upper = -upper
+    if arm.signed_lower and height < 0 and abs(height) > arm.upper_arm * math.sin(math.radians(upper)):
+        lower = -lower  # the elbow is below the shoulder: the 4.8.0 rule
     return Joints(lower, upper, math.degrees(math.atan2(y, x)))
 
 
-def effector_point(j: Joints, cfg: RobotConfig) -> ArmPoint:
+def effector_point(j: Joints, cfg: RobotConfig, arm: ArmModel = V4_8) -> ArmPoint:
     """Forward kinematics (``angle_to_coord`` then ``coord_arm2effect``): where angles put the effector."""
     la, ub, bc = (math.radians(v) for v in j)
-    stretch = math.cos(la) * LOWER_ARM + math.cos(ub) * UPPER_ARM + SHOULDER_FORWARD
-    z = math.sin(la) * LOWER_ARM - math.sin(ub) * UPPER_ARM + SHOULDER_HEIGHT
+    stretch = math.cos(la) * arm.lower_arm + math.cos(ub) * arm.upper_arm + arm.shoulder_forward
+    z = math.sin(la) * arm.lower_arm - math.sin(ub) * arm.upper_arm + arm.shoulder_height
     x, y = stretch * math.cos(bc), stretch * math.sin(bc)
     return ArmPoint(x + cfg.effector_front * math.cos(bc), y + cfg.effector_front * math.sin(bc), z - cfg.effector_height)
 
 
-def reach_problem(p: ArmPoint, cfg: RobotConfig) -> str | None:
-    """Why the Swift Pro cannot reach ``p`` with ``cfg.angle_margin`` to spare, or None if it can."""
-    if p.x <= 0:
-        return "behind or beside the base (the arm reaches only where X > 0)"
-    j = joints(p, cfg)
-    if j is None:
-        return "beyond the arms' length (no joint angles reach it)"
-    m = cfg.angle_margin
-    for name, value, (lo, hi) in _limits(j):
-        if not lo + m <= value <= hi - m:
-            return f"{name} {value:.1f}° outside [{lo + m:g}°, {hi - m:g}°]"
-    return None
+ELSEWHERE_MM = 0.01  # farther than this from the target, the firmware's angles put the arm somewhere else
 
 
-def _limits(j: Joints) -> tuple[tuple[str, float, tuple[float, float]], ...]:
+def limits(arm: ArmModel) -> tuple[tuple[str, tuple[float, float]], ...]:
+    """``is_angle_legal``'s four ranges, by name."""
     return (
-        ("lower-arm angle", j.lower, LOWER_LIMITS),
-        ("upper-arm angle", j.upper, UPPER_LIMITS),
-        ("angle between the arms", 180.0 - j.lower - j.upper, BETWEEN_LIMITS),
-        ("base angle", j.base, BASE_LIMITS),
+        ("lower-arm angle", (arm.lower_min, arm.lower_max)),
+        ("upper-arm angle", (arm.upper_min, arm.upper_max)),
+        ("angle between the arms", arm.between),
+        ("base angle", arm.base),
     )
 
 
-def slack(p: ArmPoint, cfg: RobotConfig) -> float:
-    """Degrees between ``p``'s joint angles and the nearest joint limit (negative: outside; -inf: no solution)."""
-    j = joints(p, cfg) if p.x > 0 else None
+def _values(j: Joints) -> tuple[float, float, float, float]:
+    return (j.lower, j.upper, 180.0 - j.lower - j.upper, j.base)
+
+
+def _problem(p: ArmPoint, cfg: RobotConfig, arm: ArmModel) -> str | None:
+    j = joints(p, cfg, arm)
     if j is None:
+        return "beyond the arms' length (no joint angles reach it)"
+    m = cfg.angle_margin
+    for (name, (lo, hi)), value in zip(limits(arm), _values(j)):
+        if not lo + m <= value <= hi - m:
+            return f"{name} {value:.1f}° outside [{lo + m:g}°, {hi - m:g}°]"
+    there = effector_point(j, cfg, arm)
+    if math.dist(there, p) > ELSEWHERE_MM:  # before 4.8.0: the elbow below the shoulder, solved above it
+        return (
+            f"lower-arm angle below 0° (elbow below the shoulder): the firmware would move the arm to "
+            f"({there.x:.1f}, {there.y:.1f}, {there.z:.1f}) instead"
+        )
+    return None
+
+
+def reach_problem(p: ArmPoint, cfg: RobotConfig) -> str | None:
+    """Why the Swift Pro cannot reach ``p`` with ``cfg.angle_margin`` to spare, or None if it can.
+
+    Checked for every firmware release ``cfg.firmware`` stands for; the answer names the release."""
+    if p.x <= 0:
+        return "behind or beside the base (the arm reaches only where X > 0)"
+    for arm in models(cfg.firmware):
+        problem = _problem(p, cfg, arm)
+        if problem is not None:
+            return f"{problem} (firmware {arm.name})"
+    return None
+
+
+def slack(p: ArmPoint, cfg: RobotConfig) -> float:
+    """Degrees between ``p``'s joint angles and the nearest joint limit, over the releases ``cfg.firmware``
+    stands for (negative: outside; -inf: no solution, or a solution somewhere else)."""
+    if p.x <= 0:
         return -math.inf
-    return min(min(value - lo, hi - value) for _, value, (lo, hi) in _limits(j))
+    worst = math.inf
+    for arm in models(cfg.firmware):
+        j = joints(p, cfg, arm)
+        if j is None or math.dist(effector_point(j, cfg, arm), p) > ELSEWHERE_MM:
+            return -math.inf
+        worst = min(worst, *(min(v - lo, hi - v) for (_, (lo, hi)), v in zip(limits(arm), _values(j))))
+    return worst
 
 
 def joint_path_deviation(a: ArmPoint, b: ArmPoint, cfg: RobotConfig, samples: int = 32) -> float:
@@ -118,13 +152,14 @@ def joint_path_deviation(a: ArmPoint, b: ArmPoint, cfg: RobotConfig, samples: in
 
     The firmware interpolates the three joint angles linearly, so the effector
     follows a curve; the simulator moved in a straight line."""
-    ja, jb = joints(a, cfg), joints(b, cfg)
+    arm = models(cfg.firmware)[0]
+    ja, jb = joints(a, cfg, arm), joints(b, cfg, arm)
     if ja is None or jb is None:
         return math.inf
     worst = 0.0
     for k in range(1, samples):
         t = k / samples
-        p = effector_point(Joints(*(u + (v - u) * t for u, v in zip(ja, jb))), cfg)
+        p = effector_point(Joints(*(u + (v - u) * t for u, v in zip(ja, jb))), cfg, arm)
         worst = max(worst, _distance_to_segment(p, a, b))
     return worst
 
