@@ -105,6 +105,12 @@ class Kinematics:
             anglec = math.atan(y / x) * RAD_TO_DEG
         return anglea, angleb, anglec
 
+    def margin(self, x: float, y: float, z: float) -> float:
+        """Degrees from ``G0`` (x, y, z)'s angles to the nearest bound of ``is_angle_legal`` (NaN: no angles)."""
+        a, b, c = self.coord_to_angle(*effect2arm(x, y, z))
+        bounds = ((a, self.min_a, 135.6), (b, self.min_b, 119.9), (180 - a - b, 10, 151), (c, -90, 90))
+        return min(min(v - lo, hi - v) for v, lo, hi in bounds)
+
     def accepts(self, x: float, y: float, z: float) -> bool:
         """Whether ``G0`` to the effector target (x, y, z) passes (no E22)."""
         return self.is_angle_legal(*self.coord_to_angle(*effect2arm(x, y, z)))

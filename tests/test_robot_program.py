@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import random
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -16,11 +17,13 @@ from pathlib import Path
 import pytest
 
 from cli_helpers import cli
+from robot_firmware import Kinematics, arm2effect
+from uarm_tui.robot.clearance import first_shortfall
 from uarm_tui.robot.config import RobotConfig, load_robot
-from uarm_tui.robot.gcode import build_program, mm
+from uarm_tui.robot.firmware import V4_8
+from uarm_tui.robot.gcode import approach, build_program, mm
 from uarm_tui.robot.reach import (
-    BASE_LIMITS, BETWEEN_LIMITS, LOWER_ARM, LOWER_LIMITS, SHOULDER_FORWARD, SHOULDER_HEIGHT, UPPER_ARM, UPPER_LIMITS,
-    Joints, effector_point, joints, reach_problem, slack,
+    LOWER_ARM, SHOULDER_FORWARD, SHOULDER_HEIGHT, UPPER_ARM, Joints, effector_point, joints, limits, reach_problem, slack,
 )
 from uarm_tui.robot.transform import ArmPoint, to_arm, to_scene
 from uarm_tui.errors import UarmError
@@ -28,6 +31,15 @@ from uarm_tui.errors import UarmError
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = ROOT / "replays" / "default-test.jsonl"
 NUMBER = r"-?\d+(?:\.\d+)?"
+RELEASES = {"4.1": (4, 1, 1), "4.7": (4, 7, 0), "4.10": (4, 10, 0)}  # one of each family (uarm_tui.robot.firmware)
+
+
+@pytest.fixture(scope="module")
+def zero(tmp_path_factory) -> str:
+    """A config that lets the shipped episode's carry pass level with the bin's rim."""
+    path = tmp_path_factory.mktemp("robot") / "zero.toml"
+    path.write_text("[robot]\nclearance = 0\n")
+    return str(path)
 
 
 def shipped_steps() -> tuple[list[float], list[dict]]:
@@ -74,36 +86,36 @@ def test_reach_refuses_points_behind_the_base_and_beyond_the_arms():
     assert reach_problem(ArmPoint(200.0, 0.0, 100.0), cfg) is None
 
 
-def test_forward_and_inverse_kinematics_agree():
-    cfg = RobotConfig()
+def test_forward_and_inverse_kinematics_agree_over_the_whole_joint_range():
+    """Lower-arm angles from -4° (4.8.0's minimum, the elbow below the shoulder) to 135.6°."""
+    cfg = RobotConfig(firmware="4.10")
     rng = random.Random(7)
-    for _ in range(300):
-        j = Joints(rng.uniform(5, 130), rng.uniform(5, 115), rng.uniform(-80, 80))
-        if not BETWEEN_LIMITS[0] < 180 - j.lower - j.upper < BETWEEN_LIMITS[1]:
+    checked = 0
+    while checked < 600:
+        j = Joints(rng.uniform(-4, 135.6), rng.uniform(-4, 119.9), rng.uniform(-89, 89))
+        if not 10 < 180 - j.lower - j.upper < 151:
             continue
-        back = joints(effector_point(j, cfg), cfg)
-        assert back == pytest.approx(j, abs=1e-6)
+        checked += 1
+        assert joints(effector_point(j, cfg), cfg) == pytest.approx(j, abs=1e-6)
 
 
 def test_the_margin_is_measured_inside_every_joint_limit():
-    cfg = RobotConfig(angle_margin=0.0)
-    # the lower arm 1 degree above its limit (nearly flat on the table), the rest comfortable
-    near = effector_point(Joints(LOWER_LIMITS[0] + 1.0, 30.0, 0.0), cfg)
+    cfg = RobotConfig(angle_margin=0.0, firmware="4.10")
+    # the lower arm 1 degree above its limit (the elbow below the shoulder), the rest comfortable
+    near = effector_point(Joints(V4_8.lower_min + 1.0, 40.0, 0.0), cfg)
     assert slack(near, cfg) == pytest.approx(1.0)
     assert reach_problem(near, cfg) is None
-    assert "lower-arm angle 1.0°" in reach_problem(near, RobotConfig(angle_margin=2.0))
+    assert "lower-arm angle -3.0°" in reach_problem(near, RobotConfig(angle_margin=2.0, firmware="4.10"))
 
 
 def test_legal_joint_angles_form_a_convex_set_so_g0_moves_stay_legal():
     """G0 interpolates the joints linearly; between two legal targets every pose is legal."""
-    cfg = RobotConfig(angle_margin=0.0)
+    cfg = RobotConfig(angle_margin=0.0, firmware="4.10")
     rng = random.Random(3)
 
     def legal(j: Joints) -> bool:
-        return (
-            LOWER_LIMITS[0] <= j.lower <= LOWER_LIMITS[1] and UPPER_LIMITS[0] <= j.upper <= UPPER_LIMITS[1]
-            and BETWEEN_LIMITS[0] <= 180 - j.lower - j.upper <= BETWEEN_LIMITS[1] and BASE_LIMITS[0] <= j.base <= BASE_LIMITS[1]
-        )
+        values = (j.lower, j.upper, 180 - j.lower - j.upper, j.base)
+        return all(lo <= v <= hi for (_, (lo, hi)), v in zip(limits(V4_8), values))
 
     pairs = 0
     while pairs < 100:
@@ -124,13 +136,13 @@ def test_the_shipped_replay_becomes_the_expected_program():
     program = build_program([Rec(s["label"], s["gripper"]) for s in steps], start, cfg)
 
     def g0(p):  # by hand: the default base is at (-0.47, -0.09), facing the scene's +x
-        return f"G0 X{mm((p[0] + 0.47) * 1000)} Y{mm((p[1] + 0.09) * 1000)} Z{mm(p[2] * 1000)} F1500"
+        return f"G0 X{mm((p[0] + 0.47) * 1000)} Y{mm((p[1] + 0.09) * 1000)} Z{mm(p[2] * 1000)} F100"
 
     expected = ["M2232 V0", g0(start)]
     for s in steps:
         expected.append({"engage": "M2232 V1", "disengage": "M2232 V0"}.get(s["label"]) or g0(s["gripper"]))
     assert [line.text for line in program.lines] == expected
-    assert expected[1] == "G0 X170 Y-10 Z140 F1500"  # the start (-0.30, -0.10, 0.14), worked out by hand
+    assert expected[1] == "G0 X170 Y-10 Z140 F100"  # the start (-0.30, -0.10, 0.14), worked out by hand
     assert [line.step for line in program.lines] == [0, 0, *range(1, len(steps) + 1)]  # the start, then a line per step
 
 
@@ -157,18 +169,22 @@ def test_coordinates_are_written_for_the_firmware():
 # --- the [robot] table --------------------------------------------------------------
 def test_a_robot_table_changes_the_frame(tmp_path):
     config = tmp_path / "robot.toml"
-    config.write_text("[scene]\n\n[robot]\nbase_x = -0.26\nbase_y = -0.29\nrotation = 90\nfeed_rate = 600\n")
+    config.write_text("[scene]\n\n[robot]\nbase_x = -0.26\nbase_y = -0.29\nrotation = 90\nfeed_rate = 60\nclearance = 0\n")
     rc, out, err = cli("robot", str(SHIPPED), "--config", str(config), "--gcode")
     assert rc == 0, err
     # facing the scene's +y from (-0.26, -0.29): the start (-0.30, -0.10, 0.14) is 190 mm ahead, 40 mm to the left
-    assert out.splitlines()[2] == "G0 X190 Y40 Z140 F600"
+    assert out.splitlines()[2] == "G0 X190 Y40 Z140 F60"
 
 
 @pytest.mark.parametrize(
     "text, message",
     [
         ("[robot]\nfeed = 100\n", "unknown key robot.feed (known keys:"),
-        ("[robot]\nfeed_rate = 0\n", "robot.feed_rate must be in [1, 6000], got 0"),
+        ("[robot]\nfeed_rate = 0\n", "robot.feed_rate must be in (0, 200], got 0"),
+        ("[robot]\nfeed_rate = 1500\n", "robot.feed_rate must be in (0, 200], got 1500"),
+        ("[robot]\nfirmware = 4.8\n", "robot.firmware must be \"any\", \"4.1\", "),
+        ("[robot]\nfirmware = \"4.11\"\n", "robot.firmware must be \"any\", \"4.1\", "),
+        ("[robot]\nclearance = -1\n", "robot.clearance must be in [0, 50], got -1"),
         ("[robot]\nrotation = 'left'\n", "robot.rotation must be a number in [-180, 180], got 'left'"),
         ("[robot]\nangle_margin = nan\n", "robot.angle_margin must be a finite number"),
         ("[robots]\n", "unknown table [robots] (known tables: [scene], [learn], [robot])"),
@@ -187,20 +203,20 @@ def test_a_bad_robot_table_is_one_line_naming_the_key(tmp_path, text, message):
 
 
 # --- the command --------------------------------------------------------------------
-def test_the_listing_sends_nothing_and_shows_every_line(tmp_path):
-    rc, out, err = cli("robot", str(SHIPPED))
+def test_the_listing_sends_nothing_and_shows_every_line(zero):
+    rc, out, err = cli("robot", str(SHIPPED), "--config", zero)
     assert rc == 0, err
-    program = cli("robot", str(SHIPPED), "--gcode")[1].splitlines()
+    program = cli("robot", str(SHIPPED), "--gcode", "--config", zero)[1].splitlines()
     for command in program:
         assert command in out
     assert "inside the Swift Pro's joint limits" in out
     assert out.rstrip().endswith("nothing sent: --gcode prints only the program, --port DEVICE sends it")
 
 
-def test_the_default_table_runs_the_same_episode_as_the_shipped_replay():
+def test_the_default_table_runs_the_same_episode_as_the_shipped_replay(zero):
     """The shipped replay is the shipped table's greedy episode, so both give one program."""
-    assert cli("robot", "--gcode") == cli("robot", str(SHIPPED), "--gcode")
-    assert cli("robot", "--gcode")[1].count("\n") > 5
+    assert cli("robot", "--gcode", "--config", zero) == cli("robot", str(SHIPPED), "--gcode", "--config", zero)
+    assert cli("robot", "--gcode", "--config", zero)[1].count("\n") > 5
 
 
 def test_a_replay_and_a_table_together_are_refused():
@@ -237,13 +253,178 @@ def test_the_robot_package_imports_nothing_heavy():
     assert loaded.isdisjoint({"serial", "numpy", "textual", "pymunk", "gymnasium", "uarm_tui.sim", "uarm_tui.learn", "uarm_tui.ui"})
 
 
-def test_a_failed_random_episode_is_listed_with_a_note(tmp_path):
+def test_a_failed_random_episode_is_listed_with_a_note(tmp_path, zero):
     replay = tmp_path / "random.jsonl"
     rc, out, err = cli("test", "--epsilon", "1", "--seed", "1", "--record", str(replay), "--quiet")
     assert rc == 0 and "failure" in out, (out, err)
-    rc, out, err = cli("robot", str(replay))
+    rc, out, err = cli("robot", str(replay), "--config", zero)
     assert rc == 0, err
     assert "note: this episode did not succeed in the simulator" in out
     steps = [json.loads(line) for line in replay.read_text().splitlines()[1:]]
-    program = cli("robot", str(replay), "--gcode")[1].splitlines()
+    program = cli("robot", str(replay), "--gcode", "--config", zero)[1].splitlines()
     assert program.count("M2232 V1") == sum(s["label"] == "engage" for s in steps)
+
+
+# --- the reach check against the firmware's own arithmetic (tests/robot_firmware.py) ----------
+def grid_points() -> list[ArmPoint]:
+    """A dense grid over the whole joint range (through the firmware's forward kinematics), elbow below
+    the shoulder included, and a Cartesian grid around the arm with Z far below the base (negative Z)."""
+    fk = Kinematics((4, 10, 0))
+    points = []
+    for i in range(-30, 71):  # lower arm -51° .. 119° in 1.7° steps, off the limits' round numbers
+        for k in range(-36, 126, 3):  # upper arm -36° .. 123°
+            for base in (-75.3, 40.7):
+                points.append(ArmPoint(*arm2effect(*fk.angle_to_coord(i * 1.7 + 0.013, k + 0.027, base))))
+    for x in range(-20, 421, 8):
+        for z in range(-262, 263, 8):
+            for y in (0.0, 118.0):
+                points.append(ArmPoint(x + 0.1, y, z + 0.1))
+    return points
+
+
+GRID = grid_points()
+
+
+def firmware_takes(p: ArmPoint, version: tuple[int, ...]) -> bool:
+    """The firmware accepts G0 to ``p`` (no E22) and the arm ends up there."""
+    kin = Kinematics(version)
+    return kin.accepts(*p) and math.dist(kin.lands(*p), p) < 0.01
+
+
+@pytest.mark.parametrize("firmware", ["any", *RELEASES])
+def test_the_reach_check_never_accepts_what_the_firmware_refuses(firmware):
+    versions = list(RELEASES.values()) if firmware == "any" else [RELEASES[firmware]]
+    for margin in (0.0, 2.0):
+        cfg = RobotConfig(firmware=firmware, angle_margin=margin)
+        accepted = [p for p in GRID if reach_problem(p, cfg) is None]
+        wrong = [p for p in accepted if not all(firmware_takes(p, v) for v in versions)]
+        assert wrong == [], f"{len(wrong)} of {len(accepted)} accepted points are refused or missed, e.g. {wrong[:3]}"
+        assert len(accepted) > 1000
+    # without a margin the check agrees with the firmware exactly (away from a limit's float rounding)
+    cfg = RobotConfig(firmware=firmware, angle_margin=0.0)
+    missed = [
+        p for p in GRID
+        if reach_problem(p, cfg) is not None and all(firmware_takes(p, v) for v in versions)
+        and min(Kinematics(v).margin(*p) for v in versions) > 1e-6
+    ]
+    assert missed == [], f"{len(missed)} points the firmware takes are refused, e.g. {missed[:3]}"
+
+
+def test_the_grid_covers_the_elbow_below_the_shoulder():
+    """Points where 4.8.0+ computes a negative lower-arm angle: 4.10 takes those down to -4°, 4.7 drives
+    the arm elsewhere; the check follows each."""
+    kin = Kinematics((4, 10, 0))
+    from robot_firmware import effect2arm
+
+    below = [p for p in GRID if kin.coord_to_angle(*effect2arm(*p))[0] < 0]
+    taken = [p for p in below if firmware_takes(p, (4, 10, 0))]
+    assert len(below) > 1000 and len(taken) > 100
+    assert all(reach_problem(p, RobotConfig(firmware="4.10", angle_margin=0.0)) is None for p in taken
+               if kin.margin(*p) > 1e-6)
+    assert not any(firmware_takes(p, (4, 7, 0)) for p in taken)  # before 4.8.0 they land elsewhere
+    assert all(reach_problem(p, RobotConfig(firmware="4.7", angle_margin=0.0)) for p in taken)
+
+
+def test_the_reported_case_is_refused_where_the_firmware_refuses_it(tmp_path):
+    """[robot] base_x = -0.44, tool_offset = -200: firmware 4.10 answers line 6 with E22; the check refuses
+    that line (or an earlier one) before anything is sent."""
+    start, steps = shipped_steps()
+    cfg = RobotConfig(base_x=-0.44, tool_offset=-200.0)
+    program = build_program([Rec(s["label"], s["gripper"]) for s in steps], start, cfg)
+    kin = Kinematics((4, 10, 0))
+    first_e22 = next(i for i, line in enumerate(program.lines, 1) if line.arm is not None and not kin.accepts(*line.arm))
+    assert first_e22 == 6
+    first_refused = next(i for i, line in enumerate(program.lines, 1) if line.arm is not None and reach_problem(line.arm, cfg))
+    assert first_refused <= first_e22
+    config = tmp_path / "case.toml"
+    config.write_text("[robot]\nbase_x = -0.44\ntool_offset = -200\nclearance = 0\n")
+    for mode in ((), ("--gcode",)):
+        rc, out, err = cli("robot", str(SHIPPED), "--config", str(config), *mode)
+        assert rc == 2 and "refused, nothing sent: step 1" in err and "lower-arm angle" in err, err
+
+
+# --- the feed rate --------------------------------------------------------------------
+def test_the_feed_rate_is_inside_the_protocol_s_range():
+    """The protocol documents G0's F as 0~200; F0 makes the 4.x firmware skip the move."""
+    assert 0 < RobotConfig().feed_rate <= 200
+    start, steps = shipped_steps()
+    program = build_program([Rec(s["label"], s["gripper"]) for s in steps], start, RobotConfig())
+    feeds = {float(f) for f in re.findall(r" F(\S+)", program.text)}
+    assert feeds and all(0 < f <= 200 for f in feeds)
+    with pytest.raises(UarmError):
+        RobotConfig(feed_rate=0.0)
+    with pytest.raises(UarmError):
+        RobotConfig(feed_rate=201.0)
+
+
+# --- the first move -------------------------------------------------------------------
+def test_the_approach_rises_crosses_and_descends_in_straight_pieces():
+    start, steps = shipped_steps()
+    cfg = RobotConfig()
+    program = build_program([Rec(s["label"], s["gripper"]) for s in steps], start, cfg)
+    for here, corners in (
+        ((230.0, 40.0, 10.0), [(230.0, 40.0, 140.0), (170.0, -10.0, 140.0)]),  # low: up first
+        ((200.0, 0.0, 180.0), [(200.0, 0.0, 180.0), (170.0, -10.0, 180.0), (170.0, -10.0, 140.0)]),  # high: across, down
+    ):
+        sent = approach(here, program, cfg)
+        moves = [line.arm for line in sent.lines if line.step == 0 and line.arm is not None]
+        assert moves[-1] == pytest.approx((170.0, -10.0, 140.0))
+        prev = here
+        for m in moves:
+            assert math.dist(prev, m) <= cfg.max_segment + 1e-6
+            # every piece lies on one of the legs between the corners
+            legs = list(zip([here, *corners], corners))
+            assert any(_on_segment(m, a, b) for a, b in legs), m
+            prev = m
+        assert [line.text for line in sent.lines if line.step > 0] == [line.text for line in program.lines if line.step > 0]
+
+
+def _on_segment(p, a, b) -> bool:
+    ab = [v - u for u, v in zip(a, b)]
+    length2 = sum(c * c for c in ab)
+    t = sum((pv - av) * c for pv, av, c in zip(p, a, ab)) / length2 if length2 else 0.0
+    return -1e-9 <= t <= 1 + 1e-9 and math.dist(p, [av + c * t for av, c in zip(a, ab)]) < 1e-6
+
+
+# --- the carry's clearance ------------------------------------------------------------
+class Carry:
+    def __init__(self, label, gripper, holding, obj, pose=(-0.23, -0.09, 0.0)) -> None:
+        self.label, self.gripper, self.holding, self.object, self.bin = label, gripper, holding, obj, pose
+
+
+def scene():
+    from uarm_tui.replay.format import load_replay
+
+    return load_replay(SHIPPED).scene
+
+
+def test_the_shipped_carry_is_refused_at_step_4_with_the_default_clearance(zero):
+    rc, out, err = cli("robot", str(SHIPPED), "--gcode")
+    assert rc == 2 and out == ""
+    assert "refused, nothing sent: step 4 (move (-0.24, -0.10, 0.10)) carries the object's base 0.0 mm over the bin " \
+        "wall's top" in err and "[robot] clearance = 3 mm" in err
+    assert cli("robot", str(SHIPPED), "--gcode", "--config", zero)[0] == 0
+
+
+def test_clearance_is_measured_from_the_object_s_base_to_the_rim():
+    s = scene()  # bin at (-0.23, -0.09), outer half-size 0.025, rim at 0.08; object radius 0.007, height 0.04
+    grab = Carry("engage", (-0.30, -0.10, 0.02), True, (-0.30, -0.10, 0.0))
+
+    def carried(z_tip: float, to=(-0.23, -0.09)) -> list:
+        """Grab, lift straight up to ``z_tip``, carry level to ``to``."""
+        lift = Carry("move", (-0.30, -0.10, z_tip), True, (-0.30, -0.10, z_tip - 0.02))
+        return [grab, lift, Carry("move", (to[0], to[1], z_tip), True, (to[0], to[1], z_tip - 0.02))]
+
+    start = (-0.30, -0.10, 0.14)
+    over = carried(0.105)  # the base 5 mm over the rim all the way into the middle of the bin
+    assert first_shortfall(over, start, s, 0.003) is None
+    short = first_shortfall(over, start, s, 0.006)
+    assert short is not None and short.step == 3 and short.gap == pytest.approx(0.005)
+    # a low carry that stays 20 mm outside the bin's outline is clear whatever the height
+    beside = carried(0.03, to=(-0.30, -0.03))
+    assert first_shortfall(beside, start, s, 0.003) is None
+    # the same carry ending 1 mm short of the wall's outline (object's edge): closer than 3 mm, and low
+    edge = -0.23 - 0.025 - 0.007 - 0.001
+    near = carried(0.03, to=(edge, -0.09))
+    assert first_shortfall(near, start, s, 0.003) is not None
+    assert first_shortfall(near, start, s, 0.0005) is None
