@@ -172,7 +172,7 @@ def _point(p: Any, digits: int) -> str:
 
 def _print_listing(program: Any, episode: _Episode, cfg: Any) -> None:
     """The program with, per line, its step, action and target in both frames; then the reach margins."""
-    from uarm_tui.robot.gcode import mm
+    from uarm_tui.robot.gcode import START_POSE, mm
     from uarm_tui.robot.reach import joint_path_deviation, slack
 
     print(f"{episode.source}: {episode.summary}")
@@ -190,14 +190,20 @@ def _print_listing(program: Any, episode: _Episode, cfg: Any) -> None:
         print("  ".join(cell.rjust(w) if c < 2 else cell.ljust(w) for c, (cell, w) in enumerate(zip(r, widths))).rstrip())
     moves = program.moves()
     closest = min(moves, key=lambda m: slack(m.arm, cfg))
+    releases = "every firmware 4.1 to 4.10" if cfg.firmware == "any" else f"firmware {cfg.firmware}"
     print(
-        f"reach: all {len(moves)} G0 targets inside the Swift Pro's joint limits with at least {cfg.angle_margin:g}° "
-        f"to spare (closest: {slack(closest.arm, cfg):.1f}°, step {closest.step})"
+        f"reach: all {len(moves)} G0 targets inside the Swift Pro's joint limits ({releases}) with at least "
+        f"{cfg.angle_margin:g}° to spare (closest: {slack(closest.arm, cfg):.1f}°, step {closest.step})"
     )
     if len(moves) > 1:
         worst = max(joint_path_deviation(a.arm, b.arm, cfg) for a, b in zip(moves, moves[1:]))
         print(f"paths: G0 turns the joints together, so a move strays up to {worst:.1f} mm from the simulator's straight line")
     print(f"carry: every carried move keeps the object at least {cfg.clearance:g} mm clear of the bin's walls")
+    first = next(i for i, line in enumerate(program.lines, start=1) if line.what == START_POSE)
+    print(
+        f"start: when sending, the arm's pose is asked first (P2220); line {first}'s single G0 then becomes a straight "
+        "rise to (at least) the start pose's height, a level crossing and a straight descent"
+    )
     if not episode.success:
         print("note: this episode did not succeed in the simulator; the arm would repeat its mistake")
     print("nothing sent: --gcode prints only the program, --port DEVICE sends it")
