@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from cli_helpers import cli
-from robot_firmware import Kinematics, arm2effect
+from robot_firmware import Kinematics, arm2effect, effect2arm
 from uarm_tui.robot.clearance import first_shortfall
 from uarm_tui.robot.config import RobotConfig, load_robot
 from uarm_tui.robot.firmware import V4_8
@@ -314,8 +314,6 @@ def test_the_grid_covers_the_elbow_below_the_shoulder():
     """Points where 4.8.0+ computes a negative lower-arm angle: 4.10 takes those down to -4°, 4.7 drives
     the arm elsewhere; the check follows each."""
     kin = Kinematics((4, 10, 0))
-    from robot_firmware import effect2arm
-
     below = [p for p in GRID if kin.coord_to_angle(*effect2arm(*p))[0] < 0]
     taken = [p for p in below if firmware_takes(p, (4, 10, 0))]
     assert len(below) > 1000 and len(taken) > 100

@@ -187,6 +187,23 @@ def test_ctrl_c_stops_at_once_and_names_the_last_acknowledged_step(zero, monkeyp
     assert fw.suspended
 
 
+def test_a_line_finishing_while_the_stop_command_is_answered_counts(zero, monkeypatch):
+    """Line 4's ok arrives just before the stop command's: it was acknowledged, and the report says so."""
+    expected = program_lines(SHIPPED, "--config", str(zero))
+
+    def late(n: int, command: str) -> object:
+        if n == 4:
+            return None
+        return b"$4 ok\n$0 ok\n" if command == "S1000 V0" else MODEL
+
+    with FakeFirmware(late) as fw:
+        interrupt_while_waiting_for(monkeypatch, fw, 4)
+        rc, out, err = send(fw, zero, "--timeout", "5")
+    assert rc == 130
+    line = one_line(err)
+    assert f"the last acknowledged was line 4/{len(expected)} ({expected[3]};" in line and "had been sent" not in line
+
+
 def test_ctrl_c_on_firmware_without_a_stop_command_says_so(zero, monkeypatch):
     with FakeFirmware(lambda n, c: None if n == 4 else MODEL, version="V4.4.0") as fw:
         interrupt_while_waiting_for(monkeypatch, fw, 4)
