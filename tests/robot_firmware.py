@@ -12,7 +12,7 @@ against something it did not write. Each behaviour names its file and tag:
   ``S`` commands answered at once (the "asyn" pack), ``G`` and ``M`` in order;
 - ``G0`` (``src/motion_control.c``, ``mc_line``): E27 when the motors are
   detached (V4.10.0), E22 when ``coord_to_angle``'s angles fail
-  ``is_angle_legal`` (``src/uarm_coord_convert.c``); F0 leaves the arm where it is;
+  ``is_angle_legal`` (``src/uarm_coord_convert.c``); in V4.10.0 F0 leaves the arm where it is;
 - the kinematics per release (``src/uarm_coord_convert.c``; ``.h`` in V4.10.0):
   arm lengths, shoulder height, the -4° minimum and the lower-arm sign rule of
   V4.8.0; before V4.8.0 an elbow-below-shoulder target is solved with the elbow
@@ -298,6 +298,6 @@ class FakeFirmware:
         angles = self.kin.coord_to_angle(*effect2arm(x, y, z))
         if not self.kin.is_angle_legal(*angles):
             return "E22"
-        if f != 0:  # mc_line: with F0 nothing moves
+        if f != 0 or v < (4, 10):  # mc_line of V4.10.0: with F0 nothing moves
             self.pose = arm2effect(*self.kin.angle_to_coord(*angles))
         return "ok"

@@ -343,7 +343,7 @@ def test_the_reported_case_is_refused_where_the_firmware_refuses_it(tmp_path):
 
 # --- the feed rate --------------------------------------------------------------------
 def test_the_feed_rate_is_inside_the_protocol_s_range():
-    """The protocol documents G0's F as 0~200; F0 makes the 4.x firmware skip the move."""
+    """The protocol documents G0's F as 0~200; with F0 firmware 4.10.0 skips the move."""
     assert 0 < RobotConfig().feed_rate <= 200
     start, steps = shipped_steps()
     program = build_program([Rec(s["label"], s["gripper"]) for s in steps], start, RobotConfig())

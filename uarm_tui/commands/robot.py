@@ -35,7 +35,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Turn a replay (or the greedy episode of a table) into uArm Swift Pro G-code: G0 per move "
         "(mm in the arm's base frame, the [robot] table of --config), M2232 V1 / V0 to close / open the gripper. "
         "Every target is checked against the arm's reach first, and every carried move against the bin's walls "
-        "([robot] clearance); a program that fails either is refused and nothing is sent. Without --gcode or --port it lists the program and sends nothing.",
+        "([robot] clearance); a program that fails either is refused and nothing is sent. Without --gcode or --port "
+        "it lists the program and sends nothing.",
     )
     p.add_argument("replay", nargs="?", type=Path, metavar="REPLAY.jsonl", help="the episode to run (a replay file)")
     p.add_argument(
@@ -74,7 +75,6 @@ def run(args: argparse.Namespace) -> int:
     from uarm_tui.robot.config import load_robot
     from uarm_tui.robot.clearance import first_shortfall
     from uarm_tui.robot.gcode import build_program
-    from uarm_tui.robot.reach import first_unreachable
 
     if args.replay is not None and args.table is not None:
         raise UarmError("give either a REPLAY file or --table, not both")

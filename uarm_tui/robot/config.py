@@ -19,7 +19,7 @@ from uarm_tui.settings import Choice, Range, build, config_table, register_table
 SCENE_SPAN = Range(-10.0, 10.0)  # metres: any sane table
 ANGLE = Range(-180.0, 180.0)
 OFFSET_MM = Range(-200.0, 200.0)
-# The protocol documents F = 0~200 for G0; F0 makes the 4.x firmware skip the move (mc_line: ``if(feed_rate!=0)``)
+# The protocol documents F = 0~200 for G0; with F0 firmware 4.10.0 skips the move (mc_line: ``if(feed_rate!=0)``)
 FEED_RANGE = Range(0.0, 200.0, lo_open=True)
 FIRMWARE = Choice((ANY, *RELEASES))
 

@@ -67,7 +67,8 @@ def _moves(src: Sequence[float] | None, dst: Sequence[float], step: int, what: s
 
     The firmware turns the joints together along one G0, so the effector bends
     away from the straight line; short pieces keep it close to the line the
-    simulator moved along. The first move (from wherever the arm is) is never split."""
+    simulator moved along. The first move (from wherever the arm is) is one line
+    here; :func:`approach` replaces it when the arm's pose is known."""
     end = (float(dst[0]), float(dst[1]), float(dst[2]))
     pieces = 1
     if src is not None and cfg.max_segment > 0:
