@@ -41,7 +41,7 @@ ERROR_CODES = {
 }
 QUERY = 0  # the line number of queries and of the stop command, outside the program's 1, 2, 3 ...
 STOP_COMMAND = "S1000 V0"  # "suspend motion" (the protocol document; S1000 arrived in 4.5.0)
-STOP_WAIT = 2.0  # seconds to wait for the stop command's ok
+STOP_WAIT = 5.0  # seconds to wait for the stop command's ok (a second Ctrl-C gives up at once)
 PAUSE = re.compile(r"G2004 P(\d+)")
 
 
