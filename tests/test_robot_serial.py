@@ -36,6 +36,14 @@ def zero(tmp_path_factory) -> Path:
     return path
 
 
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory) -> Path:
+    """As ``zero``, without the gripper's pauses (the fake firmware really waits them out)."""
+    path = tmp_path_factory.mktemp("robot") / "quick.toml"
+    path.write_text("[robot]\nclearance = 0\ngrip_wait = 0\n")
+    return path
+
+
 def config(tmp_path: Path, text: str) -> str:
     path = tmp_path / "robot.toml"
     path.write_text("[robot]\nclearance = 0\n" + text)
@@ -105,9 +113,9 @@ def test_the_protocol_s_error_codes_are_printed_with_their_meaning(zero, code, m
     assert f"the arm refused line 3 (G0 X170 Y-10 Z140 F100): {code} ({meaning})" in one_error_line(err)
 
 
-def test_detached_motors_are_refused_by_the_firmware_model_with_e27(zero):
+def test_detached_motors_are_refused_by_the_firmware_model_with_e27(quick):
     with FakeFirmware(motors_attached=False) as fw:  # mc_line returns UARM_ENABLE_ERROR (V4.10.0)
-        rc, out, err = send(fw, zero, "--timeout", "2")
+        rc, out, err = send(fw, quick, "--timeout", "2")
     assert rc == 2 and "E27 (the motors are disabled" in one_error_line(err)
 
 
@@ -172,11 +180,11 @@ def interrupt_while_waiting_for(monkeypatch, fw: FakeFirmware, line: int) -> Non
     monkeypatch.setattr(serial_link, "wait_ok", waiting)
 
 
-def test_ctrl_c_stops_at_once_and_names_the_last_acknowledged_step(zero, monkeypatch):
-    expected = program_lines(SHIPPED, "--config", str(zero))
+def test_ctrl_c_stops_at_once_and_names_the_last_acknowledged_step(quick, monkeypatch):
+    expected = program_lines(SHIPPED, "--config", str(quick))
     with FakeFirmware(lambda n, c: None if n == 4 else MODEL) as fw:  # line 4 keeps running
         interrupt_while_waiting_for(monkeypatch, fw, 4)
-        rc, out, err = send(fw, zero, "--timeout", "5")
+        rc, out, err = send(fw, quick, "--timeout", "5")
     assert rc == 130
     lines = err.splitlines()
     assert len(lines) == 1, err
@@ -187,9 +195,9 @@ def test_ctrl_c_stops_at_once_and_names_the_last_acknowledged_step(zero, monkeyp
     assert fw.suspended
 
 
-def test_a_line_finishing_while_the_stop_command_is_answered_counts(zero, monkeypatch):
+def test_a_line_finishing_while_the_stop_command_is_answered_counts(quick, monkeypatch):
     """Line 4's ok arrives just before the stop command's: it was acknowledged, and the report says so."""
-    expected = program_lines(SHIPPED, "--config", str(zero))
+    expected = program_lines(SHIPPED, "--config", str(quick))
 
     def late(n: int, command: str) -> object:
         if n == 4:
@@ -198,16 +206,16 @@ def test_a_line_finishing_while_the_stop_command_is_answered_counts(zero, monkey
 
     with FakeFirmware(late) as fw:
         interrupt_while_waiting_for(monkeypatch, fw, 4)
-        rc, out, err = send(fw, zero, "--timeout", "5")
+        rc, out, err = send(fw, quick, "--timeout", "5")
     assert rc == 130
     line = one_line(err)
     assert f"the last acknowledged was line 4/{len(expected)} ({expected[3]};" in line and "had been sent" not in line
 
 
-def test_ctrl_c_on_firmware_without_a_stop_command_says_so(zero, monkeypatch):
+def test_ctrl_c_on_firmware_without_a_stop_command_says_so(quick, monkeypatch):
     with FakeFirmware(lambda n, c: None if n == 4 else MODEL, version="V4.4.0") as fw:
         interrupt_while_waiting_for(monkeypatch, fw, 4)
-        rc, out, err = send(fw, zero, "--timeout", "5")
+        rc, out, err = send(fw, quick, "--timeout", "5")
     assert rc == 130
     assert "this firmware has no stop command (S1000 came with 4.5.0)" in one_line(err)
     assert "S1000 V0" not in fw.received
@@ -237,10 +245,10 @@ def test_an_arm_in_another_work_mode_is_refused_before_it_moves(zero):
     assert fw.received == []
 
 
-def test_firmware_4_1_prints_only_at_1_so_its_version_and_mode_are_asked(zero):
-    expected = program_lines(SHIPPED, "--config", str(zero))
+def test_firmware_4_1_prints_only_at_1_so_its_version_and_mode_are_asked(quick):
+    expected = program_lines(SHIPPED, "--config", str(quick))
     with FakeFirmware(version="V4.1.1") as fw:
-        rc, out, err = send(fw, zero, "--timeout", "2")
+        rc, out, err = send(fw, quick, "--timeout", "2")
     assert rc == 0, err
     assert fw.received == ["P2203", "P2400", "P2220", *expected]
     assert "firmware V4.1.1, work mode 0" in out
