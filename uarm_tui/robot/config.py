@@ -33,8 +33,8 @@ class RobotConfig:
     rotation: float = setting(0.0, "direction the arm faces (its +X), degrees counter-clockwise from the scene's +x", ANGLE)
     tool_offset: float = setting(0.0, "added to every Z, mm: the firmware's Z at which the gripper's fingertips touch the table", OFFSET_MM)
     feed_rate: float = setting(
-        100.0, "speed of every move (G0 F): the rate of Grbl's planner in joint space, 6400 motor steps (80° of "
-        "joint rotation) per unit per minute, not mm/min (docs/robot.md)", FEED_RANGE,
+        100.0, "speed of every move (G0 F): the rate of Grbl's planner in joint space, units per minute of 6400 "
+        "motor steps (80° of joint rotation, firmware 4.3+), not mm/min (docs/robot.md)", FEED_RANGE,
     )
     max_segment: float = setting(
         20.0, "longest G0, mm: longer moves are split so the arm keeps to the simulator's straight line; 0: one G0 per move",
