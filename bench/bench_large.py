@@ -36,7 +36,7 @@ from bench_layouts import run  # noqa: E402
 from bench_sim import pin_to_one_core  # noqa: E402
 
 from uarm_tui.learn.config import load_learn  # noqa: E402
-from uarm_tui.sim.config import load_scene  # noqa: E402
+from uarm_tui.sim.factory import load_scene  # noqa: E402
 
 FINE = ROOT / "scenes" / "fine.toml"
 TRANSFER = ROOT / "scenes" / "wide-transfer.toml"

@@ -14,7 +14,7 @@ import time
 
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.trainer import Trainer
-from uarm_tui.sim.config import scene_from_mapping
+from uarm_tui.sim.factory import scene_from_mapping
 from uarm_tui.sim.env import PickPlaceEnv
 
 SETTINGS = [(0.3, 1e-5, 0.5), (0.3, 3e-5, 0.5), (0.5, 2e-5, 0.5), (0.3, 1e-5, 1.0)]

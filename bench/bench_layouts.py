@@ -39,7 +39,8 @@ from bench_sim import pin_to_one_core  # noqa: E402
 from uarm_tui.learn.config import LearnConfig, load_learn  # noqa: E402
 from uarm_tui.learn.solver import solve_layouts  # noqa: E402
 from uarm_tui.learn.trainer import Trainer  # noqa: E402
-from uarm_tui.sim.config import SceneConfig, load_scene  # noqa: E402
+from uarm_tui.sim.config import SceneConfig  # noqa: E402
+from uarm_tui.sim.factory import load_scene
 from uarm_tui.sim.env import PickPlaceEnv  # noqa: E402
 
 
@@ -104,7 +105,7 @@ def contacts() -> int:
     """Every move of several scenes against the swept-geometry check of the tests."""
     from test_sim_physics import SCENES, check_moves, every_move
 
-    from uarm_tui.sim.config import scene_from_mapping
+    from uarm_tui.sim.factory import scene_from_mapping
 
     total_missed = 0
     for name, (table, _) in sorted(SCENES.items()):

@@ -90,7 +90,7 @@ def main() -> int:
     from uarm_tui.learn.config import AGENTS, load_learn
     from uarm_tui.learn.qstar import QStar
     from uarm_tui.learn.solver import solve
-    from uarm_tui.sim.config import load_scene
+    from uarm_tui.sim.factory import load_scene
     from uarm_tui.sim.env import PickPlaceEnv
 
     agents = list(AGENTS) if args.agents is None else [a.strip() for a in args.agents.split(",") if a.strip()]

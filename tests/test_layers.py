@@ -1,13 +1,17 @@
 """Import hygiene: the layers of the package, checked two ways.
 
 * At run time, in a fresh interpreter: what importing a module actually pulls in.
-* Statically, by reading every module's imports (including those inside functions):
+* Statically, by reading every module's imports (including those inside functions
+  and those only for type checkers):
+  - no import circle anywhere in ``uarm_tui``, and ``uarm_tui/sim/interface.py``
+    (the bottom floor of the simulator) imports nothing of the project;
   - only ``uarm_tui/ui`` imports textual;
   - ``uarm_tui/sim`` imports nothing from ``uarm_tui.learn`` or ``uarm_tui.ui``;
-  - ``uarm_tui/learn`` uses the simulator only through the environment interface:
-    from ``uarm_tui.sim`` it may import ``uarm_tui.sim.config`` (scene configs) and
-    ``uarm_tui.sim.interface`` (the typed contract and the env factory) and nothing
-    else, and never pymunk;
+  - ``uarm_tui/learn``, ``uarm_tui/replay`` and ``uarm_tui/ui`` use the simulator
+    only through its contract: from ``uarm_tui.sim`` they may import
+    ``uarm_tui.sim.interface`` (the words and protocols), ``uarm_tui.sim.config``
+    (scene settings) and ``uarm_tui.sim.factory`` (what builds the simulator) and
+    nothing else; ``learn`` never pymunk;
   - ``uarm_tui/robot`` (G-code for a real arm) imports nothing from the simulator,
     the learners, the replays or the dashboard, and ``serial`` only inside functions;
   - the CLI and the command modules import heavy libraries, the simulator and the
@@ -29,7 +33,7 @@ import uarm_tui
 PACKAGE = Path(uarm_tui.__file__).resolve().parent
 HEAVY = ("numpy", "gymnasium", "pymunk", "rich", "textual")
 HEADLESS_COMMANDS = ("train", "greedy_test", "solve", "replay", "robot", "sweep", "compare")
-LEARN_MAY_USE = ("uarm_tui.sim.config", "uarm_tui.sim.interface")
+CONTRACT = ("uarm_tui.sim.config", "uarm_tui.sim.interface", "uarm_tui.sim.factory")  # what learn, replay, ui may import of sim
 
 
 def loaded_after(code: str) -> set[str]:
@@ -173,22 +177,125 @@ def test_sim_imports_nothing_from_learn_or_ui():
     assert offending(python_files("sim"), bad) == []
 
 
-def test_learn_uses_the_simulator_only_through_the_environment():
-    def bad(module, names, top):
-        if under(module, "uarm_tui.ui", "textual", "pymunk"):
-            return True
-        if module == "uarm_tui" and names is not None:  # from uarm_tui import sim
-            return any(n in ("sim", "ui") for n in names)
-        if module == "uarm_tui.sim" and names is not None:  # from uarm_tui.sim import config
-            return any(f"uarm_tui.sim.{n}" not in LEARN_MAY_USE for n in names)
-        return under(module, "uarm_tui.sim") and not under(module, *LEARN_MAY_USE)
+def reaches_past_the_contract(module: str, names: tuple[str, ...] | None) -> bool:
+    """Does this import reach a simulator module other than the contract?"""
+    if module == "uarm_tui" and names is not None:  # from uarm_tui import sim
+        return "sim" in names
+    if module == "uarm_tui.sim":  # the package's lazy names (PickPlaceEnv, ...) or a submodule
+        return names is None or any(f"uarm_tui.sim.{n}" not in CONTRACT for n in names)
+    return under(module, "uarm_tui.sim") and not under(module, *CONTRACT)
 
-    assert any(m.startswith("uarm_tui.learn") for p in python_files("learn") for m, *_ in imports_of(p))
-    problems = offending(python_files("learn"), bad)
+
+@pytest.mark.parametrize("layer", ["learn", "replay", "ui"])
+def test_the_layers_above_use_the_simulator_only_through_its_contract(layer):
+    def bad(module, names, top):
+        if layer == "learn" and under(module, "uarm_tui.ui", "textual", "pymunk"):
+            return True
+        return reaches_past_the_contract(module, names)
+
+    assert any(under(m, f"uarm_tui.{layer}") for p in python_files(layer) for m, *_ in imports_of(p))
+    problems = offending(python_files(layer), bad)
     assert problems == [], (
-        "uarm_tui.learn may import only uarm_tui.sim.config and uarm_tui.sim.interface from the simulator; "
-        f"reach the rest through the environment (an env passed in, or interface.make_env): {problems}"
+        f"uarm_tui.{layer} may import from the simulator only {', '.join(CONTRACT)}; "
+        f"reach the rest through the factory (or an env passed in): {problems}"
     )
+
+
+def test_the_contract_rule_catches_an_import_of_a_simulator_internal():
+    """The rule above can fail: each of these imports is refused, the contract's are not."""
+    refused = [
+        ("uarm_tui.sim.model", ("SceneModel",)),
+        ("uarm_tui.sim.env", None),
+        ("uarm_tui.sim", ("PickPlaceEnv",)),
+        ("uarm_tui.sim", ("lattice",)),
+        ("uarm_tui", ("sim",)),
+        ("uarm_tui.sim.physics", ("MAX_PATH_POINTS",)),
+    ]
+    allowed = [("uarm_tui.sim.interface", ("Place",)), ("uarm_tui.sim.factory", ("make_env",)), ("uarm_tui.sim", ("config",))]
+    assert all(reaches_past_the_contract(m, n) for m, n in refused)
+    assert not any(reaches_past_the_contract(m, n) for m, n in allowed)
+
+
+def module_name(path: Path) -> str:
+    parts = list(path.relative_to(PACKAGE.parent).with_suffix("").parts)
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def import_graph() -> dict[str, set[str]]:
+    """Module -> the package's modules it imports (``from m import x`` counts
+    ``m.x`` when that is a module), every import included: inside functions, and
+    under ``if TYPE_CHECKING``."""
+    modules = {module_name(p): p for p in python_files()}
+    graph: dict[str, set[str]] = {}
+    for name, path in modules.items():
+        graph[name] = {
+            t for module, names, _, _ in imports_of(path) for t in targets(module, names) if t in modules and t != name
+        }
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The strongly connected components with more than one module (Tarjan)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on_stack: set[str] = set()
+    found: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on_stack.add(v)
+        for w in sorted(graph[v]):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on_stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            component = []
+            while True:
+                w = stack.pop()
+                on_stack.discard(w)
+                component.append(w)
+                if w == v:
+                    break
+            if len(component) > 1:
+                found.append(sorted(component))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return found
+
+
+def test_the_cycle_finder_finds_a_circle():
+    graph = {"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": {"a"}, "e": set()}
+    assert cycles(graph) == [["a", "b", "c"]]
+    assert cycles({"a": {"b"}, "b": set()}) == []
+
+
+def test_no_import_circle_anywhere_in_the_package():
+    graph = import_graph()
+    assert "uarm_tui.sim.factory" in graph["uarm_tui.learn.run"]  # the probe sees imports
+    assert cycles(graph) == []
+
+
+def test_the_interface_imports_nothing_of_the_project():
+    found = [m for m, *_ in imports_of(PACKAGE / "sim" / "interface.py") if under(m, "uarm_tui")]
+    assert found == []
+
+
+def test_no_module_of_the_package_is_named_like_a_test_file():
+    assert [p for p in python_files() if p.name.startswith("test_")] == []
+
+
+def test_loading_a_replay_loads_no_physics():
+    """Reading and checking a replay needs the format limits and the lattice, not Pymunk."""
+    shipped = PACKAGE.parent / "replays" / "default-test.jsonl"
+    loaded = loaded_after(f"import uarm_tui.replay.format as f; f.load_replay({str(shipped)!r})")
+    assert "uarm_tui.replay" in loaded  # the probe works
+    assert "pymunk" not in loaded, loaded
 
 
 def test_interface_is_light():

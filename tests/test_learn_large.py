@@ -15,7 +15,8 @@ from cli_helpers import run_cli
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.episode import exploring_start
 from uarm_tui.learn.trainer import Trainer
-from uarm_tui.sim.config import SceneConfig, load_scene, scene_from_mapping
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.factory import load_scene, scene_from_mapping
 from uarm_tui.sim.env import PickPlaceEnv
 
 RELATIVE = dataclasses.replace(SceneConfig(), actions="relative")

@@ -16,7 +16,7 @@ from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.trainer import LAYOUT_CHECK_EVERY, Trainer
 from uarm_tui.replay.format import load_replay
 from uarm_tui.replay.verify import verify_replay
-from uarm_tui.sim.config import scene_from_mapping
+from uarm_tui.sim.factory import scene_from_mapping
 from uarm_tui.sim.env import PickPlaceEnv
 
 SMALL_RANDOM = """

@@ -33,7 +33,7 @@ from uarm_tui.learn.config import load_learn
 from uarm_tui.learn.episode_log import CSV_HEADER, copy_csv_rows
 from uarm_tui.learn.storage import load_table
 from uarm_tui.replay.format import load_replay
-from uarm_tui.sim.config import load_scene
+from uarm_tui.sim.factory import load_scene
 
 REPO = Path(__file__).resolve().parents[1]
 TABLE = (REPO / "saved_tables" / "default.npz").read_bytes()

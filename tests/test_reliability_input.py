@@ -22,7 +22,8 @@ from uarm_tui.commands.common import MAX_ACTIONS_RANGE
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import LearnConfig, load_learn
 from uarm_tui.settings import Range
-from uarm_tui.sim.config import SceneConfig, load_scene
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.factory import load_scene
 from cli_helpers import cli
 
 REPO = Path(__file__).resolve().parents[1]

@@ -17,7 +17,8 @@ from uarm_tui.learn.episode import StepRecord
 from uarm_tui.learn.trainer import Trainer
 from uarm_tui.replay.frames import step_snapshot
 from uarm_tui.replay.recorder import ReplayRecorder
-from uarm_tui.sim.config import SceneConfig, scene_from_mapping
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.factory import scene_from_mapping
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.render import draw
 

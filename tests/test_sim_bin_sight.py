@@ -11,7 +11,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uarm_tui.sim.config import least_bin_sight, load_scene
+from uarm_tui.sim.config import least_bin_sight
+from uarm_tui.sim.factory import load_scene
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.interface import Place
 

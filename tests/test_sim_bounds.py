@@ -20,8 +20,8 @@ from uarm_tui.sim.config import (
     MIN_SUBSTEP,
     SceneConfig,
     longest_substep,
-    scene_from_mapping,
 )
+from uarm_tui.sim.factory import scene_from_mapping
 from uarm_tui.sim.env import PickPlaceEnv
 
 

@@ -51,7 +51,7 @@ def test_values_are_read(tmp_path):
 
 
 def test_round_trip_through_a_mapping():
-    from uarm_tui.sim.config import scene_from_mapping
+    from uarm_tui.sim.factory import scene_from_mapping
 
     s = SceneConfig()
     assert scene_from_mapping(s.to_dict()) == s

@@ -20,7 +20,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uarm_tui.sim.config import LayoutSpec, SceneConfig, load_scene
+from uarm_tui.sim.config import LayoutSpec, SceneConfig
+from uarm_tui.sim.factory import load_scene
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.interface import TERMINAL_PLACES, Place
 from uarm_tui.sim.lattice import RELATIVE_MOVES
@@ -425,7 +426,7 @@ def test_different_seeds_give_different_splits():
 def test_held_out_needs_random_layouts():
     with pytest.raises(ValueError, match="held_out"):
         dataclasses.replace(SceneConfig(), layout=LayoutSpec(held_out=0.25))
-    from uarm_tui.sim.config import scene_from_mapping
+    from uarm_tui.sim.factory import scene_from_mapping
 
     with pytest.raises(Exception, match="held_out"):
         scene_from_mapping({"layout": {"held_out": 0.25}})

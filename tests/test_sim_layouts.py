@@ -12,7 +12,8 @@ from gymnasium.utils.env_checker import check_env
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.solver import NoSolution, exhaustive_shortest, solve, solve_layouts
-from uarm_tui.sim.config import SceneConfig, load_scene, scene_from_mapping
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.factory import load_scene, scene_from_mapping
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.layouts import fits_in_opening
 

@@ -21,7 +21,8 @@ import random
 
 import pytest
 
-from uarm_tui.sim.config import MISSABLE_DEPTH, SceneConfig, scene_from_mapping
+from uarm_tui.sim.config import MISSABLE_DEPTH, SceneConfig
+from uarm_tui.sim.factory import scene_from_mapping
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.lattice import Lattice
 from uarm_tui.sim.physics import World

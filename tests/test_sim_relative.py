@@ -27,7 +27,8 @@ from gymnasium.utils.env_checker import check_env
 from test_learn_solver import distances_to_success
 
 from uarm_tui.learn.solver import exhaustive_shortest, solve
-from uarm_tui.sim.config import LayoutSpec, SceneConfig, load_scene
+from uarm_tui.sim.config import LayoutSpec, SceneConfig
+from uarm_tui.sim.factory import load_scene
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.interface import Place
 from uarm_tui.sim.lattice import RELATIVE_MOVES

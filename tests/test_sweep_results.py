@@ -53,7 +53,7 @@ def test_rows_hold_every_setting_and_figure(tmp_path):
 def test_a_real_run_s_row_holds_every_summary_field(tmp_path):
     from uarm_tui.learn.run import run_headless
     from uarm_tui.sweep.worker import execute
-    from uarm_tui.sim.config import scene_from_mapping
+    from uarm_tui.sim.factory import scene_from_mapping
     from uarm_tui.learn.config import learn_from_mapping
 
     (run,) = expand({"sweep": {"seeds": [3], "episodes": 4}}).runs

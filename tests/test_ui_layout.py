@@ -147,7 +147,7 @@ async def test_the_play_screen_shows_all_its_text(tmp_path, model, size):
 @pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
 @run_async
 async def test_the_pick_from_map_and_the_race_show_all_their_text(tmp_path, size):
-    from uarm_tui.sim.config import scene_from_mapping
+    from uarm_tui.sim.factory import scene_from_mapping
     from uarm_tui.ui.screens.dialogs import RacePicker
     from uarm_tui.ui.screens.race import RaceScreen
 

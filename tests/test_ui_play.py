@@ -135,7 +135,7 @@ def test_play_in_a_random_scene_is_scored_against_its_own_layout():
     """With random layouts the played episode starts from the layout its seed draws,
     and the optimum it is compared with is that layout's (not the first one's)."""
     from uarm_tui.learn.solver import solve
-    from uarm_tui.sim.config import scene_from_mapping
+    from uarm_tui.sim.factory import scene_from_mapping
     from uarm_tui.ui.models.play import PlayEpisode, benchmarks
 
     scene = scene_from_mapping({"layout": {"object": "random"}})

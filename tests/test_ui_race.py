@@ -11,7 +11,8 @@ import pytest
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.run import TrainingRun
 from uarm_tui.learn.trainer import Trainer
-from uarm_tui.sim.config import SceneConfig, load_scene, scene_from_mapping
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.factory import load_scene, scene_from_mapping
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.model import SceneModel
 from uarm_tui.ui.app import UarmApp

@@ -10,7 +10,8 @@ import pytest
 
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.qtable import QTable
-from uarm_tui.sim.config import SceneConfig, load_scene
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.factory import load_scene
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.model import SceneModel
 from uarm_tui.ui.app import UarmApp

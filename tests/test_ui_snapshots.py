@@ -78,7 +78,7 @@ def test_replay_screen_compact(snap_compare):
 
 
 def random_app(tmp_path: Path) -> UarmApp:
-    from uarm_tui.sim.config import scene_from_mapping
+    from uarm_tui.sim.factory import scene_from_mapping
 
     scene = scene_from_mapping({"layout": {"object": "random"}})
     learn = LearnConfig(min_episodes=10**6, max_episodes=10**6)

@@ -147,11 +147,11 @@ def read_config(path: Path | None) -> tuple[dict[str, Any], dict[str, Any]]:
 def build_scene(args: argparse.Namespace, file_scene: Mapping[str, Any], base: Any = None) -> Any:
     """The scene: the config file's [scene] (over the defaults) if it has one,
     else ``base`` (the table's scene) or the defaults; then ``--max-actions``."""
-    from uarm_tui.settings import build
     from uarm_tui.sim.config import SceneConfig
+    from uarm_tui.sim.factory import scene_from_mapping
 
     if file_scene:
-        scene = build(SceneConfig, file_scene, str(args.config), prefix="scene.")
+        scene = scene_from_mapping(file_scene, str(args.config))
     else:
         scene = base if base is not None else SceneConfig()
     value = getattr(args, "max_actions", None)

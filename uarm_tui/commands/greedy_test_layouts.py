@@ -43,7 +43,7 @@ def _layout_name(r: Any) -> str:
 def report_layouts(args: argparse.Namespace, table_path: Path, loaded: Any, scene: Any, learn: Any) -> int:
     from uarm_tui.commands.common import plural, print_json
     from uarm_tui.learn.trainer import Trainer
-    from uarm_tui.sim.interface import make_env
+    from uarm_tui.sim.factory import make_env
 
     env = make_env(scene)
     trainer = Trainer(env, learn, loaded.seed, loaded.agent, table=loaded.table)

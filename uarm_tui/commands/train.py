@@ -97,7 +97,7 @@ def run(args: argparse.Namespace) -> int:
     from uarm_tui.learn.interrupt import SigintLatch
     from uarm_tui.learn.outputs import RunOutputs, plan_outputs
     from uarm_tui.learn.run import TrainingRun
-    from uarm_tui.sim.interface import make_env
+    from uarm_tui.sim.factory import make_env
 
     started = time.perf_counter()
     settings = resolve_run(args)

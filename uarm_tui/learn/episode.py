@@ -8,7 +8,7 @@ import random
 from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, Callable, Protocol
 
-from uarm_tui.sim.interface import BinPose, LearningEnv, Outcome, Place, PlanningEnv, Point, StepInfo
+from uarm_tui.sim.interface import BinPose, LayoutInfo, LearningEnv, Outcome, Place, PlanningEnv, Point, StepInfo
 
 if TYPE_CHECKING:
     from uarm_tui.learn.qtable import QTable
@@ -71,6 +71,7 @@ class EpisodeResult:
     greedy: bool = False
     layout: int = 0  # the start layout's index (always 0 for a fixed scene)
     start: tuple[int, int, int] | None = None  # the gripper's start lattice point, if not the scene's (exploring starts)
+    layout_info: LayoutInfo | None = None  # the start layout's positions, as reset's info["layout"] gave them
 
     @property
     def outcome(self) -> Outcome:
@@ -156,6 +157,7 @@ def run_episode(
     if gripper is not None:
         options["gripper"] = gripper
     obs, info = env.reset(seed=reset_seed, options=options or None)
+    info_at_reset = info
     start_layout = info["layout"]["index"] if "layout" in info else 0
     if learn:
         agent.begin_episode()
@@ -192,6 +194,7 @@ def run_episode(
     return EpisodeResult(
         episode, success, total, n, explorations, epsilon, rule, truncated, steps, greedy=greedy, layout=start_layout,
         start=None if gripper is None else tuple(gripper),  # type: ignore[arg-type]
+        layout_info=info_at_reset.get("layout"),
     )
 
 

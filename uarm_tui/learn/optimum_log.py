@@ -20,7 +20,7 @@ from uarm_tui.learn.qstar import QStar, distance, greedy_optimal
 
 if TYPE_CHECKING:
     from uarm_tui.learn.episode import EpisodeResult
-    from uarm_tui.learn.run import TrainingRun
+    from uarm_tui.learn.observed_run import ObservedRun
 
 OPTIMUM_SUFFIX = ".optimum.csv"
 OPTIMUM_HEADER = "episode,greedy_optimal,q_distance\n"
@@ -39,20 +39,20 @@ class OptimumLog:
         self.file.write(OPTIMUM_HEADER)
         self._qstars: list[QStar] | None = None
 
-    def _truth(self, run: "TrainingRun") -> list[QStar]:
+    def _truth(self, run: "ObservedRun") -> list[QStar]:
         if self._qstars is None:
             env, discount = run.env, run.learn.discount
             starts = [env.start_obs] if len(env.layouts) == 1 else [env.layout_start_obs(k) for k in range(len(env.layouts))]
             self._qstars = [QStar.compute(env, discount, start=s) for s in starts]
         return self._qstars
 
-    def row(self, run: "TrainingRun", episode: int) -> str:
+    def row(self, run: "ObservedRun", episode: int) -> str:
         env, table, discount = run.env, run.table, run.learn.discount
         qstars = self._truth(run)
         optimal = all(greedy_optimal(table, env, discount, q) for q in qstars)
         gap = max(distance(table, env, discount, q) for q in qstars)
         return f"{episode},{int(optimal)},{gap:.12g}\n"
 
-    def on_episode(self, run: "TrainingRun", result: "EpisodeResult") -> None:
+    def on_episode(self, run: "ObservedRun", result: "EpisodeResult") -> None:
         if result.episode % self.every == 0:
             self.file.write(self.row(run, result.episode))

@@ -26,7 +26,7 @@ from uarm_tui.learn.storage import SUFFIX, prepare_table
 
 if TYPE_CHECKING:
     from uarm_tui.learn.episode import EpisodeResult
-    from uarm_tui.learn.run import TrainingRun
+    from uarm_tui.learn.observed_run import ObservedRun
     from uarm_tui.learn.interrupt import SigintLatch
     from uarm_tui.learn.qtable import QTable
 
@@ -118,7 +118,7 @@ class RunOutputs:
                 self.files.abort()
                 raise
 
-    def on_episode(self, run: "TrainingRun", result: "EpisodeResult") -> None:
+    def on_episode(self, run: "ObservedRun", result: "EpisodeResult") -> None:
         self.files.episode(result, run.progress)
         if self.optimum is not None:
             self.optimum.on_episode(run, result)

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from uarm_tui.learn.qtable import QTable
+from uarm_tui.sim.interface import PlanningEnv
 
 TIE = 1e-9  # values closer than this count as equal when asking "is it optimal?"
 MAX_SWEEPS = 100_000
@@ -55,7 +56,7 @@ class QStar:
     sweeps: int
 
     @classmethod
-    def compute(cls, env: Any, discount: float, start: int | None = None) -> "QStar":
+    def compute(cls, env: PlanningEnv, discount: float, start: int | None = None) -> "QStar":
         """Q* of ``env``'s scene under ``discount`` on the states reachable from
         ``start`` (default ``env.start_obs``; with random layouts pass each
         layout's start). Cached per (scene digest, discount, start)."""
@@ -67,7 +68,7 @@ class QStar:
         return hit
 
     @classmethod
-    def _iterate(cls, env: Any, discount: float, start: int) -> "QStar":
+    def _iterate(cls, env: PlanningEnv, discount: float, start: int) -> "QStar":
         n_actions = int(env.action_space.n)
         index = {start: 0}
         order = deque([start])
@@ -122,11 +123,11 @@ class QStar:
     def is_optimal(self, obs: int, action: int) -> bool:
         return self.value(obs, action) >= self.best(obs) - TIE
 
-    def greedy_path(self, env: Any) -> GreedyPath:
+    def greedy_path(self, env: PlanningEnv) -> GreedyPath:
         return follow(env, self.greedy, self.start)
 
 
-def follow(env: Any, policy: Any, start: int | None = None) -> GreedyPath:
+def follow(env: PlanningEnv, policy: Any, start: int | None = None) -> GreedyPath:
     """Play ``policy(obs) -> action`` from ``start`` (default ``env.start_obs``)
     through ``env.transition`` until a terminal step or ``scene.max_actions`` actions."""
     obs = int(env.start_obs if start is None else start)
@@ -145,12 +146,12 @@ def follow(env: Any, policy: Any, start: int | None = None) -> GreedyPath:
     return GreedyPath(tuple(pairs), tuple(rewards), success)
 
 
-def _table_policy(table: QTable, env: Any) -> Any:
+def _table_policy(table: QTable, env: PlanningEnv) -> Any:
     """The table's greedy action in a state code (through what it observes there)."""
     return lambda code: table.greedy(env.observe(code))
 
 
-def distance(table: QTable, env: Any, discount: float, qstar: QStar | None = None) -> float:
+def distance(table: QTable, env: PlanningEnv, discount: float, qstar: QStar | None = None) -> float:
     """The largest ``|Q - Q*|`` over the pairs the table's greedy policy uses from
     the start (``qstar``'s; unvisited rows count at the table's ``q_init``)."""
     qs = qstar or QStar.compute(env, discount)
@@ -158,7 +159,7 @@ def distance(table: QTable, env: Any, discount: float, qstar: QStar | None = Non
     return max(abs(table.values(env.observe(s))[a] - qs.value(s, a)) for s, a in path.pairs)
 
 
-def greedy_optimal(table: QTable, env: Any, discount: float, qstar: QStar | None = None) -> bool:
+def greedy_optimal(table: QTable, env: PlanningEnv, discount: float, qstar: QStar | None = None) -> bool:
     """Whether the table's greedy policy succeeds from the start taking a Q*-optimal
     action (within ``TIE``) in every state it passes through."""
     qs = qstar or QStar.compute(env, discount)

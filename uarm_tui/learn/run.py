@@ -24,7 +24,8 @@ from uarm_tui.learn.qtable import QTable
 from uarm_tui.learn.solver import Optimum
 from uarm_tui.learn.storage import make_manifest, table_checksum
 from uarm_tui.learn.trainer import INTERRUPTED, STOP_RULE, Progress, Trainer, reaches
-from uarm_tui.sim.interface import PlanningEnv, make_env
+from uarm_tui.sim.factory import make_env
+from uarm_tui.sim.interface import PlanningEnv
 
 if TYPE_CHECKING:
     from uarm_tui.learn.interrupt import SigintLatch

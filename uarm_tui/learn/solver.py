@@ -26,6 +26,7 @@ import heapq
 from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 from uarm_tui.errors import UarmError
+from uarm_tui.sim.interface import FastPlanningEnv
 
 if TYPE_CHECKING:  # types only: learn reaches the simulator through the environment
     from uarm_tui.sim.interface import LayoutInfo, PlanningEnv, TransitionResult
@@ -109,8 +110,9 @@ def _search(
     comes up, so actions that cannot lie on an optimal path are never simulated.
     The queue order is the eager search's, so the result is the same."""
     n_actions = int(env.action_space.n)
-    step: Callable[[int, int], TransitionResult | None] = getattr(env, "plan_transition", env.transition)
-    predict: Callable[[int], Sequence[TransitionResult]] | None = getattr(env, "predict_transitions", None)
+    fast = isinstance(env, FastPlanningEnv)
+    step: Callable[[int, int], TransitionResult | None] = env.plan_transition if fast else env.transition
+    predict: Callable[[int], Sequence[TransitionResult]] | None = env.predict_transitions if fast else None
     counter = 0
     # (priority, -depth, counter, obs, actions, rewards, kind, parent, action)
     heap: list[tuple[float, int, int, int, tuple[int, ...], tuple[float, ...], int, int, int]] = []

@@ -30,8 +30,8 @@ from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import AGENTS, LearnConfig, learn_from_mapping
 from uarm_tui.learn.qtable import QTable
 from uarm_tui.settings import SEED_RANGE, check_number, one_line, show_value
-from uarm_tui.sim.config import SceneConfig, scene_from_mapping
-from uarm_tui.sim.interface import space_sizes
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.factory import scene_from_mapping, space_sizes
 
 FORMAT = "uarm-tui-qtable"
 FORMAT_VERSION = 1

@@ -102,7 +102,7 @@ class Trainer:
         self.agent: Agent = make_agent(agent, self.table, config)
         self.progress = progress or Progress()
         self.layouts = len(env.layouts)
-        self.training_layouts: tuple[int, ...] = tuple(getattr(env, "training_layouts", range(self.layouts)))
+        self.training_layouts: tuple[int, ...] = tuple(env.training_layouts)
         if optima is None and optimum is not None and self.layouts == 1:
             info = env.layouts[0]
             optima = (LayoutOptimum(0, tuple(info["object"]), tuple(info["bin"]), optimum),)  # type: ignore[arg-type]
@@ -179,7 +179,7 @@ class Trainer:
         k = p.episodes + 1
         rng = random.Random(episode_seed(self.seed, k))
         start = None if self.layouts == 1 else reset_seed(self.seed, k)  # one layout: nothing to draw
-        gripper = exploring_start(self.seed, k, self.config.exploring_starts, getattr(self.env, "start_positions", ()))
+        gripper = exploring_start(self.seed, k, self.config.exploring_starts, self.env.start_positions)
         r = run_episode(
             self.env, self.agent, k, self.config.epsilon_for(k), rng, record=record, on_step=on_step, reset_seed=start,
             gripper=gripper,

@@ -32,8 +32,8 @@ from uarm_tui.replay.checks import line_error
 from uarm_tui.replay.schema import HUMAN, FORMAT, MAX_FILE_BYTES, MAX_LINE_BYTES, SUFFIX, TAGS, VERSION
 from uarm_tui.replay.validate import check_header, check_outcome, check_step
 from uarm_tui.sim.config import SceneConfig
-from uarm_tui.sim.lattice import Lattice
-from uarm_tui.sim.rules import RULE_BY_NUMBER
+from uarm_tui.sim.factory import Lattice
+from uarm_tui.sim.interface import RULE_BY_NUMBER, LayoutInfo
 
 __all__ = [
     "FORMAT", "MAX_FILE_BYTES", "MAX_LINE_BYTES", "SUFFIX", "TAGS", "VERSION", "Replay", "ReplayExistsError",
@@ -112,8 +112,15 @@ def make_header(
         "scene": scene.to_dict(),
         "learn": learn.to_dict(),
         **({"layout": int(result.layout)} if scene.layout.random else {}),
+        **({"layout_at": layout_at(result.layout_info)} if scene.layout.random and result.layout_info else {}),
         **({"start": [int(i) for i in result.start]} if getattr(result, "start", None) is not None else {}),
     }
+
+
+def layout_at(info: LayoutInfo) -> dict[str, list[float]]:
+    """The header's ``layout_at``: where the start layout puts the object and the bin
+    (so that drawing a replay needs no simulator to find them)."""
+    return {"object": [float(v) for v in info["object"]], "bin": [float(v) for v in info["bin"]]}
 
 
 def step_to_json(rec: StepRecord, lattice: Lattice) -> dict[str, Any]:

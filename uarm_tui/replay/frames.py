@@ -1,7 +1,7 @@
 """Snapshots of a replay for drawings: the start, then the state after each step.
 
 ``replay --print`` and the dashboard's replay stepper draw the same frames with
-:func:`uarm_tui.sim.render.draw`.
+:func:`uarm_tui.sim.factory.draw`.
 """
 
 from __future__ import annotations
@@ -11,10 +11,8 @@ from collections.abc import Sequence
 from uarm_tui.learn.episode import StepRecord
 from uarm_tui.replay.format import Replay
 from uarm_tui.sim.config import SceneConfig
-from uarm_tui.sim.interface import LayoutInfo
-from uarm_tui.sim.lattice import Lattice
-from uarm_tui.sim.render import SceneSnapshot
-from uarm_tui.sim.state import STANDING
+from uarm_tui.sim.factory import Lattice, SceneSnapshot, start_layouts
+from uarm_tui.sim.interface import LayoutInfo, Place
 
 
 def start_snapshot(scene: SceneConfig, layout: LayoutInfo | None = None, start: Sequence[int] | None = None) -> SceneSnapshot:
@@ -26,19 +24,23 @@ def start_snapshot(scene: SceneConfig, layout: LayoutInfo | None = None, start: 
     gripper = lat.cell_point(lat.cell_of_point(scene.start) if start is None else lat.cell(*start))
     (ox, oy), (bx, by) = (layout["object"], layout["bin"]) if layout is not None else ((o.x, o.y), (b.x, b.y))
     ox, oy = lat.xy_point(lat.xy_of_point(ox, oy))
-    return SceneSnapshot(gripper, False, False, (ox, oy, 0.0), STANDING, (float(bx), float(by), 0.0))
+    return SceneSnapshot(gripper, False, False, (ox, oy, 0.0), Place.STANDING, (float(bx), float(by), 0.0))
 
 
 def replay_layout(replay: Replay) -> LayoutInfo | None:
     """The recorded start layout of a random scene's replay, as ``info["layout"]``
-    has it; ``None`` for a fixed scene (or an index the scene does not have)."""
+    has it; ``None`` for a fixed scene (or an index the scene does not have).
+    The header's ``layout_at`` says where it puts the object and the bin; a
+    replay written before that field existed has only the index, looked up in
+    the scene's layouts (which builds the simulator)."""
     k = replay.header.get("layout")
     if k is None:
         return None
-    from uarm_tui.sim.model import SceneModel  # the scene's layouts, in the environment's order
-
-    layouts = SceneModel(replay.scene).layouts
-    return layouts[int(k)].info() if 0 <= int(k) < len(layouts) else None
+    at = replay.header.get("layout_at")
+    if at is not None:
+        return {"index": int(k), "object": tuple(at["object"]), "bin": tuple(at["bin"])}  # type: ignore[typeddict-item]
+    layouts = start_layouts(replay.scene)
+    return layouts[int(k)] if 0 <= int(k) < len(layouts) else None
 
 
 def step_snapshot(step: StepRecord) -> SceneSnapshot:

@@ -21,9 +21,8 @@ from uarm_tui.learn.episode import StepRecord
 from uarm_tui.replay.format import Replay
 from uarm_tui.replay.frames import snapshots
 from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.factory import Lattice, SceneSnapshot, draw
 from uarm_tui.sim.interface import Outcome
-from uarm_tui.sim.lattice import Lattice
-from uarm_tui.sim.render import SceneSnapshot, draw
 
 WIDTH_WITHOUT_TERMINAL = 160  # wide enough that no cell of the steps or listing table wraps
 

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from uarm_tui.sim.state import HELD, STANDING, TERMINAL_PLACES
+from uarm_tui.sim.interface import TERMINAL_PLACES, Place
 
 FORMAT = "uarm-tui-replay"
 VERSION = 1
@@ -14,12 +14,13 @@ MAX_LINE_BYTES = 4 * 1024 * 1024  # one step: 62 Q-values and <= 30 path points 
 MAX_SEED = 2**63
 MAX_EPISODE = 10**12
 MAX_REWARD = 1e6
-OBJECT_STATUSES = (STANDING, HELD, *TERMINAL_PLACES)
+OBJECT_STATUSES = (Place.STANDING, Place.HELD, *TERMINAL_PLACES)
 
 HEADER_KEYS = (
     "format", "version", "package_version", "created", "tag", "agent", "seed", "episode",
     "greedy", "epsilon", "rng", "table_checksum", "outcome", "scene_digest", "scene", "learn",
     "layout",  # only for scenes with random layouts: the episode's start layout
+    "layout_at",  # with "layout" (written since it exists): that layout's object and bin centres, {"object": [x, y], "bin": [x, y]}
     "start",  # only for exploring starts: the gripper's start lattice point [ix, iy, iz]
 )  # fmt: skip
 OUTCOME_KEYS = ("success", "return", "actions", "explorations", "truncated", "rule", "rule_name")

@@ -18,7 +18,7 @@ from uarm_tui.errors import UarmError
 from uarm_tui.learn.agents import AGENT_CLASSES
 from uarm_tui.learn.config import LearnConfig, learn_from_mapping
 from uarm_tui.learn.episode import StepRecord
-from uarm_tui.replay.checks import Fields, line_error
+from uarm_tui.replay.checks import MAX_COORD, Fields, line_error
 from uarm_tui.replay.schema import (
     HEADER_KEYS,
     MAX_EPISODE,
@@ -31,12 +31,9 @@ from uarm_tui.replay.schema import (
     TAGS,
     VERSION,
 )
-from uarm_tui.sim.config import SceneConfig, scene_from_mapping
-from uarm_tui.sim.interface import space_sizes, state_codec
-from uarm_tui.sim.lattice import Lattice
-from uarm_tui.sim.physics import MAX_PATH_POINTS
-from uarm_tui.sim.rules import RULE_BY_NUMBER
-from uarm_tui.sim.state import HELD, StateCodec
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.factory import Lattice, StateCodec, scene_from_mapping, space_sizes, state_codec
+from uarm_tui.sim.interface import MAX_PATH_POINTS, RULE_BY_NUMBER, Place
 
 
 @dataclasses.dataclass(frozen=True)
@@ -121,6 +118,16 @@ def check_header(obj: dict[str, Any], path: Path) -> Context:
     o.text("rule_name", [RULE_BY_NUMBER[rule].name])
     if "layout" in obj:
         f.integer("layout", 0, MAX_EPISODE)
+    if "layout_at" in obj:
+        if "layout" not in obj:
+            f.fail("layout_at needs the layout it places")
+        at = f.sub("layout_at", "object, bin")
+        at.only(("object", "bin"))
+        (x0, x1), (y0, y1), _ = scene.ranges()
+        for key in ("object", "bin"):
+            x, y = at.numbers(key, 2, MAX_COORD)
+            if not (x0 - 1e-6 <= x <= x1 + 1e-6 and y0 - 1e-6 <= y <= y1 + 1e-6):
+                at.fail(f"layout_at.{key} = [{x!r}, {y!r}] is outside the active space")
     lattice, codec = _lattice(scene)
     if "start" in obj:
         start = obj["start"]
@@ -169,7 +176,7 @@ def check_step(obj: Any, n: int, path: Path, ctx: Context, prev: StepRecord | No
     holding = f.boolean("holding")
     obj_pos = f.point("object", nullable=True)
     status = str(f.text("object_status", OBJECT_STATUSES))
-    if holding != (status == HELD):
+    if holding != (status == Place.HELD):
         f.fail(f"holding is {str(holding).lower()} but object_status is {status!r}")
     if holding and not engaged:
         f.fail("holding the object with a disengaged gripper")

@@ -28,7 +28,7 @@ from uarm_tui.learn.qtable import QTable
 from uarm_tui.replay.format import Replay
 from uarm_tui.replay.schema import HUMAN
 from uarm_tui.numbers import plural
-from uarm_tui.sim.env import PickPlaceEnv
+from uarm_tui.sim.factory import PickPlaceEnv
 
 POSITION_TOLERANCE = 1e-9  # metres (a nanometre): exact in practice, robust to last-bit float noise
 
@@ -105,7 +105,14 @@ def verify_replay(replay: Replay) -> Verification:
     h = replay.header
     env = PickPlaceEnv(replay.scene)
     options = {k: v for k, v in (("layout", h.get("layout")), ("gripper", h.get("start"))) if v is not None}
-    obs, _ = env.reset(options=options or None)  # the recorded start layout (and exploring start)
+    obs, start_info = env.reset(options=options or None)  # the recorded start layout (and exploring start)
+    at = h.get("layout_at")
+    if at is not None:
+        actual = start_info["layout"]
+        for name in ("object", "bin"):
+            if _deviation(tuple(at[name]), tuple(actual[name])) > POSITION_TOLERANCE:
+                diff = Difference(0, f"start layout's {name}", tuple(at[name]), tuple(actual[name]))
+                return Verification(replay, diff, 0, 0.0)
     table = QTable(env.observation_space.n, env.action_space.n, replay.learn.q_init)
     human = h["agent"] == HUMAN  # a person chose every action: only the simulator is checked
     agent = None if human else make_agent(h["agent"], table, replay.learn)

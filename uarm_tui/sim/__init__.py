@@ -12,7 +12,8 @@ from typing import Any
 
 _WHERE = {
     "SceneConfig": "config",
-    "load_scene": "config",
+    "load_scene": "factory",
+    "make_env": "factory",
     "PickPlaceEnv": "env",
     "SceneModel": "model",
     "Transition": "model",

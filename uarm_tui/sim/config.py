@@ -1,8 +1,11 @@
 """The scene: active space, lattice, start pose, object, bin and physics settings.
 
 Defaults are the seed report's ``config.py`` (distances in metres, lattice step
-0.02). Everything is a frozen dataclass; :func:`load_scene` reads the ``[scene]``
-table of a TOML file and refuses impossible geometry with the field's name.
+0.02). Everything is a frozen dataclass that checks its own fields on
+construction, alone and together (impossible geometry is refused with the
+field's name). What needs the simulator's geometry built (how many layouts the
+settings make, how many observations) is checked by ``sim.factory.check_scene``,
+which the loaders of user files (``sim.factory.load_scene``) call.
 """
 
 from __future__ import annotations
@@ -11,10 +14,9 @@ import dataclasses
 import hashlib
 import json
 import math
-from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
-from uarm_tui.settings import Choice, Range, build, config_table, register_table, setting, to_mapping, validate_ranges
+from uarm_tui.settings import Choice, Range, register_table, setting, to_mapping, validate_ranges
 
 POSITIVE = Range(0.0, None, lo_open=True)
 NON_NEGATIVE = Range(0.0, None)
@@ -28,8 +30,8 @@ LENGTH = Range(0.001, 1.0)  # m: heights and half-sizes
 MASS = Range(0.001, 100.0)  # kg
 MAX_LATTICE_POINTS = 10_000
 MAX_MOVES = 1_000  # move actions: every planning step tries each one
-MAX_OBSERVATIONS = 2_000_000_000  # fits a 32-bit index
-MAX_LAYOUTS = 400  # each is solved exactly before training
+MAX_OBSERVATIONS = 2_000_000_000  # fits a 32-bit index (checked by sim.factory.check_scene)
+MAX_LAYOUTS = 400  # each is solved exactly before training (checked by sim.factory.check_scene)
 MIN_SUBSTEP = 0.0005  # m: a move of the whole space stays a few thousand physics steps
 MISSABLE_DEPTH = 1e-4  # m: the deepest overlap a contact can have and still fall between two physics steps
 LAYOUT_MODE = Choice(("fixed", "random"))
@@ -255,7 +257,7 @@ def check_geometry(s: SceneConfig) -> None:
             f"between two physics steps; with these bodies it must be in [{MIN_SUBSTEP:g}, {longest:.4g}]"
         )
     check_view(s)
-    check_layouts(s)
+    check_layout_modes(s)
 
 
 def least_bin_sight(s: SceneConfig) -> int:
@@ -286,45 +288,11 @@ def longest_substep(s: SceneConfig) -> float:
     return math.sqrt(8 * tightest * MISSABLE_DEPTH)
 
 
-def check_layouts(s: SceneConfig) -> None:
-    """Random layouts: at least one valid, not too many, and an observation space
-    that fits (the geometric part; ``SceneModel`` also keeps only solvable ones)."""
-    from uarm_tui.sim.layouts import enumerate_layouts, observation_count
-
+def check_layout_modes(s: SceneConfig) -> None:
     if s.layout.held_out and not s.layout.random:
         raise ValueError(
             f"scene.layout.held_out = {s.layout.held_out:g} needs random layouts (scene.layout.object or bin = \"random\")"
         )
-    layouts = enumerate_layouts(s)
-    if not layouts.layouts:
-        raise ValueError(
-            f"scene.layout (object = {s.layout.object}, bin = {s.layout.bin}) has no valid layout: no object position "
-            "reachable straight down has a bin position inside the space, clear of it, with a drop point"
-        )
-    if len(layouts.layouts) > MAX_LAYOUTS:
-        raise ValueError(
-            f"scene.layout makes {len(layouts.layouts):,} layouts; at most {MAX_LAYOUTS:,} are supported "
-            "(each is solved exactly: a larger step or a smaller space)"
-        )
-    n = observation_count(s, len(layouts.bins))
-    if s.egocentric:
-        from uarm_tui.sim.egocentric import EgocentricView
-        from uarm_tui.sim.lattice import Lattice
-
-        n = max(n, EgocentricView(Lattice(s), layouts.bins).n)
-    if n > MAX_OBSERVATIONS:
-        raise ValueError(f"the scene makes {n:,} observations; at most {MAX_OBSERVATIONS:,} are supported")
-
-
-def scene_from_mapping(data: Mapping[str, Any], where: str | None = None) -> SceneConfig:
-    return build(SceneConfig, data, where, prefix="scene.")
-
-
-def load_scene(path: str | Path | None) -> SceneConfig:
-    """The ``[scene]`` table of a TOML config file, or the default scene."""
-    if path is None:
-        return SceneConfig()
-    return scene_from_mapping(config_table(path, "scene"), str(path))
 
 
 register_table("scene", SceneConfig)

@@ -49,9 +49,8 @@ from __future__ import annotations
 import dataclasses
 from functools import cached_property
 
-from uarm_tui.sim.interface import TERMINAL_PLACES, Place
+from uarm_tui.sim.interface import TERMINAL_PLACES, XY, Place
 from uarm_tui.sim.lattice import Lattice
-from uarm_tui.sim.layouts import XY
 from uarm_tui.sim.state import ArmState
 
 

@@ -17,6 +17,7 @@ from uarm_tui.sim.model import SceneModel, Transition
 from uarm_tui.sim.render import SceneSnapshot, draw
 from uarm_tui.sim.rules import RULES
 from uarm_tui.sim.state import ArmState
+from uarm_tui.sim.witness import start_layouts
 
 
 class PickPlaceEnv(gym.Env):
@@ -78,7 +79,10 @@ class PickPlaceEnv(gym.Env):
     ) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode must be one of {self.metadata['render_modes']}, got {render_mode!r}")
-        self.model = model if model is not None else SceneModel(scene, cache=cache)
+        if model is None:
+            scene = scene or SceneConfig()
+            model = SceneModel(scene, cache=cache, layouts=start_layouts(scene))
+        self.model = model
         self.scene = self.model.scene
         self.lattice = self.model.lattice
         self.codec = self.model.codec

@@ -1,23 +1,41 @@
-"""The environment's contract with its users: the words and shapes that cross the seam.
+"""The simulator's contract with its users: the words and shapes that cross the seam.
 
-``learn``, ``replay`` and ``ui`` may import this module (and ``sim.config``) but
-nothing else of the simulator, so everything they need to read a step lives
-here, typed: where the object is (:class:`Place`), how an episode ended
-(:class:`Outcome`), what ``info`` holds (:class:`StepInfo`), and what a learner
-or a planner needs from an environment (:class:`LearningEnv`, :class:`PlanningEnv`).
-It imports nothing heavy, so it is cheap to import anywhere.
+The bottom floor of ``sim``: it imports nothing of the project, so every other
+module can import it (and it is cheap to import anywhere). It holds the
+vocabulary: where the object is (:class:`Place`), how an episode ended
+(:class:`Outcome`), the reward table (:data:`RULES`), the relative moves
+(:data:`RELATIVE_MOVES`), what ``info`` holds (:class:`StepInfo`) and the format
+limits that loading a replay checks (:data:`MAX_PATH_POINTS`); and the protocols:
+what a learner (:class:`LearningEnv`), a planner (:class:`PlanningEnv`) and a
+fast planner (:class:`FastPlanningEnv`, optional) need from an environment.
+
+``learn``, ``replay`` and ``ui`` import from the simulator only this module,
+``sim.config`` (the scene's settings) and ``sim.factory`` (what builds an
+environment, a model or a lattice from a scene); ``tests/test_layers.py``
+enforces it.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import enum
-from typing import TYPE_CHECKING, Any, Protocol, TypedDict
-
-if TYPE_CHECKING:  # types only: importing them would load the simulator
-    from uarm_tui.sim.config import SceneConfig
+from typing import Any, Protocol, Sequence, TypedDict, runtime_checkable
 
 Point = tuple[float, float, float]
+XY = tuple[float, float]
 BinPose = tuple[float, float, float]  # x, y (m) and angle (rad)
+
+MAX_PATH_POINTS = 30  # a move's recorded path is thinned to at most this many points
+
+# the relative moves (scene.actions = "relative"), in action order: (axis, direction, label)
+RELATIVE_MOVES: tuple[tuple[int, int, str], ...] = (
+    (0, 1, "+x"),
+    (0, -1, "-x"),
+    (1, 1, "+y"),
+    (1, -1, "-y"),
+    (2, 1, "up"),
+    (2, -1, "down"),
+)
 
 
 class Place(str, enum.Enum):
@@ -63,6 +81,35 @@ class Outcome(str, enum.Enum):
         return cls.TRUNCATED if truncated else cls.FAILURE
 
 
+@dataclasses.dataclass(frozen=True)
+class Rule:
+    """One row of the seed report's reward table (``sim.rules`` applies them)."""
+
+    number: int
+    name: str
+    reward: float
+    ends: bool
+    success: bool
+    text: str
+    condition: str | None  # the fact (``sim.rules.Facts`` field) that triggers it; None for the default rule
+    place: Place | None  # where the object ends up when the rule ends the episode
+
+
+# the reward table in priority order: the first rule whose condition holds decides;
+# replays, CSVs and ``info["rule"]`` name a rule by its number
+RULES: tuple[Rule, ...] = (
+    Rule(1, "invalid_state", -10.0, True, False, "object outside the active space (invalid state)", "outside", Place.OUTSIDE),
+    Rule(2, "toppled", -10.0, True, False, "object toppled", "toppled", Place.TOPPLED),
+    Rule(3, "bin_displaced", -10.0, True, False, "bin displaced", "bin_displaced", Place.BIN_DISPLACED),
+    Rule(4, "engaged_empty", -3.0, False, False, "gripper ends the action engaged and empty", "engaged_empty", None),
+    Rule(5, "missed_bin", -3.0, False, False, "held object released but not into the bin", "released_outside_bin", None),
+    Rule(6, "first_grasp", 5.0, False, False, "object grasped for the first time this episode", "first_grasp", None),
+    Rule(7, "in_bin", 10.0, True, True, "object released into the bin, standing, bin in place", "released_in_bin", Place.IN_BIN),
+    Rule(8, "default", -1.0, False, False, "anything else", None, None),
+)
+RULE_BY_NUMBER = {r.number: r for r in RULES}
+
+
 class StateInfo(TypedDict, total=False):
     """``info["state"]``: the decoded state as plain data."""
 
@@ -103,6 +150,14 @@ class DiscreteSpace(Protocol):
     n: Any  # gymnasium's Discrete.n (a numpy integer)
 
 
+class Scene(Protocol):
+    """What users read from ``env.scene`` (a ``sim.config.SceneConfig``)."""
+
+    max_actions: int
+
+    def digest(self) -> str: ...
+
+
 class TransitionResult(Protocol):
     """What ``transition`` returns (``sim.model.Transition``)."""
 
@@ -116,24 +171,27 @@ class TransitionResult(Protocol):
     def success(self) -> bool: ...
 
 
-class RuleLike(Protocol):
-    number: int
-    name: str
-    reward: float
-    ends: bool
-    success: bool
-
-
 class LearningEnv(Protocol):
     """What training needs from an environment: the Gymnasium calls and labels."""
 
     observation_space: DiscreteSpace
     action_space: DiscreteSpace
     start_obs: int
-    layouts: tuple[LayoutInfo, ...]  # one for a fixed scene
+    # start layouts: reset(options={"layout": k}) starts in layouts[k]; one layout
+    # unless [scene.layout] is random
+    layouts: tuple[LayoutInfo, ...]
+    # the indices of ``layouts`` that training draws from, and those kept out of it
+    # for ``test --layouts held-out`` (none unless scene.layout.held_out > 0)
+    training_layouts: tuple[int, ...]
+    held_out_layouts: tuple[int, ...]
 
     @property
-    def scene(self) -> "SceneConfig": ...
+    def scene(self) -> Scene: ...
+
+    # where reset(options={"gripper": (ix, iy, iz)}) may start the gripper
+    # (exploring starts): lattice indices
+    @property
+    def start_positions(self) -> tuple[tuple[int, int, int], ...]: ...
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[int, StepInfo]: ...
 
@@ -141,17 +199,12 @@ class LearningEnv(Protocol):
 
     def action_label(self, action: int) -> str: ...
 
-    # start layouts: reset(options={"layout": k}) starts in layouts[k]; one layout
-    # unless [scene.layout] is random
-    @property
-    def layouts(self) -> tuple[LayoutInfo, ...]: ...
-
 
 class PlanningEnv(LearningEnv, Protocol):
     """Also the exact model, for the solver and for measurement (never for learners
     that claim to be model-free or to learn their own model)."""
 
-    reward_table: tuple[RuleLike, ...]
+    reward_table: tuple[Rule, ...]
 
     def transition(self, obs: int, action: int) -> TransitionResult: ...
 
@@ -169,31 +222,15 @@ class PlanningEnv(LearningEnv, Protocol):
     def observe(self, code: int) -> int: ...
 
 
-def make_env(scene: "SceneConfig | None" = None) -> PlanningEnv:
-    """A fresh environment for ``scene``: the factory for callers that may not
-    import the simulator's modules themselves (``learn``). Loads Pymunk."""
-    from uarm_tui.sim.env import PickPlaceEnv
+@runtime_checkable
+class FastPlanningEnv(PlanningEnv, Protocol):
+    """Optional: cheaper planning calls. The solver uses them when an environment
+    has them (``isinstance(env, FastPlanningEnv)``) and ``transition`` otherwise;
+    the answer is the same."""
 
-    return PickPlaceEnv(scene)
+    # ``transition``, or None when the action ends in a contact (always a
+    # failure), without resolving it
+    def plan_transition(self, obs: int, action: int) -> TransitionResult | None: ...
 
-
-def space_sizes(scene: "SceneConfig") -> tuple[int, int]:
-    """``(observations, actions)`` of ``scene``, from its lattice and state codec
-    alone: no physics is built (table files are checked against these)."""
-    codec = state_codec(scene)
-    if scene.egocentric:
-        from uarm_tui.sim.egocentric import EgocentricView
-        from uarm_tui.sim.layouts import enumerate_layouts
-
-        return EgocentricView(codec.lattice, enumerate_layouts(scene).bins).n, codec.lattice.n_actions
-    return codec.n, codec.lattice.n_actions
-
-
-def state_codec(scene: "SceneConfig") -> Any:
-    """The scene's ``StateCodec`` (as the model builds it: one bin slot per bin
-    position its layouts use), from pure geometry."""
-    from uarm_tui.sim.lattice import Lattice
-    from uarm_tui.sim.layouts import enumerate_layouts
-    from uarm_tui.sim.state import StateCodec
-
-    return StateCodec(Lattice(scene), len(enumerate_layouts(scene).bins))
+    # every action's outcome if it makes no contact, without physics, in action order
+    def predict_transitions(self, obs: int) -> Sequence[TransitionResult]: ...

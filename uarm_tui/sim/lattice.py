@@ -18,18 +18,9 @@ import dataclasses
 from functools import cached_property
 
 from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.interface import RELATIVE_MOVES, Point
 
-Point = tuple[float, float, float]
-
-# the relative moves, in action order: (axis, direction, label)
-RELATIVE_MOVES: tuple[tuple[int, int, str], ...] = (
-    (0, 1, "+x"),
-    (0, -1, "-x"),
-    (1, 1, "+y"),
-    (1, -1, "-y"),
-    (2, 1, "up"),
-    (2, -1, "down"),
-)
+__all__ = ["Lattice", "Point", "RELATIVE_MOVES"]
 
 
 @dataclasses.dataclass(frozen=True)

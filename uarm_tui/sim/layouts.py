@@ -8,7 +8,7 @@ configured centre, wholly inside the active space. A layout pairs the two when
 the bin is clear of the object (room for the gripper between them, as
 ``check_geometry`` asks of the configured pair) and has at least one drop point
 (a lattice xy the gripper reaches from which a released object lands in it).
-``SceneModel`` further keeps only the layouts whose episode can succeed.
+``sim.witness`` further keeps only the layouts whose episode can succeed.
 
 Pure geometry: no Pymunk, so the scene's validation can count layouts cheaply.
 """
@@ -17,14 +17,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import TYPE_CHECKING
 
-from uarm_tui.sim.interface import TERMINAL_PLACES, LayoutInfo
+from uarm_tui.sim.config import LayoutSpec, SceneConfig
+from uarm_tui.sim.interface import TERMINAL_PLACES, XY, LayoutInfo
 
-if TYPE_CHECKING:  # a cycle at run time: config validates layouts lazily
-    from uarm_tui.sim.config import LayoutSpec, SceneConfig
-
-XY = tuple[float, float]
 H_EPS = 1e-9  # m: lengths closer than this are equal
 
 
@@ -139,7 +135,7 @@ def enumerate_layouts(scene: SceneConfig) -> LayoutSet:
     return LayoutSet(kept_bins, tuple(Layout(i, o, bins[k], slot[k]) for i, (o, k) in enumerate(pairs)))
 
 
-def held_out_split(spec: "LayoutSpec", n: int) -> tuple[tuple[int, ...], tuple[int, ...]]:
+def held_out_split(spec: LayoutSpec, n: int) -> tuple[tuple[int, ...], tuple[int, ...]]:
     """``(training, held_out)`` layout indices: ``round(held_out * n)`` layouts (at
     least one when ``held_out > 0``, never all) chosen by a permutation seeded with
     ``split_seed``, each part in index order. Without a split every layout trains."""

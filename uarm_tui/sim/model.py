@@ -15,11 +15,10 @@ import dataclasses
 from functools import cached_property
 from typing import NamedTuple
 
-from uarm_tui.errors import UarmError
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.interface import BinPose, Place, StepInfo
 from uarm_tui.sim.lattice import Lattice, Point
-from uarm_tui.sim.layouts import XY, Layout, drop_points, enumerate_layouts, fits_in_opening, touches_bin
+from uarm_tui.sim.layouts import XY, Layout, LayoutSet, drop_points, enumerate_layouts, fits_in_opening, touches_bin
 from uarm_tui.sim.physics import MoveResult, World
 from uarm_tui.sim.relative import relative_lower_bound
 from uarm_tui.sim.rules import Facts, Rule, decide
@@ -90,15 +89,21 @@ class Prediction(NamedTuple):
 class SceneModel:
     """Simulates one scene. ``cache=True`` memoises every transition exactly.
 
-    ``layouts`` are the scene's start layouts (one unless ``[scene.layout]`` is
-    random; then only those whose episode can succeed, see ``sim.witness``) and
-    ``bins`` the bin positions they use, indexed by ``ArmState.bin``."""
+    ``layouts`` are the scene's start layouts and the bin positions they use
+    (``bins``, indexed by ``ArmState.bin``). A fixed scene has one, the
+    configured one, which is the default; a random scene's model is handed
+    them (``sim.witness.start_layouts``: only those whose episode can succeed,
+    which ``sim.factory.scene_model`` and ``PickPlaceEnv`` do)."""
 
-    def __init__(self, scene: SceneConfig | None = None, cache: bool = True) -> None:
+    def __init__(self, scene: SceneConfig | None = None, cache: bool = True, layouts: LayoutSet | None = None) -> None:
         self.scene = scene or SceneConfig()
+        if layouts is None:
+            if self.scene.layout.random:
+                raise ValueError("a random scene's model needs its layouts: use sim.factory.scene_model(scene)")
+            layouts = enumerate_layouts(self.scene)
         self.lattice = Lattice(self.scene)
-        candidates = enumerate_layouts(self.scene)
-        self.bins: tuple[XY, ...] = candidates.bins
+        self.bins: tuple[XY, ...] = layouts.bins
+        self.layouts: tuple[Layout, ...] = layouts.layouts
         self.codec = StateCodec(self.lattice, len(self.bins))
         self.world = World(self.scene)
         self.cache_enabled = cache
@@ -107,16 +112,6 @@ class SceneModel:
         self._drops: dict[int, tuple[tuple[int, int], ...]] = {}
         self.simulated = 0
         self.n_actions = self.lattice.n_actions
-        self.layouts: tuple[Layout, ...] = candidates.layouts
-        if self.scene.layout.random:
-            from uarm_tui.sim.witness import solvable_layouts
-
-            self.layouts = solvable_layouts(self, candidates.layouts)
-            if not self.layouts:
-                raise UarmError(
-                    f"scene.layout (object = {self.scene.layout.object}, bin = {self.scene.layout.bin}): none of its "
-                    f"{len(candidates.layouts):,} layouts can succeed within scene.max_actions = {self.scene.max_actions}"
-                )
 
     def start_state_of(self, layout: int) -> ArmState:
         """The start of an episode in ``layouts[layout]``: the gripper at the scene's

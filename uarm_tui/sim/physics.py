@@ -39,6 +39,7 @@ from typing import Any, Callable
 import pymunk
 
 from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.interface import MAX_PATH_POINTS
 from uarm_tui.sim.layouts import XY, fits_in_opening, touches_bin
 
 __all__ = ["World", "MoveResult", "fits_in_opening", "touches_bin", "height_windows", "move_schedule"]
@@ -58,7 +59,6 @@ MM = 1000.0
 GRIPPER, OBJECT, HELD_OBJECT, BIN = 1, 2, 3, 4  # collision types
 CAT = {GRIPPER: 1, OBJECT: 2, HELD_OBJECT: 4, BIN: 8}  # filter category bits
 Point = tuple[float, float, float]
-MAX_PATH_POINTS = 30
 H_EPS = 1e-9  # m: heights closer than this are equal (resting on a rim is no contact)
 SNAP = 1e-7  # m of travel: a height crossing this close to a substep's end splits no substep
 Window = tuple[float, float]

@@ -11,12 +11,20 @@ action lowers the bound by more than its own cost, so A* with it stays exact.
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Protocol
 
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.lattice import Lattice
 from uarm_tui.sim.state import ArmState
 
-if TYPE_CHECKING:
-    from uarm_tui.sim.model import SceneModel
+
+class SceneModel(Protocol):
+    """What the bound reads of ``sim.model.SceneModel`` (which calls it)."""
+
+    scene: SceneConfig
+    lattice: Lattice
+
+    def drop_xy(self, slot: int) -> tuple[tuple[int, int], ...]: ...
 
 
 def _to_drop(model: SceneModel, slot: int, ix: int, iy: int) -> int:

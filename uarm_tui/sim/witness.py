@@ -6,24 +6,44 @@ until the object clears the rim, carry it over a drop point, release). Only a
 layout for which no such witness works is searched exhaustively (breadth-first
 over the simulator, up to ``scene.max_actions``), so the layout set is exact
 without solving every layout optimally here; ``learn.solver`` does that once.
+
+It sits above the model: it asks a finished :class:`SceneModel` of every
+candidate layout, and :func:`start_layouts` hands the kept ones to the model
+the environment uses.
 """
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Iterator
+from typing import Iterator
 
-from uarm_tui.sim.layouts import Layout
+from uarm_tui.errors import UarmError
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.layouts import Layout, LayoutSet, enumerate_layouts
+from uarm_tui.sim.model import SceneModel
 from uarm_tui.sim.state import ArmState
 
-if TYPE_CHECKING:
-    from uarm_tui.sim.model import SceneModel
+
+def start_layouts(scene: SceneConfig) -> LayoutSet:
+    """The scene's start layouts: its one configured layout, or (random layouts)
+    every candidate whose episode can succeed, re-indexed from 0 in order, with
+    the bin positions of all candidates (so the state codes do not depend on which
+    were kept). A random scene where none can succeed is an error."""
+    candidates = enumerate_layouts(scene)
+    if not scene.layout.random:
+        return candidates
+    kept = solvable_layouts(SceneModel(scene, layouts=candidates))
+    if not kept:
+        raise UarmError(
+            f"scene.layout (object = {scene.layout.object}, bin = {scene.layout.bin}): none of its "
+            f"{len(candidates.layouts):,} layouts can succeed within scene.max_actions = {scene.max_actions}"
+        )
+    return LayoutSet(candidates.bins, kept)
 
 
-def solvable_layouts(model: SceneModel, candidates: tuple[Layout, ...]) -> tuple[Layout, ...]:
-    """The candidates whose episode can succeed, re-indexed from 0 in order."""
+def solvable_layouts(model: SceneModel) -> tuple[Layout, ...]:
+    """The model's layouts whose episode can succeed, re-indexed from 0 in order."""
     kept: list[Layout] = []
-    model.layouts = candidates  # start_state_of reads them while checking
-    for lay in candidates:
+    for lay in model.layouts:
         if can_succeed(model, model.start_state_of(lay.index)):
             kept.append(Layout(len(kept), lay.object, lay.bin, lay.bin_slot))
     return tuple(kept)

@@ -167,7 +167,7 @@ def expand(
     """The grid of a parsed sweep file: scenes x learning settings x agents x seeds,
     seeds innermost; every combination validated as a whole."""
     from uarm_tui.learn.config import AGENTS, learn_from_mapping
-    from uarm_tui.sim.config import load_scene, scene_from_mapping
+    from uarm_tui.sim.factory import load_scene, scene_from_mapping
 
     known = tuple(known_agents or AGENTS)
     unknown = sorted(set(data) - set(TABLES), key=str)

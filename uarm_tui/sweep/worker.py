@@ -52,7 +52,7 @@ def train(run: Run) -> tuple[Mapping[str, Any], Mapping[str, Any] | None]:
     """The one training run: ``run_headless`` on the run's scene, settings, seed and agent."""
     from uarm_tui.learn.config import learn_from_mapping
     from uarm_tui.learn.run import run_headless
-    from uarm_tui.sim.config import scene_from_mapping
+    from uarm_tui.sim.factory import scene_from_mapping
 
     summary = run_headless(
         scene_from_mapping(run.scene), learn_from_mapping(run.learn), run.seed, run.agent,

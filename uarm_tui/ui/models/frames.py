@@ -12,9 +12,8 @@ import dataclasses
 from typing import Any
 
 from uarm_tui.replay.frames import start_snapshot, step_snapshot
-from uarm_tui.sim.interface import Place
-from uarm_tui.sim.lattice import Point
-from uarm_tui.sim.render import SceneSnapshot
+from uarm_tui.sim.factory import SceneSnapshot
+from uarm_tui.sim.interface import Place, Point
 from uarm_tui.numbers import signed
 
 __all__ = ["SceneFrame", "start_snapshot", "snapshot_of", "caption_of", "move_frames", "rule_text", "layout_text"]
@@ -91,6 +90,6 @@ def move_frames(before: SceneSnapshot, rec: Any, n_frames: int, caption: str = "
 
 def rule_text(number: int) -> str:
     """The reward rule's wording (``anything else``), for the step panels."""
-    from uarm_tui.sim.rules import RULE_BY_NUMBER
+    from uarm_tui.sim.interface import RULE_BY_NUMBER
 
     return RULE_BY_NUMBER[number].text

@@ -19,9 +19,8 @@ from __future__ import annotations
 import dataclasses
 from typing import Callable, Collection, Sequence
 
-from uarm_tui.sim.interface import Place
-from uarm_tui.sim.lattice import RELATIVE_MOVES, Lattice
-from uarm_tui.sim.state import ArmState, StateCodec
+from uarm_tui.sim.factory import ArmState, Lattice, StateCodec
+from uarm_tui.sim.interface import RELATIVE_MOVES, Place
 
 ACTIONS, POSITIONS = "actions", "positions"
 GRID, COMPASS = "grid", "compass"  # how the widget lays the panels out

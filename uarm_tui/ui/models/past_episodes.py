@@ -17,7 +17,7 @@ from pathlib import Path
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.episode_log import copy_csv_rows, csv_path
-from uarm_tui.sim.rules import RULE_BY_NUMBER
+from uarm_tui.sim.interface import RULE_BY_NUMBER
 from uarm_tui.ui.models.history import EpisodeHistory, EpisodeSummary
 
 

@@ -65,5 +65,5 @@ def pick_map(trainer: Any) -> PickMap:
     for lr in trainer.test_layouts():
         o, r = lr.optimum, lr.result
         marks.append(LayoutMark(o.index, tuple(o.object), tuple(o.bin), bool(r.success), lr.optimal, int(r.actions), o.least_actions))
-    held = tuple(getattr(trainer.env, "held_out_layouts", ()))
+    held = tuple(trainer.env.held_out_layouts)
     return PickMap(trainer.progress.episodes, tuple(marks), held)

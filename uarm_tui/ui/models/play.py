@@ -20,7 +20,7 @@ from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.episode import EpisodeResult, StepRecord, step_record
 from uarm_tui.replay.schema import HUMAN  # the replay's agent
 from uarm_tui.sim.config import SceneConfig
-from uarm_tui.sim.env import PickPlaceEnv
+from uarm_tui.sim.factory import PickPlaceEnv
 from uarm_tui.ui.models.frames import SceneFrame, caption_of, snapshot_of, start_snapshot
 from uarm_tui.numbers import count, signed
 
@@ -107,7 +107,7 @@ class PlayEpisode:
         the gripper's cell (they cost a move and leave it where it is)."""
         if not self.relative or self.done:
             return ()
-        from uarm_tui.sim.lattice import RELATIVE_MOVES
+        from uarm_tui.sim.interface import RELATIVE_MOVES
 
         return tuple(RELATIVE_MOVES[a][2] for a in self.lattice.blocked_moves(self.gripper_cell))
 

@@ -48,7 +48,7 @@ class QStarWatch:
         return self.qstar is not None
 
     def _start(self) -> None:
-        from uarm_tui.sim.env import PickPlaceEnv
+        from uarm_tui.sim.factory import PickPlaceEnv
 
         env = PickPlaceEnv(self.scene)  # its own model: a Pymunk world is not shared between threads
         states = int(env.codec.n)  # Q* is over state codes (an egocentric scene has more observations than states)

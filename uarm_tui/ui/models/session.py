@@ -29,7 +29,7 @@ import threading
 import time
 from collections import deque
 from pathlib import Path
-from typing import Any, Callable, Protocol
+from typing import TYPE_CHECKING, Any, Callable, Protocol
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import LearnConfig
@@ -45,6 +45,9 @@ from uarm_tui.ui.models.history import EpisodeSummary
 from uarm_tui.numbers import count, plural, signed
 from uarm_tui.ui.models.pace import DEFAULT_PACE
 from uarm_tui.ui.models.table_files import save_new_table
+
+if TYPE_CHECKING:
+    from uarm_tui.sim.factory import PickPlaceEnv
 
 FRAMES_PER_MOVE = 8
 MAP_INTERVAL = 0.5  # s: the pick-from map (every layout tried greedily) at most this often
@@ -120,7 +123,7 @@ _Command = _Save | _Ask | _Replace
 class TrainingSession:
     def __init__(
         self,
-        env: Any,
+        env: "PickPlaceEnv",
         config: LearnConfig,
         seed: int,
         agent: str = "qlearning",

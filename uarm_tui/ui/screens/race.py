@@ -100,12 +100,11 @@ class RaceScreen(Screen):
 
     def __init__(self, ctx, config, seed: int, names: tuple[str, ...], start: bool = True) -> None:
         super().__init__()
-        from uarm_tui.sim.env import PickPlaceEnv
-        from uarm_tui.sim.model import SceneModel
+        from uarm_tui.sim.factory import PickPlaceEnv, scene_model
 
         self.ctx = ctx
         self.names = names
-        model = SceneModel(ctx.scene)  # the race's own (its worker is its only user)
+        model = scene_model(ctx.scene)  # the race's own (its worker is its only user)
         qstar = None
         if ctx.measure_qstar:
             from uarm_tui.ui.models.qstar_watch import QStarWatch

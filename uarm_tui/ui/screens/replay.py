@@ -21,8 +21,8 @@ from textual.screen import Screen
 from textual.widgets import Footer, Static
 
 from uarm_tui.errors import UarmError
+from uarm_tui.sim.factory import Lattice
 from uarm_tui.sim.interface import Outcome
-from uarm_tui.sim.lattice import Lattice
 from uarm_tui.replay.frames import replay_layout
 from uarm_tui.ui.models.frames import SceneFrame, caption_of, move_frames, rule_text, snapshot_of, start_snapshot
 from uarm_tui.ui.models.heatmap_model import HeatmapData, action_view

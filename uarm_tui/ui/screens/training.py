@@ -24,7 +24,7 @@ from textual.worker import Worker, WorkerState
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.trainer import Progress
-from uarm_tui.sim.env import PickPlaceEnv
+from uarm_tui.sim.factory import PickPlaceEnv
 from uarm_tui.ui.models.context import DashboardContext
 from uarm_tui.ui.models.frames import SceneFrame, start_snapshot
 from uarm_tui.ui.models.heatmap_model import ACTIONS, POSITIONS, HeatmapData

@@ -13,8 +13,8 @@ import dataclasses
 import math
 
 from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.factory import SceneSnapshot, gripper_char
 from uarm_tui.sim.interface import Place
-from uarm_tui.sim.render import SceneSnapshot, gripper_char
 from uarm_tui.ui.models.frames import SceneFrame, layout_text
 from uarm_tui.numbers import value
 from uarm_tui.ui.widgets.lines import Canvas, Line, LinesWidget, Phrase, wrap

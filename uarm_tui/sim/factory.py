@@ -1,0 +1,145 @@
+"""The top of the simulator: what builds it from a scene, for everyone outside ``sim``.
+
+``learn``, ``replay`` and ``ui`` import from the simulator only this module,
+``sim.interface`` (the words and protocols) and ``sim.config`` (the settings).
+Here are:
+
+* the loaders of user files (:func:`load_scene`, :func:`scene_from_mapping`),
+  which run the field checks (``SceneConfig`` itself) and then the derived ones
+  (:func:`check_scene`), so every error names the file and the key;
+* the derived checks: what the settings make together once the geometry is
+  built (how many start layouts, how many observations), against the bounds;
+* the builders: :func:`make_env`, :func:`scene_model` (the model with the
+  layouts that can succeed), :func:`start_layouts` (those layouts' positions), :func:`space_sizes` and :func:`state_codec`
+  (sizes and codes from pure geometry, no physics);
+* the simulator's types that outside code holds (:class:`Lattice`,
+  :class:`StateCodec`, :class:`ArmState`, :class:`SceneSnapshot`, ``draw``;
+  and, loaded on first use since they load Pymunk, ``PickPlaceEnv`` and
+  ``SceneModel``).
+
+Importing this module loads no Pymunk, gymnasium or numpy.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, Mapping
+
+from uarm_tui.errors import UarmError
+from uarm_tui.settings import build, config_table, one_line
+from uarm_tui.sim.config import MAX_LAYOUTS, MAX_OBSERVATIONS, SceneConfig
+from uarm_tui.sim.egocentric import EgocentricView
+from uarm_tui.sim.interface import LayoutInfo, PlanningEnv
+from uarm_tui.sim.lattice import Lattice
+from uarm_tui.sim.layouts import LayoutSet, enumerate_layouts, observation_count
+from uarm_tui.sim.render import SceneSnapshot, draw, gripper_char
+from uarm_tui.sim.state import ArmState, StateCodec
+
+if TYPE_CHECKING:
+    from uarm_tui.sim.env import PickPlaceEnv
+    from uarm_tui.sim.model import SceneModel
+
+__all__ = [
+    "ArmState", "Lattice", "PickPlaceEnv", "SceneModel", "SceneSnapshot", "StateCodec", "check_scene", "draw",
+    "gripper_char", "load_scene", "make_env", "scene_from_mapping", "scene_model", "space_sizes", "start_layouts",
+    "state_codec",
+]  # fmt: skip
+
+
+# --- the derived checks and the loaders ------------------------------------------------
+def check_scene(scene: SceneConfig) -> LayoutSet:
+    """Refuse a scene whose settings are each valid but make too much together:
+    no valid start layout, more layouts than can be solved, or more observations
+    than a table can index. Returns the candidate layouts it counted."""
+    layouts = enumerate_layouts(scene)
+    if not layouts.layouts:
+        raise ValueError(
+            f"scene.layout (object = {scene.layout.object}, bin = {scene.layout.bin}) has no valid layout: no object "
+            "position reachable straight down has a bin position inside the space, clear of it, with a drop point"
+        )
+    if len(layouts.layouts) > MAX_LAYOUTS:
+        raise ValueError(
+            f"scene.layout makes {len(layouts.layouts):,} layouts; at most {MAX_LAYOUTS:,} are supported "
+            "(each is solved exactly: a larger step or a smaller space)"
+        )
+    n = observation_count(scene, len(layouts.bins))
+    if scene.egocentric:
+        n = max(n, EgocentricView(Lattice(scene), layouts.bins).n)
+    if n > MAX_OBSERVATIONS:
+        raise ValueError(f"the scene makes {n:,} observations; at most {MAX_OBSERVATIONS:,} are supported")
+    return layouts
+
+
+def scene_from_mapping(data: Mapping[str, Any], where: str | None = None) -> SceneConfig:
+    """A scene from a ``[scene]`` table (``where`` names its file in errors), checked whole."""
+    scene = build(SceneConfig, data, where, prefix="scene.")
+    try:
+        check_scene(scene)
+    except ValueError as exc:
+        raise UarmError(one_line(exc), where) from None
+    return scene
+
+
+def load_scene(path: str | Path | None) -> SceneConfig:
+    """The ``[scene]`` table of a TOML config file, or the default scene."""
+    if path is None:
+        return SceneConfig()
+    return scene_from_mapping(config_table(path, "scene"), str(path))
+
+
+# --- the builders ----------------------------------------------------------------------
+def make_env(scene: SceneConfig | None = None) -> PlanningEnv:
+    """A fresh environment for ``scene`` (its own model). Loads Pymunk."""
+    from uarm_tui.sim.env import PickPlaceEnv
+
+    scene = scene or SceneConfig()
+    check_scene(scene)
+    return PickPlaceEnv(scene)
+
+
+def scene_model(scene: SceneConfig | None = None, cache: bool = True) -> "SceneModel":
+    """The model of ``scene`` with its start layouts (those that can succeed),
+    to share between environments (``PickPlaceEnv(model=...)``). Loads Pymunk."""
+    from uarm_tui.sim.model import SceneModel
+    from uarm_tui.sim.witness import start_layouts
+
+    scene = scene or SceneConfig()
+    check_scene(scene)
+    return SceneModel(scene, cache=cache, layouts=start_layouts(scene))
+
+
+def start_layouts(scene: SceneConfig) -> tuple[LayoutInfo, ...]:
+    """The scene's start layouts as ``env.layouts`` has them (random layouts:
+    those that can succeed, which takes the simulator to find). Loads Pymunk."""
+    from uarm_tui.sim.witness import start_layouts as layout_set
+
+    check_scene(scene)
+    return tuple(lay.info() for lay in layout_set(scene).layouts)
+
+
+def space_sizes(scene: SceneConfig) -> tuple[int, int]:
+    """``(observations, actions)`` of ``scene``, from its lattice and state codec
+    alone: no physics is built (table files are checked against these)."""
+    codec = state_codec(scene)
+    if scene.egocentric:
+        return EgocentricView(codec.lattice, enumerate_layouts(scene).bins).n, codec.lattice.n_actions
+    return codec.n, codec.lattice.n_actions
+
+
+def state_codec(scene: SceneConfig) -> StateCodec:
+    """The scene's ``StateCodec`` (as the model builds it: one bin slot per bin
+    position its layouts use), from pure geometry."""
+    return StateCodec(Lattice(scene), len(enumerate_layouts(scene).bins))
+
+
+def __getattr__(name: str) -> Any:
+    """``PickPlaceEnv`` and ``SceneModel`` on first use (PEP 562): they load Pymunk."""
+    if name == "PickPlaceEnv":
+        from uarm_tui.sim.env import PickPlaceEnv
+
+        return PickPlaceEnv
+    if name == "SceneModel":
+        from uarm_tui.sim.model import SceneModel
+
+        return SceneModel
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
