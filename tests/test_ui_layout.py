@@ -147,13 +147,13 @@ async def test_the_play_screen_shows_all_its_text(tmp_path, model, size):
 @pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
 @run_async
 async def test_the_pick_from_map_and_the_race_show_all_their_text(tmp_path, size):
-    from uarm_tui.sim.factory import scene_from_mapping
+    from uarm_tui.sim.factory import scene_from_mapping, scene_model
     from uarm_tui.ui.screens.dialogs import RacePicker
     from uarm_tui.ui.screens.race import RaceScreen
 
     scene = scene_from_mapping({"layout": {"object": "random"}})
     learn = LearnConfig(min_episodes=10**6, max_episodes=10**6)
-    app = UarmApp(DashboardContext(scene, learn, 0, table_dir=tmp_path / "t", replay_dir=tmp_path / "r", model=SceneModel(scene)))
+    app = UarmApp(DashboardContext(scene, learn, 0, table_dir=tmp_path / "t", replay_dir=tmp_path / "r", model=scene_model(scene)))
     async with app.run_test(size=size) as pilot:
         await pilot.pause()
         screen = app.screen

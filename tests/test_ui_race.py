@@ -12,7 +12,7 @@ from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.run import TrainingRun
 from uarm_tui.learn.trainer import Trainer
 from uarm_tui.sim.config import SceneConfig
-from uarm_tui.sim.factory import load_scene, scene_from_mapping
+from uarm_tui.sim.factory import load_scene, scene_from_mapping, scene_model
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.model import SceneModel
 from uarm_tui.ui.app import UarmApp
@@ -32,7 +32,7 @@ LEARN = LearnConfig(min_episodes=10**6, max_episodes=10**6)
 
 @pytest.fixture(scope="module")
 def model() -> SceneModel:
-    return SceneModel(RANDOM)
+    return scene_model(RANDOM)
 
 
 def app_on(tmp_path: Path, model: SceneModel, scene=RANDOM, learn: LearnConfig = LEARN, **kw) -> UarmApp:
