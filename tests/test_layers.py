@@ -324,3 +324,25 @@ def test_cli_and_commands_import_heavy_things_only_inside_functions():
         return top and any(under(t, *heavy) for t in targets(module, names))
 
     assert offending(files, bad) == []
+
+
+def test_the_architecture_map_shows_the_simulator_floors_as_they_are():
+    """docs/architecture.md's table of sim's floors: a module's floor is one above
+    the highest simulator module it imports."""
+    import re
+
+    graph = import_graph()
+    sim = {m: {d for d in deps if d.startswith("uarm_tui.sim.")} for m, deps in graph.items() if m.startswith("uarm_tui.sim.")}
+    floor: dict[str, int] = {}
+
+    def floor_of(m: str) -> int:
+        if m not in floor:
+            floor[m] = 1 + max((floor_of(d) for d in sim[m]), default=-1)
+        return floor[m]
+
+    documented = {}
+    text = (PACKAGE.parent / "docs" / "architecture.md").read_text(encoding="utf-8")
+    for number, cell in re.findall(r"^\| (\d+) \| ([^|]+) \|", text, flags=re.M):
+        for name in re.findall(r"`(\w+)\.py`", cell):
+            documented[f"uarm_tui.sim.{name}"] = int(number)
+    assert documented == {m: floor_of(m) for m in sim}

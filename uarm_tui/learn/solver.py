@@ -84,7 +84,7 @@ class SolveProgress:
     expanded: int
 
 
-Progress = Callable[[SolveProgress], None]
+OnSolveProgress = Callable[[SolveProgress], None]  # the callback a solve reports through
 
 
 def _rewards(env: PlanningEnv) -> tuple[float, float, float]:
@@ -169,7 +169,7 @@ def solve(
     max_depth: int | None = None,
     *,
     layout: int | None = None,
-    progress: Progress | None = None,
+    progress: OnSolveProgress | None = None,
 ) -> Optimum:
     """The shortest success and the best return from the start state (of layout
     ``layout``; by default ``env.start_obs``, layout 0).
@@ -180,7 +180,7 @@ def solve(
     return _solve_one(env, max_depth, layout, progress, 0, 1)
 
 
-def solve_layouts(env: PlanningEnv, max_depth: int | None = None, progress: Progress | None = None) -> tuple[LayoutOptimum, ...]:
+def solve_layouts(env: PlanningEnv, max_depth: int | None = None, progress: OnSolveProgress | None = None) -> tuple[LayoutOptimum, ...]:
     """Every layout's optimum, in layout order (one entry for a fixed scene).
     Raises :class:`NoSolution` naming the first layout that has none."""
     layouts: tuple[LayoutInfo, ...] = env.layouts
@@ -195,7 +195,7 @@ def solve_layouts(env: PlanningEnv, max_depth: int | None = None, progress: Prog
 
 
 def _solve_one(
-    env: PlanningEnv, max_depth: int | None, layout: int | None, progress: Progress | None, index: int, total: int
+    env: PlanningEnv, max_depth: int | None, layout: int | None, progress: OnSolveProgress | None, index: int, total: int
 ) -> Optimum:
     limit = max_depth or env.scene.max_actions
     success, grasp, repeat = _rewards(env)

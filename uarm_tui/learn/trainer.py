@@ -36,7 +36,7 @@ from uarm_tui.learn.episode import (
     run_episode,
 )
 from uarm_tui.learn.qtable import QTable
-from uarm_tui.learn.solver import LayoutOptimum, Optimum, Progress as SolveProgress, solve_layouts
+from uarm_tui.learn.solver import LayoutOptimum, OnSolveProgress, Optimum, solve_layouts
 from uarm_tui.sim.interface import PlanningEnv
 
 STOP_RULE = "stopping_rule"
@@ -93,7 +93,7 @@ class Trainer:
         progress: Progress | None = None,
         optimum: Optimum | None = None,
         optima: tuple[LayoutOptimum, ...] | None = None,
-        solve_progress: SolveProgress | None = None,
+        solve_progress: OnSolveProgress | None = None,
     ) -> None:
         self.env = env
         self.config = config
