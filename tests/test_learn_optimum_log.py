@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import dataclasses
-
 import pytest
 
 from uarm_tui.learn.config import LearnConfig
@@ -12,18 +10,9 @@ from uarm_tui.learn.optimum_log import OPTIMUM_HEADER, OptimumLog, optimum_path
 from uarm_tui.learn.qstar import QStar
 from uarm_tui.learn.qtable import QTable
 from uarm_tui.learn.trainer import Progress
+from learn_fakes import FakeRun
 
 LEARN = LearnConfig()
-
-
-@dataclasses.dataclass
-class FakeRun:
-    """What an observer reads of a run (``learn.observed_run.ObservedRun``)."""
-
-    env: object
-    table: QTable
-    learn: LearnConfig
-    progress: Progress
 
 
 @pytest.fixture(scope="module")

@@ -16,16 +16,7 @@ from uarm_tui.learn.storage import load_table, make_manifest
 from uarm_tui.learn.trainer import Progress
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.factory import space_sizes
-
-
-@dataclasses.dataclass
-class FakeRun:
-    """What an observer reads of a run (``learn.observed_run.ObservedRun``)."""
-
-    env: object
-    table: QTable
-    learn: LearnConfig
-    progress: Progress
+from learn_fakes import FakeRun
 
 
 def episodes(run: FakeRun, outputs: RunOutputs, n: int) -> None:

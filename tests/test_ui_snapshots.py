@@ -78,11 +78,11 @@ def test_replay_screen_compact(snap_compare):
 
 
 def random_app(tmp_path: Path) -> UarmApp:
-    from uarm_tui.sim.factory import scene_from_mapping
+    from uarm_tui.sim.factory import scene_from_mapping, scene_model
 
     scene = scene_from_mapping({"layout": {"object": "random"}})
     learn = LearnConfig(min_episodes=10**6, max_episodes=10**6)
-    return UarmApp(DashboardContext(scene, learn, 0, table_dir=tmp_path / "t", replay_dir=tmp_path / "r", model=SceneModel(scene)))
+    return UarmApp(DashboardContext(scene, learn, 0, table_dir=tmp_path / "t", replay_dir=tmp_path / "r", model=scene_model(scene)))
 
 
 def test_pick_from_map(snap_compare, tmp_path):
