@@ -36,7 +36,7 @@ def tables(tmp_path_factory):
         t = Trainer(PickPlaceEnv(scene), LearnConfig(), seed=0)
         for _ in t.episodes(budget=20):
             pass
-        manifest = make_manifest(scene, t.config, 0, "qlearning", dataclasses.asdict(t.progress), t.stop_reason)
+        manifest = make_manifest(scene, t.learn, 0, "qlearning", dataclasses.asdict(t.progress), t.stop_reason)
         out[name] = save_table(d / f"{name}.npz", t.table, manifest)
     return out
 

@@ -95,7 +95,7 @@ def test_episodes_draw_their_layout_from_the_run_seed():
 
     def layouts(seed):
         t = Trainer(PickPlaceEnv(scene), LearnConfig(), seed)
-        return [t.run_one().layout for _ in range(40)]
+        return [t.train_episode().layout for _ in range(40)]
 
     first = layouts(0)
     assert first == layouts(0) and first != layouts(1)

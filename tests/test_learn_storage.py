@@ -34,7 +34,7 @@ def trained():
 
 def _manifest(trainer: Trainer) -> dict:
     return make_manifest(
-        trainer.env.scene, trainer.config, trainer.seed, "qlearning", dataclasses.asdict(trainer.progress), trainer.stop_reason
+        trainer.env.scene, trainer.learn, trainer.seed, "qlearning", dataclasses.asdict(trainer.progress), trainer.stop_reason
     )
 
 
@@ -88,7 +88,7 @@ def test_round_trip_keeps_every_value_and_the_manifest(saved, trained):
     assert m["progress"]["episodes"] == 60 and m["seed"] == 3 and m["agent"] == "qlearning"
     for key in ("package_version", "scene", "scene_digest", "learn", "stop_reason", "created"):
         assert key in m
-    assert loaded.learn == trained.config and loaded.scene == SceneConfig()
+    assert loaded.learn == trained.learn and loaded.scene == SceneConfig()
     assert not [p for p in saved.parent.iterdir() if is_temporary(p)]
 
 

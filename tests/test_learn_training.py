@@ -136,6 +136,6 @@ def test_the_greedy_check_leaves_the_training_episode_where_it_ended(optimum):
     env = PickPlaceEnv()
     trainer = Trainer(env, LearnConfig(), seed=0, optimum=optimum)
     for _ in range(30):
-        r = trainer.run_one(record=True)
+        r = trainer.train_episode(record=True)
         assert env.codec.encode(env.state) == r.steps[-1].next_obs
         assert env.steps == r.actions

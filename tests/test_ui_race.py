@@ -60,7 +60,7 @@ async def test_the_pick_from_map_is_the_headless_greedy_policy_on_every_layout(t
         frame = screen.frame
     headless = Trainer(PickPlaceEnv(RANDOM, model=model), LEARN, 0)
     for _ in range(n):
-        headless.run_one()
+        headless.train_episode()
     expected = [(r.optimum.object, r.optimum.bin, r.result.success, r.optimal) for r in headless.test_layouts()]
     assert [(m.object, m.bin, m.success, m.optimal) for m in picks.marks] == expected
     assert len(picks.marks) == len(model.layouts) > 1
@@ -207,7 +207,7 @@ async def test_a_replay_of_a_random_scene_starts_at_its_layout_and_steps_to_the_
 
     trainer = Trainer(PickPlaceEnv(RANDOM, model=model), LEARN, 0)
     for _ in range(30):
-        trainer.run_one()
+        trainer.train_episode()
     k = len(model.layouts) - 1  # not the first: its object is not the scene's own
     r = trainer.test_episode(record=True, layout=k)
     header = make_header(r, scene=RANDOM, learn=LEARN, seed=0, agent="qlearning", tag="test", episode=30)

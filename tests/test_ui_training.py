@@ -294,7 +294,7 @@ def _trained_table_with_csv(tmp_path: Path, model: SceneModel, episodes: int, na
 
     learn = LearnConfig(min_episodes=10**6, max_episodes=10**6)
     trainer = Trainer(PickPlaceEnv(model=model), learn, 0)
-    results = [trainer.run_one() for _ in range(episodes)]
+    results = [trainer.train_episode() for _ in range(episodes)]
     saved = save_trained(ensure_dir(tmp_path / "tables"), trainer, results)
     path = saved.with_name(f"{name}.npz")
     for suffix in (".npz", ".episodes.csv", ".log"):  # under the name the test asks for

@@ -56,7 +56,7 @@ def save_trained(directory, trainer, csv_results=None):
     from uarm_tui.ui.models.table_files import save_new_table
 
     run = TrainingRun(
-        trainer.env, trainer.config, trainer.seed, trainer.agent.name, table=trainer.table,
+        trainer.env, trainer.learn, trainer.seed, trainer.agent.name, table=trainer.table,
         progress=trainer.progress, stop_reason=trainer.stop_reason,
     )
     files = SessionHistory()

@@ -169,7 +169,7 @@ class TrainingRun:
     # --- episodes ------------------------------------------------------------------
     def run_one(self, record: bool = False, on_step: Callable[[StepRecord], None] | None = None) -> tuple[EpisodeResult, str | None]:
         """Play and learn from the next episode; returns it and the stop decision."""
-        r = self.trainer.run_one(record=record, on_step=on_step)
+        r = self.trainer.train_episode(record=record, on_step=on_step)
         stop = self.trainer.after_episode(r)
         for o in self.observers:
             o.on_episode(self, r)

@@ -86,7 +86,7 @@ class Trainer:
     def __init__(
         self,
         env: PlanningEnv,
-        config: LearnConfig,
+        learn: LearnConfig,
         seed: int,
         agent: str = "qlearning",
         table: QTable | None = None,
@@ -96,10 +96,10 @@ class Trainer:
         solve_progress: OnSolveProgress | None = None,
     ) -> None:
         self.env = env
-        self.config = config
+        self.learn = learn
         self.seed = seed
-        self.table = table or QTable(int(env.observation_space.n), int(env.action_space.n), config.q_init)
-        self.agent: Agent = make_agent(agent, self.table, config)
+        self.table = table or QTable(int(env.observation_space.n), int(env.action_space.n), learn.q_init)
+        self.agent: Agent = make_agent(agent, self.table, learn)
         self.progress = progress or Progress()
         self.layouts = len(env.layouts)
         self.training_layouts: tuple[int, ...] = tuple(env.training_layouts)
@@ -129,10 +129,10 @@ class Trainer:
         return None if self._optima is None else self._optima[0].optimum
 
     def next_epsilon(self) -> float:
-        return self.config.epsilon_for(self.progress.episodes + 1)
+        return self.learn.epsilon_for(self.progress.episodes + 1)
 
     def stopping_rule(self, r: EpisodeResult) -> bool:
-        if r.episode < self.config.min_episodes:
+        if r.episode < self.learn.min_episodes:
             return False
         if self.layouts > 1:
             return self._all_optimal_at == r.episode
@@ -150,7 +150,7 @@ class Trainer:
             self.stopped_by_rule = True
         elif budget_used:
             self.stop_reason = BUDGET
-        elif self.progress.episodes >= self.config.max_episodes:
+        elif self.progress.episodes >= self.learn.max_episodes:
             self.stop_reason = MAX_EPISODES
         else:
             return None
@@ -172,16 +172,16 @@ class Trainer:
         (it is cheap); every LAYOUT_CHECK_EVERY episodes on several."""
         return self.layouts == 1 or k % LAYOUT_CHECK_EVERY == 0
 
-    def run_one(self, record: bool = False, on_step: Callable[[StepRecord], None] | None = None) -> EpisodeResult:
+    def train_episode(self, record: bool = False, on_step: Callable[[StepRecord], None] | None = None) -> EpisodeResult:
         """Play and learn from the next episode; then note a first success and
         whether the greedy policy has become optimal (checked after every episode)."""
         p = self.progress
         k = p.episodes + 1
         rng = random.Random(episode_seed(self.seed, k))
         start = None if self.layouts == 1 else reset_seed(self.seed, k)  # one layout: nothing to draw
-        gripper = exploring_start(self.seed, k, self.config.exploring_starts, self.env.start_positions)
+        gripper = exploring_start(self.seed, k, self.learn.exploring_starts, self.env.start_positions)
         r = run_episode(
-            self.env, self.agent, k, self.config.epsilon_for(k), rng, record=record, on_step=on_step, reset_seed=start,
+            self.env, self.agent, k, self.learn.epsilon_for(k), rng, record=record, on_step=on_step, reset_seed=start,
             gripper=gripper,
         )
         p.episodes = k
@@ -190,7 +190,7 @@ class Trainer:
             p.successes += 1
             if p.first_success is None:
                 p.first_success = k
-        wanted = p.first_optimal is None or (self.layouts > 1 and k >= self.config.min_episodes)
+        wanted = p.first_optimal is None or (self.layouts > 1 and k >= self.learn.min_episodes)
         if wanted and self._check_due(k) and self.greedy_is_optimal():
             self._all_optimal_at = k
             if p.first_optimal is None:
@@ -203,14 +203,14 @@ class Trainer:
         self.stop_reason = None
         ran = 0
         while True:
-            if self.progress.episodes >= self.config.max_episodes:
+            if self.progress.episodes >= self.learn.max_episodes:
                 self.stop_reason = MAX_EPISODES
                 return
             if budget is not None and ran >= budget:
                 self.stop_reason = BUDGET
                 return
             k = self.progress.episodes + 1
-            r = self.run_one(record=bool(record and record(k)))
+            r = self.train_episode(record=bool(record and record(k)))
             ran += 1
             yield r
             if self.after_episode(r, budget_used=budget is not None and ran >= budget) is not None:
