@@ -16,7 +16,7 @@ from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.trainer import LAYOUT_CHECK_EVERY, Trainer
 from uarm_tui.replay.format import load_replay
 from uarm_tui.replay.verify import verify_replay
-from uarm_tui.sim.config import scene_from_mapping
+from uarm_tui.sim.factory import scene_from_mapping
 from uarm_tui.sim.env import PickPlaceEnv
 
 SMALL_RANDOM = """
@@ -95,7 +95,7 @@ def test_episodes_draw_their_layout_from_the_run_seed():
 
     def layouts(seed):
         t = Trainer(PickPlaceEnv(scene), LearnConfig(), seed)
-        return [t.run_one().layout for _ in range(40)]
+        return [t.train_episode().layout for _ in range(40)]
 
     first = layouts(0)
     assert first == layouts(0) and first != layouts(1)
