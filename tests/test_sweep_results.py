@@ -275,3 +275,37 @@ def test_text_columns_stay_text_even_when_they_look_like_numbers(tmp_path):
     (row,) = load_rows(path)
     assert (row["key"], row["scene"], row["table_checksum"], row["episodes"], row["wall_time"]) == (
         "1234567890123456", "1e5", "0042", 7, 0.5)
+
+
+@pytest.mark.parametrize("flag", ["--retry-failed", "--repair"])
+def test_a_second_sweep_rewriting_the_file_is_refused_and_the_running_sweep_keeps_every_row(tmp_path, flag):
+    from uarm_tui.sweep.plan import load_plan
+
+    sweep = tmp_path / "s.toml"
+    sweep.write_text('[sweep]\nseeds = "10-16"\n')  # seed 13 fails: --retry-failed has a row to drop
+    out = tmp_path / "out"
+    path = out / "results.csv"
+    runs = load_plan(sweep).runs
+    second = {}
+
+    def meanwhile(run):  # while the first sweep runs its 5th run, a second sweep starts on its file
+        if run.key == runs[4].key:
+            second["result"] = cli("sweep", str(sweep), "--out", str(out), "--workers", "1", flag)
+        return sweep_fakes.fake_task(run)
+
+    out.mkdir()
+    result = run_sweep(runs, ResultsFile(path), SerialExecutor(meanwhile), Flag())
+    rc, stdout, err = second["result"]
+    assert rc == 2 and stdout == "" and err.count("\n") == 1 and "another sweep is writing this results file" in err, err
+    assert result.done == len(runs)
+    assert sorted(r["key"] for r in load_rows(path)) == sorted(r.key for r in runs)  # every row of the running sweep
+
+
+def test_the_lock_follows_the_file_when_a_rewrite_replaces_it(tmp_path):
+    path = tmp_path / "r.csv"
+    run_sweep(grid("12-14"), ResultsFile(path), SerialExecutor(sweep_fakes.fake_task), Flag())
+    with ResultsFile(path, drop_failed=True) as rf:  # rewritten: a new file, locked before the old one is let go
+        assert rf.dropped == 2
+        with pytest.raises(UarmError, match="another sweep is writing"):
+            ResultsFile(path)
+    ResultsFile(path).close()  # released at the end

@@ -7,7 +7,8 @@ finished row. If a write fails half-way (full disk) the file is cut back to
 its last complete line. A line without its newline (a machine that lost power
 mid-write) is a *torn* line: reading refuses the file, naming the line, unless
 asked to repair it (the torn row is dropped by an atomic rewrite and its run
-is simply redone). An exclusive lock keeps two sweeps from appending at once.
+is simply redone). An exclusive lock, taken before the file is read, keeps two
+sweeps from using one file at once.
 
 Columns (docs/sweeps.md): the key, ``status`` (``ok`` or ``error``), the
 run's settings (scene name and digest, agent, seed, budget, every learning
@@ -24,9 +25,9 @@ import os
 import re
 import time
 from pathlib import Path
-from typing import Any, Iterable, Mapping, Sequence
+from typing import Any, Callable, Iterable, Mapping, Sequence
 
-from uarm_tui.atomic import check_regular_file, check_writable_target, describe_os_error, write_atomic
+from uarm_tui.atomic import check_regular_file, check_writable_target, describe_os_error, prepare_atomic, write_atomic
 from uarm_tui.errors import UarmError
 from uarm_tui.sweep.plan import KEY_LENGTH, Run
 
@@ -181,55 +182,116 @@ def torn_message(line: int) -> str:
     )
 
 
-class ResultsFile:
-    """The results file of one sweep, open for appending (and locked) while it runs."""
+BUSY = "another sweep is writing this results file (wait for it to finish, or use another --out)"
+LOCK_ATTEMPTS = 10  # reopen after finding the file replaced meanwhile (by the lock's previous holder)
 
-    def __init__(self, path: Path, *, repair: bool = False, drop_failed: bool = False) -> None:
+
+def _try_lock(fd: int) -> bool:
+    """An exclusive ``flock`` without waiting (always granted where there is none)."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - not POSIX: no lock
+        return True
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        return False
+    return True
+
+
+def _same_file(fd: int, path: Path) -> bool:
+    try:
+        here, there = os.fstat(fd), os.stat(path)
+    except OSError:
+        return False
+    return (here.st_dev, here.st_ino) == (there.st_dev, there.st_ino)
+
+
+class ResultsFile:
+    """The results file of one sweep, locked from the moment it is opened until it is
+    closed (``with`` or :meth:`close`): the lock is taken *before* the file is read, so
+    a read-modify-write (``--repair``, ``--retry-failed``) can never replace the file
+    under another sweep that is appending to it; a second sweep is refused at once.
+
+    ``drop(row)`` removes rows before the sweep runs (their runs are redone), by an
+    atomic rewrite under the lock; ``drop_failed`` drops the failed runs' rows."""
+
+    def __init__(self, path: Path, *, repair: bool = False, drop_failed: bool = False,
+                 drop: Callable[[Mapping[str, str]], bool] | None = None) -> None:
         self.path = Path(path)
         self.names = columns()
         self.repaired: int | None = None
         self.dropped = 0
+        self._synced = 0.0
+        self._fd = -1
         check_writable_target(self.path)
-        if not os.path.lexists(self.path):
-            write_atomic(self.path, lambda h: h.write(encode_row(dict(zip(self.names, self.names)), self.names)))
+        self._fd = self._open_locked()
+        try:
+            self.rows = self._read(repair, drop, drop_failed)
+        except BaseException:
+            self.close()
+            raise
+        self.keys = {r["key"] for r in self.rows}
+
+    def _header(self, handle: Any) -> None:
+        handle.write(encode_row(dict(zip(self.names, self.names)), self.names))
+
+    def _open_locked(self) -> int:
+        """The file open for appending and locked; created (header only) if it does not exist,
+        never replacing one that another process created meanwhile."""
+        for _ in range(LOCK_ATTEMPTS):
+            if not os.path.lexists(self.path):
+                prepare_atomic(self.path, self._header).commit_new([self.path])
+            try:
+                fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
+            except FileNotFoundError:
+                continue
+            except OSError as exc:
+                raise UarmError(f"cannot write: {describe_os_error(exc)}", self.path) from None
+            if not _try_lock(fd):
+                os.close(fd)
+                raise UarmError(BUSY, self.path)
+            if _same_file(fd, self.path):
+                return fd
+            os.close(fd)  # we locked a file that had just been replaced: lock the new one
+        raise UarmError(BUSY, self.path)
+
+    def _read(self, repair: bool, drop: Callable[[Mapping[str, str]], bool] | None, drop_failed: bool) -> list[dict[str, str]]:
         contents = read_results(self.path, self.names)
         if contents.torn_line is not None and not repair:
             raise UarmError(torn_message(contents.torn_line), self.path)
-        kept = [r for r in contents.rows if not (drop_failed and r["status"] == ERROR)]
+        kept = [r for r in contents.rows
+                if not (drop_failed and r["status"] == ERROR) and not (drop is not None and drop(r))]
         if contents.torn_line is not None or len(kept) != len(contents.rows):
             self.repaired = contents.torn_line
             self.dropped = len(contents.rows) - len(kept)
             self._rewrite(kept)
-        self.rows = kept
-        self.keys = {r["key"] for r in kept}
-        self._fd = -1
-        self._synced = 0.0
+        return kept
 
     def _rewrite(self, rows: Iterable[Mapping[str, str]]) -> None:
+        """Replace the file atomically, still holding the lock: the old file's lock is
+        released only once the new file is locked."""
         def write(handle: Any) -> None:
-            handle.write(encode_row(dict(zip(self.names, self.names)), self.names))
+            self._header(handle)
             for row in rows:
                 buffer = io.StringIO()
                 csv.writer(buffer, lineterminator="\n").writerow([row[n] for n in self.names])
                 handle.write(buffer.getvalue().encode("utf-8"))
 
         write_atomic(self.path, write)
-
-    def __enter__(self) -> "ResultsFile":
         try:
-            self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
+            fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
         except OSError as exc:
             raise UarmError(f"cannot write: {describe_os_error(exc)}", self.path) from None
-        try:
-            import fcntl
+        if not _try_lock(fd):
+            os.close(fd)
+            raise UarmError(BUSY, self.path)
+        os.close(self._fd)
+        self._fd = fd
 
-            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except ImportError:  # pragma: no cover - not POSIX: no lock
-            pass
-        except OSError:
-            os.close(self._fd)
-            self._fd = -1
-            raise UarmError("another sweep is writing this results file", self.path) from None
+    def __enter__(self) -> "ResultsFile":
+        if self._fd < 0:
+            raise UarmError("the results file was already closed", self.path)
         return self
 
     def append(self, row: Mapping[str, Any]) -> None:
@@ -257,12 +319,21 @@ class ResultsFile:
         self.keys.add(str(row["key"]))
 
     def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Sync and close the file, which releases the lock."""
         if self._fd >= 0:
             try:
                 os.fsync(self._fd)
             except OSError:
                 pass
-            os.close(self._fd)  # closing releases the lock
+            os.close(self._fd)
+            self._fd = -1
+
+    def __del__(self) -> None:  # a file opened and never entered (an error in between)
+        if getattr(self, "_fd", -1) >= 0:
+            os.close(self._fd)
             self._fd = -1
 
 
