@@ -57,8 +57,8 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from uarm_tui.atomic import ensure_dir
-    from uarm_tui.commands.common import build_learn, build_scene, print_json, read_config, resolve_episodes
-    from uarm_tui.commands.sweep import make_executor
+    from uarm_tui.commands.common import build_learn, build_scene, read_config, resolve_episodes
+    from uarm_tui.commands.sweep import make_executor, print_people_json
     from uarm_tui.learn.config import AGENTS
     from uarm_tui.sweep.engine import SweepLatch, run_sweep
     from uarm_tui.sweep.figures import PLOT_INSTALL, have_matplotlib
@@ -100,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
     else:
         figures = [str(p) for p in draw(runs, curves, agents, out)]
     if args.json:
-        print_json({
+        print_people_json({
             "command": "compare", "agents": list(agents), "seeds": list(seeds), "scene_digest": scene.digest(),
             "learn": learn.to_dict(), "budget": plan.runs[0].budget if plan.runs else None,
             "csv": str(csv_path), "figures": figures, "note": plot_note,

@@ -26,6 +26,14 @@ RESULTS_NAME = "results.csv"
 CALIBRATION_EPISODES = 300
 
 
+def print_people_json(obj: dict[str, Any]) -> None:
+    """``--json``'s object with every float rounded to six significant digits (docs/sweeps.md)."""
+    from uarm_tui.commands.common import print_json
+    from uarm_tui.sweep.report import for_people
+
+    print_json(for_people(obj))
+
+
 def default_workers() -> int:
     try:
         return len(os.sched_getaffinity(0))
@@ -108,7 +116,6 @@ def sweep(args: argparse.Namespace) -> int:
     import sys
 
     from uarm_tui.atomic import ensure_dir
-    from uarm_tui.commands.common import print_json
     from uarm_tui.sweep.engine import SweepLatch, run_sweep
     from uarm_tui.sweep.executors import PoolExecutor
     from uarm_tui.sweep.plan import load_plan, with_outputs
@@ -143,7 +150,7 @@ def sweep(args: argparse.Namespace) -> int:
         "workers": executor.workers, "wall_time": round(outcome.wall_time, 4),
     }
     if args.json:
-        print_json(summary)
+        print_people_json(summary)
     else:
         print(summary_line(summary))
         if outcome.interrupted:
@@ -163,7 +170,6 @@ def summary_line(s: dict[str, Any]) -> str:
 
 
 def dry_run(args: argparse.Namespace, plan: Any, results_path: Path) -> int:
-    from uarm_tui.commands.common import print_json
     from uarm_tui.sweep.results import read_results, torn_message
 
     done_keys: set[str] = set()
@@ -194,7 +200,7 @@ def dry_run(args: argparse.Namespace, plan: Any, results_path: Path) -> int:
         estimate["total_seconds_low"] = round(estimate["run_seconds_low"] * per_worker, 1)
         estimate["total_seconds_high"] = round(estimate["run_seconds_high"] * per_worker, 1)
     if args.json:
-        print_json(plan_json)
+        print_people_json(plan_json)
         return 0
     print(f"sweep {args.sweep}: {len(plan.runs):,} runs, {len(todo):,} to run "
           f"({len(plan.runs) - len(todo):,} already in {results_path}), on {where}")
@@ -268,7 +274,6 @@ def show_axis(values: Any, most: int = 12) -> str:
 
 
 def report(args: argparse.Namespace) -> int:
-    from uarm_tui.commands.common import print_json
     from uarm_tui.sweep.report import check_by, default_by, group_report, print_report
     from uarm_tui.sweep.results import load_rows
 
@@ -278,7 +283,7 @@ def report(args: argparse.Namespace) -> int:
     by = check_by([c.strip() for c in args.by.split(",") if c.strip()], rows, "--by") if args.by else default_by(rows)
     groups = group_report(rows, by, seed=args.bootstrap_seed, resamples=args.resamples)
     if args.json:
-        print_json({
+        print_people_json({
             "command": "sweep --report", "results": str(args.report), "by": list(by), "level": 0.95,
             "resamples": args.resamples, "bootstrap_seed": args.bootstrap_seed, "groups": groups,
         })

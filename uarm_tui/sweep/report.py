@@ -4,21 +4,32 @@ and its 95 % bootstrap confidence interval.
 The interval is the percentile bootstrap of the median: resample the group's
 values with replacement ``resamples`` times, take each resample's median, and
 report the 2.5th and 97.5th percentiles of those medians. The generator is
-seeded from ``seed`` and the group's and figure's names, so a report is the
-same every time and does not depend on the order of the groups.
+seeded from ``seed`` and the group's and figure's names, and the values are
+sorted before they are resampled, so a report is the same every time and does
+not depend on the order of the rows (the order runs finished) or of the groups.
+Groups are listed sorted by their settings.
 
-A figure that a run did not reach (``first_optimal`` of a run that never found
-the optimum) is left out of that figure's median, and the group's counts say
-how many runs reached it; failed runs count only in ``failed``.
+A run that never reached a figure (``first_optimal`` of a run that never found
+the optimum) counts as *never*, above every finite value, in that figure's
+median and interval: a median that dropped the failures would flatter the
+learner that fails. A median or bound that is never is reported as ``never``.
+Each estimate says how many runs it counts (``n``) and how many of them reached
+the figure (``reached``). Failed runs count only in ``failed``.
+
+The quantiles of the resampled medians are order statistics (``inverted_cdf``,
+no interpolation), so a bound between a finite median and a never one is one of
+the two, never a meaningless mixture.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import zlib
 from typing import Any, Mapping, Sequence
 
 from uarm_tui.errors import UarmError
+from uarm_tui.numbers import SIGNIFICANT
 from uarm_tui.sweep.results import OK, SETTINGS_COLUMNS, learn_columns
 
 RESAMPLES = 2_000
@@ -36,6 +47,8 @@ FIGURES = {
     "wall_time": "wall time per run, s",
 }
 TABLE_FIGURES = ("first_success", "first_optimal", "rule_episodes", "wall_time")
+NEVER_FIGURES = ("first_success", "first_optimal", "rule_episodes")  # a run may never reach these
+NEVER = "never"  # in the table and in JSON, for a median or bound that is never
 LABELS = {  # the table's short names (the caption and docs/sweeps.md say what they are)
     "first_success": "first success", "first_optimal": "first optimal", "rule_episodes": "stop rule",
     "episodes": "episodes", "steps": "steps", "greedy_return": "greedy return",
@@ -45,34 +58,39 @@ LABELS = {  # the table's short names (the caption and docs/sweeps.md say what t
 
 @dataclasses.dataclass(frozen=True)
 class Estimate:
-    n: int
-    median: float
+    n: int  # runs counted
+    median: float  # math.inf: never
     ci_low: float
     ci_high: float
+    reached: int  # runs of the n that reached the figure (a finite value)
 
     def to_dict(self) -> dict[str, Any]:
-        return dataclasses.asdict(self)
+        return {"n": self.n, "reached": self.reached,
+                **{k: NEVER if math.isinf(v) else v for k, v in
+                   (("median", self.median), ("ci_low", self.ci_low), ("ci_high", self.ci_high))}}
 
 
 def bootstrap_median(values: Sequence[float], rng: Any, resamples: int = RESAMPLES, level: float = LEVEL) -> Estimate | None:
-    """The median of ``values`` and its percentile-bootstrap interval (``None`` for no values)."""
+    """The median of ``values`` (``inf`` for never) and its percentile-bootstrap interval
+    (``None`` for no values). The values are sorted first: their order cannot matter."""
     import numpy as np
 
-    x = np.asarray(values, dtype=float)
+    x = np.sort(np.asarray(values, dtype=float))
     n = len(x)
     if n == 0:
         return None
+    reached = int(np.isfinite(x).sum())
     median = float(np.median(x))
     if n == 1:
-        return Estimate(1, median, median, median)
+        return Estimate(1, median, median, median, reached)
     medians = np.empty(resamples)
     batch = max(1, 1_000_000 // n)  # bounded memory for big groups
     for start in range(0, resamples, batch):
         stop = min(resamples, start + batch)
         medians[start:stop] = np.median(x[rng.integers(0, n, size=(stop - start, n))], axis=1)
-    tail = (1.0 - level) / 2 * 100
-    lo, hi = np.percentile(medians, [tail, 100 - tail])
-    return Estimate(n, median, float(lo), float(hi))
+    tail = (1.0 - level) / 2
+    lo, hi = np.quantile(medians, [tail, 1 - tail], method="inverted_cdf")
+    return Estimate(n, median, float(lo), float(hi), reached)
 
 
 def setting_columns() -> tuple[str, ...]:
@@ -94,22 +112,36 @@ def check_by(by: Sequence[str], rows: Sequence[Mapping[str, Any]], where: str | 
     known = rows[0].keys() if rows else setting_columns()
     for name in by:
         if name not in known:
-            raise UarmError(f"--by: unknown column {name!r} (settings: {', '.join(setting_columns())})", where)
+            raise UarmError(f"unknown column {name!r} (settings: {', '.join(setting_columns())})", where)
     return tuple(by)
 
 
 def figure_value(row: Mapping[str, Any], figure: str) -> float | None:
+    """A run's value of a figure: ``inf`` for one it never reached, ``None`` for none."""
     if figure == "rule_episodes":
-        return row.get("episodes") if row.get("stopped_by_rule") is True else None
+        return float(row["episodes"]) if row.get("stopped_by_rule") is True and row.get("episodes") is not None else math.inf
     value = row.get(figure)
-    return None if value is None or isinstance(value, (bool, str)) else float(value)
+    if value is None or isinstance(value, (bool, str)):
+        return math.inf if figure in NEVER_FIGURES else None
+    return float(value)
+
+
+def _order(value: Any) -> tuple[Any, ...]:
+    """A sort key for settings of any type: numbers by value, then text, then none."""
+    if value is None:
+        return (3, 0.0, "")
+    if isinstance(value, bool):
+        return (1, float(value), "")
+    if isinstance(value, (int, float)):
+        return (0, float(value), "")
+    return (2, 0.0, str(value))
 
 
 def group_report(
     rows: Sequence[Mapping[str, Any]], by: Sequence[str], *, seed: int = 0, resamples: int = RESAMPLES,
     figures: Sequence[str] = tuple(FIGURES),
 ) -> list[dict[str, Any]]:
-    """One entry per group (in order of first appearance): its settings, counts and estimates."""
+    """One entry per group (sorted by its settings): its settings, counts and estimates."""
     import numpy as np
 
     groups: dict[tuple[str, ...], list[Mapping[str, Any]]] = {}
@@ -119,7 +151,8 @@ def group_report(
         groups.setdefault(label, []).append(row)
         labels.setdefault(label, {c: row.get(c) for c in by})
     report = []
-    for label, members in groups.items():
+    for label in sorted(groups, key=lambda lab: tuple(_order(labels[lab][c]) for c in by)):
+        members = groups[label]
         ok = [r for r in members if r.get("status") == OK]
         entry: dict[str, Any] = {
             "group": labels[label],
@@ -138,7 +171,9 @@ def group_report(
     return report
 
 
-def show_number(value: float, figure: str) -> str:
+def show_number(value: float | str, figure: str) -> str:
+    if value == NEVER or (isinstance(value, float) and math.isinf(value)):
+        return NEVER
     if figure == "wall_time":
         return f"{value:,.2f}"
     if figure == "greedy_return":
@@ -172,12 +207,13 @@ def print_report(report: Sequence[Mapping[str, Any]], by: Sequence[str], figures
             console = Console(highlight=False, width=160)
     t = Table(
         title=f"{title}: median and 95 % bootstrap CI per group", title_justify="left",
-        caption="optimal: runs whose greedy policy became optimal; rule: runs the stopping rule stopped; n: runs with "
-        "the figure; " + "; ".join(f"{LABELS[f]}: {FIGURES[f]}" for f in figures), caption_justify="left",
+        caption="optimal: runs whose greedy policy became optimal; rule: runs the stopping rule stopped; reached: runs "
+        "that reached the figure, of the runs counted (a run that never reached it counts as never, above every "
+        "number, in the median and CI); " + "; ".join(f"{LABELS[f]}: {FIGURES[f]}" for f in figures), caption_justify="left",
     )
     for c in by:
         t.add_column(c, no_wrap=True)
-    for name in ("runs", "optimal", "rule", "figure", "n", "median [95 % CI]"):
+    for name in ("runs", "optimal", "rule", "figure", "reached", "median [95 % CI]"):
         t.add_column(name, justify="left" if name == "figure" else "right", no_wrap=True)
     for entry in report:
         ok = entry["runs"] - entry["failed"]
@@ -189,6 +225,18 @@ def print_report(report: Sequence[Mapping[str, Any]], by: Sequence[str], figures
         ]
         for i, figure in enumerate(figures):
             est = entry["figures"].get(figure)
-            cells = ["0", "-"] if est is None else [f"{est['n']:,}", show_estimate(est, figure)]
+            cells = ["0", "-"] if est is None else [f"{est['reached']:,}/{est['n']:,}", show_estimate(est, figure)]
             t.add_row(*(head if i == 0 else [""] * len(head)), LABELS[figure], *cells, end_section=i == len(figures) - 1)
     console.print(t)
+
+
+def for_people(value: Any, digits: int = SIGNIFICANT) -> Any:
+    """A JSON value with every float rounded to ``digits`` significant digits (``1.54105``,
+    not ``1.5410499999999998``), in dicts and lists at any depth; the rest unchanged."""
+    if isinstance(value, float):
+        return float(f"{value:.{digits}g}") if math.isfinite(value) else value
+    if isinstance(value, Mapping):
+        return {k: for_people(v, digits) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [for_people(v, digits) for v in value]
+    return value

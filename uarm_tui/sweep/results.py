@@ -132,6 +132,10 @@ def read_results(path: Path, expect: Sequence[str] | None = None) -> Contents:
         text = raw.decode("utf-8")
     except UnicodeDecodeError:
         raise UarmError("not UTF-8 text: not a sweep results file", path) from None
+    if "\r" in text:
+        line = text.count("\n", 0, text.index("\r")) + 1
+        raise UarmError(f"line {line} ends with CR LF (the file was edited or converted): a sweep writes LF "
+                        "line endings only, and an edited results file is refused", path)
     lines = text.split("\n")
     tail = lines.pop()  # "" when the file ends with a newline; else an incomplete line
     if not lines:
@@ -172,6 +176,10 @@ def _fields(line: str, path: Path, number: int) -> list[str]:
         raise UarmError(f"line {number} is not valid CSV ({exc})", path) from None
     if len(parsed) != 1:
         raise UarmError(f"line {number} is not one CSV row", path)
+    buffer = io.StringIO()
+    csv.writer(buffer, lineterminator="").writerow(parsed[0])
+    if buffer.getvalue() != line:  # e.g. a stray quote, which the reader would silently swallow
+        raise UarmError(f"line {number} is not written as a sweep writes it (a stray quote?): edited or damaged", path)
     return parsed[0]
 
 
@@ -350,10 +358,50 @@ def text_columns() -> set[str]:
     return set(TEXT_COLUMNS) | {name for name in learn_columns() if hints.get(name) in (str, typing.Optional[str])}
 
 
+def column_kinds() -> dict[str, type]:
+    """The type of each typed column (``int``, ``float`` or ``bool``); the others are text."""
+    import typing
+
+    from uarm_tui.learn.config import LearnConfig
+    from uarm_tui.learn.run import RunSummary
+
+    kinds: dict[str, type] = {"seed": int, "budget": int, "wall_time": float}
+    for cls, names in ((LearnConfig, learn_columns()), (RunSummary, summary_columns())):
+        hints = typing.get_type_hints(cls)
+        for name in names:
+            kind = next((t for t in (bool, int, float) if hints.get(name) in (t, typing.Optional[t])), None)
+            if kind is not None:
+                kinds[name] = kind
+    return kinds
+
+
+def _check_kind(value: Any, kind: type, name: str, text: str, line: int, path: Path) -> None:
+    if value is None:
+        return
+    fits = isinstance(value, bool) if kind is bool else (
+        not isinstance(value, bool) and isinstance(value, (int, float) if kind is float else int))
+    if not fits:
+        what = {bool: "true or false", int: "an integer", float: "a number"}[kind]
+        raise UarmError(f"line {line}: column {name} must be {what}, got {show_text(text)}: edited or damaged", path)
+
+
+def show_text(text: str, most: int = 40) -> str:
+    return repr(text if len(text) <= most else text[:most] + "...")
+
+
 def load_rows(path: Path) -> list[dict[str, Any]]:
-    """The rows of a results file with typed values, for the report; a torn file is refused."""
+    """The rows of a results file with typed values, for the report; a torn file is refused,
+    and so is a value of the wrong type in a typed column (a number written by hand)."""
     contents = read_results(path)
     if contents.torn_line is not None:
         raise UarmError(torn_message(contents.torn_line).replace("pass --repair", "run the sweep with --repair"), path)
     text = text_columns()
-    return [{k: (v if k in text and v != "" else parse_value(v)) for k, v in row.items()} for row in contents.rows]
+    kinds = column_kinds()
+    rows = []
+    for line, row in enumerate(contents.rows, start=2):
+        typed = {k: (v if k in text and v != "" else parse_value(v)) for k, v in row.items()}
+        for name, kind in kinds.items():
+            if name in typed:
+                _check_kind(typed[name], kind, name, row[name], line, path)
+        rows.append(typed)
+    return rows
