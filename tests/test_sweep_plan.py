@@ -137,3 +137,15 @@ def test_the_command_needs_a_sweep_file_or_a_report(tmp_path):
     assert rc == 2 and "not both" in err
     rc, out, err = cli("sweep", str(tmp_path / "s.toml"), "--workers", "0")
     assert rc == 2 and "argument --workers: must be in [1, 4096], got 0" in err
+
+
+@pytest.mark.parametrize("ranges", [10, 100])
+def test_seed_specs_are_counted_before_they_are_expanded(tmp_path, ranges):
+    spec = ",".join(f"{i * 1_000_000}-{i * 1_000_000 + 999_999}" for i in range(ranges))  # a million seeds each
+    path = tmp_path / "big.toml"
+    path.write_text(f'[sweep]\nseeds = "{spec}"\n')
+    with pytest.raises(UarmError, match=f"sweep.seeds has {ranges * 1_000_000:,} seeds; at most 1,000,000"):
+        load_plan(path)  # counted, not expanded (before: 36 s and 1.3 GB, or a MemoryError)
+    rc, out, err = cli("sweep", str(path), "--dry-run")
+    assert rc == 2 and out == "" and err.count("\n") == 1 and str(path) in err
+    assert parse_seeds("0-999999") == tuple(range(1_000_000))  # the bound itself is allowed

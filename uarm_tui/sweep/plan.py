@@ -37,7 +37,8 @@ from uarm_tui.settings import SEED_RANGE, Range, check_number, read_toml, show_k
 
 TABLES = ("sweep", "learn", "scene", "scenes")
 SWEEP_KEYS = ("agents", "seeds", "episodes", "scenes")
-MAX_RUNS = 1_000_000
+MAX_RUNS = 1_000_000  # runs in a grid, and seeds in a seed list
+MAX_SEED_TEXT = 100_000  # characters of a seed spec ("0-9,20,...")
 EPISODES_RANGE = Range(1, 100_000_000)
 DEFAULT_SCENE = "default"
 KEY_LENGTH = 16
@@ -80,7 +81,9 @@ def run_key(agent: str, seed: int, scene_digest: str, learn: Mapping[str, Any], 
 def parse_seeds(value: Any, where: str | None = None, name: str = "sweep.seeds") -> tuple[int, ...]:
     """Seeds as an integer, a list of integers, or text such as ``"0-29"`` or ``"0-9,20,30-39"``."""
     if isinstance(value, str):
-        seeds: list[int] = []
+        if len(value) > MAX_SEED_TEXT:
+            raise UarmError(f"{name} is {len(value):,} characters long; at most {MAX_SEED_TEXT:,} are read", where)
+        ranges: list[tuple[int, int]] = []
         for part in value.split(","):
             part = part.strip()
             lo_text, dash, hi_text = part.partition("-")
@@ -93,9 +96,11 @@ def parse_seeds(value: Any, where: str | None = None, name: str = "sweep.seeds")
                 check_number(name, bound, SEED_RANGE, True, where)
             if hi < lo:
                 raise UarmError(f"{name}: range {part} runs backwards", where)
-            if hi - lo + 1 > MAX_RUNS:
-                raise UarmError(f"{name}: range {part} has more than {MAX_RUNS:,} seeds", where)
-            seeds.extend(range(lo, hi + 1))
+            ranges.append((lo, hi))
+        count = sum(hi - lo + 1 for lo, hi in ranges)  # counted before anything is expanded
+        if count > MAX_RUNS:
+            raise UarmError(f"{name} has {count:,} seeds; at most {MAX_RUNS:,} are supported", where)
+        seeds = [s for lo, hi in ranges for s in range(lo, hi + 1)]
     elif isinstance(value, list):
         if len(value) > MAX_RUNS:
             raise UarmError(f"{name} lists more than {MAX_RUNS:,} seeds", where)
@@ -109,6 +114,9 @@ def parse_seeds(value: Any, where: str | None = None, name: str = "sweep.seeds")
 
 
 def _no_duplicates(name: str, values: Sequence[Any], where: str | None) -> None:
+    if all(isinstance(v, int) and not isinstance(v, bool) for v in values):  # seeds: fast, and bounded already
+        if len(set(values)) == len(values):
+            return
     seen: set[str] = set()
     for v in values:
         marker = json.dumps(v, sort_keys=True)
