@@ -104,7 +104,7 @@ def make_executor(args: argparse.Namespace, todo: int) -> Any:
     from uarm_tui.sweep.executors import PoolExecutor, RayExecutor, SerialExecutor, import_ray
 
     if args.ray is not None:
-        import_ray()  # before anything else: one line if it is not installed
+        import_ray(args.ray or None)  # before anything else: one line if it (or its client) is not installed
         return RayExecutor(args.ray or None)
     workers = args.workers or default_workers()
     if workers == 1 or todo <= 1:
@@ -112,11 +112,30 @@ def make_executor(args: argparse.Namespace, todo: int) -> Any:
     return PoolExecutor(min(workers, todo))
 
 
+def start_executor(args: argparse.Namespace, todo: int) -> Any:
+    """The executor, connected if it is Ray (so a cluster that cannot be reached is refused
+    before any file is written), and a line on stderr saying which Ray the runs go to."""
+    import sys
+
+    executor = make_executor(args, todo)
+    connect = getattr(executor, "connect", None)
+    if connect is not None:
+        connect()
+        print(f"uarm-tui: Ray: {executor.cluster}", file=sys.stderr)
+    return executor
+
+
+def close_executor(executor: Any) -> None:
+    close = getattr(executor, "close", None)
+    if close is not None:
+        close()
+
+
 def sweep(args: argparse.Namespace) -> int:
     import sys
 
     from uarm_tui.atomic import ensure_dir
-    from uarm_tui.sweep.engine import SweepLatch, run_sweep
+    from uarm_tui.sweep.engine import SweepLatch, run_sweep, stdout_to_stderr
     from uarm_tui.sweep.executors import PoolExecutor
     from uarm_tui.sweep.plan import load_plan, with_outputs
     from uarm_tui.sweep.results import ResultsFile
@@ -126,28 +145,33 @@ def sweep(args: argparse.Namespace) -> int:
     results_path = out / RESULTS_NAME
     if args.dry_run:
         return dry_run(args, plan, results_path)
-    executor = make_executor(args, len(plan.runs))  # before any file: "--ray needs Ray" comes first
-    keep = ensure_dir(args.keep_tables) if args.keep_tables is not None else None
-    runs = with_outputs(plan.runs, keep)
-    results = ResultsFile(ensure_dir(out) / RESULTS_NAME, repair=args.repair, drop_failed=args.retry_failed)
-    if results.repaired is not None:
-        print(f"uarm-tui: warning: {results.path}: dropped the torn line {results.repaired} (its run is redone)", file=sys.stderr)
-    todo = sum(r.key not in results.keys for r in runs)
-    if todo < executor.workers and isinstance(executor, PoolExecutor):
-        executor = make_executor(args, todo)  # no idle workers for a nearly finished sweep
-    show = not (args.json or args.quiet) and sys.stderr.isatty()
-    try:
-        with SweepLatch(quiet=args.json) as stop:
-            outcome = run_sweep(runs, results, executor, stop, show_progress=show)
-    except KeyboardInterrupt:
-        print(f"uarm-tui: interrupted again: cancelled the running runs; every finished run is in {results.path} "
-              "(the same command resumes)", file=sys.stderr)
-        return 130
+    with stdout_to_stderr():
+        executor = start_executor(args, len(plan.runs))  # before any file: "--ray needs Ray" comes first
+        try:
+            keep = ensure_dir(args.keep_tables) if args.keep_tables is not None else None
+            runs = with_outputs(plan.runs, keep)
+            results = ResultsFile(ensure_dir(out) / RESULTS_NAME, repair=args.repair, drop_failed=args.retry_failed)
+            if results.repaired is not None:
+                print(f"uarm-tui: warning: {results.path}: dropped the torn line {results.repaired} (its run is redone)", file=sys.stderr)
+            todo = sum(r.key not in results.keys for r in runs)
+            if todo < executor.workers and isinstance(executor, PoolExecutor):
+                executor = make_executor(args, todo)  # no idle workers for a nearly finished sweep
+            show = not (args.json or args.quiet) and sys.stderr.isatty()
+            try:
+                with SweepLatch(quiet=args.json) as stop:
+                    outcome = run_sweep(runs, results, executor, stop, show_progress=show)
+            except KeyboardInterrupt:
+                print(f"uarm-tui: interrupted again: cancelled the running runs; every finished run is in {results.path} "
+                      "(the same command resumes)", file=sys.stderr)
+                return 130
+        finally:
+            close_executor(executor)
     summary = {
         "command": "sweep", "sweep": str(args.sweep), "results": str(results.path), "runs": outcome.total,
         "already_done": outcome.skipped, "done": outcome.done, "failed": outcome.failed,
         "remaining": outcome.remaining, "interrupted": outcome.interrupted, "executor": executor.name,
-        "workers": executor.workers, "wall_time": round(outcome.wall_time, 4),
+        "workers": executor.workers, "cluster": getattr(executor, "cluster", None) or None,
+        "wall_time": round(outcome.wall_time, 4),
     }
     if args.json:
         print_people_json(summary)
@@ -181,9 +205,7 @@ def dry_run(args: argparse.Namespace, plan: Any, results_path: Path) -> int:
 
             print(f"uarm-tui: warning: {results_path}: {torn_message(contents.torn_line)}", file=sys.stderr)
     todo = [r for r in plan.runs if r.key not in done_keys]
-    estimate: dict[str, Any] = {}
-    if todo:
-        estimate = calibrate(todo[0])
+    estimate, failures = calibrate_some(todo)
     if args.ray is not None:
         workers, where = None, "Ray" + (f" at {args.ray}" if args.ray else " (local)")
     else:
@@ -193,7 +215,7 @@ def dry_run(args: argparse.Namespace, plan: Any, results_path: Path) -> int:
         "command": "sweep --dry-run", "sweep": str(args.sweep), "results": str(results_path), "runs": len(plan.runs),
         "already_done": len(plan.runs) - len(todo), "to_run": len(todo),
         "axes": {k: list(v) for k, v in plan.axes.items()}, "executor": where, "workers": workers,
-        "estimate": estimate,
+        "estimate": estimate, "calibration_failures": failures,
     }
     if estimate:
         per_worker = len(todo) / (workers or 1)
@@ -217,7 +239,32 @@ def dry_run(args: argparse.Namespace, plan: Any, results_path: Path) -> int:
         else:
             print(f"estimate: {show_time(estimate['total_seconds_low'])} if runs stop at min_episodes ({low:,}), "
                   f"up to {show_time(estimate['total_seconds_high'])} if every run goes to max_episodes ({high:,}){per}")
+    for failure in failures:
+        print(f"calibration failed: run {failure['run']} ({failure['scene']}, {failure['agent']}, seed {failure['seed']}): "
+              f"{failure['error']}; runs like it will be recorded as errors (status error) and the sweep goes on")
     return 0
+
+
+def calibrate_some(todo: Any, attempts: int = 3) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """The estimate from the first run to do that can train, trying the first run of up to
+    ``attempts`` settings (scene and learning settings); and the failures met on the way."""
+    import json
+
+    failures: list[dict[str, Any]] = []
+    tried: set[str] = set()
+    for run in todo:
+        setting = json.dumps([run.scene_digest, dict(run.learn), run.budget], sort_keys=True)
+        if setting in tried:
+            continue
+        tried.add(setting)
+        try:
+            return calibrate(run), failures
+        except UarmError as exc:
+            failures.append({"run": run.key, "scene": run.scene_name, "agent": run.agent, "seed": run.seed,
+                             "error": exc.problem})
+        if len(tried) >= attempts:
+            break
+    return {}, failures
 
 
 def calibrate(run: Any) -> dict[str, Any]:
@@ -236,7 +283,7 @@ def calibrate(run: Any) -> dict[str, Any]:
     outcome = execute(dataclasses.replace(run, budget=episodes, save_to=None, keep_curves=False))
     seconds = time.perf_counter() - t0
     if outcome.failed:
-        raise UarmError(f"the calibration run failed: {outcome.row['error']}", f"run {run.key}")
+        raise UarmError(str(outcome.row['error']))
     ran = int(outcome.row["episodes"] or episodes)
     rate = seconds / max(ran, 1)
     return {

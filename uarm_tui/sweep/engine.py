@@ -8,9 +8,12 @@ are lost, they are redone next time); every row already appended stays.
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import os
+import sys
 import time
-from typing import Any, Callable, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 from uarm_tui.learn.interrupt import SigintLatch
 from uarm_tui.sweep.executors import Executor
@@ -54,18 +57,41 @@ def run_sweep(
     show_progress: bool = False,
     on_outcome: Callable[[Run, Outcome], None] | None = None,
 ) -> SweepResult:
-    """Run every run whose key is not in ``results`` yet; ``stop`` is a latch (``.pressed``)."""
+    """Run every run whose key is not in ``results`` yet; ``stop`` is a latch (``.pressed``).
+    ``on_outcome`` sees each outcome before its row is appended (``compare`` saves the
+    run's curves there, so that a row in the file means its curves are saved too)."""
     started = time.perf_counter()
     todo = [r for r in runs if r.key not in results.keys]
     outcome_of = SweepResult(total=len(runs), skipped=len(runs) - len(todo))
     with results, SweepProgress(len(todo), show_progress, executor.name) as progress:
         for run, outcome in executor.results(todo, stop):
+            if on_outcome is not None:
+                on_outcome(run, outcome)
             results.append(outcome.row)
             outcome_of.done += 1
             outcome_of.failed += int(outcome.failed)
             progress.advance(outcome.failed)
-            if on_outcome is not None:
-                on_outcome(run, outcome)
     outcome_of.interrupted = bool(stop.pressed)
     outcome_of.wall_time = time.perf_counter() - started
     return outcome_of
+
+
+@contextlib.contextmanager
+def stdout_to_stderr() -> Iterator[None]:
+    """While runs execute, whatever writes to file descriptor 1 goes to stderr instead:
+    Ray's own lines (``(raylet) A worker died ...``, printed by its processes, which
+    inherit the descriptor), a library's print. Stdout is kept for the command's own
+    output, so ``--json`` prints one JSON object and nothing else."""
+    sys.stdout.flush()
+    try:
+        saved = os.dup(1)
+    except OSError:  # no stdout at all
+        yield
+        return
+    try:
+        os.dup2(2, 1)
+        yield
+    finally:
+        sys.stdout.flush()
+        os.dup2(saved, 1)
+        os.close(saved)

@@ -2,8 +2,9 @@
 
 Each executor turns a list of runs into ``(run, outcome)`` pairs as runs finish
 (in completion order, not grid order) and honours the stop latch: once it is
-pressed, no new run is dispatched; runs already executing finish and are
-yielded; a second Ctrl-C (a ``KeyboardInterrupt``) cancels them at once (pool
+pressed, no new run is dispatched, and none is waiting in a queue either (at
+most one run per worker is ever handed out, so every run handed out is
+executing); runs already executing finish and are yielded; a second Ctrl-C (a ``KeyboardInterrupt``) cancels them at once (pool
 workers are terminated, Ray tasks force-cancelled) and their runs are not
 recorded. A worker that dies (killed, out of memory) costs only the runs in
 flight: the pool is rebuilt and they are retried, as Ray retries a lost
@@ -19,10 +20,13 @@ from typing import Any, Iterator, Protocol, Sequence
 
 from uarm_tui.errors import UarmError
 from uarm_tui.sweep.plan import Run
-from uarm_tui.sweep.worker import Outcome, Task, execute, failure, ignore_sigint, ray_entry
+from uarm_tui.sweep.worker import Outcome, Task, execute, failure, pool_worker_init, ray_entry
 
 MAX_RETRIES = 3  # attempts after the first when a worker process is lost
 RAY_INSTALL = "pip install 'uarm-tui[ray]'"
+RAY_CLIENT_INSTALL = "pip install 'uarm-tui[ray]' (its ray[client] has the Ray Client)"
+LOCAL_RAY = "local"  # ray.init's address for a new local Ray, even where a cluster runs
+FORKSERVER_PRELOAD = ["uarm_tui.sweep.forkserver_lifeline", "uarm_tui.sweep.worker", "uarm_tui.learn.run", "uarm_tui.sim.config"]
 
 
 class Stop(Protocol):
@@ -77,8 +81,8 @@ class PoolExecutor:
 
         ctx = multiprocessing.get_context(self.method)
         if self.method == "forkserver":
-            ctx.set_forkserver_preload(["uarm_tui.sweep.worker", "uarm_tui.learn.run", "uarm_tui.sim.config"])
-        return ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=ignore_sigint)
+            ctx.set_forkserver_preload(FORKSERVER_PRELOAD)
+        return ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=pool_worker_init)
 
     def results(self, runs: Sequence[Run], stop: Stop) -> Iterator[tuple[Run, Outcome]]:
         """A dead worker breaks the whole pool and loses every run in flight, so the
@@ -103,7 +107,7 @@ class PoolExecutor:
                     for f in [f for f in in_flight if f.cancel()]:
                         del in_flight[f]
                 lost: list[Run] = []
-                while queue and not stop.pressed and len(in_flight) < 2 * self.workers:
+                while queue and not stop.pressed and len(in_flight) < self.workers:
                     if queue[0].key in suspects and in_flight or any(r.key in suspects for r in in_flight.values()):
                         break  # a suspect runs with nothing beside it
                     run = queue.popleft()
@@ -165,18 +169,27 @@ def _terminate(pool: Any) -> None:
         process.terminate()
 
 
-def import_ray() -> Any:
+def import_ray(address: str | None = None) -> Any:
+    """Ray, or one line saying which extra installs what ``address`` needs."""
     try:
         import ray
     except ImportError:
         raise UarmError(f"--ray needs Ray, which is not installed here: {RAY_INSTALL}") from None
+    if address is not None and address.startswith("ray://"):
+        try:
+            import grpc  # noqa: F401  (what ray[client] adds to Ray)
+        except ImportError:
+            raise UarmError(f"--ray {address} needs the Ray Client, which is not installed here: {RAY_CLIENT_INSTALL}") from None
     return ray
 
 
 class RayExecutor:
-    """Each run a Ray task: a local Ray (``address=None``), or a cluster (``"auto"``, ``ray://HOST:PORT``).
+    """Each run a Ray task: a new local Ray of our own (``address=None``, even where a
+    ``ray start`` cluster runs), or a cluster (``"auto"``, ``ray://HOST:PORT``).
 
-    An already initialised Ray session (a test fixture, a notebook) is used as it is and left running."""
+    An already initialised Ray session (a test fixture, a notebook) is used as it is and
+    left running. :meth:`connect` may be called first (the command does, to say where
+    the runs go before any file is written); ``cluster`` then says which Ray it is."""
 
     name = "ray"
 
@@ -187,10 +200,17 @@ class RayExecutor:
         self.max_retries = max_retries
         self.num_cpus = num_cpus
         self.workers = 0  # known once connected
+        self.cluster = ""
+        self._ray: Any = None
+        self._owned = False
 
     def connect(self) -> tuple[Any, bool]:
-        ray = import_ray()
+        if self._ray is not None:
+            return self._ray, self._owned
+        ray = import_ray(self.address)
         if ray.is_initialized():
+            self._ray, self._owned = ray, False
+            self._describe("the Ray session already running in this process")
             return ray, False
         kwargs: dict[str, Any] = {"logging_level": logging.ERROR, "log_to_driver": False}
         if self.address is None:  # a local Ray of our own; a cluster keeps its own settings
@@ -198,22 +218,39 @@ class RayExecutor:
             if self.num_cpus is not None:
                 kwargs["num_cpus"] = self.num_cpus
         try:
-            ray.init(address=self.address, **kwargs)
+            context = ray.init(address=self.address or LOCAL_RAY, **kwargs)
         except (ConnectionError, RuntimeError, ValueError) as exc:
             where = self.address or "local Ray"
             raise UarmError(f"cannot start or reach Ray: {' '.join(str(exc).split())[:200]}", where) from None
+        self._ray, self._owned = ray, True
+        if self.address is None:
+            self._describe("a new local Ray started for this sweep")
+        elif self.address.startswith("ray://"):
+            self._describe(f"the Ray cluster at {self.address} (Ray Client)")
+        else:
+            info = getattr(context, "address_info", None) or {}
+            self._describe(f"the Ray cluster at {info.get('gcs_address') or info.get('address') or self.address}")
         return ray, True
 
+    def _describe(self, where: str) -> None:
+        self.workers = max(1, int(self._ray.cluster_resources().get("CPU", 1)))
+        self.cluster = f"{where}, {self.workers:,} CPUs"
+
+    def close(self) -> None:
+        """Shut down a Ray this executor started (a no-op otherwise, and when never connected)."""
+        if self._ray is not None and self._owned:
+            self._ray.shutdown()
+        self._ray, self._owned = None, False
+
     def results(self, runs: Sequence[Run], stop: Stop) -> Iterator[tuple[Run, Outcome]]:
-        ray, owned = self.connect()
+        ray, _ = self.connect()
         remote = ray.remote(num_cpus=1, max_retries=self.max_retries)(ray_entry)
-        self.workers = max(1, int(ray.cluster_resources().get("CPU", 1)))
         queue = collections.deque(runs)
         in_flight: dict[Any, Run] = {}
         task_ref = ray.put(self.task)
         try:
             while True:
-                while queue and not stop.pressed and len(in_flight) < 2 * self.workers:
+                while queue and not stop.pressed and len(in_flight) < self.workers:
                     run = queue.popleft()
                     in_flight[remote.remote(task_ref, run)] = run
                 if not in_flight:
@@ -236,5 +273,4 @@ class RayExecutor:
                     pass
             raise
         finally:
-            if owned:
-                ray.shutdown()
+            self.close()

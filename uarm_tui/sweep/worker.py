@@ -83,6 +83,14 @@ def ignore_sigint() -> None:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def pool_worker_init() -> None:
+    """A pool worker: Ctrl-C left to the sweep, and it ends when its parent does (a killed sweep)."""
+    from uarm_tui.sweep.lifeline import die_with_parent
+
+    ignore_sigint()
+    die_with_parent()
+
+
 def ray_entry(task: Task, run: Run) -> Outcome:
     """The body of a Ray task: the same task, with Ctrl-C left to the driver."""
     ignore_sigint()
