@@ -69,3 +69,16 @@ def crash_always_task(run):
 def crash_every_task(run):
     """Every run kills its process: workers that cannot work at all."""
     os._exit(1)
+
+
+def marked_task(run):
+    """Announces its start (``SAVE_TO.started``), then takes 0.3 s."""
+    Path(f"{run.save_to}.started").write_text("started")
+    time.sleep(0.3)
+    return fake_task(run)
+
+
+def noisy_task(run):
+    """Writes to file descriptor 1 as Ray's processes do when a worker dies."""
+    os.write(1, b"(raylet) A worker died or was killed while executing a task by an unexpected system error.\n")
+    return fake_task(run)

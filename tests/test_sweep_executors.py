@@ -138,3 +138,159 @@ def test_ray_missing_is_one_line_saying_how_to_install_it(tmp_path, monkeypatch)
     assert rc == 2 and out == ""
     assert err == "uarm-tui: error: --ray needs Ray, which is not installed here: pip install 'uarm-tui[ray]'\n"
     assert not (tmp_path / "o").exists()
+
+
+def test_after_the_first_ctrl_c_no_queued_run_starts(tmp_path):
+    runs = with_outputs(expand({"sweep": {"seeds": "0-19"}}).runs, tmp_path)
+    path = tmp_path / "r.csv"
+    seen = {}
+
+    def started():
+        return {p.name for p in tmp_path.glob("*.started")}
+
+    def press_when_two_run():
+        deadline = time.monotonic() + 30
+        while len(started()) < 2 and time.monotonic() < deadline:
+            time.sleep(0.005)
+        os.kill(os.getpid(), signal.SIGINT)
+        time.sleep(0.05)  # the handler has run: from now on nothing may start
+        seen["at_press"] = started()
+
+    presser = threading.Thread(target=press_when_two_run)
+    presser.start()
+    with SweepLatch(quiet=True) as stop:
+        result = run_sweep(runs, ResultsFile(path), PoolExecutor(2, task=sweep_fakes.marked_task), stop)
+    presser.join()
+    assert result.interrupted
+    assert started() == seen["at_press"]  # no run started after the Ctrl-C
+    assert len(load_rows(path)) == len(seen["at_press"])  # and every run that started was awaited
+
+
+def _descendants(pid):
+    children = {}
+    for stat in os.listdir("/proc"):
+        if stat.isdigit():
+            try:
+                fields = open(f"/proc/{stat}/stat").read().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            children.setdefault(int(fields[1]), []).append(int(stat))
+    found, todo = [], [pid]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            found.append(child)
+            todo.append(child)
+    return found
+
+
+def _alive(pid):
+    try:
+        state = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_workers_die_with_a_killed_sweep(tmp_path):
+    import subprocess
+
+    sweep = tmp_path / "s.toml"
+    sweep.write_text('[sweep]\nseeds = "0-3"\n[learn]\nmax_episodes = 50\nmin_episodes = 10\n')
+    marker = tmp_path / "paused"
+    env = {**os.environ, "UARM_TUI_PAUSE_AT_EPISODE": "1", "UARM_TUI_PAUSE_SECONDS": "120",
+           "UARM_TUI_PAUSE_MARKER": str(marker)}
+    proc = subprocess.Popen([sys.executable, "-m", "uarm_tui", "sweep", str(sweep), "--workers", "2",
+                             "--out", str(tmp_path / "out"), "--quiet"], env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 60
+        while not marker.exists() and time.monotonic() < deadline:  # a worker sits in its run
+            time.sleep(0.05)
+        assert marker.exists()
+        family = _descendants(proc.pid)
+        assert len(family) >= 3  # the fork server and its workers, at least
+    finally:
+        proc.kill()
+        proc.wait()
+    deadline = time.monotonic() + 10
+    while any(_alive(p) for p in family) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    survivors = [p for p in family if _alive(p)]
+    for p in survivors:  # leave nothing behind, even when the test fails
+        os.kill(p, signal.SIGKILL)
+    assert survivors == []
+
+
+class FakeRay:
+    """Stands in for the ray module: records how it was asked to start."""
+
+    def __init__(self, fail=None):
+        self.calls = []
+        self.fail = fail
+
+    def is_initialized(self):
+        return False
+
+    def init(self, address=None, **kwargs):
+        self.calls.append(address)
+        if self.fail:
+            raise ConnectionError(self.fail)
+
+        class Context:
+            address_info = {"gcs_address": "127.0.0.1:4242"}
+
+        return Context()
+
+    def cluster_resources(self):
+        return {"CPU": 3.0}
+
+    def shutdown(self):
+        self.calls.append("shutdown")
+
+
+def test_plain_ray_starts_a_local_ray_and_says_which_ray_it_used(tmp_path, monkeypatch):
+    fake = FakeRay()
+    monkeypatch.setitem(sys.modules, "ray", fake)
+    executor = RayExecutor(None)
+    executor.connect()
+    assert fake.calls == ["local"]  # never a running `ray start` cluster
+    assert executor.cluster == "a new local Ray started for this sweep, 3 CPUs"
+    executor.close()
+    joined = RayExecutor("auto")
+    joined.connect()
+    assert fake.calls[-1] == "auto" and joined.cluster == "the Ray cluster at 127.0.0.1:4242, 3 CPUs"
+
+
+def test_ray_auto_without_a_cluster_writes_nothing(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", FakeRay(fail="Could not find any running Ray instance."))
+    sweep = tmp_path / "tiny.toml"
+    sweep.write_text(TINY_SWEEP)
+    rc, out, err = cli("sweep", str(sweep), "--ray", "auto", "--out", str(tmp_path / "o"))
+    assert rc == 2 and out == "" and err.count("\n") == 1 and "Could not find any running Ray" in err
+    assert not (tmp_path / "o").exists()  # no header-only results.csv
+
+
+def test_ray_client_missing_names_the_extra(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "grpc", None)  # Ray without ray[client]
+    sweep = tmp_path / "tiny.toml"
+    sweep.write_text(TINY_SWEEP)
+    rc, out, err = cli("sweep", str(sweep), "--ray", "ray://127.0.0.1:10001", "--out", str(tmp_path / "o"))
+    assert rc == 2 and out == "" and err.count("\n") == 1
+    assert "needs the Ray Client, which is not installed here: pip install 'uarm-tui[ray]'" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_json_stdout_holds_only_json_when_something_writes_to_fd_1(tmp_path, monkeypatch, capfd):
+    from uarm_tui.cli import main
+    from uarm_tui.commands import sweep as sweep_command
+    from uarm_tui.sweep.executors import SerialExecutor
+
+    monkeypatch.setattr(sweep_command, "make_executor", lambda args, todo: SerialExecutor(sweep_fakes.noisy_task))
+    sweep = tmp_path / "tiny.toml"
+    sweep.write_text(TINY_SWEEP)
+    rc = main(["sweep", str(sweep), "--out", str(tmp_path / "o"), "--json"])
+    out, err = capfd.readouterr()
+    assert rc == 0
+    assert json.loads(out)["done"] == 8  # one JSON object, nothing else
+    assert "(raylet) A worker died" in err  # the noise went to stderr

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import itertools
+import json
 
 import pytest
 from hypothesis import given, settings
@@ -149,3 +150,16 @@ def test_seed_specs_are_counted_before_they_are_expanded(tmp_path, ranges):
     rc, out, err = cli("sweep", str(path), "--dry-run")
     assert rc == 2 and out == "" and err.count("\n") == 1 and str(path) in err
     assert parse_seeds("0-999999") == tuple(range(1_000_000))  # the bound itself is allowed
+
+
+def test_dry_run_prints_the_plan_and_the_failure_when_the_first_run_cannot_train(tmp_path):
+    path = tmp_path / "plan.toml"
+    path.write_text('[sweep]\nseeds = "0-1"\nepisodes = 5\n[scenes.hopeless]\nmax_actions = 1\n[scenes.base]\n')
+    rc, out, err = cli("sweep", str(path), "--dry-run", "--workers", "1", "--out", str(tmp_path / "o"))
+    assert rc == 0, err
+    assert "4 runs, 4 to run" in out and "hopeless, base" in out  # the plan
+    assert "calibration: 5 episodes" in out  # the estimate, from the first setting that can train
+    (failure,) = [line for line in out.splitlines() if line.startswith("calibration failed")]
+    assert "(hopeless, qlearning, seed 0)" in failure and "cannot be solved" in failure and "recorded as errors" in failure
+    rc, out, err = cli("sweep", str(path), "--dry-run", "--workers", "1", "--json")
+    assert rc == 0 and json.loads(out)["calibration_failures"][0]["scene"] == "hopeless"
