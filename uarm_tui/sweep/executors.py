@@ -234,7 +234,9 @@ class RayExecutor:
 
     def _describe(self, where: str) -> None:
         self.workers = max(1, int(self._ray.cluster_resources().get("CPU", 1)))
-        self.cluster = f"{where}, {self.workers:,} CPUs"
+        from uarm_tui.numbers import plural
+
+        self.cluster = f"{where}, {plural(self.workers, 'CPU')}"
 
     def close(self) -> None:
         """Shut down a Ray this executor started (a no-op otherwise, and when never connected)."""
