@@ -82,3 +82,21 @@ def noisy_task(run):
     """Writes to file descriptor 1 as Ray's processes do when a worker dies."""
     os.write(1, b"(raylet) A worker died or was killed while executing a task by an unexpected system error.\n")
     return fake_task(run)
+
+
+def ctrl_c_after_first_row(path):
+    """A started thread that presses Ctrl-C (SIGINT to this process) once ``path`` holds a row."""
+    import signal
+    import threading
+
+    def press():
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            if path.exists() and path.read_bytes().count(b"\n") >= 2:
+                break
+            time.sleep(0.01)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    presser = threading.Thread(target=press)
+    presser.start()
+    return presser

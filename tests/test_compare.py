@@ -10,6 +10,7 @@ import xml.etree.ElementTree as ET
 
 import pytest
 
+import sweep_fakes
 from cli_helpers import cli
 from uarm_tui.sweep.results import load_rows
 
@@ -111,26 +112,11 @@ def test_compare_refuses_bad_agents_and_seeds(tmp_path):
 
 
 def test_a_race_interrupted_by_ctrl_c_resumes_and_then_draws_its_figures(tmp_path, config):
-    import os
-    import signal
-    import threading
-    import time
-
     out = tmp_path / "race"
     args = ("compare", "--agents", "qlearning,random", "--seeds", "0-2", "--config", str(config), "--out", str(out),
             "--workers", "1")
 
-    def press_after_the_first_row():
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            csv = out / "compare.csv"
-            if csv.exists() and csv.read_bytes().count(b"\n") >= 2:
-                break
-            time.sleep(0.01)
-        os.kill(os.getpid(), signal.SIGINT)
-
-    presser = threading.Thread(target=press_after_the_first_row)
-    presser.start()
+    presser = sweep_fakes.ctrl_c_after_first_row(out / "compare.csv")
     rc, stdout, err = cli(*args)
     presser.join()
     assert rc == 130, err

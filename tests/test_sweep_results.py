@@ -232,24 +232,12 @@ def test_the_command_resumes_and_keep_tables_saves_each_run(tmp_path):
 
 
 def test_ctrl_c_during_the_command_exits_130_and_the_rerun_finishes(tmp_path):
-    import threading
-    import time
-
     sweep = tmp_path / "six.toml"
     sweep.write_text('[sweep]\nseeds = "0-5"\nepisodes = 3\n')
     out = tmp_path / "out"
     results = out / "results.csv"
 
-    def press_after_the_first_row():
-        deadline = time.monotonic() + 60
-        while time.monotonic() < deadline:
-            if results.exists() and results.read_bytes().count(b"\n") >= 2:
-                break
-            time.sleep(0.01)
-        os.kill(os.getpid(), signal.SIGINT)
-
-    presser = threading.Thread(target=press_after_the_first_row)
-    presser.start()
+    presser = sweep_fakes.ctrl_c_after_first_row(results)
     rc, stdout, err = cli("sweep", str(sweep), "--out", str(out), "--workers", "1")
     presser.join()
     assert rc == 130, err
