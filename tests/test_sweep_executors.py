@@ -140,7 +140,12 @@ def test_ray_missing_is_one_line_saying_how_to_install_it(tmp_path, monkeypatch)
     assert not (tmp_path / "o").exists()
 
 
-def test_after_the_first_ctrl_c_no_queued_run_starts(tmp_path):
+@pytest.mark.parametrize("where", ["pool", "ray"])
+def test_after_the_first_ctrl_c_no_queued_run_starts(tmp_path, where, request):
+    executor = PoolExecutor(2, task=sweep_fakes.marked_task)
+    if where == "ray":
+        request.getfixturevalue("ray_session")  # 2 CPUs
+        executor = RayExecutor(None, task=sweep_fakes.marked_task)
     runs = with_outputs(expand({"sweep": {"seeds": "0-19"}}).runs, tmp_path)
     path = tmp_path / "r.csv"
     seen = {}
@@ -159,7 +164,7 @@ def test_after_the_first_ctrl_c_no_queued_run_starts(tmp_path):
     presser = threading.Thread(target=press_when_two_run)
     presser.start()
     with SweepLatch(quiet=True) as stop:
-        result = run_sweep(runs, ResultsFile(path), PoolExecutor(2, task=sweep_fakes.marked_task), stop)
+        result = run_sweep(runs, ResultsFile(path), executor, stop)
     presser.join()
     assert result.interrupted
     assert started() == seen["at_press"]  # no run started after the Ctrl-C

@@ -172,7 +172,7 @@ def _headline(ax: Any, agents: Sequence[str], table: Mapping[str, Mapping[str, A
         ax.text(median, y - 0.28, f"{shown}  ({est['reached']}/{est['n']} reached)", ha="center", va="bottom", fontsize="small")
     ax.axvline(right, color="grey", lw=0.8, ls=":")
     ax.text(right, -0.6, "never", ha="center", va="center", fontsize="small", color="grey")
-    ax.set_xlim(0, right * 1.04)
+    ax.set_xlim(0, right * 1.1)
     ax.set_ylim(len(agents) - 0.5, -0.7)
     ax.set_yticks(range(len(agents)), list(agents))
     ax.set(title="episodes to the first optimal policy\n(median ◆, 95 % bootstrap CI; never counts as never)", xlabel="episode")
