@@ -171,57 +171,64 @@ def test_after_the_first_ctrl_c_no_queued_run_starts(tmp_path, where, request):
     assert len(load_rows(path)) == len(seen["at_press"])  # and every run that started was awaited
 
 
+def _processes():
+    """pid -> (parent pid, state), from ps (not from the code under test)."""
+    import subprocess
+
+    table = {}
+    for line in subprocess.run(["ps", "-eo", "pid=,ppid=,stat="], capture_output=True, text=True, check=True).stdout.splitlines():
+        pid, ppid, state = line.split()[:3]
+        table[int(pid)] = (int(ppid), state)
+    return table
+
+
 def _descendants(pid):
-    children = {}
-    for stat in os.listdir("/proc"):
-        if stat.isdigit():
-            try:
-                fields = open(f"/proc/{stat}/stat").read().rsplit(")", 1)[1].split()
-            except OSError:
-                continue
-            children.setdefault(int(fields[1]), []).append(int(stat))
+    table = _processes()
     found, todo = [], [pid]
     while todo:
-        for child in children.get(todo.pop(), []):
-            found.append(child)
-            todo.append(child)
+        parent = todo.pop()
+        for child, (ppid, _) in table.items():
+            if ppid == parent:
+                found.append(child)
+                todo.append(child)
     return found
 
 
-def _alive(pid):
-    try:
-        state = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()[0]
-    except OSError:
-        return False
-    return state != "Z"
+def _survivors(pids):
+    table = _processes()
+    return [p for p in pids if p in table and not table[p][1].startswith("Z")]
 
 
-@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
-def test_workers_die_with_a_killed_sweep(tmp_path):
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG and the watchdog are Linux's")
+@pytest.mark.parametrize("executor", [("--workers", "2"), ("--ray",)], ids=["pool", "local-ray"])
+def test_workers_die_with_a_killed_sweep(tmp_path, executor):
     import subprocess
 
+    if executor == ("--ray",):
+        pytest.importorskip("ray")
     sweep = tmp_path / "s.toml"
     sweep.write_text('[sweep]\nseeds = "0-3"\n[learn]\nmax_episodes = 50\nmin_episodes = 10\n')
     marker = tmp_path / "paused"
     env = {**os.environ, "UARM_TUI_PAUSE_AT_EPISODE": "1", "UARM_TUI_PAUSE_SECONDS": "120",
            "UARM_TUI_PAUSE_MARKER": str(marker)}
-    proc = subprocess.Popen([sys.executable, "-m", "uarm_tui", "sweep", str(sweep), "--workers", "2",
+    proc = subprocess.Popen([sys.executable, "-m", "uarm_tui", "sweep", str(sweep), *executor,
                              "--out", str(tmp_path / "out"), "--quiet"], env=env,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 120
         while not marker.exists() and time.monotonic() < deadline:  # a worker sits in its run
             time.sleep(0.05)
         assert marker.exists()
+        time.sleep(1)  # the watchdog's snapshot includes everything started so far
         family = _descendants(proc.pid)
-        assert len(family) >= 3  # the fork server and its workers, at least
+        assert len(family) >= 3  # the fork server and its workers, or Ray's processes
     finally:
         proc.kill()
         proc.wait()
-    deadline = time.monotonic() + 10
-    while any(_alive(p) for p in family) and time.monotonic() < deadline:
-        time.sleep(0.1)
-    survivors = [p for p in family if _alive(p)]
+    deadline = time.monotonic() + 15
+    while _survivors(family) and time.monotonic() < deadline:
+        time.sleep(0.2)
+    survivors = _survivors(family)
     for p in survivors:  # leave nothing behind, even when the test fails
         os.kill(p, signal.SIGKILL)
     assert survivors == []

@@ -203,6 +203,7 @@ class RayExecutor:
         self.cluster = ""
         self._ray: Any = None
         self._owned = False
+        self._watchdog: Any = None
 
     def connect(self) -> tuple[Any, bool]:
         if self._ray is not None:
@@ -224,6 +225,11 @@ class RayExecutor:
             raise UarmError(f"cannot start or reach Ray: {' '.join(str(exc).split())[:200]}", where) from None
         self._ray, self._owned = ray, True
         if self.address is None:
+            import os
+
+            from uarm_tui.sweep import watchdog
+
+            self._watchdog = watchdog.start(os.getpid())  # its processes die with the sweep, even on SIGKILL
             self._describe("a new local Ray started for this sweep")
         elif self.address.startswith("ray://"):
             self._describe(f"the Ray cluster at {self.address} (Ray Client)")
@@ -243,6 +249,11 @@ class RayExecutor:
         if self._ray is not None and self._owned:
             self._ray.shutdown()
         self._ray, self._owned = None, False
+        if self._watchdog is not None:
+            from uarm_tui.sweep import watchdog
+
+            watchdog.stop(self._watchdog)
+            self._watchdog = None
 
     def results(self, runs: Sequence[Run], stop: Stop) -> Iterator[tuple[Run, Outcome]]:
         ray, _ = self.connect()
