@@ -71,10 +71,14 @@ def crash_every_task(run):
     os._exit(1)
 
 
+MARKED_SECONDS = 2.0
+
+
 def marked_task(run):
-    """Announces its start (``SAVE_TO.started``), then takes 0.3 s."""
-    Path(f"{run.save_to}.started").write_text("started")
-    time.sleep(0.3)
+    """Writes when it started (``SAVE_TO.started``: ``time.monotonic()``, one clock for every
+    process of the machine), then takes ``MARKED_SECONDS``."""
+    Path(f"{run.save_to}.started").write_text(repr(time.monotonic()))
+    time.sleep(MARKED_SECONDS)
     return fake_task(run)
 
 

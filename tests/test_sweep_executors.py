@@ -150,25 +150,42 @@ def test_after_the_first_ctrl_c_no_queued_run_starts(tmp_path, where, request):
     path = tmp_path / "r.csv"
     seen = {}
 
-    def started():
-        return {p.name for p in tmp_path.glob("*.started")}
+    def starts():  # run key -> when it started
+        found = {}
+        for marker in tmp_path.glob("*.started"):
+            text = marker.read_text()
+            if text:
+                found[marker.name.split("-")[-1].split(".")[0]] = float(text)
+        return found
 
-    def press_when_two_run():
-        deadline = time.monotonic() + 30
-        while len(started()) < 2 and time.monotonic() < deadline:
+    def recorded():
+        lines = path.read_bytes().split(b"\n")[1:-1] if path.exists() else []
+        return {line.split(b",")[0].decode() for line in lines}
+
+    def press_while_two_run():
+        # press when every run handed out has started (two running, the rest recorded: none is on
+        # its way to a worker) and both running ones started lately, so that a run held in a
+        # queue could start only a good while after the press, when one of them ends
+        period = sweep_fakes.MARKED_SECONDS
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            before = recorded()
+            running = {k: t for k, t in starts().items() if k not in before}
+            if len(running) == 2 and recorded() == before and time.monotonic() - min(running.values()) < 0.55 * period:
+                break
             time.sleep(0.005)
+        seen["press"] = time.monotonic()
         os.kill(os.getpid(), signal.SIGINT)
-        time.sleep(0.05)  # the handler has run: from now on nothing may start
-        seen["at_press"] = started()
 
-    presser = threading.Thread(target=press_when_two_run)
+    presser = threading.Thread(target=press_while_two_run)
     presser.start()
     with SweepLatch(quiet=True) as stop:
         result = run_sweep(runs, ResultsFile(path), executor, stop)
     presser.join()
     assert result.interrupted
-    assert started() == seen["at_press"]  # no run started after the Ctrl-C
-    assert len(load_rows(path)) == len(seen["at_press"])  # and every run that started was awaited
+    late = {k: round(t - seen["press"], 3) for k, t in starts().items() if t > seen["press"] + 0.2}
+    assert late == {}  # no run started after the Ctrl-C (a queued one would start 0.9 s or more after it)
+    assert recorded() == set(starts())  # and every run that started was awaited and recorded
 
 
 def _processes():
