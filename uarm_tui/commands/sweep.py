@@ -26,6 +26,14 @@ RESULTS_NAME = "results.csv"
 CALIBRATION_EPISODES = 300
 
 
+def print_people_json(obj: dict[str, Any]) -> None:
+    """``--json``'s object with every float rounded to six significant digits (docs/sweeps.md)."""
+    from uarm_tui.commands.common import print_json
+    from uarm_tui.sweep.report import for_people
+
+    print_json(for_people(obj))
+
+
 def default_workers() -> int:
     try:
         return len(os.sched_getaffinity(0))
@@ -96,7 +104,7 @@ def make_executor(args: argparse.Namespace, todo: int) -> Any:
     from uarm_tui.sweep.executors import PoolExecutor, RayExecutor, SerialExecutor, import_ray
 
     if args.ray is not None:
-        import_ray()  # before anything else: one line if it is not installed
+        import_ray(args.ray or None)  # before anything else: one line if it (or its client) is not installed
         return RayExecutor(args.ray or None)
     workers = args.workers or default_workers()
     if workers == 1 or todo <= 1:
@@ -104,12 +112,30 @@ def make_executor(args: argparse.Namespace, todo: int) -> Any:
     return PoolExecutor(min(workers, todo))
 
 
+def start_executor(args: argparse.Namespace, todo: int) -> Any:
+    """The executor, connected if it is Ray (so a cluster that cannot be reached is refused
+    before any file is written), and a line on stderr saying which Ray the runs go to."""
+    import sys
+
+    executor = make_executor(args, todo)
+    connect = getattr(executor, "connect", None)
+    if connect is not None:
+        connect()
+        print(f"uarm-tui: Ray: {executor.cluster}", file=sys.stderr)
+    return executor
+
+
+def close_executor(executor: Any) -> None:
+    close = getattr(executor, "close", None)
+    if close is not None:
+        close()
+
+
 def sweep(args: argparse.Namespace) -> int:
     import sys
 
     from uarm_tui.atomic import ensure_dir
-    from uarm_tui.commands.common import print_json
-    from uarm_tui.sweep.engine import SweepLatch, run_sweep
+    from uarm_tui.sweep.engine import SweepLatch, run_sweep, stdout_to_stderr
     from uarm_tui.sweep.executors import PoolExecutor
     from uarm_tui.sweep.plan import load_plan, with_outputs
     from uarm_tui.sweep.results import ResultsFile
@@ -119,31 +145,36 @@ def sweep(args: argparse.Namespace) -> int:
     results_path = out / RESULTS_NAME
     if args.dry_run:
         return dry_run(args, plan, results_path)
-    executor = make_executor(args, len(plan.runs))  # before any file: "--ray needs Ray" comes first
-    keep = ensure_dir(args.keep_tables) if args.keep_tables is not None else None
-    runs = with_outputs(plan.runs, keep)
-    results = ResultsFile(ensure_dir(out) / RESULTS_NAME, repair=args.repair, drop_failed=args.retry_failed)
-    if results.repaired is not None:
-        print(f"uarm-tui: warning: {results.path}: dropped the torn line {results.repaired} (its run is redone)", file=sys.stderr)
-    todo = sum(r.key not in results.keys for r in runs)
-    if todo < executor.workers and isinstance(executor, PoolExecutor):
-        executor = make_executor(args, todo)  # no idle workers for a nearly finished sweep
-    show = not (args.json or args.quiet) and sys.stderr.isatty()
-    try:
-        with SweepLatch(quiet=args.json) as stop:
-            outcome = run_sweep(runs, results, executor, stop, show_progress=show)
-    except KeyboardInterrupt:
-        print(f"uarm-tui: interrupted again: cancelled the running runs; every finished run is in {results.path} "
-              "(the same command resumes)", file=sys.stderr)
-        return 130
+    with stdout_to_stderr():
+        executor = start_executor(args, len(plan.runs))  # before any file: "--ray needs Ray" comes first
+        try:
+            keep = ensure_dir(args.keep_tables) if args.keep_tables is not None else None
+            runs = with_outputs(plan.runs, keep)
+            results = ResultsFile(ensure_dir(out) / RESULTS_NAME, repair=args.repair, drop_failed=args.retry_failed)
+            if results.repaired is not None:
+                print(f"uarm-tui: warning: {results.path}: dropped the torn line {results.repaired} (its run is redone)", file=sys.stderr)
+            todo = sum(r.key not in results.keys for r in runs)
+            if todo < executor.workers and isinstance(executor, PoolExecutor):
+                executor = make_executor(args, todo)  # no idle workers for a nearly finished sweep
+            show = not (args.json or args.quiet) and sys.stderr.isatty()
+            try:
+                with SweepLatch(quiet=args.json) as stop:
+                    outcome = run_sweep(runs, results, executor, stop, show_progress=show)
+            except KeyboardInterrupt:
+                print(f"uarm-tui: interrupted again: cancelled the running runs; every finished run is in {results.path} "
+                      "(the same command resumes)", file=sys.stderr)
+                return 130
+        finally:
+            close_executor(executor)
     summary = {
         "command": "sweep", "sweep": str(args.sweep), "results": str(results.path), "runs": outcome.total,
         "already_done": outcome.skipped, "done": outcome.done, "failed": outcome.failed,
         "remaining": outcome.remaining, "interrupted": outcome.interrupted, "executor": executor.name,
-        "workers": executor.workers, "wall_time": round(outcome.wall_time, 4),
+        "workers": executor.workers, "cluster": getattr(executor, "cluster", None) or None,
+        "wall_time": round(outcome.wall_time, 4),
     }
     if args.json:
-        print_json(summary)
+        print_people_json(summary)
     else:
         print(summary_line(summary))
         if outcome.interrupted:
@@ -163,7 +194,6 @@ def summary_line(s: dict[str, Any]) -> str:
 
 
 def dry_run(args: argparse.Namespace, plan: Any, results_path: Path) -> int:
-    from uarm_tui.commands.common import print_json
     from uarm_tui.sweep.results import read_results, torn_message
 
     done_keys: set[str] = set()
@@ -175,9 +205,7 @@ def dry_run(args: argparse.Namespace, plan: Any, results_path: Path) -> int:
 
             print(f"uarm-tui: warning: {results_path}: {torn_message(contents.torn_line)}", file=sys.stderr)
     todo = [r for r in plan.runs if r.key not in done_keys]
-    estimate: dict[str, Any] = {}
-    if todo:
-        estimate = calibrate(todo[0])
+    estimate, failures = calibrate_some(todo)
     if args.ray is not None:
         workers, where = None, "Ray" + (f" at {args.ray}" if args.ray else " (local)")
     else:
@@ -187,14 +215,14 @@ def dry_run(args: argparse.Namespace, plan: Any, results_path: Path) -> int:
         "command": "sweep --dry-run", "sweep": str(args.sweep), "results": str(results_path), "runs": len(plan.runs),
         "already_done": len(plan.runs) - len(todo), "to_run": len(todo),
         "axes": {k: list(v) for k, v in plan.axes.items()}, "executor": where, "workers": workers,
-        "estimate": estimate,
+        "estimate": estimate, "calibration_failures": failures,
     }
     if estimate:
         per_worker = len(todo) / (workers or 1)
         estimate["total_seconds_low"] = round(estimate["run_seconds_low"] * per_worker, 1)
         estimate["total_seconds_high"] = round(estimate["run_seconds_high"] * per_worker, 1)
     if args.json:
-        print_json(plan_json)
+        print_people_json(plan_json)
         return 0
     print(f"sweep {args.sweep}: {len(plan.runs):,} runs, {len(todo):,} to run "
           f"({len(plan.runs) - len(todo):,} already in {results_path}), on {where}")
@@ -211,7 +239,32 @@ def dry_run(args: argparse.Namespace, plan: Any, results_path: Path) -> int:
         else:
             print(f"estimate: {show_time(estimate['total_seconds_low'])} if runs stop at min_episodes ({low:,}), "
                   f"up to {show_time(estimate['total_seconds_high'])} if every run goes to max_episodes ({high:,}){per}")
+    for failure in failures:
+        print(f"calibration failed: run {failure['run']} ({failure['scene']}, {failure['agent']}, seed {failure['seed']}): "
+              f"{failure['error']}; runs like it will be recorded as errors (status error) and the sweep goes on")
     return 0
+
+
+def calibrate_some(todo: Any, attempts: int = 3) -> tuple[dict[str, Any], list[dict[str, Any]]]:
+    """The estimate from the first run to do that can train, trying the first run of up to
+    ``attempts`` settings (scene and learning settings); and the failures met on the way."""
+    import json
+
+    failures: list[dict[str, Any]] = []
+    tried: set[str] = set()
+    for run in todo:
+        setting = json.dumps([run.scene_digest, dict(run.learn), run.budget], sort_keys=True)
+        if setting in tried:
+            continue
+        tried.add(setting)
+        try:
+            return calibrate(run), failures
+        except UarmError as exc:
+            failures.append({"run": run.key, "scene": run.scene_name, "agent": run.agent, "seed": run.seed,
+                             "error": exc.problem})
+        if len(tried) >= attempts:
+            break
+    return {}, failures
 
 
 def calibrate(run: Any) -> dict[str, Any]:
@@ -230,7 +283,7 @@ def calibrate(run: Any) -> dict[str, Any]:
     outcome = execute(dataclasses.replace(run, budget=episodes, save_to=None, keep_curves=False))
     seconds = time.perf_counter() - t0
     if outcome.failed:
-        raise UarmError(f"the calibration run failed: {outcome.row['error']}", f"run {run.key}")
+        raise UarmError(str(outcome.row['error']))
     ran = int(outcome.row["episodes"] or episodes)
     rate = seconds / max(ran, 1)
     return {
@@ -268,7 +321,6 @@ def show_axis(values: Any, most: int = 12) -> str:
 
 
 def report(args: argparse.Namespace) -> int:
-    from uarm_tui.commands.common import print_json
     from uarm_tui.sweep.report import check_by, default_by, group_report, print_report
     from uarm_tui.sweep.results import load_rows
 
@@ -278,7 +330,7 @@ def report(args: argparse.Namespace) -> int:
     by = check_by([c.strip() for c in args.by.split(",") if c.strip()], rows, "--by") if args.by else default_by(rows)
     groups = group_report(rows, by, seed=args.bootstrap_seed, resamples=args.resamples)
     if args.json:
-        print_json({
+        print_people_json({
             "command": "sweep --report", "results": str(args.report), "by": list(by), "level": 0.95,
             "resamples": args.resamples, "bootstrap_seed": args.bootstrap_seed, "groups": groups,
         })
