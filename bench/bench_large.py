@@ -49,7 +49,7 @@ HEADER = (
 def table_memory(trainer) -> str:
     """The sparse table's memory (its dict, row lists and floats), beside the size
     of the observation space it would take densely."""
-    table = trainer.table
+    table = trainer.values
     n = sys.getsizeof(table.rows) + sum(sys.getsizeof(r) + sum(sys.getsizeof(v) for v in r) for r in table.rows.values())
     dense = table.n_states * table.n_actions * 8
     return (

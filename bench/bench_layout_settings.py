@@ -16,6 +16,7 @@ from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.trainer import Trainer
 from uarm_tui.sim.config import scene_from_mapping
 from uarm_tui.sim.env import PickPlaceEnv
+from uarm_tui.learn.run_state import RunState
 
 SETTINGS = [(0.3, 1e-5, 0.5), (0.3, 3e-5, 0.5), (0.5, 2e-5, 0.5), (0.3, 1e-5, 1.0)]
 CAP = 40_000
@@ -28,7 +29,7 @@ def main() -> None:
     for eps, decay, rate in SETTINGS:
         for seed in range(3):
             t0 = time.perf_counter()
-            t = Trainer(env, LearnConfig(epsilon=eps, epsilon_decay=decay, learn_rate=rate, max_episodes=CAP, min_episodes=0), seed)
+            t = Trainer(env, RunState(LearnConfig(epsilon=eps, epsilon_decay=decay, learn_rate=rate, max_episodes=CAP, min_episodes=0), seed))
             for _ in t.episodes():
                 pass
             done = f"{t.progress.episodes:,}" if t.stopped_by_rule else "never"

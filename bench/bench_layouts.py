@@ -41,6 +41,7 @@ from uarm_tui.learn.solver import solve_layouts  # noqa: E402
 from uarm_tui.learn.trainer import Trainer  # noqa: E402
 from uarm_tui.sim.config import SceneConfig, load_scene  # noqa: E402
 from uarm_tui.sim.env import PickPlaceEnv  # noqa: E402
+from uarm_tui.learn.run_state import RunState
 
 
 class PhysicsClock:
@@ -64,7 +65,7 @@ class PhysicsClock:
 def table_bytes(trainer: Trainer) -> int:
     """The bytes of the table file ``train`` writes (uncompressed ``.npz``: loading
     refuses compressed members), but for its few-hundred-byte manifest."""
-    states, values = trainer.table.to_arrays()
+    states, values = trainer.values.to_arrays().values()
     buf = io.BytesIO()
     np.savez(buf, states=states, values=values)
     return len(buf.getvalue())
@@ -78,7 +79,7 @@ def run(scene: SceneConfig, learn: LearnConfig, seed: int, agent: str = "qlearni
     t1 = time.perf_counter()
     optima = solve_layouts(env)
     t_solve = time.perf_counter() - t1
-    trainer = Trainer(env, learn, seed, agent=agent, optima=optima)
+    trainer = Trainer(env, RunState(learn, seed, agent), optima=optima)
     t2 = time.perf_counter()
     results = list(trainer.episodes())
     t_train = time.perf_counter() - t2
@@ -93,7 +94,7 @@ def run(scene: SceneConfig, learn: LearnConfig, seed: int, agent: str = "qlearni
         "wall": wall,
         "episodes": len(results),
         "stop": trainer.stop_reason,
-        "states": len(trainer.table),
+        "states": len(trainer.values),
         "bytes": table_bytes(trainer),
         "physics": clock.seconds / wall,
         "optimal": sum(t.optimal for t in tested),

@@ -61,12 +61,13 @@ def episodes_text(x: float) -> str:
 
 def run(agent: str, seeds: range, env, config, optimum, optima, qstar) -> dict:
     from uarm_tui.learn.qstar import distance
+    from uarm_tui.learn.run_state import RunState
     from uarm_tui.learn.trainer import Trainer
 
     first, stops, walls, cpus, dists, reached = [], [], [], [], [], 0
     for seed in seeds:
         w0, c0 = time.perf_counter(), time.process_time()
-        trainer = Trainer(env, config, seed, agent, optimum=optimum, optima=optima)
+        trainer = Trainer(env, RunState(config, seed, agent), optimum=optimum, optima=optima)
         for _ in trainer.episodes():
             pass
         walls.append(time.perf_counter() - w0)
@@ -75,7 +76,7 @@ def run(agent: str, seeds: range, env, config, optimum, optima, qstar) -> dict:
         first.append(float(p.first_optimal) if p.first_optimal is not None else math.inf)
         reached += p.first_optimal is not None
         stops.append(float(p.episodes) if trainer.stopped_by_rule else math.inf)
-        dists.append(distance(trainer.table, env, config.discount, qstar) if qstar is not None else math.nan)
+        dists.append(distance(trainer.values, env, config.discount, qstar) if qstar is not None else math.nan)
     return {"first": first, "stops": stops, "walls": walls, "cpus": cpus, "dists": dists, "reached": reached}
 
 
@@ -112,10 +113,11 @@ def main() -> int:
         print(f"{name}: optimum {optimum.least_actions} actions, return {optimum.best_return:+g}; Q* over "
               f"{len(qstar.index):,} reachable states in {time.perf_counter() - t0:.1f} s (cold physics, paid once here)")
     else:
+        from uarm_tui.learn.run_state import RunState
         from uarm_tui.learn.trainer import Trainer
 
         optimum, qstar = None, None
-        optima = Trainer(env, config, 0).optima  # solved once here, handed to every run
+        optima = Trainer(env, RunState(config, 0)).optima  # solved once here, handed to every run
         print(f"{name}: {len(env.layouts)} layouts solved in {time.perf_counter() - t0:.1f} s; no Q* (one start state only)")
     print(f"{len(seeds)} seeds, {'default settings per learner' if args.config is None else 'its [learn] settings'}, serial, one process\n")
 

@@ -43,12 +43,13 @@ from uarm_tui.learn.trainer import Trainer
 from uarm_tui.replay.recorder import ReplayRecorder
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.model import SceneModel
+from uarm_tui.learn.run_state import RunState
 
 FLOOR = 0.10
 
 
 def train_plain(env: PickPlaceEnv, optimum) -> dict:
-    trainer = Trainer(env, LearnConfig(), seed=0, optimum=optimum)
+    trainer = Trainer(env, RunState(LearnConfig(), 0), optimum=optimum)
     for _ in trainer.episodes():
         pass
     trainer.test_episode()
@@ -58,7 +59,7 @@ def train_plain(env: PickPlaceEnv, optimum) -> dict:
 def train_kept(env: PickPlaceEnv, optimum, directory: Path, every: int | None) -> dict:
     """The breakdown: step records kept exactly as with a recorder, but nothing saved."""
     learn = LearnConfig()
-    trainer = Trainer(env, learn, seed=0, optimum=optimum)
+    trainer = Trainer(env, RunState(learn, 0), optimum=optimum)
     rec = ReplayRecorder(directory, scene=env.scene, learn=learn, seed=0, agent="qlearning", every=every)
     for _ in trainer.episodes(record=lambda k: rec.wants(k, trainer.progress.first_success is not None)):
         pass
@@ -68,7 +69,7 @@ def train_kept(env: PickPlaceEnv, optimum, directory: Path, every: int | None) -
 
 def train_recorded(env: PickPlaceEnv, optimum, directory: Path, every: int | None) -> dict:
     learn = LearnConfig()
-    trainer = Trainer(env, learn, seed=0, optimum=optimum)
+    trainer = Trainer(env, RunState(learn, 0), optimum=optimum)
     rec = ReplayRecorder(directory, scene=env.scene, learn=learn, seed=0, agent="qlearning", every=every)
     kept = 0
 

@@ -37,6 +37,7 @@ import pymunk
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.trainer import Trainer
 from uarm_tui.sim import PickPlaceEnv
+from uarm_tui.learn.run_state import RunState
 
 FLOOR_OFF = 5_000.0
 FLOOR_ON = 150_000.0
@@ -132,7 +133,7 @@ class _LoggingEnv(PickPlaceEnv):
 def training_stream(seed: int, max_episodes: int | None) -> tuple[list[int], int]:
     env = _LoggingEnv()
     config = LearnConfig() if max_episodes is None else LearnConfig(max_episodes=max_episodes, min_episodes=0)
-    trainer = Trainer(env, config, seed)
+    trainer = Trainer(env, RunState(config, seed))
     episodes = sum(1 for _ in trainer.episodes())
     log = env.log
     first = log.index(RESET)

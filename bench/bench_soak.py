@@ -94,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     def run_one(self, *a, **k):
         r = original_run_one(self, *a, **k)
         if r.episode in checkpoints:
-            pending_states[r.episode] = len(self.table)
+            pending_states[r.episode] = len(self.values)
         return r
 
     pending_states: dict[int, int] = {}

@@ -57,11 +57,12 @@ def pin_to_one_core() -> str:
 # --- (a) child processes ------------------------------------------------------------
 def child_core(seed: int) -> dict:
     from uarm_tui.learn.config import LearnConfig
+    from uarm_tui.learn.run_state import RunState
     from uarm_tui.learn.trainer import Trainer
     from uarm_tui.sim.env import PickPlaceEnv
 
     t0 = time.perf_counter()
-    trainer = Trainer(PickPlaceEnv(), LearnConfig(), seed)
+    trainer = Trainer(PickPlaceEnv(), RunState(LearnConfig(), seed))
     least = trainer.optimum.least_actions
     t1 = time.perf_counter()
     for _ in trainer.episodes():
@@ -71,7 +72,7 @@ def child_core(seed: int) -> dict:
     return {
         "seed": seed, "solve_s": t1 - t0, "core_s": t2 - t0, "episodes": p.episodes, "steps": p.steps,
         "first_success": p.first_success, "first_optimal": p.first_optimal, "stop": trainer.stop_reason,
-        "least_actions": least, "states": len(trainer.table),
+        "least_actions": least, "states": len(trainer.values),
     }
 
 

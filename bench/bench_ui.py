@@ -42,6 +42,7 @@ from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.model import SceneModel
 from uarm_tui.ui.app import UarmApp
 from uarm_tui.ui.models.context import DashboardContext
+from uarm_tui.learn.run_state import RunState
 from key_latency import KeyProbe
 
 SIZE = (120, 40)
@@ -55,7 +56,7 @@ def fixed_run(episodes: int) -> LearnConfig:
 
 def headless(config: LearnConfig, model: SceneModel | None) -> float:
     env = PickPlaceEnv(SceneConfig(), model=model)
-    trainer = Trainer(env, config, seed=0)
+    trainer = Trainer(env, RunState(config, 0))
     t0 = time.perf_counter()
     n = sum(1 for _ in trainer.episodes())
     dt = time.perf_counter() - t0

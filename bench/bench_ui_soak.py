@@ -76,7 +76,7 @@ async def soak(minutes: float, every: float, presses: int, seed: int) -> list[di
             sample = {
                 "t": now - t0, "episodes": episodes, "rate": (episodes - last_episodes) / max(now - last_t, 1e-9),
                 "rss": rss_now(), "objects": len(gc.get_objects()), "chart": len(screen.history.episodes),
-                "handled": handled, "drawn": drawn, "states": len(screen.session.trainer.table),
+                "handled": handled, "drawn": drawn, "states": len(screen.session.run_.values),
             }
             samples.append(sample)
             last_t, last_episodes = now, episodes

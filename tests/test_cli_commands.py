@@ -204,5 +204,5 @@ def test_ctrl_c_resume_matches_uninterrupted(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(trainer_mod.Trainer, "run_one", original)
     rc, out, _ = run_cli(capsys, "train", "--table", "saved_tables/cut.npz", "--episodes", "350", "--no-replays", "--json", "--name", "cut2")
     run_cli(capsys, "train", "--seed", "4", "--episodes", "600", "--no-replays", "--json", "--name", "whole")
-    assert load_table("saved_tables/cut2.npz").table == load_table("saved_tables/whole.npz").table
+    assert load_table("saved_tables/cut2.npz").values == load_table("saved_tables/whole.npz").values
     assert Path("saved_tables/cut2.episodes.csv").read_bytes() == Path("saved_tables/whole.episodes.csv").read_bytes()

@@ -21,6 +21,7 @@ from uarm_tui.learn.storage import make_manifest, save_table
 from uarm_tui.learn.trainer import Trainer
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.env import PickPlaceEnv
+from uarm_tui.learn.run_state import RunState
 
 
 def snapshot(d: Path) -> dict[str, bytes]:
@@ -33,11 +34,11 @@ def tables(tmp_path_factory):
     d = tmp_path_factory.mktemp("tables")
     out = {}
     for name, scene in (("good", SceneConfig()), ("other", dataclasses.replace(SceneConfig(), max_actions=50))):
-        t = Trainer(PickPlaceEnv(scene), LearnConfig(), seed=0)
+        t = Trainer(PickPlaceEnv(scene), RunState(LearnConfig(), 0))
         for _ in t.episodes(budget=20):
             pass
         manifest = make_manifest(scene, t.config, 0, "qlearning", dataclasses.asdict(t.progress), t.stop_reason)
-        out[name] = save_table(d / f"{name}.npz", t.table, manifest)
+        out[name] = save_table(d / f"{name}.npz", t.values, manifest)
     return out
 
 

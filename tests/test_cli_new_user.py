@@ -12,6 +12,7 @@ from cli_helpers import run_cli
 
 from uarm_tui.replay.listing import replay_files
 from uarm_tui.replay.recorder import replay_name
+from uarm_tui.learn.run_state import RunState
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -68,7 +69,7 @@ def test_the_progress_bar_has_a_total_and_an_eta(monkeypatch):
     from uarm_tui.sim.env import PickPlaceEnv
 
     monkeypatch.setattr("sys.stderr", io.StringIO())
-    run = TrainingRun(PickPlaceEnv(), LearnConfig(max_episodes=400, min_episodes=0), 0)
+    run = TrainingRun(PickPlaceEnv(), RunState(LearnConfig(max_episodes=400, min_episodes=0), 0))
     with ProgressBar(True, run, None) as bar:
         assert bar.total == 400
         assert any(isinstance(c, TimeRemainingColumn) for c in bar.bar.columns)

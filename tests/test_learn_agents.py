@@ -183,9 +183,9 @@ def test_bonus_replaces_epsilon_and_counts_as_exploration() -> None:
 
 def test_planner_exploration_values_start_optimistic() -> None:
     a = agent_with("dyna-q", {}, LearnConfig(exploration_bonus=2.0, q_init=0.5, planning_steps=0))
-    assert a.plus.row(4) == [2.5] * 4
-    a.learn(4, 1, -1.0, 4, False)  # E[4][1] = -1 + 0.8 * max E[4] = -1 + 0.8 * 2.5 = 1
-    assert a.plus.row(4)[1] == pytest.approx(1.0)
+    assert a.plus.row(4) == [1.5] * 4  # q_init + UNTRIED_OPTIMISM, whatever the weight
+    a.learn(4, 1, -1.0, 4, False)  # E[4][1] = -1 + 0.8 * max E[4] = -1 + 0.8 * 1.5 = 0.2
+    assert a.plus.row(4)[1] == pytest.approx(0.2)
     assert a.table.row(4)[1] == pytest.approx(-1.0 + 0.8 * 0.5)  # the plain table: no bonus
 
 

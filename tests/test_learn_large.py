@@ -17,6 +17,7 @@ from uarm_tui.learn.episode import exploring_start
 from uarm_tui.learn.trainer import Trainer
 from uarm_tui.sim.config import SceneConfig, load_scene, scene_from_mapping
 from uarm_tui.sim.env import PickPlaceEnv
+from uarm_tui.learn.run_state import RunState
 
 RELATIVE = dataclasses.replace(SceneConfig(), actions="relative")
 SMALL_TRANSFER = """
@@ -77,13 +78,13 @@ def test_training_with_exploring_starts_is_reproducible_and_tests_from_the_scene
     learn = LearnConfig(exploring_starts=1.0, max_episodes=150, min_episodes=0)
     tables = []
     for _ in range(2):
-        trainer = Trainer(PickPlaceEnv(RELATIVE), learn, seed=1)
+        trainer = Trainer(PickPlaceEnv(RELATIVE), RunState(learn, 1))
         list(trainer.episodes())
-        tables.append(trainer.table)
+        tables.append(trainer.values)
     assert tables[0] == tables[1]
-    other = Trainer(PickPlaceEnv(RELATIVE), dataclasses.replace(learn, exploring_starts=0.0), seed=1)
+    other = Trainer(PickPlaceEnv(RELATIVE), RunState(dataclasses.replace(learn, exploring_starts=0.0), 1))
     list(other.episodes())
-    assert other.table != tables[0]
+    assert other.values != tables[0]
     test = trainer.test_episode(record=True)
     assert test.steps[0].obs == trainer.env.observe(trainer.env.start_obs)
 
@@ -93,7 +94,7 @@ def test_relative_moves_learn_the_report_scene_to_the_stopping_rule(default_opti
     settings reaches the report's stopping rule, and its greedy episode is the
     solver's optimum for these actions."""
     env = PickPlaceEnv(RELATIVE)
-    trainer = Trainer(env, LearnConfig(), seed=0)
+    trainer = Trainer(env, RunState(LearnConfig(), 0))
     list(trainer.episodes())
     assert trainer.stopped_by_rule
     test = trainer.test_episode()

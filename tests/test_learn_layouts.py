@@ -18,6 +18,7 @@ from uarm_tui.replay.format import load_replay
 from uarm_tui.replay.verify import verify_replay
 from uarm_tui.sim.config import scene_from_mapping
 from uarm_tui.sim.env import PickPlaceEnv
+from uarm_tui.learn.run_state import RunState
 
 SMALL_RANDOM = """
 [scene.layout]
@@ -94,7 +95,7 @@ def test_episodes_draw_their_layout_from_the_run_seed():
     scene = scene_from_mapping({"layout": {"object": "random"}})
 
     def layouts(seed):
-        t = Trainer(PickPlaceEnv(scene), LearnConfig(), seed)
+        t = Trainer(PickPlaceEnv(scene), RunState(LearnConfig(), seed))
         return [t.run_one().layout for _ in range(40)]
 
     first = layouts(0)

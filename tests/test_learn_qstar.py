@@ -9,6 +9,7 @@ from uarm_tui.learn.qstar import QStar, distance, follow, greedy_optimal
 from uarm_tui.learn.qtable import QTable
 from uarm_tui.learn.solver import solve
 from uarm_tui.learn.trainer import Trainer
+from uarm_tui.learn.run_state import RunState
 
 DISCOUNT = LearnConfig().discount
 
@@ -70,13 +71,13 @@ def test_an_empty_table_is_far_and_not_optimal(env, qstar) -> None:
 
 
 def test_greedy_optimal_agrees_with_the_trainer_on_a_trained_table(env) -> None:
-    trainer = Trainer(env, LearnConfig(), 0)
+    trainer = Trainer(env, RunState(LearnConfig(), 0))
     empty = distance(QTable(env.observation_space.n, env.action_space.n), env, DISCOUNT)
     for r in trainer.episodes(budget=1600):
         if r.episode % 200 == 0 or r.episode > 1450:
-            assert greedy_optimal(trainer.table, env, DISCOUNT) == trainer.greedy_is_optimal(), r.episode
-    assert greedy_optimal(trainer.table, env, DISCOUNT)
-    assert distance(trainer.table, env, DISCOUNT) < empty
+            assert greedy_optimal(trainer.values, env, DISCOUNT) == trainer.greedy_is_optimal(), r.episode
+    assert greedy_optimal(trainer.values, env, DISCOUNT)
+    assert distance(trainer.values, env, DISCOUNT) < empty
 
 
 def test_qstar_from_another_start_agrees_where_both_are_defined(env, qstar) -> None:
@@ -107,5 +108,5 @@ def test_train_qstar_every_writes_the_distance_to_the_truth(capsys, work):
     env = PickPlaceEnv()
     qs = QStar.compute(env, loaded.learn.discount)
     episode, optimal, gap = rows[-1].split(",")
-    assert float(gap) == pytest.approx(distance(loaded.table, env, loaded.learn.discount, qs))
-    assert bool(int(optimal)) == greedy_optimal(loaded.table, env, loaded.learn.discount, qs) is False
+    assert float(gap) == pytest.approx(distance(loaded.values, env, loaded.learn.discount, qs))
+    assert bool(int(optimal)) == greedy_optimal(loaded.values, env, loaded.learn.discount, qs) is False

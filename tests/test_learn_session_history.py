@@ -12,17 +12,18 @@ from uarm_tui.learn.run import TrainingRun
 from uarm_tui.learn.session_history import SessionHistory
 from uarm_tui.learn.storage import load_table
 from uarm_tui.sim.env import PickPlaceEnv
+from uarm_tui.learn.run_state import RunState
 
 EPISODES = 60
 
 
 def _session_save(directory, episodes=EPISODES, history=None, run=None):
     if run is None:
-        run, history = TrainingRun(PickPlaceEnv(), LearnConfig(), 0), SessionHistory()
+        run, history = TrainingRun(PickPlaceEnv(), RunState(LearnConfig(), 0)), SessionHistory()
         run.observe(history)
     for _ in range(episodes):
         run.run_one()
-    return run, history, history.save_new(directory, "dash", run.table, run.manifest(), run.progress.episodes)
+    return run, history, history.save_new(directory, "dash", run.values, run.manifest(), run.progress.episodes)
 
 
 def test_saved_csv_is_the_headless_runs_csv(capsys, work):
@@ -50,12 +51,12 @@ def test_a_second_save_takes_a_new_name_and_a_resume_accepts_it(capsys, work):
 
 
 def test_rows_past_the_saved_episode_are_left_out(work):
-    run = TrainingRun(PickPlaceEnv(), LearnConfig(), 0)
+    run = TrainingRun(PickPlaceEnv(), RunState(LearnConfig(), 0))
     history = SessionHistory()
     run.observe(history)
     for _ in range(20):
         run.run_one()
-    saved = history.save_new(work, "early", run.table, run.manifest(), 12)
+    saved = history.save_new(work, "early", run.values, run.manifest(), 12)
     rows = (work / "early.episodes.csv").read_text().splitlines()[1:]
     assert [int(r.split(",")[0]) for r in rows] == list(range(1, 13))
     assert load_table(saved).manifest["episode_csv"]["rows"] == 12

@@ -19,6 +19,7 @@ from uarm_tui.learn.storage import FORMAT, FORMAT_VERSION, load_table, make_mani
 from uarm_tui.learn.trainer import Trainer
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.env import PickPlaceEnv
+from uarm_tui.learn.run_state import RunState
 
 REPO = Path(__file__).resolve().parents[1]
 
@@ -26,7 +27,7 @@ REPO = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def trained():
     env = PickPlaceEnv()
-    trainer = Trainer(env, LearnConfig(), seed=3)
+    trainer = Trainer(env, RunState(LearnConfig(), 3))
     for _ in trainer.episodes(budget=60):
         pass
     return trainer
@@ -40,7 +41,7 @@ def _manifest(trainer: Trainer) -> dict:
 
 @pytest.fixture
 def saved(tmp_path, trained):
-    return save_table(tmp_path / "t.npz", trained.table, _manifest(trained))
+    return save_table(tmp_path / "t.npz", trained.values, _manifest(trained))
 
 
 def _members(path: Path) -> dict[str, bytes]:
@@ -80,11 +81,11 @@ def _refused(path: Path, *words: str, scene: SceneConfig | None = None) -> str:
 
 def test_round_trip_keeps_every_value_and_the_manifest(saved, trained):
     loaded = load_table(saved, SceneConfig())
-    assert loaded.table == trained.table
-    assert loaded.table.n_states == trained.table.n_states
+    assert loaded.values == trained.values
+    assert loaded.values.n_states == trained.values.n_states
     m = loaded.manifest
     assert m["format"] == FORMAT and m["format_version"] == FORMAT_VERSION
-    assert m["checksum"] == table_checksum(trained.table)
+    assert m["checksum"] == table_checksum(trained.values)
     assert m["progress"]["episodes"] == 60 and m["seed"] == 3 and m["agent"] == "qlearning"
     for key in ("package_version", "scene", "scene_digest", "learn", "stop_reason", "created"):
         assert key in m
@@ -239,6 +240,6 @@ def test_a_failed_save_keeps_the_old_file(saved, trained, monkeypatch):
 
     monkeypatch.setattr("uarm_tui.atomic.os.fsync", broken)
     with pytest.raises(UarmError, match="no space"):
-        save_table(saved, trained.table, _manifest(trained))
+        save_table(saved, trained.values, _manifest(trained))
     assert saved.read_bytes() == before
     assert not [p for p in saved.parent.iterdir() if is_temporary(p)]

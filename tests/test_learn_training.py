@@ -17,6 +17,7 @@ from uarm_tui.learn.episode_log import CSV_HEADER
 from uarm_tui.learn.solver import solve
 from uarm_tui.learn.storage import load_table
 from uarm_tui.sim.env import PickPlaceEnv
+from uarm_tui.learn.run_state import RunState
 
 
 def train(capsys, out_dir, *args: str) -> dict:
@@ -67,7 +68,7 @@ def test_same_seed_same_csv_bytes_other_seed_differs(capsys, tmp_path):
     assert a == b
     assert a != c
     assert a.startswith(CSV_HEADER.encode())
-    ta, tb = load_table(tmp_path / "a.npz").table, load_table(tmp_path / "b.npz").table
+    ta, tb = load_table(tmp_path / "a.npz").values, load_table(tmp_path / "b.npz").values
     assert ta == tb
 
 
@@ -82,8 +83,8 @@ def test_resume_equals_an_uninterrupted_run(capsys, tmp_path):
     assert rest["total_episodes"] == whole["total_episodes"]
     assert rest["stop_reason"] == whole["stop_reason"]
     a, b = load_table(tmp_path / "whole.npz"), load_table(tmp_path / "resumed.npz")
-    sa, va = a.table.to_arrays()
-    sb, vb = b.table.to_arrays()
+    sa, va = a.values.to_arrays().values()
+    sb, vb = b.values.to_arrays().values()
     assert np.array_equal(sa, sb) and np.array_equal(va, vb)
     assert a.manifest["checksum"] == b.manifest["checksum"]
     assert a.manifest["progress"] == b.manifest["progress"]
@@ -108,7 +109,7 @@ def test_first_optimal_is_the_first_episode_after_which_the_greedy_policy_is_opt
     from uarm_tui.learn.config import LearnConfig
     from uarm_tui.learn.trainer import Trainer
 
-    trainer = Trainer(PickPlaceEnv(), LearnConfig(), seed=0, optimum=optimum)
+    trainer = Trainer(PickPlaceEnv(), RunState(LearnConfig(), 0), optimum=optimum)
     seen = None
     for r in trainer.episodes(budget=1_700):
         g = trainer.test_episode()
@@ -134,7 +135,7 @@ def test_the_greedy_check_leaves_the_training_episode_where_it_ended(optimum):
     from uarm_tui.learn.trainer import Trainer
 
     env = PickPlaceEnv()
-    trainer = Trainer(env, LearnConfig(), seed=0, optimum=optimum)
+    trainer = Trainer(env, RunState(LearnConfig(), 0), optimum=optimum)
     for _ in range(30):
         r = trainer.run_one(record=True)
         assert env.codec.encode(env.state) == r.steps[-1].next_obs

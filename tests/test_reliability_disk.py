@@ -225,7 +225,7 @@ def test_save_table_into_a_read_only_directory_keeps_the_old_file(work, fake_dis
     loaded = load_table(work / "out" / "seed0.npz")
     fake_disk(refuse=errno.EROFS)
     with pytest.raises(UarmError, match="read-only file system"):
-        save_table(work / "out" / "seed0.npz", loaded.table, loaded.manifest)
+        save_table(work / "out" / "seed0.npz", loaded.values, loaded.manifest)
     assert (work / "out" / "seed0.npz").read_bytes() == old
 
 
@@ -237,7 +237,7 @@ def test_dev_full_is_never_written(work, tmp_path):
     refused(["test", "--table", "out/seed0.npz", "--record", "/dev/full"], "/dev/full", "not a regular file")
     loaded = load_table(work / "out" / "seed0.npz")
     with pytest.raises(UarmError, match="not a regular file"):
-        save_table(Path("/dev/full"), loaded.table, loaded.manifest)
+        save_table(Path("/dev/full"), loaded.values, loaded.manifest)
     # an output name that is a link to /dev/full is refused before any training
     (work / "out" / "seed0.log").unlink()
     (work / "out" / "seed0.log").symlink_to("/dev/full")

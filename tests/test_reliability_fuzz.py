@@ -194,7 +194,7 @@ def test_table_manifest_mutations(spot, data):
     loaded = only_our_error(load_table, spot(npz(arrays), ".npz"))
     if loaded is not None:  # still valid: then it must be what it says
         assert loaded.manifest["format"] == "uarm-tui-qtable"
-        assert len(loaded.table) == len(ARRAYS["states"])
+        assert len(loaded.values) == len(ARRAYS["states"])
 
 
 @FUZZ

@@ -100,7 +100,8 @@ def assert_consistent(out: Path, name: str, episodes: int, clean: bool = True) -
 
 
 def arrays(path: Path) -> tuple[np.ndarray, np.ndarray]:
-    return load_table(path).table.to_arrays()
+    a = load_table(path).values.to_arrays()
+    return a["states"], a["values"]
 
 
 # --- Ctrl-C -----------------------------------------------------------------------------

@@ -20,12 +20,13 @@ from uarm_tui.replay.recorder import ReplayRecorder
 from uarm_tui.sim.config import SceneConfig, scene_from_mapping
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.render import draw
+from uarm_tui.learn.run_state import RunState
 
 
 def train_with_replays(directory: Path, agent: str = "qlearning", budget: int | None = None, every: int | None = None) -> list[Path]:
     env = PickPlaceEnv()
     learn = LearnConfig()
-    trainer = Trainer(env, learn, seed=0, agent=agent)
+    trainer = Trainer(env, RunState(learn, 0, agent))
     rec = ReplayRecorder(directory, scene=env.scene, learn=learn, seed=0, agent=agent, every=every)
     for r in trainer.episodes(budget, record=lambda k: rec.wants(k, trainer.progress.first_success is not None)):
         rec.after_episode(trainer, r)
@@ -263,7 +264,7 @@ def test_scene_of_another_size_replays_too(capsys, tmp_path: Path) -> None:
     scene = SceneConfig(x_range=(-0.34, -0.20), max_actions=30)
     env = PickPlaceEnv(scene)
     learn = LearnConfig(min_episodes=0, max_episodes=300)
-    trainer = Trainer(env, learn, seed=3)
+    trainer = Trainer(env, RunState(learn, 3))
     rec = ReplayRecorder(tmp_path, scene=scene, learn=learn, seed=3, agent="qlearning", every=50)
     for r in trainer.episodes(120, record=lambda k: rec.wants(k, trainer.progress.first_success is not None)):
         rec.after_episode(trainer, r)

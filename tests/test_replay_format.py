@@ -13,6 +13,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -48,15 +49,18 @@ class ScriptedAgent:
     def __init__(self, actions: list[int], explored: list[bool], q_rows: list[list[float]]) -> None:
         self.actions, self.explored, self.q_rows = actions, explored, q_rows
         self.i = 0
-        self.table = self
+        self.values = self
 
     def act(self, obs: int, epsilon: float, rng: random.Random) -> tuple[int, bool]:
         k = self.i
         self.i += 1
         return self.actions[k % len(self.actions)], self.explored[k % len(self.explored)]
 
-    def values(self, obs: int) -> list[float]:
-        return self.q_rows[(self.i - 1) % len(self.q_rows)]
+    def behaviour_epsilon(self, epsilon: float) -> float:
+        return epsilon
+
+    def action_values(self, obs: int) -> np.ndarray:
+        return np.array(self.q_rows[(self.i - 1) % len(self.q_rows)], dtype=np.float64)
 
     def learn(self, *args: object) -> None:
         pass

@@ -43,10 +43,10 @@ def test_shipped_replay_comes_from_the_shipped_table() -> None:
         pytest.skip("no shipped table yet (saved_tables/default.npz)")
     loaded = load_table(table_path)
     replay = load_replay(SHIPPED)
-    assert replay.header["table_checksum"] == table_checksum(loaded.table)
+    assert replay.header["table_checksum"] == table_checksum(loaded.values)
     assert replay.header["scene_digest"] == loaded.scene.digest()
     env = PickPlaceEnv(loaded.scene)
-    agent = make_agent("qlearning", loaded.table, loaded.learn)
+    agent = make_agent("qlearning", loaded.values, loaded.learn)
     again = run_episode(env, agent, 0, 0.0, random.Random(0), learn=False, greedy=True, record=True)
     assert again.steps == replay.steps
 

@@ -17,6 +17,7 @@ from uarm_tui.ui.app import UarmApp
 from uarm_tui.ui.models.context import DashboardContext
 from uarm_tui.ui.screens.play import PlayScreen
 from uarm_tui.ui.screens.training import TrainingScreen
+from uarm_tui.learn.run_state import RunState
 
 from ui_helpers import run_async, screen_text, wait_for, save_trained
 
@@ -103,7 +104,7 @@ async def test_the_arm_is_the_current_greedy_policy(tmp_path, model):
     """With a table trained to the stopping rule, the arm's episode is the optimum."""
     from uarm_tui.learn.storage import load_table
     from uarm_tui.learn.trainer import Trainer
-    trainer = Trainer(PickPlaceEnv(model=model), LearnConfig(), 0)
+    trainer = Trainer(PickPlaceEnv(model=model), RunState(LearnConfig(), 0))
     for _ in trainer.episodes():
         pass
     path = save_trained(tmp_path, trainer)

@@ -21,6 +21,7 @@ from uarm_tui.ui.screens.race import LaneView, RaceScreen
 from uarm_tui.ui.screens.training import TrainingScreen
 from uarm_tui.ui.widgets.pickmap import PickMapView
 from uarm_tui.ui.widgets.scene_view import SceneView
+from uarm_tui.learn.run_state import RunState
 
 from ui_helpers import run_async, screen_text, wait_for
 
@@ -57,7 +58,7 @@ async def test_the_pick_from_map_is_the_headless_greedy_policy_on_every_layout(t
         picks = screen.query_one(PickMapView).picks
         text = screen_text(app)
         frame = screen.frame
-    headless = Trainer(PickPlaceEnv(RANDOM, model=model), LEARN, 0)
+    headless = Trainer(PickPlaceEnv(RANDOM, model=model), RunState(LEARN, 0))
     for _ in range(n):
         headless.run_one()
     expected = [(r.optimum.object, r.optimum.bin, r.result.success, r.optimal) for r in headless.test_layouts()]
@@ -69,7 +70,7 @@ async def test_the_pick_from_map_is_the_headless_greedy_policy_on_every_layout(t
     from uarm_tui.ui.models.heatmap_model import POSITIONS
 
     positions = frame.heat.of(POSITIONS)
-    assert positions.cell(positions.current).value == pytest.approx(max(headless.table.values(frame.q_obs)))
+    assert positions.cell(positions.current).value == pytest.approx(max(headless.values.values(frame.q_obs)))
 
 
 @run_async
@@ -100,12 +101,12 @@ async def test_switching_the_learner_asks_then_starts_an_empty_table(tmp_path):
         await pilot.pause()
         assert "unsaved learning" in screen_text(app)
         await pilot.press("d")  # switch anyway
-        await wait_for(pilot, lambda: screen.session.trainer.agent.name == "sarsa", what="the switch")
+        await wait_for(pilot, lambda: screen.session.agent_name == "sarsa", what="the switch")
         await wait_for(pilot, lambda: screen.frame.progress.episodes == 0, what="the empty table's frame")
         assert "sarsa" in screen.query_one("#title").render().plain
         assert screen.history.count == 0
         await train(pilot, 5)
-        assert screen.session.trainer.agent.name == "sarsa"
+        assert screen.session.agent_name == "sarsa"
 
 
 @run_async
@@ -135,10 +136,10 @@ async def test_the_race_trains_each_learner_as_a_headless_run_would(tmp_path):
         await pilot.press("escape")
         await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen), what="back")
     for name, (successes, steps) in got.items():
-        run = TrainingRun(PickPlaceEnv(scene, model=model), LEARN, 0, name)
+        run = TrainingRun(PickPlaceEnv(scene, model=model), RunState(LEARN, 0, name))
         for _ in range(done + rounds):
             run.run_one()
-        assert (run.trainer.progress.successes, run.trainer.progress.steps) == (successes, steps), name
+        assert (run.progress.successes, run.progress.steps) == (successes, steps), name
 
 
 @run_async
@@ -186,14 +187,14 @@ def test_the_session_samples_the_distance_to_qstar_every_few_episodes():
     from uarm_tui.ui.models.session import DISTANCE_EVERY, TrainingSession
 
     env = PickPlaceEnv(SceneConfig())
-    session = TrainingSession(env, LEARN, 0)
+    session = TrainingSession(env, RunState(LEARN, 0))
     session.qstar = _Ready()
     session.qstar.qstar.start = env.start_obs
     for _ in range(3 * DISTANCE_EVERY):
         r, _ = session.run_.run_one()
         session._sample_distance(r.episode)
     assert [k for k, _ in session._distances] == [DISTANCE_EVERY, 2 * DISTANCE_EVERY, 3 * DISTANCE_EVERY]
-    table = session.trainer.table
+    table = session.run_.values
     expected = max(abs(table.values(s)[a]) for s, a in follow(env, table.greedy).pairs)
     assert session._distances[-1][1] == expected
 
@@ -204,7 +205,7 @@ async def test_a_replay_of_a_random_scene_starts_at_its_layout_and_steps_to_the_
     from uarm_tui.replay.verify import verify_replay
     from uarm_tui.ui.screens.replay import ReplayScreen
 
-    trainer = Trainer(PickPlaceEnv(RANDOM, model=model), LEARN, 0)
+    trainer = Trainer(PickPlaceEnv(RANDOM, model=model), RunState(LEARN, 0))
     for _ in range(30):
         trainer.run_one()
     k = len(model.layouts) - 1  # not the first: its object is not the scene's own

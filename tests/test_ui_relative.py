@@ -19,6 +19,7 @@ from uarm_tui.ui.models.heatmap_model import ACTIONS, COMPASS, POSITIONS, descri
 from uarm_tui.ui.screens.play import PlayScreen, RelativePlayScreen
 from uarm_tui.ui.screens.training import TrainingScreen
 from uarm_tui.ui.widgets.heatmap import Heatmap, layout
+from uarm_tui.learn.run_state import RunState
 
 from ui_helpers import run_async, screen_text, wait_for
 
@@ -67,7 +68,7 @@ async def test_fine_scene_heatmap_is_a_compass_of_the_eight_actions(tmp_path, fi
         await train_episodes(pilot, screen, 3)
         data = screen.heatmap_data()
         assert data.view == ACTIONS and data.shape == COMPASS
-        table = screen.session.trainer.table
+        table = screen.session.run_.values
         values = table.values(screen.frame.q_obs)
         assert sorted(c.key for c in data.cells()) == list(range(8))
         for a in range(8):
@@ -199,7 +200,7 @@ async def test_an_egocentric_scene_trains_and_steps_in_the_dashboard(tmp_path, e
         await pilot.pause()
         screen = training(app)
         await train_episodes(pilot, screen, 5)
-        env, table = screen.session.env, screen.session.trainer.table
+        env, table = screen.session.env, screen.session.run_.values
         assert screen.frame.q_obs == env.observe(env.start_obs)
         data = screen.heatmap_data()
         assert data.shape == COMPASS and "sees:" in data.note
@@ -241,7 +242,7 @@ def test_the_pick_from_map_counts_held_out_layouts_apart():
     from uarm_tui.ui.widgets.pickmap import summary
 
     scene = dc.replace(SceneConfig(), actions="relative", layout=LayoutSpec(object="random", held_out=0.25))
-    trainer = Trainer(PickPlaceEnv(scene), LearnConfig(max_episodes=50, min_episodes=0), seed=0)
+    trainer = Trainer(PickPlaceEnv(scene), RunState(LearnConfig(max_episodes=50, min_episodes=0), 0))
     list(trainer.episodes())
     picks = pick_map(trainer)
     held = trainer.env.held_out_layouts

@@ -24,6 +24,7 @@ from uarm_tui.ui.models.session import TrainingSession
 from uarm_tui.learn.run import TrainingRun
 from uarm_tui.learn.session_history import SessionHistory
 from uarm_tui.ui.models.table_files import save_new_table, table_files, table_stem
+from uarm_tui.learn.run_state import RunState
 
 SCENE = SceneConfig()
 
@@ -90,7 +91,7 @@ def running(model):
     sessions = []
 
     def start(config: LearnConfig = LearnConfig(), **kw) -> tuple[TrainingSession, Recorder]:
-        s = TrainingSession(PickPlaceEnv(model=model), config, 0, **kw)
+        s = TrainingSession(PickPlaceEnv(model=model), RunState(config, 0), **kw)
         rec = Recorder()
         t = threading.Thread(target=s.run, args=(rec,), daemon=True)
         t.start()
@@ -112,10 +113,10 @@ def test_full_speed_training_publishes_every_episode_once_and_matches_headless(r
     episodes = [e.episode for e in rec.summaries]
     assert episodes == list(range(1, 301))  # none dropped, none twice, in order
     # the dashboard trains exactly as the headless trainer does (same seed, same table)
-    headless = Trainer(PickPlaceEnv(model=model), config, 0)
+    headless = Trainer(PickPlaceEnv(model=model), RunState(config, 0))
     results = list(headless.episodes())
     assert [(r.reward, r.actions, r.explorations) for r in results] == [(e.reward, e.actions, e.explorations) for e in rec.summaries]
-    assert s.trainer.table == headless.table
+    assert s.run_.values == headless.values
     assert not s.running and s.unsaved
 
 
@@ -141,16 +142,16 @@ def test_save_mid_episode_writes_the_table_of_the_episode_boundary(running, tmp_
     s.step_episode()
     rec.wait(lambda: len(rec.summaries) == 1)
     time.sleep(0.05)
-    boundary = s.trainer.table.copy()
+    boundary = s.run_.values.copy()
     s.step_action()
     rec.wait(lambda: any(f.in_episode for f in rec.frames))
-    assert s.trainer.table != boundary  # the first action already learnt something
+    assert s.run_.values != boundary  # the first action already learnt something
 
     s.save(tmp_path)
     rec.wait(lambda: any(k == "saved" for k, _ in rec.notices))
     saved = next(p for k, p in rec.notices if k == "saved")
     loaded = load_table(saved, SCENE)
-    assert loaded.table == boundary and loaded.progress["episodes"] == 1
+    assert loaded.values == boundary and loaded.progress["episodes"] == 1
     rows = Path(saved).with_name(Path(saved).stem + ".episodes.csv").read_text().splitlines()
     assert len(rows) == 2 and rows[1].startswith("1,")  # the boundary's CSV: header and episode 1
     assert s.unsaved  # the half episode is still unsaved
@@ -161,9 +162,9 @@ def test_reset_aborts_the_episode_and_starts_from_an_empty_table(running):
     s.step_episode()
     s.step_action()
     rec.wait(lambda: any(f.in_episode for f in rec.frames))
-    s.replace(None, None, None, "reset")
+    s.replace("reset")
     rec.wait(lambda: ("replaced", "reset") in rec.notices)
-    assert len(s.trainer.table) == 0 and s.progress == Progress() and not s.unsaved
+    assert len(s.run_.values) == 0 and s.progress == Progress() and not s.unsaved
 
 
 def test_history_keeps_totals_but_a_bounded_window():
@@ -181,7 +182,7 @@ def test_history_keeps_totals_but_a_bounded_window():
 
 
 def _run_and_files(episodes: int = 7):
-    run = TrainingRun(PickPlaceEnv(), LearnConfig(), 0)
+    run = TrainingRun(PickPlaceEnv(), RunState(LearnConfig(), 0))
     files = SessionHistory()
     run.observe(files)
     for _ in range(episodes):
@@ -197,7 +198,7 @@ def test_dashboard_saves_never_overwrite_a_table(tmp_path):
     second = save_new_table(tmp_path, run, files)
     assert (first.name, second.name) == (f"{stem}-2.npz", f"{stem}-3.npz")
     assert (tmp_path / f"{stem}.npz").read_bytes() == b"someone else's table"
-    assert load_table(second, SCENE).table == run.table
+    assert load_table(second, SCENE).values == run.values
     assert [p.name for p in sorted(table_files(tmp_path))] == [f"{stem}-2.npz", f"{stem}-3.npz", f"{stem}.npz"]
     assert (tmp_path / f"{stem}-2.episodes.csv").is_file() and (tmp_path / f"{stem}-2.log").is_file()
     assert load_table(second, SCENE).manifest["history"][0]["episodes"] == [1, 7]  # the run's own manifest
@@ -259,11 +260,11 @@ def test_frames_carry_a_frozen_picture_of_the_table_not_the_table(running):
     assert not any(isinstance(getattr(frame, f.name), QTable) for f in dc.fields(frame))
     values = {c.key: c.value for c in frame.heat.actions.cells()}
     positions = [c.value for c in frame.heat.positions.cells()]
-    assert values == dict(enumerate(s.trainer.table.values(frame.q_obs)))  # what the table held
+    assert values == dict(enumerate(s.run_.values.values(frame.q_obs)))  # what the table held
     for _ in range(50):
         s.step_episode()
     rec.wait(lambda: len(rec.summaries) == 51)
-    assert dict(enumerate(s.trainer.table.values(frame.q_obs))) != values  # the table learnt on...
+    assert dict(enumerate(s.run_.values.values(frame.q_obs))) != values  # the table learnt on...
     assert {c.key: c.value for c in frame.heat.actions.cells()} == values  # ...the frame did not change
     assert [c.value for c in frame.heat.positions.cells()] == positions
     with pytest.raises(dc.FrozenInstanceError):

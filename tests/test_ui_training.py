@@ -22,6 +22,7 @@ from uarm_tui.ui.widgets.chart import EpisodeChart
 from uarm_tui.ui.widgets.heatmap import Heatmap
 from uarm_tui.ui.widgets.metrics import MetricsPanel
 from uarm_tui.ui.widgets.scene_view import SceneView
+from uarm_tui.learn.run_state import RunState
 
 from ui_helpers import run_async, screen_text, wait_for, save_trained
 
@@ -61,7 +62,7 @@ async def test_training_moves_the_episode_count_and_the_charts(tmp_path, model):
         from uarm_tui.learn.trainer import Trainer
         from uarm_tui.sim.env import PickPlaceEnv
 
-        headless = list(Trainer(PickPlaceEnv(model=model), LearnConfig(min_episodes=400, max_episodes=400), 0).episodes())
+        headless = list(Trainer(PickPlaceEnv(model=model), RunState(LearnConfig(min_episodes=400, max_episodes=400), 0)).episodes())
         assert list(reward.values) == [r.reward for r in headless]
         assert list(screen.query_one("#actions-chart", EpisodeChart).values) == [r.actions for r in headless]
         last100 = sum(r.success for r in headless[-100:]) / 100
@@ -135,20 +136,20 @@ async def test_save_writes_a_new_table_and_load_brings_it_back(tmp_path, model):
         screen = training(app)
         await pilot.press("space")
         await wait_for(pilot, lambda: not screen.session.running and screen.history.count == 50, what="50 episodes")
-        trained = screen.session.trainer.table.copy()
+        trained = screen.session.run_.values.copy()
         await pilot.press("s")
         saved = tmp_path / "tables" / "dashboard-seed0-ep00050.npz"
         await wait_for(pilot, lambda: saved.exists() and not screen.session.unsaved, what="the save")
-        assert load_table(saved, SCENE).table == trained
+        assert load_table(saved, SCENE).values == trained
         await pilot.press("s")  # a second save never overwrites the first
         await wait_for(pilot, lambda: (tmp_path / "tables" / "dashboard-seed0-ep00050-2.npz").exists(), what="second save")
         await pilot.press("r")  # saved: no question asked
-        await wait_for(pilot, lambda: len(screen.session.trainer.table) == 0, what="reset")
+        await wait_for(pilot, lambda: len(screen.session.run_.values) == 0, what="reset")
         await pilot.press("l")
         await wait_for(pilot, lambda: isinstance(app.screen, FilePicker), what="the picker")
         await pilot.press("enter")
         await wait_for(pilot, lambda: screen.session.progress.episodes == 50, what="the load")
-        assert screen.session.trainer.table == trained and not screen.session.unsaved
+        assert screen.session.run_.values == trained and not screen.session.unsaved
 
 
 @run_async
@@ -260,7 +261,7 @@ async def test_the_table_line_names_a_new_table_without_calling_it_empty(tmp_pat
         await pilot.press("e", "e", "e")
         await wait_for(pilot, lambda: screen.history.count == 3 and not screen.session.busy, what="3 episodes")
         line = metrics_row(screen, "table")
-        states = len(screen.session.trainer.table)
+        states = len(screen.session.run_.values)
         assert states > 0 and "empty" not in line
         assert line.split() == ["table", "new", f"{states:,}", "states", "unsaved"]
         await pilot.press("s")
@@ -293,7 +294,7 @@ def _trained_table_with_csv(tmp_path: Path, model: SceneModel, episodes: int, na
     from uarm_tui.atomic import ensure_dir
 
     learn = LearnConfig(min_episodes=10**6, max_episodes=10**6)
-    trainer = Trainer(PickPlaceEnv(model=model), learn, 0)
+    trainer = Trainer(PickPlaceEnv(model=model), RunState(learn, 0))
     results = [trainer.run_one() for _ in range(episodes)]
     saved = save_trained(ensure_dir(tmp_path / "tables"), trainer, results)
     path = saved.with_name(f"{name}.npz")

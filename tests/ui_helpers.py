@@ -52,13 +52,14 @@ def save_trained(directory, trainer, csv_results=None):
     """Save a headless Trainer's table as the dashboard would (new name, the run's
     manifest, CSV and log); ``csv_results`` fill the CSV (default: none)."""
     from uarm_tui.learn.run import TrainingRun
+    from uarm_tui.learn.run_state import RunState
     from uarm_tui.learn.session_history import SessionHistory
     from uarm_tui.ui.models.table_files import save_new_table
 
-    run = TrainingRun(
-        trainer.env, trainer.config, trainer.seed, trainer.agent.name, table=trainer.table,
-        progress=trainer.progress, stop_reason=trainer.stop_reason,
-    )
+    run = TrainingRun(trainer.env, RunState(
+        trainer.config, trainer.seed, trainer.agent.name, values=trainer.values, progress=trainer.progress,
+        stop_reason=trainer.stop_reason,
+    ))
     files = SessionHistory()
     for r in csv_results or ():
         files.on_episode(run, r)

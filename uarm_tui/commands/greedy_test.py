@@ -9,6 +9,7 @@ directory, else the copy shipped inside the package, so it works right after
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 from typing import Any
 
@@ -52,25 +53,39 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def run(args: argparse.Namespace) -> int:
-    import random
+@dataclasses.dataclass(frozen=True)
+class GreedyTestPlan:
+    """What ``test`` resolved from its arguments, before anything runs."""
 
-    from uarm_tui.commands.common import (
-        build_learn,
-        build_scene,
-        default_table,
-        episode_json,
-        episode_line,
-        print_json,
-        read_config,
-        resolve_episodes,
-        resolve_seed,
-    )
-    from uarm_tui.errors import UarmError
-    from uarm_tui.learn.agents import make_agent
-    from uarm_tui.learn.episode import run_episode
-    from uarm_tui.learn.storage import load_table, require_scene, table_checksum
-    from uarm_tui.sim.env import PickPlaceEnv
+    table_path: Path
+    loaded: Any  # learn.storage.LoadedTable
+    scene: Any
+    learn: Any
+    epsilon: float
+    seed: int
+    episodes: int
+    record: tuple[Path, bool] | None  # where --record saves, and whether that is a stem to number
+
+
+@dataclasses.dataclass(frozen=True)
+class GreedyTestOutcome:
+    results: list  # one EpisodeResult per test episode
+    replay: Path | None
+
+
+def run(args: argparse.Namespace) -> int:
+    plan = resolve(args)
+    if args.layouts is not None:
+        from uarm_tui.commands.greedy_test_layouts import report_layouts
+
+        return report_layouts(args, plan.table_path, plan.loaded, plan.scene, plan.learn)
+    return report(args, plan, execute(plan, args.force))
+
+
+def resolve(args: argparse.Namespace) -> GreedyTestPlan:
+    """The table, scene, settings and flags; refuses bad input in one line."""
+    from uarm_tui.commands.common import build_learn, build_scene, default_table, read_config, resolve_episodes, resolve_seed
+    from uarm_tui.learn.storage import load_table, require_scene
 
     file_scene, file_learn = read_config(args.config)
     table_path = args.table if args.table is not None else default_table()
@@ -81,36 +96,51 @@ def run(args: argparse.Namespace) -> int:
     epsilon = 0.0 if args.epsilon is None else check_flag("--epsilon", args.epsilon, UNIT, False)
     seed = resolve_seed(args, 0)
     n = resolve_episodes(args, TEST_EPISODES_RANGE) or 1
-    if args.layouts is not None:
-        from uarm_tui.commands.greedy_test_layouts import report_layouts
+    record = None if args.layouts is not None else _record_path(args, table_path)
+    return GreedyTestPlan(table_path, loaded, scene, learn, epsilon, seed, n, record)
 
-        return report_layouts(args, table_path, loaded, scene, learn)
-    record = _record_path(args, table_path)
 
-    env = PickPlaceEnv(scene)
-    agent = make_agent(loaded.agent, loaded.table, learn)
+def execute(plan: GreedyTestPlan, force: bool = False) -> GreedyTestOutcome:
+    """The test episodes of the table's learner (no learning), and the first one's replay if asked."""
+    import random
+
+    from uarm_tui.learn.agents import make_agent
+    from uarm_tui.learn.episode import run_episode
+    from uarm_tui.learn.storage import table_checksum
+    from uarm_tui.sim.env import PickPlaceEnv
+
+    loaded, epsilon = plan.loaded, plan.epsilon
+    env = PickPlaceEnv(plan.scene)
+    agent = make_agent(loaded.agent, loaded.values, plan.learn)
+    greedy = epsilon == 0.0
     results = []
-    for k in range(1, n + 1):
-        rng = random.Random(_rng_seed(seed, k))
-        keep = record is not None and k == 1
-        greedy = epsilon == 0.0
+    for k in range(1, plan.episodes + 1):
+        rng = random.Random(_rng_seed(plan.seed, k))
+        keep = plan.record is not None and k == 1
         results.append(run_episode(env, agent, 0 if greedy else k, epsilon, rng, learn=False, greedy=greedy, record=keep))
     replay = None
-    if record is not None:
+    if plan.record is not None:
         trained = loaded.manifest["progress"]["episodes"]
-        header_seed = loaded.seed if epsilon == 0.0 else seed  # a greedy test draws nothing: name the table's seed
-        rng_seed = None if epsilon == 0.0 else _rng_seed(seed, 1)  # the recorded episode's generator, for --verify
+        header_seed = loaded.seed if greedy else plan.seed  # a greedy test draws nothing: name the table's seed
+        rng_seed = None if greedy else _rng_seed(plan.seed, 1)  # the recorded episode's generator, for --verify
         replay = _save_replay(
-            *record, results[0], scene, learn, header_seed, loaded.agent, trained,
-            lambda: table_checksum(loaded.table), args.force, rng_seed,
+            *plan.record, results[0], plan.scene, plan.learn, header_seed, loaded.agent, trained,
+            lambda: table_checksum(loaded.values), force, rng_seed,
         )
+    return GreedyTestOutcome(results, replay)
 
+
+def report(args: argparse.Namespace, plan: GreedyTestPlan, outcome: GreedyTestOutcome) -> int:
+    """The report's fields: JSON, one line (--quiet) or a table."""
+    from uarm_tui.commands.common import episode_json, episode_line, print_json
+
+    results, replay, epsilon, n = outcome.results, outcome.replay, plan.epsilon, plan.episodes
     first = results[0]
-    m = loaded.manifest
+    m = plan.loaded.manifest
     optimum = m.get("optimum") if isinstance(m.get("optimum"), dict) else None
     out: dict[str, Any] = {
         "command": "test",
-        "table": str(table_path),
+        "table": str(plan.table_path),
         "trained_episodes": m["progress"]["episodes"],
         "seed": m["seed"],
         "epsilon": epsilon,
@@ -132,7 +162,7 @@ def run(args: argparse.Namespace) -> int:
     from rich.table import Table
 
     console = Console(highlight=False)
-    t = Table(title=f"{what} of {table_path}", show_header=False, title_justify="left")
+    t = Table(title=f"{what} of {plan.table_path}", show_header=False, title_justify="left")
     t.add_column(style="bold")
     t.add_column()
     t.add_row("table", f"{m['progress']['episodes']:,} episodes trained, seed {m['seed']}, agent {m['agent']}")

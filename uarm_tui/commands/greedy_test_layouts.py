@@ -42,12 +42,13 @@ def _layout_name(r: Any) -> str:
 
 def report_layouts(args: argparse.Namespace, table_path: Path, loaded: Any, scene: Any, learn: Any) -> int:
     from uarm_tui.commands.common import plural, print_json
-    from uarm_tui.learn.trainer import Trainer
+    from uarm_tui.learn.run import TrainingRun
+    from uarm_tui.learn.run_state import RunState
     from uarm_tui.sim.interface import make_env
 
     env = make_env(scene)
-    trainer = Trainer(env, learn, loaded.seed, loaded.agent, table=loaded.table)
-    results = trainer.test_layouts(chosen_layouts(env, args.layouts, table_path))
+    run = TrainingRun(env, RunState(learn, loaded.seed, loaded.agent, loaded.values))
+    results = run.test_layouts(chosen_layouts(env, args.layouts, table_path))
     n = len(results)
     successes = [r for r in results if r.result.success]
     optimal = sum(r.optimal for r in results)

@@ -10,6 +10,7 @@ uninterrupted one would be (docs/training.md, docs/reliability.md).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import re
 from pathlib import Path
 from typing import Any
@@ -83,46 +84,79 @@ def check_name(name: str) -> str:
     return name
 
 
+@dataclasses.dataclass(frozen=True)
+class TrainPlan:
+    """What ``train`` resolved from its arguments, before anything runs."""
+
+    settings: Any  # commands.common.RunSettings: scene, learn, seed, loaded table
+    budget: int | None  # --episodes
+    every: int | None  # --record-every
+    run: Any  # the learn.run.TrainingRun to execute
+    paths: Any  # learn.outputs.OutputPaths
+
+
+@dataclasses.dataclass(frozen=True)
+class TrainOutcome:
+    summary: Any  # learn.run.RunSummary
+    recorder: Any  # replay.recorder.ReplayRecorder, or None (--no-replays)
+    interrupted: bool
+
+
 def run(args: argparse.Namespace) -> int:
-    import logging
-    import sys
     import time
 
-    from uarm_tui import __version__
-    from uarm_tui.atomic import ensure_dir
-    from uarm_tui.commands.common import print_json, resolve_episodes, resolve_run
-    from uarm_tui.commands.solve_progress import SolverStatus
-    from uarm_tui.commands.train_output import ProgressBar, print_summary, result_json, warn
-    from uarm_tui.learn.episode_log import trace_updates
-    from uarm_tui.learn.interrupt import SigintLatch
-    from uarm_tui.learn.outputs import RunOutputs, plan_outputs
+    started = time.perf_counter()
+    plan = resolve(args)
+    return report(args, plan, execute(args, plan, started))
+
+
+def resolve(args: argparse.Namespace) -> TrainPlan:
+    """Settings, the run (new or resumed) and its output files; refuses bad input in one line."""
+    from uarm_tui.commands.common import resolve_episodes, resolve_run
+    from uarm_tui.commands.train_output import warn
+    from uarm_tui.learn.outputs import plan_outputs
     from uarm_tui.learn.run import TrainingRun
+    from uarm_tui.learn.run_state import RunState
     from uarm_tui.sim.interface import make_env
 
-    started = time.perf_counter()
     settings = resolve_run(args)
-    scene, learn, loaded = settings.scene, settings.learn, settings.loaded
+    learn, loaded = settings.learn, settings.loaded
     budget = resolve_episodes(args)
     every = None if args.record_every is None else check_flag("--record-every", args.record_every, RECORD_EVERY_RANGE, True)
-    env = make_env(scene)
+    env = make_env(settings.scene)
     if loaded is not None:
         if loaded.progress["episodes"] >= learn.max_episodes:
             raise UarmError(f"already trained {loaded.progress['episodes']:,} episodes, the maximum (raise --max-episodes or pass --episodes N)", args.table)
-        run_ = TrainingRun.resume(env, learn, loaded, seed=settings.seed, agent=args.agent)
+        state = RunState.resume(loaded, learn, seed=settings.seed, agent=args.agent)
     else:
-        run_ = TrainingRun(env, learn, settings.seed, args.agent or "qlearning")
-    agent, seed = run_.agent, run_.seed
+        state = RunState(learn, settings.seed, args.agent or "qlearning")
+    run_ = TrainingRun(env, state)
     if args.name is not None:
         check_name(args.name)
-    name = args.name or default_name(agent, seed, args.table)
+    name = args.name or default_name(run_.agent, run_.seed, args.table)
     paths = plan_outputs(args.out_dir, name, chosen=args.name is not None, force=args.force)
     if paths.table.stem != name and not (args.quiet or args.json):
         warn(f"uarm-tui: {name}.npz exists (kept); this run writes {paths.table}, {paths.csv.name} and {paths.log.name}")
+    return TrainPlan(settings, budget, every, run_, paths)
+
+
+def execute(args: argparse.Namespace, plan: TrainPlan, started: float) -> TrainOutcome:
+    """Solve the optimum, train to a stop with its files and replays, commit, test."""
+    import logging
+    import sys
+
+    from uarm_tui import __version__
+    from uarm_tui.atomic import ensure_dir
+    from uarm_tui.commands.solve_progress import SolverStatus
+    from uarm_tui.commands.train_output import ProgressBar, warn
+    from uarm_tui.learn.episode_log import trace_updates
+    from uarm_tui.learn.interrupt import SigintLatch
+    from uarm_tui.learn.outputs import RunOutputs
+
+    run_, paths, loaded, scene, learn = plan.run, plan.paths, plan.settings.loaded, plan.settings.scene, plan.settings.learn
     try:
         with SolverStatus(not (args.quiet or args.json) and sys.stderr.isatty(), "solving the optimum") as status:
-            run_.trainer.solve_progress = status
-            optimum = run_.optimum  # before any training: the stopping rule needs it
-        run_.trainer.solve_progress = None
+            optimum = run_.solve(progress=status)  # before any training: the stopping rule needs it
     except UarmError as exc:
         raise UarmError(exc.problem, args.config or args.table) from None
 
@@ -132,8 +166,8 @@ def run(args: argparse.Namespace) -> int:
         from uarm_tui.replay.recorder import ReplayRecorder
 
         recorder = ReplayRecorder(
-            ensure_dir(args.replays_dir), scene=scene, learn=learn, seed=seed, agent=agent, every=every,
-            checksum=lambda: table_checksum(run_.table),
+            ensure_dir(args.replays_dir), scene=scene, learn=learn, seed=run_.seed, agent=run_.agent, every=plan.every,
+            checksum=lambda: table_checksum(run_.values),
         )
     level = getattr(logging, args.log_level.upper())
     with SigintLatch(quiet=args.json) as latch:
@@ -151,17 +185,19 @@ def run(args: argparse.Namespace) -> int:
             if outputs.files.previous_csv_missing:
                 warn(f"uarm-tui: warning: {paths.csv}: previous CSV not found; the new one starts at episode {run_.start_episode + 1:,}")
             if outputs.files.log.debug:
-                trace_updates(run_.trainer.agent, log)
-            log.info("uarm-tui %s train: seed %d, agent %s, scene %s", __version__, seed, agent, scene.digest())
+                trace_updates(run_.learner, log)
+            log.info("uarm-tui %s train: seed %d, agent %s, scene %s", __version__, run_.seed, run_.agent, scene.digest())
             log.info("learn settings: %s", learn.to_dict())
             log.info("optimum: %d actions %s, best return %+g", optimum.least_actions, list(optimum.actions), optimum.best_return)
             if loaded is not None:
                 log.info("resumed %s at episode %d", args.table, run_.start_episode)
             show_bar = not (args.quiet or args.json) and sys.stderr.isatty()
             wants = None if recorder is None else (lambda k: recorder.wants(k, run_.progress.first_success is not None))
-            with ProgressBar(show_bar, run_, budget) as bar:
+            with ProgressBar(show_bar, run_, plan.budget) as bar:
                 run_.observe(recorder, bar)
-                summary = run_.execute(budget, outputs=outputs, latch=latch, record=wants, record_test=recorder is not None, started=started)
+                summary = run_.execute(
+                    plan.budget, outputs=outputs, latch=latch, record=wants, record_test=recorder is not None, started=started,
+                )
         except BaseException:
             outputs.abort()  # nothing half-written stays behind (a no-op once committed)
             raise
@@ -174,9 +210,18 @@ def run(args: argparse.Namespace) -> int:
         latch.raise_if_pending()  # a second Ctrl-C during the renames: quit now that they are done
     if recorder is not None:
         recorder.save(summary.test, "test", episode=run_.progress.episodes)
-    result = result_json(summary, paths, [] if recorder is None else recorder.saved)
+    return TrainOutcome(summary, recorder, latch.pressed)
+
+
+def report(args: argparse.Namespace, plan: TrainPlan, outcome: TrainOutcome) -> int:
+    """The summary (table, JSON or one line) and the exit status (130 after Ctrl-C)."""
+    from uarm_tui.commands.common import print_json
+    from uarm_tui.commands.train_output import print_summary, result_json
+
+    recorder = outcome.recorder
+    result = result_json(outcome.summary, plan.paths, [] if recorder is None else recorder.saved)
     if args.json:
         print_json(result)
     else:
-        print_summary(result, summary.test, args.replays_dir if recorder is not None else None, quiet=args.quiet)
-    return 130 if latch.pressed else 0
+        print_summary(result, outcome.summary.test, args.replays_dir if recorder is not None else None, quiet=args.quiet)
+    return 130 if outcome.interrupted else 0

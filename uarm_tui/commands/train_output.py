@@ -64,7 +64,7 @@ class ProgressBar:
         self.bar.__enter__()
         self.task = self.bar.add_task(
             "train", total=self.total, episode=self.run.progress.episodes, rate=0.0,
-            reward=0.0, actions=0, eps=self.run.trainer.next_epsilon(), speed=0.0,
+            reward=0.0, actions=0, eps=self.run.next_epsilon(), speed=0.0,
         )
         return self
 

@@ -34,7 +34,8 @@ class LearnConfig:
     exploration_bonus: float | None = setting(
         None,
         "weight of the count-based exploration bonus that replaces epsilon-greedy; 0 turns it off "
-        f"(default 0, {PLANNER_BONUS:g} for {' and '.join(PLANNERS)})",
+        f"(default 0, {PLANNER_BONUS:g} for {' and '.join(PLANNERS)}, for which any weight above 0 only switches on "
+        "their optimism for untried pairs)",
         Range(0.0, 1e6),
     )
     priority_threshold: float = setting(1e-6, "smallest change prioritized sweeping queues", Range(0.0, 1e6))

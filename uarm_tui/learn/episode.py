@@ -11,24 +11,37 @@ from typing import TYPE_CHECKING, Any, Callable, Protocol
 from uarm_tui.sim.interface import BinPose, LearningEnv, Outcome, Place, PlanningEnv, Point, StepInfo
 
 if TYPE_CHECKING:
-    from uarm_tui.learn.qtable import QTable
+    from uarm_tui.learn.values import LearnedValues
 
 
 class Agent(Protocol):
-    """What the training loop needs from a learner (see ``uarm_tui.learn.agents``)."""
+    """What the training loop needs from a learner (see ``uarm_tui.learn.agents``).
+
+    ``values`` is what every reader outside the learner reads (the recorded
+    Q-values of a replay among them); ``greedy`` is the test policy, which must be
+    ``values.greedy_action``. ``choose(values, epsilon, rng)`` is ``act``'s choice
+    where the values are ``values``, for ``replay --verify``; it need only be right
+    when ``choices_replayable``. ``behaviour_epsilon(epsilon)`` is the share of
+    random actions ``act`` really takes in an episode scheduled at ``epsilon`` (the
+    episode CSV logs it)."""
 
     name: str
-    table: "QTable"
+    values: "LearnedValues"
+    choices_replayable: bool
 
     def begin_episode(self) -> None: ...
 
     def flush(self) -> None: ...
 
-    def act(self, obs: int, epsilon: float, rng: random.Random) -> tuple[int, bool]: ...
+    def act(self, obs: Any, epsilon: float, rng: random.Random) -> tuple[int, bool]: ...
 
-    def greedy(self, obs: int) -> int: ...
+    def choose(self, values: Sequence[float], epsilon: float, rng: random.Random) -> tuple[int, bool]: ...
 
-    def learn(self, obs: int, action: int, reward: float, next_obs: int, terminated: bool) -> None: ...
+    def behaviour_epsilon(self, epsilon: float) -> float: ...
+
+    def greedy(self, obs: Any) -> int: ...
+
+    def learn(self, obs: Any, action: int, reward: float, next_obs: Any, terminated: bool) -> None: ...
 
 
 @dataclasses.dataclass(frozen=True)
@@ -172,7 +185,7 @@ def run_episode(
             action, explored = agent.greedy(obs), False
         else:
             action, explored = agent.act(obs, epsilon, rng)
-        q_before = tuple(agent.table.values(obs)) if keep else ()
+        q_before = tuple(agent.values.action_values(obs).tolist()) if keep else ()
         next_obs, reward, terminated, truncated, info = env.step(action)
         if learn:
             agent.learn(obs, action, reward, next_obs, terminated)
@@ -189,8 +202,9 @@ def run_episode(
             success = bool(info["is_success"])
             break
     steps = LazySteps(env, raw) if record else None
+    used = 0.0 if greedy else agent.behaviour_epsilon(epsilon)  # what the behaviour policy really used
     return EpisodeResult(
-        episode, success, total, n, explorations, epsilon, rule, truncated, steps, greedy=greedy, layout=start_layout,
+        episode, success, total, n, explorations, used, rule, truncated, steps, greedy=greedy, layout=start_layout,
         start=None if gripper is None else tuple(gripper),  # type: ignore[arg-type]
     )
 

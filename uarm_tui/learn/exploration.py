@@ -4,10 +4,11 @@ Epsilon-greedy explores by dice: in this task 42 % of the state-action pairs
 end the episode (a move through the object topples it), so dithering rarely
 gets past the first two actions of the solution. The bonus explores by
 bookkeeping instead. Each action is scored ``Q(s,a) + weight / sqrt(1 + n(s,a))``
-where ``n`` counts the real tries of the pair (UCB-style optimism, as in
-Dyna-Q+); the highest score is taken. (The planners fold only the untried
-pairs' bonus into values they back up over their model; see
-``agents/planning.py``.) Among equally scored pairs that were never tried, the
+where ``n`` counts the real tries of the pair (UCB-style optimism; not Dyna-Q+'s
+bonus, which grows with the time since the pair was last tried); the highest
+score is taken. (The planners use none of this score: their optimism is a
+tried/untried flag backed up over their model, see ``agents/planning.py``; only
+the tie-break below and the counts are shared.) Among equally scored pairs that were never tried, the
 action whose first tries elsewhere least often ended the episode in a failure
 goes first (``(failures + 1) / (tries + 2)``, counted per action over all
 states): the only thing an agent that sees bare observation numbers can

@@ -47,10 +47,10 @@ class OptimumLog:
         return self._qstars
 
     def row(self, run: "TrainingRun", episode: int) -> str:
-        env, table, discount = run.env, run.table, run.learn.discount
+        env, values, discount = run.env, run.values, run.learn.discount
         qstars = self._truth(run)
-        optimal = all(greedy_optimal(table, env, discount, q) for q in qstars)
-        gap = max(distance(table, env, discount, q) for q in qstars)
+        optimal = all(greedy_optimal(values, env, discount, q) for q in qstars)
+        gap = max(distance(values, env, discount, q) for q in qstars)
         return f"{episode},{int(optimal)},{gap:.12g}\n"
 
     def on_episode(self, run: "TrainingRun", result: "EpisodeResult") -> None:

@@ -28,7 +28,7 @@ if TYPE_CHECKING:
     from uarm_tui.learn.episode import EpisodeResult
     from uarm_tui.learn.run import TrainingRun
     from uarm_tui.learn.interrupt import SigintLatch
-    from uarm_tui.learn.qtable import QTable
+    from uarm_tui.learn.values import LearnedValues
 
 MAX_COPIES = 10_000
 
@@ -123,13 +123,13 @@ class RunOutputs:
         if self.optimum is not None:
             self.optimum.on_episode(run, result)
 
-    def commit(self, table: "QTable", manifest: dict[str, Any], latch: "SigintLatch | None") -> None:
+    def commit(self, values: "LearnedValues", manifest: dict[str, Any], latch: "SigintLatch | None") -> None:
         """The slow part first, interruptible: every file complete on disk under its
         temporary name. Then only renames, with a second Ctrl-C held back until
         they are done: CSV, log, table."""
         prepared = None
         try:
-            prepared = prepare_table(self.paths.table, table, manifest)
+            prepared = prepare_table(self.paths.table, values, manifest)
             self.files.finish()
             if self.optimum is not None:
                 self.optimum.file.finish()

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from uarm_tui.learn.qtable import QTable
+from uarm_tui.learn.values import LearnedValues
 
 TIE = 1e-9  # values closer than this count as equal when asking "is it optimal?"
 MAX_SWEEPS = 100_000
@@ -145,22 +145,22 @@ def follow(env: Any, policy: Any, start: int | None = None) -> GreedyPath:
     return GreedyPath(tuple(pairs), tuple(rewards), success)
 
 
-def _table_policy(table: QTable, env: Any) -> Any:
-    """The table's greedy action in a state code (through what it observes there)."""
-    return lambda code: table.greedy(env.observe(code))
+def _greedy_policy(values: LearnedValues, env: Any) -> Any:
+    """The values' greedy action in a state code (through what it observes there)."""
+    return lambda code: values.greedy_action(env.observe(code))
 
 
-def distance(table: QTable, env: Any, discount: float, qstar: QStar | None = None) -> float:
-    """The largest ``|Q - Q*|`` over the pairs the table's greedy policy uses from
-    the start (``qstar``'s; unvisited rows count at the table's ``q_init``)."""
+def distance(values: LearnedValues, env: Any, discount: float, qstar: QStar | None = None) -> float:
+    """The largest ``|Q - Q*|`` over the pairs the greedy policy of ``values`` uses
+    from the start (``qstar``'s; a table's unvisited rows count at its ``q_init``)."""
     qs = qstar or QStar.compute(env, discount)
-    path = follow(env, _table_policy(table, env), qs.start)
-    return max(abs(table.values(env.observe(s))[a] - qs.value(s, a)) for s, a in path.pairs)
+    path = follow(env, _greedy_policy(values, env), qs.start)
+    return max(abs(float(values.action_values(env.observe(s))[a]) - qs.value(s, a)) for s, a in path.pairs)
 
 
-def greedy_optimal(table: QTable, env: Any, discount: float, qstar: QStar | None = None) -> bool:
-    """Whether the table's greedy policy succeeds from the start taking a Q*-optimal
-    action (within ``TIE``) in every state it passes through."""
+def greedy_optimal(values: LearnedValues, env: Any, discount: float, qstar: QStar | None = None) -> bool:
+    """Whether the greedy policy of ``values`` succeeds from the start taking a
+    Q*-optimal action (within ``TIE``) in every state it passes through."""
     qs = qstar or QStar.compute(env, discount)
-    path = follow(env, _table_policy(table, env), qs.start)
+    path = follow(env, _greedy_policy(values, env), qs.start)
     return path.success and all(qs.is_optimal(s, a) for s, a in path.pairs)

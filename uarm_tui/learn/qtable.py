@@ -3,16 +3,26 @@
 The report's dense table (every state x every action) took 290 MB; visited
 states of the default scene number in the low thousands. Rows are plain Python
 lists because the learning loop touches one value at a time, where lists beat
-numpy scalars several times over; :meth:`to_arrays` gives numpy for saving and
-for the dashboard.
+numpy scalars several times over; :meth:`to_arrays` gives numpy for saving.
+Readers see it as :class:`~uarm_tui.learn.values.LearnedValues` (kind
+``"qtable"``); the learners use the row methods.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
+
+from uarm_tui.learn.values import ValuesKind, register_kind
+
+KIND = "qtable"
 
 
 class QTable:
+    kind = KIND
+
     def __init__(self, n_states: int, n_actions: int, q_init: float = 0.0) -> None:
         self.n_states = n_states
         self.n_actions = n_actions
@@ -22,6 +32,7 @@ class QTable:
     def __len__(self) -> int:
         return len(self.rows)
 
+    # --- for the learners ------------------------------------------------------------
     def row(self, obs: int) -> list[float]:
         """The row of ``obs``, created at ``q_init`` on first visit (for learning)."""
         r = self.rows.get(obs)
@@ -30,7 +41,7 @@ class QTable:
         return r
 
     def values(self, obs: int) -> list[float]:
-        """The Q-values of ``obs`` without creating a row (for inspection)."""
+        """The Q-values of ``obs`` without creating a row."""
         r = self.rows.get(obs)
         return list(r) if r is not None else [self.q_init] * self.n_actions
 
@@ -48,11 +59,25 @@ class QTable:
     def visited(self) -> list[int]:
         return sorted(self.rows)
 
-    def to_arrays(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(states, values)``: sorted visited observations and their rows."""
-        states = np.array(self.visited(), dtype=np.int64)
-        values = np.array([self.rows[s] for s in states.tolist()], dtype=np.float64).reshape(len(states), self.n_actions)
-        return states, values
+    # --- LearnedValues ---------------------------------------------------------------
+    def action_values(self, obs: int) -> np.ndarray:
+        return np.array(self.values(obs), dtype=np.float64)
+
+    def greedy_action(self, obs: int) -> int:
+        return self.greedy(obs)
+
+    def has_values(self, obs: int) -> bool:
+        return obs in self.rows
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """``states``: the sorted visited observations (little-endian int64);
+        ``values``: their rows (little-endian float64, one row per state)."""
+        states = np.array(self.visited(), dtype="<i8")
+        values = np.array([self.rows[s] for s in states.tolist()], dtype="<f8").reshape(len(states), self.n_actions)
+        return {"states": states, "values": values}
+
+    def manifest_fields(self) -> dict[str, Any]:
+        return {"n_states": int(self.n_states), "n_actions": int(self.n_actions), "q_init": float(self.q_init)}
 
     @classmethod
     def from_arrays(cls, n_states: int, n_actions: int, q_init: float, states: np.ndarray, values: np.ndarray) -> "QTable":
@@ -68,3 +93,24 @@ class QTable:
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, QTable) and self.rows == other.rows and self.n_actions == other.n_actions
+
+
+def _check(manifest: Mapping[str, Any], shapes: Mapping[str, tuple[int, ...]], n_states: int, n_actions: int) -> str | None:
+    (rows,) = shapes["states"]
+    if shapes["values"] != (rows, n_actions):
+        return f"values has shape {shapes['values']}, expected ({rows}, {n_actions})"
+    if rows > n_states:
+        return f"{rows} rows, more than the scene's {n_states} states"
+    return None
+
+
+def _load(arrays: Mapping[str, np.ndarray], manifest: Mapping[str, Any], n_states: int, n_actions: int) -> QTable:
+    states, values = arrays["states"], arrays["values"]
+    if states.size and (states[0] < 0 or states[-1] >= n_states or np.any(np.diff(states) <= 0)):
+        raise ValueError(f"states must be distinct observations in [0, {n_states}), sorted")
+    if not np.all(np.isfinite(values)):
+        raise ValueError("values contain NaN or infinity")
+    return QTable.from_arrays(n_states, n_actions, float(manifest["q_init"]), states, values)
+
+
+register_kind(KIND, ValuesKind({"states": ("<i8", 1), "values": ("<f8", 2)}, _check, _load))

@@ -1,7 +1,8 @@
 """One training run: the object that the ``train`` command, the dashboard and sweeps share.
 
 A :class:`TrainingRun` owns a :class:`~uarm_tui.learn.trainer.Trainer` (the
-episodes and the stop decision), the observers that watch each episode (the
+episodes and the stop decision) and is what every user outside ``learn``
+talks to (its values, progress, optima, greedy tests), the observers that watch each episode (the
 CSV and log, the replay recorder, a progress bar, a dashboard publisher), the
 history and manifest of the table it trains, and, for a headless run, the
 interrupt latch and the commit order of its files (:meth:`TrainingRun.execute`).
@@ -19,11 +20,12 @@ from typing import TYPE_CHECKING, Any, Callable, Iterator, Protocol, Sequence
 from uarm_tui import __version__
 from uarm_tui.faults import pause_after_episode, pause_episode
 from uarm_tui.learn.config import LearnConfig
-from uarm_tui.learn.episode import EpisodeResult, StepRecord
-from uarm_tui.learn.qtable import QTable
-from uarm_tui.learn.solver import Optimum
+from uarm_tui.learn.episode import Agent, EpisodeResult, StepRecord
+from uarm_tui.learn.run_state import Progress, RunState
+from uarm_tui.learn.solver import LayoutOptimum, Optimum, Progress as SolveProgress
 from uarm_tui.learn.storage import make_manifest, table_checksum
-from uarm_tui.learn.trainer import INTERRUPTED, STOP_RULE, Progress, Trainer, reaches
+from uarm_tui.learn.trainer import LayoutResult, Trainer, reaches
+from uarm_tui.learn.values import LearnedValues
 from uarm_tui.sim.interface import PlanningEnv, make_env
 
 if TYPE_CHECKING:
@@ -34,7 +36,7 @@ if TYPE_CHECKING:
 
 
 class RunObserver(Protocol):
-    """Told about every finished training episode (after the stop decision)."""
+    """Told about every finished training episode (before the stop decision after it)."""
 
     def on_episode(self, run: "TrainingRun", result: EpisodeResult) -> None: ...
 
@@ -107,43 +109,30 @@ class TrainingRun:
     def __init__(
         self,
         env: PlanningEnv,
-        learn: LearnConfig,
-        seed: int,
-        agent: str = "qlearning",
+        state: RunState,
         *,
-        table: QTable | None = None,
-        progress: Progress | None = None,
-        history: Sequence[dict[str, Any]] = (),
         optimum: Optimum | None = None,
-        stop_reason: str | None = None,
+        optima: tuple[LayoutOptimum, ...] | None = None,
     ) -> None:
         self.env = env
-        self.learn = learn
-        self.seed = seed
-        self.agent = agent
-        self.trainer = Trainer(env, learn, seed, agent, table=table, progress=progress, optimum=optimum)
-        self.trainer.stop_reason = stop_reason
-        self.history = list(history)
+        self.learn: LearnConfig = state.learn
+        self.seed = state.seed
+        self.agent = state.agent  # the learner's name
+        self.trainer = Trainer(env, state, optimum=optimum, optima=optima)
+        self.history = list(state.history)
         self.start_episode = self.trainer.progress.episodes
         self._before = dataclasses.replace(self.trainer.progress)
         self.observers: list[RunObserver] = []
 
-    @classmethod
-    def resume(
-        cls, env: PlanningEnv, learn: LearnConfig, loaded: "LoadedTable", seed: int | None = None, agent: str | None = None
-    ) -> "TrainingRun":
-        """Continue a saved table: its progress, history and (new) initial value."""
-        table = loaded.table
-        table.q_init = learn.q_init  # rows not yet visited start at the (possibly new) initial value
-        return cls(
-            env, learn, loaded.seed if seed is None else seed, agent or loaded.agent, table=table, progress=Progress(**loaded.progress),
-            history=loaded.manifest.get("history", []), stop_reason=loaded.manifest.get("stop_reason"),
-        )
-
     # --- state -------------------------------------------------------------------
     @property
-    def table(self) -> QTable:
-        return self.trainer.table
+    def values(self) -> LearnedValues:
+        return self.trainer.values
+
+    @property
+    def learner(self) -> Agent:
+        """The agent object (``agent`` is its name)."""
+        return self.trainer.agent
 
     @property
     def progress(self) -> Progress:
@@ -154,8 +143,54 @@ class TrainingRun:
         return self.trainer.optimum
 
     @property
+    def optima(self) -> tuple[LayoutOptimum, ...]:
+        """Every layout's exact optimum (solved on first need)."""
+        return self.trainer.optima
+
+    @property
+    def solved_optima(self) -> tuple[LayoutOptimum, ...] | None:
+        """The optima if solved already, else ``None`` (to hand to a run of the same scene)."""
+        return self.trainer.solved_optima
+
+    def share_optima(self, optima: tuple[LayoutOptimum, ...] | None) -> None:
+        self.trainer.share_optima(optima)
+
+    def solve(self, progress: SolveProgress | None = None) -> Optimum:
+        """The optimum, solved now if need be, reporting to ``progress`` meanwhile."""
+        self.trainer.solve_progress = progress
+        try:
+            return self.trainer.optimum
+        finally:
+            self.trainer.solve_progress = None
+
+    @property
+    def layouts(self) -> int:
+        return self.trainer.layouts
+
+    @property
     def stop_reason(self) -> str | None:
         return self.trainer.stop_reason
+
+    @property
+    def stopped_by_rule(self) -> bool:
+        return self.trainer.stopped_by_rule
+
+    def next_epsilon(self) -> float:
+        return self.trainer.next_epsilon()
+
+    def flush(self) -> None:
+        """Apply the learner's deferred update (an on-policy one defers its last): before saving."""
+        self.trainer.agent.flush()
+
+    def test_episode(self, record: bool = False, layout: int | None = None) -> EpisodeResult:
+        return self.trainer.test_episode(record=record, layout=layout)
+
+    def test_layouts(self, layouts: "list[int] | None" = None) -> list[LayoutResult]:
+        return self.trainer.test_layouts(layouts)
+
+    def at_limit(self) -> str | None:
+        """The stop decision before the next episode (``max_episodes`` reached?)."""
+        return self.trainer.after_episode(None)
 
     @property
     def scene(self) -> "SceneConfig":
@@ -166,13 +201,15 @@ class TrainingRun:
         return self
 
     # --- episodes ------------------------------------------------------------------
-    def run_one(self, record: bool = False, on_step: Callable[[StepRecord], None] | None = None) -> tuple[EpisodeResult, str | None]:
-        """Play and learn from the next episode; returns it and the stop decision."""
+    def run_one(
+        self, record: bool = False, on_step: Callable[[StepRecord], None] | None = None, rule: bool = True
+    ) -> tuple[EpisodeResult, str | None]:
+        """Play and learn from the next episode; returns it and the stop decision
+        (``rule`` False: the stopping rule no longer stops this run)."""
         r = self.trainer.run_one(record=record, on_step=on_step)
-        stop = self.trainer.after_episode(r)
         for o in self.observers:
             o.on_episode(self, r)
-        return r, stop
+        return r, self.trainer.after_episode(r, rule=rule)
 
     def episodes(
         self,
@@ -183,15 +220,12 @@ class TrainingRun:
         """Episodes until a stop (``stop_reason`` says which): the stopping rule,
         ``max_episodes``, the ``budget``, or ``interrupted()`` after an episode."""
         pause_at = pause_episode()
-        for r in self.trainer.episodes(budget, record=record):
+        for r in self.trainer.episodes(budget, record=record, interrupted=interrupted):
             for o in self.observers:
                 o.on_episode(self, r)
             yield r
             if pause_at == r.episode:
                 pause_after_episode(interrupted)
-            if interrupted() and self.trainer.stop_reason != STOP_RULE:
-                self.trainer.stop_reason = INTERRUPTED
-                return
 
     # --- the table's record --------------------------------------------------------
     def manifest(self, progress: Progress | None = None, **extra: Any) -> dict[str, Any]:
@@ -205,12 +239,12 @@ class TrainingRun:
                 "episodes": [self.start_episode + 1, p.episodes], "seed": self.seed, "agent": self.agent,
                 "learn": self.learn.to_dict(), "stop_reason": self.stop_reason, "package_version": __version__,
             })
-        opt = self.trainer._optimum
+        optima = self.solved_optima
+        opt = None if optima is None else optima[0].optimum
         optimum = None if opt is None else {
             "least_actions": opt.least_actions, "best_return": opt.best_return, "actions": list(opt.actions),
         }
-        if opt is not None and self.trainer.layouts > 1:
-            optima = self.trainer.optima
+        if optima is not None and self.layouts > 1:
             extra.setdefault("layouts", {
                 "count": len(optima), "least_actions": [o.least_actions for o in optima],
                 "best_return": [o.best_return for o in optima],
@@ -219,26 +253,26 @@ class TrainingRun:
             extra["optimum"] = optimum
         return make_manifest(
             self.scene, self.learn, self.seed, self.agent, dataclasses.asdict(p), self.stop_reason,
-            stopped_by_rule=self.trainer.stopped_by_rule, history=history, **extra,
+            stopped_by_rule=self.stopped_by_rule, history=history, **extra,
         )
 
     def summary(self, test: EpisodeResult, wall_time: float, curves: EpisodeCurves | None = None) -> RunSummary:
         p, before, opt = self.progress, self._before, self.optimum
-        if self.trainer.layouts == 1:
+        if self.layouts == 1:
             optimal = int(reaches(opt, test.success, test.actions, test.reward))
         else:
-            optimal = sum(r.optimal for r in self.trainer.test_layouts())
+            optimal = sum(r.optimal for r in self.test_layouts())
         return RunSummary(
             seed=self.seed, agent=self.agent, episodes=p.episodes, successes=p.successes, steps=p.steps,
             run_episodes=p.episodes - before.episodes, run_successes=p.successes - before.successes,
             run_steps=p.steps - before.steps, first_episode=self.start_episode + 1,
             first_success=p.first_success, first_optimal=p.first_optimal,
-            stop_reason=str(self.stop_reason), stopped_by_rule=self.trainer.stopped_by_rule,
+            stop_reason=str(self.stop_reason), stopped_by_rule=self.stopped_by_rule,
             greedy_success=test.success, greedy_actions=test.actions, greedy_return=float(test.reward),
-            greedy_optimal=optimal == self.trainer.layouts,
+            greedy_optimal=optimal == self.layouts,
             least_actions=opt.least_actions, best_return=opt.best_return,
-            layouts=self.trainer.layouts, optimal_layouts=optimal, visited_states=len(self.table),
-            table_checksum=table_checksum(self.table), wall_time=round(wall_time, 4), test=test, curves=curves,
+            layouts=self.layouts, optimal_layouts=optimal, visited_states=len(self.values),
+            table_checksum=table_checksum(self.values), wall_time=round(wall_time, 4), test=test, curves=curves,
         )
 
     # --- a whole headless run ------------------------------------------------------
@@ -275,12 +309,12 @@ class TrainingRun:
                 "stopped after episode %d: %s; %d successes in total, %d steps",
                 p.episodes, self.stop_reason, p.successes, p.steps,
             )
-            log.info("saving table %s (%d visited states)", outputs.paths.table, len(self.table))
-            self.trainer.agent.flush()  # an on-policy learner's deferred last update belongs in the table
-            outputs.commit(self.table, self.manifest(episode_csv=outputs.files.csv.describe()), latch)
-        self.trainer.agent.flush()
+            log.info("saving table %s (%d visited states)", outputs.paths.table, len(self.values))
+            self.flush()  # an on-policy learner's deferred last update belongs in the table
+            outputs.commit(self.values, self.manifest(episode_csv=outputs.files.csv.describe()), latch)
+        self.flush()
         wall = time.perf_counter() - started
-        test = self.trainer.test_episode(record=record_test)
+        test = self.test_episode(record=record_test)
         return self.summary(test, wall, curves.curves() if curves is not None else None)
 
 
@@ -303,7 +337,7 @@ def run_headless(
 
     started = time.perf_counter()
     env = make_env(scene)
-    run = TrainingRun(env, learn, seed, agent, optimum=optimum)
+    run = TrainingRun(env, RunState(learn, seed, agent), optimum=optimum)
     outputs = None
     if save_to is not None:
         save_to = Path(save_to)

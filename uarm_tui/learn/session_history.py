@@ -27,7 +27,7 @@ from uarm_tui.learn.storage import SUFFIX, prepare_table
 
 if TYPE_CHECKING:
     from uarm_tui.learn.episode import EpisodeResult
-    from uarm_tui.learn.qtable import QTable
+    from uarm_tui.learn.values import LearnedValues
     from uarm_tui.learn.run import TrainingRun
 
 CHUNK = 1 << 16
@@ -123,8 +123,8 @@ class SessionHistory:
 
         return prepare_atomic(target, write)
 
-    def save_new(self, directory: Path, stem: str, table: "QTable", manifest: dict[str, Any], upto: int) -> Path:
-        """Save ``table`` with its CSV (rows up to ``upto``) and log under the first
+    def save_new(self, directory: Path, stem: str, values: "LearnedValues", manifest: dict[str, Any], upto: int) -> Path:
+        """Save ``values`` with its CSV (rows up to ``upto``) and log under the first
         free ``STEM``, ``STEM-2``, ... in ``directory`` (no file of that stem may
         exist); returns the table's path. Nothing existing is ever replaced."""
         for copy in range(1, MAX_COPIES + 1):
@@ -138,7 +138,7 @@ class SessionHistory:
         parts = [csv_file]
         try:
             parts.append(self._prepare_log(log_path(table_file), f"saved {table_file} at episode {upto}"))
-            parts.append(prepare_table(table_file, table, {**manifest, "episode_csv": info}))
+            parts.append(prepare_table(table_file, values, {**manifest, "episode_csv": info}))
         except BaseException:
             for p in parts:
                 p.discard()

@@ -1,4 +1,8 @@
-"""Q-table files: one ``NAME.npz`` holding the visited rows and a JSON manifest.
+"""Table files: one ``NAME.npz`` holding a learner's values and a JSON manifest.
+
+The values are any :class:`~uarm_tui.learn.values.LearnedValues`; their arrays
+and the manifest's ``values_kind`` (absent for a Q-table, kind ``"qtable"``, so
+those files are what they always were) choose the loader.
 
 Saving is atomic (the previous file stays intact until the new one is
 complete) and loading never unpickles: the archive is opened as a plain zip,
@@ -27,8 +31,10 @@ from numpy.lib import format as npy_format
 from uarm_tui import __version__
 from uarm_tui.atomic import PreparedFile, check_regular_file, is_temporary, prepare_atomic
 from uarm_tui.errors import UarmError
-from uarm_tui.learn.config import AGENTS, LearnConfig, learn_from_mapping
-from uarm_tui.learn.qtable import QTable
+import uarm_tui.learn.qtable  # noqa: F401  (registers the Q-table's loader)
+from uarm_tui.learn.agents import AGENT_CLASSES
+from uarm_tui.learn.config import LearnConfig, learn_from_mapping
+from uarm_tui.learn.values import DEFAULT_KIND, KINDS, LearnedValues, ValuesKind
 from uarm_tui.settings import SEED_RANGE, check_number, one_line, show_value
 from uarm_tui.sim.config import SceneConfig, scene_from_mapping
 from uarm_tui.sim.interface import space_sizes
@@ -39,12 +45,8 @@ SUFFIX = ".npz"
 MAX_TABLE_BYTES = 2 * 1024**3  # far above any lattice we support; refuses absurd files early
 MAX_MANIFEST_BYTES = 1_000_000
 
-# member name -> (dtype, number of dimensions)
-_MEMBERS: dict[str, tuple[np.dtype, int]] = {
-    "states": (np.dtype("<i8"), 1),
-    "values": (np.dtype("<f8"), 2),
-    "manifest": (np.dtype("u1"), 1),
-}
+MANIFEST_MEMBER = ("manifest", (np.dtype("u1"), 1))  # name, (dtype, number of dimensions)
+KIND_KEY = "values_kind"  # in the manifest; left out for the default kind (a Q-table)
 _REQUIRED: dict[str, type | tuple[type, ...]] = {
     "format": str,
     "format_version": int,
@@ -66,9 +68,9 @@ SHA256_HEX = frozenset("0123456789abcdef")
 
 @dataclasses.dataclass(frozen=True)
 class LoadedTable:
-    """A validated table file: the table, its manifest, and the configs it was made with."""
+    """A validated table file: the learnt values, its manifest, and the configs it was made with."""
 
-    table: QTable
+    values: LearnedValues
     manifest: dict[str, Any]
     path: Path
     scene: SceneConfig
@@ -94,18 +96,27 @@ class LoadedTable:
         return info["sha256"] if isinstance(info, dict) else None
 
 
-def _arrays(table: QTable) -> tuple[np.ndarray, np.ndarray]:
-    states, values = table.to_arrays()
-    return np.ascontiguousarray(states, dtype="<i8"), np.ascontiguousarray(values, dtype="<f8")
+def _arrays(values: LearnedValues) -> dict[str, np.ndarray]:
+    """The values' arrays, contiguous, in their kind's member dtypes."""
+    members = _kind(values.kind, None).members
+    return {k: np.ascontiguousarray(a, dtype=members[k][0]) for k, a in values.to_arrays().items()}
 
 
-def _checksum(states: np.ndarray, values: np.ndarray) -> str:
-    return hashlib.sha256(states.tobytes() + values.tobytes()).hexdigest()
+def _checksum(arrays: Mapping[str, np.ndarray]) -> str:
+    return hashlib.sha256(b"".join(a.tobytes() for a in arrays.values())).hexdigest()
 
 
-def table_checksum(table: QTable) -> str:
-    """sha256 (hex) of the little-endian ``states`` bytes followed by the ``values`` bytes."""
-    return _checksum(*_arrays(table))
+def table_checksum(values: LearnedValues) -> str:
+    """sha256 (hex) of the arrays' bytes, member after member (a Q-table: the
+    little-endian ``states`` bytes followed by the ``values`` bytes)."""
+    return _checksum(_arrays(values))
+
+
+def _kind(kind: object, path: Path | None) -> ValuesKind:
+    spec = KINDS.get(kind) if isinstance(kind, str) else None
+    if spec is None:
+        raise UarmError(f"manifest: unknown values_kind {show_value(kind)} (known: {', '.join(sorted(KINDS))})", path)
+    return spec
 
 
 def make_manifest(
@@ -130,21 +141,23 @@ def make_manifest(
     }
 
 
-def prepare_table(path: Path, table: QTable, manifest: dict) -> PreparedFile:
+def prepare_table(path: Path, values: LearnedValues, manifest: dict) -> PreparedFile:
     """Write the table file under a temporary name (see :func:`save_table`);
     ``commit()`` the result to make it appear, e.g. together with its CSV and log."""
     path = Path(path)
-    states, values = _arrays(table)
+    arrays = _arrays(values)
+    if MANIFEST_MEMBER[0] in arrays:
+        raise ValueError(f"a values array may not be called {MANIFEST_MEMBER[0]!r}")
     full = dict(manifest)
     full.update(
         format=FORMAT,
         format_version=FORMAT_VERSION,
         package_version=__version__,
-        checksum=_checksum(states, values),
-        n_states=int(table.n_states),
-        n_actions=int(table.n_actions),
-        q_init=float(table.q_init),
+        checksum=_checksum(arrays),
+        **values.manifest_fields(),
     )
+    if values.kind != DEFAULT_KIND:
+        full[KIND_KEY] = values.kind
     full.setdefault("created", datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"))
     try:
         text = json.dumps(full, sort_keys=True, allow_nan=False)
@@ -152,18 +165,19 @@ def prepare_table(path: Path, table: QTable, manifest: dict) -> PreparedFile:
         raise UarmError(f"cannot save table: {one_line(exc)}", path) from None
     blob = np.frombuffer(text.encode("utf-8"), dtype=np.uint8)
     buffer = io.BytesIO()
-    np.savez(buffer, states=states, values=values, manifest=blob)
+    np.savez(buffer, **arrays, manifest=blob)
     data = buffer.getvalue()
     return prepare_atomic(path, lambda h: h.write(data))
 
 
-def save_table(path: Path, table: QTable, manifest: dict) -> Path:
-    """Write ``table`` atomically as one ``.npz`` (no pickle) with its manifest.
+def save_table(path: Path, values: LearnedValues, manifest: dict) -> Path:
+    """Write ``values`` atomically as one ``.npz`` (no pickle) with its manifest.
 
-    ``format``, ``format_version``, ``package_version``, ``checksum``,
-    ``n_states``, ``n_actions``, ``q_init`` and ``created`` (unless given) are
-    filled in here, so every saved file is self-describing."""
-    return prepare_table(path, table, manifest).commit()
+    ``format``, ``format_version``, ``package_version``, ``checksum``, the
+    values' ``manifest_fields()`` (a Q-table: ``n_states``, ``n_actions``,
+    ``q_init``), ``values_kind`` (unless a Q-table) and ``created`` (unless
+    given) are filled in here, so every saved file is self-describing."""
+    return prepare_table(path, values, manifest).commit()
 
 
 def load_table(path: Path | str, scene: SceneConfig | None = None) -> LoadedTable:
@@ -174,13 +188,14 @@ def load_table(path: Path | str, scene: SceneConfig | None = None) -> LoadedTabl
     size = _check_file(path)
     try:
         with zipfile.ZipFile(path) as archive:
-            headers = _check_members(path, archive, size)
-            manifest = _read_manifest(path, archive, headers["manifest"])
+            manifest = _read_manifest(path, archive, size)
+            kind = _kind(manifest.get(KIND_KEY, DEFAULT_KIND), path)
+            members = {name: (np.dtype(dtype), ndim) for name, (dtype, ndim) in kind.members.items()}
+            headers = _check_members(path, archive, size, dict([MANIFEST_MEMBER], **members))
             made_for = _check_manifest(path, manifest, scene)
             n_states, n_actions = space_sizes(made_for)
-            _check_sizes(path, manifest, headers, n_states, n_actions)
-            states = _read_array(path, archive, "states")
-            values = _read_array(path, archive, "values")
+            _check_sizes(path, manifest, headers, n_states, n_actions, kind)
+            arrays = {name: _read_array(path, archive, name, dtype) for name, (dtype, _) in members.items()}
     except zipfile.BadZipFile:
         raise UarmError("not a uarm-tui table (not a valid .npz archive; truncated or corrupt?)", path) from None
     except UarmError:
@@ -188,15 +203,17 @@ def load_table(path: Path | str, scene: SceneConfig | None = None) -> LoadedTabl
     except (OSError, EOFError, ValueError, RuntimeError, NotImplementedError, OverflowError) as exc:
         # zip/npy read failures on damaged bytes (the checks above catch what they can by name)
         raise UarmError(f"corrupt table file ({type(exc).__name__}: {one_line(exc, 120)})", path) from None
-    if _checksum(states, values) != manifest["checksum"]:
+    if _checksum(arrays) != manifest["checksum"]:
         raise UarmError("checksum mismatch: the table's arrays were changed or damaged", path)
-    _check_values(path, states, values, n_states)
     learn = learn_from_mapping(manifest["learn"], f"{path}: manifest")
     q_init = learn.q_init
     if "q_init" in manifest:
         q_init = check_number("q_init", manifest["q_init"], _Q_INIT_RANGE, False, f"{path}: manifest")
-    table = QTable.from_arrays(n_states, n_actions, float(q_init), states, values)
-    return LoadedTable(table, manifest, path, made_for, learn)
+    try:
+        values = kind.load(arrays, dict(manifest, q_init=float(q_init)), n_states, n_actions)
+    except ValueError as exc:
+        raise UarmError(one_line(exc), path) from None
+    return LoadedTable(values, manifest, path, made_for, learn)
 
 
 def _check_file(path: Path) -> int:
@@ -224,32 +241,39 @@ class _Header:
     data_bytes: int
 
 
-def _check_members(path: Path, archive: zipfile.ZipFile, file_size: int) -> dict[str, _Header]:
-    """Each member's .npy header, checked without reading its data."""
+def _check_members(
+    path: Path, archive: zipfile.ZipFile, file_size: int, members: Mapping[str, tuple[np.dtype, int]]
+) -> dict[str, _Header]:
+    """Each member's .npy header (``members``: name -> dtype, dimensions), checked without reading its data."""
     names = {info.filename: info for info in archive.infolist()}
-    expected = {f"{m}.npy" for m in _MEMBERS}
+    expected = {f"{m}.npy" for m in members}
     if set(names) != expected:
         missing = sorted(expected - set(names))
         what = f"missing {missing[0]}" if missing else f"unexpected member {sorted(set(names) - expected)[0]}"
         raise UarmError(f"not a uarm-tui table ({what})", path)
     headers = {}
-    for member, (dtype, ndim) in _MEMBERS.items():
-        info = names[f"{member}.npy"]
-        if info.compress_type != zipfile.ZIP_STORED:
-            raise UarmError(f"{member}: compressed members are not accepted", path)
-        if info.file_size > file_size:
-            raise UarmError(f"{member}: claims {info.file_size} bytes, more than the whole file", path)
-        with archive.open(info) as handle:
-            header = _read_header(path, member, handle)
-            offset = handle.tell()
-        if header.dtype.hasobject:
-            raise UarmError(f"{member}: object arrays are refused (they would need pickle)", path)
-        if header.dtype != dtype or len(header.shape) != ndim:
-            raise UarmError(f"{member}: expected a {ndim}-d {dtype} array, found {len(header.shape)}-d {header.dtype}", path)
-        if offset + header.data_bytes != info.file_size:
-            raise UarmError(f"{member}: size does not match its shape {header.shape} (truncated?)", path)
-        headers[member] = header
+    for member, (dtype, ndim) in members.items():
+        headers[member] = _check_member(path, archive, names[f"{member}.npy"], member, dtype, ndim, file_size)
     return headers
+
+
+def _check_member(
+    path: Path, archive: zipfile.ZipFile, info: zipfile.ZipInfo, member: str, dtype: np.dtype, ndim: int, file_size: int
+) -> _Header:
+    if info.compress_type != zipfile.ZIP_STORED:
+        raise UarmError(f"{member}: compressed members are not accepted", path)
+    if info.file_size > file_size:
+        raise UarmError(f"{member}: claims {info.file_size} bytes, more than the whole file", path)
+    with archive.open(info) as handle:
+        header = _read_header(path, member, handle)
+        offset = handle.tell()
+    if header.dtype.hasobject:
+        raise UarmError(f"{member}: object arrays are refused (they would need pickle)", path)
+    if header.dtype != dtype or len(header.shape) != ndim:
+        raise UarmError(f"{member}: expected a {ndim}-d {dtype} array, found {len(header.shape)}-d {header.dtype}", path)
+    if offset + header.data_bytes != info.file_size:
+        raise UarmError(f"{member}: size does not match its shape {header.shape} (truncated?)", path)
+    return header
 
 
 def _read_header(path: Path, member: str, handle: Any) -> _Header:
@@ -271,10 +295,16 @@ def _read_header(path: Path, member: str, handle: Any) -> _Header:
     return _Header(tuple(shape), dtype, math.prod(shape) * dtype.itemsize)
 
 
-def _read_manifest(path: Path, archive: zipfile.ZipFile, header: _Header) -> dict[str, Any]:
+def _read_manifest(path: Path, archive: zipfile.ZipFile, file_size: int) -> dict[str, Any]:
+    """The manifest member, header checked first: it names the kind, and so the other members."""
+    name, (dtype, ndim) = MANIFEST_MEMBER
+    info = next((i for i in archive.infolist() if i.filename == f"{name}.npy"), None)
+    if info is None:
+        raise UarmError(f"not a uarm-tui table (missing {name}.npy)", path)
+    header = _check_member(path, archive, info, name, dtype, ndim, file_size)
     if header.data_bytes > MAX_MANIFEST_BYTES:
         raise UarmError(f"manifest too large ({header.data_bytes} bytes)", path)
-    raw = _read_array(path, archive, "manifest").tobytes()
+    raw = _read_array(path, archive, name, dtype).tobytes()
     try:
         manifest = json.loads(raw.decode("utf-8"), parse_constant=_reject_constant)
     except (UnicodeDecodeError, ValueError, RecursionError):  # JSONDecodeError is a ValueError
@@ -323,8 +353,8 @@ def _check_manifest(path: Path, m: dict[str, Any], scene: SceneConfig | None) ->
         if progress[key] is not None and not 1 <= progress[key] <= episodes:
             raise UarmError(f"manifest: progress.{key} = {progress[key]} is not one of the {episodes} episodes", path)
     check_number("seed", m["seed"], SEED_RANGE, True, f"{path}: manifest")
-    if m["agent"] not in AGENTS:
-        raise UarmError(f"manifest: unknown agent {show_value(m['agent'])} (known: {', '.join(AGENTS)})", path)
+    if m["agent"] not in AGENT_CLASSES:
+        raise UarmError(f"manifest: unknown agent {show_value(m['agent'])} (known: {', '.join(AGENT_CLASSES)})", path)
     for key, kind in (("history", list), ("optimum", dict)):
         if key in m and not isinstance(m[key], kind):
             raise UarmError(f"manifest: {key} is not a {kind.__name__}", path)
@@ -349,26 +379,19 @@ def require_scene(made_for: SceneConfig, scene: SceneConfig, path: Path, fix: st
         )
 
 
-def _check_sizes(path: Path, m: dict[str, Any], h: dict[str, _Header], n_states: int, n_actions: int) -> None:
+def _check_sizes(
+    path: Path, m: dict[str, Any], h: dict[str, _Header], n_states: int, n_actions: int, kind: ValuesKind
+) -> None:
     if (m["n_states"], m["n_actions"]) != (n_states, n_actions):
         raise UarmError(
             f"manifest says {m['n_states']} states x {m['n_actions']} actions, its scene has {n_states} x {n_actions}", path
         )
-    (rows,) = h["states"].shape
-    if h["values"].shape != (rows, n_actions):
-        raise UarmError(f"values has shape {h['values'].shape}, expected ({rows}, {n_actions})", path)
-    if rows > n_states:
-        raise UarmError(f"{rows} rows, more than the scene's {n_states} states", path)
+    problem = kind.check(m, {name: h[name].shape for name in kind.members}, n_states, n_actions)
+    if problem is not None:
+        raise UarmError(problem, path)
 
 
-def _read_array(path: Path, archive: zipfile.ZipFile, member: str) -> np.ndarray:
+def _read_array(path: Path, archive: zipfile.ZipFile, member: str, dtype: np.dtype) -> np.ndarray:
     with archive.open(f"{member}.npy") as handle:
         array = npy_format.read_array(handle, allow_pickle=False)
-    return np.ascontiguousarray(array, dtype=_MEMBERS[member][0])
-
-
-def _check_values(path: Path, states: np.ndarray, values: np.ndarray, n_states: int) -> None:
-    if states.size and (states[0] < 0 or states[-1] >= n_states or np.any(np.diff(states) <= 0)):
-        raise UarmError(f"states must be distinct observations in [0, {n_states}), sorted", path)
-    if not np.all(np.isfinite(values)):
-        raise UarmError("values contain NaN or infinity", path)
+    return np.ascontiguousarray(array, dtype=dtype)

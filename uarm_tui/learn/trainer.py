@@ -8,7 +8,8 @@ conditions alone can stop on an episode whose ties were broken at random while
 the test policy, breaking them to the lowest action, loops (relative moves on
 ``scenes/fine.toml``, seeds 1 and 2); in the report's scene the fifth never
 changed a stop. :meth:`Trainer.after_episode`
-is the one place that decides a stop; the headless run and the dashboard both call it.
+is the one place that decides a stop (and the only one that sets ``stop_reason``
+or reads ``max_episodes``); the headless run, the dashboard and the race all call it.
 
 With random layouts (several start layouts) the rule generalises: stop when, after
 ``min_episodes``, the greedy policy is optimal on *every* training layout (each
@@ -35,8 +36,9 @@ from uarm_tui.learn.episode import (
     reset_seed,
     run_episode,
 )
-from uarm_tui.learn.qtable import QTable
+from uarm_tui.learn.run_state import Progress, RunState
 from uarm_tui.learn.solver import LayoutOptimum, Optimum, Progress as SolveProgress, solve_layouts
+from uarm_tui.learn.values import LearnedValues
 from uarm_tui.sim.interface import PlanningEnv
 
 STOP_RULE = "stopping_rule"
@@ -69,38 +71,23 @@ class LayoutResult:
         return self.result.actions - self.optimum.least_actions if self.result.success else None
 
 
-@dataclasses.dataclass
-class Progress:
-    """Everything a resumed run needs besides the table (saved in its manifest)."""
-
-    episodes: int = 0
-    successes: int = 0
-    steps: int = 0
-    first_success: int | None = None
-    first_optimal: int | None = None
-
-
 class Trainer:
     """Runs episodes until the stopping rule, ``max_episodes`` or a budget ends it."""
 
     def __init__(
         self,
         env: PlanningEnv,
-        config: LearnConfig,
-        seed: int,
-        agent: str = "qlearning",
-        table: QTable | None = None,
-        progress: Progress | None = None,
+        state: RunState,
+        *,
         optimum: Optimum | None = None,
         optima: tuple[LayoutOptimum, ...] | None = None,
         solve_progress: SolveProgress | None = None,
     ) -> None:
         self.env = env
-        self.config = config
-        self.seed = seed
-        self.table = table or QTable(int(env.observation_space.n), int(env.action_space.n), config.q_init)
-        self.agent: Agent = make_agent(agent, self.table, config)
-        self.progress = progress or Progress()
+        self.config: LearnConfig = state.learn
+        self.seed = state.seed
+        self.agent: Agent = make_agent(state.agent, state.values, self.config, env)
+        self.progress = Progress() if state.progress is None else dataclasses.replace(state.progress)
         self.layouts = len(env.layouts)
         self.training_layouts: tuple[int, ...] = tuple(getattr(env, "training_layouts", range(self.layouts)))
         if optima is None and optimum is not None and self.layouts == 1:
@@ -109,8 +96,13 @@ class Trainer:
         self._optima = optima
         self.solve_progress = solve_progress
         self._all_optimal_at: int | None = None  # the episode after which every layout was last found optimal
-        self.stop_reason: str | None = None
+        self.stop_reason: str | None = state.stop_reason  # why the run stopped (a resumed table's until decided anew)
         self.stopped_by_rule = False
+
+    @property
+    def values(self) -> LearnedValues:
+        """The learner's values (what the test policy, the heatmap and storage read)."""
+        return self.agent.values
 
     @property
     def optima(self) -> tuple[LayoutOptimum, ...]:
@@ -125,8 +117,13 @@ class Trainer:
         return self.optima[0].optimum
 
     @property
-    def _optimum(self) -> Optimum | None:  # solved yet? (without solving)
-        return None if self._optima is None else self._optima[0].optimum
+    def solved_optima(self) -> tuple[LayoutOptimum, ...] | None:
+        """The optima if solved already (``None``: not yet; nothing is solved here)."""
+        return self._optima
+
+    def share_optima(self, optima: tuple[LayoutOptimum, ...] | None) -> None:
+        """Take another trainer's optima of the same scene (None: solve on first need)."""
+        self._optima = optima
 
     def next_epsilon(self) -> float:
         return self.config.epsilon_for(self.progress.episodes + 1)
@@ -141,20 +138,31 @@ class Trainer:
         # exploration broke its ties at random, so by itself it does not show that
         return report and self.greedy_is_optimal()
 
-    def after_episode(self, r: EpisodeResult, budget_used: bool = False) -> str | None:
-        """The stop decision after training episode ``r``: :data:`STOP_RULE`, then
-        :data:`BUDGET` (``budget_used``: the caller's episode budget is spent), then
-        :data:`MAX_EPISODES`, or ``None`` (go on). Records it in ``stop_reason``."""
-        if self.stopping_rule(r):
-            self.stop_reason = STOP_RULE
+    def after_episode(
+        self, r: EpisodeResult | None, budget_used: bool = False, interrupted: bool = False, rule: bool = True
+    ) -> str | None:
+        """The stop decision after training episode ``r`` (``None``: before an
+        episode, when only the limits apply): :data:`STOP_RULE` (unless ``rule`` is
+        False: a dashboard trains on past it), then :data:`INTERRUPTED` (Ctrl-C),
+        then :data:`BUDGET` (``budget_used``: the caller's episode budget is spent),
+        then :data:`MAX_EPISODES`, or ``None`` (go on). Records it in
+        ``stop_reason``; before an episode, only a stop is recorded (a resumed
+        table keeps its own until an episode runs)."""
+        if r is not None and self.stopping_rule(r):
             self.stopped_by_rule = True
-        elif budget_used:
-            self.stop_reason = BUDGET
-        elif self.progress.episodes >= self.config.max_episodes:
-            self.stop_reason = MAX_EPISODES
-        else:
-            return None
-        return self.stop_reason
+            if rule:
+                return self._decided(STOP_RULE)
+        if interrupted:
+            return self._decided(INTERRUPTED)
+        if budget_used:
+            return self._decided(BUDGET)
+        if self.progress.episodes >= self.config.max_episodes:
+            return self._decided(MAX_EPISODES)
+        return self._decided(None) if r is not None else None
+
+    def _decided(self, reason: str | None) -> str | None:
+        self.stop_reason = reason
+        return reason
 
     def greedy_is_optimal(self) -> bool:
         """Does the greedy policy succeed in the least actions with the best return,
@@ -197,23 +205,24 @@ class Trainer:
                 p.first_optimal = k
         return r
 
-    def episodes(self, budget: int | None = None, record: Callable[[int], bool] | None = None) -> Iterator[EpisodeResult]:
+    def episodes(
+        self,
+        budget: int | None = None,
+        record: Callable[[int], bool] | None = None,
+        interrupted: Callable[[], bool] = lambda: False,
+    ) -> Iterator[EpisodeResult]:
         """Yield episodes until a stop; ``stop_reason`` says which. ``record(k)``
-        says whether episode k keeps its step records (for replays)."""
-        self.stop_reason = None
+        says whether episode k keeps its step records (for replays); ``interrupted()``
+        is asked after each episode, once the consumer has handled it."""
         ran = 0
+        if self.after_episode(None, budget_used=budget is not None and budget <= 0) is not None:
+            return
         while True:
-            if self.progress.episodes >= self.config.max_episodes:
-                self.stop_reason = MAX_EPISODES
-                return
-            if budget is not None and ran >= budget:
-                self.stop_reason = BUDGET
-                return
             k = self.progress.episodes + 1
             r = self.run_one(record=bool(record and record(k)))
             ran += 1
             yield r
-            if self.after_episode(r, budget_used=budget is not None and ran >= budget) is not None:
+            if self.after_episode(r, budget_used=budget is not None and ran >= budget, interrupted=interrupted()) is not None:
                 return
 
     def test_episode(self, learn: bool = False, record: bool = False, layout: int | None = None) -> EpisodeResult:

@@ -28,7 +28,6 @@ from uarm_tui.sim.config import SceneConfig
 
 if TYPE_CHECKING:
     from uarm_tui.learn.run import TrainingRun
-    from uarm_tui.learn.trainer import Trainer
 
 MAX_NAME_ATTEMPTS = 10_000
 
@@ -139,22 +138,23 @@ class ReplayRecorder:
 
     def on_episode(self, run: "TrainingRun", result: EpisodeResult) -> None:
         """As an observer of a :class:`~uarm_tui.learn.run.TrainingRun`."""
-        self.after_episode(run.trainer, result)
+        self.after_episode(run, result)
 
-    def after_episode(self, trainer: "Trainer", result: EpisodeResult) -> list[Path]:
+    def after_episode(self, run: Any, result: EpisodeResult) -> list[Path]:
         """The default recording of a training run, to call after each episode.
 
         Saves the first successful episode, every ``every``-th one, and, right
         after the episode at which the greedy policy first became optimal, a
-        greedy test episode (``first-optimal``). ``trainer`` is a
-        :class:`~uarm_tui.learn.trainer.Trainer` (``progress``, ``test_episode``)."""
+        greedy test episode (``first-optimal``). ``run`` is a
+        :class:`~uarm_tui.learn.run.TrainingRun` (or anything with its ``progress``
+        and ``test_episode``); the Q-values recorded are its learner's ``values``."""
         out: list[Path] = []
-        p = trainer.progress
+        p = run.progress
         if result.steps is not None:
             if result.success and p.first_success == result.episode:
                 out.append(self.save(result, "first-success"))
             if self.every is not None and result.episode % self.every == 0:
                 out.append(self.save(result, "every"))
         if p.first_optimal == result.episode:
-            out.append(self.save(trainer.test_episode(record=True), "first-optimal", episode=result.episode))
+            out.append(self.save(run.test_episode(record=True), "first-optimal", episode=result.episode))
         return out

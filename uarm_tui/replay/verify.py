@@ -8,8 +8,10 @@ Two independent checks, step by step:
   bin, the move's path; within ``POSITION_TOLERANCE``) and the episode's end
   must match;
 * the agent: from the recorded generator seed (``rng``) and epsilon, and the recorded
-  Q-values of each state, the agent class named in the header must choose the
-  recorded action and exploration flag (the greedy policy for test episodes).
+  Q-values of each state (read back as :class:`RecordedValues`, a
+  :class:`~uarm_tui.learn.values.LearnedValues`), the agent class named in the
+  header must choose the recorded action and exploration flag (``agent.choose``;
+  the greedy action of those values for test episodes).
 
 So every saved replay doubles as a determinism check of simulator and learner.
 The Q-values themselves come from the table and are not re-derived.
@@ -22,9 +24,10 @@ import math
 import random
 from typing import Any
 
+import numpy as np
+
 from uarm_tui.learn.agents import make_agent
 from uarm_tui.learn.episode import step_record
-from uarm_tui.learn.qtable import QTable
 from uarm_tui.replay.format import Replay
 from uarm_tui.replay.schema import HUMAN
 from uarm_tui.numbers import plural
@@ -101,14 +104,51 @@ def _deviation(a: Any, b: Any) -> float:
     return max((abs(float(x) - float(y)) for x, y in zip(a, b)), default=0.0)
 
 
+class RecordedValues:
+    """The Q-values a replay recorded, one row per observation seen (LearnedValues;
+    read-only, never saved)."""
+
+    kind = "recorded"
+
+    def __init__(self, n_actions: int) -> None:
+        self.n_actions = n_actions
+        self.rows: dict[Any, tuple[float, ...]] = {}
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def record(self, obs: Any, q_values: tuple[float, ...]) -> None:
+        self.rows[obs] = q_values
+
+    def action_values(self, obs: Any) -> np.ndarray:
+        return np.array(self.rows[obs], dtype=np.float64)
+
+    def greedy_action(self, obs: Any) -> int:
+        return int(np.argmax(self.action_values(obs)))  # ties to the lowest action
+
+    def has_values(self, obs: Any) -> bool:
+        return obs in self.rows
+
+    def copy(self) -> "RecordedValues":
+        other = RecordedValues(self.n_actions)
+        other.rows = dict(self.rows)
+        return other
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        raise TypeError("recorded Q-values are not saved")
+
+    def manifest_fields(self) -> dict[str, Any]:
+        raise TypeError("recorded Q-values are not saved")
+
+
 def verify_replay(replay: Replay) -> Verification:
     h = replay.header
     env = PickPlaceEnv(replay.scene)
     options = {k: v for k, v in (("layout", h.get("layout")), ("gripper", h.get("start"))) if v is not None}
     obs, _ = env.reset(options=options or None)  # the recorded start layout (and exploring start)
-    table = QTable(env.observation_space.n, env.action_space.n, replay.learn.q_init)
+    seen = RecordedValues(int(env.action_space.n))  # the recorded Q-values so far
     human = h["agent"] == HUMAN  # a person chose every action: only the simulator is checked
-    agent = None if human else make_agent(h["agent"], table, replay.learn)
+    agent = None if human else make_agent(h["agent"], None, replay.learn, env)
     rng = random.Random(h["rng"])  # None for greedy episodes, which draw nothing
     largest = 0.0
     n = len(replay.steps)
@@ -120,15 +160,15 @@ def verify_replay(replay: Replay) -> Verification:
         k = rec.index
         if rec.obs != obs:
             return done(Difference(k, "obs", rec.obs, obs), k - 1)
-        table.rows[obs] = list(rec.q_values)
+        seen.record(obs, rec.q_values)
         if agent is None or (not h["greedy"] and not agent.choices_replayable):
             # a person's choices, or a learner whose exploration depends on counts a replay
             # does not record: the actions are taken as recorded, the simulator still checked
             action, explored = rec.action, rec.explored
         elif h["greedy"]:
-            action, explored = agent.greedy(obs), False
+            action, explored = seen.greedy_action(obs), False
         else:
-            action, explored = agent.act(obs, h["epsilon"], rng)
+            action, explored = agent.choose(seen.action_values(obs).tolist(), h["epsilon"], rng)
         source = f"the {h['agent']} agent (recorded generator, epsilon and Q-values)"
         if action != rec.action:
             return done(Difference(k, "action", f"{rec.action} ({rec.label})", f"{action} ({env.action_label(action)})", source), k - 1)

@@ -1,18 +1,20 @@
-"""What every learner shares: the table the test policy reads, exploration and the update hook.
+"""What every tabular learner shares: the table the test policy reads, exploration and the update hook.
 
 An agent chooses actions and learns from transitions; it never sees the
 simulator, only observations and rewards. The training loop calls
 ``begin_episode()``, then per step ``act(obs, epsilon, rng)`` and
 ``learn(obs, action, reward, next_obs, terminated)``; the test policy is
 ``greedy(obs)``. ``table`` is the one Q-table that ``greedy`` reads and that is
-saved; anything else a learner keeps (a second estimate, a model, exploration
-values) lives in memory only.
+saved; every reader outside the learner sees it as ``values``
+(:class:`~uarm_tui.learn.values.LearnedValues`). Anything else a learner keeps
+(a second estimate, a model, exploration values) lives in memory only.
 """
 
 from __future__ import annotations
 
 import random
-from typing import Callable, Optional
+from collections.abc import Sequence
+from typing import Any, Callable, Optional
 
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.exploration import CountBonus
@@ -22,7 +24,8 @@ UpdateHook = Callable[[int, int, float, float, float, int, bool], None]
 
 
 class TabularAgent:
-    """Epsilon-greedy on ``table`` with random ties, or the count-based bonus.
+    """Epsilon-greedy on ``table`` with random ties, or the count-based bonus
+    (``exploration_bonus``, :class:`~uarm_tui.learn.exploration.CountBonus`).
 
     A terminal step never bootstraps (nothing follows it). A truncated step
     does: the state after it was not an end of the task, only of our patience.
@@ -32,7 +35,14 @@ class TabularAgent:
     always_explores = False
     ties_are_greedy = False  # True: a random pick among tied best actions is not exploration
 
+    @classmethod
+    def initial_values(cls, observation_space: Any, action_space: Any, config: LearnConfig) -> QTable:
+        """The values a new run starts from: an empty table at ``q_init``."""
+        return QTable(int(observation_space.n), int(action_space.n), config.q_init)
+
     def __init__(self, table: QTable, config: LearnConfig) -> None:
+        if not isinstance(table, QTable):
+            raise TypeError(f"the {self.name} learner keeps a Q-table, not {type(table).__name__}")
         self.table = table
         self.config = config
         self.n_actions = table.n_actions
@@ -41,12 +51,17 @@ class TabularAgent:
         self.update_hook: Optional[UpdateHook] = None
         weight = 0.0 if self.always_explores else config.bonus_for(self.name)
         self.explorer: CountBonus | None = CountBonus(self.n_actions, weight) if weight > 0 else None
-        # Whether act() is a function of (Q-row, epsilon, generator) alone, so a replay
-        # that records those can re-derive every choice: not under the bonus, whose
-        # choices also depend on visit counts (and, for planners, exploration values).
+        # Whether act() is a function of (Q-row, epsilon, generator) alone (``choose``), so
+        # a replay that records those can re-derive every choice: not under the bonus,
+        # whose choices also depend on what was tried (and, for planners, exploration values).
         self.choices_replayable = self.explorer is None
         self.epsilon = 0.0  # of the episode being played (on-policy targets need it)
         self._rng = random.Random(f"uarm-tui:{self.name}")  # until act() hands over the episode's
+
+    @property
+    def values(self) -> QTable:
+        """What every reader outside the learner reads (the table, as LearnedValues)."""
+        return self.table
 
     # --- the training loop's calls -----------------------------------------------------
     def begin_episode(self) -> None:
@@ -66,9 +81,21 @@ class TabularAgent:
             action = self.explorer.choose(obs, self.exploration_scores(obs), rng)
             row = self.table.row(obs)  # the row exists once the state is acted in, as under epsilon-greedy
             return action, action != row.index(max(row))
+        return self.choose(self.table.row(obs), epsilon, rng)
+
+    def behaviour_epsilon(self, epsilon: float) -> float:
+        """The share of random actions the behaviour policy really used in an episode
+        scheduled at ``epsilon`` (what the episode CSV logs): 1 for the random
+        baseline, 0 under the bonus (its choices are deterministic but for ties)."""
+        if self.always_explores:
+            return 1.0
+        return 0.0 if self.explorer is not None else epsilon
+
+    def choose(self, row: Sequence[float], epsilon: float, rng: random.Random) -> tuple[int, bool]:
+        """Epsilon-greedy on the values ``row`` (random ties): what ``act`` does without
+        the bonus, and what ``replay --verify`` re-derives from recorded Q-values."""
         if self.always_explores or rng.random() < epsilon:
             return rng.randrange(self.n_actions), True
-        row = self.table.row(obs)
         best = max(row)
         if row.count(best) == 1:
             return row.index(best), False
@@ -90,7 +117,7 @@ class TabularAgent:
         return self.explorer.scores(obs, self.table.row(obs))
 
     def count(self, obs: int, action: int, reward: float, terminated: bool) -> None:
-        """Count a real step for the bonus (no-op under epsilon-greedy)."""
+        """Note a real step for the bonus (no-op under epsilon-greedy)."""
         if self.explorer is not None:
             self.explorer.record(obs, action, reward, terminated)
 

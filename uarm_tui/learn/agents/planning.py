@@ -4,13 +4,21 @@ They learn the model from the ``(obs, action, reward, next_obs, terminated)``
 tuples of their real steps (:class:`~uarm_tui.learn.model.LearnedModel`) and
 never see the environment, let alone its exact ``transition``.
 
-With the count-based bonus (their default, ``exploration_bonus``) they keep a
-second table E of exploration values, backed up over the same model, in which
-untried pairs are worth ``q_init + weight`` (the bonus of a pair tried 0 times);
-a tried pair's outcome is known exactly, so it keeps no bonus (R-max style).
-They act greedily on E, so the optimism of untried pairs propagates back and
-steers whole episodes towards them. ``table`` holds the plain estimates and stays the
-test policy. The model and E live in memory only: not saved, rebuilt after a resume.
+With the bonus switched on (``exploration_bonus`` > 0, their default) they
+explore by *optimism for untried pairs*: a second table E of exploration values,
+backed up over the same model, in which a pair never tried is worth
+``q_init + UNTRIED_OPTIMISM`` and a tried pair its model target (its outcome is
+known exactly, the task being deterministic). They act greedily on E, so the
+optimism of untried pairs propagates back and steers whole episodes towards
+them; among tied untried pairs the action whose first tries least often failed
+goes first (:class:`~uarm_tui.learn.exploration.CountBonus`). That makes it a
+tried/untried flag, not a count-based bonus: the weight only switches it on
+(when it set the optimism, weights from 0.1 to 10 left prioritized sweeping's
+median episodes to optimal unchanged over seeds 0-9), so it sets nothing else. ``table`` holds the plain estimates and stays the test policy.
+The model and E live in memory only: not saved, rebuilt after a resume.
+
+With ``planning_steps = 0`` both do only the real step's backup and nothing
+else differs, so dyna-q and prioritized sweeping are then the same learner.
 """
 
 from __future__ import annotations
@@ -21,6 +29,8 @@ from uarm_tui.learn.agents.base import TabularAgent
 from uarm_tui.learn.model import LearnedModel
 from uarm_tui.learn.qtable import QTable
 
+UNTRIED_OPTIMISM = 1.0  # how much an untried pair is worth above q_init in E (any weight > 0)
+
 
 class PlanningAgent(TabularAgent):
     """Shared by the two planners: the model, the backup and the exploration values."""
@@ -28,10 +38,9 @@ class PlanningAgent(TabularAgent):
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
         self.model = LearnedModel()
-        e = self.explorer
-        self.plus: QTable | None = None
-        if e is not None:
-            self.plus = QTable(self.table.n_states, self.n_actions, self.table.q_init + e.bonus(0))
+        self.plus: QTable | None = None  # E: exploration values, optimistic for untried pairs
+        if self.explorer is not None:
+            self.plus = QTable(self.table.n_states, self.n_actions, self.table.q_init + UNTRIED_OPTIMISM)
 
     def exploration_scores(self, obs: int) -> list[float]:
         return self.plus.row(obs) if self.plus is not None else super().exploration_scores(obs)

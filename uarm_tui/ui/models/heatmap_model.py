@@ -1,6 +1,6 @@
-"""The numbers behind the Q-table heatmap, laid out on the lattice (no drawing here).
+"""The numbers behind the Q-value heatmap, laid out on the lattice (no drawing here).
 
-Two views of one table:
+Two views of a learner's values (any :class:`~uarm_tui.learn.values.LearnedValues`):
 
 * ``action_view``: the Q-values of one state, the move actions placed at their
   target on the lattice (one panel per height level, x across, y up) plus the
@@ -17,8 +17,9 @@ The widget draws a :class:`HeatmapData`; tests read it directly.
 from __future__ import annotations
 
 import dataclasses
-from typing import Callable, Collection, Sequence
+from typing import Any, Callable, Collection, Sequence
 
+from uarm_tui.learn.values import LearnedValues
 from uarm_tui.sim.interface import Place
 from uarm_tui.sim.lattice import RELATIVE_MOVES, Lattice
 from uarm_tui.sim.state import ArmState, StateCodec
@@ -132,18 +133,17 @@ def _same(code: int) -> int:
 
 
 def position_view(
-    lattice: Lattice, codec: StateCodec, table, state: ArmState, title: str,
-    observe: Callable[[int], int] = _same,
+    lattice: Lattice, codec: StateCodec, values: LearnedValues, state: ArmState, title: str,
+    observe: Callable[[int], Any] = _same,
 ) -> HeatmapData:
     """``max_a Q`` with the gripper at every cell, everything else as in ``state``:
-    the value at a cell is ``table.best_value(observe(code))`` of the state with
-    the gripper there (``observe``: the env's, state code to observation; the
-    identity for absolute observations).
+    the value at a cell is the best of ``values.action_values(observe(code))`` of
+    the state with the gripper there (``observe``: the env's, state code to
+    observation; the identity for absolute observations).
 
-    Cells whose state was never visited show no value (they are at ``q_init``
-    only because nothing was learnt there)."""
+    Cells with nothing learnt (``has_values`` false: a table's unvisited row, at
+    ``q_init`` only because nothing was learnt there) show no value."""
     nx, ny, nz = lattice.shape
-    rows_of = getattr(table, "rows", {})
     best_key, best_val = None, None
     panels = []
     for iz in range(nz):
@@ -153,7 +153,7 @@ def position_view(
             for ix in range(nx):
                 cell = lattice.cell(ix, iy, iz)
                 obs = observe(codec.encode(state._replace(gripper=cell)))
-                value = table.best_value(obs) if obs in rows_of else None
+                value = float(values.action_values(obs).max()) if values.has_values(obs) else None
                 if value is not None and (best_val is None or value > best_val):
                     best_key, best_val = cell, value
                 row.append(HeatCell(cell, _cell_label(lattice, cell), value))
@@ -195,20 +195,20 @@ class HeatViews:
 
 
 def heat_views(
-    lattice: Lattice, codec: StateCodec, table, code: int, title: str,
-    observe: Callable[[int], int] = _same, view=None,
+    lattice: Lattice, codec: StateCodec, values: LearnedValues, code: int, title: str,
+    observe: Callable[[int], Any] = _same, view=None,
 ) -> HeatViews:
     """The action view of the state ``code`` (a state code, not an observation)
     and the position view of its situation. ``observe`` maps a state code to the
-    observation the table is indexed by (``env.observe``); ``view`` is the env's
+    observation the values are read at (``env.observe``); ``view`` is the env's
     egocentric view (``env.view``, None for absolute observations), whose
     description of the observation the action view's note adds."""
     state = codec.decode(code)
     obs = observe(code)
     situation = describe_state(codec, state)
     seen = situation if view is None else f"{situation} · sees: {view.describe(obs)}"
-    note = seen if obs in table.rows else f"{seen} (not visited yet)"
+    note = seen if values.has_values(obs) else f"{seen} (not visited yet)"
     blocked = lattice.blocked_moves(state.gripper)
-    actions = action_view(lattice, table.values(obs), f"Q of each action · {title}", note=note, blocked=blocked)
-    positions = position_view(lattice, codec, table, state, "best Q at each gripper position (@ gripper, * best)", observe)
+    actions = action_view(lattice, values.action_values(obs).tolist(), f"Q of each action · {title}", note=note, blocked=blocked)
+    positions = position_view(lattice, codec, values, state, "best Q at each gripper position (@ gripper, * best)", observe)
     return HeatViews(actions, dataclasses.replace(positions, note=situation))

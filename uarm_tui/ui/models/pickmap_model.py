@@ -59,11 +59,12 @@ def _group(marks: tuple[LayoutMark, ...], key: Any) -> dict[XY, tuple[LayoutMark
     return {k: tuple(v) for k, v in out.items()}
 
 
-def pick_map(trainer: Any) -> PickMap:
-    """Every layout tried greedily now (no learning, no exploration)."""
+def pick_map(run: Any) -> PickMap:
+    """Every layout of ``run`` (a :class:`~uarm_tui.learn.run.TrainingRun`) tried
+    greedily now, through its values' greedy action (no learning, no exploration)."""
     marks = []
-    for lr in trainer.test_layouts():
+    for lr in run.test_layouts():
         o, r = lr.optimum, lr.result
         marks.append(LayoutMark(o.index, tuple(o.object), tuple(o.bin), bool(r.success), lr.optimal, int(r.actions), o.least_actions))
-    held = tuple(getattr(trainer.env, "held_out_layouts", ()))
-    return PickMap(trainer.progress.episodes, tuple(marks), held)
+    held = tuple(getattr(run.env, "held_out_layouts", ()))
+    return PickMap(run.progress.episodes, tuple(marks), held)

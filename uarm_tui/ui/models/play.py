@@ -171,9 +171,10 @@ def benchmarks(
     """The exact optimum of the scene and the greedy episode of ``table`` (a private
     copy), each on an environment of its own. Takes a moment (the solver): call it
     off the event loop."""
+    from uarm_tui.learn.run_state import RunState
     from uarm_tui.learn.trainer import Trainer
 
-    trainer = Trainer(PickPlaceEnv(scene), learn, seed, agent, table=table)
+    trainer = Trainer(PickPlaceEnv(scene), RunState(learn, seed, agent, table))
     best = trainer.optima[layout]  # the played layout's own optimum
     optimum = Score(best.least_actions, best.best_return, True)
     if table is None:

@@ -19,7 +19,7 @@ from typing import Any, Callable
 
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.run import TrainingRun
-from uarm_tui.learn.trainer import Progress
+from uarm_tui.learn.run_state import Progress, RunState
 from uarm_tui.numbers import count
 from uarm_tui.ui.models.history import EpisodeSummary
 from uarm_tui.ui.models.pickmap_model import PickMap, pick_map
@@ -42,7 +42,7 @@ class LaneUpdate:
 class _Lane:
     def __init__(self, index: int, name: str, env: Any, config: LearnConfig, seed: int) -> None:
         self.index, self.name, self.env = index, name, env
-        self.run = TrainingRun(env, config, seed, name)
+        self.run = TrainingRun(env, RunState(config, seed, name))
         self.batch: list[EpisodeSummary] = []
         self.distances: deque[tuple[int, float]] = deque(maxlen=DISTANCE_KEPT)
         self.picks: PickMap | None = None
@@ -50,7 +50,7 @@ class _Lane:
 
     def update(self) -> LaneUpdate:
         batch, self.batch = tuple(self.batch), []
-        p = dataclasses.replace(self.run.trainer.progress)
+        p = dataclasses.replace(self.run.progress)
         return LaneUpdate(self.index, self.name, batch, p, self.picks, tuple(self.distances), self.stopped)
 
 
@@ -65,8 +65,6 @@ class RaceSession:
         self.seed = seed
         self.qstar = qstar  # a QStarWatch, or None
         self.lanes = [_Lane(i, name, make_env(), config, seed) for i, name in enumerate(names)]
-        for lane in self.lanes:  # one scene, one set of layouts: solve their optima once
-            lane.run.trainer._optima = self.lanes[0].run.trainer._optima
         self.frame_interval = 1.0 / frame_hz
         self._cond = threading.Condition()
         self.running = False
@@ -99,10 +97,10 @@ class RaceSession:
 
     # --- the worker ------------------------------------------------------------------
     def run(self, publish: Callable[[tuple[LaneUpdate, ...]], None]) -> None:
-        optima = self.lanes[0].run.trainer.optima  # solved once, shared by every lane
+        optima = self.lanes[0].run.optima  # one scene, one set of layouts: solved once, shared by every lane
         for lane in self.lanes:
-            lane.run.trainer._optima = optima
-            lane.picks = pick_map(lane.run.trainer)
+            lane.run.share_optima(optima)
+            lane.picks = pick_map(lane.run)
         publish(tuple(lane.update() for lane in self.lanes))
         picks_at = time.perf_counter()
         while True:
@@ -123,7 +121,7 @@ class RaceSession:
             resting = not (self.running or self._want_rounds)
             if resting or time.perf_counter() - picks_at >= MAP_INTERVAL:  # exact whenever the race rests
                 for lane in self.lanes:
-                    lane.picks = pick_map(lane.run.trainer)
+                    lane.picks = pick_map(lane.run)
                 picks_at = time.perf_counter()
             publish(tuple(lane.update() for lane in self.lanes))
 
@@ -137,10 +135,8 @@ class RaceSession:
             ran = True
             lane.batch.append(EpisodeSummary.of(r))
             self._sample(lane, r.episode)
-            if stop is not None:
+            if stop is not None:  # the run's one stop decision (the stopping rule, max_episodes)
                 lane.stopped = f"{stop.replace('_', ' ')} at episode {count(r.episode)}"
-            elif r.episode >= self.config.max_episodes:
-                lane.stopped = f"max_episodes at episode {count(r.episode)}"
         return ran
 
     def _sample(self, lane: _Lane, episode: int) -> None:
@@ -148,4 +144,4 @@ class RaceSession:
             return
         from uarm_tui.learn.qstar import distance
 
-        lane.distances.append((episode, distance(lane.run.trainer.table, lane.env, self.config.discount, self.qstar.qstar)))
+        lane.distances.append((episode, distance(lane.run.values, lane.env, self.config.discount, self.qstar.qstar)))

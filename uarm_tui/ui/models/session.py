@@ -33,10 +33,11 @@ from typing import Any, Callable, Protocol
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import LearnConfig
-from uarm_tui.learn.qtable import QTable
 from uarm_tui.learn.run import TrainingRun
+from uarm_tui.learn.run_state import Progress, RunState
 from uarm_tui.learn.session_history import SessionHistory
-from uarm_tui.learn.trainer import MAX_EPISODES, STOP_RULE, Progress, Trainer
+from uarm_tui.learn.trainer import MAX_EPISODES, STOP_RULE
+from uarm_tui.learn.values import LearnedValues
 from uarm_tui.sim.interface import Outcome
 from uarm_tui.ui.models.frames import SceneFrame, caption_of, move_frames, snapshot_of, start_snapshot
 from uarm_tui.ui.models.heatmap_model import HeatViews, heat_views
@@ -57,9 +58,9 @@ class LiveFrame:
     """Everything the training screen draws about "now": immutable, built on the worker."""
 
     scene: SceneFrame
-    heat: HeatViews  # both heatmap views of the table at this moment
-    table_rows: int  # visited states
-    q_obs: int  # the observation (the table's key) whose Q-values the heatmap shows
+    heat: HeatViews  # both heatmap views of the values at this moment
+    table_rows: int  # visited states (len of the values)
+    q_obs: int  # the observation whose Q-values the heatmap shows
     chosen: int | None
     progress: Progress
     epsilon: float
@@ -91,27 +92,21 @@ class _Save:
 
 @dataclasses.dataclass(frozen=True)
 class _Ask:
-    """Run ``question(trainer)`` on the worker at a safe point; ``answer`` gets the
+    """Run ``question(run)`` on the worker at a safe point; ``answer`` gets the
     result there (it must hand it to the UI thread itself, and the result must be
-    the caller's own: a copy, never the live table)."""
+    the caller's own: a copy, never the live values)."""
 
-    question: Callable[[Trainer], Any]
+    question: Callable[[TrainingRun], Any]
     answer: Callable[[Any], None]
 
 
 @dataclasses.dataclass(frozen=True)
 class _Replace:
-    """Switch to another table; ``source`` is its file (its CSV and log come along)."""
+    """Switch to another run state; ``source`` is its table file (its CSV and log come along)."""
 
-    table: QTable | None
-    progress: Progress | None
-    stop_reason: str | None
+    state: RunState | None  # None: empty values, the settings, seed and agent of now
     text: str
-    config: LearnConfig | None
-    seed: int | None
-    agent: str | None
     source: Path | None = None
-    history: tuple[dict[str, Any], ...] = ()
 
 
 _Command = _Save | _Ask | _Replace
@@ -121,22 +116,13 @@ class TrainingSession:
     def __init__(
         self,
         env: Any,
-        config: LearnConfig,
-        seed: int,
-        agent: str = "qlearning",
-        table: QTable | None = None,
-        progress: Progress | None = None,
-        stop_reason: str | None = None,
+        state: RunState,
         frame_hz: float = 15.0,
         source: Path | None = None,
-        history: tuple[dict[str, Any], ...] = (),
         measure_qstar: bool = False,
     ) -> None:
         self.env = env
         self.measure_qstar = measure_qstar
-        self.config = config
-        self.seed = seed
-        self.agent_name = agent
         self.frame_interval = 1.0 / frame_hz
         self._cond = threading.Condition()
         self.running = False
@@ -147,29 +133,23 @@ class TrainingSession:
         self._commands: deque[_Command] = deque()
         self._closing = False
         self._in_episode = False
-        self._boundary: tuple[QTable, Progress, int] | None = None
+        self._boundary: tuple[LearnedValues, Progress, int] | None = None
         self.publisher: Publisher | None = None
         self.files: SessionHistory | None = None
-        self._install(table, progress, stop_reason, source, history)
+        self._install(state, source)
 
     # --- state -------------------------------------------------------------------
-    def _install(
-        self, table: QTable | None, progress: Progress | None, stop_reason: str | None,
-        source: Path | None = None, history: tuple[dict[str, Any], ...] = (),
-    ) -> None:
+    def _install(self, state: RunState, source: Path | None = None) -> None:
         old = getattr(self, "run_", None)
-        optima = old.trainer._optima if old is not None else None  # same scene: reuse the solved optima
-        self.run_ = TrainingRun(
-            self.env, self.config, self.seed, self.agent_name, table=table, progress=progress,
-            history=history, stop_reason=stop_reason,
-        )
-        self.run_.trainer._optima = optima
+        optima = old.solved_optima if old is not None else None  # same scene: reuse the solved optima
+        self.config, self.seed, self.agent_name = state.learn, state.seed, state.agent
+        self.run_ = TrainingRun(self.env, state, optima=optima)
         if self.files is not None:
             self.files.close()
         done = self.run_.progress.episodes
         self.files = SessionHistory(source, done)  # the table's CSV and log so far, continued by each episode
         self.run_.observe(self.files)
-        self.rule_armed = stop_reason != STOP_RULE  # once met, the stopping rule no longer pauses
+        self.rule_armed = state.stop_reason != STOP_RULE  # once met, the stopping rule no longer pauses
         self.qstar = None
         if self.measure_qstar:
             from uarm_tui.ui.models.qstar_watch import QStarWatch
@@ -187,12 +167,8 @@ class TrainingSession:
         return self.generation != self.saved_generation
 
     @property
-    def trainer(self) -> Trainer:
-        return self.run_.trainer
-
-    @property
     def progress(self) -> Progress:
-        return self.trainer.progress
+        return self.run_.progress
 
     # --- commands from the UI thread (never block) -------------------------------
     def _set(self, **changes: Any) -> None:
@@ -232,25 +208,15 @@ class TrainingSession:
         publisher reports ``saved(path)`` or ``failed(text)``."""
         self._queue(_Save(directory))
 
-    def replace(
-        self,
-        table: QTable | None,
-        progress: Progress | None,
-        stop_reason: str | None,
-        text: str,
-        config: LearnConfig | None = None,
-        seed: int | None = None,
-        agent: str | None = None,
-        source: Path | None = None,
-        history: tuple[dict[str, Any], ...] = (),
-    ) -> None:
-        """Queue a switch to another table (``None``: an empty one); a loaded table
-        brings its own settings, seed, agent, run history and (from ``source``, its
-        file) episode CSV and log, so training continues it exactly."""
-        self._queue(_Replace(table, progress, stop_reason, text, config, seed, agent, source, tuple(history)))
+    def replace(self, text: str, state: RunState | None = None, source: Path | None = None) -> None:
+        """Queue a switch to another run state (``None``: empty values, the same
+        settings, seed and agent); a loaded table's (``RunState.resume``) brings its
+        own settings, seed, agent, run history and (from ``source``, its file) episode
+        CSV and log, so training continues it exactly."""
+        self._queue(_Replace(state, text, source))
 
-    def ask(self, question: Callable[[Trainer], Any], answer: Callable[[Any], None]) -> None:
-        """Queue a question about the trainer (``question(trainer)``, run on the worker
+    def ask(self, question: Callable[[TrainingRun], Any], answer: Callable[[Any], None]) -> None:
+        """Queue a question about the run (``question(run)``, run on the worker
         between actions; it must not change anything); ``answer`` receives the result."""
         self._queue(_Ask(question, answer))
 
@@ -308,23 +274,20 @@ class TrainingSession:
     def _execute(self, cmd: _Command) -> None:
         assert self.publisher is not None
         if isinstance(cmd, _Ask):
-            cmd.answer(cmd.question(self.trainer))
+            cmd.answer(cmd.question(self.run_))
         elif isinstance(cmd, _Save):
             if self._boundary is None:
-                self.trainer.agent.flush()  # between episodes: a deferred last update belongs in the table
-            table, progress, gen = self._boundary or (self.trainer.table, dataclasses.replace(self.progress), self.generation)
+                self.run_.flush()  # between episodes: a deferred last update belongs in the table
+            values, progress, gen = self._boundary or (self.run_.values, dataclasses.replace(self.progress), self.generation)
             try:
-                path = save_new_table(cmd.directory, self.run_, self.files, table, progress)
+                path = save_new_table(cmd.directory, self.run_, self.files, values, progress)
             except UarmError as exc:
                 self.publisher.failed(str(exc))
                 return
             self.saved_generation = gen
             self.publisher.saved(path)
         else:
-            self.config = cmd.config or self.config
-            self.seed = self.seed if cmd.seed is None else cmd.seed
-            self.agent_name = cmd.agent or self.agent_name
-            self._install(cmd.table, cmd.progress, cmd.stop_reason, cmd.source, cmd.history)
+            self._install(cmd.state or RunState(self.config, self.seed, self.agent_name), cmd.source)
             self.publisher.replaced(cmd.text)
             self._publish_between(SceneFrame(start_snapshot(self.env.scene), caption=cmd.text))
 
@@ -335,7 +298,7 @@ class TrainingSession:
         self.publisher.stopped(text)
 
     def _at_limit(self) -> bool:
-        if self.progress.episodes < self.config.max_episodes:
+        if self.run_.at_limit() != MAX_EPISODES:
             return False
         self._pause_with(f"max_episodes ({count(self.config.max_episodes)}) reached; raise it in the config to go on")
         return True
@@ -343,11 +306,11 @@ class TrainingSession:
     def _after_episode(self, r: Any, stop: str | None) -> bool:
         """The run's stop decision pauses training: the stopping rule once (space
         trains on), ``max_episodes`` always."""
-        if stop == STOP_RULE and self.rule_armed:
+        if stop == STOP_RULE:
             self.rule_armed = False
             self._pause_with(f"stopping rule met at episode {count(r.episode)}; space trains on")
             return True
-        if stop == MAX_EPISODES or self.progress.episodes >= self.config.max_episodes:
+        if stop == MAX_EPISODES:
             self._pause_with(f"max_episodes ({count(self.config.max_episodes)}) reached")
             return True
         return False
@@ -363,7 +326,7 @@ class TrainingSession:
         deadline = time.perf_counter() + self.frame_interval
         batch: list[EpisodeSummary] = []
         while True:
-            r, stop = self.run_.run_one()
+            r, stop = self.run_.run_one(rule=self.rule_armed)
             self.generation += 1
             batch.append(EpisodeSummary.of(r))
             self._sample_distance(r.episode)
@@ -385,9 +348,9 @@ class TrainingSession:
     def _gated_episode(self) -> None:
         """One episode whose every action is drawn and may wait for the user."""
         assert self.publisher is not None
-        t = self.trainer
-        k = t.progress.episodes + 1
-        self._boundary = (t.table.copy(), dataclasses.replace(t.progress), self.generation)
+        run = self.run_
+        k = run.progress.episodes + 1
+        self._boundary = (run.values.copy(), dataclasses.replace(run.progress), self.generation)
         self._in_episode = True
         before: list[Any] = [None]
 
@@ -400,7 +363,7 @@ class TrainingSession:
             self._gate()
 
         try:
-            r, stop = self.run_.run_one(on_step=on_step)
+            r, stop = self.run_.run_one(on_step=on_step, rule=self.rule_armed)
         finally:
             self._in_episode = False
             self._boundary = None
@@ -484,7 +447,7 @@ class TrainingSession:
         """The pick-from map, at most every MAP_INTERVAL seconds (and at once after a switch)."""
         now = time.perf_counter()
         if force or self._picks is None or now - self._picks_at >= MAP_INTERVAL:
-            self._picks = pick_map(self.trainer)
+            self._picks = pick_map(self.run_)
             self._picks_at = now
 
     def _sample_distance(self, episode: int) -> None:
@@ -492,7 +455,7 @@ class TrainingSession:
             return
         from uarm_tui.learn.qstar import distance
 
-        self._distances.append((episode, distance(self.trainer.table, self.env, self.config.discount, self.qstar.qstar)))
+        self._distances.append((episode, distance(self.run_.values, self.env, self.config.discount, self.qstar.qstar)))
 
     def qstar_note(self) -> str:
         if self.qstar is None:
@@ -509,18 +472,18 @@ class TrainingSession:
 
     def _start_of(self, layout: dict[str, Any] | None) -> int:
         """The start state code of ``layout`` (the scene's start when there is one
-        layout); ``env.observe`` of it is the table's key."""
+        layout); the values are read at ``env.observe`` of it."""
         return self.env.start_obs if layout is None else self.env.layout_start_obs(layout["index"])
 
     def _frame(self, scene: SceneFrame, code: int, title: str, chosen: int | None, in_episode: bool) -> LiveFrame:
-        """``code`` is a state code; the heatmap reads the table at ``env.observe(code)``."""
+        """``code`` is a state code; the heatmap reads the values at ``env.observe(code)``."""
         p = self.progress
-        eps = self.config.epsilon_for(p.episodes + 1)  # the running (or next) episode's
-        table = self.trainer.table
+        eps = self.run_.next_epsilon()  # the running (or next) episode's
+        values = self.run_.values
         env = self.env
-        heat = heat_views(env.lattice, env.codec, table, code, title, env.observe, env.view)
+        heat = heat_views(env.lattice, env.codec, values, code, title, env.observe, env.view)
         return LiveFrame(
-            scene, heat, len(table), env.observe(code), chosen, dataclasses.replace(p), eps, in_episode,
+            scene, heat, len(values), env.observe(code), chosen, dataclasses.replace(p), eps, in_episode,
             self._picks, tuple(self._distances), self.qstar_note(),
         )
 

@@ -43,7 +43,7 @@ def save_new_table(
     with its episode CSV and run log, to the first free name in ``directory``,
     with the run's own manifest (settings, history, optimum); returns the path."""
     d = ensure_dir(directory)
-    table = run.table if table is None else table
+    table = run.values if table is None else table
     progress = run.progress if progress is None else progress
     stem = table_stem(run.seed, run.agent, progress.episodes)
     return files.save_new(d, stem, table, run.manifest(progress=progress, saved_by="dashboard"), progress.episodes)

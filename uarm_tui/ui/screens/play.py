@@ -102,7 +102,7 @@ class PlayScreen(Screen):
 
     def on_mount(self) -> None:
         if self.session is not None:  # a private copy of the table, for "the arm"
-            self.session.ask(lambda trainer: trainer.table.copy(), self._got_table)
+            self.session.ask(lambda run: run.values.copy(), self._got_table)
         else:
             self._table_ready.set()
         self._show()

@@ -23,7 +23,7 @@ from textual.widgets import Footer, Static
 from textual.worker import Worker, WorkerState
 
 from uarm_tui.errors import UarmError
-from uarm_tui.learn.trainer import Progress
+from uarm_tui.learn.run_state import RunState
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.ui.models.context import DashboardContext
 from uarm_tui.ui.models.frames import SceneFrame, start_snapshot
@@ -83,14 +83,8 @@ class TrainingScreen(Screen):
         loaded = ctx.loaded
         self.session = TrainingSession(
             self.env,
-            ctx.learn,
-            ctx.seed,
-            agent=ctx.agent,
-            table=loaded.table if loaded else None,
-            progress=Progress(**loaded.progress) if loaded else None,
-            stop_reason=loaded.manifest.get("stop_reason") if loaded else None,
+            RunState.resume(loaded, ctx.learn, ctx.seed, ctx.agent) if loaded else RunState(ctx.learn, ctx.seed, ctx.agent),
             source=loaded.path if loaded else None,
-            history=tuple(loaded.manifest.get("history", ())) if loaded else (),
             measure_qstar=ctx.measure_qstar,
         )
         self.history = EpisodeHistory(CHART_WINDOW, ROLLING)
@@ -135,7 +129,7 @@ class TrainingScreen(Screen):
 
     def _title(self) -> str:
         c = self.ctx
-        return f"uarm-tui · training · scene {c.scene.digest()} · seed {self.session.seed} · {self.session.trainer.agent.name}"
+        return f"uarm-tui · training · scene {c.scene.digest()} · seed {self.session.seed} · {self.session.agent_name}"
 
     def on_mount(self) -> None:
         getattr(self.app, "sessions", []).append(self.session)
@@ -336,7 +330,7 @@ class TrainingScreen(Screen):
                 self.session.pause()
                 self.table_name = NEW_TABLE
                 self._incoming_history = None
-                self.session.replace(None, None, None, f"learner {name}: an empty table", agent=name)
+                self.session.replace(f"learner {name}: an empty table", RunState(self.session.config, self.session.seed, name))
 
             self._after_confirm(f"The table has unsaved learning. Switch to {name} (an empty table)?", switch, "Switch anyway")
 
@@ -384,7 +378,7 @@ class TrainingScreen(Screen):
             self.session.pause()
             self.table_name = NEW_TABLE
             self._incoming_history = None
-            self.session.replace(None, None, None, "reset to an empty table")
+            self.session.replace("reset to an empty table")
 
         self._after_confirm("The table has unsaved learning. Reset to an empty table?", reset, "Reset anyway")
 
@@ -417,11 +411,7 @@ class TrainingScreen(Screen):
         self.table_name = loaded.path.name
         self._incoming_history = history  # shown when the session reports the switch
         text = f"loaded {loaded.path} ({describe_table(loaded.manifest)})" + (f"; {about}" if about else "")
-        self.session.replace(
-            loaded.table, Progress(**loaded.progress), loaded.manifest.get("stop_reason"), text,
-            config=loaded.learn, seed=loaded.seed, agent=loaded.agent,
-            source=loaded.path, history=tuple(loaded.manifest.get("history", ())),
-        )
+        self.session.replace(text, RunState.resume(loaded), source=loaded.path)
 
     @work(thread=True, group="history")
     def _read_history(self, path: Path, episodes: int, replacements: int) -> None:
