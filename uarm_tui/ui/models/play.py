@@ -171,15 +171,15 @@ def benchmarks(
     """The exact optimum of the scene and the greedy episode of ``table`` (a private
     copy), each on an environment of its own. Takes a moment (the solver): call it
     off the event loop."""
+    from uarm_tui.learn.run import TrainingRun
     from uarm_tui.learn.run_state import RunState
-    from uarm_tui.learn.trainer import Trainer
 
-    trainer = Trainer(PickPlaceEnv(scene), RunState(learn, seed, agent, table))
-    best = trainer.optima[layout]  # the played layout's own optimum
+    run = TrainingRun(PickPlaceEnv(scene), RunState(learn, seed, agent, table))
+    best = run.optima[layout]  # the played layout's own optimum
     optimum = Score(best.least_actions, best.best_return, True)
     if table is None:
         return optimum, None
-    g = trainer.test_episode(layout=layout if trainer.layouts > 1 else None)
+    g = run.test_episode(layout=layout if run.layouts > 1 else None)
     return optimum, Score(g.actions, g.reward, g.success)
 
 
