@@ -129,5 +129,7 @@ def test_training_run_gives_what_callers_outside_learn_need(agent) -> None:
     other.share_optima(run.solved_optima)
     assert other.solved_optima is run.solved_optima  # nothing solved twice
     assert run.next_epsilon() == LearnConfig().epsilon_for(1)
+    planner = TrainingRun(PickPlaceEnv(), RunState(LearnConfig(), 0, "dyna-q"))
+    assert planner.next_epsilon() == 0.0  # under its optimism epsilon is ignored (the CSV logs 0 too)
     assert run.learner.name == agent and run.values is run.learner.values
     assert len(run.test_layouts()) == run.layouts == 1

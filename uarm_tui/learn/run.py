@@ -15,7 +15,7 @@ from __future__ import annotations
 import dataclasses
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Iterator, Protocol, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Iterator, Protocol
 
 from uarm_tui import __version__
 from uarm_tui.faults import pause_after_episode, pause_episode
@@ -31,7 +31,6 @@ from uarm_tui.sim.interface import PlanningEnv, make_env
 if TYPE_CHECKING:
     from uarm_tui.learn.interrupt import SigintLatch
     from uarm_tui.learn.outputs import RunOutputs
-    from uarm_tui.learn.storage import LoadedTable
     from uarm_tui.sim.config import SceneConfig
 
 
@@ -176,7 +175,9 @@ class TrainingRun:
         return self.trainer.stopped_by_rule
 
     def next_epsilon(self) -> float:
-        return self.trainer.next_epsilon()
+        """The share of random actions of the next episode, as the CSV will log it
+        (the schedule's, or what the learner's behaviour really uses: 0 under the bonus)."""
+        return self.learner.behaviour_epsilon(self.trainer.next_epsilon())
 
     def flush(self) -> None:
         """Apply the learner's deferred update (an on-policy one defers its last): before saving."""
@@ -212,10 +213,7 @@ class TrainingRun:
         return r, self.trainer.after_episode(r, rule=rule)
 
     def episodes(
-        self,
-        budget: int | None = None,
-        record: Callable[[int], bool] | None = None,
-        interrupted: Callable[[], bool] = lambda: False,
+        self, budget: int | None = None, record: Callable[[int], bool] | None = None, interrupted: Callable[[], bool] = lambda: False
     ) -> Iterator[EpisodeResult]:
         """Episodes until a stop (``stop_reason`` says which): the stopping rule,
         ``max_episodes``, the ``budget``, or ``interrupted()`` after an episode."""

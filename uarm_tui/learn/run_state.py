@@ -48,15 +48,9 @@ class RunState:
         cls, loaded: "LoadedTable", learn: LearnConfig | None = None, seed: int | None = None, agent: str | None = None
     ) -> "RunState":
         """Continue a saved table: its values, progress, history and stop, with
-        ``learn`` (default the table's; a Q-table's rows not yet visited start at
-        its ``q_init``), ``seed`` and ``agent`` (default the table's)."""
+        ``learn`` (default the table's), ``seed`` and ``agent`` (default the table's)."""
         learn = loaded.learn if learn is None else learn
-        from uarm_tui.learn.qtable import QTable
-
-        values = loaded.values
-        if isinstance(values, QTable):
-            values.q_init = learn.q_init  # rows not yet visited start at the (possibly new) initial value
         return cls(
-            learn, loaded.seed if seed is None else seed, agent or loaded.agent, values, Progress(**loaded.progress),
+            learn, loaded.seed if seed is None else seed, agent or loaded.agent, loaded.values, Progress(**loaded.progress),
             tuple(loaded.manifest.get("history", [])), loaded.manifest.get("stop_reason"),
         )

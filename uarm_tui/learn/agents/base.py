@@ -43,6 +43,7 @@ class TabularAgent:
     def __init__(self, table: QTable, config: LearnConfig) -> None:
         if not isinstance(table, QTable):
             raise TypeError(f"the {self.name} learner keeps a Q-table, not {type(table).__name__}")
+        table.q_init = config.q_init  # rows not yet visited start at this run's (possibly new) initial value
         self.table = table
         self.config = config
         self.n_actions = table.n_actions

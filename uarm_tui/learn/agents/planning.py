@@ -13,8 +13,8 @@ optimism of untried pairs propagates back and steers whole episodes towards
 them; among tied untried pairs the action whose first tries least often failed
 goes first (:class:`~uarm_tui.learn.exploration.CountBonus`). That makes it a
 tried/untried flag, not a count-based bonus: the weight only switches it on
-(when it set the optimism, weights from 0.1 to 10 left prioritized sweeping's
-median episodes to optimal unchanged over seeds 0-9), so it sets nothing else. ``table`` holds the plain estimates and stays the test policy.
+(when it set the optimism, weights 0.1, 1 and 10 gave prioritized sweeping the
+same median episodes to optimal over seeds 0-9), so it sets nothing else. ``table`` holds the plain estimates and stays the test policy.
 The model and E live in memory only: not saved, rebuilt after a resume.
 
 With ``planning_steps = 0`` both do only the real step's backup and nothing

@@ -25,7 +25,7 @@ from uarm_tui.ui.models.frames import SceneFrame, caption_of, snapshot_of, start
 from uarm_tui.numbers import count, signed
 
 if TYPE_CHECKING:
-    from uarm_tui.learn.qtable import QTable
+    from uarm_tui.learn.values import LearnedValues
 
 PLAY_TAG = "play"  # the replay's tag
 CHOOSER = "chosen by you"
@@ -166,7 +166,7 @@ class PlayEpisode:
 
 
 def benchmarks(
-    scene: SceneConfig, learn: LearnConfig, seed: int, agent: str, table: "QTable | None", layout: int = 0
+    scene: SceneConfig, learn: LearnConfig, seed: int, agent: str, table: "LearnedValues | None", layout: int = 0
 ) -> tuple[Score, Score | None]:
     """The exact optimum of the scene and the greedy episode of ``table`` (a private
     copy), each on an environment of its own. Takes a moment (the solver): call it

@@ -32,7 +32,6 @@ from pathlib import Path
 from typing import Any, Callable, Protocol
 
 from uarm_tui.errors import UarmError
-from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.run import TrainingRun
 from uarm_tui.learn.run_state import Progress, RunState
 from uarm_tui.learn.session_history import SessionHistory

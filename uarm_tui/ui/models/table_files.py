@@ -20,7 +20,7 @@ from uarm_tui.learn.storage import SUFFIX
 from uarm_tui.paths import TABLE_DIR
 
 if TYPE_CHECKING:
-    from uarm_tui.learn.qtable import QTable
+    from uarm_tui.learn.values import LearnedValues
     from uarm_tui.learn.run import TrainingRun
     from uarm_tui.learn.session_history import SessionHistory
     from uarm_tui.learn.trainer import Progress
@@ -36,7 +36,7 @@ def save_new_table(
     directory: Path,
     run: "TrainingRun",
     files: "SessionHistory",
-    table: "QTable | None" = None,
+    table: "LearnedValues | None" = None,
     progress: "Progress | None" = None,
 ) -> Path:
     """Save ``table`` (default the run's) as it was at ``progress`` (default now),
