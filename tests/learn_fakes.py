@@ -6,7 +6,7 @@ import dataclasses
 
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.qtable import QTable
-from uarm_tui.learn.trainer import Progress
+from uarm_tui.learn.run_state import Progress
 
 
 @dataclasses.dataclass
@@ -14,6 +14,6 @@ class FakeRun:
     """What an observer reads of a run (``learn.observed_run.ObservedRun``), and nothing else."""
 
     env: object
-    table: QTable
+    values: QTable
     learn: LearnConfig
     progress: Progress

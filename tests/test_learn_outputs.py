@@ -54,7 +54,7 @@ def test_the_files_appear_together_only_on_commit(tmp_path):
     episodes(run, outputs, 4)
     assert not any(p.exists() for p in (paths.table, paths.csv, paths.log))  # streamed under temporary names
     assert leftovers(paths)  # which a crash would leave: pointed out
-    outputs.commit(run.table, manifest(run), None)
+    outputs.commit(run.values, manifest(run), None)
     assert all(p.is_file() for p in (paths.table, paths.csv, paths.log))
     assert not paths.optimum.exists()  # not asked for
     rows = paths.csv.read_text().splitlines()
@@ -90,6 +90,6 @@ def test_a_table_that_cannot_be_written_commits_nothing(tmp_path, monkeypatch):
 
     monkeypatch.setattr(outputs_module, "prepare_table", disk_full)
     with pytest.raises(OSError, match="No space"):
-        outputs.commit(run.table, manifest(run), None)
+        outputs.commit(run.values, manifest(run), None)
     assert [p.read_text() for p in (paths.table, paths.csv, paths.log)] == ["earlier"] * 3
     assert leftovers(paths) == []

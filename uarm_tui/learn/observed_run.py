@@ -11,8 +11,8 @@ from typing import TYPE_CHECKING, Protocol
 
 if TYPE_CHECKING:
     from uarm_tui.learn.config import LearnConfig
-    from uarm_tui.learn.qtable import QTable
-    from uarm_tui.learn.trainer import Progress
+    from uarm_tui.learn.run_state import Progress
+    from uarm_tui.learn.values import LearnedValues
     from uarm_tui.sim.interface import PlanningEnv
 
 
@@ -23,7 +23,7 @@ class ObservedRun(Protocol):
     def env(self) -> "PlanningEnv": ...
 
     @property
-    def table(self) -> "QTable": ...
+    def values(self) -> "LearnedValues": ...
 
     @property
     def learn(self) -> "LearnConfig": ...

@@ -20,7 +20,7 @@ from uarm_tui.learn.storage import SUFFIX
 from uarm_tui.paths import TABLE_DIR
 
 if TYPE_CHECKING:
-    from uarm_tui.learn.qtable import QTable
+    from uarm_tui.learn.values import LearnedValues
     from uarm_tui.learn.run import TrainingRun
     from uarm_tui.learn.session_history import SessionHistory
     from uarm_tui.learn.trainer import Progress
@@ -36,14 +36,14 @@ def save_new_table(
     directory: Path,
     run: "TrainingRun",
     files: "SessionHistory",
-    table: "QTable | None" = None,
+    table: "LearnedValues | None" = None,
     progress: "Progress | None" = None,
 ) -> Path:
     """Save ``table`` (default the run's) as it was at ``progress`` (default now),
     with its episode CSV and run log, to the first free name in ``directory``,
     with the run's own manifest (settings, history, optimum); returns the path."""
     d = ensure_dir(directory)
-    table = run.table if table is None else table
+    table = run.values if table is None else table
     progress = run.progress if progress is None else progress
     stem = table_stem(run.seed, run.agent, progress.episodes)
     return files.save_new(d, stem, table, run.manifest(progress=progress, saved_by="dashboard"), progress.episodes)
