@@ -60,8 +60,6 @@ def test_one_step_is_not_plural():
 
 def test_the_progress_bar_has_a_total_and_an_eta(monkeypatch):
     """The bar counts towards the episode cap (what is left of it) and shows the time remaining."""
-    from rich.progress import TimeRemainingColumn
-
     from uarm_tui.commands.train_output import ProgressBar
     from uarm_tui.learn.config import LearnConfig
     from uarm_tui.learn.run import TrainingRun
@@ -71,10 +69,11 @@ def test_the_progress_bar_has_a_total_and_an_eta(monkeypatch):
     run = TrainingRun(PickPlaceEnv(), LearnConfig(max_episodes=400, min_episodes=0), 0)
     with ProgressBar(True, run, None) as bar:
         assert bar.total == 400
-        assert any(isinstance(c, TimeRemainingColumn) for c in bar.bar.columns)
         run.observe(bar)
         run.run_one()
-        assert bar.bar.tasks[0].completed == 1 and bar.bar.tasks[0].total == 400
+        status = bar.status()
+        assert (status.done, status.total) == (1, 400)
+        assert any(f.text.startswith("ETA ") for f in status.fields)
     with ProgressBar(True, run, 30) as bar:
         assert bar.total == 30
 

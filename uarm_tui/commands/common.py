@@ -20,7 +20,7 @@ from typing import Any, Callable, Mapping
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import LearnConfig
-from uarm_tui.numbers import plural
+from uarm_tui.numbers import plural, signed
 from uarm_tui.paths import DEFAULT_TABLE, PACKAGED_TABLE
 from uarm_tui.settings import SEED_RANGE, Range, check_number, show_value
 
@@ -238,8 +238,10 @@ def default_table() -> Path:
 
 
 def print_json(obj: Mapping[str, Any]) -> None:
-    """The one JSON object of ``--json`` output."""
-    sys.stdout.write(json.dumps(obj, sort_keys=False, allow_nan=False) + "\n")
+    """The one JSON object of ``--json`` output, its floats rounded for people (``numbers.for_json``)."""
+    from uarm_tui.numbers import for_json
+
+    sys.stdout.write(json.dumps(for_json(obj), sort_keys=False, allow_nan=False) + "\n")
     sys.stdout.flush()
 
 
@@ -258,7 +260,7 @@ def episode_json(r: Any) -> dict[str, Any]:
 def episode_line(r: Any, what: str = "greedy test") -> str:
     return (
         f"{what}: {r.outcome}, {plural(r.actions, 'step')} ({r.explorations:,} exploratory), "
-        f"total reward {r.reward:+g}"
+        f"total reward {signed(r.reward)}"
     )
 
 

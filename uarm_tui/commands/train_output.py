@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import collections
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
 from uarm_tui.commands.common import episode_line
+from uarm_tui.numbers import duration, per_second, percent, signed
 
 ROLLING = 100  # episodes in the progress bar's rolling success rate
 
@@ -26,61 +26,55 @@ def warn(message: str) -> None:
 
 
 class ProgressBar:
-    """The rich progress bar on stderr: episode of the cap, rolling success rate,
-    last reward and actions, epsilon, steps per second, elapsed and remaining time
-    (to the cap: the stopping rule usually ends a run sooner). A no-op when disabled;
-    an observer of the run otherwise."""
+    """The live status line on stderr: episodes done of those left to the cap (the
+    stopping rule usually ends a run sooner) with a bar and the time left, then, as
+    the width allows, the rolling success rate, the last episode, epsilon, steps per
+    second and the time taken (``uarm_tui.progress`` drops those first). A no-op when
+    disabled; an observer of the run otherwise."""
 
-    def __init__(self, enabled: bool, run: Any, budget: int | None) -> None:
+    def __init__(self, enabled: bool, run: Any, budget: int | None, console: Any = None) -> None:
+        from uarm_tui.progress import StatusLine
+
         self.enabled = enabled
         self.run = run
         remaining = run.learn.max_episodes - run.progress.episodes
         self.total = min(remaining, budget) if budget is not None else remaining
-        self.bar: Any = None
+        self.done = 0
+        self.recent: collections.deque[bool] = collections.deque(maxlen=ROLLING)
+        self.last: Any = None
+        self.steps0 = run.progress.steps
+        self.line = StatusLine(enabled, self.status, console=console)
+
+    def status(self) -> Any:
+        """What the line shows now (``uarm_tui.progress.Status``)."""
+        from uarm_tui.progress import Field, Status, eta, progress_count
+
+        elapsed = self.line.elapsed
+        fields = [Field("episode " + progress_count(self.done, self.total, "").strip(), 100)]
+        if self.recent:
+            fields.append(Field(f"success {percent(sum(self.recent) / len(self.recent))}", 40))
+        if self.last is not None:
+            fields.append(Field(f"last {signed(self.last.reward)} in {self.last.actions:,}", 20))
+            fields.append(Field(f"eps {self.last.epsilon:.3f}", 10))
+        steps = self.run.progress.steps - self.steps0
+        fields.append(Field(per_second(steps / elapsed if elapsed > 0 else 0.0, "step"), 30))
+        fields.append(Field(f"{duration(elapsed)} taken", 15))
+        fields.append(Field(eta(self.done, self.total, elapsed), 90))
+        return Status(self.done, self.total, fields, bar_priority=80)
 
     def __enter__(self) -> "ProgressBar":
-        if not self.enabled:
-            return self
-        from rich.console import Console
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-        self.recent: collections.deque[bool] = collections.deque(maxlen=ROLLING)
-        self.t0 = time.perf_counter()
-        self.steps0 = self.run.progress.steps
-        self.bar = Progress(
-            TextColumn("episode {task.fields[episode]:>7,}"),
-            BarColumn(bar_width=24),
-            MofNCompleteColumn(),
-            TextColumn("success {task.fields[rate]:>5.1%}"),
-            TextColumn("last {task.fields[reward]:>+4g} in {task.fields[actions]:>3}"),
-            TextColumn("eps {task.fields[eps]:.3f}"),
-            TextColumn("{task.fields[speed]:>7,.0f} steps/s"),
-            TimeElapsedColumn(),
-            TextColumn("ETA"),
-            TimeRemainingColumn(),
-            console=Console(stderr=True),
-            transient=False,
-        )
-        self.bar.__enter__()
-        self.task = self.bar.add_task(
-            "train", total=self.total, episode=self.run.progress.episodes, rate=0.0,
-            reward=0.0, actions=0, eps=self.run.trainer.next_epsilon(), speed=0.0,
-        )
+        self.line.__enter__()
         return self
 
     def on_episode(self, run: Any, r: Any) -> None:
-        if self.bar is None:
+        if not self.enabled:
             return
+        self.done += 1
         self.recent.append(r.success)
-        elapsed = max(time.perf_counter() - self.t0, 1e-9)
-        self.bar.update(
-            self.task, advance=1, episode=r.episode, rate=sum(self.recent) / len(self.recent),
-            reward=r.reward, actions=r.actions, eps=r.epsilon, speed=(run.progress.steps - self.steps0) / elapsed,
-        )
+        self.last = r
 
     def __exit__(self, *exc: Any) -> None:
-        if self.bar is not None:
-            self.bar.__exit__(*exc)
+        self.line.__exit__(*exc)
 
 
 def result_json(summary: Any, paths: Any, replays: list[Path]) -> dict[str, Any]:

@@ -1,55 +1,47 @@
-"""The sweep's progress display: total, done, runs/s, ETA and failures, on stderr.
+"""The sweep's progress display: done of total, a bar, the time left, runs/s and failures, on stderr.
 
 Shown only when stderr is a terminal (and not for ``--json`` or ``--quiet``);
-otherwise every call is a no-op, so a log or a pipe gets no escape codes.
+otherwise every call is a no-op, so a log or a pipe gets no escape codes. Drawn
+by the shared ``uarm_tui.progress.StatusLine``, which drops the least important
+fields first on a narrow terminal.
 """
 
 from __future__ import annotations
 
-import time
 from typing import Any
+
+from uarm_tui.numbers import count, duration, per_second
+from uarm_tui.progress import Field, Status, StatusLine, eta, progress_count
 
 
 class SweepProgress:
-    def __init__(self, total: int, enabled: bool, executor: str = "") -> None:
+    def __init__(self, total: int, enabled: bool, executor: str = "", console: Any = None) -> None:
         self.total = total
         self.enabled = enabled and total > 0
         self.executor = executor
         self.done = 0
         self.failed = 0
-        self.t0 = time.perf_counter()
-        self._bar: Any = None
+        self.line = StatusLine(self.enabled, self.status, console=console)
+
+    def status(self) -> Status:
+        elapsed = self.line.elapsed
+        fields = [
+            Field(f"sweep ({self.executor})" if self.executor else "sweep", 70),
+            Field(progress_count(self.done, self.total, "runs"), 100),
+            Field(per_second(self.done / elapsed if elapsed > 0 else 0.0, "run"), 30),
+            Field(f"{count(self.failed)} failed", 85),
+            Field(f"{duration(elapsed)} taken", 20),
+            Field(eta(self.done, self.total, elapsed), 90),
+        ]
+        return Status(self.done, self.total, fields)
 
     def __enter__(self) -> "SweepProgress":
-        if not self.enabled:
-            return self
-        from rich.console import Console
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-        self._bar = Progress(
-            TextColumn("{task.description}"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("{task.fields[rate]:>6.2f} runs/s"),
-            TextColumn("ETA"),
-            TimeRemainingColumn(),
-            TextColumn("{task.fields[failed]} failed"),
-            TimeElapsedColumn(),
-            console=Console(stderr=True),
-        )
-        self._bar.__enter__()
-        self._task = self._bar.add_task(f"sweep ({self.executor})" if self.executor else "sweep",
-                                        total=self.total, rate=0.0, failed=0)
+        self.line.__enter__()
         return self
 
     def advance(self, failed: bool) -> None:
         self.done += 1
         self.failed += int(failed)
-        if self._bar is not None:
-            rate = self.done / max(time.perf_counter() - self.t0, 1e-9)
-            self._bar.update(self._task, advance=1, rate=rate, failed=self.failed)
 
     def __exit__(self, *exc: Any) -> None:
-        if self._bar is not None:
-            self._bar.__exit__(*exc)
-            self._bar = None
+        self.line.__exit__(*exc)
