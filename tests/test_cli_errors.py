@@ -90,9 +90,9 @@ def _npz(path: Path, **arrays) -> Path:
 
 def test_table_for_another_scene(capsys, work, tables):
     other = str(tables["other"])
-    check_refused(capsys, work, [*TRAIN, "--table", other, "--max-actions", "100"], "other.npz", "different scene")
+    check_refused(capsys, work, [*TRAIN, "--table", other, "--max-actions", "100"], "other.npz", "made for scene ")
     cfg = _write(work / "scene.toml", "[scene]\nmax_actions = 100\n")
-    check_refused(capsys, work, ["test", "--table", other, "--config", str(cfg)], "other.npz", "different scene")
+    check_refused(capsys, work, ["test", "--table", other, "--config", str(cfg)], "other.npz", "not for the default scene")
 
 
 @pytest.mark.parametrize(

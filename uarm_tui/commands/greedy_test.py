@@ -64,19 +64,20 @@ def run(args: argparse.Namespace) -> int:
         print_json,
         read_config,
         resolve_episodes,
+        require_table_scene,
         resolve_seed,
     )
     from uarm_tui.errors import UarmError
     from uarm_tui.learn.agents import make_agent
     from uarm_tui.learn.episode import run_episode
-    from uarm_tui.learn.storage import load_table, require_scene, table_checksum
+    from uarm_tui.learn.storage import load_table, table_checksum
     from uarm_tui.sim.env import PickPlaceEnv
 
     file_scene, file_learn = read_config(args.config)
     table_path = args.table if args.table is not None else default_table()
     loaded = load_table(table_path)
     scene = build_scene(args, file_scene, loaded.scene)
-    require_scene(loaded.scene, scene, table_path, "test it without the [scene] overrides")
+    require_table_scene(loaded, scene, args.config, "test it without the [scene] overrides")
     learn = build_learn(args, file_learn, loaded.learn)  # validates the [learn] table; a test never learns
     epsilon = 0.0 if args.epsilon is None else check_flag("--epsilon", args.epsilon, UNIT, False)
     seed = resolve_seed(args, 0)

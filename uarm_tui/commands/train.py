@@ -48,8 +48,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out-dir", type=Path, default=TABLE_DIR, metavar="DIR", help=f"where the table, CSV and log go (default {TABLE_DIR}/)")
     p.add_argument(
         "--name", metavar="NAME",
-        help="output file stem (default seed<SEED>, or <agent>-seed<SEED>, or the resumed table's stem; "
-        "when that exists: the next free NAME-2, NAME-3, ...)",
+        help="stem of the output files and of the replays (NAME-ep01366-first-success.jsonl); default "
+        "seed<SEED>, <agent>-seed<SEED> for another learner, <scene file stem>-seed<SEED> for a --config "
+        "scene (fine-seed0), or the resumed table's stem; when that exists: the next free NAME-2, NAME-3, ...",
     )
     p.add_argument("--force", action="store_true", help="overwrite existing output files (resume a table in place)")
     p.add_argument("--log-level", choices=LOG_LEVELS, default="info", help="run log detail; debug logs every Q update (default info)")
@@ -71,10 +72,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def default_name(agent: str, seed: int, resumed: Path | None) -> str:
-    if resumed is not None:
-        return resumed.stem
-    return f"seed{seed}" if agent == "qlearning" else f"{agent}-seed{seed}"
+def default_name(agent: str, seed: int, resumed: Path | None, scene: str | None = None) -> str:
+    from uarm_tui.learn.outputs import run_name
+
+    return resumed.stem if resumed is not None else run_name(agent, seed, scene)
 
 
 def check_name(name: str) -> str:
@@ -90,7 +91,7 @@ def run(args: argparse.Namespace) -> int:
 
     from uarm_tui import __version__
     from uarm_tui.atomic import ensure_dir
-    from uarm_tui.commands.common import print_json, resolve_episodes, resolve_run
+    from uarm_tui.commands.common import print_json, resolve_episodes, resolve_run, scene_name
     from uarm_tui.commands.solve_progress import SolverStatus
     from uarm_tui.commands.train_output import ProgressBar, print_summary, result_json, warn
     from uarm_tui.learn.episode_log import trace_updates
@@ -114,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
     agent, seed = run_.agent, run_.seed
     if args.name is not None:
         check_name(args.name)
-    name = args.name or default_name(agent, seed, args.table)
+    name = args.name or default_name(agent, seed, args.table, scene_name(scene, args.config))
     paths = plan_outputs(args.out_dir, name, chosen=args.name is not None, force=args.force)
     if paths.table.stem != name and not (args.quiet or args.json):
         warn(f"uarm-tui: {name}.npz exists (kept); this run writes {paths.table}, {paths.csv.name} and {paths.log.name}")
@@ -132,7 +133,7 @@ def run(args: argparse.Namespace) -> int:
         from uarm_tui.replay.recorder import ReplayRecorder
 
         recorder = ReplayRecorder(
-            ensure_dir(args.replays_dir), scene=scene, learn=learn, seed=seed, agent=agent, every=every,
+            ensure_dir(args.replays_dir), scene=scene, learn=learn, seed=seed, agent=agent, every=every, name=name,
             checksum=lambda: table_checksum(run_.table),
         )
     level = getattr(logging, args.log_level.upper())

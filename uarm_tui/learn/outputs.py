@@ -33,6 +33,14 @@ if TYPE_CHECKING:
 MAX_COPIES = 10_000
 
 
+def run_name(agent: str, seed: int, scene: str | None = None) -> str:
+    """A new run's default file stem: ``seed0``; ``sarsa-seed0`` for another learner;
+    ``fine-seed0`` (the scene file's stem first) for a scene other than the default,
+    so its tables and replays never sit among the default scene's under look-alike names."""
+    who = "" if agent == "qlearning" else f"{agent}-"
+    return f"{scene + '-' if scene else ''}{who}seed{seed}"
+
+
 @dataclasses.dataclass(frozen=True)
 class OutputPaths:
     """The three files of one run."""

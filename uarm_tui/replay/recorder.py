@@ -7,7 +7,9 @@ episodes (first optimal, final test) are replayed separately, with
 ``Trainer.test_episode(record=True)``.
 
 File names say what they hold: ``seed0-ep01366-first-success.jsonl`` (with the
-agent first when it is not Q-learning: ``random-seed0-ep00012-every.jsonl``). An
+agent first when it is not Q-learning: ``random-seed0-ep00012-every.jsonl``); a
+recorder given the run's ``name`` (``train`` gives it its output stem: ``fine-seed0``,
+``transfer``) starts them with it instead: ``transfer-ep01366-first-success.jsonl``. An
 existing replay is never replaced: a second run into the same directory gets
 ``seed0-ep01366-first-success-2.jsonl`` (then ``-3``, ...). A path chosen by the
 user (``test --record PATH``) that already exists is refused instead.
@@ -33,11 +35,12 @@ if TYPE_CHECKING:
 MAX_NAME_ATTEMPTS = 10_000
 
 
-def replay_stem(seed: int, episode: int, tag: str, agent: str = "qlearning") -> str:
-    """``seed0-ep01234-first-success``, or ``sarsa-seed0-...`` for another agent.
-    Episode numbers past 99,999 get more digits; listings sort them numerically."""
+def replay_stem(seed: int, episode: int, tag: str, agent: str = "qlearning", name: str | None = None) -> str:
+    """``seed0-ep01234-first-success``, or ``sarsa-seed0-...`` for another agent, or
+    ``NAME-ep01234-...`` for a run named NAME. Episode numbers past 99,999 get more
+    digits; listings sort them numerically."""
     who = "" if agent == "qlearning" else f"{agent}-"
-    return f"{who}seed{seed}-ep{episode:05d}-{tag}"
+    return f"{name or f'{who}seed{seed}'}-ep{episode:05d}-{tag}"
 
 
 def numbered(stem: str, copy: int) -> str:
@@ -65,6 +68,7 @@ class ReplayRecorder:
         agent: str,
         every: int | None = None,
         checksum: Callable[[], str | None] | None = None,
+        name: str | None = None,
     ) -> None:
         if every is not None and (isinstance(every, bool) or not isinstance(every, int) or every < 1):
             raise UarmError(f"must be a positive whole number of episodes, got {every!r}", "--record-every")
@@ -75,6 +79,7 @@ class ReplayRecorder:
         self.agent = agent
         self.every = every
         self.checksum = checksum
+        self.name = name  # the run's file stem: replays are NAME-ep01366-first-success.jsonl
         self.saved: list[Path] = []
         self.last_episode = 0  # the latest training episode passed to wants()
 
@@ -121,7 +126,7 @@ class ReplayRecorder:
         if path is not None:
             saved = save_replay(path, header, result.steps)
         else:
-            saved = self._save_new(header, result, stem or replay_stem(self.seed, episode, tag, self.agent))
+            saved = self._save_new(header, result, stem or replay_stem(self.seed, episode, tag, self.agent, self.name))
         self.saved.append(saved)
         return saved
 
