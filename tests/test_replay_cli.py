@@ -148,7 +148,7 @@ def test_bad_files_get_one_line_and_exit_2(capsys, recorded: list[Path], tmp_pat
 
 def test_print_shows_the_episode_from_the_file(capsys, recorded: list[Path]) -> None:
     for p in recorded:
-        code, out, _ = run(capsys, str(p), "--print")
+        code, out, _ = run(capsys, str(p), "--print", "--width", "160")
         assert code == 0
         lines = lines_of(p)
         header, steps = lines[0], lines[1:]
@@ -159,7 +159,8 @@ def test_print_shows_the_episode_from_the_file(capsys, recorded: list[Path]) -> 
         rows = [ln for ln in out.splitlines() if ln.strip()[:1].isdigit()]
         for s in steps:
             row = next(r for r in rows if r.split()[0] == str(s["index"]))
-            assert s["label"] in row and f"{s['reward']:+g}" in row and s["rule_name"] in row and s["object_status"] in row
+            words = s["rule_name"].replace("_", " ")
+            assert s["label"] in row and f"{s['reward']:+g}" in row and words in row and s["object_status"].replace("_", " ") in row
             assert ("yes" if s["explored"] else "no") in row
         scene = scene_from_mapping(header["scene"])
         final = draw(scene, step_snapshot(_record(steps[-1])))
@@ -229,7 +230,7 @@ def test_list_shows_valid_replays_and_flags_invalid_ones(capsys, recorded: list[
     (d / f".{recorded[0].name}.tmp-abcd").write_bytes(b"partial")
     (d / "notes.txt").write_text("not a replay, not listed")
     try:
-        code, out, err = run(capsys, "--list", str(d))
+        code, out, err = run(capsys, "--list", str(d), "--width", "160")
     finally:
         for name in ("broken.jsonl", f".{recorded[0].name}.tmp-abcd", "notes.txt"):
             (d / name).unlink()
@@ -271,3 +272,58 @@ def test_scene_of_another_size_replays_too(capsys, tmp_path: Path) -> None:
     for p in rec.saved:
         assert len(lines_of(p)[1]["q_values"]) == env.action_space.n != 62
         assert run(capsys, str(p), "--verify")[0] == 0
+
+
+def _fit(out: str, width: int) -> None:
+    """Every line within ``width`` columns, and no cell cut short."""
+    assert all(len(ln) <= width for ln in out.splitlines()), max(out.splitlines(), key=len)
+    assert "…" not in out
+
+
+def test_print_fits_80_columns_when_piped_and_explains_its_abbreviation(capsys, recorded: list[Path]) -> None:
+    """Piped (capsys is no terminal), --print is 80 columns wide; every step's label,
+    reward, rule in words and positions are whole, and L1 is explained once."""
+    for p in recorded:
+        code, out, _ = run(capsys, str(p), "--print")
+        assert code == 0
+        _fit(out, 80)
+        steps = lines_of(p)[1:]
+        for s in steps:
+            assert s["label"] in out and s["rule_name"].replace("_", " ") in out
+        assert "_" not in out[out.index("steps"):out.index("height level")]  # no identifiers in the steps
+        assert out.count("the gripper's height level") == 1 and " L1 " in out
+
+
+@pytest.mark.parametrize("width", [60, 100, 200])
+def test_print_and_list_fit_the_width_asked_for(capsys, recorded: list[Path], width: int) -> None:
+    code, out, _ = run(capsys, str(recorded[0]), "--print", "--width", str(width))
+    assert code == 0
+    _fit(out, width)
+    code, out, _ = run(capsys, "--list", str(recorded[0].parent), "--width", str(width))
+    assert code == 0
+    _fit(out, width)
+    for p in recorded:
+        assert p.name in out
+
+
+def test_a_fine_lattice_replay_fits_80_columns(capsys, tmp_path: Path) -> None:
+    """A fine lattice (15 levels, relative moves): two lines per step, 80 columns."""
+    from uarm_tui.commands.common import build_scene, read_config
+
+    config = Path(__file__).resolve().parents[1] / "scenes" / "fine.toml"
+    scene = build_scene(types.SimpleNamespace(config=config), read_config(config)[0])
+    env = PickPlaceEnv(scene)
+    learn = LearnConfig(min_episodes=0, max_episodes=5)
+    trainer = Trainer(env, learn, seed=0)
+    rec = ReplayRecorder(tmp_path, scene=scene, learn=learn, seed=0, agent="qlearning")
+    rec.save(trainer.test_episode(record=True), "test", episode=0)
+    code, out, _ = run(capsys, str(rec.saved[0]), "--print")
+    assert code == 0 and " L14 open; object standing " in out
+    _fit(out, 80)
+
+
+def test_numbers_in_the_header_have_separators(capsys, recorded: list[Path]) -> None:
+    test = next(p for p in recorded if "-test" in p.name)
+    code, out, _ = run(capsys, str(test), "--print")
+    episodes = lines_of(test)[0]["episode"]
+    assert episodes >= 1000 and f"greedy test after {episodes:,} training episodes" in out

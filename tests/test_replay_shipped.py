@@ -58,7 +58,7 @@ def test_print_of_the_shipped_replay(capsys) -> None:
     header, steps = lines[0], lines[1:]
     o = header["outcome"]
     assert "success" in out and f"return {o['return']:+g}, {o['actions']} actions" in out
-    assert f"greedy test after {header['episode']} training episodes" in out
+    assert f"greedy test after {header['episode']:,} training episodes" in out
     assert header["table_checksum"] in out and header["scene_digest"] in out
     body = out[out.index("steps") :]
     positions = [body.index(s["label"], body.index(f" {s['index']} ")) for s in steps]

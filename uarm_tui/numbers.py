@@ -62,10 +62,10 @@ def duration(v: float) -> str:
 
 
 def per_second(v: float, unit: str) -> str:
-    """``1 episode/s``, ``2.5 episodes/s``, ``12,345 steps/s``."""
-    rounded = float(f"{float(v):.3g}") if abs(v) < 100 else round(v)
+    """``1 episode/s``, ``2.5 episodes/s``, ``12,345 steps/s``: three significant digits below 100."""
+    rounded = float(f"{float(v):.3g}") if abs(v) < 100 else float(round(v))
     shown = f"{rounded:,.0f}" if rounded == int(rounded) else value(rounded)
-    return f"{shown} {unit if rounded == 1 else unit + 's'}/s"
+    return f"{shown} {unit if rounded == 1 else plural_word(unit)}/s"
 
 
 def people(v: float) -> float | int:
@@ -88,5 +88,10 @@ def for_json(obj: object) -> object:
 
 
 def plural(n: int, word: str) -> str:
-    """``1 step``, ``5 steps``, ``10,246 steps``."""
-    return f"{n:,} {word}" if n == 1 else f"{n:,} {word}s"
+    """``1 step``, ``5 steps``, ``10,246 steps``, ``384 successes``."""
+    return f"{n:,} {word}" if n == 1 else f"{n:,} {plural_word(word)}"
+
+
+def plural_word(word: str) -> str:
+    """``steps``, ``successes``."""
+    return word + ("es" if word.endswith(("s", "x", "ch", "sh")) else "s")

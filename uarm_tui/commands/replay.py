@@ -12,7 +12,11 @@ import argparse
 import sys
 from pathlib import Path
 
+from uarm_tui.commands.common import number_type
+from uarm_tui.settings import Range
+
 DEFAULT_DIR = "replays"
+WIDTH_RANGE = Range(40, 1_000)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -38,6 +42,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         metavar="DIR",
         help=f"list the replays in DIR (default {DEFAULT_DIR}/)",
     )
+    p.add_argument(
+        "--width", type=number_type("--width", WIDTH_RANGE, True), metavar="N",
+        help=f"with --print or --list: columns to fit (default the terminal's width, or 80 when piped); in {WIDTH_RANGE}",
+    )
     p.set_defaults(run=run)
 
 
@@ -47,7 +55,7 @@ def run(args: argparse.Namespace) -> int:
     if args.list is not None:
         if args.path is not None or args.print_ or args.frames or args.verify:
             raise UarmError("--list takes only a directory; give either PATH or --list [DIR]", "replay")
-        return _list(args.list)
+        return _list(args.list, args.width)
     if args.path is None:
         raise UarmError("give a replay file PATH, or --list [DIR]", "replay")
 
@@ -66,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
     if printing or not args.verify:
         from uarm_tui.replay.printing import make_console, render_replay
 
-        make_console().print(render_replay(replay, frames=args.frames))
+        console = make_console(args.width)
+        console.print(render_replay(replay, frames=args.frames, width=console.width))
     if args.verify:
         from uarm_tui.replay.verify import verify_replay
 
@@ -76,17 +85,17 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _list(directory: Path) -> int:
+def _list(directory: Path, width: int | None = None) -> int:
     from uarm_tui.replay.listing import scan_replays
-    from uarm_tui.replay.printing import listing_table, make_console
+    from uarm_tui.replay.printing import listing, make_console
 
     entries = scan_replays(directory)
-    console = make_console()
+    console = make_console(width)
     if not entries:
         console.print(f"no replays in {directory}", markup=False, highlight=False)
         return 0
     if any(isinstance(h, dict) for _, h in entries):
-        console.print(listing_table(directory, entries))
+        console.print(listing(directory, entries, console.width))
     for _, h in entries:
         if not isinstance(h, dict):
             console.print(f"invalid: {h}", markup=False, highlight=False, style="yellow", soft_wrap=True)

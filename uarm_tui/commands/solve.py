@@ -11,6 +11,7 @@ import argparse
 from typing import Any
 
 from uarm_tui.commands.common import add_config, add_max_actions
+from uarm_tui.numbers import plural, signed, value
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -76,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
             "best_return": opt.best_return,
             "actions": steps,
             "travel_steps": travel_steps,
-            "travel_m": round(travel_m, 6),
+            "travel_steps_m": travel_steps * scene.step,
+            "travel_m": travel_m,
             "expanded": opt.expanded,
             "wall_time": round(wall, 4),
         })
@@ -87,17 +89,19 @@ def run(args: argparse.Namespace) -> int:
               "(--layouts solves them all)")
     width = max(len(s["label"]) for s in steps)
     for s in steps:
-        print(f"{s['step']:>3}. {s['label']:<{width}}  {s['reward']:+g}")
-    print(f"total: {opt.least_actions} {_actions(opt.least_actions)}, return {opt.shortest_return:+g}")
-    print(f"best return of any episode: {opt.best_return:+g}")
-    print(f"gripper travel: {travel_steps:,} lattice {_plural_steps(travel_steps)} of {scene.step:g} m, {travel_m:.3f} m in all")
+        print(f"{s['step']:>3}. {s['label']:<{width}}  {signed(s['reward'])}")
+    print(f"total: {plural(opt.least_actions, 'action')}, return {signed(opt.shortest_return)}")
+    print(f"best return of any episode: {signed(opt.best_return)}")
+    print(f"gripper path: {travel_m:.3f} m, each move in a straight line; along the axes "
+          f"{plural(travel_steps, 'lattice step')} of {value(scene.step)} m ({value(travel_steps * scene.step)} m)")
     print(f"({opt.expanded:,} states expanded in {wall:.2f} s)")
     return 0
 
 
 def _travel(env: Any, actions: Any) -> tuple[int, float]:
-    """How far the gripper goes along the optimum: lattice steps (summed over the
-    axes) and metres (straight moves), replayed through the environment."""
+    """How far the gripper goes along the optimum, replayed through the environment:
+    lattice steps summed over the axes (14 for the default scene: 0.28 m), and the
+    path's length in metres, each move a straight line (0.252 m)."""
     import math
 
     lat = env.lattice
@@ -113,16 +117,8 @@ def _travel(env: Any, actions: Any) -> tuple[int, float]:
     return steps, metres
 
 
-def _plural_steps(n: int) -> str:
-    return "step" if n == 1 else "steps"
-
-
 def _xy(p: Any) -> str:
     return f"({p[0]:.3f}, {p[1]:.3f})"
-
-
-def _actions(n: int) -> str:
-    return "action" if n == 1 else "actions"
 
 
 def _print_layouts(args: argparse.Namespace, scene: Any, results: Any, wall: float) -> int:
@@ -150,16 +146,16 @@ def _print_layouts(args: argparse.Namespace, scene: Any, results: Any, wall: flo
     from rich.console import Console
     from rich.table import Table
 
-    table = Table(title=f"{len(rows):,} {'layout' if len(rows) == 1 else 'layouts'} "
+    table = Table(title=f"{plural(len(rows), 'layout')} "
                   f"(object {scene.layout.object}, bin {scene.layout.bin})", title_justify="left")
     for name, justify in (("layout", "right"), ("object", "left"), ("bin", "left"), ("least actions", "right"),
                           ("best return", "right")):
         table.add_column(name, justify=justify)  # type: ignore[arg-type]
     for r in results:
-        table.add_row(f"{r.index:,}", _xy(r.object), _xy(r.bin), f"{r.least_actions}", f"{r.best_return:+g}")
+        table.add_row(f"{r.index:,}", _xy(r.object), _xy(r.bin), f"{r.least_actions}", signed(r.best_return))
     console = Console(highlight=False)
     console.print(table)
-    spread = ", ".join(f"{lengths[k]:,} in {k} {_actions(k)}" for k in sorted(lengths))
+    spread = ", ".join(f"{lengths[k]:,} in {plural(k, 'action')}" for k in sorted(lengths))
     console.print(f"optimal lengths: {spread}")
     console.print(f"({sum(r.optimum.expanded for r in results):,} states expanded in {wall:.2f} s)")
     return 0

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from uarm_tui.commands.common import episode_line
-from uarm_tui.numbers import duration, per_second, percent, signed
+from uarm_tui.numbers import duration, per_second, percent, plural, signed
 
 ROLLING = 100  # episodes in the progress bar's rolling success rate
 
@@ -17,6 +17,12 @@ STOP_TEXT = {
     "max_episodes": "maximum episodes reached",
     "episode_budget": "--episodes budget used",
     "interrupted": "interrupted (Ctrl-C); saved what was learnt",
+}
+STOP_WORDS = {  # the same, short, for the one line of --quiet
+    "stopping_rule": "stopped by the stopping rule",
+    "max_episodes": "stopped at the episode cap",
+    "episode_budget": "--episodes budget used",
+    "interrupted": "interrupted",
 }
 LAYOUTS_RULE = "stopping rule (the greedy policy optimal on every training layout, after the minimum episodes)"
 
@@ -109,16 +115,24 @@ def result_json(summary: Any, paths: Any, replays: list[Path]) -> dict[str, Any]
     }
 
 
-def _episode_or_none(k: int | None) -> str:
-    return "none yet" if k is None else f"episode {k:,}"
+RESUMABLE = ("episode_budget", "interrupted")  # stops after which more training may follow
+
+
+def _episode_or_never(k: int | None, reason: str) -> str:
+    """When something first happened: ``episode 1,366``; ``never`` once a run has
+    ended for good, ``not yet`` when it stopped part-way (a budget, Ctrl-C)."""
+    if k is not None:
+        return f"episode {k:,}"
+    return "not yet" if reason in RESUMABLE else "never"
 
 
 def print_summary(result: dict, test: Any, replays_dir: Path | None, *, quiet: bool) -> None:
     """The human summary (or, ``quiet``, one line)."""
     if quiet:
         print(
-            f"{result['table']}: {result['total_episodes']:,} episodes ({result['stop_reason']}), "
-            f"{result['total_successes']:,} successes, {result['wall_time']:.2f} s; {episode_line(test)}"
+            f"{result['table']}: {plural(result['total_episodes'], 'episode')} "
+            f"({STOP_WORDS.get(result['stop_reason'], str(result['stop_reason']))}), "
+            f"{plural(result['total_successes'], 'success')}, {result['wall_time']:.2f} s; {episode_line(test)}"
         )
         return
     from rich.console import Console
@@ -134,19 +148,19 @@ def print_summary(result: dict, test: Any, replays_dir: Path | None, *, quiet: b
     several = result["layouts"] > 1
     reason = result["stop_reason"]
     t.add_row("stopped by", LAYOUTS_RULE if several and reason == "stopping_rule" else STOP_TEXT.get(reason, str(reason)))
-    t.add_row("first success", _episode_or_none(result["first_success"]))
-    t.add_row("first optimal policy", _episode_or_none(result["first_optimal"]))
+    t.add_row("first success", _episode_or_never(result["first_success"], reason))
+    t.add_row("first optimal policy", _episode_or_never(result["first_optimal"], reason))
     opt = result["optimum"]
     if several:
         t.add_row(
             "optimum",
-            f"layout 0: {opt['least_actions']} actions, best return {opt['best_return']:+g}; the greedy policy is "
+            f"layout 0: {opt['least_actions']} actions, best return {signed(opt['best_return'])}; the greedy policy is "
             f"optimal on {result['optimal_layouts']:,} of {result['layouts']:,} layouts",
         )
     else:
-        t.add_row("optimum", f"{opt['least_actions']} actions, best return {opt['best_return']:+g}")
+        t.add_row("optimum", f"{plural(opt['least_actions'], 'action')}, best return {signed(opt['best_return'])}")
     speed = result["steps"] / result["wall_time"] if result["wall_time"] else 0.0
-    t.add_row("steps", f"{result['steps']:,} this run ({speed:,.0f} per second of wall time)")
+    t.add_row("steps", f"{result['steps']:,} this run ({per_second(speed, 'step')} of wall time)")
     t.add_row("wall time", f"{result['wall_time']:.2f} s")
     t.add_row("table", f"{result['table']} ({result['table_bytes'] / 1024:,.1f} KiB, {result['visited_states']:,} states)")
     t.add_row("episode CSV", result["csv"])

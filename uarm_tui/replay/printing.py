@@ -3,12 +3,19 @@
 The header panel says what the episode was (scene, agent, outcome), the table
 says what each action did, and the drawing (the same one as the environment's
 ``ansi`` mode and the dashboard) shows where everything ended up.
+
+Everything fits the width it is given (the terminal's; 80 columns when piped,
+unless ``--width``): the steps are a table of one line per step where that fits,
+else two lines per step, never a cell cut short. The one abbreviation, the
+gripper's height level ``L1``, is explained once, below the steps.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import io
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 from rich import box
 from rich.console import Console, Group
@@ -18,6 +25,7 @@ from rich.text import Text
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.episode import StepRecord
+from uarm_tui.numbers import plural, signed, value
 from uarm_tui.replay.format import Replay
 from uarm_tui.replay.frames import snapshots
 from uarm_tui.sim.config import SceneConfig
@@ -25,7 +33,7 @@ from uarm_tui.sim.interface import Outcome
 from uarm_tui.sim.lattice import Lattice
 from uarm_tui.sim.render import SceneSnapshot, draw
 
-WIDTH_WITHOUT_TERMINAL = 160  # wide enough that no cell of the steps or listing table wraps
+WIDTH_WITHOUT_TERMINAL = 80  # columns when stdout is not a terminal (a pipe, a file), unless --width
 
 
 def decimals(scene: SceneConfig) -> int:
@@ -40,6 +48,11 @@ def fmt_point(p: tuple[float, ...] | None, places: int = 3, sep: str = ", ") -> 
     return "-" if p is None else "(" + sep.join(f"{v:.{places}f}" for v in p) + ")"
 
 
+def words(identifier: str) -> str:
+    """A rule's name as words: ``first_grasp`` -> ``first grasp``."""
+    return identifier.replace("_", " ")
+
+
 def grip_state(step: StepRecord) -> str:
     return "holding" if step.holding else ("engaged" if step.engaged else "open")
 
@@ -50,15 +63,15 @@ OUTCOME_STYLE = {Outcome.SUCCESS: "bold green", Outcome.TRUNCATED: "bold yellow"
 def outcome_word(outcome: dict[str, Any]) -> tuple[Outcome, str]:
     """The outcome of a replay's header, and the word shown for it (a failure names its rule)."""
     o = Outcome.of(outcome["success"], outcome["truncated"])
-    return o, (f"{o} ({outcome['rule_name']})" if o is Outcome.FAILURE else str(o))
+    return o, (f"{o} ({words(outcome['rule_name'])})" if o is Outcome.FAILURE else str(o))
 
 
 def outcome_text(outcome: dict[str, Any]) -> Text:
     o, word = outcome_word(outcome)
     t = Text(word, style=OUTCOME_STYLE[o])
     t.append(
-        f"  return {outcome['return']:+g}, {outcome['actions']} actions, "
-        f"{outcome['explorations']} exploratory, last rule {outcome['rule']} {outcome['rule_name']}",
+        f"  return {signed(outcome['return'])}, {plural(outcome['actions'], 'action')}, "
+        f"{outcome['explorations']:,} exploratory, last rule {outcome['rule']} ({words(outcome['rule_name'])})",
         style="default",
     )
     return t
@@ -80,11 +93,11 @@ def header_panel(replay: Replay) -> Panel:
     h = replay.header
     grid = Table.grid(padding=(0, 2))
     grid.add_column(style="bold")
-    grid.add_column()
+    grid.add_column(overflow="fold")  # a long path folds onto the next line, never cut
     if h["greedy"]:
-        episode = f"greedy test after {h['episode']} training episodes"
+        episode = f"greedy test after {plural(h['episode'], 'training episode')}"
     else:
-        episode = f"episode {h['episode']} (epsilon {h['epsilon']:.4g}, generator {h['rng']!r})"
+        episode = f"episode {h['episode']:,} (epsilon {value(round(h['epsilon'], 4))}, generator {h['rng']!r})"
     rows = [
         ("file", str(replay.path)),
         ("tag", h["tag"]),
@@ -93,79 +106,176 @@ def header_panel(replay: Replay) -> Panel:
         ("table", h["table_checksum"] or "none recorded"),
         ("recorded", f"{h['created']} by uarm-tui {h['package_version']} (replay format {h['version']})"),
     ]
-    for key, value in rows:
-        grid.add_row(Text(key), Text(str(value)))
+    for key, shown in rows:
+        grid.add_row(Text(key), Text(str(shown)))
     for i, line in enumerate(scene_lines(replay.scene, h["scene_digest"])):
         grid.add_row(Text("scene" if i == 0 else ""), Text(line))
     grid.add_row(Text("outcome"), outcome_text(replay.outcome))
     return Panel(grid, title=Text(f"replay {replay.path.name}"), title_align="left")
 
 
-def steps_table(replay: Replay) -> Table:
+STEP_COLUMNS = (("#", "right"), ("action", "left"), ("explored", "center"), ("reward", "right"),
+                ("rule", "left"), ("gripper", "left"), ("object", "left"))  # fmt: skip
+
+
+@dataclasses.dataclass(frozen=True)
+class StepCells:
+    """One step's cells, as words: the same text in the one-line and the two-line layout."""
+
+    index: str
+    action: str
+    explored: bool
+    reward: str
+    reward_style: str
+    rule: str
+    gripper: str
+    object: str
+
+
+def step_cells(replay: Replay) -> list[StepCells]:
     lat = Lattice(replay.scene)
     places = decimals(replay.scene)
-    t = Table(title=Text("steps"), title_justify="left", box=box.SIMPLE_HEAD, padding=(0, 1), show_edge=False)
-    for name, justify in (("#", "right"), ("action", "left"), ("explored", "center"), ("reward", "right"),
-                          ("rule", "left"), ("gripper", "left"), ("object", "left")):  # fmt: skip
-        # the action label stays whole; the rest may wrap at spaces on a narrow terminal
-        t.add_column(name, justify=justify, no_wrap=name in ("#", "action", "explored", "reward"))  # type: ignore[arg-type]
-    for s in replay.steps:
-        level = lat.index_of(s.gripper[2], 2)
-        reward_style = "green" if s.reward > 0 else ("red" if s.reward < -1 else "")
+    return [
+        StepCells(
+            str(s.index), s.label, s.explored, signed(s.reward),
+            "green" if s.reward > 0 else ("red" if s.reward < -1 else ""),
+            f"{s.rule} {words(s.rule_name)}",
+            f"{fmt_point(s.gripper, places, ' ')} L{lat.index_of(s.gripper[2], 2)} {grip_state(s)}",
+            f"{words(s.object_status)} {fmt_point(s.object, places, ' ')}",
+        )
+        for s in replay.steps
+    ]
+
+
+def level_note(replay: Replay, explored_column: bool) -> Text:
+    """The steps' one abbreviation explained, ``L1`` (the gripper's height level), and the columns' meaning."""
+    step, z0 = replay.scene.step, replay.scene.ranges()[2][0]
+    explored = "explored: the action was drawn at random (exploration); " if explored_column else ""
+    return Text(
+        f"L1, L2, ...: the gripper's height level on the lattice (L0 at z = {value(z0)} m, one level per "
+        f"{value(step)} m); {explored}rule: the reward rule that decided the step (README, The rewards)",
+        style="dim",
+    )
+
+
+def steps_table(replay: Replay) -> Table:
+    """One line per step; no cell wraps (``steps_block`` falls back to two lines per step)."""
+    t = Table(title=Text("steps"), title_justify="left", box=box.SIMPLE_HEAD, show_edge=False, pad_edge=False, collapse_padding=True)
+    for name, justify in STEP_COLUMNS:
+        t.add_column(name, justify=justify, no_wrap=True)  # type: ignore[arg-type]
+    for c in step_cells(replay):
         t.add_row(
-            Text(str(s.index)),
-            Text(s.label),
-            Text("yes", style="yellow") if s.explored else Text("no"),
-            Text(f"{s.reward:+g}", style=reward_style),
-            Text(f"{s.rule} {s.rule_name}"),
-            Text(f"{fmt_point(s.gripper, places, ' ')} L{level} {grip_state(s)}"),
-            Text(f"{s.object_status} {fmt_point(s.object, places, ' ')}"),
+            Text(c.index), Text(c.action), Text("yes", style="yellow") if c.explored else Text("no"),
+            Text(c.reward, style=c.reward_style), Text(c.rule), Text(c.gripper), Text(c.object),
         )
     return t
+
+
+def steps_lines(replay: Replay, width: int) -> Text:
+    """Two lines per step, for a width the table does not fit: what the action did, then where things are."""
+    cells = step_cells(replay)
+    iw = max(len(c.index) for c in cells) + 1  # room for the * of an exploratory step
+    aw = max(len(c.action) for c in cells)
+    rw = max(max(len(c.reward) for c in cells), len("reward"))
+    out = Text("steps (* after the number: the action was drawn at random, exploration)\n")
+    out.append(f"{'#':>{iw}}  {'action':<{aw}}  {'reward':>{rw}}  rule\n", style="bold")
+    for c in cells:
+        out.append(f"{c.index + ('*' if c.explored else ''):>{iw}}  {c.action:<{aw}}  ")
+        out.append(f"{c.reward:>{rw}}", style=c.reward_style or None)
+        out.append(f"  {c.rule}\n")
+        where = f"gripper {c.gripper}; object {c.object}"
+        indent = " " * (iw + 2)
+        if len(indent) + len(where) > width:  # a fine lattice's three decimals: one line each
+            out.append(f"{indent}gripper {c.gripper}\n{indent}object {c.object}\n", style="dim")
+        else:
+            out.append(f"{indent}{where}\n", style="dim")
+    out.rstrip()
+    return out
+
+
+def steps_block(replay: Replay, width: int) -> Group:
+    """The steps at ``width`` columns: the table if every cell fits whole, else two lines per step; then the note."""
+    table = steps_table(replay)
+    body = fitted(table, width, lambda: steps_lines(replay, width))
+    return Group(body, level_note(replay, explored_column=body is table))
 
 
 def drawing(scene: SceneConfig, snap: SceneSnapshot, title: str) -> Panel:
     return Panel(Text("\n".join(draw(scene, snap))), title=Text(title), title_align="left", expand=False)
 
 
-def render_replay(replay: Replay, frames: bool = False) -> Group:
-    """Header, steps table, then the final drawing (or every frame's)."""
-    parts: list[Any] = [header_panel(replay), steps_table(replay)]
+def render_replay(replay: Replay, frames: bool = False, width: int = WIDTH_WITHOUT_TERMINAL) -> Group:
+    """Header, steps (fitted to ``width`` columns), then the final drawing (or every frame's)."""
+    parts: list[Any] = [header_panel(replay), steps_block(replay, width)]
     snaps = snapshots(replay)
     if frames:
         parts.append(drawing(replay.scene, snaps[0], "start"))
         for s, snap in zip(replay.steps, snaps[1:]):
-            parts.append(drawing(replay.scene, snap, f"after step {s.index}: {s.label} ({s.reward:+g}, {s.rule_name})"))
+            parts.append(drawing(replay.scene, snap, f"after step {s.index}: {s.label} ({signed(s.reward)}, {words(s.rule_name)})"))
     else:
         last = replay.steps[-1]
         parts.append(drawing(replay.scene, snaps[-1], f"final state, after step {last.index}: {last.label}"))
     return Group(*parts)
 
 
-def listing_table(directory: Path, entries: list[tuple[Path, dict[str, Any] | UarmError]]) -> Table:
-    t = Table(title=Text(f"replays in {directory}"), title_justify="left")
-    for name, justify in (("file", "left"), ("episode", "right"), ("tag", "left"), ("agent", "left"),
-                          ("outcome", "left"), ("return", "right"), ("actions", "right"), ("date", "left")):  # fmt: skip
-        t.add_column(name, justify=justify, no_wrap=name != "file")  # type: ignore[arg-type]
+def listing_rows(entries: list[tuple[Path, dict[str, Any] | UarmError]]) -> list[tuple[Text, ...]]:
+    """The cells of each valid replay: file, episode, tag, agent, outcome, return, actions, date."""
+    rows = []
     for path, h in entries:
         if not isinstance(h, dict):
             continue
         o = h["outcome"]
         _, word = outcome_word(o)
-        t.add_row(
-            Text(path.name),
-            Text(f"{h['episode']:,}"),
-            Text(h["tag"]),
-            Text(h["agent"]),
-            Text(word, style="green" if o["success"] else "red"),
-            Text(f"{o['return']:+g}"),
-            Text(str(o["actions"])),
+        rows.append((
+            Text(path.name), Text(f"{h['episode']:,}"), Text(h["tag"]), Text(h["agent"]),
+            Text(word, style="green" if o["success"] else "red"), Text(signed(o["return"])), Text(f"{o['actions']:,}"),
             Text(str(h["created"]).replace("T", " ")[:16]),
-        )
+        ))
+    return rows
+
+
+LISTING_COLUMNS = (("file", "left"), ("episode", "right"), ("tag", "left"), ("agent", "left"),
+                   ("outcome", "left"), ("return", "right"), ("actions", "right"), ("date", "left"))  # fmt: skip
+
+
+def listing_table(directory: Path, entries: list[tuple[Path, dict[str, Any] | UarmError]]) -> Table:
+    t = Table(title=Text(f"replays in {directory}"), title_justify="left", box=box.SIMPLE_HEAD, show_edge=False, pad_edge=False, collapse_padding=True)
+    for name, justify in LISTING_COLUMNS:
+        t.add_column(name, justify=justify, no_wrap=True)  # type: ignore[arg-type]
+    for row in listing_rows(entries):
+        t.add_row(*row)
     return t
 
 
-def make_console() -> Console:
-    """A console for headless output: full width on a terminal, wide enough otherwise."""
+def listing_lines(directory: Path, entries: list[tuple[Path, dict[str, Any] | UarmError]]) -> Text:
+    """Two lines per replay, for a width the table does not fit: the file, then what it holds."""
+    out = Text(f"replays in {directory}\n")
+    for file, episode, tag, agent, outcome, ret, actions, date in listing_rows(entries):
+        out.append(file)
+        out.append(f"  {date.plain}\n  episode {episode.plain}, {tag.plain}, {agent.plain}: ")
+        out.append(outcome)
+        out.append(f", return {ret.plain} in {actions.plain} actions\n")
+    out.rstrip()
+    return out
+
+
+def fitted(table: Table, width: int, fallback: Callable[[], Any]) -> Any:
+    """``table`` if it fits ``width`` columns with no cell cut or wrapped, else ``fallback()``."""
+    from rich.measure import Measurement
+
+    probe = Console(width=10_000, file=io.StringIO())
+    return table if Measurement.get(probe, probe.options, table).maximum <= width else fallback()
+
+
+def listing(directory: Path, entries: list[tuple[Path, dict[str, Any] | UarmError]], width: int) -> Any:
+    """``replay --list`` at ``width`` columns: the table, or two lines per replay."""
+    return fitted(listing_table(directory, entries), width, lambda: listing_lines(directory, entries))
+
+
+def make_console(width: int | None = None) -> Console:
+    """A console for headless output: ``width`` columns if given, else the terminal's
+    width, else (a pipe, a file) ``WIDTH_WITHOUT_TERMINAL``."""
+    if width is not None:
+        return Console(width=width)
     probe = Console()
-    return probe if probe.is_terminal else Console(width=max(WIDTH_WITHOUT_TERMINAL, probe.width))
+    return probe if probe.is_terminal else Console(width=WIDTH_WITHOUT_TERMINAL)
