@@ -64,12 +64,12 @@ def test_print_of_the_shipped_replay(capsys) -> None:
     positions = [body.index(s["label"], body.index(f" {s['index']} ")) for s in steps]
     assert positions == sorted(positions)  # the steps appear in order, each with its label
     for s in steps:
-        assert f"{s['reward']:+g}" in body and f"{s['rule']} {s['rule_name']}" in body
+        assert f"{s['reward']:+g}" in body and f"{s['rule']} {s['rule_name'].replace('_', ' ')}" in body
     assert "final state, after step" in out and "top view" in out
 
 
 def test_list_shows_the_shipped_replay(capsys) -> None:
-    assert main(["replay", "--list", str(SHIPPED.parent)]) == 0
+    assert main(["replay", "--list", str(SHIPPED.parent), "--width", "160"]) == 0
     out = capsys.readouterr().out
     row = next(ln for ln in out.splitlines() if SHIPPED.name in ln)
     h = json.loads(SHIPPED.read_text().splitlines()[0])
