@@ -9,7 +9,9 @@ import textual.
 from __future__ import annotations
 
 import argparse
+import difflib
 import importlib
+import re
 import sys
 from typing import Sequence
 
@@ -21,11 +23,39 @@ COMMANDS = ("train", "test", "solve", "replay", "tui", "robot", "sweep", "compar
 MODULES = {name: name for name in COMMANDS} | {"test": "greedy_test"}
 
 
+INVALID_CHOICE = re.compile(r"invalid choice: '(?P<got>[^']*)' \(choose from (?P<known>.*)\)")
+
+
 class OneLineParser(argparse.ArgumentParser):
-    """Argument errors as one line and exit status 2, like every other bad input."""
+    """Argument errors as one line and exit status 2, like every other bad input;
+    a mistyped choice gets the closest one suggested."""
 
     def error(self, message: str) -> None:  # type: ignore[override]
+        m = INVALID_CHOICE.search(message)
+        if m:
+            known = [k.strip().strip("'") for k in m["known"].split(",")]
+            message += did_you_mean(m["got"], known)
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def did_you_mean(got: str, known: Sequence[str]) -> str:
+    """``; did you mean --seed?`` for the closest of ``known`` (difflib), or nothing."""
+    close = difflib.get_close_matches(got, known, n=1, cutoff=0.6)
+    return f"; did you mean {close[0]}?" if close else ""
+
+
+def unknown_arguments(parser: argparse.ArgumentParser, args: argparse.Namespace, extra: list[str]) -> str:
+    """The one-line message for arguments no parser took: the first unknown flag, with the
+    closest flag of its command (``--sed`` -> ``--seed``), else the stray values."""
+    command = getattr(args, "command", None)
+    sub = next((a for a in parser._actions if isinstance(a, argparse._SubParsersAction)), None)
+    target = sub.choices[command] if sub is not None and command in sub.choices else parser
+    flags = [o for a in target._actions for o in a.option_strings if o.startswith("--")]
+    unknown = next((x.split("=", 1)[0] for x in extra if x.startswith("-")), None)
+    if unknown is None:
+        return f"{target.prog}: error: unexpected argument{'s' if len(extra) > 1 else ''}: {' '.join(extra)}"
+    return (f"{target.prog}: error: unknown flag {unknown}{did_you_mean(unknown, flags)} "
+            f"({target.prog} --help lists them)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -46,7 +76,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     if not args_list or args_list[0].startswith("-") and args_list[0] not in ("-h", "--help", "--version"):
         args_list = ["tui", *args_list]  # no subcommand: the dashboard, with its flags
-    args = parser.parse_args(args_list)
+    args, extra = parser.parse_known_args(args_list)
+    if extra:
+        parser.exit(2, unknown_arguments(parser, args, extra) + "\n")
     try:
         return int(args.run(args) or 0)
     except UarmError as exc:
