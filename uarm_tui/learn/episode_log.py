@@ -23,9 +23,10 @@ import hashlib
 import logging
 import math
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable
+from typing import TYPE_CHECKING, Any, Callable, Iterator
 
 from uarm_tui.atomic import StreamingFile, check_regular_file, describe_os_error
+from uarm_tui.bounded_read import LineTooLong, capped_lines
 from uarm_tui.errors import UarmError
 
 if TYPE_CHECKING:
@@ -101,12 +102,7 @@ def copy_csv_rows(path: Path, upto: int, write: Callable[[str], None]) -> int:
         with path.open("r", encoding="utf-8", newline="") as f:
             if f.readline(len(CSV_HEADER) + 1) != CSV_HEADER:
                 raise UarmError(f"line 1: expected the header {CSV_HEADER.strip()!r}", path)
-            number = 1
-            while True:
-                line = f.readline(MAX_ROW_CHARS + 1)
-                if not line:
-                    break
-                number += 1
+            for number, line in _rows(f, path):
                 if not line.endswith("\n"):
                     what = "longer than an episode row" if len(line) > MAX_ROW_CHARS else "incomplete (cut off?)"
                     raise UarmError(f"line {number}: {what}", path)
@@ -128,6 +124,14 @@ def copy_csv_rows(path: Path, upto: int, write: Callable[[str], None]) -> int:
     if upto and last != upto:
         raise UarmError(f"has rows up to episode {last or 0}, but its table has {upto} episodes", path)
     return copied
+
+
+def _rows(handle: Any, path: Path) -> Iterator[tuple[int, str]]:
+    """The CSV's rows after the header, numbered from line 2, each read with a length limit."""
+    try:
+        yield from capped_lines(handle, MAX_ROW_CHARS + 1, start=2)  # the row's characters, then its newline
+    except LineTooLong as exc:
+        raise UarmError(f"line {exc.number}: longer than an episode row", path) from None
 
 
 class EpisodeCSV:

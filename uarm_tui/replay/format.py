@@ -28,6 +28,7 @@ from uarm_tui.atomic import check_regular_file, describe_os_error, is_temporary,
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed
+from uarm_tui.bounded_read import LineTooLong, TooLarge, capped_lines
 from uarm_tui.replay.checks import line_error
 from uarm_tui.replay.schema import HUMAN, FORMAT, MAX_FILE_BYTES, MAX_LINE_BYTES, SUFFIX, TAGS, VERSION
 from uarm_tui.replay.validate import check_header, check_outcome, check_step
@@ -196,19 +197,12 @@ def load_replay(path: str | Path) -> Replay:
 
 def _read_lines(handle: Any, path: Path) -> Iterator[tuple[int, bytes]]:
     """Numbered lines, each read with a length limit (no unbounded reads)."""
-    n = 0
-    total = 0
-    while True:
-        raw = handle.readline(MAX_LINE_BYTES + 1)
-        if not raw:
-            return
-        n += 1
-        total += len(raw)
-        if len(raw) > MAX_LINE_BYTES:
-            raise line_error(path, n, f"longer than {MAX_LINE_BYTES} bytes; not a replay line")
-        if total > MAX_FILE_BYTES:
-            raise UarmError(f"too large for a replay (over {MAX_FILE_BYTES} bytes)", path)
-        yield n, raw
+    try:
+        yield from capped_lines(handle, MAX_LINE_BYTES, MAX_FILE_BYTES)
+    except LineTooLong as exc:
+        raise line_error(path, exc.number, f"longer than {MAX_LINE_BYTES} bytes; not a replay line") from None
+    except TooLarge:
+        raise UarmError(f"too large for a replay (over {MAX_FILE_BYTES} bytes)", path) from None
 
 
 def _split(data: bytes) -> Iterator[tuple[int, bytes]]:
