@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import platform
 import sys
 from pathlib import Path
 
@@ -33,7 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "bench"))
 
 from bench_layouts import run  # noqa: E402
-from bench_sim import pin_to_one_core  # noqa: E402
+from bench_common import add_cpu_flag, pin_to_one_core, where  # noqa: E402
 
 from uarm_tui.learn.config import load_learn  # noqa: E402
 from uarm_tui.sim.config import load_scene  # noqa: E402
@@ -117,9 +116,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--part", choices=("fine", "transfer", "both"), default="both")
     p.add_argument("--baseline-episodes", type=int, default=10_000, help="episodes given to lattice actions on the fine lattice")
-    p.add_argument("--cpu", type=int, default=None)
+    add_cpu_flag(p)
     args = p.parse_args(argv)
-    print(pin_to_one_core(args.cpu), f"· Python {platform.python_version()}")
+    print(where(pin_to_one_core(args.cpu)))
     seeds = [0] if args.quick else args.seeds
     if args.part in ("fine", "both"):
         fine(seeds, args.baseline_episodes)

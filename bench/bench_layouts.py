@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import io
-import platform
 import sys
 import time
 from pathlib import Path
@@ -34,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "bench"))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from bench_sim import pin_to_one_core  # noqa: E402
+from bench_common import add_cpu_flag, pin_to_one_core, where  # noqa: E402
 
 from uarm_tui.learn.config import LearnConfig, load_learn  # noqa: E402
 from uarm_tui.learn.solver import solve_layouts  # noqa: E402
@@ -129,9 +128,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--agent", default="qlearning", help="the learner (as train --agent)")
     p.add_argument("--baseline-episodes", type=int, default=10_000, help="episodes for the report's actions on the wide layouts")
     p.add_argument("--contacts", action="store_true", help="check every move for missed contacts instead")
-    p.add_argument("--cpu", type=int, default=None)
+    add_cpu_flag(p)
     args = p.parse_args(argv)
-    print(pin_to_one_core(args.cpu), f"· Python {platform.python_version()}")
+    print(where(pin_to_one_core(args.cpu)))
     if args.contacts:
         return contacts()
     import dataclasses

@@ -24,15 +24,16 @@ Gymnasium's ``Taxi`` (newest version, unwrapped) random-policy step rate.
 from __future__ import annotations
 
 import argparse
-import os
 import platform
 import sys
 import time
-from typing import Callable, Sequence
+from typing import Sequence
 
 import gymnasium
 import numpy as np
 import pymunk
+
+from bench_common import best_rate, pin_to_one_core  # one pinning rule for every benchmark
 
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.trainer import Trainer
@@ -41,27 +42,6 @@ from uarm_tui.sim import PickPlaceEnv
 FLOOR_OFF = 5_000.0
 FLOOR_ON = 150_000.0
 RESET = -1  # marks a reset in an action stream
-
-
-def pin_to_one_core(cpu: int | None) -> str:
-    """Run on a single CPU (default: the last one allowed) so figures are per core."""
-    try:
-        allowed = sorted(os.sched_getaffinity(0))
-        chosen = allowed[-1] if cpu is None else cpu
-        os.sched_setaffinity(0, {chosen})
-        return f"pinned to CPU {chosen} of {len(allowed)}"
-    except (AttributeError, OSError, ValueError):  # pragma: no cover - not Linux, or a bad --cpu
-        return "not pinned (single-threaded, one core at a time)"
-
-
-def best_rate(work: Callable[[], int], repeat: int) -> float:
-    """Best of ``repeat`` runs, in units of work per second."""
-    best = 0.0
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        n = work()
-        best = max(best, n / (time.perf_counter() - t0))
-    return best
 
 
 # --- references -------------------------------------------------------------------

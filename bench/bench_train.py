@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import random
 import shutil
 import statistics
@@ -39,19 +38,12 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench_common import pin_to_one_core  # one pinning rule for every benchmark
+
 FLOOR_TRAIN_S = 1.0
 FLOOR_RATIO = 2.0
 FLOOR_HELP_S = 0.3
 SEEDS = range(5)
-
-
-def pin_to_one_core() -> str:
-    try:
-        cpu = min(os.sched_getaffinity(0))
-        os.sched_setaffinity(0, {cpu})
-        return f"pinned to CPU {cpu}"
-    except (AttributeError, OSError):  # pragma: no cover - not Linux
-        return "not pinned (no sched_setaffinity here)"
 
 
 # --- (a) child processes ------------------------------------------------------------
