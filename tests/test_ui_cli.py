@@ -50,7 +50,7 @@ def test_a_table_for_another_scene_is_refused(tmp_path):
     config = tmp_path / "scene.toml"
     config.write_text("[scene]\nmax_actions = 60\n")
     rc, err, no_textual = run_cli("tui", "--config", str(config), "--table", str(TABLE))
-    assert rc == 2 and no_textual and "different scene" in err and err.count("\n") == 1
+    assert rc == 2 and no_textual and "made for the default scene, not for" in err and err.count("\n") == 1
 
 
 def test_good_input_still_needs_a_terminal(tmp_path):
