@@ -9,7 +9,6 @@ import textual.
 from __future__ import annotations
 
 import argparse
-import difflib
 import importlib
 import re
 import sys
@@ -40,6 +39,8 @@ class OneLineParser(argparse.ArgumentParser):
 
 def did_you_mean(got: str, known: Sequence[str]) -> str:
     """``; did you mean --seed?`` for the closest of ``known`` (difflib), or nothing."""
+    import difflib  # only on an error: --help stays fast
+
     close = difflib.get_close_matches(got, known, n=1, cutoff=0.6)
     return f"; did you mean {close[0]}?" if close else ""
 

@@ -109,8 +109,8 @@ class _Line:
 
 
 class StatusLine:
-    """``with StatusLine(enabled, source) as line: ... line.refresh()``, where
-    ``source()`` returns the current :class:`Status`. ``console`` defaults to stderr."""
+    """``with StatusLine(enabled, source): ...``: redrawn a few times a second from
+    ``source()``, the current :class:`Status`. ``console`` defaults to stderr."""
 
     def __init__(self, enabled: bool, source: Callable[[], Status], *, transient: bool = False, console: Any = None) -> None:
         self.enabled = enabled
@@ -136,15 +136,10 @@ class StatusLine:
 
         self.live = Live(
             self.renderable(), console=self.console or Console(stderr=True), transient=self.transient,
-            refresh_per_second=REFRESH_PER_SECOND, redirect_stdout=False, redirect_stderr=False,
+            refresh_per_second=REFRESH_PER_SECOND,
         )
         self.live.__enter__()
         return self
-
-    def refresh(self) -> None:
-        """Nothing to do between the timed redraws; kept for callers that want the last state shown now."""
-        if self.live is not None:
-            self.live.refresh()
 
     def __exit__(self, *exc: Any) -> None:
         if self.live is not None:

@@ -47,6 +47,7 @@ class ProgressBar:
         self.total = min(remaining, budget) if budget is not None else remaining
         self.done = 0
         self.recent: collections.deque[bool] = collections.deque(maxlen=ROLLING)
+        self.rate: float | None = None  # success rate of the recent episodes (set here, read by the redraw thread)
         self.last: Any = None
         self.steps0 = run.progress.steps
         self.line = StatusLine(enabled, self.status, console=console)
@@ -57,8 +58,8 @@ class ProgressBar:
 
         elapsed = self.line.elapsed
         fields = [Field("episode " + progress_count(self.done, self.total, "").strip(), 100)]
-        if self.recent:
-            fields.append(Field(f"success {percent(sum(self.recent) / len(self.recent))}", 40))
+        if self.rate is not None:
+            fields.append(Field(f"success {percent(self.rate)}", 40))
         if self.last is not None:
             fields.append(Field(f"last {signed(self.last.reward)} in {self.last.actions:,}", 20))
             fields.append(Field(f"eps {self.last.epsilon:.3f}", 10))
@@ -77,6 +78,7 @@ class ProgressBar:
             return
         self.done += 1
         self.recent.append(r.success)
+        self.rate = sum(self.recent) / len(self.recent)
         self.last = r
 
     def __exit__(self, *exc: Any) -> None:
