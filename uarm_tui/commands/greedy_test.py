@@ -14,6 +14,7 @@ from typing import Any
 
 from uarm_tui.commands.common import TEST_EPISODES_RANGE, add_config, add_episodes, add_output, add_seed, check_flag, number_type
 from uarm_tui.learn.config import UNIT
+from uarm_tui.numbers import signed
 from uarm_tui.paths import REPLAY_DIR
 
 DEFAULT_RECORD = "-"  # sentinel: --record with no PATH
@@ -140,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
     t.add_row("success", "yes" if first.success else "no" + (" (truncated)" if first.truncated else ""))
     t.add_row("total steps", str(first.actions) + (f" (the least possible is {out['least_actions']})" if optimum else ""))
     t.add_row("exploratory steps", str(first.explorations))
-    t.add_row("total reward", f"{first.reward:+g}")
+    t.add_row("total reward", signed(first.reward))
     if n > 1:
         t.add_row("all episodes", _many_line(results, what))
     if replay is not None:
@@ -157,7 +158,7 @@ def _rng_seed(seed: int, k: int) -> str:
 def _many_line(results: list, what: str) -> str:
     wins = sum(r.success for r in results)
     mean = sum(r.reward for r in results) / len(results)
-    return f"{what}: {wins}/{len(results)} episodes succeeded, mean reward {mean:+.3g}"
+    return f"{what}: {wins}/{len(results)} episodes succeeded, mean reward {signed(float(f'{mean:.3g}'))}"
 
 
 def _record_path(args: argparse.Namespace, table_path: Path) -> tuple[Path, bool] | None:
