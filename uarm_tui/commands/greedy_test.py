@@ -65,9 +65,9 @@ def run(args: argparse.Namespace) -> int:
         print_json,
         read_config,
         resolve_episodes,
-        require_table_scene,
         resolve_seed,
     )
+    from uarm_tui.commands.scene_names import require_table_scene
     from uarm_tui.errors import UarmError
     from uarm_tui.learn.agents import make_agent
     from uarm_tui.learn.episode import run_episode

@@ -91,7 +91,8 @@ def run(args: argparse.Namespace) -> int:
 
     from uarm_tui import __version__
     from uarm_tui.atomic import ensure_dir
-    from uarm_tui.commands.common import print_json, resolve_episodes, resolve_run, scene_name
+    from uarm_tui.commands.common import print_json, resolve_episodes, resolve_run
+    from uarm_tui.commands.scene_names import scene_name
     from uarm_tui.commands.solve_progress import SolverStatus
     from uarm_tui.commands.train_output import ProgressBar, print_summary, result_json, warn
     from uarm_tui.learn.episode_log import trace_updates
