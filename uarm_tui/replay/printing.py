@@ -81,8 +81,9 @@ def scene_lines(scene: SceneConfig, digest: str) -> list[str]:
     nx, ny, nz = Lattice(scene).shape
     (x0, x1), (y0, y1), (z0, z1) = scene.ranges()
     o, b = scene.object, scene.bin
+    which = "the default scene, digest" if digest == SceneConfig().digest() else "digest"
     return [
-        f"digest {digest}; lattice {nx} x {ny} x {nz} points, step {scene.step:g} m, at most {scene.max_actions} actions",
+        f"{which} {digest}; lattice {nx} x {ny} x {nz} points, step {scene.step:g} m, at most {scene.max_actions} actions",
         f"active space x {x0:+.2f}..{x1:+.2f}, y {y0:+.2f}..{y1:+.2f}, z {z0:.2f}..{z1:.2f} m; start {fmt_point(scene.start)}",
         f"object at ({o.x:+.2f}, {o.y:+.2f}), radius {o.radius:g}, height {o.height:g}; "
         f"bin at ({b.x:+.2f}, {b.y:+.2f}), {2 * b.half_width:g} x {2 * b.half_depth:g} x {b.height:g} m",
