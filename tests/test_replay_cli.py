@@ -327,3 +327,12 @@ def test_numbers_in_the_header_have_separators(capsys, recorded: list[Path]) -> 
     code, out, _ = run(capsys, str(test), "--print")
     episodes = lines_of(test)[0]["episode"]
     assert episodes >= 1000 and f"greedy test after {episodes:,} training episodes" in out
+
+
+def test_verify_names_the_failure_in_words(capsys, random_recorded: list[Path]) -> None:
+    failed = [p for p in random_recorded if not lines_of(p)[0]["outcome"]["success"]]
+    assert failed
+    for p in failed:
+        code, out, _ = run(capsys, str(p), "--verify")
+        rule = lines_of(p)[0]["outcome"]["rule_name"]
+        assert code == 0 and f"no success ({rule.replace('_', ' ')})" in out, out

@@ -95,3 +95,8 @@ def plural(n: int, word: str) -> str:
 def plural_word(word: str) -> str:
     """``steps``, ``successes``."""
     return word + ("es" if word.endswith(("s", "x", "ch", "sh")) else "s")
+
+
+def words(identifier: str) -> str:
+    """An identifier as people read it: ``first_grasp`` -> ``first grasp`` (rule names, places)."""
+    return identifier.replace("_", " ")

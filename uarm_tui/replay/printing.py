@@ -25,7 +25,7 @@ from rich.text import Text
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.episode import StepRecord
-from uarm_tui.numbers import plural, signed, value
+from uarm_tui.numbers import plural, signed, value, words
 from uarm_tui.replay.format import Replay
 from uarm_tui.replay.frames import snapshots
 from uarm_tui.sim.config import SceneConfig
@@ -46,11 +46,6 @@ def decimals(scene: SceneConfig) -> int:
 
 def fmt_point(p: tuple[float, ...] | None, places: int = 3, sep: str = ", ") -> str:
     return "-" if p is None else "(" + sep.join(f"{v:.{places}f}" for v in p) + ")"
-
-
-def words(identifier: str) -> str:
-    """A rule's name as words: ``first_grasp`` -> ``first grasp``."""
-    return identifier.replace("_", " ")
 
 
 def grip_state(step: StepRecord) -> str:

@@ -27,7 +27,7 @@ from uarm_tui.learn.episode import step_record
 from uarm_tui.learn.qtable import QTable
 from uarm_tui.replay.format import Replay
 from uarm_tui.replay.schema import HUMAN
-from uarm_tui.numbers import plural
+from uarm_tui.numbers import plural, signed, words
 from uarm_tui.sim.env import PickPlaceEnv
 
 POSITION_TOLERANCE = 1e-9  # metres (a nanometre): exact in practice, robust to last-bit float noise
@@ -65,12 +65,12 @@ class Verification:
         chooser = (
             "(a person chose the actions)" if h["agent"] == HUMAN else f"and the {h['agent']} agent's choices ({policy})"
         )
-        result = "success" if o["success"] else f"no success ({o['rule_name']})"
+        result = "success" if o["success"] else f"no success ({words(o['rule_name'])})"
         return (
             f"{self.replay.path}: OK: all {self.steps_checked} steps match a fresh simulator "
             f"(rewards, rules, observations, positions within {POSITION_TOLERANCE:g} m, largest difference "
             f"{self.largest_deviation:.3g} m) {chooser}; "
-            f"return {o['return']:+g}, {result} in {plural(o['actions'], 'action')}"
+            f"return {signed(o['return'])}, {result} in {plural(o['actions'], 'action')}"
         )
 
 
