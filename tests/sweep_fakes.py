@@ -69,3 +69,38 @@ def crash_always_task(run):
 def crash_every_task(run):
     """Every run kills its process: workers that cannot work at all."""
     os._exit(1)
+
+
+MARKED_SECONDS = 2.0
+
+
+def marked_task(run):
+    """Writes when it started (``SAVE_TO.started``: ``time.monotonic()``, one clock for every
+    process of the machine), then takes ``MARKED_SECONDS``."""
+    Path(f"{run.save_to}.started").write_text(repr(time.monotonic()))
+    time.sleep(MARKED_SECONDS)
+    return fake_task(run)
+
+
+def noisy_task(run):
+    """Writes to file descriptor 1 as Ray's processes do when a worker dies."""
+    os.write(1, b"(raylet) A worker died or was killed while executing a task by an unexpected system error.\n")
+    return fake_task(run)
+
+
+def ctrl_c_after_first_row(path):
+    """A started thread that presses Ctrl-C (SIGINT to this process) once ``path`` holds a row."""
+    import signal
+    import threading
+
+    def press():
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline:
+            if path.exists() and path.read_bytes().count(b"\n") >= 2:
+                break
+            time.sleep(0.01)
+        os.kill(os.getpid(), signal.SIGINT)
+
+    presser = threading.Thread(target=press)
+    presser.start()
+    return presser

@@ -11,7 +11,8 @@ import pytest
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.run import TrainingRun
 from uarm_tui.learn.trainer import Trainer
-from uarm_tui.sim.config import SceneConfig, load_scene, scene_from_mapping
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.factory import load_scene, scene_from_mapping, scene_model
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.model import SceneModel
 from uarm_tui.ui.app import UarmApp
@@ -31,7 +32,7 @@ LEARN = LearnConfig(min_episodes=10**6, max_episodes=10**6)
 
 @pytest.fixture(scope="module")
 def model() -> SceneModel:
-    return SceneModel(RANDOM)
+    return scene_model(RANDOM)
 
 
 def app_on(tmp_path: Path, model: SceneModel, scene=RANDOM, learn: LearnConfig = LEARN, **kw) -> UarmApp:
@@ -59,7 +60,7 @@ async def test_the_pick_from_map_is_the_headless_greedy_policy_on_every_layout(t
         frame = screen.frame
     headless = Trainer(PickPlaceEnv(RANDOM, model=model), LEARN, 0)
     for _ in range(n):
-        headless.run_one()
+        headless.train_episode()
     expected = [(r.optimum.object, r.optimum.bin, r.result.success, r.optimal) for r in headless.test_layouts()]
     assert [(m.object, m.bin, m.success, m.optimal) for m in picks.marks] == expected
     assert len(picks.marks) == len(model.layouts) > 1
@@ -206,7 +207,7 @@ async def test_a_replay_of_a_random_scene_starts_at_its_layout_and_steps_to_the_
 
     trainer = Trainer(PickPlaceEnv(RANDOM, model=model), LEARN, 0)
     for _ in range(30):
-        trainer.run_one()
+        trainer.train_episode()
     k = len(model.layouts) - 1  # not the first: its object is not the scene's own
     r = trainer.test_episode(record=True, layout=k)
     header = make_header(r, scene=RANDOM, learn=LEARN, seed=0, agent="qlearning", tag="test", episode=30)

@@ -37,7 +37,7 @@ def describe_scene(scene: Any, config: Path | None = None) -> str:
     if digest == SceneConfig().digest():
         return "the default scene"
     candidates = ([config] if config is not None else []) + sorted(Path("scenes").glob("*.toml"))[:MAX_SCENE_FILES]
-    from uarm_tui.sim.config import load_scene
+    from uarm_tui.sim.factory import load_scene
 
     for path in candidates:
         try:

@@ -29,9 +29,8 @@ from uarm_tui.numbers import plural, signed, value, words
 from uarm_tui.replay.format import Replay
 from uarm_tui.replay.frames import snapshots
 from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.factory import Lattice, SceneSnapshot, draw
 from uarm_tui.sim.interface import Outcome
-from uarm_tui.sim.lattice import Lattice
-from uarm_tui.sim.render import SceneSnapshot, draw
 
 WIDTH_WITHOUT_TERMINAL = 80  # columns when stdout is not a terminal (a pipe, a file), unless --width
 

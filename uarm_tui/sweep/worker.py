@@ -52,7 +52,7 @@ def train(run: Run) -> tuple[Mapping[str, Any], Mapping[str, Any] | None]:
     """The one training run: ``run_headless`` on the run's scene, settings, seed and agent."""
     from uarm_tui.learn.config import learn_from_mapping
     from uarm_tui.learn.run import run_headless
-    from uarm_tui.sim.config import scene_from_mapping
+    from uarm_tui.sim.factory import scene_from_mapping
 
     summary = run_headless(
         scene_from_mapping(run.scene), learn_from_mapping(run.learn), run.seed, run.agent,
@@ -81,6 +81,14 @@ def ignore_sigint() -> None:
 
     if threading.current_thread() is threading.main_thread():
         signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def pool_worker_init() -> None:
+    """A pool worker: Ctrl-C left to the sweep, and it ends when its parent does (a killed sweep)."""
+    from uarm_tui.sweep.lifeline import die_with_parent
+
+    ignore_sigint()
+    die_with_parent()
 
 
 def ray_entry(task: Task, run: Run) -> Outcome:
