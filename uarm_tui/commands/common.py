@@ -20,7 +20,7 @@ from typing import Any, Callable, Mapping
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import LearnConfig
-from uarm_tui.numbers import plural
+from uarm_tui.numbers import plural, signed
 from uarm_tui.paths import DEFAULT_TABLE, PACKAGED_TABLE
 from uarm_tui.settings import SEED_RANGE, Range, check_number, show_value
 
@@ -203,13 +203,15 @@ class RunSettings:
 def resolve_run(args: argparse.Namespace) -> RunSettings:
     """Defaults < the table's manifest (``--table``) < ``--config`` < flags; a table
     made for another scene than the one asked for is refused."""
-    from uarm_tui.learn.storage import load_table, require_scene
+    from uarm_tui.learn.storage import load_table
 
     file_scene, file_learn = read_config(args.config)
     loaded = load_table(args.table) if args.table is not None else None
     scene = build_scene(args, file_scene, loaded.scene if loaded else None)
     if loaded is not None:
-        require_scene(loaded.scene, scene, args.table, "drop the [scene]/--max-actions overrides or train a new table")
+        from uarm_tui.commands.scene_names import require_table_scene
+
+        require_table_scene(loaded, scene, args.config, "drop the [scene]/--max-actions overrides or train a new table")
     done = int(loaded.progress["episodes"]) if loaded else 0
     budget = resolve_episodes(args) if getattr(args, "episodes", None) is not None else 0
     learn = build_learn(args, file_learn, loaded.learn if loaded else None, at_least=done + (budget or 0))
@@ -238,8 +240,10 @@ def default_table() -> Path:
 
 
 def print_json(obj: Mapping[str, Any]) -> None:
-    """The one JSON object of ``--json`` output."""
-    sys.stdout.write(json.dumps(obj, sort_keys=False, allow_nan=False) + "\n")
+    """The one JSON object of ``--json`` output, its floats rounded for people (``numbers.for_json``)."""
+    from uarm_tui.numbers import for_json
+
+    sys.stdout.write(json.dumps(for_json(obj), sort_keys=False, allow_nan=False) + "\n")
     sys.stdout.flush()
 
 
@@ -258,7 +262,7 @@ def episode_json(r: Any) -> dict[str, Any]:
 def episode_line(r: Any, what: str = "greedy test") -> str:
     return (
         f"{what}: {r.outcome}, {plural(r.actions, 'step')} ({r.explorations:,} exploratory), "
-        f"total reward {r.reward:+g}"
+        f"total reward {signed(r.reward)}"
     )
 
 

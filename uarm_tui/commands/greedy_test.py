@@ -15,6 +15,7 @@ from typing import Any
 
 from uarm_tui.commands.common import TEST_EPISODES_RANGE, add_config, add_episodes, add_output, add_seed, check_flag, number_type
 from uarm_tui.learn.config import UNIT
+from uarm_tui.numbers import signed
 from uarm_tui.paths import REPLAY_DIR
 
 DEFAULT_RECORD = "-"  # sentinel: --record with no PATH
@@ -85,13 +86,14 @@ def run(args: argparse.Namespace) -> int:
 def resolve(args: argparse.Namespace) -> GreedyTestPlan:
     """The table, scene, settings and flags; refuses bad input in one line."""
     from uarm_tui.commands.common import build_learn, build_scene, default_table, read_config, resolve_episodes, resolve_seed
-    from uarm_tui.learn.storage import load_table, require_scene
+    from uarm_tui.commands.scene_names import require_table_scene
+    from uarm_tui.learn.storage import load_table
 
     file_scene, file_learn = read_config(args.config)
     table_path = args.table if args.table is not None else default_table()
     loaded = load_table(table_path)
     scene = build_scene(args, file_scene, loaded.scene)
-    require_scene(loaded.scene, scene, table_path, "test it without the [scene] overrides")
+    require_table_scene(loaded, scene, args.config, "test it without the [scene] overrides")
     learn = build_learn(args, file_learn, loaded.learn)  # validates the [learn] table; a test never learns
     epsilon = 0.0 if args.epsilon is None else check_flag("--epsilon", args.epsilon, UNIT, False)
     seed = resolve_seed(args, 0)
@@ -107,7 +109,7 @@ def execute(plan: GreedyTestPlan, force: bool = False) -> GreedyTestOutcome:
     from uarm_tui.learn.agents import make_agent
     from uarm_tui.learn.episode import run_episode
     from uarm_tui.learn.storage import table_checksum
-    from uarm_tui.sim.env import PickPlaceEnv
+    from uarm_tui.sim.factory import PickPlaceEnv
 
     loaded, epsilon = plan.loaded, plan.epsilon
     env = PickPlaceEnv(plan.scene)
@@ -169,7 +171,7 @@ def report(args: argparse.Namespace, plan: GreedyTestPlan, outcome: GreedyTestOu
     t.add_row("success", "yes" if first.success else "no" + (" (truncated)" if first.truncated else ""))
     t.add_row("total steps", str(first.actions) + (f" (the least possible is {out['least_actions']})" if optimum else ""))
     t.add_row("exploratory steps", str(first.explorations))
-    t.add_row("total reward", f"{first.reward:+g}")
+    t.add_row("total reward", signed(first.reward))
     if n > 1:
         t.add_row("all episodes", _many_line(results, what))
     if replay is not None:
@@ -186,7 +188,7 @@ def _rng_seed(seed: int, k: int) -> str:
 def _many_line(results: list, what: str) -> str:
     wins = sum(r.success for r in results)
     mean = sum(r.reward for r in results) / len(results)
-    return f"{what}: {wins}/{len(results)} episodes succeeded, mean reward {mean:+.3g}"
+    return f"{what}: {wins}/{len(results)} episodes succeeded, mean reward {signed(float(f'{mean:.3g}'))}"
 
 
 def _record_path(args: argparse.Namespace, table_path: Path) -> tuple[Path, bool] | None:

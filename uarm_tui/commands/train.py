@@ -49,8 +49,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out-dir", type=Path, default=TABLE_DIR, metavar="DIR", help=f"where the table, CSV and log go (default {TABLE_DIR}/)")
     p.add_argument(
         "--name", metavar="NAME",
-        help="output file stem (default seed<SEED>, or <agent>-seed<SEED>, or the resumed table's stem; "
-        "when that exists: the next free NAME-2, NAME-3, ...)",
+        help="stem of the output files and of the replays (NAME-ep01366-first-success.jsonl); default "
+        "seed<SEED>, <agent>-seed<SEED> for another learner, <scene file stem>-seed<SEED> for a --config "
+        "scene (fine-seed0), or the resumed table's stem; when that exists: the next free NAME-2, NAME-3, ...",
     )
     p.add_argument("--force", action="store_true", help="overwrite existing output files (resume a table in place)")
     p.add_argument("--log-level", choices=LOG_LEVELS, default="info", help="run log detail; debug logs every Q update (default info)")
@@ -72,10 +73,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
-def default_name(agent: str, seed: int, resumed: Path | None) -> str:
-    if resumed is not None:
-        return resumed.stem
-    return f"seed{seed}" if agent == "qlearning" else f"{agent}-seed{seed}"
+def default_name(agent: str, seed: int, resumed: Path | None, scene: str | None = None) -> str:
+    from uarm_tui.learn.outputs import run_name
+
+    return resumed.stem if resumed is not None else run_name(agent, seed, scene)
 
 
 def check_name(name: str) -> str:
@@ -93,6 +94,7 @@ class TrainPlan:
     every: int | None  # --record-every
     run: Any  # the learn.run.TrainingRun to execute
     paths: Any  # learn.outputs.OutputPaths
+    name: str  # the run's name (--name, or after the scene and seed): its replays start with it
 
 
 @dataclasses.dataclass(frozen=True)
@@ -113,6 +115,7 @@ def run(args: argparse.Namespace) -> int:
 def resolve(args: argparse.Namespace) -> TrainPlan:
     """Settings, the run (new or resumed) and its output files; refuses bad input in one line."""
     from uarm_tui.commands.common import resolve_episodes, resolve_run
+    from uarm_tui.commands.scene_names import scene_name
     from uarm_tui.commands.train_output import warn
     from uarm_tui.learn.outputs import plan_outputs
     from uarm_tui.learn.run import TrainingRun
@@ -133,11 +136,11 @@ def resolve(args: argparse.Namespace) -> TrainPlan:
     run_ = TrainingRun(env, state)
     if args.name is not None:
         check_name(args.name)
-    name = args.name or default_name(run_.agent, run_.seed, args.table)
+    name = args.name or default_name(run_.agent, run_.seed, args.table, scene_name(settings.scene, args.config))
     paths = plan_outputs(args.out_dir, name, chosen=args.name is not None, force=args.force)
     if paths.table.stem != name and not (args.quiet or args.json):
         warn(f"uarm-tui: {name}.npz exists (kept); this run writes {paths.table}, {paths.csv.name} and {paths.log.name}")
-    return TrainPlan(settings, budget, every, run_, paths)
+    return TrainPlan(settings, budget, every, run_, paths, name)
 
 
 def execute(args: argparse.Namespace, plan: TrainPlan, started: float) -> TrainOutcome:
@@ -166,7 +169,7 @@ def execute(args: argparse.Namespace, plan: TrainPlan, started: float) -> TrainO
         from uarm_tui.replay.recorder import ReplayRecorder
 
         recorder = ReplayRecorder(
-            ensure_dir(args.replays_dir), scene=scene, learn=learn, seed=run_.seed, agent=run_.agent, every=plan.every,
+            ensure_dir(args.replays_dir), scene=scene, learn=learn, seed=run_.seed, agent=run_.agent, every=plan.every, name=plan.name,
             checksum=lambda: table_checksum(run_.values),
         )
     level = getattr(logging, args.log_level.upper())

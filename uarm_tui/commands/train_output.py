@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import collections
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
 from uarm_tui.commands.common import episode_line
+from uarm_tui.numbers import duration, per_second, percent, plural, signed
 
 ROLLING = 100  # episodes in the progress bar's rolling success rate
 
@@ -18,6 +18,12 @@ STOP_TEXT = {
     "episode_budget": "--episodes budget used",
     "interrupted": "interrupted (Ctrl-C); saved what was learnt",
 }
+STOP_WORDS = {  # the same, short, for the one line of --quiet
+    "stopping_rule": "stopped by the stopping rule",
+    "max_episodes": "stopped at the episode cap",
+    "episode_budget": "--episodes budget used",
+    "interrupted": "interrupted",
+}
 LAYOUTS_RULE = "stopping rule (the greedy policy optimal on every training layout, after the minimum episodes)"
 
 
@@ -26,61 +32,57 @@ def warn(message: str) -> None:
 
 
 class ProgressBar:
-    """The rich progress bar on stderr: episode of the cap, rolling success rate,
-    last reward and actions, epsilon, steps per second, elapsed and remaining time
-    (to the cap: the stopping rule usually ends a run sooner). A no-op when disabled;
-    an observer of the run otherwise."""
+    """The live status line on stderr: episodes done of those left to the cap (the
+    stopping rule usually ends a run sooner) with a bar and the time left, then, as
+    the width allows, the rolling success rate, the last episode, epsilon, steps per
+    second and the time taken (``uarm_tui.progress`` drops those first). A no-op when
+    disabled; an observer of the run otherwise."""
 
-    def __init__(self, enabled: bool, run: Any, budget: int | None) -> None:
+    def __init__(self, enabled: bool, run: Any, budget: int | None, console: Any = None) -> None:
+        from uarm_tui.progress import StatusLine
+
         self.enabled = enabled
         self.run = run
         remaining = run.learn.max_episodes - run.progress.episodes
         self.total = min(remaining, budget) if budget is not None else remaining
-        self.bar: Any = None
+        self.done = 0
+        self.recent: collections.deque[bool] = collections.deque(maxlen=ROLLING)
+        self.rate: float | None = None  # success rate of the recent episodes (set here, read by the redraw thread)
+        self.last: Any = None
+        self.steps0 = run.progress.steps
+        self.line = StatusLine(enabled, self.status, console=console)
+
+    def status(self) -> Any:
+        """What the line shows now (``uarm_tui.progress.Status``)."""
+        from uarm_tui.progress import Field, Status, eta, progress_count
+
+        elapsed = self.line.elapsed
+        fields = [Field("episode " + progress_count(self.done, self.total, "").strip(), 100)]
+        if self.rate is not None:
+            fields.append(Field(f"success {percent(self.rate)}", 40))
+        if self.last is not None:
+            fields.append(Field(f"last {signed(self.last.reward)} in {self.last.actions:,}", 20))
+            fields.append(Field(f"eps {self.last.epsilon:.3f}", 10))
+        steps = self.run.progress.steps - self.steps0
+        fields.append(Field(per_second(steps / elapsed if elapsed > 0 else 0.0, "step"), 30))
+        fields.append(Field(f"{duration(elapsed)} taken", 15))
+        fields.append(Field(eta(self.done, self.total, elapsed), 90))
+        return Status(self.done, self.total, fields, bar_priority=80)
 
     def __enter__(self) -> "ProgressBar":
-        if not self.enabled:
-            return self
-        from rich.console import Console
-        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
-
-        self.recent: collections.deque[bool] = collections.deque(maxlen=ROLLING)
-        self.t0 = time.perf_counter()
-        self.steps0 = self.run.progress.steps
-        self.bar = Progress(
-            TextColumn("episode {task.fields[episode]:>7,}"),
-            BarColumn(bar_width=24),
-            MofNCompleteColumn(),
-            TextColumn("success {task.fields[rate]:>5.1%}"),
-            TextColumn("last {task.fields[reward]:>+4g} in {task.fields[actions]:>3}"),
-            TextColumn("eps {task.fields[eps]:.3f}"),
-            TextColumn("{task.fields[speed]:>7,.0f} steps/s"),
-            TimeElapsedColumn(),
-            TextColumn("ETA"),
-            TimeRemainingColumn(),
-            console=Console(stderr=True),
-            transient=False,
-        )
-        self.bar.__enter__()
-        self.task = self.bar.add_task(
-            "train", total=self.total, episode=self.run.progress.episodes, rate=0.0,
-            reward=0.0, actions=0, eps=self.run.next_epsilon(), speed=0.0,
-        )
+        self.line.__enter__()
         return self
 
     def on_episode(self, run: Any, r: Any) -> None:
-        if self.bar is None:
+        if not self.enabled:
             return
+        self.done += 1
         self.recent.append(r.success)
-        elapsed = max(time.perf_counter() - self.t0, 1e-9)
-        self.bar.update(
-            self.task, advance=1, episode=r.episode, rate=sum(self.recent) / len(self.recent),
-            reward=r.reward, actions=r.actions, eps=r.epsilon, speed=(run.progress.steps - self.steps0) / elapsed,
-        )
+        self.rate = sum(self.recent) / len(self.recent)
+        self.last = r
 
     def __exit__(self, *exc: Any) -> None:
-        if self.bar is not None:
-            self.bar.__exit__(*exc)
+        self.line.__exit__(*exc)
 
 
 def result_json(summary: Any, paths: Any, replays: list[Path]) -> dict[str, Any]:
@@ -115,16 +117,24 @@ def result_json(summary: Any, paths: Any, replays: list[Path]) -> dict[str, Any]
     }
 
 
-def _episode_or_none(k: int | None) -> str:
-    return "none yet" if k is None else f"episode {k:,}"
+RESUMABLE = ("episode_budget", "interrupted")  # stops after which more training may follow
+
+
+def _episode_or_never(k: int | None, reason: str) -> str:
+    """When something first happened: ``episode 1,366``; ``never`` once a run has
+    ended for good, ``not yet`` when it stopped part-way (a budget, Ctrl-C)."""
+    if k is not None:
+        return f"episode {k:,}"
+    return "not yet" if reason in RESUMABLE else "never"
 
 
 def print_summary(result: dict, test: Any, replays_dir: Path | None, *, quiet: bool) -> None:
     """The human summary (or, ``quiet``, one line)."""
     if quiet:
         print(
-            f"{result['table']}: {result['total_episodes']:,} episodes ({result['stop_reason']}), "
-            f"{result['total_successes']:,} successes, {result['wall_time']:.2f} s; {episode_line(test)}"
+            f"{result['table']}: {plural(result['total_episodes'], 'episode')} "
+            f"({STOP_WORDS.get(result['stop_reason'], str(result['stop_reason']))}), "
+            f"{plural(result['total_successes'], 'success')}, {result['wall_time']:.2f} s; {episode_line(test)}"
         )
         return
     from rich.console import Console
@@ -140,19 +150,19 @@ def print_summary(result: dict, test: Any, replays_dir: Path | None, *, quiet: b
     several = result["layouts"] > 1
     reason = result["stop_reason"]
     t.add_row("stopped by", LAYOUTS_RULE if several and reason == "stopping_rule" else STOP_TEXT.get(reason, str(reason)))
-    t.add_row("first success", _episode_or_none(result["first_success"]))
-    t.add_row("first optimal policy", _episode_or_none(result["first_optimal"]))
+    t.add_row("first success", _episode_or_never(result["first_success"], reason))
+    t.add_row("first optimal policy", _episode_or_never(result["first_optimal"], reason))
     opt = result["optimum"]
     if several:
         t.add_row(
             "optimum",
-            f"layout 0: {opt['least_actions']} actions, best return {opt['best_return']:+g}; the greedy policy is "
+            f"layout 0: {opt['least_actions']} actions, best return {signed(opt['best_return'])}; the greedy policy is "
             f"optimal on {result['optimal_layouts']:,} of {result['layouts']:,} layouts",
         )
     else:
-        t.add_row("optimum", f"{opt['least_actions']} actions, best return {opt['best_return']:+g}")
+        t.add_row("optimum", f"{plural(opt['least_actions'], 'action')}, best return {signed(opt['best_return'])}")
     speed = result["steps"] / result["wall_time"] if result["wall_time"] else 0.0
-    t.add_row("steps", f"{result['steps']:,} this run ({speed:,.0f} per second of wall time)")
+    t.add_row("steps", f"{result['steps']:,} this run ({per_second(speed, 'step')} of wall time)")
     t.add_row("wall time", f"{result['wall_time']:.2f} s")
     t.add_row("table", f"{result['table']} ({result['table_bytes'] / 1024:,.1f} KiB, {result['visited_states']:,} states)")
     t.add_row("episode CSV", result["csv"])
