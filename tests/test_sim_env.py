@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import uarm_tui
+from uarm_tui.sim import glyphs
 from uarm_tui.sim import ArmState, PickPlaceEnv
 from uarm_tui.sim.state import HELD, STANDING, TERMINAL_PLACES
 
@@ -100,7 +101,8 @@ def test_render_ansi_draws_both_views():
     assert "top view" in lines[0] and "side view" in lines[0]
     assert sum(1 for l in lines if l.startswith("y")) == 4  # one row per lattice y
     assert sum(1 for l in lines if "z0." in l) == 8  # one row per lattice height
-    assert "G" in text and "o" in text and "#" in text
+    drawing = "\n".join(lines[1:-2])  # not the legend, which names every glyph
+    assert "G" in drawing and glyphs.OBJECT in drawing and glyphs.WALL in drawing
     env.step(env.lattice.move_action(1, 1, 1))
     env.step(env.lattice.engage)
     assert "H" in env.render()

@@ -1,17 +1,22 @@
 """Every panel's text fits at 80x24 and at 120x40: nothing a widget means to show
 is cut off at its edge, the keys are all visible, and the scene keeps its status
-lines. Checked against the picture itself (Textual's public screenshot, read back
-as text), for the training screen between episodes and in the middle of one,
-and for the replay screen."""
+lines; and every panel shows its essential content (every level of the Q-table,
+the gripper's cell, the scale, the legend, the charts' levels, the pick-from
+map's marks, the replay's grip actions), at 80x24 one page of panels at a time
+(tab turns the page). Checked against the picture itself (Textual's public
+screenshot, read back as text) for the default, fine and wide scenes, the
+pick-from map and the replay screen."""
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import pytest
 
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.replay.format import load_replay
+from uarm_tui.sim import glyphs
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.model import SceneModel
 from uarm_tui.ui.app import UarmApp
@@ -43,12 +48,17 @@ def region_text(screen: str, region) -> str:
     return "\n".join(row[region.x : region.right] for row in rows[region.y : region.bottom])
 
 
+def on_screen(widget) -> bool:
+    """Shown: it and every panel around it displayed (a page not shown hides its panels)."""
+    return all(getattr(w, "display", True) for w in widget.ancestors_with_self) and widget.content_region.width > 0
+
+
 def cut_off(app) -> list[str]:
     """What some widget holds but the screen does not show, one line per problem."""
     shown = screen_text(app)
     problems = []
     for widget in app.screen.query(LinesWidget):
-        if not widget.display or widget.content_region.width == 0:
+        if not on_screen(widget):
             continue
         width = widget.content_size.width
         lines = widget.current_lines()
@@ -62,20 +72,32 @@ def cut_off(app) -> list[str]:
             problems.append(f"{widget.id or type(widget).__name__}: shows {visible!r}, holds {plain(lines)!r}")
     for selector in STATIC_TEXT:
         for widget in app.screen.query(selector):
-            if not widget.display:
+            if not on_screen(widget):
                 continue
             text = widget.render().plain
             visible = region_text(shown, widget.content_region)
             if _words(visible) != _words(text):
                 problems.append(f"{selector}: shows {visible!r}, holds {text!r}")
     scene = next(iter(app.screen.query(SceneView)), None)
-    if scene is not None:
+    if scene is not None and on_screen(scene):
         width = scene.content_size.width
         want = [line.plain for group in status_lines(scene.scene, scene.frame, width) for line in wrap(group, width)]
         missing = [w for w in want if w not in scene.text.splitlines()]
         if missing:
             problems.append(f"scene status lines dropped: {missing}")
     return problems
+
+
+async def pages(pilot):
+    """Each page of panels in turn (one, where the terminal shows every panel), back to the first at the end."""
+    screen = pilot.app.screen
+    book = getattr(screen, "pages", None)
+    n = len(book.pages) if book is not None and book.compact else 1
+    for i in range(n):
+        yield i
+        if n > 1:
+            await pilot.press("tab")
+            await pilot.pause()
 
 
 def training_app(tmp_path: Path, model: SceneModel) -> UarmApp:
@@ -94,7 +116,8 @@ async def test_the_training_screen_shows_all_its_text(tmp_path, model, size):
             screen.session.step_episode()
         await wait_for(pilot, lambda: screen.history.count == 300 and not screen.session.busy, what="300 episodes")
         await wait_for(pilot, lambda: screen.frame.progress.episodes == 300, what="the last frame")
-        assert cut_off(app) == []
+        async for _ in pages(pilot):
+            assert cut_off(app) == []
         text = screen_text(app)
         for word in FOOTER_WORDS:  # every key's word is on screen (the footer, or the key bar when small)
             assert word in text, word
@@ -106,7 +129,8 @@ async def test_the_training_screen_shows_all_its_text(tmp_path, model, size):
             await pilot.press("a")
             await wait_for(pilot, lambda: screen.session.generation == generation + 1, what="one action")
         assert screen.frame.in_episode or screen.history.count > 300
-        assert cut_off(app) == []
+        async for _ in pages(pilot):
+            assert cut_off(app) == []
 
 
 @pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
@@ -119,7 +143,8 @@ async def test_the_replay_screen_shows_all_its_text(size):
         for keys in (("end", "left", "left"), ("end",)):
             await pilot.press(*keys)
             await wait_for(pilot, lambda: not app.screen.animating, what="still")
-            assert cut_off(app) == []
+            async for _ in pages(pilot):
+                assert cut_off(app) == []
             text = screen_text(app)
             assert f"replay {SHIPPED.name}" in text and "success, return +12 in 5 actions" in text
             for word in ("back", "forward", "play/pause", "slower", "faster", "open"):
@@ -162,7 +187,8 @@ async def test_the_pick_from_map_and_the_race_show_all_their_text(tmp_path, size
         await wait_for(pilot, lambda: screen.frame.progress.episodes == 200 and not screen.session.busy, what="200 episodes")
         await pilot.press("f")
         await pilot.pause(0.2)
-        assert cut_off(app) == []
+        async for _ in pages(pilot):
+            assert cut_off(app) == []
         assert "pick-from map: not measured yet" not in screen_text(app)
         await pilot.press("c")
         await wait_for(pilot, lambda: isinstance(app.screen, RacePicker), what="the picker")
@@ -176,3 +202,189 @@ async def test_the_pick_from_map_and_the_race_show_all_their_text(tmp_path, size
         text = screen_text(app)
         for word in ("space run", "esc back", "• qlearning", "• sarsa", "• dyna-q"):
             assert word in text, word
+
+
+# --- every panel's essential content, for each scene, at both sizes -----------------------
+
+SCENES = {"default": None, "fine": ROOT / "scenes" / "fine.toml", "wide": ROOT / "scenes" / "wide.toml"}
+
+
+@pytest.fixture(scope="module")
+def scene_models() -> dict:
+    from uarm_tui.sim.config import load_scene
+
+    out = {}
+    for name, path in SCENES.items():
+        scene = load_scene(path)
+        out[name] = (scene, SceneModel(scene))
+    return out
+
+
+def _axis(v: float) -> str:
+    return f"{v:+.2f}".replace("0.", ".")
+
+
+def panel_text(app, panel_id: str) -> str:
+    return region_text(screen_text(app), app.screen.query_one(f"#{panel_id}").region)
+
+
+def assert_scene_essentials(text: str, scene, layouts: bool) -> None:
+    """Both views, the ends of every axis, the gripper, the status and the whole legend."""
+    (x0, x1), (y0, y1), (z0, z1) = scene.ranges()
+    for word in ("top view", "side view", "gripper (", *(_axis(v) for v in (y0, y1, z0, z1))):
+        assert word in text, word
+    for item in glyphs.legend_items(start=layouts):
+        assert item in text, f"legend {item!r} missing from\n{text}"
+
+
+def level_names(data) -> list[tuple[str, str]]:
+    return [(p.title, p.title.replace("=0.", ".")) for p in data.panels]
+
+
+def assert_heat_essentials(text: str, data) -> None:
+    """Every level (by its full or short name) or, where they cannot all fit, a
+    line naming those shown; the grip actions; the scale; the gripper's own cell."""
+    from uarm_tui.ui.models.heatmap_model import COMPASS
+
+    if data.shape == COMPASS:
+        words = ["+y ↑", "-x ←", "→ +x", "-y ↓", "up", "down"]
+    else:
+        missing = [full for full, short in level_names(data) if full not in text and short not in text]
+        assert not missing or "levels " in text, f"levels {missing} not shown, and no word of it in\n{text}"
+        words = []
+        if data.current is not None and not missing:
+            words.append("@")
+    words += [c.label for c in data.extras] + ["scale"]
+    for word in words:
+        assert word in text, f"{word!r} missing from\n{text}"
+
+
+def chart_rows(text: str, title: str) -> int:
+    """The plot rows (those with a y axis mark) under a chart's title, up to the next title."""
+    lines = text.splitlines()
+    start = next(i for i, line in enumerate(lines) if title in line)
+    rows = 0
+    for line in lines[start + 1 :]:
+        if "┤" in line or "┼" in line:
+            rows += 1
+        elif "└" not in line:
+            break
+    return rows
+
+
+@pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
+@pytest.mark.parametrize("name", list(SCENES))
+@run_async
+async def test_every_panel_shows_its_essentials(tmp_path, scene_models, name, size):
+    scene, model = scene_models[name]
+    learn = LearnConfig(min_episodes=10**6, max_episodes=10**6)
+    app = UarmApp(DashboardContext(scene, learn, 0, table_dir=tmp_path / "t", replay_dir=tmp_path / "r", model=model))
+    async with app.run_test(size=size) as pilot:
+        await pilot.pause()
+        screen = app.screen
+        for _ in range(40):
+            screen.session.step_episode()
+        await wait_for(pilot, lambda: screen.frame.progress.episodes == 40 and not screen.session.busy, what="40 episodes")
+        layouts = screen.frame.scene.layout is not None
+        seen = set()
+        async for _ in pages(pilot):
+            assert cut_off(app) == []
+            shown = {p for p in ("scene-panel", "metrics-panel", "heat-panel", "charts-panel") if on_screen(screen.query_one(f"#{p}"))}
+            seen |= shown
+            if "scene-panel" in shown:
+                assert_scene_essentials(panel_text(app, "scene-panel"), scene, layouts)
+            if "metrics-panel" in shown:
+                text = panel_text(app, "metrics-panel")
+                assert "episode" in text and "successes" in text and "█ failure" in text
+            if "heat-panel" in shown:
+                assert_heat_essentials(panel_text(app, "heat-panel"), screen.heatmap_data())
+            if "charts-panel" in shown:
+                text = panel_text(app, "charts-panel")
+                for title in ("reward per episode", "actions per episode", "success rate"):
+                    assert chart_rows(text, title) >= 3, f"{title}: its level cannot be read in\n{text}"
+                assert "distance to Q*" in text
+        assert seen == {"scene-panel", "metrics-panel", "heat-panel", "charts-panel"}  # every panel on some page
+        await pilot.press("v")  # the position view: every level, the gripper's cell, the scale
+        await pilot.pause(0.2)
+        assert screen.heatmap_data().view == "positions"
+        assert cut_off(app) == []
+        text = panel_text(app, "heat-panel")
+        assert_heat_essentials(text, screen.heatmap_data())
+        if name != "fine":  # 15 levels of 13 x 7 cells cannot all fit; default and wide must
+            assert "levels " not in text and "@" in text
+
+
+def expected_marks(picks) -> dict[str, int]:
+    """How many positions each mark stands for, counted from the layouts themselves."""
+    out = {"✓": 0, "+": 0, "!": 0, "✕": 0}
+    for groups in (picks.by_object(), picks.by_bin()):
+        for marks in groups.values():
+            ok = [m.success for m in marks]
+            mark = "✓" if all(m.optimal for m in marks) else "+" if all(ok) else "✕" if not any(ok) else "!"
+            out[mark] += 1
+    return out
+
+
+@pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
+@run_async
+async def test_the_pick_from_map_shows_every_position(tmp_path, size):
+    from uarm_tui.sim.config import scene_from_mapping
+
+    scene = scene_from_mapping({"layout": {"object": "random"}})
+    learn = LearnConfig(min_episodes=10**6, max_episodes=10**6)
+    app = UarmApp(DashboardContext(scene, learn, 0, table_dir=tmp_path / "t", replay_dir=tmp_path / "r", model=SceneModel(scene)))
+    async with app.run_test(size=size) as pilot:
+        await pilot.pause()
+        screen = app.screen
+        for _ in range(50):
+            screen.session.step_episode()
+        await wait_for(pilot, lambda: screen.frame.progress.episodes == 50 and not screen.session.busy, what="50 episodes")
+        await pilot.press("f")
+        await pilot.pause(0.2)
+        measured = screen.frame.picks
+        assert measured is not None and len(measured.marks) == 4
+        # every kind of mark to show: layout 1 optimal, 2 succeeding, the others failing
+        marks = tuple(dataclasses.replace(m, success=i < 2, optimal=i == 0) for i, m in enumerate(measured.marks))
+        picks = dataclasses.replace(measured, marks=marks)
+        screen.frame = dataclasses.replace(screen.frame, picks=picks)
+        screen._update_heatmap()
+        await pilot.pause(0.2)
+        assert cut_off(app) == []
+        text = panel_text(app, "heat-panel")
+        (x0, x1), (y0, y1), _ = scene.ranges()
+        for word in ("object positions", "bin positions", "layouts: greedy succeeds", "✓ optimal", "✕ fails",
+                     *(_axis(y0 + j * scene.step) for j in range(scene.counts()[1])), _axis(x0), _axis(x1)):
+            assert word in text, f"{word!r} missing from\n{text}"
+        legend = next(line for line in text.splitlines() if "✓ optimal" in line)
+        drawn = text.replace(legend, "")
+        assert {mark: drawn.count(mark) for mark in expected_marks(picks)} == expected_marks(picks)
+
+
+@pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
+@run_async
+async def test_the_replay_shows_every_q_value_of_each_step(size):
+    replay = load_replay(SHIPPED)
+    app = UarmApp(DashboardContext(replay.scene, replay.learn, 0, replay_dir=SHIPPED.parent), replay=replay)
+    async with app.run_test(size=size) as pilot:
+        await pilot.pause()
+        screen = app.screen
+        for k in (2, len(replay.steps)):  # step 2 engages: its row must show
+            await pilot.press("home", *["right"] * k)
+            await wait_for(pilot, lambda: not screen.animating, what="still")
+            seen = set()
+            async for _ in pages(pilot):
+                assert cut_off(app) == []
+                for panel in ("replay-scene-panel", "step-panel", "replay-heat-panel"):
+                    if on_screen(screen.query_one(f"#{panel}")):
+                        seen.add(panel)
+                if on_screen(screen.query_one("#replay-scene-panel")):
+                    assert_scene_essentials(panel_text(app, "replay-scene-panel"), replay.scene, screen.start_layout is not None)
+                if on_screen(screen.query_one("#step-panel")):
+                    text = panel_text(app, "step-panel")
+                    for word in ("position", "action", "chosen by", "reward", "rule", "return", "steps"):
+                        assert word in text, word
+                if on_screen(screen.query_one("#replay-heat-panel")):
+                    text = panel_text(app, "replay-heat-panel")
+                    assert_heat_essentials(text, screen.heatmap_data())
+                    assert f"choosing step {k}" in text and "cursor:" in text
+            assert seen == {"replay-scene-panel", "step-panel", "replay-heat-panel"}

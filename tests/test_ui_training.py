@@ -190,9 +190,14 @@ async def test_compact_layout_at_80x24_still_draws_everything(tmp_path, model):
         assert screen.has_class("-compact")
         await pilot.press("space")
         await wait_for(pilot, lambda: screen.history.count == 30, what="30 episodes")
-        text = screen_text(app)
-        for words in ("top view", "side view", "episode", "reward per episode", "Q of each action", "space run"):
+        text = screen_text(app)  # one page of panels at a time, tab shows the next
+        for words in ("top view", "side view", "episode", "space run", "tab ▸ Q-table"):
             assert words in text, words
+        await pilot.press("tab")
+        assert "Q of each action" in screen_text(app) and "tab ▸ charts" in screen_text(app)
+        await pilot.press("tab")
+        assert "reward per episode" in screen_text(app)
+        await pilot.press("tab")
         await pilot.press("z", "z", "z")  # zoom the Q-table panel
         assert screen.maximized is not None and screen.maximized.id == "heat-panel"
         await pilot.press("z", "z")

@@ -11,6 +11,7 @@ from uarm_tui.learn.agents import make_agent
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.episode import run_episode
 from uarm_tui.learn.qtable import QTable
+from uarm_tui.sim import glyphs
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.ui.models.frames import SceneFrame, move_frames, snapshot_of, start_snapshot
@@ -18,19 +19,26 @@ from uarm_tui.ui.models.history import CLEAN_SUCCESS, EXPLORED_SUCCESS, FAILURE
 from uarm_tui.ui.widgets.chart import draw_chart, resample
 from uarm_tui.ui.widgets.heatmap import fmt
 from uarm_tui.ui.widgets.lines import plain
-from uarm_tui.ui.widgets.scene_view import LEGEND, draw_scene
+from uarm_tui.ui.widgets.scene_view import draw_scene
 from uarm_tui.ui.widgets.strip import COLOURS, draw_strip
 
 SCENE = SceneConfig()
 
 
+def _views_and_status(lines) -> tuple[str, str]:
+    """The drawing (above the status) and the status with the legend."""
+    text = plain(lines)
+    at = text.index("gripper (")
+    return text[:at], text[at:]
+
+
 def test_the_scene_shows_a_toppled_object_and_a_displaced_bin():
     s = start_snapshot(SCENE)
-    calm = plain(draw_scene(SCENE, SceneFrame(s), 120, 30)).replace(LEGEND, "")
-    assert "✕" not in calm and "bin in place" in calm and "G" in calm and "height 0.14 m" in calm
+    calm, words = _views_and_status(draw_scene(SCENE, SceneFrame(s), 120, 30))
+    assert glyphs.TOPPLED not in calm and "bin in place" in words and "G" in calm and "height 0.14 m" in words
     broken = dataclasses.replace(s, object=(-0.27, -0.11, 0.0), object_status="toppled", bin=(-0.222, -0.085, 0.3))
-    text = plain(draw_scene(SCENE, SceneFrame(broken), 120, 30)).replace(LEGEND, "")
-    assert "✕" in text and "TOPPLED" in text and "bin DISPLACED 9.4 mm +17°" in text
+    drawn, words = _views_and_status(draw_scene(SCENE, SceneFrame(broken), 120, 30))
+    assert glyphs.TOPPLED in drawn and "TOPPLED" in words and "bin DISPLACED 9.4 mm +17°" in words
 
 
 def test_the_scene_fits_small_panels_and_falls_back_to_words():

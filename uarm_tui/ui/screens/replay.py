@@ -16,7 +16,7 @@ from rich.text import Text
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual import events
-from textual.containers import Grid, VerticalScroll
+from textual.containers import Grid
 from textual.screen import Screen
 from textual.widgets import Footer, Static
 
@@ -30,6 +30,7 @@ from uarm_tui.numbers import count, plural, seconds, signed
 from uarm_tui.ui.models.pace import DEFAULT_PACE, next_pace
 from uarm_tui.ui.models.play import HUMAN
 from uarm_tui.ui.screens.dialogs import FilePicker
+from uarm_tui.ui.screens.pages import Page, Pages
 from uarm_tui.ui.screens.sizing import adapt
 from uarm_tui.ui.widgets.heatmap import Heatmap
 from uarm_tui.ui.widgets.keybar import KeyBar
@@ -37,6 +38,11 @@ from uarm_tui.ui.widgets.panel import Panel
 from uarm_tui.ui.widgets.scene_view import SceneView
 
 TICK = 1 / 20  # animation frame interval, s
+# small terminals: one page of panels at a time (tab turns the page)
+REPLAY_PAGES = (
+    Page("scene", "scene & step", ("replay-scene-panel", "step-panel")),
+    Page("heat", "Q-values", ("replay-heat-panel",)),
+)
 
 
 class ReplayScreen(Screen):
@@ -50,6 +56,7 @@ class ReplayScreen(Screen):
         Binding("minus", "pace(1)", "slower", tooltip="play slower"),
         Binding("plus,equals_sign", "pace(-1)", "faster", tooltip="play faster"),
         Binding("o", "open", "open", tooltip="open another replay from replays/"),
+        Binding("tab", "page", "panels", show=False, tooltip="small terminals: show the next panels (one page at a time)"),
         Binding("escape,q", "back", "back", tooltip="leave the replay"),
     ]
 
@@ -66,6 +73,7 @@ class ReplayScreen(Screen):
         self.pace = DEFAULT_PACE
         self._pending: list[SceneFrame] = []
         self._held = 0.0
+        self.pages = Pages(self, REPLAY_PAGES, {"replay-scene-panel": "Scene", "step-panel": "Step"})
 
     def compose(self) -> ComposeResult:
         yield Static(self._title(), id="title")
@@ -75,8 +83,7 @@ class ReplayScreen(Screen):
             with Panel(id="step-panel", classes="panel", title="Step"):
                 yield Static(id="step-info")
             with Panel(id="replay-heat-panel", classes="panel", title="Q-values of this step"):
-                with VerticalScroll(id="replay-heat-scroll"):
-                    yield Heatmap(id="replay-heatmap")
+                yield Heatmap(id="replay-heatmap", titled=False)
                 yield Static("cursor: -", id="replay-cursor")
         yield KeyBar(type(self).BINDINGS, id="keybar")
         yield Footer()
@@ -110,6 +117,7 @@ class ReplayScreen(Screen):
 
     def on_resize(self, event: events.Resize) -> None:
         adapt(self, event.size)
+        self.pages.resized(event.size)
         self.query_one("#title", Static).update(self._title())
 
     # --- what a position shows ----------------------------------------------------------
@@ -164,7 +172,9 @@ class ReplayScreen(Screen):
     def _show(self) -> None:
         self.query_one("#step-info", Static).update(self.step_text())
         heat = self.query_one(Heatmap)
-        heat.show(self.heatmap_data())
+        data = self.heatmap_data()
+        self.pages.title("replay-heat-panel", data.title)
+        heat.show(data)
         self.query_one("#replay-cursor", Static).update(heat.cursor_text())
 
     def on_heatmap_cursor_moved(self, message: Heatmap.CursorMoved) -> None:
@@ -223,6 +233,9 @@ class ReplayScreen(Screen):
     def action_pace(self, direction: int) -> None:
         self.pace = next_pace(self.pace, direction)
         self._show()
+
+    def action_page(self) -> None:
+        self.pages.turn()
 
     def action_open(self) -> None:
         self.playing = False

@@ -17,7 +17,7 @@ from textual import on, work
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual import events
-from textual.containers import Grid, VerticalScroll
+from textual.containers import Grid
 from textual.screen import Screen
 from textual.widgets import Footer, Static
 from textual.worker import Worker, WorkerState
@@ -35,6 +35,7 @@ from uarm_tui.ui.models.pace import next_pace
 from uarm_tui.ui.models.past_episodes import read_history
 from uarm_tui.ui.models.rates import RateMeter
 from uarm_tui.ui.screens.dialogs import CANCEL, SAVE, ConfirmDiscard, FilePicker, LearnerPicker, RacePicker
+from uarm_tui.ui.screens.pages import Page, Pages
 from uarm_tui.ui.screens.sizing import adapt
 from uarm_tui.ui.models.session import LiveFrame, TrainingSession
 from uarm_tui.ui.models.table_files import describe_table, table_files
@@ -53,6 +54,14 @@ HEAVY_EVERY = 3  # charts and heatmap every 3rd tick while training at full spee
 CHART_WINDOW = 500  # episodes kept for the charts (bounded memory)
 ROLLING = 100  # episodes in the rolling success rate
 NEW_TABLE = "new"  # the table's name until it is saved
+SCENE_ROWS = 16  # the scene row at least: a drawing, its status and its legend
+# small terminals: one page of panels at a time (tab turns the page)
+TRAINING_PAGES = (
+    Page("scene", "scene & learning", ("scene-panel", "metrics-panel")),
+    Page("heat", "Q-table", ("heat-panel",)),
+    Page("charts", "charts", ("charts-panel",)),
+)
+PANEL_TITLES = {"scene-panel": "Scene (2D plus height)", "metrics-panel": "Learning", "charts-panel": f"Last {CHART_WINDOW} episodes"}
 
 
 class TrainingScreen(Screen):
@@ -65,6 +74,7 @@ class TrainingScreen(Screen):
         Binding("f", "pickmap", "map", tooltip="pick-from map: the greedy policy from every layout / back to the Q-table"),
         Binding("n", "learner", "learner", tooltip="choose the learner (starts an empty table)"),
         Binding("c", "race", "race", tooltip="race 2 to 4 learners side by side on this scene and seed"),
+        Binding("tab", "page", "panels", show=False, tooltip="small terminals: show the next panels (one page at a time)"),
         Binding("z", "zoom", "zoom", tooltip="zoom a panel to the whole screen (again: the next one, then back)"),
         Binding("s", "save", "save", tooltip="save the table to saved_tables/ under a new name"),
         Binding("l", "load", "load", tooltip="load a table from saved_tables/"),
@@ -110,6 +120,7 @@ class TrainingScreen(Screen):
         self._ticks = 0
         self._after_save = None  # what "save first" continues with, once the save succeeded
         self.worker: Worker | None = None
+        self.pages = Pages(self, TRAINING_PAGES, PANEL_TITLES)
 
     # --- layout ------------------------------------------------------------------------
     def compose(self) -> ComposeResult:
@@ -121,8 +132,7 @@ class TrainingScreen(Screen):
                 yield MetricsPanel(id="metrics")
                 yield EpisodeStrip(id="strip")
             with Panel(id="heat-panel", classes="panel", title="Q-table"):
-                with VerticalScroll(id="heat-scroll"):
-                    yield Heatmap(id="heatmap")
+                yield Heatmap(id="heatmap", titled=False)
                 yield Static("cursor: -", id="cursor")
                 yield PickMapView(self.ctx.scene, id="pickmap")
             with Panel(id="charts-panel", classes="panel", title=f"Last {CHART_WINDOW} episodes"):
@@ -150,6 +160,11 @@ class TrainingScreen(Screen):
 
     def on_resize(self, event: events.Resize) -> None:
         adapt(self, event.size)
+        # the scene's row: its drawing at 120x40 (16 lines), more on taller terminals
+        layout_line = len(self.env.layouts) > 1  # the status names the episode's layout
+        top = max(SCENE_ROWS + layout_line, (event.size.height - 3) * 2 // 5)
+        self.query_one("#training").styles.grid_rows = "1fr" if self.pages.compact else f"{top} 1fr"
+        self.pages.resized(event.size)
 
     # --- messages from the worker ------------------------------------------------------
     def on_episodes_finished(self, message: EpisodesFinished) -> None:
@@ -274,10 +289,13 @@ class TrainingScreen(Screen):
 
     def _update_heatmap(self) -> None:
         if self.show_map:
+            self.pages.title("heat-panel", "Pick-from map")
             self.query_one(PickMapView).show(self.frame.picks)
             return
         heat = self.query_one(Heatmap)
-        heat.show(self.heatmap_data())
+        data = self.heatmap_data()
+        self.pages.title("heat-panel", data.title)
+        heat.show(data)
         self.query_one("#cursor", Static).update(heat.cursor_text())
 
     # --- actions -------------------------------------------------------------------------
@@ -313,15 +331,19 @@ class TrainingScreen(Screen):
 
     def action_view(self) -> None:
         self.view = POSITIONS if self.view == ACTIONS else ACTIONS
+        self.pages.show("heat")
         self._update_heatmap()
+
+    def action_page(self) -> None:
+        self.pages.turn()
 
     def action_pickmap(self) -> None:
         """The heat panel: the Q-table heatmap, or the pick-from map."""
         self.show_map = not self.show_map
-        self.query_one("#heat-scroll").display = not self.show_map
+        self.query_one(Heatmap).display = not self.show_map
         self.query_one("#cursor").display = not self.show_map
         self.query_one(PickMapView).display = self.show_map
-        self.query_one("#heat-panel", Panel).border_title = "Pick-from map" if self.show_map else "Q-table"
+        self.pages.show("heat")
         self._update_heatmap()
 
     def action_learner(self) -> None:

@@ -49,11 +49,15 @@ def draw_chart(
     unit: str = "",
     empty: str = "(no episodes yet)",
 ) -> list[Line]:
-    """Title line, ``height - 2`` plot rows with y labels, and an x axis line."""
+    """Title line, ``height - 2`` plot rows with y labels, and an x axis line; in
+    fewer than 5 lines the episodes go on the title line instead of an axis, so
+    that 3 plot rows (a top, a middle and a bottom) still show the level."""
     vals = list(values)
     last = f"  last {_label(vals[-1])}{unit}" if vals else ""
-    lines = [Line(f"{title}{last}", "bold")]
-    rows = max(height - 2, 1)
+    short = 4 <= height < 5 and bool(vals)  # no x axis line: its episodes on the title line
+    span = f"  (ep {count(episodes[0])}–{count(episodes[-1])})" if short else ""
+    lines = [Line(f"{title}{last}{span}", "bold")]
+    rows = max(height - 1 if short else height - 2, 1)
     plot_w = max(width - AXIS, 1)
     if not vals:
         lines += wrap([(empty, "grey50")], width)  # a long note (why no Q*) wraps, never cut
@@ -79,6 +83,8 @@ def draw_chart(
         for j, ch in enumerate(grid[r]):
             line.append(ch, styles[j])
         lines.append(line)
+    if short:
+        return lines[:height]
     first, end = f"ep {count(episodes[0])}", f"ep {count(episodes[-1])}"
     axis = " " * (AXIS - 1) + "└" + first + " " * max(1, len(cols) - len(first) - len(end)) + end
     lines.append(Line(axis, "grey62"))

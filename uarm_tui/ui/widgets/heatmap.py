@@ -1,8 +1,11 @@
 """The Q-table heatmap: panels of coloured cells with their numbers, a colour
 scale, markers for the greedy choice, and a cursor that shows a cell's exact value.
 
-Draws a :class:`~uarm_tui.ui.models.heatmap_model.HeatmapData`; the layout adapts to
-the width (wider cells and more panels per row when there is room). Markers:
+Draws a :class:`~uarm_tui.ui.models.heatmap_model.HeatmapData` in the space it
+has, never scrolled: wider cells and more panels per row when there is room,
+level names beside their rows or coloured cells without numbers when there is
+not, and as a last resort the levels around the cursor with a line naming the
+rest. Markers:
 ``*`` greedy action / best position, ``>`` action taken (replays), ``@`` the
 gripper's own cell (position view). Arrow keys (or shift+arrows, for screens
 where plain arrows step) and the mouse move the cursor.
@@ -11,9 +14,10 @@ where plain arrows step) and the mouse move the cursor.
 from __future__ import annotations
 
 import dataclasses
+import re
 
 from textual.binding import Binding
-from textual.geometry import Region, Size
+from textual.geometry import Region
 from textual.message import Message
 
 from uarm_tui.ui.models.heatmap_model import COMPASS, POSITIONS, HeatCell, HeatmapData
@@ -70,9 +74,11 @@ class Heatmap(LinesWidget, can_focus=True):
             self.heatmap = heatmap
             self.cell = cell
 
-    def __init__(self, data: HeatmapData | None = None, **kwargs) -> None:
+    def __init__(self, data: HeatmapData | None = None, titled: bool = True, **kwargs) -> None:
+        """``titled``: the data's title is the first line (False: the screen shows it in the panel's border)."""
         super().__init__(**kwargs)
         self.data = data
+        self.titled = titled
         self.cursor: int | None = None
         self._boxes: list[_Box] = []
 
@@ -110,13 +116,8 @@ class Heatmap(LinesWidget, can_focus=True):
         if self.data is None:
             self._boxes = []
             return [Line("(no data)")]
-        lines, self._boxes = layout(self.data, width, self.cursor)
+        lines, self._boxes = layout(self.data, width, self.cursor, height, self.titled)
         return lines
-
-    def get_content_height(self, container: Size, viewport: Size, width: int) -> int:
-        if self.data is None:
-            return 1
-        return len(layout(self.data, width, self.cursor)[0])
 
     # --- cursor --------------------------------------------------------------------
     def _box(self, key: int | None) -> _Box | None:
@@ -142,6 +143,21 @@ class Heatmap(LinesWidget, can_focus=True):
                 best, best_d = b, d
         if best is not None:
             self.set_cursor(best.key)
+        elif dy and self.data is not None and len(self._boxes) < len(self.data.cells()):  # some levels hidden
+            self._next_level(dy)
+
+    def _next_level(self, dy: int) -> None:
+        """Past the last row shown: the same cell one level down (or up), which a
+        drawing showing only some levels then brings into view."""
+        panels = self.data.panels if self.data is not None else ()
+        for i, p in enumerate(panels):
+            for r, row in enumerate(p.rows):
+                for c, cell in enumerate(row):
+                    if cell.key == self.cursor and 0 <= i + dy < len(panels):
+                        rows = panels[i + dy].rows
+                        target = rows[min(r, len(rows) - 1)]
+                        self.set_cursor(target[min(c, len(target) - 1)].key)
+                        return
 
     def set_cursor(self, key: int) -> None:
         self.cursor = key
@@ -166,45 +182,135 @@ class Heatmap(LinesWidget, can_focus=True):
                 return
 
 
-def layout(data: HeatmapData, width: int, cursor: int | None) -> tuple[list[Line], list[_Box]]:
-    """The heatmap's lines and where each cell landed (for the cursor and the mouse)."""
-    if data.shape == COMPASS:
-        return compass_layout(data, width, cursor)
-    rng = data.value_range()
-    lo, hi = rng if rng else (0.0, 0.0)
-    n_cols = max((len(p.rows[0]) for p in data.panels if p.rows), default=1)
-    fits = {w: (width + GAP) // (n_cols * w + GAP) for w in CELL_WIDTHS}
-    target = max(1, min(len(data.panels), 3, max(fits.values())))
-    cw = next((w for w in CELL_WIDTHS if fits[w] >= target), CELL_WIDTHS[-1])  # widest cells fitting as many panels
-    per_row = max(1, min(fits[cw], len(data.panels)))
-    lines: list[Line] = wrap([(data.title, "bold")], width)
+@dataclasses.dataclass(frozen=True)
+class _Form:
+    """One way to draw the grid: cell width, level names above or beside their
+    rows, numbers in the cells or only colours (the cursor line gives the value)."""
+
+    cw: int
+    beside: bool  # the level's name left of its first row, instead of a line above
+    numbers: bool
+
+    def panel_width(self, n_cols: int, label: int) -> int:
+        return n_cols * self.cw + (label if self.beside else 0)
+
+
+FORMS = tuple(_Form(cw, beside, True) for beside in (False, True) for cw in CELL_WIDTHS) + tuple(
+    _Form(cw, beside, False) for cw in (2, 1) for beside in (False, True)
+)
+
+
+def _short_title(title: str) -> str:
+    """``z.02`` from ``z=0.02``: a level's name beside its rows."""
+    return re.sub(r"=(-?)0\.", r"\1.", title)
+
+
+def _header(data: HeatmapData, width: int, titled: bool) -> list[Line]:
+    lines: list[Line] = wrap([(data.title, "bold")], width) if titled else []
     if data.note:
         lines += wrap([(data.note, "grey62")], width)
+    return lines
+
+
+def layout(data: HeatmapData, width: int, cursor: int | None, height: int | None = None, titled: bool = True) -> tuple[list[Line], list[_Box]]:
+    """The heatmap's lines and where each cell landed (for the cursor and the mouse).
+
+    The most readable form that fits ``width`` x ``height``: numbers in cells as
+    wide as fit (level names above, then beside their rows to save lines), then
+    coloured cells with only the marks (the cursor line gives the value); where
+    even that is too tall, the levels around the cursor's with a line saying
+    which levels show and how to reach the others. ``titled``: the title is the
+    first line (else the panel's border shows it)."""
+    if data.shape == COMPASS:
+        return compass_layout(data, width, cursor, titled)
+    header = _header(data, width, titled)
+    n_cols = max((len(p.rows[0]) for p in data.panels if p.rows), default=1)
+    n_rows = max((len(p.rows) for p in data.panels), default=0)
+    label = max((len(_short_title(p.title)) for p in data.panels), default=0) + 1
+    fixed = len(header) + bool(data.extras) + 1  # the header, the grip actions, the scale
+
+    def per_row(form: _Form) -> int:
+        return max(1, min(len(data.panels), (width + GAP) // (form.panel_width(n_cols, label) + GAP), 3 if form.numbers else 99))
+
+    def tall(form: _Form) -> int:
+        groups = -(-len(data.panels) // per_row(form))
+        return fixed + groups * (n_rows + (0 if form.beside else 1))
+
+    fitting = [f for f in FORMS if f.panel_width(n_cols, label) <= width or f is FORMS[-1]]
+    if height is None:
+        form = _widest_numbers(fitting, per_row)
+        return _grid_lines(data, header, form, per_row(form), label, cursor, width, range(len(data.panels)))
+    for form in fitting:
+        if tall(form) <= height:
+            return _grid_lines(data, header, form, per_row(form), label, cursor, width, range(len(data.panels)))
+    def room(form: _Form) -> int:  # rows of panels that fit beside the line naming the levels shown
+        return max(1, (height - fixed - 2) // (n_rows + (0 if form.beside else 1)))
+
+    form = max(reversed(fitting), key=lambda f: min(room(f) * per_row(f), len(data.panels)))  # the most levels
+    k = per_row(form)
+    groups = -(-len(data.panels) // k)
+    room = room(form)
+    def group_of(key: int | None) -> int | None:
+        return next((i // k for i, p in enumerate(data.panels) for row in p.rows for c in row if c.key == key), None)
+
+    here = group_of(cursor) or 0
+    gripper = group_of(data.current)
+    if gripper is not None and abs(gripper - here) < room:  # the gripper's own level too, where both fit
+        here = (here + gripper) // 2
+    first = min(max(here - room // 2, 0), max(groups - room, 0))
+    shown = range(first * k, min((first + room) * k, len(data.panels)))
+    return _grid_lines(data, header, form, k, label, cursor, width, shown)
+
+
+def _widest_numbers(forms: list[_Form], per_row) -> _Form:
+    """Without a height: the widest number cells that fit as many panels a row (up to 3)."""
+    numbers = [f for f in forms if f.numbers and not f.beside] or forms
+    target = max(per_row(f) for f in numbers)
+    return next(f for f in numbers if per_row(f) >= target)
+
+
+def _grid_lines(
+    data: HeatmapData, header: list[Line], form: _Form, per_row: int, label: int, cursor: int | None, width: int,
+    shown: range,
+) -> tuple[list[Line], list[_Box]]:
+    rng = data.value_range()
+    lo, hi = rng if rng else (0.0, 0.0)
+    cw = form.cw
+    lines = list(header)
     boxes: list[_Box] = []
 
-    def cell_text(c: HeatCell, w: int) -> tuple[str, str]:
+    def cell_text(c: HeatCell, w: int, numbers: bool = True) -> tuple[str, str]:
         mark = "*" if c.key == data.best else (">" if c.key == data.chosen else ("@" if c.key == data.current else " "))
         if c.value is None:
-            body, style = mark + "·".rjust(w - 1), UNSEEN
-        else:
+            body, style = (mark.strip() + "·").rjust(w)[-w:], UNSEEN  # a mark next to its own dot
+        elif numbers:
             body, style = mark + fmt(c.value, w - 1), colour(c.value, lo, hi)
+        else:
+            body, style = mark.ljust(w), colour(c.value, lo, hi)
         if c.key == cursor:
             style += " bold reverse"
         return body, style
 
-    for start in range(0, len(data.panels), per_row):
-        group = data.panels[start : start + per_row]
-        title = Line()
-        for i, p in enumerate(group):
-            pw = len(p.rows[0]) * cw if p.rows else 0
-            title.append((p.title[:pw]).ljust(pw) + (" " * GAP if i < len(group) - 1 else ""), "bold")
-        lines.append(title)
+    panels = [data.panels[i] for i in shown]
+    for start in range(0, len(panels), per_row):
+        group = panels[start : start + per_row]
+        if not form.beside:
+            title = Line()
+            for i, p in enumerate(group):
+                pw = len(p.rows[0]) * cw if p.rows else 0
+                name = p.title if len(p.title) <= pw else _short_title(p.title)
+                title.append(name[:pw].ljust(pw) + (" " * GAP if i < len(group) - 1 else ""), "bold")
+            lines.append(title)
         for r in range(max(len(p.rows) for p in group)):
             line = Line()
             x = 0
             for i, p in enumerate(group):
+                if form.beside:
+                    name = _short_title(p.title) if r == 0 else ""
+                    line.append(name.ljust(label), "bold")
+                    x += label
                 for c in p.rows[r] if r < len(p.rows) else ():
-                    body, style = cell_text(c, cw)
+                    body, style = cell_text(c, cw, form.numbers)
                     boxes.append(_Box(len(lines), x, x + cw, c.key))
                     line.append(body, style)
                     x += cw
@@ -212,6 +318,9 @@ def layout(data: HeatmapData, width: int, cursor: int | None) -> tuple[list[Line
                     line.append(" " * GAP)
                     x += GAP
             lines.append(line)
+    if len(shown) < len(data.panels):
+        names = [_short_title(data.panels[i].title) for i in (shown[0], shown[-1], 0, len(data.panels) - 1)]
+        lines += wrap([(f"levels {names[0]}–{names[1]} of {names[2]}–{names[3]}", "bold"), ("↑↓ past the edge: the others", "grey62")], width)
     if data.extras:
         line = Line()
         x = 0
@@ -257,7 +366,7 @@ class _Block:
         return max(sum(len(t) for t, _, _ in r) for r in self.rows)
 
 
-def compass_layout(data: HeatmapData, width: int, cursor: int | None) -> tuple[list[Line], list[_Box]]:
+def compass_layout(data: HeatmapData, width: int, cursor: int | None, titled: bool = True) -> tuple[list[Line], list[_Box]]:
     """The eight values of a relative-move state: the x/y moves around a centre dot
     (+y above, -y below, -x left, +x right, as seen from above), up and down, the
     grip actions; the blocks side by side where they fit, else one under another."""
@@ -294,9 +403,7 @@ def compass_layout(data: HeatmapData, width: int, cursor: int | None) -> tuple[l
     for g in data.extras:
         c_.row().extend([label(g, COMPASS_LABELS.get(_short(g), _short(g) + " ")), cell(g)])
 
-    lines: list[Line] = wrap([(data.title, "bold")], width)
-    if data.note:
-        lines += wrap([(data.note, "grey62")], width)
+    lines = _header(data, width, titled)
     boxes: list[_Box] = []
     groups: list[list[_Block]] = [[]]
     used = 0

@@ -11,6 +11,8 @@ all; ``·`` is a lattice point no layout uses.
 
 from __future__ import annotations
 
+import itertools
+
 from uarm_tui.numbers import count
 from uarm_tui.ui.models.pickmap_model import LayoutMark, PickMap
 from uarm_tui.ui.widgets.lines import Canvas, Line, LinesWidget, wrap
@@ -53,34 +55,64 @@ def summary(picks: PickMap) -> str:
     return line
 
 
-def _grid(scene, title: str, groups: dict, width_cells: int) -> list[Line]:
-    """One top view of the lattice with a mark at each used position."""
-    nx, ny, _ = scene.counts()
-    (x0, _), (y0, y1), _ = scene.ranges()
-    step = scene.step
-    canvas = Canvas(LABEL + (nx - 1) * COLS + 1, ny + 1)
+def _axis(v: float) -> str:
+    return f"{v:+.2f}".replace("0.", ".")
+
+
+def _points(values: list[float], step: float) -> list[float]:
+    """A regular row of coordinates through ``values``: the lattice step, or the
+    finer spacing that the values keep (bins stand between lattice points)."""
+    distinct = sorted({round(v, 6) for v in values})
+    gaps = [round(b - a, 6) for a, b in zip(distinct, distinct[1:])]
+    d = min([step, *gaps])
+    n = round((distinct[-1] - distinct[0]) / d)
+    return [distinct[0] + i * d for i in range(n + 1)]
+
+
+def _grid(title: str, xs: list[float], ys: list[float], groups: dict) -> list[Line]:
+    """A top view with a mark at each used position: one column per x of ``xs``,
+    one row per y of ``ys`` (highest first), each mark at its own position's cell,
+    the x axis labelled under it."""
+    canvas = Canvas(max(LABEL + (len(xs) - 1) * COLS + 1, LABEL + 2 * len(_axis(0)) + 1, len(title)), len(ys) + 2)
     canvas.text(0, 0, title, "bold")
-    for j in range(ny):
-        y = y1 - j * step
-        canvas.text(0, j + 1, f"{y:+.2f}".replace("0.", "."), "grey62")
-        for i in range(nx):
+    for j, y in enumerate(reversed(ys)):
+        canvas.text(0, j + 1, _axis(y), "grey62")
+        for i in range(len(xs)):
             canvas.put(LABEL + i * COLS, j + 1, "·", "grey42")
     for (x, y), marks in groups.items():
-        i, j = round((x - x0) / step), round((y1 - y) / step)
+        i = min(range(len(xs)), key=lambda k: abs(xs[k] - x))
+        j = min(range(len(ys)), key=lambda k: abs(ys[-1 - k] - y))
         ch, style = MARKS[grade(marks)]
         canvas.put(LABEL + i * COLS, j + 1, ch, style)
+    bottom = len(ys) + 1
+    canvas.text(LABEL, bottom, _axis(xs[0]), "grey62")
+    if len(xs) > 1:
+        canvas.text(max(LABEL + (len(xs) - 1) * COLS - 3, LABEL + 5), bottom, _axis(xs[-1]), "grey62")
     return canvas.lines()
+
+
+def _maps(scene, picks: PickMap) -> tuple[list[Line], list[Line]]:
+    """The object positions over the lattice; the bin positions over their own
+    grid (they stand between lattice points, so a lattice column would misplace them)."""
+    nx, ny, _ = scene.counts()
+    (x0, _), (y0, _), _ = scene.ranges()
+    step = scene.step
+    lattice_x = [x0 + i * step for i in range(nx)]
+    lattice_y = [y0 + j * step for j in range(ny)]
+    bins = picks.by_bin()
+    left = _grid("object positions", lattice_x, lattice_y, picks.by_object())
+    right = _grid("bin positions", _points([x for x, _ in bins], step), _points([y for _, y in bins], step), bins)
+    return left, right
 
 
 def draw_pickmap(scene, picks: PickMap | None, width: int, height: int) -> list[Line]:
     if picks is None or not picks.marks:
         return wrap([("pick-from map: not measured yet", "grey50")], width)[:height]
-    left = _grid(scene, "object positions", picks.by_object(), width)
-    right = _grid(scene, "bin positions", picks.by_bin(), width)
+    left, right = _maps(scene, picks)
     w = max(len(line) for line in left)
     lines: list[Line] = wrap([(summary(picks), "")], width)  # first: what a short panel must show
-    if 2 * w + GAP <= width:
-        for a, b in zip(left, right):
+    if w + GAP + max(len(line) for line in right) <= width:
+        for a, b in itertools.zip_longest(left, right, fillvalue=Line()):
             line = Line()
             for text, style in a.runs:
                 line.append(text, style)
