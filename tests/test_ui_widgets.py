@@ -23,6 +23,7 @@ from uarm_tui.ui.widgets.scene_view import draw_scene
 from uarm_tui.ui.widgets.strip import COLOURS, draw_strip
 
 SCENE = SceneConfig()
+ROOT = __import__('pathlib').Path(__file__).resolve().parents[1]
 
 
 def _views_and_status(lines) -> tuple[str, str]:
@@ -185,3 +186,120 @@ def test_heatmap_cursor_shows_a_value_without_float_noise():
     heat = Heatmap()
     heat.show(action_view(env.lattice, values, "t"))
     assert heat.cursor == 5 and heat.cursor_text().endswith("Q = 5.944  (greedy)")
+
+
+# --- one drawing vocabulary, to scale, legend always visible --------------------------------
+
+SIZES_OF_PANELS = ((40, 20), (48, 20), (66, 14), (68, 16), (116, 30), (160, 60))
+
+
+def _column_rows(lines, glyph: str, col: int) -> int:
+    return sum(1 for line in lines if col < len(line) and line[col] == glyph)
+
+
+def test_every_glyph_the_scene_draws_is_in_its_legend():
+    import string
+
+    s = start_snapshot(SCENE)
+    frames = [
+        SceneFrame(s, trail=((-0.30, -0.10, 0.14), (-0.30, -0.10, 0.10)), caption="c"),
+        SceneFrame(dataclasses.replace(s, object=(-0.27, -0.11, 0.0), object_status="toppled"), caption="c"),
+        SceneFrame(dataclasses.replace(s, object=(-0.40, -0.10, 0.0), object_status="outside"), caption="c"),
+    ]
+    for width, height in SIZES_OF_PANELS:
+        for frame in frames:
+            drawn, words = _views_and_status(draw_scene(SCENE, frame, width, height))
+            legend = words.splitlines()[-3:]
+            named = {g for line in legend for item in line.split("  ") if item for g in item.split(" ")[0]}
+            marks = set(drawn) - set(string.ascii_lowercase + string.digits + "()+-.→↑ \n")  # not the titles' and labels' letters
+            assert marks - {"G", "E", "H"} <= named, (width, height, marks - named)
+            assert glyphs.POINT in named and glyphs.PATH in named and glyphs.OBJECT in named
+
+
+def test_heights_are_to_scale_in_the_side_view():
+    """The 0.04 m object takes half the rows of the 0.08 m walls, at every scale."""
+    s = start_snapshot(SCENE)
+    assert SCENE.object.height * 2 == SCENE.bin.height
+    for width, height in SIZES_OF_PANELS:
+        lines, _ = _views_and_status(draw_scene(SCENE, SceneFrame(s, caption="c"), width, height))
+        lines = lines.splitlines()
+        stacked = not any("top view" in line and "side view" in line for line in lines) and lines[0].startswith("top view")
+        side = lines[next(i for i, line in enumerate(lines) if line.startswith("side view")):] if stacked else lines
+        rightmost = lambda glyph: max(line.rindex(glyph) for line in side if glyph in line)  # the side view's column
+        object_rows = _column_rows(side, glyphs.OBJECT, rightmost(glyphs.OBJECT))
+        wall_rows = _column_rows(side, glyphs.WALL, rightmost(glyphs.WALL))
+        assert object_rows >= 1 and wall_rows == 2 * object_rows, (width, height, object_rows, wall_rows)
+
+
+def test_the_plain_drawings_draw_the_bin_walls_and_name_their_glyphs():
+    """The ansi mode and replay --print: walls in both views, the shared legend."""
+    from rich.console import Console
+
+    from uarm_tui.replay.format import load_replay
+    from uarm_tui.replay.printing import render_replay
+    from uarm_tui.sim.render import LEGEND as PLAIN_LEGEND, draw
+
+    lines = draw(SCENE, start_snapshot(SCENE))
+    top = [line.split("   ")[0] for line in lines if line.startswith("y")]
+    side = [line.split("   ")[1] for line in lines if line.startswith("y")] + [line.strip() for line in lines if line.strip().startswith("z")]
+    assert any(glyphs.WALL in row for row in top) and any(glyphs.WALL in row for row in side)
+    assert lines[-1] == PLAIN_LEGEND and f"{glyphs.WALL} bin wall" in PLAIN_LEGEND
+    console = Console(width=120, record=True)
+    console.print(render_replay(load_replay(ROOT / "replays" / "default-test.jsonl")))
+    printed = console.export_text()
+    drawing = printed[printed.index("final state"):]
+    assert sum(line.count(glyphs.WALL) for line in drawing.splitlines() if "y-0." in line) >= 8  # the top view's walls
+    assert PLAIN_LEGEND in printed
+
+
+def test_an_object_pushed_out_of_the_view_is_marked_at_its_edge_not_over_the_labels():
+    s = start_snapshot(SCENE)
+    out = dataclasses.replace(s, object=(-0.40, -0.10, 0.0), object_status="outside")
+    for width, height in SIZES_OF_PANELS:
+        drawn, _ = _views_and_status(draw_scene(SCENE, SceneFrame(out, caption="c"), width, height))
+        for line in drawn.splitlines():
+            for label in ("-.06", "-.08", "-.10", "-.12", "+.00", "+.02"):
+                if line.startswith(label):
+                    assert line[:5] == label + " ", line  # the label and its space are whole
+        assert glyphs.OFF_VIEW["left"] in drawn and glyphs.OBJECT not in drawn
+
+
+def test_the_drawing_keeps_its_place_when_the_status_wraps():
+    from types import SimpleNamespace
+
+    from uarm_tui.ui.models.frames import caption_of
+
+    s = start_snapshot(SCENE)
+    rec = SimpleNamespace(index=12, label="move (-0.30, -0.08, 0.10)", explored=False, reward=-10.25, rule=10, rule_name="bin_displaced")
+    moved = dataclasses.replace(s, object=(-0.27, -0.11, 0.02), object_status="toppled", bin=(-0.222, -0.085, 0.3))
+    for width, height in SIZES_OF_PANELS:
+        calm = draw_scene(SCENE, SceneFrame(s, caption="ready"), width, height)
+        busy = draw_scene(SCENE, SceneFrame(moved, caption=caption_of(rec, 100)), width, height)
+        views = lambda lines: [line.plain for line in lines[: next(i for i, l in enumerate(lines) if l.plain.startswith("gripper"))]]
+        assert len(views(calm)) == len(views(busy)) and views(calm)[0] == views(busy)[0], (width, height)
+        legend_at = lambda lines: next(i for i, l in enumerate(lines) if l.plain.startswith("G open"))
+        assert legend_at(calm) == legend_at(busy), (width, height)  # the legend stays put
+
+
+def test_the_pick_from_map_draws_each_bin_at_its_own_position():
+    """Bins stand between lattice points (x = -0.25, -0.21): each mark sits where its
+    map's x axis puts that x, not in the nearest lattice column."""
+    from uarm_tui.ui.models.pickmap_model import LayoutMark, PickMap
+    from uarm_tui.ui.widgets.pickmap import draw_pickmap
+
+    marks = (
+        LayoutMark(0, (-0.30, -0.10), (-0.25, -0.09), True, True, 6, 6),
+        LayoutMark(1, (-0.28, -0.10), (-0.21, -0.09), False, False, 100, 6),
+    )
+    lines = [line.plain for line in draw_pickmap(SCENE, PickMap(10, marks), 100, 30)]
+    title = next(line for line in lines if "bin positions" in line)
+    left = title.index("bin positions")
+    rows = lines[lines.index(title) + 1 :]
+    mark_row = next(line for line in rows if "-.09" in line[left:])
+    axis = next(line for line in rows if line[left:].strip().startswith("-.") and "-.09" not in line[left:])
+    labels = [(axis.index(text, left), float(text.replace(".", "0.", 1))) for text in axis[left:].split()]
+    (c0, x0), (c1, x1) = labels[0], labels[-1]
+    x_at = lambda col: x0 + (col - c0) / (c1 + 3 - c0) * (x1 - x0)  # the last label ends under its column
+    for glyph, want in (("✓", -0.25), ("✕", -0.21)):
+        col = mark_row.index(glyph, left)
+        assert abs(x_at(col) - want) < 1e-9, (glyph, x_at(col), want)

@@ -31,7 +31,7 @@ LEGEND_ITEMS = (
     (POINT, "point"),
     (PATH, "path"),
     (TARGET, "target"),
-    (OFF_VIEW["right"], "off view"),
+    ("".join(OFF_VIEW.values()), "off view"),
 )
 OPTIONAL = {START, TARGET}
 

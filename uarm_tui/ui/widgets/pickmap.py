@@ -72,22 +72,25 @@ def _points(values: list[float], step: float) -> list[float]:
 def _grid(title: str, xs: list[float], ys: list[float], groups: dict) -> list[Line]:
     """A top view with a mark at each used position: one column per x of ``xs``,
     one row per y of ``ys`` (highest first), each mark at its own position's cell,
-    the x axis labelled under it."""
-    canvas = Canvas(max(LABEL + (len(xs) - 1) * COLS + 1, LABEL + 2 * len(_axis(0)) + 1, len(title)), len(ys) + 2)
+    the x axis labelled under it (the first label starts at the first column, the
+    last ends at the last; a short row spreads out so the two never touch)."""
+    cols = COLS if len(xs) < 2 else max(COLS, -(-(2 * len(_axis(0))) // (len(xs) - 1)))
+    span = (len(xs) - 1) * cols
+    canvas = Canvas(max(LABEL + span + 1, LABEL + len(_axis(0)), len(title)), len(ys) + 2)
     canvas.text(0, 0, title, "bold")
     for j, y in enumerate(reversed(ys)):
         canvas.text(0, j + 1, _axis(y), "grey62")
         for i in range(len(xs)):
-            canvas.put(LABEL + i * COLS, j + 1, "·", "grey42")
+            canvas.put(LABEL + i * cols, j + 1, "·", "grey42")
     for (x, y), marks in groups.items():
         i = min(range(len(xs)), key=lambda k: abs(xs[k] - x))
         j = min(range(len(ys)), key=lambda k: abs(ys[-1 - k] - y))
         ch, style = MARKS[grade(marks)]
-        canvas.put(LABEL + i * COLS, j + 1, ch, style)
+        canvas.put(LABEL + i * cols, j + 1, ch, style)
     bottom = len(ys) + 1
     canvas.text(LABEL, bottom, _axis(xs[0]), "grey62")
     if len(xs) > 1:
-        canvas.text(max(LABEL + (len(xs) - 1) * COLS - 3, LABEL + 5), bottom, _axis(xs[-1]), "grey62")
+        canvas.text(LABEL + span - 3, bottom, _axis(xs[-1]), "grey62")
     return canvas.lines()
 
 

@@ -209,9 +209,13 @@ def worst_status_rows(scene: SceneConfig, frame: SceneFrame, width: int) -> int:
         s, gripper=(x0, y0, z1), engaged=True, holding=False, object=(x0, y0, 0.02), object_status=Place.TOPPLED,
         bin=(s.bin[0] + 0.0104, s.bin[1], -0.3),
     )
-    caption = max(frame.caption, _longest_caption(scene), key=len) if frame.caption else ""
-    probe = dataclasses.replace(frame, snapshot=worst, caption=caption)
-    return sum(len(wrap(group, width)) for group in status_lines(scene, probe, width))
+    probe = dataclasses.replace(frame, snapshot=worst, caption="")
+    rows = sum(len(wrap(group, width)) for group in status_lines(scene, probe, width))
+    if frame.caption:  # wrapped at its spaces, a line loses at most a word's length less one
+        longest = max(frame.caption, _longest_caption(scene), key=len)
+        word = max(len(w) for text in (frame.caption, longest) for w in text.split(" "))
+        rows += math.ceil(len(longest) / max(width - word + 1, 1))
+    return rows
 
 
 # how the status names the object's place; a displaced bin is named on its own, the
