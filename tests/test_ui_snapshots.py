@@ -48,6 +48,16 @@ def test_training_screen_compact(snap_compare, tmp_path):
     assert snap_compare(trained_app(tmp_path), terminal_size=(80, 24), run_before=train_some)
 
 
+def test_training_screen_compact_q_table_page(snap_compare, tmp_path):
+    """80x24 shows one page of panels at a time: tab turns to the Q-table's."""
+
+    async def run_before(pilot) -> None:
+        await train_some(pilot)
+        await pilot.press("tab")
+
+    assert snap_compare(trained_app(tmp_path), terminal_size=(80, 24), run_before=run_before)
+
+
 def test_heatmap_best_value_per_position(snap_compare, tmp_path):
     async def run_before(pilot) -> None:
         await train_some(pilot)

@@ -55,8 +55,9 @@ def draw_chart(
     vals = list(values)
     last = f"  last {_label(vals[-1])}{unit}" if vals else ""
     short = 4 <= height < 5 and bool(vals)  # no x axis line: its episodes on the title line
-    span = f"  (ep {count(episodes[0])}–{count(episodes[-1])})" if short else ""
-    lines = [Line(f"{title}{last}{span}", "bold")]
+    span = f"  ep {count(episodes[0])}–ep {count(episodes[-1])}" if short else ""
+    heading = next((t for t in (f"{title}{last}{span}", f"{title}{span}") if len(t) <= width), f"{title}{last}")
+    lines = [Line(heading, "bold")]
     rows = max(height - 1 if short else height - 2, 1)
     plot_w = max(width - AXIS, 1)
     if not vals:
