@@ -47,6 +47,10 @@ class Pages:
         self.current = next(i for i, p in enumerate(self.pages) if p.name == name)
         self._apply()
 
+    def show_panel(self, panel: str) -> None:
+        """The page holding this panel (the zoom key maximises a panel: it must be on the page shown)."""
+        self.show(next(p.name for p in self.pages if panel in p.panels))
+
     def title(self, panel: str, text: str) -> None:
         if self.titles.get(panel) != text:
             self.titles[panel] = text

@@ -326,6 +326,7 @@ class TrainingScreen(Screen):
         if nxt is None:
             self.minimize()
         else:
+            self.pages.show_panel(nxt)
             self.maximize(self.query_one(f"#{nxt}"), container=False)
         self._redraw(force=True)
 
