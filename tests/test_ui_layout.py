@@ -100,9 +100,33 @@ async def pages(pilot):
             await pilot.pause()
 
 
-def training_app(tmp_path: Path, model: SceneModel) -> UarmApp:
+def dashboard(tmp_path: Path, scene: SceneConfig, model: SceneModel) -> UarmApp:
     learn = LearnConfig(min_episodes=10**6, max_episodes=10**6)
-    return UarmApp(DashboardContext(SCENE, learn, 0, table_dir=tmp_path / "t", replay_dir=tmp_path / "r", model=model))
+    return UarmApp(DashboardContext(scene, learn, 0, table_dir=tmp_path / "t", replay_dir=tmp_path / "r", model=model))
+
+
+def training_app(tmp_path: Path, model: SceneModel) -> UarmApp:
+    return dashboard(tmp_path, SCENE, model)
+
+
+def replay_app():
+    replay = load_replay(SHIPPED)
+    return replay, UarmApp(DashboardContext(replay.scene, replay.learn, 0, replay_dir=SHIPPED.parent), replay=replay)
+
+
+def random_scene_app(tmp_path: Path) -> UarmApp:
+    from uarm_tui.sim.config import scene_from_mapping
+
+    scene = scene_from_mapping({"layout": {"object": "random"}})
+    return dashboard(tmp_path, scene, SceneModel(scene))
+
+
+async def train(pilot, episodes: int) -> None:
+    """Episodes requested one by one (no stop notice), then the screen still."""
+    screen = pilot.app.screen
+    for _ in range(episodes):
+        screen.session.step_episode()
+    await wait_for(pilot, lambda: screen.frame.progress.episodes == episodes and not screen.session.busy, what=f"{episodes} episodes")
 
 
 @pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
@@ -136,8 +160,7 @@ async def test_the_training_screen_shows_all_its_text(tmp_path, model, size):
 @pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
 @run_async
 async def test_the_replay_screen_shows_all_its_text(size):
-    replay = load_replay(SHIPPED)
-    app = UarmApp(DashboardContext(replay.scene, replay.learn, 0, replay_dir=SHIPPED.parent), replay=replay)
+    replay, app = replay_app()
     async with app.run_test(size=size) as pilot:
         await pilot.pause()
         for keys in (("end", "left", "left"), ("end",)):
@@ -172,19 +195,13 @@ async def test_the_play_screen_shows_all_its_text(tmp_path, model, size):
 @pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
 @run_async
 async def test_the_pick_from_map_and_the_race_show_all_their_text(tmp_path, size):
-    from uarm_tui.sim.config import scene_from_mapping
     from uarm_tui.ui.screens.dialogs import RacePicker
     from uarm_tui.ui.screens.race import RaceScreen
 
-    scene = scene_from_mapping({"layout": {"object": "random"}})
-    learn = LearnConfig(min_episodes=10**6, max_episodes=10**6)
-    app = UarmApp(DashboardContext(scene, learn, 0, table_dir=tmp_path / "t", replay_dir=tmp_path / "r", model=SceneModel(scene)))
+    app = random_scene_app(tmp_path)
     async with app.run_test(size=size) as pilot:
         await pilot.pause()
-        screen = app.screen
-        for _ in range(200):
-            screen.session.step_episode()
-        await wait_for(pilot, lambda: screen.frame.progress.episodes == 200 and not screen.session.busy, what="200 episodes")
+        await train(pilot, 200)
         await pilot.press("f")
         await pilot.pause(0.2)
         async for _ in pages(pilot):
@@ -277,14 +294,11 @@ def chart_rows(text: str, title: str) -> int:
 @run_async
 async def test_every_panel_shows_its_essentials(tmp_path, scene_models, name, size):
     scene, model = scene_models[name]
-    learn = LearnConfig(min_episodes=10**6, max_episodes=10**6)
-    app = UarmApp(DashboardContext(scene, learn, 0, table_dir=tmp_path / "t", replay_dir=tmp_path / "r", model=model))
+    app = dashboard(tmp_path, scene, model)
     async with app.run_test(size=size) as pilot:
         await pilot.pause()
         screen = app.screen
-        for _ in range(40):
-            screen.session.step_episode()
-        await wait_for(pilot, lambda: screen.frame.progress.episodes == 40 and not screen.session.busy, what="40 episodes")
+        await train(pilot, 40)
         layouts = screen.frame.scene.layout is not None
         seen = set()
         async for _ in pages(pilot):
@@ -328,17 +342,12 @@ def expected_marks(picks) -> dict[str, int]:
 @pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
 @run_async
 async def test_the_pick_from_map_shows_every_position(tmp_path, size):
-    from uarm_tui.sim.config import scene_from_mapping
-
-    scene = scene_from_mapping({"layout": {"object": "random"}})
-    learn = LearnConfig(min_episodes=10**6, max_episodes=10**6)
-    app = UarmApp(DashboardContext(scene, learn, 0, table_dir=tmp_path / "t", replay_dir=tmp_path / "r", model=SceneModel(scene)))
+    app = random_scene_app(tmp_path)
+    scene = app.ctx.scene
     async with app.run_test(size=size) as pilot:
         await pilot.pause()
         screen = app.screen
-        for _ in range(50):
-            screen.session.step_episode()
-        await wait_for(pilot, lambda: screen.frame.progress.episodes == 50 and not screen.session.busy, what="50 episodes")
+        await train(pilot, 50)
         await pilot.press("f")
         await pilot.pause(0.2)
         measured = screen.frame.picks
@@ -363,8 +372,7 @@ async def test_the_pick_from_map_shows_every_position(tmp_path, size):
 @pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
 @run_async
 async def test_the_replay_shows_every_q_value_of_each_step(size):
-    replay = load_replay(SHIPPED)
-    app = UarmApp(DashboardContext(replay.scene, replay.learn, 0, replay_dir=SHIPPED.parent), replay=replay)
+    replay, app = replay_app()
     async with app.run_test(size=size) as pilot:
         await pilot.pause()
         screen = app.screen

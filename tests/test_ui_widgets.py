@@ -303,3 +303,11 @@ def test_the_pick_from_map_draws_each_bin_at_its_own_position():
     for glyph, want in (("✓", -0.25), ("✕", -0.21)):
         col = mark_row.index(glyph, left)
         assert abs(x_at(col) - want) < 1e-9, (glyph, x_at(col), want)
+
+
+def test_a_short_chart_keeps_its_level_readable():
+    """In 4 lines: 3 plot rows (max, middle, min), the episodes on the title line."""
+    lines = plain(draw_chart("reward per episode", list(range(1, 101)), [-10.0] * 50 + [12.0] * 50, 60, 4)).splitlines()
+    assert len(lines) == 4 and "ep 1–ep 100" in lines[0]
+    plot = lines[1:]
+    assert [line.lstrip().split("┤")[0].split("┼")[0] for line in plot] == ["12", "0", "-10"]

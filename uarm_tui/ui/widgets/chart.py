@@ -51,10 +51,11 @@ def draw_chart(
 ) -> list[Line]:
     """Title line, ``height - 2`` plot rows with y labels, and an x axis line; in
     fewer than 5 lines the episodes go on the title line instead of an axis, so
-    that 3 plot rows (a top, a middle and a bottom) still show the level."""
+    that a chart of 4 lines keeps 3 plot rows (a top, a middle and a bottom) and
+    one of 3 lines keeps its top and bottom labels."""
     vals = list(values)
     last = f"  last {_label(vals[-1])}{unit}" if vals else ""
-    short = 4 <= height < 5 and bool(vals)  # no x axis line: its episodes on the title line
+    short = 3 <= height < 5 and bool(vals)  # no x axis line: its episodes on the title line
     span = f"  ep {count(episodes[0])}–ep {count(episodes[-1])}" if short else ""
     heading = next((t for t in (f"{title}{last}{span}", f"{title}{span}") if len(t) <= width), f"{title}{last}")
     lines = [Line(heading, "bold")]

@@ -18,7 +18,7 @@ import math
 from uarm_tui.sim import glyphs
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.interface import Place
-from uarm_tui.sim.render import SceneSnapshot, ViewGrid, paint_side, paint_top, span
+from uarm_tui.sim.render import ViewGrid, paint_side, paint_top, span
 from uarm_tui.ui.models.frames import SceneFrame, layout_text
 from uarm_tui.numbers import value
 from uarm_tui.ui.widgets.lines import Canvas, Line, LinesWidget, Phrase, wrap
