@@ -115,10 +115,10 @@ def replay_app():
 
 
 def random_scene_app(tmp_path: Path) -> UarmApp:
-    from uarm_tui.sim.config import scene_from_mapping
+    from uarm_tui.sim.factory import scene_from_mapping, scene_model
 
     scene = scene_from_mapping({"layout": {"object": "random"}})
-    return dashboard(tmp_path, scene, SceneModel(scene))
+    return dashboard(tmp_path, scene, scene_model(scene))
 
 
 async def train(pilot, episodes: int) -> None:
@@ -228,12 +228,12 @@ SCENES = {"default": None, "fine": ROOT / "scenes" / "fine.toml", "wide": ROOT /
 
 @pytest.fixture(scope="module")
 def scene_models() -> dict:
-    from uarm_tui.sim.config import load_scene
+    from uarm_tui.sim.factory import load_scene, scene_model
 
     out = {}
     for name, path in SCENES.items():
         scene = load_scene(path)
-        out[name] = (scene, SceneModel(scene))
+        out[name] = (scene, scene_model(scene))
     return out
 
 

@@ -24,7 +24,8 @@ from uarm_tui.learn.qtable import QTable
 from uarm_tui.learn.solver import Optimum
 from uarm_tui.learn.storage import make_manifest, table_checksum
 from uarm_tui.learn.trainer import INTERRUPTED, STOP_RULE, Progress, Trainer, reaches
-from uarm_tui.sim.interface import PlanningEnv, make_env
+from uarm_tui.sim.factory import make_env
+from uarm_tui.sim.interface import PlanningEnv
 
 if TYPE_CHECKING:
     from uarm_tui.learn.interrupt import SigintLatch
@@ -168,7 +169,7 @@ class TrainingRun:
     # --- episodes ------------------------------------------------------------------
     def run_one(self, record: bool = False, on_step: Callable[[StepRecord], None] | None = None) -> tuple[EpisodeResult, str | None]:
         """Play and learn from the next episode; returns it and the stop decision."""
-        r = self.trainer.run_one(record=record, on_step=on_step)
+        r = self.trainer.train_episode(record=record, on_step=on_step)
         stop = self.trainer.after_episode(r)
         for o in self.observers:
             o.on_episode(self, r)

@@ -26,6 +26,7 @@ import heapq
 from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 from uarm_tui.errors import UarmError
+from uarm_tui.sim.interface import FastPlanningEnv
 
 if TYPE_CHECKING:  # types only: learn reaches the simulator through the environment
     from uarm_tui.sim.interface import LayoutInfo, PlanningEnv, TransitionResult
@@ -83,7 +84,7 @@ class SolveProgress:
     expanded: int
 
 
-Progress = Callable[[SolveProgress], None]
+OnSolveProgress = Callable[[SolveProgress], None]  # the callback a solve reports through
 
 
 def _rewards(env: PlanningEnv) -> tuple[float, float, float]:
@@ -109,8 +110,9 @@ def _search(
     comes up, so actions that cannot lie on an optimal path are never simulated.
     The queue order is the eager search's, so the result is the same."""
     n_actions = int(env.action_space.n)
-    step: Callable[[int, int], TransitionResult | None] = getattr(env, "plan_transition", env.transition)
-    predict: Callable[[int], Sequence[TransitionResult]] | None = getattr(env, "predict_transitions", None)
+    fast = isinstance(env, FastPlanningEnv)
+    step: Callable[[int, int], TransitionResult | None] = env.plan_transition if fast else env.transition
+    predict: Callable[[int], Sequence[TransitionResult]] | None = env.predict_transitions if fast else None
     counter = 0
     # (priority, -depth, counter, obs, actions, rewards, kind, parent, action)
     heap: list[tuple[float, int, int, int, tuple[int, ...], tuple[float, ...], int, int, int]] = []
@@ -167,7 +169,7 @@ def solve(
     max_depth: int | None = None,
     *,
     layout: int | None = None,
-    progress: Progress | None = None,
+    progress: OnSolveProgress | None = None,
 ) -> Optimum:
     """The shortest success and the best return from the start state (of layout
     ``layout``; by default ``env.start_obs``, layout 0).
@@ -178,7 +180,7 @@ def solve(
     return _solve_one(env, max_depth, layout, progress, 0, 1)
 
 
-def solve_layouts(env: PlanningEnv, max_depth: int | None = None, progress: Progress | None = None) -> tuple[LayoutOptimum, ...]:
+def solve_layouts(env: PlanningEnv, max_depth: int | None = None, progress: OnSolveProgress | None = None) -> tuple[LayoutOptimum, ...]:
     """Every layout's optimum, in layout order (one entry for a fixed scene).
     Raises :class:`NoSolution` naming the first layout that has none."""
     layouts: tuple[LayoutInfo, ...] = env.layouts
@@ -193,7 +195,7 @@ def solve_layouts(env: PlanningEnv, max_depth: int | None = None, progress: Prog
 
 
 def _solve_one(
-    env: PlanningEnv, max_depth: int | None, layout: int | None, progress: Progress | None, index: int, total: int
+    env: PlanningEnv, max_depth: int | None, layout: int | None, progress: OnSolveProgress | None, index: int, total: int
 ) -> Optimum:
     limit = max_depth or env.scene.max_actions
     success, grasp, repeat = _rewards(env)

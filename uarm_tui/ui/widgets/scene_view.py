@@ -15,10 +15,9 @@ import dataclasses
 import functools
 import math
 
-from uarm_tui.sim import glyphs
 from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.factory import Lattice, ViewGrid, glyphs, paint_side, paint_top, span
 from uarm_tui.sim.interface import Place
-from uarm_tui.sim.render import ViewGrid, paint_side, paint_top, span
 from uarm_tui.ui.models.frames import SceneFrame, layout_text
 from uarm_tui.numbers import value
 from uarm_tui.ui.widgets.lines import Canvas, Line, LinesWidget, Phrase, wrap
@@ -190,8 +189,7 @@ def _bin_displaced(scene: SceneConfig, frame: SceneFrame) -> bool:
 @functools.lru_cache(maxsize=8)
 def _longest_caption(scene: SceneConfig) -> str:
     """A step caption as long as this scene's can get (the longest action label and rule name)."""
-    from uarm_tui.sim.lattice import Lattice
-    from uarm_tui.sim.rules import RULE_BY_NUMBER
+    from uarm_tui.sim.interface import RULE_BY_NUMBER
 
     lat = Lattice(scene)
     label = max((lat.label(a) for a in range(lat.n_actions)), key=len)
