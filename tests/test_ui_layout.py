@@ -159,23 +159,6 @@ async def test_the_training_screen_shows_all_its_text(tmp_path, model, size):
 
 @pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
 @run_async
-async def test_the_replay_screen_shows_all_its_text(size):
-    replay, app = replay_app()
-    async with app.run_test(size=size) as pilot:
-        await pilot.pause()
-        for keys in (("end", "left", "left"), ("end",)):
-            await pilot.press(*keys)
-            await wait_for(pilot, lambda: not app.screen.animating, what="still")
-            async for _ in pages(pilot):
-                assert cut_off(app) == []
-            text = screen_text(app)
-            assert f"replay {SHIPPED.name}" in text and "success, return +12 in 5 actions" in text
-            for word in ("back", "forward", "play/pause", "slower", "faster", "open"):
-                assert word in text, word
-
-
-@pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
-@run_async
 async def test_the_play_screen_shows_all_its_text(tmp_path, model, size):
     from uarm_tui.ui.screens.play import PlayScreen
 
@@ -371,12 +354,12 @@ async def test_the_pick_from_map_shows_every_position(tmp_path, size):
 
 @pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
 @run_async
-async def test_the_replay_shows_every_q_value_of_each_step(size):
+async def test_the_replay_screen_shows_all_its_text_and_every_q_value(size):
     replay, app = replay_app()
     async with app.run_test(size=size) as pilot:
         await pilot.pause()
         screen = app.screen
-        for k in (2, len(replay.steps)):  # step 2 engages: its row must show
+        for k in (2, 3, len(replay.steps)):  # step 2 engages: its row must show
             await pilot.press("home", *["right"] * k)
             await wait_for(pilot, lambda: not screen.animating, what="still")
             seen = set()
@@ -396,3 +379,7 @@ async def test_the_replay_shows_every_q_value_of_each_step(size):
                     assert_heat_essentials(text, screen.heatmap_data())
                     assert f"choosing step {k}" in text and "cursor:" in text
             assert seen == {"replay-scene-panel", "step-panel", "replay-heat-panel"}
+            text = screen_text(app)
+            assert f"replay {SHIPPED.name}" in text and "success, return +12 in 5 actions" in text
+            for word in ("back", "forward", "play/pause", "slower", "faster", "open"):
+                assert word in text, word
