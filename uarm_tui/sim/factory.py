@@ -13,7 +13,9 @@ Here are:
   layouts that can succeed), :func:`start_layouts` (those layouts' positions), :func:`space_sizes` and :func:`state_codec`
   (sizes and codes from pure geometry, no physics);
 * the simulator's types that outside code holds (:class:`Lattice`,
-  :class:`StateCodec`, :class:`ArmState`, :class:`SceneSnapshot`, ``draw``;
+  :class:`StateCodec`, :class:`ArmState`, :class:`SceneSnapshot`, ``draw``, the
+  dashboard's painter (``paint_top``, ``paint_side``, :class:`ViewGrid`) and its
+  vocabulary (``glyphs``);
   and, loaded on first use since they load Pymunk, ``PickPlaceEnv`` and
   ``SceneModel``).
 
@@ -32,7 +34,8 @@ from uarm_tui.sim.egocentric import EgocentricView
 from uarm_tui.sim.interface import LayoutInfo, PlanningEnv
 from uarm_tui.sim.lattice import Lattice
 from uarm_tui.sim.layouts import LayoutSet, enumerate_layouts, observation_count
-from uarm_tui.sim.render import SceneSnapshot, draw, gripper_char
+from uarm_tui.sim import glyphs
+from uarm_tui.sim.render import SceneSnapshot, ViewGrid, draw, gripper_char, paint_side, paint_top, span
 from uarm_tui.sim.state import ArmState, StateCodec
 
 if TYPE_CHECKING:
@@ -40,9 +43,9 @@ if TYPE_CHECKING:
     from uarm_tui.sim.model import SceneModel
 
 __all__ = [
-    "ArmState", "Lattice", "PickPlaceEnv", "SceneModel", "SceneSnapshot", "StateCodec", "check_scene", "draw",
-    "gripper_char", "load_scene", "make_env", "scene_from_mapping", "scene_model", "space_sizes", "start_layouts",
-    "state_codec",
+    "ArmState", "Lattice", "PickPlaceEnv", "SceneModel", "SceneSnapshot", "StateCodec", "ViewGrid", "check_scene", "draw",
+    "glyphs", "gripper_char", "load_scene", "make_env", "paint_side", "paint_top", "scene_from_mapping", "scene_model",
+    "space_sizes", "span", "start_layouts", "state_codec",
 ]  # fmt: skip
 
 
