@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import random
 import shutil
 import statistics
@@ -39,29 +38,23 @@ import tempfile
 import time
 from pathlib import Path
 
+from bench_common import pin_to_one_core  # one pinning rule for every benchmark
+
 FLOOR_TRAIN_S = 1.0
 FLOOR_RATIO = 2.0
 FLOOR_HELP_S = 0.3
 SEEDS = range(5)
 
 
-def pin_to_one_core() -> str:
-    try:
-        cpu = min(os.sched_getaffinity(0))
-        os.sched_setaffinity(0, {cpu})
-        return f"pinned to CPU {cpu}"
-    except (AttributeError, OSError):  # pragma: no cover - not Linux
-        return "not pinned (no sched_setaffinity here)"
-
-
 # --- (a) child processes ------------------------------------------------------------
 def child_core(seed: int) -> dict:
     from uarm_tui.learn.config import LearnConfig
+    from uarm_tui.learn.run_state import RunState
     from uarm_tui.learn.trainer import Trainer
     from uarm_tui.sim.env import PickPlaceEnv
 
     t0 = time.perf_counter()
-    trainer = Trainer(PickPlaceEnv(), LearnConfig(), seed)
+    trainer = Trainer(PickPlaceEnv(), RunState(LearnConfig(), seed))
     least = trainer.optimum.least_actions
     t1 = time.perf_counter()
     for _ in trainer.episodes():
@@ -71,7 +64,7 @@ def child_core(seed: int) -> dict:
     return {
         "seed": seed, "solve_s": t1 - t0, "core_s": t2 - t0, "episodes": p.episodes, "steps": p.steps,
         "first_success": p.first_success, "first_optimal": p.first_optimal, "stop": trainer.stop_reason,
-        "least_actions": least, "states": len(trainer.table),
+        "least_actions": least, "states": len(trainer.values),
     }
 
 

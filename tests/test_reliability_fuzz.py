@@ -33,7 +33,7 @@ from uarm_tui.learn.config import load_learn
 from uarm_tui.learn.episode_log import CSV_HEADER, copy_csv_rows
 from uarm_tui.learn.storage import load_table
 from uarm_tui.replay.format import load_replay
-from uarm_tui.sim.config import load_scene
+from uarm_tui.sim.factory import load_scene
 
 REPO = Path(__file__).resolve().parents[1]
 TABLE = (REPO / "saved_tables" / "default.npz").read_bytes()
@@ -194,7 +194,7 @@ def test_table_manifest_mutations(spot, data):
     loaded = only_our_error(load_table, spot(npz(arrays), ".npz"))
     if loaded is not None:  # still valid: then it must be what it says
         assert loaded.manifest["format"] == "uarm-tui-qtable"
-        assert len(loaded.table) == len(ARRAYS["states"])
+        assert len(loaded.values) == len(ARRAYS["states"])
 
 
 @FUZZ

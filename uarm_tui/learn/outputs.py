@@ -26,11 +26,19 @@ from uarm_tui.learn.storage import SUFFIX, prepare_table
 
 if TYPE_CHECKING:
     from uarm_tui.learn.episode import EpisodeResult
-    from uarm_tui.learn.run import TrainingRun
+    from uarm_tui.learn.observed_run import ObservedRun
     from uarm_tui.learn.interrupt import SigintLatch
-    from uarm_tui.learn.qtable import QTable
+    from uarm_tui.learn.values import LearnedValues
 
 MAX_COPIES = 10_000
+
+
+def run_name(agent: str, seed: int, scene: str | None = None) -> str:
+    """A new run's default file stem: ``seed0``; ``sarsa-seed0`` for another learner;
+    ``fine-seed0`` (the scene file's stem first) for a scene other than the default,
+    so its tables and replays never sit among the default scene's under look-alike names."""
+    who = "" if agent == "qlearning" else f"{agent}-"
+    return f"{scene + '-' if scene else ''}{who}seed{seed}"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -118,18 +126,18 @@ class RunOutputs:
                 self.files.abort()
                 raise
 
-    def on_episode(self, run: "TrainingRun", result: "EpisodeResult") -> None:
+    def on_episode(self, run: "ObservedRun", result: "EpisodeResult") -> None:
         self.files.episode(result, run.progress)
         if self.optimum is not None:
             self.optimum.on_episode(run, result)
 
-    def commit(self, table: "QTable", manifest: dict[str, Any], latch: "SigintLatch | None") -> None:
+    def commit(self, values: "LearnedValues", manifest: dict[str, Any], latch: "SigintLatch | None") -> None:
         """The slow part first, interruptible: every file complete on disk under its
         temporary name. Then only renames, with a second Ctrl-C held back until
         they are done: CSV, log, table."""
         prepared = None
         try:
-            prepared = prepare_table(self.paths.table, table, manifest)
+            prepared = prepare_table(self.paths.table, values, manifest)
             self.files.finish()
             if self.optimum is not None:
                 self.optimum.file.finish()

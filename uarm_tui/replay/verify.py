@@ -2,14 +2,16 @@
 
 Two independent checks, step by step:
 
-* the simulator: a fresh :class:`~uarm_tui.sim.env.PickPlaceEnv` built from the
+* the simulator: a fresh :class:`~uarm_tui.sim.factory.PickPlaceEnv` built from the
   recorded scene is reset and given the recorded actions; every reward, rule,
   observation, label, grip state, object status and position (gripper, object,
   bin, the move's path; within ``POSITION_TOLERANCE``) and the episode's end
   must match;
 * the agent: from the recorded generator seed (``rng``) and epsilon, and the recorded
-  Q-values of each state, the agent class named in the header must choose the
-  recorded action and exploration flag (the greedy policy for test episodes).
+  Q-values of each state (read back as :class:`RecordedValues`, a
+  :class:`~uarm_tui.learn.values.LearnedValues`), the agent class named in the
+  header must choose the recorded action and exploration flag (``agent.choose``;
+  the greedy action of those values for test episodes).
 
 So every saved replay doubles as a determinism check of simulator and learner.
 The Q-values themselves come from the table and are not re-derived.
@@ -22,13 +24,14 @@ import math
 import random
 from typing import Any
 
+import numpy as np
+
 from uarm_tui.learn.agents import make_agent
 from uarm_tui.learn.episode import step_record
-from uarm_tui.learn.qtable import QTable
 from uarm_tui.replay.format import Replay
 from uarm_tui.replay.schema import HUMAN
-from uarm_tui.numbers import plural
-from uarm_tui.sim.env import PickPlaceEnv
+from uarm_tui.numbers import plural, signed, words
+from uarm_tui.sim.factory import PickPlaceEnv
 
 POSITION_TOLERANCE = 1e-9  # metres (a nanometre): exact in practice, robust to last-bit float noise
 
@@ -65,12 +68,12 @@ class Verification:
         chooser = (
             "(a person chose the actions)" if h["agent"] == HUMAN else f"and the {h['agent']} agent's choices ({policy})"
         )
-        result = "success" if o["success"] else f"no success ({o['rule_name']})"
+        result = "success" if o["success"] else f"no success ({words(o['rule_name'])})"
         return (
             f"{self.replay.path}: OK: all {self.steps_checked} steps match a fresh simulator "
             f"(rewards, rules, observations, positions within {POSITION_TOLERANCE:g} m, largest difference "
             f"{self.largest_deviation:.3g} m) {chooser}; "
-            f"return {o['return']:+g}, {result} in {plural(o['actions'], 'action')}"
+            f"return {signed(o['return'])}, {result} in {plural(o['actions'], 'action')}"
         )
 
 
@@ -101,14 +104,58 @@ def _deviation(a: Any, b: Any) -> float:
     return max((abs(float(x) - float(y)) for x, y in zip(a, b)), default=0.0)
 
 
+class RecordedValues:
+    """The Q-values a replay recorded, one row per observation seen (LearnedValues;
+    read-only, never saved)."""
+
+    kind = "recorded"
+
+    def __init__(self, n_actions: int) -> None:
+        self.n_actions = n_actions
+        self.rows: dict[Any, tuple[float, ...]] = {}
+
+    def __len__(self) -> int:
+        return len(self.rows)
+
+    def record(self, obs: Any, q_values: tuple[float, ...]) -> None:
+        self.rows[obs] = q_values
+
+    def action_values(self, obs: Any) -> np.ndarray:
+        return np.array(self.rows[obs], dtype=np.float64)
+
+    def greedy_action(self, obs: Any) -> int:
+        return int(np.argmax(self.action_values(obs)))  # ties to the lowest action
+
+    def has_values(self, obs: Any) -> bool:
+        return obs in self.rows
+
+    def copy(self) -> "RecordedValues":
+        other = RecordedValues(self.n_actions)
+        other.rows = dict(self.rows)
+        return other
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        raise TypeError("recorded Q-values are not saved")
+
+    def manifest_fields(self) -> dict[str, Any]:
+        raise TypeError("recorded Q-values are not saved")
+
+
 def verify_replay(replay: Replay) -> Verification:
     h = replay.header
     env = PickPlaceEnv(replay.scene)
     options = {k: v for k, v in (("layout", h.get("layout")), ("gripper", h.get("start"))) if v is not None}
-    obs, _ = env.reset(options=options or None)  # the recorded start layout (and exploring start)
-    table = QTable(env.observation_space.n, env.action_space.n, replay.learn.q_init)
+    obs, start_info = env.reset(options=options or None)  # the recorded start layout (and exploring start)
+    at = h.get("layout_at")
+    if at is not None:
+        actual = start_info["layout"]
+        for name in ("object", "bin"):
+            if _deviation(tuple(at[name]), tuple(actual[name])) > POSITION_TOLERANCE:
+                diff = Difference(0, f"start layout's {name}", tuple(at[name]), tuple(actual[name]))
+                return Verification(replay, diff, 0, 0.0)
+    seen = RecordedValues(int(env.action_space.n))  # the recorded Q-values so far
     human = h["agent"] == HUMAN  # a person chose every action: only the simulator is checked
-    agent = None if human else make_agent(h["agent"], table, replay.learn)
+    agent = None if human else make_agent(h["agent"], None, replay.learn, env)
     rng = random.Random(h["rng"])  # None for greedy episodes, which draw nothing
     largest = 0.0
     n = len(replay.steps)
@@ -120,15 +167,15 @@ def verify_replay(replay: Replay) -> Verification:
         k = rec.index
         if rec.obs != obs:
             return done(Difference(k, "obs", rec.obs, obs), k - 1)
-        table.rows[obs] = list(rec.q_values)
+        seen.record(obs, rec.q_values)
         if agent is None or (not h["greedy"] and not agent.choices_replayable):
             # a person's choices, or a learner whose exploration depends on counts a replay
             # does not record: the actions are taken as recorded, the simulator still checked
             action, explored = rec.action, rec.explored
         elif h["greedy"]:
-            action, explored = agent.greedy(obs), False
+            action, explored = seen.greedy_action(obs), False
         else:
-            action, explored = agent.act(obs, h["epsilon"], rng)
+            action, explored = agent.choose(seen.action_values(obs).tolist(), h["epsilon"], rng)
         source = f"the {h['agent']} agent (recorded generator, epsilon and Q-values)"
         if action != rec.action:
             return done(Difference(k, "action", f"{rec.action} ({rec.label})", f"{action} ({env.action_label(action)})", source), k - 1)
