@@ -11,45 +11,57 @@ import sys
 import numpy as np
 import pytest
 
+from uarm_tui.learn.agents.dqn import DQNAgent
 from uarm_tui.learn.agents.linear_q import LinearQAgent
 from uarm_tui.learn.config import LearnConfig
+from uarm_tui.learn.function_values import N_FEATURES, LinearValues, NetworkValues, parameter_shapes
 from uarm_tui.learn.network_config import NetworkConfig
 
 torch = pytest.importorskip("torch")
 
-from uarm_tui.learn.agents.dqn import DQNAgent, parameter_shapes  # noqa: E402  (needs torch at test time)
+
+def linear(config: LearnConfig, n_actions: int) -> LinearQAgent:
+    return LinearQAgent(LinearValues(100, n_actions, config.q_init), config)
 
 
-def features(*values: float) -> np.ndarray:
-    return np.array(values, dtype=np.float32)
+def dqn(config: LearnConfig, n_actions: int, seed: int) -> DQNAgent:
+    return DQNAgent(NetworkValues(100, n_actions, config.network, seed), config)
+
+
+def vec(*head: float) -> np.ndarray:
+    """A feature vector: ``head`` then zeros."""
+    out = np.zeros(N_FEATURES, dtype=np.float32)
+    out[: len(head)] = head
+    return out
 
 
 def test_linear_q_step_is_the_normalised_semi_gradient_by_hand():
     cfg = LearnConfig(discount=0.8, network=NetworkConfig(linear_rate=0.5, untried_first=False))
-    agent = LinearQAgent(3, 2, cfg, seed=0)
-    agent.weights[:] = [[0.1, -0.2, 0.3], [0.5, 0.0, -0.5]]
-    agent.bias[:] = [0.05, -0.05]
-    x, x2 = features(1.0, 0.5, -1.0), features(0.0, 1.0, 0.5)
-    q = lambda w, b, v: w @ v.astype(np.float64) + b  # noqa: E731
-    w, b = agent.weights.copy(), agent.bias.copy()
+    agent = linear(cfg, 2)
+    v = agent.values
+    v.weights[:, :3] = [[0.1, -0.2, 0.3], [0.5, 0.0, -0.5]]
+    v.bias[:] = [0.05, -0.05]
+    x, x2 = vec(1.0, 0.5, -1.0), vec(0.0, 1.0, 0.5)
+    q = lambda w, b, u: w @ u.astype(np.float64) + b  # noqa: E731
+    w, b = v.weights.copy(), v.bias.copy()
     target = -1.0 + 0.8 * max(q(w, b, x2))
     delta = target - q(w, b, x)[1]
     step = 0.5 * delta / (float(x.astype(np.float64) @ x) + 1.0)
     agent.learn(x, 1, -1.0, x2, terminated=False)
-    np.testing.assert_allclose(agent.weights[1], w[1] + step * x, rtol=1e-12)
-    np.testing.assert_allclose(agent.bias[1], b[1] + step, rtol=1e-12)
-    np.testing.assert_array_equal(agent.weights[0], w[0])  # only the action taken moves
+    np.testing.assert_allclose(v.weights[1], w[1] + step * x, rtol=1e-12)
+    np.testing.assert_allclose(v.bias[1], b[1] + step, rtol=1e-12)
+    np.testing.assert_array_equal(v.weights[0], w[0])  # only the action taken moves
     agent.learn(x, 0, 10.0, x2, terminated=True)  # terminal: the reward alone
     delta0 = 10.0 - q(w, b, x)[0]
-    np.testing.assert_allclose(agent.bias[0], b[0] + 0.5 * delta0 / (float(x.astype(np.float64) @ x) + 1.0))
+    np.testing.assert_allclose(v.bias[0], b[0] + 0.5 * delta0 / (float(x.astype(np.float64) @ x) + 1.0))
 
 
 def test_untried_pairs_are_valued_at_q_init_for_exploration_only():
     cfg = LearnConfig(q_init=0.0)
-    agent = LinearQAgent(2, 3, cfg, seed=0)
-    agent.bias[:] = [-1.0, -2.0, -3.0]
-    x = features(0.0, 0.0)
-    assert agent.greedy_action(x) == 0  # the test policy reads the learned values
+    agent = linear(cfg, 3)
+    agent.values.bias[:] = [-1.0, -2.0, -3.0]
+    x = vec()
+    assert agent.greedy(x) == 0  # the test policy reads the learned values
     np.testing.assert_array_equal(agent.behaviour_values(x), [0.0, 0.0, 0.0])
     agent.note_tried(x, 1)
     np.testing.assert_array_equal(agent.behaviour_values(x), [0.0, -2.0, 0.0])
@@ -92,14 +104,16 @@ def numpy_dqn_step(params, target_params, batch, discount, lr, double):
 def test_dqn_step_is_the_double_dqn_huber_adam_step_by_hand(double):
     net = NetworkConfig(hidden_units=4, hidden_layers=1, batch_size=3, learning_starts=3, target_update=1000,
                         learn_rate=0.01, double=double, untried_first=False, prioritized=False)
-    agent = DQNAgent(3, 4, LearnConfig(discount=0.8, network=net), seed=7)
+    agent = dqn(LearnConfig(discount=0.8, network=net), 4, seed=7)
     gen = np.random.default_rng(1)
-    with torch.no_grad():  # a target network unlike the online one, so the two roles show
-        for p in agent.target.parameters():
-            p.copy_(torch.from_numpy(gen.normal(size=tuple(p.shape)).astype(np.float32)))
-    params = [p.detach().numpy().astype(np.float64).copy() for p in agent.online.parameters()]
-    target_params = [p.detach().numpy().astype(np.float64).copy() for p in agent.target.parameters()]
-    steps = [(gen.normal(size=3), a, r, gen.normal(size=3), d) for a, r, d in ((0, -1.0, 0.0), (3, 5.0, 0.0), (1, 10.0, 1.0))]
+    with torch.no_grad():  # a target that ranks the actions in reverse, so the two targets differ
+        agent.values.target.load_state_dict(agent.values.online.state_dict())
+        last = list(agent.values.target.parameters())[-2:]
+        for p in last:
+            p.mul_(-1.0)
+    params = [p.detach().numpy().astype(np.float64).copy() for p in agent.values.online.parameters()]
+    target_params = [p.detach().numpy().astype(np.float64).copy() for p in agent.values.target.parameters()]
+    steps = [(gen.normal(size=N_FEATURES), a, r, gen.normal(size=N_FEATURES), d) for a, r, d in ((0, -1.0, 0.0), (3, 5.0, 0.0), (1, 10.0, 1.0))]
     draw = random.Random(3)  # the generator the minibatch is drawn from, replayed
     for x, a, r, x2, d in steps[:2]:
         agent.learn(x.astype(np.float32), a, r, x2.astype(np.float32), bool(d))
@@ -115,34 +129,34 @@ def test_dqn_step_is_the_double_dqn_huber_adam_step_by_hand(double):
     expected = numpy_dqn_step(params, target_params, batch, 0.8, 0.01, double)
     other = numpy_dqn_step(params, target_params, batch, 0.8, 0.01, not double)
     assert any(not np.allclose(e, o) for e, o in zip(expected, other))  # the batch tells the two targets apart
-    assert agent.gradient_steps == 1
-    for got, want in zip(agent.online.parameters(), expected):
+    assert agent.values.gradient_steps == 1
+    for got, want in zip(agent.values.online.parameters(), expected):
         np.testing.assert_allclose(got.detach().numpy(), want, rtol=1e-4, atol=1e-5)
 
 
 def test_parameter_shapes_are_the_state_dicts():
-    agent = DQNAgent(5, 3, LearnConfig(network=NetworkConfig(hidden_units=7, hidden_layers=2)), seed=0)
-    assert [(n, tuple(t.shape)) for n, t in agent.online.state_dict().items()] == parameter_shapes((5, 7, 7, 3))
+    agent = dqn(LearnConfig(network=NetworkConfig(hidden_units=7, hidden_layers=2)), 3, seed=0)
+    assert [(n, tuple(t.shape)) for n, t in agent.values.online.state_dict().items()] == parameter_shapes((N_FEATURES, 7, 7, 3))
 
 
 def train_a_little(seed: int) -> dict[str, np.ndarray]:
     net = NetworkConfig(hidden_units=8, batch_size=4, learning_starts=4, target_update=3)
-    agent = DQNAgent(4, 3, LearnConfig(network=net), seed=seed)
+    agent = dqn(LearnConfig(network=net), 3, seed=seed)
     rng = random.Random(f"episode:{seed}")
-    x = np.zeros(4, dtype=np.float32)
+    x = vec()
     for step in range(40):
         action, _ = agent.act(x, 0.5, rng)
-        x2 = np.array([np.sin(step), np.cos(step), (step % 5) / 5, action / 3], dtype=np.float32)
+        x2 = vec(np.sin(step), np.cos(step), (step % 5) / 5, action / 3)
         agent.learn(x, action, -1.0 if action else 1.0, x2, step % 9 == 8)
         x = x2
-    return agent.to_arrays()
+    return agent.values.to_arrays()
 
 
 def test_the_same_seed_gives_byte_identical_weights_and_another_seed_does_not():
     a, b, c = train_a_little(0), train_a_little(0), train_a_little(1)
     assert a.keys() == b.keys()
     assert all(a[k].tobytes() == b[k].tobytes() for k in a)
-    assert any(a[k].tobytes() != c[k].tobytes() for k in a if k.startswith("online"))
+    assert a["online"].tobytes() != c["online"].tobytes()
 
 
 def test_weights_do_not_touch_torchs_global_generator():
@@ -154,10 +168,10 @@ def test_weights_do_not_touch_torchs_global_generator():
 def test_without_torch_dqn_says_how_to_install_it_in_one_line():
     code = (
         "import sys; sys.modules['torch'] = None\n"
-        "from uarm_tui.learn.agents.dqn import DQNAgent\n"
-        "from uarm_tui.learn.config import LearnConfig\n"
+        "from uarm_tui.learn.function_values import NetworkValues\n"
+        "from uarm_tui.learn.network_config import NetworkConfig\n"
         "from uarm_tui.errors import UarmError\n"
-        "try:\n    DQNAgent(3, 2, LearnConfig(), 0)\nexcept UarmError as e:\n    print(e)\n"
+        "try:\n    NetworkValues(10, 2, NetworkConfig(), 0)\nexcept UarmError as e:\n    print(e)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.count("\n") == 1 and "pip install 'uarm-tui[deep]'" in out and "torch==2.13.0" in out

@@ -95,8 +95,8 @@ class FakeLearner:
     choices_replayable = True
 
     @classmethod
-    def initial_values(cls, observation_space: Any, action_space: Any, config: LearnConfig) -> DictValues:
-        return DictValues(int(observation_space.n), int(action_space.n))
+    def initial_values(cls, env: Any, config: LearnConfig, seed: int = 0) -> DictValues:
+        return DictValues(int(env.observation_space.n), int(env.action_space.n))
 
     def __init__(self, values: DictValues, config: LearnConfig) -> None:
         self.values, self.config = values, config

@@ -6,8 +6,8 @@ full state (so as Markov as the absolute view, which is), laid out as
 ``transition`` (a breadth-first search of our own) in the default scene and a
 scene of random layouts: distinct states never share a vector (so the vector
 determines the state, and with it every outcome), every component is in
-[-1, 1], and the start state's vector is what the README's geometry gives by
-hand.
+[-1, 1], ``obs_index`` gives each vector's state code back, and the start
+state's vector is what the README's geometry gives by hand.
 """
 
 from __future__ import annotations
@@ -54,10 +54,11 @@ def test_every_reachable_state_has_its_own_vector_in_bounds(scene):
         assert x.shape == (N_FEATURES,) and x.dtype == np.float32
         assert np.all(x >= -1.0) and np.all(x <= 1.0), (env.decode(code), x)
         vectors.setdefault(x.tobytes(), []).append(code)
-    # terminal codes share a vector by design (nothing follows them): only one per place
-    clashes = [cs for cs in vectors.values() if len(cs) > 1 and not all(env.decode(c).terminal for c in cs)]
+    clashes = [cs for cs in vectors.values() if len(cs) > 1]
     assert not clashes, [[env.decode(c) for c in cs] for cs in clashes[:3]]
-    assert len(codes) > 100
+    assert len(codes) > 100 and any(env.decode(c).terminal for c in codes)
+    for code in codes:  # a record's index of a vector is its state code
+        assert env.obs_index(env.observe(code).copy()) == code
 
 
 def test_start_vector_is_the_readme_geometry_by_hand():

@@ -10,8 +10,15 @@ from uarm_tui.learn.network_config import NetworkConfig
 from uarm_tui.settings import Range, build, config_table, register_table, setting, to_mapping, validate_ranges
 
 UNIT = Range(0.0, 1.0)
-AGENTS = ("qlearning", "random", "sarsa", "expected-sarsa", "double-q", "dyna-q", "prioritized-sweeping")
+TABULAR_AGENTS = ("qlearning", "random", "sarsa", "expected-sarsa", "double-q", "dyna-q", "prioritized-sweeping")
 FUNCTION_AGENTS = ("linear-q", "dqn")  # learners over the feature observation (no table)
+AGENTS = TABULAR_AGENTS + FUNCTION_AGENTS
+
+
+def agents_for(features: bool) -> tuple[str, ...]:
+    """The learners that read a scene's observation: the function learners the
+    feature vector, the tabular ones every other view."""
+    return FUNCTION_AGENTS if features else TABULAR_AGENTS
 PLANNERS = ("dyna-q", "prioritized-sweeping")  # learners with a model, for which the bonus defaults on
 PLANNER_BONUS = 1.0
 

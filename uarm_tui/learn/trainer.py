@@ -86,7 +86,7 @@ class Trainer:
         self.env = env
         self.learn: LearnConfig = state.learn
         self.seed = state.seed
-        self.agent: Agent = make_agent(state.agent, state.values, self.learn, env)
+        self.agent: Agent = make_agent(state.agent, state.values, self.learn, env, state.seed)
         self.progress = Progress() if state.progress is None else dataclasses.replace(state.progress)
         self.layouts = len(env.layouts)
         self.training_layouts: tuple[int, ...] = tuple(env.training_layouts)

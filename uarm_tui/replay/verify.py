@@ -54,6 +54,7 @@ class Verification:
     difference: Difference | None
     steps_checked: int
     largest_deviation: float  # metres, over every compared position
+    choices_checked: bool = True  # False: the actions were taken as recorded (not re-derived)
 
     @property
     def ok(self) -> bool:
@@ -65,9 +66,15 @@ class Verification:
         o = self.replay.outcome
         h = self.replay.header
         policy = "greedy" if h["greedy"] else f"generator {h['rng']!r}, epsilon {h['epsilon']:.4g}"
-        chooser = (
-            "(a person chose the actions)" if h["agent"] == HUMAN else f"and the {h['agent']} agent's choices ({policy})"
-        )
+        if h["agent"] == HUMAN:
+            chooser = "(a person chose the actions)"
+        elif not self.choices_checked:
+            chooser = (
+                f"(the actions as recorded: the {h['agent']} agent's exploration depends on what it had tried, "
+                "which a replay does not record)"
+            )
+        else:
+            chooser = f"and the {h['agent']} agent's choices ({policy})"
         result = "success" if o["success"] else f"no success ({words(o['rule_name'])})"
         return (
             f"{self.replay.path}: OK: all {self.steps_checked} steps match a fresh simulator "
@@ -160,22 +167,25 @@ def verify_replay(replay: Replay) -> Verification:
     largest = 0.0
     n = len(replay.steps)
 
+    as_recorded = agent is None or (not h["greedy"] and not agent.choices_replayable)
+
     def done(diff: Difference | None, checked: int) -> Verification:
-        return Verification(replay, diff, checked, largest)
+        return Verification(replay, diff, checked, largest, choices_checked=not as_recorded)
 
     for rec in replay.steps:
         k = rec.index
-        if rec.obs != obs:
-            return done(Difference(k, "obs", rec.obs, obs), k - 1)
-        seen.record(obs, rec.q_values)
-        if agent is None or (not h["greedy"] and not agent.choices_replayable):
+        index = env.obs_index(obs)  # what a record keeps (a feature vector's state code)
+        if rec.obs != index:
+            return done(Difference(k, "obs", rec.obs, index), k - 1)
+        seen.record(index, rec.q_values)
+        if as_recorded:
             # a person's choices, or a learner whose exploration depends on counts a replay
             # does not record: the actions are taken as recorded, the simulator still checked
             action, explored = rec.action, rec.explored
         elif h["greedy"]:
-            action, explored = seen.greedy_action(obs), False
+            action, explored = seen.greedy_action(index), False
         else:
-            action, explored = agent.choose(seen.action_values(obs).tolist(), h["epsilon"], rng)
+            action, explored = agent.choose(seen.action_values(index).tolist(), h["epsilon"], rng)
         source = f"the {h['agent']} agent (recorded generator, epsilon and Q-values)"
         if action != rec.action:
             return done(Difference(k, "action", f"{rec.action} ({rec.label})", f"{action} ({env.action_label(action)})", source), k - 1)

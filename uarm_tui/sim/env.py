@@ -117,6 +117,7 @@ class PickPlaceEnv(gym.Env):
         self._several = len(self.training_layouts) > 1
         self._seen: dict[int, int] = {}
         self._memo: dict[int, ArmState] = {}
+        self._codes: dict[bytes, int] = {}  # feature vector bytes -> state code (obs_index)
         self._bounds: dict[int, int] = {}
 
     # --- encode / decode -----------------------------------------------------------
@@ -142,10 +143,18 @@ class PickPlaceEnv(gym.Env):
             if self.features is not None:
                 obs = self.features.features(self.decode(code))
                 obs.flags.writeable = False  # remembered and shared: nobody may change it
+                self._codes[obs.tobytes()] = code
             else:
                 obs = self.view.observe(self.decode(code))  # type: ignore[union-attr]
             self._seen[code] = obs
         return obs
+
+    def obs_index(self, obs: Any) -> int:
+        """The integer a record keeps for ``obs``: ``obs`` itself when it is one; for a
+        feature vector (which is a one-to-one function of the state) its state code."""
+        if self.features is None:
+            return int(obs)
+        return self._codes[np.asarray(obs, dtype=np.float32).tobytes()]
 
     def action_label(self, action: int) -> str:
         """E.g. ``move (-0.24, -0.08, 0.06)`` or ``engage`` (precomputed: replays ask per step)."""

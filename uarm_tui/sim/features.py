@@ -29,8 +29,9 @@ state. Every component lies in [-1, 1]:
 Scaling: an index ``i`` of ``n`` points maps to ``2 i / (n - 1) - 1``; a
 difference of ``d`` steps maps to ``d / (1 + |d|)`` (one step is a large
 difference, far is saturated: a grasp needs 0 against 1, never 7 against 8); a
-bin centre (which may sit between lattice points) is scaled like an index. A terminal state keeps only its
-one-hot place: nothing follows it.
+bin centre (which may sit between lattice points) is scaled like an index. A terminal state keeps its
+one-hot place, the gripper, the grip and the bin (what its state code holds), so
+the vector names its state exactly, terminal states included.
 """
 
 from __future__ import annotations
@@ -40,21 +41,12 @@ from functools import cached_property
 
 import numpy as np
 
-from uarm_tui.sim.interface import TERMINAL_PLACES, Place
+from uarm_tui.sim.interface import FEATURE_NAMES, TERMINAL_PLACES, Place
 from uarm_tui.sim.lattice import Lattice
 from uarm_tui.sim.layouts import XY
 from uarm_tui.sim.state import ArmState
 
-PLACES: tuple[Place, ...] = (Place.STANDING, Place.HELD, *TERMINAL_PLACES)
-
-FEATURE_NAMES: tuple[str, ...] = (
-    "gripper_x", "gripper_y", "gripper_z", "engaged",
-    *(str(p) for p in PLACES),
-    "grasped_before", "grasp_level",
-    "object_x", "object_y", "bin_x", "bin_y",
-    "object_dx", "object_dy", "object_dz",
-    "bin_dx", "bin_dy", "bin_from_object_dx", "bin_from_object_dy",
-)
+PLACES: tuple[Place, ...] = (Place.STANDING, Place.HELD, *TERMINAL_PLACES)  # the one-hot's order
 N_FEATURES = len(FEATURE_NAMES)
 
 
@@ -93,12 +85,14 @@ class FeatureView:
     def features(self, s: ArmState) -> np.ndarray:
         out = np.zeros(N_FEATURES, dtype=np.float32)
         out[4 + PLACES.index(s.place)] = 1.0
-        if s.terminal:
-            return out
         lat = self.lattice
         nx, ny, nz = lat.shape
         ix, iy, iz = lat.cell_indices(s.gripper)
         bx, by = self._bin_indices[s.bin]
+        if s.terminal:
+            out[0:4] = (_scaled_index(ix, nx), _scaled_index(iy, ny), _scaled_index(iz, nz), float(s.engaged))
+            out[14:16] = (_scaled_index(bx, nx), _scaled_index(by, ny))
+            return out
         if s.place == Place.STANDING:
             ox, oy = lat.xy_indices(s.slot)
             odx, ody, odz = ox - ix, oy - iy, -iz

@@ -64,6 +64,18 @@ class Place(str, enum.Enum):
 TERMINAL_PLACES = (Place.IN_BIN, Place.TOPPLED, Place.OUTSIDE, Place.BIN_DISPLACED)
 
 
+# the feature observation's components, in order ([scene] observation = "features";
+# sim/features.py computes them, docs/simulator.md lists them)
+FEATURE_NAMES: tuple[str, ...] = (
+    "gripper_x", "gripper_y", "gripper_z", "engaged",
+    "standing", "held", *(str(p) for p in TERMINAL_PLACES),
+    "grasped_before", "grasp_level",
+    "object_x", "object_y", "bin_x", "bin_y",
+    "object_dx", "object_dy", "object_dz",
+    "bin_dx", "bin_dy", "bin_from_object_dx", "bin_from_object_dy",
+)
+
+
 class Outcome(str, enum.Enum):
     """How an episode ended, in one word (the same word everywhere it is shown)."""
 
@@ -198,6 +210,10 @@ class LearningEnv(Protocol):
     def step(self, action: int) -> tuple[int, float, bool, bool, StepInfo]: ...
 
     def action_label(self, action: int) -> str: ...
+
+    # the integer that records (replays, step records) keep for an observation: the
+    # observation itself when it is one, else the state code whose feature vector it is
+    def obs_index(self, obs: Any) -> int: ...
 
 
 class PlanningEnv(LearningEnv, Protocol):

@@ -36,9 +36,9 @@ class TabularAgent:
     ties_are_greedy = False  # True: a random pick among tied best actions is not exploration
 
     @classmethod
-    def initial_values(cls, observation_space: Any, action_space: Any, config: LearnConfig) -> QTable:
-        """The values a new run starts from: an empty table at ``q_init``."""
-        return QTable(int(observation_space.n), int(action_space.n), config.q_init)
+    def initial_values(cls, env: Any, config: LearnConfig, seed: int = 0) -> QTable:
+        """The values a new run starts from: an empty table at ``q_init`` (no seed needed)."""
+        return QTable(int(env.observation_space.n), int(env.action_space.n), config.q_init)
 
     def __init__(self, table: QTable, config: LearnConfig) -> None:
         if not isinstance(table, QTable):

@@ -1,0 +1,298 @@
+"""Values that are a function of the features, not a table: linear-q's and dqn's.
+
+Both implement :class:`~uarm_tui.learn.values.LearnedValues`, so every reader
+(the heatmap, the Q* distance, replays, greedy checks, ``test``, storage, the
+race) reads them as it reads a table. They are saved in the same ``NAME.npz``
+format as a table, with their own ``values_kind``:
+
+* ``linear``: ``weights`` (actions x features, float64) and ``bias`` (actions);
+* ``dqn``: ``online`` and ``target`` (every parameter of the online and the
+  target network, flattened in ``state_dict`` order, float32), Adam's moments
+  ``adam_exp_avg`` and ``adam_exp_avg_sq`` (the same layout) and ``counters``
+  (Adam's steps, gradient steps, environment steps). The manifest's ``layers``
+  (e.g. ``[23, 64, 64, 62]``) gives the shapes; every length is checked against
+  it from the ``.npy`` headers before anything is read or any network built.
+  Nothing is pickled: ``torch.save`` is never used.
+
+A function has values everywhere, so ``has_values`` is always true; ``len``
+counts the distinct states it has learnt from (what a table calls visited rows).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from uarm_tui.errors import UarmError
+from uarm_tui.learn.network_config import MAX_PARAMETERS, NetworkConfig
+from uarm_tui.learn.values import ValuesKind, register_kind
+from uarm_tui.sim.interface import FEATURE_NAMES
+
+N_FEATURES = len(FEATURE_NAMES)
+LINEAR, DQN = "linear", "dqn"
+INSTALL_HINT = "--agent dqn needs PyTorch: pip install 'uarm-tui[deep]' (torch==2.13.0, the CPU build)"
+
+
+def as_features(obs: Any, n_features: int) -> np.ndarray:
+    """The observation as a float64 feature vector."""
+    x = np.asarray(obs, dtype=np.float64)
+    if x.shape != (n_features,):
+        raise TypeError(f"expected a feature vector of length {n_features}, got {obs!r}")
+    return x
+
+
+def _fields(n_states: int, n_actions: int, layers: tuple[int, ...]) -> dict[str, Any]:
+    return {"n_states": int(n_states), "n_actions": int(n_actions), "features": list(FEATURE_NAMES), "layers": list(layers)}
+
+
+class _FunctionValues:
+    """What both kinds share: the scene's sizes, the learnt-from count, greedy ties."""
+
+    kind = ""
+
+    def __init__(self, n_states: int, n_actions: int) -> None:
+        self.n_states = int(n_states)
+        self._n_actions = int(n_actions)
+        self.learnt_from = 0  # distinct states learnt from (the learner keeps it)
+
+    @property
+    def n_actions(self) -> int:
+        return self._n_actions
+
+    def __len__(self) -> int:
+        return self.learnt_from
+
+    def action_values(self, obs: Any) -> np.ndarray:
+        raise NotImplementedError
+
+    def greedy_action(self, obs: Any) -> int:
+        return int(np.argmax(self.action_values(obs)))  # ties to the lowest action
+
+    def has_values(self, obs: Any) -> bool:
+        return True
+
+
+class LinearValues(_FunctionValues):
+    """``Q(s, a) = weights[a] . x(s) + bias[a]``."""
+
+    kind = LINEAR
+
+    def __init__(self, n_states: int, n_actions: int, q_init: float = 0.0) -> None:
+        super().__init__(n_states, n_actions)
+        self.weights = np.zeros((self.n_actions, N_FEATURES), dtype=np.float64)
+        self.bias = np.full(self.n_actions, float(q_init), dtype=np.float64)
+
+    def action_values(self, obs: Any) -> np.ndarray:
+        return self.weights @ as_features(obs, N_FEATURES) + self.bias
+
+    def copy(self) -> "LinearValues":
+        other = LinearValues(self.n_states, self.n_actions)
+        other.weights, other.bias, other.learnt_from = self.weights.copy(), self.bias.copy(), self.learnt_from
+        return other
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        return {"weights": self.weights.copy(), "bias": self.bias.copy()}
+
+    def manifest_fields(self) -> dict[str, Any]:
+        return _fields(self.n_states, self.n_actions, (N_FEATURES, self.n_actions))
+
+
+def require_torch() -> Any:
+    """Import torch (one thread, deterministic algorithms), or fail in one line saying how to install it."""
+    try:
+        import torch
+    except ImportError:
+        raise UarmError(INSTALL_HINT) from None
+    torch.set_num_threads(1)  # one thread: determinism, and no oversubscription beside sweeps or actors
+    torch.use_deterministic_algorithms(True)
+    return torch
+
+
+def parameter_shapes(sizes: tuple[int, ...]) -> list[tuple[str, tuple[int, ...]]]:
+    """The MLP's parameters in ``state_dict`` order: ``2k.weight``, ``2k.bias`` for
+    the k-th linear layer (the ReLUs between them have none)."""
+    out: list[tuple[str, tuple[int, ...]]] = []
+    for k, (fan_in, fan_out) in enumerate(zip(sizes, sizes[1:])):
+        out += [(f"{2 * k}.weight", (fan_out, fan_in)), (f"{2 * k}.bias", (fan_out,))]
+    return out
+
+
+def parameter_count(sizes: tuple[int, ...]) -> int:
+    return sum(math.prod(shape) for _, shape in parameter_shapes(sizes))
+
+
+def mlp(torch: Any, sizes: tuple[int, ...], generator: Any) -> Any:
+    """Linear layers with ReLU between them. With a generator, PyTorch's default
+    initialisation (uniform in +-1/sqrt(fan_in), weights and biases) drawn from
+    it, never from torch's global generator; without one, zeros."""
+    layers: list[Any] = []
+    for k, (fan_in, fan_out) in enumerate(zip(sizes, sizes[1:])):
+        layer = torch.nn.utils.skip_init(torch.nn.Linear, fan_in, fan_out)
+        with torch.no_grad():
+            if generator is None:
+                layer.weight.zero_()
+                layer.bias.zero_()
+            else:
+                bound = 1.0 / fan_in**0.5
+                layer.weight.copy_(torch.rand((fan_out, fan_in), generator=generator) * 2 * bound - bound)
+                layer.bias.copy_(torch.rand((fan_out,), generator=generator) * 2 * bound - bound)
+        layers.append(layer)
+        if k < len(sizes) - 2:
+            layers.append(torch.nn.ReLU())
+    return torch.nn.Sequential(*layers)
+
+
+class NetworkValues(_FunctionValues):
+    """DQN's online network (what the values are), its target network and Adam's
+    state (what resuming keeps)."""
+
+    kind = DQN
+
+    def __init__(self, n_states: int, n_actions: int, network: NetworkConfig, seed: int | None) -> None:
+        super().__init__(n_states, n_actions)
+        self.network = network
+        self.layers = network.layer_sizes(N_FEATURES, self.n_actions)
+        count = parameter_count(self.layers)
+        if count > MAX_PARAMETERS:
+            raise UarmError(f"learn.network: {count:,} parameters; at most {MAX_PARAMETERS:,} are supported")
+        torch = self.torch = require_torch()
+        generator = None if seed is None else torch.Generator().manual_seed(int(seed))
+        self.online = mlp(torch, self.layers, generator)
+        self.target = mlp(torch, self.layers, None)
+        self.target.load_state_dict(self.online.state_dict())
+        self.optimizer = torch.optim.Adam(self.online.parameters(), lr=network.learn_rate)
+        self.gradient_steps = 0
+        self.env_steps = 0
+
+    def action_values(self, obs: Any) -> np.ndarray:
+        x = self.torch.from_numpy(as_features(obs, N_FEATURES).astype(np.float32))
+        with self.torch.no_grad():
+            return self.online(x).double().numpy()
+
+    def batch_values(self, observations: np.ndarray) -> np.ndarray:
+        """``action_values`` of many observations at once (float64, one row each)."""
+        with self.torch.no_grad():
+            return self.online(self.torch.from_numpy(np.asarray(observations, dtype=np.float32))).double().numpy()
+
+    def copy(self) -> "NetworkValues":
+        other = NetworkValues(self.n_states, self.n_actions, self.network, None)
+        other.load_arrays(self.to_arrays())
+        other.learnt_from = self.learnt_from
+        return other
+
+    # --- saving --------------------------------------------------------------------
+    def _flat(self, module: Any) -> np.ndarray:
+        return np.concatenate([t.detach().reshape(-1).numpy() for t in module.state_dict().values()]).astype("<f4")
+
+    def _moments(self) -> tuple[np.ndarray, np.ndarray, int]:
+        state = self.optimizer.state_dict()["state"]
+        avg, sq, steps = [], [], 0
+        for k, p in enumerate(self.online.parameters()):
+            moments = state.get(k)
+            avg.append((moments["exp_avg"] if moments else self.torch.zeros_like(p)).reshape(-1).numpy())
+            sq.append((moments["exp_avg_sq"] if moments else self.torch.zeros_like(p)).reshape(-1).numpy())
+            steps = int(moments["step"]) if moments else steps
+        return np.concatenate(avg).astype("<f4"), np.concatenate(sq).astype("<f4"), steps
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        avg, sq, adam_steps = self._moments()
+        counters = np.array([adam_steps, self.gradient_steps, self.env_steps], dtype="<i8")
+        return {"online": self._flat(self.online), "target": self._flat(self.target), "adam_exp_avg": avg,
+                "adam_exp_avg_sq": sq, "counters": counters}
+
+    def load_arrays(self, arrays: Mapping[str, np.ndarray]) -> None:
+        torch = self.torch
+        shapes = parameter_shapes(self.layers)
+
+        def unflatten(flat: np.ndarray) -> list[Any]:
+            out, at = [], 0
+            for _, shape in shapes:
+                n = math.prod(shape)
+                out.append(torch.from_numpy(np.array(flat[at:at + n], dtype=np.float32).reshape(shape)))
+                at += n
+            return out
+
+        for name, module in (("online", self.online), ("target", self.target)):
+            module.load_state_dict(dict(zip((n for n, _ in shapes), unflatten(arrays[name]))))
+        adam_steps, self.gradient_steps, self.env_steps = (int(v) for v in arrays["counters"])
+        self.optimizer = torch.optim.Adam(self.online.parameters(), lr=self.network.learn_rate)
+        if adam_steps:
+            saved = self.optimizer.state_dict()
+            saved["state"] = {
+                k: {"step": torch.tensor(float(adam_steps)), "exp_avg": a, "exp_avg_sq": b}
+                for k, (a, b) in enumerate(zip(unflatten(arrays["adam_exp_avg"]), unflatten(arrays["adam_exp_avg_sq"])))
+            }
+            self.optimizer.load_state_dict(saved)
+
+    def manifest_fields(self) -> dict[str, Any]:
+        return _fields(self.n_states, self.n_actions, self.layers)
+
+
+# --- storage: validation before reading, then loading ------------------------------------
+def _check_common(manifest: Mapping[str, Any], n_actions: int) -> tuple[int, ...] | str:
+    if manifest.get("features") != list(FEATURE_NAMES):
+        return "made for another feature layout than this uarm-tui's (manifest: features)"
+    layers = manifest.get("layers")
+    if not (isinstance(layers, list) and 2 <= len(layers) <= 6 and all(type(v) is int and 1 <= v <= 4096 for v in layers)):
+        return "manifest: layers must be a list of 2 to 6 layer sizes"
+    if layers[0] != N_FEATURES or layers[-1] != n_actions:
+        return f"manifest: layers {layers} do not fit {N_FEATURES} features and the scene's {n_actions} actions"
+    return tuple(layers)
+
+
+def _check_linear(manifest: Mapping[str, Any], shapes: Mapping[str, tuple[int, ...]], n_states: int, n_actions: int) -> str | None:
+    layers = _check_common(manifest, n_actions)
+    if isinstance(layers, str):
+        return layers
+    if shapes["weights"] != (n_actions, N_FEATURES) or shapes["bias"] != (n_actions,):
+        return f"weights {shapes['weights']} and bias {shapes['bias']}: expected ({n_actions}, {N_FEATURES}) and ({n_actions},)"
+    return None
+
+
+def _load_linear(arrays: Mapping[str, np.ndarray], manifest: Mapping[str, Any], n_states: int, n_actions: int) -> LinearValues:
+    if not all(np.all(np.isfinite(a)) for a in arrays.values()):
+        raise ValueError("weights contain NaN or infinity")
+    values = LinearValues(n_states, n_actions)
+    values.weights, values.bias = np.array(arrays["weights"], dtype=np.float64), np.array(arrays["bias"], dtype=np.float64)
+    return values
+
+
+def _check_dqn(manifest: Mapping[str, Any], shapes: Mapping[str, tuple[int, ...]], n_states: int, n_actions: int) -> str | None:
+    layers = _check_common(manifest, n_actions)
+    if isinstance(layers, str):
+        return layers
+    count = parameter_count(layers)
+    if count > MAX_PARAMETERS:
+        return f"manifest: layers {list(layers)} make {count:,} parameters; at most {MAX_PARAMETERS:,} are supported"
+    for name in ("online", "target", "adam_exp_avg", "adam_exp_avg_sq"):
+        if shapes[name] != (count,):
+            return f"{name} has shape {shapes[name]}, expected ({count},) for layers {list(layers)}"
+    if shapes["counters"] != (3,):
+        return f"counters has shape {shapes['counters']}, expected (3,)"
+    return None
+
+
+def _load_dqn(arrays: Mapping[str, np.ndarray], manifest: Mapping[str, Any], n_states: int, n_actions: int) -> NetworkValues:
+    from uarm_tui.learn.config import learn_from_mapping
+
+    network = learn_from_mapping(manifest["learn"], "manifest").network
+    if list(network.layer_sizes(N_FEATURES, n_actions)) != list(manifest["layers"]):
+        raise ValueError(f"manifest: layers {manifest['layers']} do not match its learn.network settings")
+    for name, a in arrays.items():
+        if a.dtype.kind == "f" and not np.all(np.isfinite(a)):
+            raise ValueError(f"{name} contains NaN or infinity")
+    if np.any(arrays["counters"] < 0):
+        raise ValueError("counters must not be negative")
+    values = NetworkValues(n_states, n_actions, network, None)
+    values.load_arrays(arrays)
+    return values
+
+
+register_kind(LINEAR, ValuesKind({"weights": ("<f8", 2), "bias": ("<f8", 1)}, _check_linear, _load_linear))
+register_kind(DQN, ValuesKind(
+    {"online": ("<f4", 1), "target": ("<f4", 1), "adam_exp_avg": ("<f4", 1), "adam_exp_avg_sq": ("<f4", 1), "counters": ("<i8", 1)},
+    _check_dqn, _load_dqn,
+))
