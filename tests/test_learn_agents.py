@@ -13,7 +13,7 @@ import pytest
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.agents import AGENT_CLASSES, QLearningAgent, RandomAgent, make_agent
-from uarm_tui.learn.config import AGENTS, LearnConfig, learn_from_mapping
+from uarm_tui.learn.config import AGENTS, TABULAR_AGENTS, LearnConfig, learn_from_mapping
 from uarm_tui.learn.exploration import CountBonus
 from uarm_tui.learn.model import LearnedModel
 from uarm_tui.learn.qtable import QTable
@@ -44,7 +44,7 @@ def agent_with(name: str, rows: dict[int, list[float]], config: LearnConfig = PL
 
 def test_every_configured_agent_can_be_made_and_states_its_rule() -> None:
     assert tuple(AGENT_CLASSES) == AGENTS
-    for name in AGENTS:
+    for name in TABULAR_AGENTS:  # the function learners: test_learn_function_agents.py
         agent = make_agent(name, QTable(10, 4), LearnConfig())
         assert agent.name == name
         doc = type(agent).__doc__ or ""

@@ -166,12 +166,12 @@ def build_learn(
 ) -> LearnConfig:
     """The learning settings: ``base`` (defaults or the table's), then the file's [learn] keys, then the flags.
     ``at_least`` raises ``max_episodes`` to it: ``train --episodes N`` asks for N more episodes."""
-    from uarm_tui.settings import build
+    from uarm_tui.settings import build, to_mapping
 
     values = (base or LearnConfig()).to_dict()
     if file_learn:
-        parsed = build(LearnConfig, file_learn, str(args.config), prefix="learn.")  # validates each key
-        values.update({k: getattr(parsed, k) for k in file_learn})
+        parsed = to_mapping(build(LearnConfig, file_learn, str(args.config), prefix="learn."))  # validates each key
+        values.update({k: parsed[k] for k in file_learn})
     for name, flag in LEARN_FLAGS.items():
         value = getattr(args, name, None)
         if value is not None:

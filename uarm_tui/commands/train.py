@@ -46,7 +46,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--table", type=Path, metavar="PATH", help="resume this table: the episode count and epsilon schedule continue")
     add_episodes(p, "episodes to run in this invocation (default: until a stop); raises --max-episodes to fit them")
     p.add_argument("--agent", choices=AGENTS, help="the learner (default qlearning, or the resumed table's); random is the report's benchmark")
-    p.add_argument("--out-dir", type=Path, default=TABLE_DIR, metavar="DIR", help=f"where the table, CSV and log go (default {TABLE_DIR}/)")
+    p.add_argument(
+        "--out-dir", type=Path, metavar="DIR",
+        help=f"where the table, CSV and log go (default {TABLE_DIR}/, or the folder of the --table it resumes)",
+    )
     p.add_argument(
         "--name", metavar="NAME",
         help="stem of the output files and of the replays (NAME-ep01366-first-success.jsonl); default "
@@ -137,7 +140,8 @@ def resolve(args: argparse.Namespace) -> TrainPlan:
     if args.name is not None:
         check_name(args.name)
     name = args.name or default_name(run_.agent, run_.seed, args.table, scene_name(settings.scene, args.config))
-    paths = plan_outputs(args.out_dir, name, chosen=args.name is not None, force=args.force)
+    out_dir = args.out_dir if args.out_dir is not None else (args.table.parent if args.table is not None else TABLE_DIR)
+    paths = plan_outputs(out_dir, name, chosen=args.name is not None, force=args.force)
     if paths.table.stem != name and not (args.quiet or args.json):
         warn(f"uarm-tui: {name}.npz exists (kept); this run writes {paths.table}, {paths.csv.name} and {paths.log.name}")
     return TrainPlan(settings, budget, every, run_, paths, name)

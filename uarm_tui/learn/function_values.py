@@ -44,8 +44,18 @@ def as_features(obs: Any, n_features: int) -> np.ndarray:
     return x
 
 
-def _fields(n_states: int, n_actions: int, layers: tuple[int, ...]) -> dict[str, Any]:
-    return {"n_states": int(n_states), "n_actions": int(n_actions), "features": list(FEATURE_NAMES), "layers": list(layers)}
+def _fields(values: "_FunctionValues", layers: tuple[int, ...]) -> dict[str, Any]:
+    return {
+        "n_states": values.n_states, "n_actions": values.n_actions, "features": list(FEATURE_NAMES),
+        "layers": list(layers), "learnt_from": values.learnt_from,
+    }
+
+
+def _learnt_from(manifest: Mapping[str, Any], n_states: int) -> int:
+    k = manifest.get("learnt_from", 0)
+    if type(k) is not int or not 0 <= k <= n_states:
+        raise ValueError(f"manifest: learnt_from must be a whole number of states in [0, {n_states}]")
+    return k
 
 
 class _FunctionValues:
@@ -97,7 +107,7 @@ class LinearValues(_FunctionValues):
         return {"weights": self.weights.copy(), "bias": self.bias.copy()}
 
     def manifest_fields(self) -> dict[str, Any]:
-        return _fields(self.n_states, self.n_actions, (N_FEATURES, self.n_actions))
+        return _fields(self, (N_FEATURES, self.n_actions))
 
 
 def require_torch() -> Any:
@@ -228,7 +238,7 @@ class NetworkValues(_FunctionValues):
             self.optimizer.load_state_dict(saved)
 
     def manifest_fields(self) -> dict[str, Any]:
-        return _fields(self.n_states, self.n_actions, self.layers)
+        return _fields(self, self.layers)
 
 
 # --- storage: validation before reading, then loading ------------------------------------
@@ -256,6 +266,7 @@ def _load_linear(arrays: Mapping[str, np.ndarray], manifest: Mapping[str, Any], 
     if not all(np.all(np.isfinite(a)) for a in arrays.values()):
         raise ValueError("weights contain NaN or infinity")
     values = LinearValues(n_states, n_actions)
+    values.learnt_from = _learnt_from(manifest, n_states)
     values.weights, values.bias = np.array(arrays["weights"], dtype=np.float64), np.array(arrays["bias"], dtype=np.float64)
     return values
 
@@ -287,6 +298,7 @@ def _load_dqn(arrays: Mapping[str, np.ndarray], manifest: Mapping[str, Any], n_s
     if np.any(arrays["counters"] < 0):
         raise ValueError("counters must not be negative")
     values = NetworkValues(n_states, n_actions, network, None)
+    values.learnt_from = _learnt_from(manifest, n_states)
     values.load_arrays(arrays)
     return values
 
