@@ -35,7 +35,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Turn a replay (or the greedy episode of a table) into uArm Swift Pro G-code: G0 per move "
         "(mm in the arm's base frame, the [robot] table of --config), M2232 V1 / V0 to close / open the gripper. "
         "Every target is checked against the arm's reach first, and every carried move against the bin's walls "
-        "([robot] clearance); a program that fails either is refused and nothing is sent. Without --gcode or --port "
+        "([robot] clearance): a carried move too close to them is lifted by the smallest whole mm that clears them "
+        "([robot] lift), and a program that still fails is refused and nothing is sent. Without --gcode or --port "
         "it lists the program and sends nothing.",
     )
     p.add_argument("replay", nargs="?", type=Path, metavar="REPLAY.jsonl", help="the episode to run (a replay file)")
@@ -73,7 +74,6 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from uarm_tui.errors import UarmError
     from uarm_tui.robot.config import load_robot
-    from uarm_tui.robot.clearance import first_shortfall
     from uarm_tui.robot.gcode import build_program
 
     if args.replay is not None and args.table is not None:
@@ -82,22 +82,84 @@ def run(args: argparse.Namespace) -> int:
     episode = _episode(args)
     program = build_program(episode.steps, episode.start, cfg)
     _refuse_unreachable(program.lines, cfg, "refused, nothing sent", episode.source)
-    short = first_shortfall(episode.steps, episode.start, episode.scene, cfg.clearance / 1000.0)
-    if short is not None:
+    plan = _plan_lifts(episode, cfg)
+    if plan.lifts:
+        program = build_program(episode.steps, episode.start, cfg, plan.by_step())
+        _refuse_lift_out_of_reach(program, plan, cfg, episode.source)
+    notes = _lift_notes(plan, cfg)
+    if args.gcode:
+        for note in notes:  # the program alone on stdout, as it would be sent; what changed on stderr
+            print(f"uarm-tui: {note}", file=sys.stderr)
+        sys.stdout.write(program.text)
+        return 0
+    if args.port is None:
+        _print_listing(program, episode, cfg, notes)
+        return 0
+    for note in notes:
+        print(note, flush=True)
+    return _send(program, args, cfg)
+
+
+def _plan_lifts(episode: Any, cfg: Any) -> Any:
+    """The lifts the carried moves need to clear the bin's walls by ``[robot] clearance`` (none if they all do);
+    a one-line refusal when lifting is off or cannot help."""
+    from uarm_tui.errors import UarmError
+    from uarm_tui.robot.clearance import first_shortfall
+    from uarm_tui.robot.lift import CannotLift, LiftPlan, plan_lifts
+
+    clearance = cfg.clearance / 1000.0
+    short = first_shortfall(episode.steps, episode.start, episode.scene, clearance)
+    if short is None:
+        return LiftPlan((), ())
+    if not cfg.lift:
         x, y, z = short.where
         raise UarmError(
             f"refused, nothing sent: step {short.step} ({short.label}) carries the object's base {short.gap * 1000:.1f} mm "
             f"over the bin wall's top (at ({x:.3f}, {y:.3f}, {z:.3f}) m), less than [robot] clearance = "
-            f"{cfg.clearance:g} mm",
+            f"{cfg.clearance:g} mm ([robot] lift = false)",
             episode.source,
         )
-    if args.gcode:
-        sys.stdout.write(program.text)
-        return 0
-    if args.port is None:
-        _print_listing(program, episode, cfg)
-        return 0
-    return _send(program, args, cfg)
+    try:
+        plan = plan_lifts(episode.steps, episode.start, episode.scene, clearance)
+    except CannotLift as exc:
+        raise UarmError(f"refused, nothing sent: {exc}", episode.source) from None
+    left = first_shortfall(episode.steps, episode.start, episode.scene, clearance, plan.by_step())
+    if left is not None:  # the lifted path is the program's path: this cannot happen, and is never sent if it does
+        raise UarmError(f"refused, nothing sent: step {left.step} still misses the clearance after lifting", episode.source)
+    return plan
+
+
+def _refuse_lift_out_of_reach(program: Any, plan: Any, cfg: Any, where: Any) -> None:
+    """The raised program's reach: its first line out of reach refuses the lift that put it there."""
+    from uarm_tui.errors import UarmError
+    from uarm_tui.robot.reach import first_unreachable
+
+    bad = first_unreachable(program.lines, cfg)
+    if bad is None:
+        return
+    line, problem = bad
+    lift, a = plan.responsible(line.step), line.arm
+    raise UarmError(
+        f"refused, nothing sent: step {lift.step} ({lift.label}) needs a lift of {lift.mm} mm to clear the bin wall by "
+        f"{cfg.clearance:g} mm, but then step {line.step} ({line.what}) goes to X={a.x:.1f} Y={a.y:.1f} Z={a.z:.1f} mm, "
+        f"out of the Swift Pro's reach: {problem}",
+        where,
+    )
+
+
+def _lift_notes(plan: Any, cfg: Any) -> list[str]:
+    """One sentence per lift and per raised release, as the listing, --gcode and --port state them."""
+    notes = [
+        f"step {lift.step}: lifted {lift.mm:.1f} mm to clear the bin wall by {cfg.clearance:g} mm "
+        f"(the learned move passes {lift.gap * 1000:.1f} mm over its top)"
+        for lift in plan.lifts
+    ]
+    notes += [
+        f"step {r.step}: releases {r.mm:.1f} mm higher than the simulator, with the object wholly over the bin's "
+        f"opening ({r.spare * 1000:.1f} mm inside its walls)"
+        for r in plan.releases
+    ]
+    return notes
 
 
 def _refuse_unreachable(lines: Any, cfg: Any, what: str, where: Any) -> None:
@@ -170,7 +232,7 @@ def _point(p: Any, digits: int) -> str:
     return "(" + ", ".join(f"{v:.{digits}f}" for v in p) + ")"
 
 
-def _print_listing(program: Any, episode: _Episode, cfg: Any) -> None:
+def _print_listing(program: Any, episode: _Episode, cfg: Any, notes: list[str]) -> None:
     """The program with, per line, its step, action and target in both frames; then the reach margins."""
     from uarm_tui.robot.gcode import START_POSE, mm
     from uarm_tui.robot.reach import joint_path_deviation, slack
@@ -198,6 +260,8 @@ def _print_listing(program: Any, episode: _Episode, cfg: Any) -> None:
     if len(moves) > 1:
         worst = max(joint_path_deviation(a.arm, b.arm, cfg) for a, b in zip(moves, moves[1:]))
         print(f"paths: G0 turns the joints together, so a move strays up to {worst:.1f} mm from the simulator's straight line")
+    for note in notes:
+        print(f"lift: {note}")
     print(f"carry: every carried move keeps the object at least {cfg.clearance:g} mm clear of the bin's walls")
     first = next(i for i, line in enumerate(program.lines, start=1) if line.what == START_POSE)
     print(

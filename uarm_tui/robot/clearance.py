@@ -15,9 +15,12 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Mapping, Sequence
+
+from uarm_tui.robot.path import Leg, step_paths
 
 SAMPLE_M = 0.0005  # 0.5 mm along the path
+TOLERANCE_M = 1e-9  # float rounding: a gap this much short of the clearance still meets it
 
 
 @dataclasses.dataclass(frozen=True)
@@ -30,7 +33,7 @@ class Shortfall:
     where: tuple[float, float, float]  # the object's base there, scene m
 
 
-def _to_bin(x: float, y: float, pose: Sequence[float]) -> tuple[float, float]:
+def to_bin(x: float, y: float, pose: Sequence[float]) -> tuple[float, float]:
     """A scene point in the bin's own frame (centred, axis-aligned with its walls)."""
     dx, dy = x - pose[0], y - pose[1]
     c, s = math.cos(pose[2]), math.sin(pose[2])
@@ -39,13 +42,19 @@ def _to_bin(x: float, y: float, pose: Sequence[float]) -> tuple[float, float]:
 
 def _near_wall(x: float, y: float, reach: float, bin_spec: Any, pose: Sequence[float]) -> bool:
     """Whether a disc of radius ``reach`` at (x, y) overlaps the bin's walls, seen from above."""
-    u, v = _to_bin(x, y, pose)
-    hw, hd = bin_spec.half_width, bin_spec.half_depth
-    outside = math.hypot(max(abs(u) - hw, 0.0), max(abs(v) - hd, 0.0))
+    u, v = to_bin(x, y, pose)
+    outside = math.hypot(max(abs(u) - bin_spec.half_width, 0.0), max(abs(v) - bin_spec.half_depth, 0.0))
     if outside > reach:
         return False  # clear of the bin's outline
-    inner_w, inner_d = hw - bin_spec.wall, hd - bin_spec.wall
+    inner_w, inner_d = bin_spec.half_width - bin_spec.wall, bin_spec.half_depth - bin_spec.wall
     return not (abs(u) + reach < inner_w and abs(v) + reach < inner_d)  # not wholly inside the opening
+
+
+def opening_spare(x: float, y: float, radius: float, bin_spec: Any, pose: Sequence[float]) -> float:
+    """How far a disc of ``radius`` at (x, y) stays inside the bin's opening, seen from above, m
+    (positive: wholly inside, with that much to spare to the nearest inner wall)."""
+    u, v = to_bin(x, y, pose)
+    return min(bin_spec.half_width - bin_spec.wall - abs(u) - radius, bin_spec.half_depth - bin_spec.wall - abs(v) - radius)
 
 
 def shortfall_of_move(
@@ -69,19 +78,42 @@ def shortfall_of_move(
     return worst
 
 
-def first_shortfall(steps: Iterable[Any], start: Sequence[float], scene: Any, clearance: float) -> Shortfall | None:
+def hang_of(before: Any) -> float | None:
+    """How far the held object's base hangs below the tip after the record ``before`` (None: nothing held)."""
+    if before is None or not before.holding or before.object is None:
+        return None
+    return before.gripper[2] - before.object[2]
+
+
+def carried_gap(
+    legs: Iterable[Leg], before: Any, scene: Any, clearance: float,
+) -> tuple[float, tuple[float, float, float]] | None:
+    """The smallest gap over the walls along a move's legs, with where it is; None if the move is not
+    carried (nothing held after ``before``, the previous record) or never passes over the walls."""
+    hang = hang_of(before)
+    if hang is None:
+        return None
+    worst = None
+    for leg in legs:
+        found = shortfall_of_move(leg.start, leg.end, hang, before.bin, scene, clearance)
+        if found is not None and (worst is None or found[0] < worst[0]):
+            worst = found
+    return worst
+
+
+def is_short(found: tuple[float, Any] | None, clearance: float) -> bool:
+    return found is not None and found[0] < clearance - TOLERANCE_M
+
+
+def first_shortfall(
+    steps: Iterable[Any], start: Sequence[float], scene: Any, clearance: float, lifts: Mapping[int, float] | None = None,
+) -> Shortfall | None:
     """The first carried move whose object passes within ``clearance`` of a wall (None: all clear).
 
     ``steps`` are step records (``label``, ``gripper``, ``holding``, ``object``, ``bin``); a move is
-    carried when the object was held before it."""
-    here: Sequence[float] = start
-    hang: float | None = None  # how far the held object's base hangs below the tip; None: nothing held
-    pose: Sequence[float] = ()  # where the bin stood before the move
-    for k, rec in enumerate(steps, start=1):
-        if rec.label not in ("engage", "disengage") and hang is not None:
-            found = shortfall_of_move(here, rec.gripper, hang, pose, scene, clearance)
-            if found is not None and found[0] < clearance - 1e-9:
-                return Shortfall(k, rec.label, found[0], found[1])
-        here, pose = rec.gripper, rec.bin
-        hang = (rec.gripper[2] - rec.object[2]) if rec.holding and rec.object is not None else None
+    carried when the object was held before it. ``lifts`` (mm per step) raise moves as the program does."""
+    for path in step_paths(steps, start, lifts):
+        found = carried_gap(path.legs, path.before, scene, clearance)
+        if is_short(found, clearance):
+            return Shortfall(path.step, path.rec.label, found[0], found[1])  # type: ignore[index]
     return None

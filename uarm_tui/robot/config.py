@@ -51,6 +51,10 @@ class RobotConfig:
         3.0, "least gap between a carried object and the bin's walls, mm: every carried move is checked",
         Range(0.0, 50.0),
     )
+    lift: bool = setting(
+        True, "raise a carried move that misses the clearance by the smallest whole mm that meets it (within reach, "
+        "the release still wholly over the bin's opening); false: refuse the program instead",
+    )
 
     def __post_init__(self) -> None:
         validate_ranges(self, prefix="robot.")

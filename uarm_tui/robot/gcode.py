@@ -13,9 +13,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
 from uarm_tui.robot.config import RobotConfig
+from uarm_tui.robot.path import step_paths
 from uarm_tui.robot.transform import ArmPoint, to_arm, to_scene
 
 CLOSE, OPEN = "M2232 V1", "M2232 V0"  # the Swift Pro gripper: V1 closes (grabs), V0 opens
@@ -83,19 +84,25 @@ def _moves(src: Sequence[float] | None, dst: Sequence[float], step: int, what: s
     return lines
 
 
-def build_program(steps: Iterable[Any], start: Sequence[float], cfg: RobotConfig) -> Program:
-    """The program of an episode: ``steps`` are step records (``label``, ``gripper``)."""
+def build_program(
+    steps: Iterable[Any], start: Sequence[float], cfg: RobotConfig, lifts: Mapping[int, float] | None = None,
+) -> Program:
+    """The program of an episode: ``steps`` are step records (``label``, ``gripper``); ``lifts`` raise
+    carried moves by whole mm (:mod:`uarm_tui.robot.lift`), each rising straight up first."""
     lines = _grip(OPEN, 0, "start: open the gripper", cfg)
     lines += _moves(None, start, 0, START_POSE, cfg)
-    here: Sequence[float] = start
-    for k, rec in enumerate(steps, start=1):
-        if rec.label == "engage":
-            lines += _grip(CLOSE, k, rec.label, cfg)
-        elif rec.label == "disengage":
-            lines += _grip(OPEN, k, rec.label, cfg)
-        else:
-            lines += _moves(here, rec.gripper, k, rec.label, cfg)
-            here = rec.gripper
+    for path in step_paths(steps, start, lifts):
+        k, label = path.step, path.rec.label
+        if label == "engage":
+            lines += _grip(CLOSE, k, label, cfg)
+        elif label == "disengage":
+            lines += _grip(OPEN, k, label, cfg)
+        for leg in path.legs:
+            if leg.rise:
+                what = f"lift: straight up {mm((leg.end[2] - leg.start[2]) * 1000.0)} mm"
+            else:
+                what = label if path.lift == 0 else f"{label} lifted {mm(path.lift)} mm"
+            lines += _moves(leg.start, leg.end, k, what, cfg)
     return Program(tuple(lines))
 
 
