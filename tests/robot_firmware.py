@@ -49,6 +49,7 @@ LINE = re.compile(r"#(\d+) (.*)")
 MODEL = object()  # an answer function returns this for "as the firmware would answer"
 FRONT, HEIGHT = 56.65, 74.55  # DEFAULT_NORMAL_FRONT / _HEIGHT, work mode 0 (src/uarm_common.h, every 4.x tag)
 RAD_TO_DEG = 180.0 / math.pi
+JOINT_SAMPLES = 16  # points of the trail per G0
 
 # answer(n, command) -> bytes to write back, None to stay silent, or MODEL
 Answer = Callable[[int, str], object]
@@ -175,6 +176,10 @@ class FakeFirmware:
         self.pose = pose  # the effector, as P2220 reports it
         self.motors_attached = motors_attached
         self.suspended = False  # after S1000 V0
+        self.gripping = False  # after M2232 V1 (close, per the protocol document), until M2232 V0
+        # where the effector goes: (gripping, point) sampled along each G0, which mc_line runs as one straight
+        # line in joint space (the three angles turned together), so the points are the arm's, not the program's
+        self.trail: list[tuple[bool, tuple[float, float, float]]] = []
         self.received: list[str] = []  # the commands, in order, without "#N "
         self.ids: list[int] = []
         self.malformed: list[bytes] = []  # lines that were not "#N COMMAND"
@@ -287,7 +292,10 @@ class FakeFirmware:
         if command in ("S1000 V0", "S1000 V1") and v >= (4, 5):
             self.suspended = command.endswith("V0")
             return "ok"
-        if re.fullmatch(r"M2232 V[01]", command) or re.fullmatch(r"G2004 P\d+", command):
+        if re.fullmatch(r"M2232 V[01]", command):
+            self.gripping = command.endswith("V1")
+            return "ok"
+        if re.fullmatch(r"G2004 P\d+", command):
             return "ok"
         m = G0.fullmatch(command)
         if m is None:
@@ -299,5 +307,9 @@ class FakeFirmware:
         if not self.kin.is_angle_legal(*angles):
             return "E22"
         if f != 0 or v < (4, 10):  # mc_line of V4.10.0: with F0 nothing moves
+            here = self.kin.coord_to_angle(*effect2arm(*self.pose))
+            for i in range(1, JOINT_SAMPLES + 1):
+                a = [u + (w - u) * i / JOINT_SAMPLES for u, w in zip(here, angles)]
+                self.trail.append((self.gripping, arm2effect(*self.kin.angle_to_coord(*a))))
             self.pose = arm2effect(*self.kin.angle_to_coord(*angles))
         return "ok"

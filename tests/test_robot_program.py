@@ -22,6 +22,7 @@ from uarm_tui.robot.clearance import first_shortfall
 from uarm_tui.robot.config import RobotConfig, load_robot
 from uarm_tui.robot.firmware import V4_8
 from uarm_tui.robot.gcode import approach, build_program, mm
+from uarm_tui.robot.lift import CannotLift, plan_lifts
 from uarm_tui.robot.reach import (
     LOWER_ARM, SHOULDER_FORWARD, SHOULDER_HEIGHT, UPPER_ARM, Joints, effector_point, joints, limits, reach_problem, slack,
 )
@@ -396,12 +397,93 @@ def scene():
     return load_replay(SHIPPED).scene
 
 
-def test_the_shipped_carry_is_refused_at_step_4_with_the_default_clearance(zero):
+def gcode_by_hand_lifted(zero_program: list[str], lift: int) -> list[str]:
+    """The shipped program with step 4 (the level carry at Z=100 into the bin) raised ``lift`` mm, by hand:
+    a straight rise where step 3 ended (X170 Y10), then step 4's pieces at Z=100+lift; nothing else changes."""
+    top = zero_program.index("G0 X170 Y10 Z100 F100")  # step 3's end: the carry's height
+    release = zero_program.index("M2232 V0", top)
+    raised = [line.replace(" Z100 ", f" Z{100 + lift} ") for line in zero_program[top + 1:release]]
+    return [*zero_program[:top + 1], f"G0 X170 Y10 Z{100 + lift} F100", *raised, *zero_program[release:]]
+
+
+def test_the_shipped_replay_is_lifted_3_mm_by_default(zero):
+    """Its carry passes level with the rim: by default step 4 is raised 3 mm, and the listing and --gcode say so."""
+    zero_program = cli("robot", str(SHIPPED), "--gcode", "--config", zero)[1].splitlines()
     rc, out, err = cli("robot", str(SHIPPED), "--gcode")
-    assert rc == 2 and out == ""
-    assert "refused, nothing sent: step 4 (move (-0.24, -0.10, 0.10)) carries the object's base 0.0 mm over the bin " \
-        "wall's top" in err and "[robot] clearance = 3 mm" in err
-    assert cli("robot", str(SHIPPED), "--gcode", "--config", zero)[0] == 0
+    assert rc == 0, err
+    assert out.splitlines() == gcode_by_hand_lifted(zero_program, 3)
+    assert err.splitlines() == [
+        "uarm-tui: step 4: lifted 3.0 mm to clear the bin wall by 3 mm (the learned move passes 0.0 mm over its top)",
+        "uarm-tui: step 5: releases 3.0 mm higher than the simulator, with the object wholly over the bin's opening "
+        "(3.0 mm inside its walls)",
+    ]
+    rc, listing, err = cli("robot", str(SHIPPED))
+    assert rc == 0 and err == ""
+    assert "lift: step 4: lifted 3.0 mm to clear the bin wall by 3 mm" in listing
+    assert re.search(r"\n +17 +4 +lift: straight up 3 mm +\(-0\.300, -0\.080, 0\.103\) +\(170\.0, 10\.0, 103\.0\) +"
+                     r"G0 X170 Y10 Z103 F100\n", listing)
+    for command in out.splitlines():
+        assert command in listing
+    # the default table's greedy episode is the same episode, lifted the same way
+    assert cli("robot", "--gcode")[1] == out
+
+
+def test_with_lifting_off_the_shipped_carry_is_refused_at_step_4(tmp_path):
+    config = tmp_path / "nolift.toml"
+    config.write_text("[robot]\nlift = false\n")
+    for mode in ((), ("--gcode",)):
+        rc, out, err = cli("robot", str(SHIPPED), "--config", str(config), *mode)
+        assert rc == 2 and out == ""
+        assert err == (
+            f"uarm-tui: error: {SHIPPED}: refused, nothing sent: step 4 (move (-0.24, -0.10, 0.10)) carries the object's "
+            "base 0.0 mm over the bin wall's top (at (-0.265, -0.092, 0.080) m), less than [robot] clearance = 3 mm "
+            "([robot] lift = false)\n"
+        )
+    config.write_text("[robot]\nlift = 1\n")
+    rc, out, err = cli("robot", str(SHIPPED), "--config", str(config), "--gcode")
+    assert rc == 2 and "robot.lift must be true or false, got 1" in err
+
+
+def test_a_lift_that_leaves_the_reach_is_refused_where_the_firmware_refuses_it(tmp_path):
+    """The arm 122.8 mm further back (base_x = -0.5928), 4.10 without a margin: the release point is at
+    X=352.8 Y=-10, where the fake firmware takes Z=100 but answers Z=103 with E22 (the arms almost
+    stretched out). The recorded program is accepted; the 3 mm lift it needs is refused."""
+    kin = Kinematics((4, 10, 0))
+    assert kin.accepts(352.8, -10.0, 100.0) and not kin.accepts(352.8, -10.0, 103.0)  # the fake firmware's own answer
+    config = tmp_path / "far.toml"
+    far = '[robot]\nfirmware = "4.10"\nangle_margin = 0\nbase_x = -0.5928\n'
+    config.write_text(far + "clearance = 0\n")
+    rc, out, err = cli("robot", str(SHIPPED), "--config", str(config), "--gcode")
+    assert rc == 0 and "G0 X352.8 Y-10 Z100 F100" in out.splitlines()
+    g0 = re.compile(rf"G0 X({NUMBER}) Y({NUMBER}) Z({NUMBER}) ")
+    assert all(kin.accepts(*map(float, m.groups())) for m in map(g0.match, out.splitlines()) if m)
+    config.write_text(far)  # the default clearance, 3 mm
+    for mode in ((), ("--gcode",)):
+        rc, out, err = cli("robot", str(SHIPPED), "--config", str(config), *mode)
+        assert rc == 2 and out == ""
+        assert err == (
+            f"uarm-tui: error: {SHIPPED}: refused, nothing sent: step 4 (move (-0.24, -0.10, 0.10)) needs a lift of "
+            "3 mm to clear the bin wall by 3 mm, but then step 4 (move (-0.24, -0.10, 0.10) lifted 3 mm [4/4]) goes to "
+            "X=352.8 Y=-10.0 Z=103.0 mm, out of the Swift Pro's reach: angle between the arms 151.5° outside "
+            "[10°, 151°] (firmware 4.8-4.10)\n"
+        )
+
+
+def test_a_carry_that_already_clears_is_not_lifted(tmp_path):
+    """With clearance 0 the recorded carry is enough: the program is the recorded one, byte for byte (worked
+    out by hand from the replay file, one G0 per move)."""
+    config = tmp_path / "plain.toml"
+    config.write_text("[robot]\nclearance = 0\nmax_segment = 0\ngrip_wait = 0\n")
+    start, steps = shipped_steps()
+
+    def g0(p):  # the default base at (-0.47, -0.09), facing the scene's +x
+        return f"G0 X{mm((p[0] + 0.47) * 1000)} Y{mm((p[1] + 0.09) * 1000)} Z{mm(p[2] * 1000)} F100"
+
+    by_hand = ["M2232 V0", g0(start)]
+    by_hand += [{"engage": "M2232 V1", "disengage": "M2232 V0"}.get(s["label"]) or g0(s["gripper"]) for s in steps]
+    rc, out, err = cli("robot", str(SHIPPED), "--gcode", "--config", str(config))
+    assert rc == 0 and err == ""
+    assert out == "".join(line + "\n" for line in by_hand)
 
 
 def test_clearance_is_measured_from_the_object_s_base_to_the_rim():
@@ -426,3 +508,74 @@ def test_clearance_is_measured_from_the_object_s_base_to_the_rim():
     near = carried(0.03, to=(edge, -0.09))
     assert first_shortfall(near, start, s, 0.003) is not None
     assert first_shortfall(near, start, s, 0.0005) is None
+
+
+# --- lifting a carry that misses the clearance (uarm_tui/robot/lift.py) --------------------
+GRAB = Carry("engage", (-0.30, -0.10, 0.02), True, (-0.30, -0.10, 0.0))
+START = (-0.30, -0.10, 0.14)
+
+
+def held(x: float, y: float, z_tip: float) -> Carry:
+    """A move with the cylinder held, its base 20 mm below the tip (as grasped in the shipped scene)."""
+    return Carry("move", (x, y, z_tip), True, (x, y, z_tip - 0.02))
+
+
+def release(x: float, y: float) -> Carry:
+    return Carry("disengage", None, False, (x, y, 0.0))
+
+
+def test_the_lift_is_the_smallest_whole_mm_and_only_where_needed():
+    """Base 1.5 mm over the rim (worked out: tip 0.1015 - 0.02 - 0.08): a 3 mm clearance needs 1.5 mm, so 2 whole mm.
+    The next move, straight down into the middle of the bin, already clears: it keeps its target."""
+    s = scene()
+    steps = [GRAB, held(-0.30, -0.10, 0.1015), held(-0.23, -0.09, 0.1015), held(-0.23, -0.09, 0.09), release(-0.23, -0.09)]
+    plan = plan_lifts(steps, START, s, 0.003)
+    assert [(lift.step, lift.mm) for lift in plan.lifts] == [(3, 2)]
+    assert plan.lifts[0].gap == pytest.approx(0.0015)
+    assert plan.releases == ()  # the release follows the unlifted move 4: at the recorded height
+    assert first_shortfall(steps, START, s, 0.003, {3: 1.0}) is not None  # 1 mm is not enough
+    assert first_shortfall(steps, START, s, 0.003, {3: 2.0}) is None
+    cfg = RobotConfig(grip_wait=0.0, max_segment=0.0)
+    lines = [line.text for line in build_program(steps, START, cfg, plan.by_step()).lines]
+    # by hand: rise 2 mm where step 3 starts (X170 Y-10), carry at Z=103.5 to the bin's middle (X240 Y0), then
+    # step 4 from there straight down to its own target, Z=90
+    assert lines == [
+        "M2232 V0", "G0 X170 Y-10 Z140 F100", "M2232 V1", "G0 X170 Y-10 Z101.5 F100",
+        "G0 X170 Y-10 Z103.5 F100", "G0 X240 Y0 Z103.5 F100", "G0 X240 Y0 Z90 F100", "M2232 V0",
+    ]
+
+
+def test_a_carry_that_clears_gives_no_lift_and_the_same_program():
+    s = scene()
+    steps = [GRAB, held(-0.30, -0.10, 0.105), held(-0.23, -0.09, 0.105), release(-0.23, -0.09)]  # 5 mm over the rim
+    plan = plan_lifts(steps, START, s, 0.003)
+    assert plan.lifts == () and plan.releases == ()
+    cfg = RobotConfig()
+    assert build_program(steps, START, cfg, plan.by_step()).text == build_program(steps, START, cfg).text
+
+
+def test_a_raised_release_is_checked_against_the_bin_s_opening():
+    s = scene()  # the opening is 40 mm square around (-0.23, -0.09); the cylinder is 14 mm across
+    inside = [GRAB, held(-0.30, -0.10, 0.10), held(-0.24, -0.10, 0.10), release(-0.24, -0.10)]
+    plan = plan_lifts(inside, START, s, 0.003)
+    assert [(r.step, r.mm) for r in plan.releases] == [(4, pytest.approx(3.0))]
+    assert plan.releases[0].spare == pytest.approx(0.020 - 0.010 - 0.007)  # inner half-size - offset - radius
+    # released over the wall: 15 mm off the centre, so the cylinder's edge is 2 mm beyond the inner wall
+    over = [GRAB, held(-0.30, -0.10, 0.10), held(-0.215, -0.09, 0.10), release(-0.215, -0.09)]
+    with pytest.raises(CannotLift) as caught:
+        plan_lifts(over, START, s, 0.003)
+    assert str(caught.value).startswith("step 3 (move) needs a lift of 3 mm to clear the bin wall by 3 mm, but the "
+                                        "release at step 4 is then 3.0 mm higher where the object is not wholly over")
+
+
+def test_a_carry_starting_low_beside_the_wall_cannot_be_lifted():
+    """Grasped 1 mm from the wall's outline and carried up and over it: rising straight up from the grasp
+    still passes the wall below its top, so no lift helps."""
+    s = scene()
+    x = -0.23 - 0.025 - 0.007 - 0.001
+    down = Carry("move", (x, -0.09, 0.02), False, (x, -0.09, 0.0))  # nothing held yet: not checked
+    grab = Carry("engage", (x, -0.09, 0.02), True, (x, -0.09, 0.0))
+    steps = [down, grab, held(-0.23, -0.09, 0.12), release(-0.23, -0.09)]
+    with pytest.raises(CannotLift) as caught:
+        plan_lifts(steps, (x, -0.09, 0.14), s, 0.003)
+    assert str(caught.value).startswith("step 3 (move) starts with the object's base at (-0.263, -0.090, 0.000) m")

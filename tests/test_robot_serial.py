@@ -4,8 +4,9 @@ Each test runs the real command line (``uarm_tui.cli.main``) against
 :class:`robot_firmware.FakeFirmware`, a model of the Swift Pro firmware written
 from its C source, which records every line it receives and answers as the
 firmware would, or with an error, garbage or nothing, as the test asks. The
-shipped replay carries the object level with the bin's rim, so these tests run
-it with ``[robot] clearance = 0`` (test_robot_program.py checks the refusal).
+shipped replay carries the object level with the bin's rim, which by default is
+lifted 3 mm; most tests run it with ``[robot] clearance = 0``, the recorded
+program, and one runs the lifted program as a user gets it.
 """
 
 from __future__ import annotations
@@ -81,6 +82,37 @@ def test_the_shipped_replay_arrives_complete_and_in_order(zero):
     assert acks[0].startswith(f" 1/{len(expected)} ok  {expected[0]}")
     assert out.rstrip().endswith(f"done: all {len(expected)} lines acknowledged")
     assert err == ""
+
+
+def _ring_distance(u: float, v: float) -> float:
+    """mm from a point (in the bin's frame, mm) to the shipped bin's walls, seen from above: the ring between
+    its inner (20 mm) and outer (25 mm) half-size (the replay's bin: half_width 0.025, wall 0.005)."""
+    au, av = abs(u), abs(v)
+    if au < 20 and av < 20:
+        return min(20 - au, 20 - av)
+    return math.hypot(max(au - 25, 0.0), max(av - 25, 0.0))
+
+
+def test_the_lifted_shipped_program_runs_on_the_fake_arm_and_clears_the_wall(tmp_path):
+    """The default settings lift the shipped carry 3 mm: the fake firmware takes every line, and along the
+    path its joints really take (sampled on each G0's joint-space line), the held cylinder (radius 7 mm, base
+    20 mm below the tip) stays 3 mm clear of the bin's walls (top at 80 mm; the bin at X240 Y0 in the arm's frame)."""
+    cfg = tmp_path / "lifted.toml"
+    cfg.write_text("[robot]\ngrip_wait = 0\n")  # the default clearance and lift; no pauses
+    expected = program_lines(SHIPPED, "--config", str(cfg))
+    assert "G0 X170 Y10 Z103 F100" in expected  # lifted
+    with FakeFirmware() as fw:
+        rc, out, err = send(fw, cfg, "--timeout", "2")
+    assert rc == 0, err
+    assert fw.received == ["P2220", *expected] and fw.malformed == []
+    assert out.startswith("step 4: lifted 3.0 mm to clear the bin wall by 3 mm")
+    assert out.rstrip().endswith(f"done: all {len(expected)} lines acknowledged")
+    carried = [p for gripping, p in fw.trail if gripping]
+    near = [(z - 20.0 - 80.0, (x, y, z)) for x, y, z in carried if _ring_distance(x - 240.0, y) < 7.0 + 3.0]
+    assert near, "the carry passes over the wall"
+    assert min(near)[0] >= 3.0 - 1e-6, min(near)
+    # and the arm released the cylinder where the simulator did, 3 mm higher: (-0.24, -0.10, 0.103) in the scene
+    assert carried[-1] == pytest.approx((230.0, -10.0, 103.0), abs=1e-6)
 
 
 def test_an_error_reply_stops_sending_with_one_line(zero):
