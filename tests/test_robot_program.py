@@ -579,3 +579,14 @@ def test_a_carry_starting_low_beside_the_wall_cannot_be_lifted():
     with pytest.raises(CannotLift) as caught:
         plan_lifts(steps, (x, -0.09, 0.14), s, 0.003)
     assert str(caught.value).startswith("step 3 (move) starts with the object's base at (-0.263, -0.090, 0.000) m")
+
+
+def test_a_grasp_that_a_lift_would_raise_is_refused():
+    """Released in the bin after a lifted carry and grasped again on the spot: that grasp would close 3 mm
+    higher than learned, so the lift is refused rather than change it."""
+    s = scene()
+    steps = [GRAB, held(-0.30, -0.10, 0.10), held(-0.24, -0.10, 0.10), release(-0.24, -0.10),
+             Carry("engage", (-0.24, -0.10, 0.10), False, (-0.24, -0.10, 0.0))]
+    with pytest.raises(CannotLift) as caught:
+        plan_lifts(steps, START, s, 0.003)
+    assert str(caught.value).endswith("but the grasp at step 5 would then close 3.0 mm higher than in the simulator")

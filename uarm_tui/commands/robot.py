@@ -51,7 +51,10 @@ def register(sub: argparse._SubParsersAction) -> None:
         "feed_rate, ...: docs/robot.md); unknown tables or keys are errors",
     )
     out = p.add_mutually_exclusive_group()
-    out.add_argument("--gcode", action="store_true", help="print only the program, one command per line, and send nothing")
+    out.add_argument(
+        "--gcode", action="store_true",
+        help="print only the program, one command per line, and send nothing (a lift is stated on stderr)",
+    )
     out.add_argument("--port", metavar="DEVICE", help="send the program to the arm on this serial port, e.g. /dev/ttyACM0")
     p.add_argument(
         "--baud", type=number_type("--baud", BAUD_RANGE, True), choices=BAUD_RATES, default=115200, metavar="N",

@@ -10,7 +10,8 @@ that number is found by bisection. Moves in x and y are never changed, so the
 object is released where the simulator released it; only the height of a
 release that follows a lift changes, and that is accepted only when the object
 is then wholly inside the bin's opening, so the longer drop still lands in the
-bin. Moves made with nothing held (the approach, the grasp) keep their targets.
+bin. Moves made with nothing held (the approach, the grasp) keep their targets,
+and a grasp that a lift would move higher is refused.
 The reach of the raised program is checked by the caller, line by line, with
 :func:`uarm_tui.robot.reach.first_unreachable`.
 """
@@ -91,8 +92,17 @@ def plan_lifts(steps: Iterable[Any], start: Sequence[float], scene: Any, clearan
         return float(hi)
 
     for path in step_paths(steps, start, lift_of):
-        if path.rec.label == "disengage" and path.raised > 0 and path.before is not None:
+        if path.raised <= 0 or path.before is None:
+            continue
+        if path.rec.label == "disengage":
             releases.append(_raised_release(path.step, path.before, path.raised, scene, lifts[-1], clearance))
+        elif path.rec.label == "engage" and not path.before.holding:  # a grasp made higher than it was learned
+            lift = lifts[-1]
+            raise CannotLift(
+                f"step {lift.step} ({lift.label}) needs a lift of {lift.mm} mm to clear the bin wall by "
+                f"{clearance * 1000:g} mm, but the grasp at step {path.step} would then close "
+                f"{path.raised * 1000:.1f} mm higher than in the simulator"
+            )
     return LiftPlan(tuple(lifts), tuple(releases))
 
 
