@@ -428,17 +428,21 @@ def test_the_shipped_replay_is_lifted_3_mm_by_default(zero):
     assert cli("robot", "--gcode")[1] == out
 
 
-def test_with_lifting_off_the_shipped_carry_is_refused_at_step_4(tmp_path):
-    config = tmp_path / "nolift.toml"
-    config.write_text("[robot]\nlift = false\n")
+def assert_shipped_refused(config: Path, problem: str) -> None:
+    """Listing and --gcode both refuse the shipped replay in one line, printing nothing else."""
     for mode in ((), ("--gcode",)):
         rc, out, err = cli("robot", str(SHIPPED), "--config", str(config), *mode)
         assert rc == 2 and out == ""
-        assert err == (
-            f"uarm-tui: error: {SHIPPED}: refused, nothing sent: step 4 (move (-0.24, -0.10, 0.10)) carries the object's "
-            "base 0.0 mm over the bin wall's top (at (-0.265, -0.092, 0.080) m), less than [robot] clearance = 3 mm "
-            "([robot] lift = false)\n"
-        )
+        assert err == f"uarm-tui: error: {SHIPPED}: refused, nothing sent: {problem}\n"
+
+
+def test_with_lifting_off_the_shipped_carry_is_refused_at_step_4(tmp_path):
+    config = tmp_path / "nolift.toml"
+    config.write_text("[robot]\nlift = false\n")
+    assert_shipped_refused(
+        config, "step 4 (move (-0.24, -0.10, 0.10)) carries the object's base 0.0 mm over the bin wall's top "
+        "(at (-0.265, -0.092, 0.080) m), less than [robot] clearance = 3 mm ([robot] lift = false)",
+    )
     config.write_text("[robot]\nlift = 1\n")
     rc, out, err = cli("robot", str(SHIPPED), "--config", str(config), "--gcode")
     assert rc == 2 and "robot.lift must be true or false, got 1" in err
@@ -458,15 +462,11 @@ def test_a_lift_that_leaves_the_reach_is_refused_where_the_firmware_refuses_it(t
     g0 = re.compile(rf"G0 X({NUMBER}) Y({NUMBER}) Z({NUMBER}) ")
     assert all(kin.accepts(*map(float, m.groups())) for m in map(g0.match, out.splitlines()) if m)
     config.write_text(far)  # the default clearance, 3 mm
-    for mode in ((), ("--gcode",)):
-        rc, out, err = cli("robot", str(SHIPPED), "--config", str(config), *mode)
-        assert rc == 2 and out == ""
-        assert err == (
-            f"uarm-tui: error: {SHIPPED}: refused, nothing sent: step 4 (move (-0.24, -0.10, 0.10)) needs a lift of "
-            "3 mm to clear the bin wall by 3 mm, but then step 4 (move (-0.24, -0.10, 0.10) lifted 3 mm [4/4]) goes to "
-            "X=352.8 Y=-10.0 Z=103.0 mm, out of the Swift Pro's reach: angle between the arms 151.5° outside "
-            "[10°, 151°] (firmware 4.8-4.10)\n"
-        )
+    assert_shipped_refused(
+        config, "step 4 (move (-0.24, -0.10, 0.10)) needs a lift of 3 mm to clear the bin wall by 3 mm, but then "
+        "step 4 (move (-0.24, -0.10, 0.10) lifted 3 mm [4/4]) goes to X=352.8 Y=-10.0 Z=103.0 mm, out of the "
+        "Swift Pro's reach: angle between the arms 151.5° outside [10°, 151°] (firmware 4.8-4.10)",
+    )
 
 
 def test_a_carry_that_already_clears_is_not_lifted(tmp_path):

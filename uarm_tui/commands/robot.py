@@ -2,7 +2,8 @@
 
 Turns a replay (or a table's greedy episode) into the arm's serial G-code,
 checks every target against the Swift Pro's reach and every carried move
-against the bin's walls, and either lists the program (default), prints it bare
+against the bin's walls (lifting a carry that passes too close, just enough,
+within reach; ``[robot] lift``), and either lists the program (default), prints it bare
 (``--gcode``) or sends it over USB serial (``--port``): after the arm's start-up
 banner and a query of its pose, one line at a time, waiting for each ``ok``.
 Nothing is sent, and the port is never opened, unless every check passes.

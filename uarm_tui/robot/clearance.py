@@ -8,7 +8,9 @@ cylinder comes within ``[robot] clearance`` of a wall, seen from above, its
 base must be at least ``clearance`` above the wall's top. Everything is in the
 scene's frame (metres); the path is sampled every ``SAMPLE_M`` and, between two
 samples, the lower end counts (the height is linear along a move), so a wall
-narrower than a sample cannot slip between two of them.
+narrower than a sample cannot slip between two of them. The path is the one
+the program takes (:mod:`uarm_tui.robot.path`), lifts included
+(:mod:`uarm_tui.robot.lift` finds them).
 """
 
 from __future__ import annotations
@@ -43,10 +45,11 @@ def to_bin(x: float, y: float, pose: Sequence[float]) -> tuple[float, float]:
 def _near_wall(x: float, y: float, reach: float, bin_spec: Any, pose: Sequence[float]) -> bool:
     """Whether a disc of radius ``reach`` at (x, y) overlaps the bin's walls, seen from above."""
     u, v = to_bin(x, y, pose)
-    outside = math.hypot(max(abs(u) - bin_spec.half_width, 0.0), max(abs(v) - bin_spec.half_depth, 0.0))
+    hw, hd = bin_spec.half_width, bin_spec.half_depth
+    outside = math.hypot(max(abs(u) - hw, 0.0), max(abs(v) - hd, 0.0))
     if outside > reach:
         return False  # clear of the bin's outline
-    inner_w, inner_d = bin_spec.half_width - bin_spec.wall, bin_spec.half_depth - bin_spec.wall
+    inner_w, inner_d = hw - bin_spec.wall, hd - bin_spec.wall
     return not (abs(u) + reach < inner_w and abs(v) + reach < inner_d)  # not wholly inside the opening
 
 
