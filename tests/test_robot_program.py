@@ -569,13 +569,13 @@ def test_a_raised_release_is_checked_against_the_bin_s_opening():
 
 
 def test_a_carry_starting_low_beside_the_wall_cannot_be_lifted():
-    """Grasped 1 mm from the wall's outline and carried up and over it: rising straight up from the grasp
-    still passes the wall below its top, so no lift helps."""
+    """Grasped 1 mm from the wall's outline (not touching it) and carried straight up beside it: rising straight
+    up from the grasp still passes the wall within 3 mm below its top, so no lift helps."""
     s = scene()
     x = -0.23 - 0.025 - 0.007 - 0.001
     down = Carry("move", (x, -0.09, 0.02), False, (x, -0.09, 0.0))  # nothing held yet: not checked
     grab = Carry("engage", (x, -0.09, 0.02), True, (x, -0.09, 0.0))
-    steps = [down, grab, held(-0.23, -0.09, 0.12), release(-0.23, -0.09)]
+    steps = [down, grab, held(x, -0.09, 0.12)]
     with pytest.raises(CannotLift) as caught:
         plan_lifts(steps, (x, -0.09, 0.14), s, 0.003)
     assert str(caught.value).startswith("step 3 (move) starts with the object's base at (-0.263, -0.090, 0.000) m")
@@ -590,3 +590,16 @@ def test_a_grasp_that_a_lift_would_raise_is_refused():
     with pytest.raises(CannotLift) as caught:
         plan_lifts(steps, START, s, 0.003)
     assert str(caught.value).endswith("but the grasp at step 5 would then close 3.0 mm higher than in the simulator")
+
+
+def test_a_carry_through_the_wall_is_refused_not_lifted():
+    """Carried with its base 30 mm below the rim into the bin: the simulator's cylinder struck the wall there
+    (a displaced bin, a failed episode); lifting it over would run another episode than the learned one."""
+    s = scene()
+    steps = [GRAB, held(-0.30, -0.10, 0.07), held(-0.23, -0.09, 0.07), release(-0.23, -0.09)]
+    with pytest.raises(CannotLift) as caught:
+        plan_lifts(steps, START, s, 0.003)
+    assert str(caught.value) == (
+        "step 3 (move) carries the object's base 30.0 mm below the bin wall's top where it overlaps the wall: the "
+        "simulator's object struck the bin there, and a lift would change the episode"
+    )

@@ -11,7 +11,10 @@ object is released where the simulator released it; only the height of a
 release that follows a lift changes, and that is accepted only when the object
 is then wholly inside the bin's opening, so the longer drop still lands in the
 bin. Moves made with nothing held (the approach, the grasp) keep their targets,
-and a grasp that a lift would move higher is refused.
+and a grasp that a lift would move higher is refused. A lift mends a carry
+that only grazes the rim: one that drives the object into a wall, as the
+simulator did when it struck the bin, is refused, since lifting it would make
+the arm do something else than the learned episode.
 The reach of the raised program is checked by the caller, line by line, with
 :func:`uarm_tui.robot.reach.first_unreachable`.
 """
@@ -77,6 +80,13 @@ def plan_lifts(steps: Iterable[Any], start: Sequence[float], scene: Any, clearan
         unraised = gap(0)
         if not is_short(unraised, clearance):
             return 0.0
+        struck = carried_gap(legs_of(here, raised, rec.gripper, 0), before, scene, 0.0)
+        if is_short(struck, 0.0):  # the object itself overlaps a wall below its top: the simulator's hit the bin
+            raise CannotLift(
+                f"step {k} ({rec.label}) carries the object's base {-struck[0] * 1000:.1f} mm below the bin wall's top "
+                "where it overlaps the wall: the simulator's object struck the bin there, and a lift would change the "
+                "episode"
+            )
         highest = gap(MAX_LIFT_MM)
         if is_short(highest, clearance):  # it starts low beside a wall: rising straight up from there cannot help
             x, y, z = highest[1]
