@@ -24,6 +24,7 @@ import pytest
 from uarm_tui.sim.config import MISSABLE_DEPTH, SceneConfig, scene_from_mapping
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.lattice import Lattice
+from uarm_tui.sim.model import SceneModel
 from uarm_tui.sim.physics import World
 
 EPS = 1e-9
@@ -243,3 +244,64 @@ def test_a_carried_object_level_with_the_rim_passes_over_it(z, rule):
         if terminated:
             break
     assert info["rule_name"] == rule
+
+
+PRESS_SCENES = {  # name: [scene] table
+    "lattice": {},
+    "relative": {"actions": "relative"},
+    "fine lattice": {"step": 0.01},  # neighbouring xy overlap the object: open presses too
+    "fine relative": {"step": 0.01, "actions": "relative"},
+}
+
+
+def vertical_presses(model):
+    """Every vertical move onto the standing object from a height at or above its
+    top (the fingers' base exactly on it included) to one below it, open or
+    closed, from every lattice xy whose fingers overlap the object in the plane
+    (an open gripper at the object's own xy surrounds it instead: left out)."""
+    scene, lat = model.scene, model.lattice
+    o, g = scene.object, scene.gripper
+    start = model.start_state
+    for cell in range(lat.n_cells):
+        x, y, z = lat.cell_point(cell)
+        apart = math.hypot(x - o.x, y - o.y)
+        if apart >= g.radius + o.radius or z < o.height - EPS:
+            continue
+        for engaged in (False, True):
+            if not engaged and apart < EPS:
+                continue
+            for a in range(lat.n_moves):
+                if lat.blocked(cell, a):
+                    continue
+                tx, ty, tz = lat.cell_point(lat.move_target(cell, a))
+                if abs(tx - x) < EPS and abs(ty - y) < EPS and tz < o.height - EPS:
+                    yield start._replace(gripper=cell, engaged=engaged), a
+
+
+@pytest.mark.parametrize("name", sorted(PRESS_SCENES))
+def test_a_vertical_press_topples_the_object_where_it_stands(name):
+    """Issue 19: from the object's top (its first substep already overlaps the
+    object) the press was missed and the object shoved 10 mm in +x; from higher up
+    it was found. Every such press, open or closed, lattice and relative moves."""
+    model = SceneModel(scene_from_mapping(PRESS_SCENES[name]), cache=False)
+    o = model.scene.object
+    presses = list(vertical_presses(model))
+    assert len(presses) >= {"lattice": 6, "relative": 1, "fine lattice": 500, "fine relative": 17}[name]
+    wrong = []
+    for s, a in presses:
+        t = model.step(s, a)
+        ox, oy, oz = t.object
+        if t.rule.name != "toppled" or math.hypot(ox - o.x, oy - o.y) > 1e-9 or t.bin != model.bin_pose(s):
+            wrong.append((model.lattice.cell_point(s.gripper), s.engaged, model.lattice.label(a), t.rule.name, t.object))
+    assert not wrong, f"{len(wrong)} of {len(presses)} presses, e.g. {wrong[:3]}"
+
+
+def test_the_press_of_issue_19_as_reported():
+    """Relative moves: down to the object's top, close, down once more."""
+    env = PickPlaceEnv(scene_from_mapping({"actions": "relative"}), cache=False)
+    env.reset(seed=0)
+    for a in [5] * 5 + [6]:
+        env.step(a)
+    _, _, terminated, _, info = env.step(5)
+    assert terminated and info["rule_name"] == "toppled"
+    assert math.hypot(info["object"][0] + 0.30, info["object"][1] + 0.10) < 1e-9 and info["object"][2] == 0.0

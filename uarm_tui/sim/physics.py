@@ -334,11 +334,8 @@ class _Rig:
         stands (both leave the space, so nothing pushes them afterwards)."""
         pressed = set()
         for shape, bits in ((self.finger, new[0]), (self.held, new[1])):
-            if shape is None or not bits:
-                continue
-            for q in self.space.shape_query(shape):
-                if q.shape is not None and q.shape.filter.categories & bits:
-                    pressed.add(q.shape.body)
+            if shape is not None and bits:
+                pressed.update(self._overlapped(shape, bits))
         if pressed and self.first is None:
             self.first = at
         if not pressed or not resolve:
@@ -348,6 +345,35 @@ class _Rig:
             self.bin_hit |= body is self.bin
             self.space.remove(body, *body.shapes)
         return True
+
+    def _overlapped(self, shape: pymunk.Circle, bits: int) -> list[pymunk.Body]:
+        """The bodies of categories ``bits`` that ``shape`` (a disc on the gripper)
+        overlaps in the plane now, by Chipmunk's own circle-circle and
+        circle-segment tests on the bodies' current transforms. (Pymunk's
+        ``shape_query`` tests against the other shapes' cached geometry, which
+        only a step updates: at the start of a move the standing object, just
+        placed, was still where the space was built, so a press on a move's
+        first substep, from the object's top, was missed and then resolved as
+        a sideways shove.)"""
+        cx, cy = self.gripper.position
+        r = shape.radius
+        out = []
+        obj = self.object
+        if bits & CAT[OBJECT] and obj is not None and obj.space is not None:
+            (ox, oy), d = obj.position, r + next(iter(obj.shapes)).radius
+            if (ox - cx) ** 2 + (oy - cy) ** 2 < d * d:
+                out.append(obj)
+        if bits & CAT[BIN] and self.bin.space is not None:
+            for wall in self.bin.shapes:
+                ax, ay = self.bin.local_to_world(wall.a)
+                bx, by = self.bin.local_to_world(wall.b)
+                dx, dy = bx - ax, by - ay
+                t = min(max((dx * (cx - ax) + dy * (cy - ay)) / (dx * dx + dy * dy), 0.0), 1.0)
+                px, py, d = ax + dx * t - cx, ay + dy * t - cy, r + wall.radius
+                if px * px + py * py < d * d:
+                    out.append(self.bin)
+                    break
+        return out
 
     def _hit_floor(self, at: float) -> None:
         """The held object's base reaches z = 0: it is knocked out of the grip and

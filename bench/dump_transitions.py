@@ -1,0 +1,149 @@
+"""Every reachable transition of a scene, as a digest per (observation, action), to
+compare two versions of the simulator bit for bit.
+
+Run:  python bench/dump_transitions.py default fine wide --out /tmp/new
+      PYTHONPATH=/tmp/base python bench/dump_transitions.py default fine wide --out /tmp/old
+      python bench/dump_transitions.py --compare /tmp/old /tmp/new
+      python bench/dump_transitions.py fine --show OBS:ACTION [OBS:ACTION ...]
+
+A breadth-first search from every start of every layout (the scene's start and,
+for scenes with exploring starts, every start position) steps every action of
+every reachable non-terminal state through ``SceneModel.step`` with the cache off
+(one model, so every transition runs the physics once, in the search's order).
+Each transition is written as ``obs action digest``, the digest a hash of every
+field of the ``Transition`` (state, reward, rule, path, object, bin, obs, info)
+with each float in its exact hex form. ``--compare`` names the transitions whose
+digests differ; ``--show`` prints them in full on the code it runs on.
+
+Scenes: ``default``, or a scene file's stem under scenes/ (``fine``, ``wide``),
+or a path to a TOML file.
+"""
+
+from __future__ import annotations
+
+import argparse
+import gzip
+import hashlib
+import sys
+import time
+from collections import deque
+from pathlib import Path
+from typing import Any, Iterator, Sequence
+
+from uarm_tui.sim.config import SceneConfig, load_scene
+from uarm_tui.sim.env import PickPlaceEnv
+
+SCENES = Path(__file__).resolve().parent.parent / "scenes"
+
+
+def scene_named(name: str) -> SceneConfig:
+    if name == "default":
+        return SceneConfig()
+    path = Path(name) if name.endswith(".toml") else SCENES / f"{name}.toml"
+    return load_scene(path)
+
+
+def bits(x: Any) -> Any:
+    """``x`` with every float replaced by its exact hex form (as tests/test_sim_properties.py)."""
+    if isinstance(x, float):
+        return x.hex()
+    if isinstance(x, (tuple, list)):
+        return tuple(bits(v) for v in x)
+    if isinstance(x, dict):
+        return tuple(sorted((k, bits(v)) for k, v in x.items()))
+    return x
+
+
+def transition_bits(t: Any) -> Any:
+    return bits((tuple(t.state), t.reward, t.rule.number, t.path, t.object, t.bin, t.obs, t.info))
+
+
+def transitions(scene: SceneConfig) -> Iterator[tuple[int, int, Any]]:
+    """(obs, action, transition) for every reachable non-terminal state and action."""
+    env = PickPlaceEnv(scene, cache=False)
+    model = env.model
+    starts = []
+    for k in range(len(env.layouts)):
+        base = model.start_state_of(k)
+        starts.append(base)
+        for where in env.start_positions:
+            starts.append(base._replace(gripper=env.lattice.cell(*where)))
+    seen = set(starts)
+    queue = deque(dict.fromkeys(starts))
+    while queue:
+        s = queue.popleft()
+        obs = model.codec.encode(s)
+        for a in range(model.n_actions):
+            t = model.step(s, a)
+            yield obs, a, t
+            if not t.terminated and t.state not in seen:
+                seen.add(t.state)
+                queue.append(t.state)
+
+
+def dump(name: str, out: Path) -> None:
+    t0 = time.perf_counter()
+    n = 0
+    with gzip.open(out / f"{name}.txt.gz", "wt") as f:
+        for obs, a, t in transitions(scene_named(name)):
+            digest = hashlib.blake2b(repr(transition_bits(t)).encode(), digest_size=8).hexdigest()
+            f.write(f"{obs} {a} {digest}\n")
+            n += 1
+    print(f"{name}: {n:,} transitions in {time.perf_counter() - t0:.1f} s -> {out / f'{name}.txt.gz'}")
+
+
+def read(path: Path) -> dict[tuple[int, int], str]:
+    with gzip.open(path, "rt") as f:
+        return {(int(o), int(a)): d for o, a, d in (line.split() for line in f)}
+
+
+def compare(old: Path, new: Path) -> int:
+    differ = 0
+    for path in sorted(old.glob("*.txt.gz")):
+        a, b = read(path), read(new / path.name)
+        changed = sorted(k for k in a.keys() & b.keys() if a[k] != b[k])
+        only = len(a.keys() ^ b.keys())
+        differ += len(changed) + only
+        print(f"{path.name}: {len(a):,} vs {len(b):,} transitions; {len(changed):,} differ; {only:,} in one only")
+        for obs, act in changed[:50]:
+            print(f"  {obs}:{act}")
+    return 1 if differ else 0
+
+
+def show(name: str, keys: Sequence[str]) -> None:
+    """Each transition as the search reaches it (the same history as in the dump)."""
+    want = {tuple(int(v) for v in k.split(":")) for k in keys}
+    env = PickPlaceEnv(scene_named(name), cache=False)
+    for obs, a, t in transitions(scene_named(name)):
+        if (obs, a) in want:
+            print(f"{obs}:{a} from {env.model.codec.describe(env.model.codec.decode(obs))} "
+                  f"{env.action_label(a)}: rule {t.rule.name}, object {t.object}, bin {t.bin}, "
+                  f"path {t.path[:2]}...{t.path[-1:]}")
+            want.discard((obs, a))
+            if not want:
+                return
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("scenes", nargs="*", default=["default", "fine", "wide"])
+    parser.add_argument("--out", type=Path, default=Path("transitions"))
+    parser.add_argument("--compare", nargs=2, type=Path, metavar=("OLD", "NEW"))
+    parser.add_argument("--show", nargs="+", metavar="OBS:ACTION")
+    args = parser.parse_args(argv)
+    if args.compare:
+        return compare(*args.compare)
+    if args.show:
+        show(args.scenes[0], args.show)
+        return 0
+    args.out.mkdir(parents=True, exist_ok=True)
+    import uarm_tui
+
+    print(f"simulator: {Path(uarm_tui.__file__).parent}")
+    for name in args.scenes:
+        dump(name, args.out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
