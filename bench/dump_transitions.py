@@ -58,10 +58,14 @@ def transition_bits(t: Any) -> Any:
     return bits((tuple(t.state), t.reward, t.rule.number, t.path, t.object, t.bin, t.obs, t.info))
 
 
-def transitions(scene: SceneConfig) -> Iterator[tuple[int, int, Any]]:
+def transitions(scene: SceneConfig, detect: str | None = None) -> Iterator[tuple[int, int, Any]]:
     """(obs, action, transition) for every reachable non-terminal state and action."""
     env = PickPlaceEnv(scene, cache=False)
     model = env.model
+    if detect is not None:  # the simulator's other contact detection
+        from uarm_tui.sim.physics import World
+
+        model.world = World(scene, detect=detect)
     starts = []
     for k in range(len(env.layouts)):
         base = model.start_state_of(k)
@@ -81,11 +85,11 @@ def transitions(scene: SceneConfig) -> Iterator[tuple[int, int, Any]]:
                 queue.append(t.state)
 
 
-def dump(name: str, out: Path) -> None:
+def dump(name: str, out: Path, detect: str | None) -> None:
     t0 = time.perf_counter()
     n = 0
     with gzip.open(out / f"{name}.txt.gz", "wt") as f:
-        for obs, a, t in transitions(scene_named(name)):
+        for obs, a, t in transitions(scene_named(name), detect):
             digest = hashlib.blake2b(repr(transition_bits(t)).encode(), digest_size=8).hexdigest()
             f.write(f"{obs} {a} {digest}\n")
             n += 1
@@ -110,11 +114,11 @@ def compare(old: Path, new: Path) -> int:
     return 1 if differ else 0
 
 
-def show(name: str, keys: Sequence[str]) -> None:
+def show(name: str, keys: Sequence[str], detect: str | None = None) -> None:
     """Each transition as the search reaches it (the same history as in the dump)."""
     want = {tuple(int(v) for v in k.split(":")) for k in keys}
     env = PickPlaceEnv(scene_named(name), cache=False)
-    for obs, a, t in transitions(scene_named(name)):
+    for obs, a, t in transitions(scene_named(name), detect):
         if (obs, a) in want:
             print(f"{obs}:{a} from {env.model.codec.describe(env.model.codec.decode(obs))} "
                   f"{env.action_label(a)}: rule {t.rule.name}, object {t.object}, bin {t.bin}, "
@@ -130,18 +134,20 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--out", type=Path, default=Path("transitions"))
     parser.add_argument("--compare", nargs=2, type=Path, metavar=("OLD", "NEW"))
     parser.add_argument("--show", nargs="+", metavar="OBS:ACTION")
+    parser.add_argument("--detect", choices=("swept", "stepped"), default=None,
+                        help="the contact detection (default: the simulator's own; older versions have no choice)")
     args = parser.parse_args(argv)
     if args.compare:
         return compare(*args.compare)
     if args.show:
-        show(args.scenes[0], args.show)
+        show(args.scenes[0], args.show, args.detect)
         return 0
     args.out.mkdir(parents=True, exist_ok=True)
     import uarm_tui
 
     print(f"simulator: {Path(uarm_tui.__file__).parent}")
     for name in args.scenes:
-        dump(name, args.out)
+        dump(name, args.out, args.detect)
     return 0
 
 

@@ -150,19 +150,30 @@ def every_move(scene: SceneConfig, starts: int | None = None):
 
 
 def check_moves(scene: SceneConfig, moves, keep) -> tuple[list, list, int]:
-    """Simulate the moves ``keep(depth)`` selects; the missed and invented contacts."""
-    world = World(scene)
+    """Simulate the moves ``keep(depth)`` selects; the missed and invented contacts.
+
+    Both detections are checked: the stepped one (``move(resolve=False)``, which
+    the swept queries only ever ask when they find a contact) must see every
+    contact deeper than ``MISSABLE_DEPTH``; the swept queries (``touches``) every
+    contact at all, and every one the stepped detection sees (the resolving runs
+    rely on it). Neither may report a move that stays ``CLEAR`` of everything."""
+    world, stepped = World(scene), World(scene, detect="stepped")
     missed, invented, checked = [], [], 0
     for move in moves:
         depth = swept_depth(scene, *move)
         if not keep(depth):
             continue
-        contact = world.move(*move, resolve=False) is None
+        contact = stepped.move(*move, resolve=False) is None
+        swept = world.touches(*move)
         checked += 1
         if depth > MISSABLE_DEPTH and not contact:
-            missed.append((depth, move))
-        if depth < -CLEAR and contact:
+            missed.append((depth, ("stepped", move)))
+        if (depth > 1e-9 or contact) and not swept:
+            missed.append((depth, ("swept", move)))
+        if depth < -CLEAR and (contact or swept):
             invented.append((depth, move))
+        if (world.move(*move, resolve=False) is None) != contact:
+            invented.append((depth, ("move(resolve=False) is not the stepped detection", move)))
     return missed, invented, checked
 
 

@@ -43,16 +43,24 @@ from uarm_tui.sim.layouts import XY, fits_in_opening, touches_bin
 
 __all__ = ["World", "MoveResult", "fits_in_opening", "touches_bin", "height_windows", "move_schedule"]
 
-try:  # Chipmunk's own calls: pymunk's wrappers add ~2 us of bookkeeping per step (for
-    # adding/removing bodies during a step, which this module never does) and build
-    # a Vec2d per velocity read.
-    from pymunk._chipmunk import lib as _cp
+# Chipmunk's own calls: pymunk's wrappers add microseconds of bookkeeping per call
+# (for adding and removing bodies during a step, which this module never does).
+from pymunk._chipmunk import ffi as _ffi  # noqa: E402
+from pymunk._chipmunk import lib as _cp  # noqa: E402
 
-    _RAW_STEP = _cp.cpSpaceStep
-    _RAW_VELOCITY = _cp.cpBodyGetVelocity
-    _RAW_SPIN = _cp.cpBodyGetAngularVelocity
-except (ImportError, AttributeError):  # pragma: no cover - other pymunk builds
-    _RAW_STEP = _RAW_VELOCITY = _RAW_SPIN = None
+_RAW_STEP = _cp.cpSpaceStep
+_RAW_VELOCITY = _cp.cpBodyGetVelocity
+_RAW_SPIN = _cp.cpBodyGetAngularVelocity
+WILDCARD = int(_ffi.cast("uintptr_t", ~0))  # CP_WILDCARD_COLLISION_TYPE, as pymunk's on_collision(None, None)
+ALL_BITS = 0xFFFFFFFF  # a ShapeFilter's default categories and mask
+_SHAPE_OUT = (_ffi.new("cpShape **"), _ffi.new("cpShape **"))  # cpArbiterGetShapes' out-parameters
+
+
+@_ffi.callback("cpCollisionBeginFunc")
+def _BEGIN(arbiter: Any, space: Any, data: Any) -> None:
+    """The begin handler of every rig: its ``userData`` is the rig."""
+    _ffi.from_handle(data)._touch(arbiter)
+
 
 MM = 1000.0
 GRIPPER, OBJECT, HELD_OBJECT, BIN = 1, 2, 3, 4  # collision types
@@ -120,42 +128,63 @@ class MoveResult:
 
 
 class _Rig:
-    """One Pymunk space with its bodies and the contact bookkeeping of a move."""
+    """One Pymunk space with its bodies and the contact bookkeeping of a move.
+
+    Built and driven through Chipmunk's own calls (pymunk's cffi ``lib``), making
+    exactly the calls that pymunk's ``Space``, ``Body``, ``Circle``, ``Segment``,
+    ``space.add`` and ``on_collision`` make, in the same order, without their
+    Python bookkeeping: a resolving run builds one of these for every contact, and
+    through pymunk's wrappers building it cost more than stepping it."""
 
     def __init__(self, scene: SceneConfig, holding: bool, resolve: bool, bin_xy: XY | None = None) -> None:
         self.scene = scene
         self.resolve = resolve
-        self.space = space = pymunk.Space()
-        space.damping = scene.physics.damping
+        self.space = space = _cp.cpSpaceNew()
+        _cp.cpSpaceSetDamping(space, scene.physics.damping)
         g, o, b = scene.gripper, scene.object, scene.bin
-        self.gripper = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-        self.finger = finger = pymunk.Circle(self.gripper, g.radius * MM)
-        finger.collision_type = GRIPPER
-        space.add(self.gripper, finger)
-        self.object: pymunk.Body | None = None
-        self.held: pymunk.Circle | None = None
+        self.gripper = _cp.cpBodyNewKinematic()
+        self.finger = finger = _cp.cpCircleShapeNew(self.gripper, g.radius * MM, (0.0, 0.0))
+        _cp.cpShapeSetCollisionType(finger, GRIPPER)
+        _cp.cpSpaceAddBody(space, self.gripper)
+        _cp.cpSpaceAddShape(space, finger)
+        self.object: Any = None
+        self.held: Any = None
+        self.bodies = [self.gripper]
+        self.shapes = [finger]
         if holding:
-            self.held = held = pymunk.Circle(self.gripper, o.radius * MM)
-            held.collision_type = HELD_OBJECT
-            space.add(held)
+            self.held = held = _cp.cpCircleShapeNew(self.gripper, o.radius * MM, (0.0, 0.0))
+            _cp.cpShapeSetCollisionType(held, HELD_OBJECT)
+            _cp.cpSpaceAddShape(space, held)
+            self.shapes.append(held)
         else:
-            self.object = pymunk.Body(o.mass, pymunk.moment_for_circle(o.mass, 0, o.radius * MM))
-            shape = pymunk.Circle(self.object, o.radius * MM)
-            shape.collision_type = OBJECT
-            shape.filter = pymunk.ShapeFilter(categories=CAT[OBJECT])
-            shape.friction = 0.5
-            space.add(self.object, shape)
+            self.object = _cp.cpBodyNew(o.mass, _cp.cpMomentForCircle(o.mass, 0.0, o.radius * MM, (0.0, 0.0)))
+            shape = _cp.cpCircleShapeNew(self.object, o.radius * MM, (0.0, 0.0))
+            _cp.cpShapeSetCollisionType(shape, OBJECT)
+            _cp.cpShapeSetFilter(shape, (0, CAT[OBJECT], ALL_BITS))
+            _cp.cpShapeSetFriction(shape, 0.5)
+            _cp.cpSpaceAddBody(space, self.object)
+            _cp.cpSpaceAddShape(space, shape)
+            self.bodies.append(self.object)
+            self.shapes.append(shape)
         hx, hy = (b.half_width - b.wall / 2) * MM, (b.half_depth - b.wall / 2) * MM
-        self.bin = pymunk.Body(b.mass, pymunk.moment_for_box(b.mass, (2 * hx, 2 * hy)))
+        self.bin = _cp.cpBodyNew(b.mass, _cp.cpMomentForBox(b.mass, 2 * hx, 2 * hy))
         self.bin_xy = (b.x, b.y) if bin_xy is None else bin_xy
-        self.bin.position = (self.bin_xy[0] * MM, self.bin_xy[1] * MM)
-        corners = [(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)]
-        walls = [pymunk.Segment(self.bin, corners[i], corners[(i + 1) % 4], b.wall / 2 * MM) for i in range(4)]
+        _cp.cpBodySetPosition(self.bin, (self.bin_xy[0] * MM, self.bin_xy[1] * MM))
+        self.corners = corners = [(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)]
+        self.wall_r = b.wall / 2 * MM
+        self.finger_r, self.object_r = g.radius * MM, o.radius * MM
+        walls = [_cp.cpSegmentShapeNew(self.bin, corners[i], corners[(i + 1) % 4], self.wall_r) for i in range(4)]
         for w in walls:
-            w.collision_type = BIN
-            w.filter = pymunk.ShapeFilter(categories=CAT[BIN])
-            w.friction = 0.5
-        space.add(self.bin, *walls)
+            _cp.cpShapeSetCollisionType(w, BIN)
+            _cp.cpShapeSetFilter(w, (0, CAT[BIN], ALL_BITS))
+            _cp.cpShapeSetFriction(w, 0.5)
+        _cp.cpSpaceAddBody(space, self.bin)
+        for w in walls:
+            _cp.cpSpaceAddShape(space, w)
+        self.walls = walls
+        self.bodies.append(self.bin)
+        self.shapes += walls
+        self.removed: set[Any] = set()  # bodies taken out of the space (pressed)
         # per-move state (hang and surround shape the height filters; the rest is
         # written by the contact handler)
         self.hang = 0.0
@@ -170,29 +199,47 @@ class _Rig:
         # first touch of an admitted pair is a contact. One handler for every pair
         # (registering one costs a fraction of four): the possible pairs are
         # fingers-object, fingers-bin, held object-bin and object-bin.
-        space.on_collision(None, None, begin=self._touch)
+        handler = _cp.cpSpaceAddCollisionHandler(space, WILDCARD, WILDCARD)
+        self._handle = _ffi.new_handle(self)
+        handler.userData = self._handle
+        handler.beginFunc = _BEGIN
 
-    def _touch(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data: object) -> None:
+    def __del__(self) -> None:
+        try:
+            _cp.cpSpaceFree(self.space)
+            for shape in self.shapes:
+                _cp.cpShapeFree(shape)
+            for body in self.bodies:
+                _cp.cpBodyFree(body)
+        except (AttributeError, TypeError):  # pragma: no cover - interpreter shutdown
+            pass
+
+    def _touch(self, arbiter: Any) -> None:
         """A standing object in a contact is knocked over; a bin in one is displaced."""
         self.contact = True
         if self.first is None:
             self.first = self.frac
         if self.resolve:
-            a, b = arbiter.shapes
-            kinds = (a.collision_type, b.collision_type)
+            a, b = _SHAPE_OUT
+            _cp.cpArbiterGetShapes(arbiter, a, b)
+            kinds = (_cp.cpShapeGetCollisionType(a[0]), _cp.cpShapeGetCollisionType(b[0]))
             self.knocked |= OBJECT in kinds
             self.bin_hit |= BIN in kinds
-        arbiter.process_collision = self.resolve
+        _cp.cpArbiterSetProcessCollision(arbiter, self.resolve)
 
     # --- running a move -----------------------------------------------------------
+    def position(self, body: Any) -> tuple[float, float]:
+        p = _cp.cpBodyGetPosition(body)
+        return p.x, p.y
+
     def place(self, start: Point, object_xy: tuple[float, float] | None, bin_xy: XY | None = None) -> None:
-        self.gripper.position = (start[0] * MM, start[1] * MM)
-        self.gripper.velocity = (0.0, 0.0)
+        _cp.cpBodySetPosition(self.gripper, (start[0] * MM, start[1] * MM))
+        _cp.cpBodySetVelocity(self.gripper, (0.0, 0.0))
         if self.object is not None and object_xy is not None:
-            self.object.position = (object_xy[0] * MM, object_xy[1] * MM)
+            _cp.cpBodySetPosition(self.object, (object_xy[0] * MM, object_xy[1] * MM))
         if bin_xy is not None and bin_xy != self.bin_xy:  # the layout's bin (at rest, unturned)
             self.bin_xy = bin_xy
-            self.bin.position = (bin_xy[0] * MM, bin_xy[1] * MM)
+            _cp.cpBodySetPosition(self.bin, (bin_xy[0] * MM, bin_xy[1] * MM))
         self.contact = self.knocked = self.bin_hit = False
         self.floor_xy = None
         self.first = None
@@ -205,9 +252,9 @@ class _Rig:
         return finger, held
 
     def _set_masks(self, masks: tuple[int, int]) -> None:
-        self.finger.filter = pymunk.ShapeFilter(categories=CAT[GRIPPER], mask=masks[0])
+        _cp.cpShapeSetFilter(self.finger, (0, CAT[GRIPPER], masks[0]))
         if self.held is not None:
-            self.held.filter = pymunk.ShapeFilter(categories=CAT[HELD_OBJECT], mask=masks[1])
+            _cp.cpShapeSetFilter(self.held, (0, CAT[HELD_OBJECT], masks[1]))
 
     def run(
         self, start: Point, target: Point, keep: frozenset[int], n: int, dt: float, split: bool = True
@@ -223,7 +270,7 @@ class _Rig:
         in ``n`` equal substeps with each one's filters taken at its end."""
         sx, sy, sz = start
         tx, ty, tz = target
-        self.gripper.velocity = ((tx - sx) * MM / (n * dt), (ty - sy) * MM / (n * dt))
+        _cp.cpBodySetVelocity(self.gripper, ((tx - sx) * MM / (n * dt), (ty - sy) * MM / (n * dt)))
         windows = height_windows(self.scene, self.hang)
         floor = self.held is not None and min(sz, tz) < self.hang - H_EPS
         if (floor or filters_vary(sz, tz, windows)) and not split:
@@ -234,8 +281,8 @@ class _Rig:
             path = self._run_level(start, target, keep, n, dt, self._mask_at(sz, windows))
         if path is None:
             return None
-        self.gripper.velocity = (0.0, 0.0)
-        self.gripper.position = (tx * MM, ty * MM)
+        _cp.cpBodySetVelocity(self.gripper, (0.0, 0.0))
+        _cp.cpBodySetPosition(self.gripper, (tx * MM, ty * MM))
         if not self.resolve:  # the kinematic body's positions, without a round trip through pymunk
             return straight_path(start, target, keep, n)
         path[-1] = target
@@ -248,14 +295,14 @@ class _Rig:
         self._set_masks(masks)
         sz, dz = start[2], target[2] - start[2]
         path: list[Point] = [start]
-        step, handle, resolve = _stepper(self.space), self.space._space, self.resolve
+        step, handle, resolve = _RAW_STEP, self.space, self.resolve
         for k in range(1, n + 1):
             self.frac = k / n
             step(handle, dt)
             if not resolve and self.contact:
                 return None
             if resolve and k in keep:
-                p = self.gripper.position
+                p = _cp.cpBodyGetPosition(self.gripper)
                 path.append((p.x / MM, p.y / MM, sz + dz * k / n))
         return path
 
@@ -268,7 +315,7 @@ class _Rig:
         sz, dz = start[2], target[2] - start[2]
         vertical = abs(start[0] - target[0]) < H_EPS and abs(start[1] - target[1]) < H_EPS
         path: list[Point] = [start]
-        step, handle = _stepper(self.space), self.space._space
+        step, handle = _RAW_STEP, self.space
         current: tuple[int, int] | None = None
         for k in range(1, n + 1):
             z = sz + dz * k / n
@@ -284,7 +331,7 @@ class _Rig:
             self.frac = k / n
             step(handle, dt)
             if k in keep:
-                p = self.gripper.position
+                p = _cp.cpBodyGetPosition(self.gripper)
                 path.append((p.x / MM, p.y / MM, z))
         return path
 
@@ -301,7 +348,7 @@ class _Rig:
             cuts += (self.hang,)
         schedule = move_schedule(sz, target[2], n, math.dist(start, target), cuts)
         path: list[Point] = [start]
-        step, handle, resolve = _stepper(self.space), self.space._space, self.resolve
+        step, handle, resolve = _RAW_STEP, self.space, self.resolve
         current: tuple[int, int] | None = None
         for f0, f1, k in schedule:
             z_mid = sz + dz * (f0 + f1) / 2
@@ -322,7 +369,7 @@ class _Rig:
             if not resolve and self.contact:
                 return None
             if resolve and k in keep:
-                p = self.gripper.position
+                p = _cp.cpBodyGetPosition(self.gripper)
                 path.append((p.x / MM, p.y / MM, sz + dz * k / n))
         return path
 
@@ -332,22 +379,26 @@ class _Rig:
         and the held object): pressed from above or below, not pushed. A pressed
         object topples where it stands and a pressed bin is displaced where it
         stands (both leave the space, so nothing pushes them afterwards)."""
-        pressed = set()
-        for shape, bits in ((self.finger, new[0]), (self.held, new[1])):
-            if shape is not None and bits:
-                pressed.update(self._overlapped(shape, bits))
+        pressed: list[Any] = []
+        for radius, bits in ((self.finger_r, new[0]), (None if self.held is None else self.object_r, new[1])):
+            if radius is not None and bits:
+                pressed += [b for b in self._overlapped(radius, bits) if b not in pressed]
         if pressed and self.first is None:
             self.first = at
         if not pressed or not resolve:
             return bool(pressed)
         for body in pressed:
-            self.knocked |= body is self.object
-            self.bin_hit |= body is self.bin
-            self.space.remove(body, *body.shapes)
+            self.knocked |= body == self.object
+            self.bin_hit |= body == self.bin
+            self.removed.add(body)
+            _cp.cpSpaceRemoveBody(self.space, body)
+            for shape in self.shapes:
+                if _cp.cpShapeGetBody(shape) == body:
+                    _cp.cpSpaceRemoveShape(self.space, shape)
         return True
 
-    def _overlapped(self, shape: pymunk.Circle, bits: int) -> list[pymunk.Body]:
-        """The bodies of categories ``bits`` that ``shape`` (a disc on the gripper)
+    def _overlapped(self, r: float, bits: int) -> list[Any]:
+        """The bodies of categories ``bits`` that a disc of radius ``r`` on the gripper
         overlaps in the plane now, by Chipmunk's own circle-circle and
         circle-segment tests on the bodies' current transforms. (Pymunk's
         ``shape_query`` tests against the other shapes' cached geometry, which
@@ -355,21 +406,21 @@ class _Rig:
         placed, was still where the space was built, so a press on a move's
         first substep, from the object's top, was missed and then resolved as
         a sideways shove.)"""
-        cx, cy = self.gripper.position
-        r = shape.radius
+        cx, cy = self.position(self.gripper)
         out = []
         obj = self.object
-        if bits & CAT[OBJECT] and obj is not None and obj.space is not None:
-            (ox, oy), d = obj.position, r + next(iter(obj.shapes)).radius
+        if bits & CAT[OBJECT] and obj is not None and obj not in self.removed:
+            (ox, oy), d = self.position(obj), r + self.object_r
             if (ox - cx) ** 2 + (oy - cy) ** 2 < d * d:
                 out.append(obj)
-        if bits & CAT[BIN] and self.bin.space is not None:
-            for wall in self.bin.shapes:
-                ax, ay = self.bin.local_to_world(wall.a)
-                bx, by = self.bin.local_to_world(wall.b)
-                dx, dy = bx - ax, by - ay
+        if bits & CAT[BIN] and self.bin not in self.removed:
+            corners, to_world = self.corners, _cp.cpBodyLocalToWorld
+            for i in range(4):
+                a = to_world(self.bin, corners[i])
+                b = to_world(self.bin, corners[(i + 1) % 4])
+                ax, ay, dx, dy = a.x, a.y, b.x - a.x, b.y - a.y
                 t = min(max((dx * (cx - ax) + dy * (cy - ay)) / (dx * dx + dy * dy), 0.0), 1.0)
-                px, py, d = ax + dx * t - cx, ay + dy * t - cy, r + wall.radius
+                px, py, d = ax + dx * t - cx, ay + dy * t - cy, r + self.wall_r
                 if px * px + py * py < d * d:
                     out.append(self.bin)
                     break
@@ -382,19 +433,19 @@ class _Rig:
             return
         if self.first is None:
             self.first = at
-        p = self.gripper.position
-        self.floor_xy = (p.x / MM, p.y / MM)
+        x, y = self.position(self.gripper)
+        self.floor_xy = (x / MM, y / MM)
         self.knocked = True
-        self.space.remove(self.held)
+        _cp.cpSpaceRemoveShape(self.space, self.held)
         self.held = None
 
     def forget_contacts(self, dt: float) -> None:
         """After an aborted move, part the shapes and step until Chipmunk drops the
         ignored contact from its cache, so it cannot hide a contact in a later move."""
-        self.gripper.velocity = (0.0, 0.0)
-        self.gripper.position = (1e9, 1e9)
-        step, handle = _stepper(self.space), self.space._space
-        for _ in range(self.space.collision_persistence + 2):
+        _cp.cpBodySetVelocity(self.gripper, (0.0, 0.0))
+        _cp.cpBodySetPosition(self.gripper, (1e9, 1e9))
+        step, handle = _RAW_STEP, self.space
+        for _ in range(_cp.cpSpaceGetCollisionPersistence(self.space) + 2):
             step(handle, dt)
 
     def settle(self, dt: float) -> None:
@@ -403,30 +454,24 @@ class _Rig:
         rest = self.scene.physics.rest_speed * MM
         bodies = [b for b in (self.object, self.bin) if b is not None]
         at_rest = _at_rest_check(bodies, rest)
-        step, handle = _stepper(self.space), self.space._space
+        step, handle = _RAW_STEP, self.space
         for i in range(self.scene.physics.settle_steps):
             if i % 4 == 0 and at_rest():
                 break
             step(handle, dt)
 
     def bin_pose(self) -> tuple[float, float, float]:
-        p = self.bin.position
-        return (p.x / MM, p.y / MM, self.bin.angle)
+        x, y = self.position(self.bin)
+        return (x / MM, y / MM, _cp.cpBodyGetAngle(self.bin))
+
+    def object_xy(self) -> XY:
+        x, y = self.position(self.object)
+        return (x / MM, y / MM)
 
 
-def _stepper(space: pymunk.Space) -> Callable[[Any, float], None]:
-    """``step(handle, dt)``: Chipmunk's step where available, else pymunk's."""
-    if _RAW_STEP is not None:
-        return _RAW_STEP
-    return lambda handle, dt: space.step(dt)  # pragma: no cover - other pymunk builds
-
-
-def _at_rest_check(bodies: list[pymunk.Body], rest: float) -> Callable[[], bool]:
+def _at_rest_check(handles: list[Any], rest: float) -> Callable[[], bool]:
     """``at_rest()``: every body slower than ``rest`` and turning slower than 1e-4 rad/s.
     The speed is computed exactly as pymunk's ``Vec2d.length`` does."""
-    if _RAW_VELOCITY is None:  # pragma: no cover - other pymunk builds
-        return lambda: all(b.velocity.length < rest and abs(b.angular_velocity) < 1e-4 for b in bodies)
-    handles = [b._body for b in bodies]
     velocity, spin, sqrt = _RAW_VELOCITY, _RAW_SPIN, math.sqrt
 
     def at_rest() -> bool:
@@ -459,17 +504,145 @@ def _thinned(n: int) -> frozenset[int]:
     return frozenset(list(range(stride, n, stride)) + [n])
 
 
-class World:
-    """Simulates moves for one scene. Reuses two contact-detecting spaces (gripper
-    empty / holding) and builds a fresh resolving space whenever a contact occurs;
-    ``full_runs`` counts the resolving runs."""
+QUERY_SLACK = 1e-4  # mm added to a swept query's radius: Chipmunk sees contacts at 4e-7 mm of clearance
+
+
+class _Probe:
+    """A Pymunk space that is only ever queried, never stepped: the standing object
+    and the bin's walls, each shape in its filter category. A move is one straight
+    segment at constant speed; between two heights at which a filter changes (a
+    *stretch*) the fingers, and a held object, admit a fixed set of categories, so
+    one ``segment_query_first`` with the disc's radius per disc and stretch finds
+    the first contact along it (Chipmunk counts a segment that starts inside a
+    shape as a hit at its start, so presses are found too)."""
 
     def __init__(self, scene: SceneConfig) -> None:
         self.scene = scene
+        self.space = space = pymunk.Space()
+        g, o, b = scene.gripper, scene.object, scene.bin
+        self.finger_r = g.radius * MM + QUERY_SLACK
+        self.held_r = o.radius * MM + QUERY_SLACK
+        self.object = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        shape = pymunk.Circle(self.object, o.radius * MM)
+        shape.filter = pymunk.ShapeFilter(categories=CAT[OBJECT])
+        hx, hy = (b.half_width - b.wall / 2) * MM, (b.half_depth - b.wall / 2) * MM
+        self.bin = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        corners = [(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)]
+        walls = [pymunk.Segment(self.bin, corners[i], corners[(i + 1) % 4], b.wall / 2 * MM) for i in range(4)]
+        for w in walls:
+            w.filter = pymunk.ShapeFilter(categories=CAT[BIN])
+        space.add(self.object, shape, self.bin, *walls)
+        self.at: tuple[XY | None, XY | None] = (None, None)
+        self.filters = {bits: pymunk.ShapeFilter(mask=bits) for bits in range(16)}
+
+    def place(self, object_xy: XY | None, bin_xy: XY) -> None:
+        if object_xy != self.at[0] and object_xy is not None:
+            self.object.position = (object_xy[0] * MM, object_xy[1] * MM)
+            self.space.reindex_shapes_for_body(self.object)
+        if bin_xy != self.at[1]:
+            self.bin.position = (bin_xy[0] * MM, bin_xy[1] * MM)
+            self.space.reindex_shapes_for_body(self.bin)
+        self.at = (object_xy, bin_xy)
+
+    def first_contact(self, start: Point, target: Point, hang: float | None, standing: bool, surround: bool) -> float | None:
+        """A lower bound on where along the move (as a fraction) the stepped
+        detection would see its first contact; ``None``: it sees none. Each
+        stretch is queried a little beyond its ends (``SNAP`` of travel, where a
+        stepped move moves a height crossing), so it covers every sample that the
+        stepping checks with that stretch's filters."""
+        sx, sy, sz = start
+        tx, ty, tz = target
+        dz = tz - sz
+        holding = hang is not None
+        windows = height_windows(self.scene, hang or 0.0)
+        length = math.dist(start, target)
+        pad = SNAP / length if length > 0.0 else 0.0
+        first: float | None = None
+        if holding and min(sz, tz) < hang - H_EPS:  # the held object would reach the floor where z = hang
+            first = (hang - sz) / dz - pad
+        cuts: list[float] = []
+        if dz != 0.0:
+            for c in [c for w in windows for c in w] + ([hang] if holding else []):
+                f = (c - sz) / dz
+                if 0.0 < f < 1.0:
+                    cuts.append(f)
+        cuts.sort()
+        bounds = [0.0, *cuts, 1.0]
+        (b_lo, b_hi), (o_lo, o_hi), (h_lo, h_hi) = windows
+        query, filters = self.space.segment_query_first, self.filters
+        for f0, f1 in zip(bounds, bounds[1:]):
+            if first is not None and f0 - pad >= first:
+                break
+            z = sz + dz * (f0 + f1) / 2
+            finger = (CAT[BIN] if b_lo < z < b_hi else 0) | (
+                CAT[OBJECT] if standing and not surround and o_lo < z < o_hi else 0
+            )
+            held = CAT[BIN] if holding and h_lo < z < h_hi else 0
+            if not (finger or held):
+                continue
+            a, b = max(0.0, f0 - pad), min(1.0, f1 + pad)
+            pa = ((sx + (tx - sx) * a) * MM, (sy + (ty - sy) * a) * MM)
+            pb = ((sx + (tx - sx) * b) * MM, (sy + (ty - sy) * b) * MM)
+            for bits, radius in ((finger, self.finger_r), (held, self.held_r)):
+                if bits:
+                    hit = query(pa, pb, radius, filters[bits])
+                    if hit is not None:
+                        f = a + (b - a) * hit.alpha
+                        first = f if first is None else min(first, f)
+        return first
+
+
+class World:
+    """Simulates moves for one scene. Contacts are detected by swept queries
+    (:class:`_Probe`; ``detect="stepped"``: by stepping a reusable contact-detecting
+    space, gripper empty / holding, every substep, as before); a fresh resolving
+    space is built whenever a contact occurs. ``full_runs`` counts the resolving
+    runs, ``stepped_checks`` the moves the stepped detection ran for (the
+    ``detect="swept"`` fallback, see :meth:`move`)."""
+
+    def __init__(self, scene: SceneConfig, detect: str = "swept") -> None:
+        if detect not in ("swept", "stepped"):
+            raise ValueError(f"detect must be 'swept' or 'stepped', got {detect!r}")
+        self.scene = scene
+        self.detect = detect
         self._fast = {False: _Rig(scene, holding=False, resolve=False), True: _Rig(scene, holding=True, resolve=False)}
+        self._probe = _Probe(scene)
         b = scene.bin
         self.bin_home = (b.x, b.y, 0.0)
         self.full_runs = 0
+        self.stepped_checks = 0
+
+    def touches(
+        self,
+        start: Point,
+        target: Point,
+        engaged: bool,
+        hang: float | None,
+        object_xy: tuple[float, float] | None,
+        bin_xy: XY | None = None,
+    ) -> bool:
+        """Whether the swept queries find a contact on this move (a superset of the
+        contacts the stepped detection sees; the tests check both against
+        independent geometry)."""
+        bin_xy = (self.scene.bin.x, self.scene.bin.y) if bin_xy is None else bin_xy
+        self._probe.place(object_xy, bin_xy)
+        surround = _surrounds(start, target, engaged, object_xy)
+        return self._probe.first_contact(start, target, hang, object_xy is not None, surround) is not None
+
+    def _stepped_first(
+        self, start: Point, target: Point, holding: bool, hang: float | None, surround: bool,
+        object_xy: tuple[float, float] | None, bin_xy: XY, keep: frozenset[int], n: int, dt: float,
+    ) -> float | None:
+        """The stepped detection: where along the move it first saw a contact
+        (``None``: the move is contact-free)."""
+        self.stepped_checks += 1
+        rig = self._fast[holding]
+        rig.place(start, object_xy, bin_xy)
+        rig.hang, rig.surround = hang or 0.0, surround
+        if rig.run(start, target, keep, n, dt) is not None:
+            return None
+        rig.forget_contacts(dt)
+        return rig.first
 
     def move(
         self,
@@ -494,28 +667,42 @@ class World:
         n = max(1, math.ceil(length / self.scene.physics.substep - 1e-9))
         dt = self.scene.physics.substep / self.scene.physics.speed
         keep = _thinned(n)
-        surround = (
-            not engaged
-            and object_xy is not None
-            and abs(start[0] - target[0]) < H_EPS
-            and abs(start[1] - target[1]) < H_EPS
-            and abs(start[0] - object_xy[0]) < H_EPS
-            and abs(start[1] - object_xy[1]) < H_EPS
-        )
-        rig = self._fast[holding]
-        rig.place(start, object_xy, bin_xy)
-        rig.hang, rig.surround = hang or 0.0, surround
-        path = rig.run(start, target, keep, n, dt)
-        if path is not None:
+        surround = _surrounds(start, target, engaged, object_xy)
+
+        def free() -> MoveResult:
+            path = straight_path(start, target, keep, n)
             return MoveResult(tuple(path), False, False, object_xy, (bin_xy[0], bin_xy[1], 0.0))
-        detected = rig.first
-        rig.forget_contacts(dt)
+
+        def stepped() -> float | None:
+            """The stepped detection's first contact (``None``: contact-free)."""
+            return self._stepped_first(start, target, holding, hang, surround, object_xy, bin_xy, keep, n, dt)
+
+        detected: float | None = None
+        known = self.detect == "stepped"  # whether ``detected`` is the stepped detection's
+        if known:
+            bound = detected = stepped()
+        else:
+            # The swept queries find every contact the stepped detection would
+            # (and, rarely, a graze of under MISSABLE_DEPTH that it steps over):
+            # no contact, no physics. A contact is confirmed below by the
+            # resolving runs, or by the stepped detection where they cannot tell.
+            self._probe.place(object_xy, bin_xy)
+            bound = self._probe.first_contact(start, target, hang, object_xy is not None, surround)
+            if bound is not None and not resolve:
+                bound = detected = stepped()
+                known = True
+        if bound is None:
+            return free()
         if not resolve:
             return None
         # Resolve the contact in a fresh space: first in equal substeps (the stepping
         # the default scene's outcomes were made with), and again split at every
         # height crossing if that run saw its first contact more than a substep
-        # after the detecting pass did (a contact equal substeps step over).
+        # after the stepped detection did (a contact equal substeps step over). The
+        # swept bound is at or before that detection, so a first contact within a
+        # substep of the bound needs no stepped detection; a later one asks it.
+        # The split run steps exactly as the stepped detection does: when it sees
+        # no contact, neither does that detection, and the move is contact-free.
         self.full_runs += 1
         for split in (False, True):
             full = _Rig(self.scene, holding, resolve=True, bin_xy=bin_xy)
@@ -523,11 +710,30 @@ class World:
             full.hang, full.surround = hang or 0.0, surround
             path = full.run(start, target, keep, n, dt, split=split)
             assert path is not None
-            if full.first is not None and detected is not None and full.first <= detected + 1 / n + 1e-12:
+            if split or full.first is None:
+                continue
+            if not known and full.first <= bound + 1 / n + 1e-12:
                 break
+            if not known:
+                detected, known = stepped(), True
+            if detected is not None and full.first <= detected + 1 / n + 1e-12:
+                break
+        if full.first is None:
+            return free()
         full.settle(dt)
         obj = full.floor_xy
         if full.object is not None:
-            p = full.object.position
-            obj = (p.x / MM, p.y / MM)
+            obj = full.object_xy()
         return MoveResult(tuple(path), full.knocked, full.bin_hit, obj, full.bin_pose())
+
+
+def _surrounds(start: Point, target: Point, engaged: bool, object_xy: tuple[float, float] | None) -> bool:
+    """An open gripper moving vertically at the object's xy surrounds it."""
+    return (
+        not engaged
+        and object_xy is not None
+        and abs(start[0] - target[0]) < H_EPS
+        and abs(start[1] - target[1]) < H_EPS
+        and abs(start[0] - object_xy[0]) < H_EPS
+        and abs(start[1] - object_xy[1]) < H_EPS
+    )
