@@ -12,7 +12,7 @@ every reachable non-terminal state through ``SceneModel.step`` with the cache of
 (one model, so every transition runs the physics once, in the search's order).
 Each transition is written as ``obs action digest``, the digest a hash of every
 field of the ``Transition`` (state, reward, rule, path, object, bin, obs, info)
-with each float in its exact hex form. ``--compare`` names the transitions whose
+with each float in its exact hex form (``transition_bits`` of the property tests). ``--compare`` names the transitions whose
 digests differ; ``--show`` prints them in full on the code it runs on.
 
 Scenes: ``default``, or a scene file's stem under scenes/ (``fine``, ``wide``),
@@ -33,7 +33,10 @@ from typing import Any, Iterator, Sequence
 from uarm_tui.sim.config import SceneConfig, load_scene
 from uarm_tui.sim.env import PickPlaceEnv
 
-SCENES = Path(__file__).resolve().parent.parent / "scenes"
+ROOT = Path(__file__).resolve().parent.parent
+SCENES = ROOT / "scenes"
+sys.path.insert(0, str(ROOT / "tests"))
+from test_sim_properties import transition_bits  # noqa: E402  (every field, floats in exact hex)
 
 
 def scene_named(name: str) -> SceneConfig:
@@ -41,21 +44,6 @@ def scene_named(name: str) -> SceneConfig:
         return SceneConfig()
     path = Path(name) if name.endswith(".toml") else SCENES / f"{name}.toml"
     return load_scene(path)
-
-
-def bits(x: Any) -> Any:
-    """``x`` with every float replaced by its exact hex form (as tests/test_sim_properties.py)."""
-    if isinstance(x, float):
-        return x.hex()
-    if isinstance(x, (tuple, list)):
-        return tuple(bits(v) for v in x)
-    if isinstance(x, dict):
-        return tuple(sorted((k, bits(v)) for k, v in x.items()))
-    return x
-
-
-def transition_bits(t: Any) -> Any:
-    return bits((tuple(t.state), t.reward, t.rule.number, t.path, t.object, t.bin, t.obs, t.info))
 
 
 def transitions(scene: SceneConfig, detect: str | None = None) -> Iterator[tuple[int, int, Any]]:

@@ -21,12 +21,16 @@ that scale); everything outside this module is in metres.
   hits the floor there, is knocked out of the grip and topples where it hit.
 
 Speed without losing exactness: every non-terminal action is contact-free
-(a contact always topples the object or displaces the bin). So every move
-first runs in a reusable Pymunk space in which contacts are detected but not
-resolved. The first time a contact would be resolved, the whole move is run
-again in a freshly built space, from the same exact start, with contacts
-resolved and bodies left to settle. Terminal outcomes therefore never depend
-on earlier episodes.
+(a contact always topples the object or displaces the bin). A move is one
+straight segment at constant speed, so whether it touches anything is asked of
+Pymunk once per height stretch, by a swept query (``Space.segment_query_first``
+with the disc's radius and the stretch's filter categories) in a space that is
+never stepped: no contact, no stepping at all. At a contact the whole move is
+run in a freshly built space, from the same exact start, with contacts resolved
+and bodies left to settle, so terminal outcomes never depend on earlier
+episodes. The queries find every contact the former stepped detection found (a
+test checks it), and that detection still runs where the resolving runs need
+its verdict (``World.move``), so every transition is the one it gave.
 """
 
 from __future__ import annotations
@@ -43,8 +47,9 @@ from uarm_tui.sim.layouts import XY, fits_in_opening, touches_bin
 
 __all__ = ["World", "MoveResult", "fits_in_opening", "touches_bin", "height_windows", "move_schedule"]
 
-# Chipmunk's own calls: pymunk's wrappers add microseconds of bookkeeping per call
-# (for adding and removing bodies during a step, which this module never does).
+# Chipmunk's own calls (pymunk 7's cffi module): pymunk's wrappers add microseconds
+# of bookkeeping per call (for adding and removing bodies during a step, which this
+# module never does).
 from pymunk._chipmunk import ffi as _ffi  # noqa: E402
 from pymunk._chipmunk import lib as _cp  # noqa: E402
 
@@ -490,11 +495,16 @@ def straight_path(start: Point, target: Point, keep: frozenset[int], n: int) -> 
     tx, ty, tz = target
     dz = tz - sz
     path = [start]
-    for k in sorted(keep):
+    for k in _sorted(keep):
         f = k / n
         path.append((sx + (tx - sx) * f, sy + (ty - sy) * f, sz + dz * k / n))
     path[-1] = target
     return path
+
+
+@functools.lru_cache(maxsize=None)
+def _sorted(keep: frozenset[int]) -> tuple[int, ...]:
+    return tuple(sorted(keep))
 
 
 @functools.lru_cache(maxsize=None)
@@ -533,7 +543,9 @@ class _Probe:
             w.filter = pymunk.ShapeFilter(categories=CAT[BIN])
         space.add(self.object, shape, self.bin, *walls)
         self.at: tuple[XY | None, XY | None] = (None, None)
-        self.filters = {bits: pymunk.ShapeFilter(mask=bits) for bits in range(16)}
+        self._space = space._space
+        self._hit = _ffi.new("cpSegmentQueryInfo *")
+        self._heights: dict[float | None, tuple[tuple[Window, Window, Window], tuple[float, ...]]] = {}
 
     def place(self, object_xy: XY | None, bin_xy: XY) -> None:
         if object_xy != self.at[0] and object_xy is not None:
@@ -543,6 +555,15 @@ class _Probe:
             self.bin.position = (bin_xy[0] * MM, bin_xy[1] * MM)
             self.space.reindex_shapes_for_body(self.bin)
         self.at = (object_xy, bin_xy)
+
+    def _windows(self, hang: float | None) -> tuple[tuple[Window, Window, Window], tuple[float, ...]]:
+        """The height windows for ``hang`` and the tip heights where a filter changes."""
+        got = self._heights.get(hang)
+        if got is None:
+            windows = height_windows(self.scene, hang or 0.0)
+            cuts = tuple(c for w in windows for c in w) + (() if hang is None else (hang,))
+            got = self._heights[hang] = (windows, cuts)
+        return got
 
     def first_contact(self, start: Point, target: Point, hang: float | None, standing: bool, surround: bool) -> float | None:
         """A lower bound on where along the move (as a fraction) the stepped
@@ -554,29 +575,27 @@ class _Probe:
         tx, ty, tz = target
         dz = tz - sz
         holding = hang is not None
-        windows = height_windows(self.scene, hang or 0.0)
+        windows, heights = self._windows(hang)
         length = math.dist(start, target)
         pad = SNAP / length if length > 0.0 else 0.0
         first: float | None = None
         if holding and min(sz, tz) < hang - H_EPS:  # the held object would reach the floor where z = hang
             first = (hang - sz) / dz - pad
-        cuts: list[float] = []
+        bounds = [0.0, 1.0]
         if dz != 0.0:
-            for c in [c for w in windows for c in w] + ([hang] if holding else []):
-                f = (c - sz) / dz
-                if 0.0 < f < 1.0:
-                    cuts.append(f)
-        cuts.sort()
-        bounds = [0.0, *cuts, 1.0]
+            cuts = [f for f in ((c - sz) / dz for c in heights) if 0.0 < f < 1.0]
+            if cuts:
+                cuts.sort()
+                bounds = [0.0, *cuts, 1.0]
         (b_lo, b_hi), (o_lo, o_hi), (h_lo, h_hi) = windows
-        query, filters = self.space.segment_query_first, self.filters
-        for f0, f1 in zip(bounds, bounds[1:]):
+        object_ok = standing and not surround
+        query, space, hit = _cp.cpSpaceSegmentQueryFirst, self._space, self._hit
+        for i in range(len(bounds) - 1):
+            f0, f1 = bounds[i], bounds[i + 1]
             if first is not None and f0 - pad >= first:
                 break
             z = sz + dz * (f0 + f1) / 2
-            finger = (CAT[BIN] if b_lo < z < b_hi else 0) | (
-                CAT[OBJECT] if standing and not surround and o_lo < z < o_hi else 0
-            )
+            finger = (CAT[BIN] if b_lo < z < b_hi else 0) | (CAT[OBJECT] if object_ok and o_lo < z < o_hi else 0)
             held = CAT[BIN] if holding and h_lo < z < h_hi else 0
             if not (finger or held):
                 continue
@@ -584,11 +603,9 @@ class _Probe:
             pa = ((sx + (tx - sx) * a) * MM, (sy + (ty - sy) * a) * MM)
             pb = ((sx + (tx - sx) * b) * MM, (sy + (ty - sy) * b) * MM)
             for bits, radius in ((finger, self.finger_r), (held, self.held_r)):
-                if bits:
-                    hit = query(pa, pb, radius, filters[bits])
-                    if hit is not None:
-                        f = a + (b - a) * hit.alpha
-                        first = f if first is None else min(first, f)
+                if bits and query(space, pa, pb, radius, (0, ALL_BITS, bits), hit) != _ffi.NULL:
+                    f = a + (b - a) * hit.alpha
+                    first = f if first is None else min(first, f)
         return first
 
 
@@ -612,22 +629,19 @@ class World:
         self.full_runs = 0
         self.stepped_checks = 0
 
-    def touches(
-        self,
-        start: Point,
-        target: Point,
-        engaged: bool,
-        hang: float | None,
-        object_xy: tuple[float, float] | None,
-        bin_xy: XY | None = None,
-    ) -> bool:
+    def touches(self, start: Point, target: Point, engaged: bool, hang: float | None, object_xy: XY | None,
+                bin_xy: XY | None = None) -> bool:
         """Whether the swept queries find a contact on this move (a superset of the
         contacts the stepped detection sees; the tests check both against
-        independent geometry)."""
+        independent geometry). The arguments are ``move``'s."""
         bin_xy = (self.scene.bin.x, self.scene.bin.y) if bin_xy is None else bin_xy
+        return self._swept(start, target, hang, object_xy, bin_xy, _surrounds(start, target, engaged, object_xy)) is not None
+
+    def _swept(self, start: Point, target: Point, hang: float | None, object_xy: XY | None, bin_xy: XY,
+               surround: bool) -> float | None:
+        """The swept queries' bound on the first contact (``None``: no contact)."""
         self._probe.place(object_xy, bin_xy)
-        surround = _surrounds(start, target, engaged, object_xy)
-        return self._probe.first_contact(start, target, hang, object_xy is not None, surround) is not None
+        return self._probe.first_contact(start, target, hang, object_xy is not None, surround)
 
     def _stepped_first(
         self, start: Point, target: Point, holding: bool, hang: float | None, surround: bool,
@@ -686,8 +700,7 @@ class World:
             # (and, rarely, a graze of under MISSABLE_DEPTH that it steps over):
             # no contact, no physics. A contact is confirmed below by the
             # resolving runs, or by the stepped detection where they cannot tell.
-            self._probe.place(object_xy, bin_xy)
-            bound = self._probe.first_contact(start, target, hang, object_xy is not None, surround)
+            bound = self._swept(start, target, hang, object_xy, bin_xy, surround)
             if bound is not None and not resolve:
                 bound = detected = stepped()
                 known = True
