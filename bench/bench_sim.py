@@ -12,13 +12,21 @@ the OS allows it), best of ``--repeat`` runs of identical work:
 (b) a training-like mix: the exact action stream (with its resets) of a
     Q-learning run with the default settings and seed 0, replayed.
 
-"cache off" steps every action through Pymunk; "cache on, warm" replays the stream
-after the cache holds all of it; "cache on, cold" starts from an empty cache, so
-it includes simulating every distinct transition once (what a fresh training
-run sees). Figures are printed against the issue's floors (5,000/s cache off,
-150,000/s cache on, warm) and against references measured in the same run: a
-bare Pymunk ``Space.step`` loop (one kinematic and one dynamic disc, apart) and
+"cache off" steps every action through Pymunk, contacts found by the swept
+queries; "cache off, stepped" the same with the former stepped detection
+(``World(detect="stepped")``, a space stepped every substep of every move) as a
+reference; "cache on, warm" replays the stream after the cache holds all of it;
+"cache on, cold" starts from an empty cache, so it includes simulating every
+distinct transition once (what a fresh training run sees). Figures are printed
+against the floors (5,000/s cache off, 150,000/s cache on, warm), the goals of
+issue 24 (cache off: 25,000/s random policy, 30,000/s training mix, both about
+0.3x Taxi) and references measured in the same run: a bare Pymunk
+``Space.step`` loop (one kinematic and one dynamic disc, apart) and
 Gymnasium's ``Taxi`` (newest version, unwrapped) random-policy step rate.
+
+Time is the process's CPU time (``--clock wall``: elapsed time), so other
+processes on a shared machine slow a figure less; the references are timed the
+same way, and the ratios to them are the figures to compare across runs.
 """
 
 from __future__ import annotations
@@ -37,9 +45,11 @@ import pymunk
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.trainer import Trainer
 from uarm_tui.sim import PickPlaceEnv
+from uarm_tui.sim.physics import World
 
 FLOOR_OFF = 5_000.0
 FLOOR_ON = 150_000.0
+GOAL_OFF = {"(a) random policy": 25_000.0, "(b) training mix": 30_000.0}  # issue 24's moonshots, cache off
 RESET = -1  # marks a reset in an action stream
 
 
@@ -54,14 +64,26 @@ def pin_to_one_core(cpu: int | None) -> str:
         return "not pinned (single-threaded, one core at a time)"
 
 
+CLOCK = {"cpu": time.process_time, "wall": time.perf_counter}
+clock = CLOCK["cpu"]
+
+
 def best_rate(work: Callable[[], int], repeat: int) -> float:
     """Best of ``repeat`` runs, in units of work per second."""
     best = 0.0
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = clock()
         n = work()
-        best = max(best, n / (time.perf_counter() - t0))
+        best = max(best, n / max(clock() - t0, 1e-9))
     return best
+
+
+def uncached(detect: str = "swept") -> PickPlaceEnv:
+    """The default scene with the cache off and the given contact detection."""
+    env = PickPlaceEnv(cache=False)
+    if detect != "swept":
+        env.model.world = World(env.scene, detect=detect)
+    return env
 
 
 # --- references -------------------------------------------------------------------
@@ -160,7 +182,8 @@ def measure(stream: list[int], repeat: int, off_actions: int) -> dict[str, float
     replay(warm, [RESET] + stream)
     n = sum(1 for a in stream if a >= 0)
     return {
-        "off": best_rate(lambda: replay(PickPlaceEnv(cache=False), head), repeat),
+        "off": best_rate(lambda: replay(uncached(), head), repeat),
+        "stepped": best_rate(lambda: replay(uncached("stepped"), head), repeat),
         "cold": best_rate(lambda: replay(PickPlaceEnv(cache=True), [RESET] + stream), repeat),
         "warm": best_rate(lambda: replay(warm, [RESET] + stream), repeat),
         "actions": float(n),
@@ -175,13 +198,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--repeat", type=int, default=3, help="runs per figure; the best counts (default 3)")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--cpu", type=int, default=None, help="CPU to pin to (default: the last allowed one)")
+    parser.add_argument("--clock", choices=sorted(CLOCK), default="cpu", help="the process's CPU time (default) or wall time")
     args = parser.parse_args(argv)
+    global clock
+    clock = CLOCK[args.clock]
     pinned = pin_to_one_core(args.cpu)
     off_actions = 3_000 if args.quick else 10_000
     random_actions = 50_000 if args.quick else 300_000
 
     print(f"uarm-tui simulator benchmark  ({platform.python_implementation()} {platform.python_version()}, "
-          f"pymunk {pymunk.version}, gymnasium {gymnasium.__version__}, {pinned})")
+          f"pymunk {pymunk.version}, gymnasium {gymnasium.__version__}, {pinned}, {args.clock} time)")
     ref_pymunk = best_rate(lambda: pymunk_steps(100_000 if not args.quick else 20_000), args.repeat)
     ref_taxi = best_rate(lambda: taxi_steps(200_000 if not args.quick else 50_000, args.seed), args.repeat)
     print(f"reference: bare pymunk Space.step        {ref_pymunk:12,.0f} steps/s")
@@ -197,13 +223,19 @@ def main(argv: Sequence[str] | None = None) -> int:
     rows = [(name, measure(stream, args.repeat, off_actions)) for name, stream in
             (("(a) random policy", rand), ("(b) training mix", train))]
     print()
-    print(f"{'workload':19} {'mode':15} {'actions/s':>11} {'vs floor':>9} {'= pymunk steps':>15} {'vs ' + taxi_id():>11}")
+    print(f"{'workload':19} {'mode':19} {'actions/s':>11} {'vs floor':>9} {'vs goal':>8} {'vs stepped':>10} "
+          f"{'= pymunk steps':>15} {'vs ' + taxi_id():>11}")
     for name, m in rows:
-        for mode, key, floor in (("cache off", "off", FLOOR_OFF), ("cache on, warm", "warm", FLOOR_ON), ("cache on, cold", "cold", None)):
+        for mode, key, floor in (("cache off", "off", FLOOR_OFF), ("cache off, stepped", "stepped", FLOOR_OFF),
+                                 ("cache on, warm", "warm", FLOOR_ON), ("cache on, cold", "cold", None)):
             rate = m[key]
             vs = f"{rate / floor:8.2f}x" if floor else f"{'-':>9}"
-            print(f"{name:19} {mode:15} {rate:11,.0f} {vs} {ref_pymunk / rate:15.1f} {rate / ref_taxi:10.3f}x")
+            goal = f"{rate / GOAL_OFF[name]:7.2f}x" if key == "off" else f"{'-':>8}"
+            old = f"{rate / m['stepped']:9.2f}x" if key == "off" else f"{'-':>10}"
+            print(f"{name:19} {mode:19} {rate:11,.0f} {vs} {goal} {old} {ref_pymunk / rate:15.1f} {rate / ref_taxi:10.3f}x")
     print()
+    print("goals (issue 24, moonshots): cache off, 25,000/s for the random policy and 30,000/s in the training mix "
+          f"(about 0.3x {taxi_id()}); \"vs stepped\": the swept queries against the stepped detection, same run")
     print(f"floors: {FLOOR_OFF:,.0f}/s with physics on every action (cache off), {FLOOR_ON:,.0f}/s with the cache "
           "(warm); \"vs floor\" >= 1.00x means met")
     print("\"= pymunk steps\": one action costs as much time as this many bare pymunk steps")
