@@ -23,6 +23,14 @@ Run:  python bench/bench_train.py            (about two minutes)
     Floor: ours >= 2x Taxi (steady state; the cold figure is printed beside it).
 (c) ``uarm-tui --help`` wall time by subprocess, median of ``--repeat`` runs,
     against ``python -c pass`` measured the same way. Floor: under 0.3 s.
+(d) The main command as a user waits for it: ``uarm-tui train --seed 0`` as a
+    whole process (interpreter start and imports included), beside a script
+    with the same Q-learning settings on Gymnasium's newest Taxi (epsilon 0.3
+    decaying by 3e-5 per episode, learn rate 0.5, discount 0.8, at most 100
+    actions per episode, as many episodes as our run takes, one CSV row per
+    episode and the table saved with NumPy), each the median of ``--repeat``
+    processes, wall time and the children's CPU time. Goal (issue 24): at most
+    1.0x the Taxi script.
 """
 
 from __future__ import annotations
@@ -194,6 +202,67 @@ def bench_gymnasium(cold: int, chunk: int, repeat: int) -> bool:
     return ratio >= FLOOR_RATIO
 
 
+# --- (d) the whole main command -----------------------------------------------------------
+TAXI_SCRIPT = """
+import csv, random, sys, numpy as np, gymnasium
+episodes, out = int(sys.argv[1]), sys.argv[2]
+taxi = max((k for k in gymnasium.registry if k.startswith("Taxi-v")), key=lambda k: int(k.split("-v")[1]))
+env = gymnasium.make(taxi).unwrapped
+n_s, n_a = env.observation_space.n, env.action_space.n
+q = [[0.0] * n_a for _ in range(n_s)]
+rng = random.Random(0)
+eps, rows = 0.3, []
+for ep in range(episodes):
+    s, _ = env.reset(seed=ep)
+    total, steps = 0.0, 0
+    for steps in range(1, 101):
+        a = rng.randrange(n_a) if rng.random() < eps else max(range(n_a), key=q[s].__getitem__)
+        s2, r, term, trunc, _ = env.step(a)
+        q[s][a] += 0.5 * (r + (0.0 if term else 0.8 * max(q[s2])) - q[s][a])
+        s, total = s2, total + r
+        if term:
+            break
+    rows.append((ep, int(term), total, steps, f"{eps:.6f}"))
+    eps = max(0.0, eps - 3e-5)
+with open(out + ".csv", "w", newline="") as f:
+    csv.writer(f).writerows(rows)
+np.savez(out + ".npz", q=np.array(q))
+"""
+
+
+def median_process(cmd: list[str], repeat: int) -> tuple[float, float]:
+    """Median wall time and median CPU time (user + system) of ``repeat`` runs of ``cmd``."""
+    import resource
+
+    walls, cpus = [], []
+    for _ in range(repeat):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        t0 = time.perf_counter()
+        subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=True)
+        walls.append(time.perf_counter() - t0)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return statistics.median(walls), statistics.median(cpus)
+
+
+def bench_command(repeat: int, episodes: int = 2502) -> bool:
+    script = shutil.which("uarm-tui") or str(Path(sys.executable).with_name("uarm-tui"))
+    print(f"\n(d) the whole main command, median of {repeat} processes (wall / CPU time)")
+    with tempfile.TemporaryDirectory() as d:
+        ours = median_process([script, "train", "--seed", "0", "--out-dir", f"{d}/t", "--replays-dir", f"{d}/r",
+                               "--quiet", "--force"], repeat)
+        taxi = median_process([sys.executable, "-c", TAXI_SCRIPT, str(episodes), f"{d}/taxi"], repeat)
+        with open(f"{d}/taxi.csv") as f:
+            taxi_steps = sum(int(row.split(",")[3]) for row in f)
+    print(f"  uarm-tui train --seed 0 (2,502 episodes, 10,246 steps, the greedy checks, the solver, all files)"
+          f"  {ours[0]:.3f} s / {ours[1]:.3f} s")
+    print(f"  Taxi script, same Q-learning settings ({episodes:,} episodes, {taxi_steps:,} steps)"
+          f"  {taxi[0]:.3f} s / {taxi[1]:.3f} s (reference)")
+    ratio = ours[1] / taxi[1]
+    print(f"  ours / Taxi: {ours[0] / taxi[0]:.2f}x wall, {ratio:.2f}x CPU; goal <= 1.0x: {'MET' if ratio <= 1.0 else 'NOT MET'}")
+    return True
+
+
 # --- (c) --help ----------------------------------------------------------------------------
 def median_wall(cmd: list[str], repeat: int) -> float:
     times = []
@@ -226,6 +295,7 @@ def main() -> int:
     ap.add_argument("--chunk", type=int, default=None, help="steps per steady-state run of (b) (default 200,000)")
     ap.add_argument("--repeat", type=int, default=3, help="runs of each training and steady-state measurement")
     ap.add_argument("--help-repeat", type=int, default=11, help="runs of each start-up measurement")
+    ap.add_argument("--only-command", action="store_true", help="only (d), the whole main command beside the Taxi script")
     ap.add_argument("--child-core", type=int, help=argparse.SUPPRESS)
     ap.add_argument("--child-command", type=int, help=argparse.SUPPRESS)
     args = ap.parse_args()
@@ -242,7 +312,11 @@ def main() -> int:
     import platform
 
     print(f"uarm-tui training benchmark: Python {platform.python_version()}, {platform.machine()}, {pin_to_one_core()}\n")
+    if args.only_command:
+        bench_command(args.repeat)
+        return 0
     results = [bench_training(repeat), bench_gymnasium(cold, chunk, repeat), bench_help(args.help_repeat)]
+    bench_command(repeat if args.quick else max(args.repeat, 5))
     print("\nall floors met" if all(results) else "\nsome floors missed (see MISS above)")
     return 0
 
