@@ -5,6 +5,7 @@ Run:  python bench/dump_transitions.py default fine wide --out /tmp/new
       PYTHONPATH=/tmp/base python bench/dump_transitions.py default fine wide --out /tmp/old
       python bench/dump_transitions.py --compare /tmp/old /tmp/new
       python bench/dump_transitions.py fine --show OBS:ACTION [OBS:ACTION ...]
+      python bench/dump_transitions.py fine --explain /tmp/old /tmp/new
 
 A breadth-first search from every start of every layout (the scene's start and,
 for scenes with exploring starts, every start position) steps every action of
@@ -13,7 +14,10 @@ every reachable non-terminal state through ``SceneModel.step`` with the cache of
 Each transition is written as ``obs action digest``, the digest a hash of every
 field of the ``Transition`` (state, reward, rule, path, object, bin, obs, info)
 with each float in its exact hex form (``transition_bits`` of the property tests). ``--compare`` names the transitions whose
-digests differ; ``--show`` prints them in full on the code it runs on.
+digests differ; ``--show`` prints them in full on the code it runs on; ``--explain``
+sorts the differing transitions of a scene into kinds by what the move was and
+what it does now on the code it runs on (for issue 19: every one a vertical
+press onto the standing object from its top, which now topples it where it stood).
 
 Scenes: ``default``, or a scene file's stem under scenes/ (``fine``, ``wide``),
 or a path to a TOML file.
@@ -116,17 +120,54 @@ def show(name: str, keys: Sequence[str], detect: str | None = None) -> None:
                 return
 
 
+def explain(name: str, old: Path, new: Path) -> None:
+    """Count the differing transitions of ``name`` by kind (see the module docstring)."""
+    import collections
+    import math
+
+    from uarm_tui.sim.interface import Place
+
+    a, b = read(old / f"{name}.txt.gz"), read(new / f"{name}.txt.gz")
+    model = PickPlaceEnv(scene_named(name), cache=False).model
+    lat, scene = model.lattice, model.scene
+    kinds: collections.Counter = collections.Counter()
+    for obs, act in sorted(k for k in a if a[k] != b.get(k)):
+        s = model.codec.decode(obs)
+        x, y, z = lat.cell_point(s.gripper)
+        tx, ty, tz = lat.cell_point(lat.move_target(s.gripper, act)) if lat.is_move(act) else (x, y, z)
+        standing = s.place == Place.STANDING
+        ox, oy = lat.xy_point(s.slot) if standing else (math.nan, math.nan)
+        t = model.step(s, act)
+        kinds[(
+            "vertical press from the object's top" if standing and abs(tx - x) < 1e-9 and abs(ty - y) < 1e-9
+            and tz < z and abs(z - scene.object.height) < 1e-9
+            and math.hypot(x - ox, y - oy) < scene.gripper.radius + scene.object.radius else "other",
+            "closed" if s.engaged else "open",
+            t.rule.name,
+            "object where it stood" if t.object is not None and math.hypot(t.object[0] - ox, t.object[1] - oy) < 1e-9
+            else "object moved",
+        )] += 1
+    print(f"{name}: {sum(kinds.values()):,} transitions differ")
+    for kind, count in kinds.most_common():
+        print(f"  {count:>8,}  " + ", ".join(kind))
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("scenes", nargs="*", default=["default", "fine", "wide"])
     parser.add_argument("--out", type=Path, default=Path("transitions"))
     parser.add_argument("--compare", nargs=2, type=Path, metavar=("OLD", "NEW"))
     parser.add_argument("--show", nargs="+", metavar="OBS:ACTION")
+    parser.add_argument("--explain", nargs=2, type=Path, metavar=("OLD", "NEW"))
     parser.add_argument("--detect", choices=("swept", "stepped"), default=None,
                         help="the contact detection (default: the simulator's own; older versions have no choice)")
     args = parser.parse_args(argv)
     if args.compare:
         return compare(*args.compare)
+    if args.explain:
+        for name in args.scenes:
+            explain(name, *args.explain)
+        return 0
     if args.show:
         show(args.scenes[0], args.show, args.detect)
         return 0
