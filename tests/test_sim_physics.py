@@ -4,14 +4,16 @@
 scene's numbers alone it computes, for one straight move, how deep the moving
 shapes (the fingers, a held object) get into the bodies they overlap in height
 (the standing object, the bin's walls, the floor), exactly, over the whole move.
-The simulator's contact-detecting pass must report a contact for every move
-that goes deeper than ``MISSABLE_DEPTH`` and none for a move that stays clear.
+The simulator's stepped contact detection must report a contact for every move
+that goes deeper than ``MISSABLE_DEPTH``, its swept queries one for every move
+that touches at all and for every move the stepped detection reports, and
+neither one for a move that stays clear.
 The moves are every move of several scenes (from every lattice point, in every
 situation) that comes within 3 mm of touching, where a contact can be missed,
 and a seeded sample of the rest, including the scenes the review found missing
 contacts in (an off-lattice bin, a longer substep); ``bench/bench_layouts.py
---contacts`` simulates every move. Then the three scripted physics cases of
-issue 11.
+--contacts`` simulates every move. Then the scripted physics cases of issue
+11, and issue 19's vertical presses.
 """
 
 from __future__ import annotations
