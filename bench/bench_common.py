@@ -31,13 +31,14 @@ def pin_to_one_core(cpu: int | None = None) -> str:
         return "not pinned (single-threaded, one core at a time)"
 
 
-def best_rate(work: Callable[[], int], repeat: int) -> float:
-    """Best of ``repeat`` runs, in units of work per second."""
+def best_rate(work: Callable[[], int], repeat: int, clock: Callable[[], float] = time.perf_counter) -> float:
+    """Best of ``repeat`` runs, in units of work per second (``clock``: wall time by
+    default; ``time.process_time`` for CPU time on a loaded machine)."""
     best = 0.0
     for _ in range(repeat):
-        t0 = time.perf_counter()
+        t0 = clock()
         n = work()
-        best = max(best, n / (time.perf_counter() - t0))
+        best = max(best, n / max(clock() - t0, 1e-9))
     return best
 
 

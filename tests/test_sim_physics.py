@@ -4,14 +4,16 @@
 scene's numbers alone it computes, for one straight move, how deep the moving
 shapes (the fingers, a held object) get into the bodies they overlap in height
 (the standing object, the bin's walls, the floor), exactly, over the whole move.
-The simulator's contact-detecting pass must report a contact for every move
-that goes deeper than ``MISSABLE_DEPTH`` and none for a move that stays clear.
+The simulator's stepped contact detection must report a contact for every move
+that goes deeper than ``MISSABLE_DEPTH``, its swept queries one for every move
+that touches at all and for every move the stepped detection reports, and
+neither one for a move that stays clear.
 The moves are every move of several scenes (from every lattice point, in every
 situation) that comes within 3 mm of touching, where a contact can be missed,
 and a seeded sample of the rest, including the scenes the review found missing
 contacts in (an off-lattice bin, a longer substep); ``bench/bench_layouts.py
---contacts`` simulates every move. Then the three scripted physics cases of
-issue 11.
+--contacts`` simulates every move. Then the scripted physics cases of issue
+11, and issue 19's vertical presses.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ from uarm_tui.sim.config import MISSABLE_DEPTH, SceneConfig
 from uarm_tui.sim.factory import scene_from_mapping
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.lattice import Lattice
+from uarm_tui.sim.model import SceneModel
 from uarm_tui.sim.physics import World
 
 EPS = 1e-9
@@ -150,19 +153,30 @@ def every_move(scene: SceneConfig, starts: int | None = None):
 
 
 def check_moves(scene: SceneConfig, moves, keep) -> tuple[list, list, int]:
-    """Simulate the moves ``keep(depth)`` selects; the missed and invented contacts."""
-    world = World(scene)
+    """Simulate the moves ``keep(depth)`` selects; the missed and invented contacts.
+
+    Both detections are checked: the stepped one (``move(resolve=False)``, which
+    the swept queries only ever ask when they find a contact) must see every
+    contact deeper than ``MISSABLE_DEPTH``; the swept queries (``touches``) every
+    contact at all, and every one the stepped detection sees (the resolving runs
+    rely on it). Neither may report a move that stays ``CLEAR`` of everything."""
+    world, stepped = World(scene), World(scene, detect="stepped")
     missed, invented, checked = [], [], 0
     for move in moves:
         depth = swept_depth(scene, *move)
         if not keep(depth):
             continue
-        contact = world.move(*move, resolve=False) is None
+        contact = stepped.move(*move, resolve=False) is None
+        swept = world.touches(*move)
         checked += 1
         if depth > MISSABLE_DEPTH and not contact:
-            missed.append((depth, move))
-        if depth < -CLEAR and contact:
+            missed.append((depth, ("stepped", move)))
+        if (depth > 1e-9 or contact) and not swept:
+            missed.append((depth, ("swept", move)))
+        if depth < -CLEAR and (contact or swept):
             invented.append((depth, move))
+        if (world.move(*move, resolve=False) is None) != contact:
+            invented.append((depth, ("move(resolve=False) is not the stepped detection", move)))
     return missed, invented, checked
 
 
@@ -244,3 +258,64 @@ def test_a_carried_object_level_with_the_rim_passes_over_it(z, rule):
         if terminated:
             break
     assert info["rule_name"] == rule
+
+
+PRESS_SCENES = {  # name: [scene] table
+    "lattice": {},
+    "relative": {"actions": "relative"},
+    "fine lattice": {"step": 0.01},  # neighbouring xy overlap the object: open presses too
+    "fine relative": {"step": 0.01, "actions": "relative"},
+}
+
+
+def vertical_presses(model):
+    """Every vertical move onto the standing object from a height at or above its
+    top (the fingers' base exactly on it included) to one below it, open or
+    closed, from every lattice xy whose fingers overlap the object in the plane
+    (an open gripper at the object's own xy surrounds it instead: left out)."""
+    scene, lat = model.scene, model.lattice
+    o, g = scene.object, scene.gripper
+    start = model.start_state
+    for cell in range(lat.n_cells):
+        x, y, z = lat.cell_point(cell)
+        apart = math.hypot(x - o.x, y - o.y)
+        if apart >= g.radius + o.radius or z < o.height - EPS:
+            continue
+        for engaged in (False, True):
+            if not engaged and apart < EPS:
+                continue
+            for a in range(lat.n_moves):
+                if lat.blocked(cell, a):
+                    continue
+                tx, ty, tz = lat.cell_point(lat.move_target(cell, a))
+                if abs(tx - x) < EPS and abs(ty - y) < EPS and tz < o.height - EPS:
+                    yield start._replace(gripper=cell, engaged=engaged), a
+
+
+@pytest.mark.parametrize("name", sorted(PRESS_SCENES))
+def test_a_vertical_press_topples_the_object_where_it_stands(name):
+    """Issue 19: from the object's top (its first substep already overlaps the
+    object) the press was missed and the object shoved 10 mm in +x; from higher up
+    it was found. Every such press, open or closed, lattice and relative moves."""
+    model = SceneModel(scene_from_mapping(PRESS_SCENES[name]), cache=False)
+    o = model.scene.object
+    presses = list(vertical_presses(model))
+    assert len(presses) >= {"lattice": 6, "relative": 1, "fine lattice": 500, "fine relative": 17}[name]
+    wrong = []
+    for s, a in presses:
+        t = model.step(s, a)
+        ox, oy, oz = t.object
+        if t.rule.name != "toppled" or math.hypot(ox - o.x, oy - o.y) > 1e-9 or t.bin != model.bin_pose(s):
+            wrong.append((model.lattice.cell_point(s.gripper), s.engaged, model.lattice.label(a), t.rule.name, t.object))
+    assert not wrong, f"{len(wrong)} of {len(presses)} presses, e.g. {wrong[:3]}"
+
+
+def test_the_press_of_issue_19_as_reported():
+    """Relative moves: down to the object's top, close, down once more."""
+    env = PickPlaceEnv(scene_from_mapping({"actions": "relative"}), cache=False)
+    env.reset(seed=0)
+    for a in [5] * 5 + [6]:
+        env.step(a)
+    _, _, terminated, _, info = env.step(5)
+    assert terminated and info["rule_name"] == "toppled"
+    assert math.hypot(info["object"][0] + 0.30, info["object"][1] + 0.10) < 1e-9 and info["object"][2] == 0.0
