@@ -26,21 +26,32 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_seed(p, "run seed for a new table (default 0, or the table's)")
     from uarm_tui.learn.config import AGENTS  # a tuple of names: light
 
-    p.add_argument("--agent", choices=AGENTS, help="the learner of a new table (default qlearning; a loaded table keeps its own); n switches it in the dashboard")
+    p.add_argument("--agent", choices=AGENTS, help="the learner of a new table (default qlearning, dqn with [scene] observation = \"features\"; a loaded table keeps its own); n switches it in the dashboard")
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from uarm_tui.commands.common import resolve_run
 
+    from uarm_tui.learn.config import agents_for, default_agent
+
     settings = resolve_run(args)
+    features = settings.scene.features
+    agent = getattr(args, "agent", None) or (settings.loaded.agent if settings.loaded else default_agent(features))
+    if agent not in agents_for(features):  # refused here, in one line, not inside the dashboard
+        from uarm_tui.learn.agents import make_agent
+        from uarm_tui.sim.factory import make_env
+
+        make_agent(agent, None, settings.learn, make_env(settings.scene))
+    if agent == "dqn":
+        from uarm_tui.learn.function_values import require_torch
+
+        require_torch()  # without the [deep] extra: one line now, not a traceback in the worker
     check_terminal()
 
     from uarm_tui.ui.app import run_dashboard
 
-    return run_dashboard(
-        settings.scene, settings.learn, args.table, settings.seed, loaded=settings.loaded, agent=getattr(args, "agent", None) or "qlearning",
-    )
+    return run_dashboard(settings.scene, settings.learn, args.table, settings.seed, loaded=settings.loaded, agent=agent)
 
 
 def check_terminal() -> None:

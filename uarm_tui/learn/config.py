@@ -15,6 +15,12 @@ FUNCTION_AGENTS = ("linear-q", "dqn")  # learners over the feature observation (
 AGENTS = TABULAR_AGENTS + FUNCTION_AGENTS
 
 
+def default_agent(features: bool) -> str:
+    """The learner of a new run when none is named: the report's Q-learning, or DQN
+    on the feature observation (which no table can read)."""
+    return "dqn" if features else "qlearning"
+
+
 def agents_for(features: bool) -> tuple[str, ...]:
     """The learners that read a scene's observation: the function learners the
     feature vector, the tabular ones every other view."""

@@ -71,27 +71,25 @@ class FilePicker(ModalScreen[Path | None]):
 
 
 class LearnerPicker(ModalScreen[str | None]):
-    """The learners (``uarm_tui.learn.config.AGENTS``); enter picks one, escape cancels."""
+    """The learners that read the scene's observation (``learn.config.agents_for``);
+    enter picks one, escape cancels."""
 
     BINDINGS = [Binding("escape", "cancel", "cancel")]
 
-    def __init__(self, current: str) -> None:
+    def __init__(self, current: str, agents: tuple[str, ...]) -> None:
         super().__init__()
         self.current = current
+        self.agents = agents
 
     def compose(self) -> ComposeResult:
-        from uarm_tui.learn.config import AGENTS
-
         with Vertical(id="dialog"):
             yield Label("Train with which learner? (a new learner starts an empty table)", id="question")
-            options = [Option(name + ("  [dim](now)[/dim]" if name == self.current else ""), id=name) for name in AGENTS]
+            options = [Option(name + ("  [dim](now)[/dim]" if name == self.current else ""), id=name) for name in self.agents]
             yield OptionList(*options, id="learners")
             yield Label("enter: choose   escape: cancel", classes="hint")
 
     def on_mount(self) -> None:
-        from uarm_tui.learn.config import AGENTS
-
-        self.query_one(OptionList).highlighted = AGENTS.index(self.current) if self.current in AGENTS else 0
+        self.query_one(OptionList).highlighted = self.agents.index(self.current) if self.current in self.agents else 0
 
     def on_option_list_option_selected(self, event: OptionList.OptionSelected) -> None:
         self.dismiss(event.option.id)
@@ -100,24 +98,27 @@ class LearnerPicker(ModalScreen[str | None]):
         self.dismiss(None)
 
 
-RACE_DEFAULT = ("qlearning", "sarsa", "dyna-q")
+RACE_DEFAULT = ("qlearning", "sarsa", "dyna-q", "linear-q", "dqn")  # ticked at first, of those the scene allows
 RACE_SIZES = (2, 4)  # at least, at most
 
 
 class RacePicker(ModalScreen["list[str] | None"]):
-    """Tick 2 to 4 learners (space), enter starts the race, escape cancels."""
+    """Tick 2 to 4 of the learners that read the scene's observation (space), enter
+    starts the race, escape cancels."""
 
     BINDINGS = [Binding("escape", "cancel", "cancel"), Binding("enter", "start", "start", priority=True)]
+
+    def __init__(self, agents: tuple[str, ...]) -> None:
+        super().__init__()
+        self.agents = agents
 
     def compose(self) -> ComposeResult:
         from textual.widgets import SelectionList
 
-        from uarm_tui.learn.config import AGENTS
-
         lo, hi = RACE_SIZES
         with Vertical(id="dialog"):
             yield Label(f"Race which learners? Tick {lo} to {hi} (space), then enter.", id="question")
-            yield SelectionList[str](*((name, name, name in RACE_DEFAULT) for name in AGENTS), id="racers")
+            yield SelectionList[str](*((name, name, name in RACE_DEFAULT) for name in self.agents), id="racers")
             yield Label("", id="race-problem")
             yield Label("space: tick   enter: start   escape: cancel", classes="hint")
 
@@ -127,10 +128,8 @@ class RacePicker(ModalScreen["list[str] | None"]):
         return list(self.query_one(SelectionList).selected)
 
     def action_start(self) -> None:
-        from uarm_tui.learn.config import AGENTS
-
         lo, hi = RACE_SIZES
-        names = [a for a in AGENTS if a in self.chosen()]
+        names = [a for a in self.agents if a in self.chosen()]
         if not lo <= len(names) <= hi:
             self.query_one("#race-problem", Label).update(f"tick {lo} to {hi} learners ({len(names)} ticked)")
             return

@@ -23,6 +23,7 @@ from textual.widgets import Footer, Static
 from textual.worker import Worker, WorkerState
 
 from uarm_tui.errors import UarmError
+from uarm_tui.learn.config import agents_for
 from uarm_tui.learn.run_state import RunState
 from uarm_tui.sim.factory import PickPlaceEnv
 from uarm_tui.ui.models.context import DashboardContext
@@ -357,7 +358,7 @@ class TrainingScreen(Screen):
 
             self._after_confirm(f"The table has unsaved learning. Switch to {name} (an empty table)?", switch, "Switch anyway")
 
-        self.app.push_screen(LearnerPicker(current), chosen)
+        self.app.push_screen(LearnerPicker(current, agents_for(self.ctx.scene.features)), chosen)
 
     def action_race(self) -> None:
         from uarm_tui.ui.screens.race import RaceScreen
@@ -374,7 +375,7 @@ class TrainingScreen(Screen):
 
         self.session.pause()
         self._update_metrics()
-        self.app.push_screen(RacePicker(), chosen)
+        self.app.push_screen(RacePicker(agents_for(self.ctx.scene.features)), chosen)
 
     def action_save(self) -> None:
         self.session.save(self.ctx.table_dir)
