@@ -82,7 +82,7 @@ async def test_the_scene_view_shows_the_episodes_layout(tmp_path, model):
         layout = frame.layout
         assert layout is not None and layout["index"] == screen.session.env.layout
         (ox, oy), (bx, by) = layout["object"], layout["bin"]
-        assert f"layout {layout['index'] + 1}: object ({ox:+.2f}, {oy:+.2f}) · bin ({bx:+.2f}, {by:+.2f})" in screen_text(app)
+        assert f"layout {layout['index']}: object ({ox:+.2f}, {oy:+.2f}) · bin ({bx:+.2f}, {by:+.2f})" in screen_text(app)
         assert "bin in place" in screen_text(app) or "DISPLACED" in screen_text(app)
 
 
@@ -225,4 +225,4 @@ async def test_a_replay_of_a_random_scene_starts_at_its_layout_and_steps_to_the_
         await pilot.press("end")
         await wait_for(pilot, lambda: not screen.animating, what="still")
         assert screen.position == len(replay.steps)
-        assert f"layout {k + 1}: object ({ox:+.2f}, {oy:+.2f})" in screen_text(app)
+        assert f"layout {k}: object ({ox:+.2f}, {oy:+.2f})" in screen_text(app)

@@ -341,3 +341,40 @@ async def test_a_damaged_history_is_skipped_and_the_table_still_loads(tmp_path, 
         screen = training(app)
         await wait_for(pilot, lambda: any("history not shown" in n.message for n in app._notifications), what="the note")
         assert screen.history.count == 0 and screen.session.progress.episodes == 30
+
+
+# --- issue 20: what a new user sees -----------------------------------------------------
+
+ROOT_SCENES = Path(__file__).resolve().parents[1] / "scenes"
+
+
+@pytest.fixture(scope="module")
+def wide_model() -> SceneModel:
+    from uarm_tui.sim.config import load_scene
+
+    return SceneModel(load_scene(ROOT_SCENES / "wide.toml"))
+
+
+def wide_app(tmp_path: Path, wide_model: SceneModel, **kw) -> UarmApp:
+    scene = wide_model.scene
+    return UarmApp(DashboardContext(scene, LearnConfig(min_episodes=10**6, max_episodes=10**6), 0, table_dir=tmp_path / "tables", replay_dir=tmp_path / "replays", model=wide_model, **kw))
+
+
+@pytest.mark.parametrize("size", [(120, 40), (80, 24)])
+@run_async
+async def test_before_the_first_episode_the_scene_and_the_heatmap_show_the_same_layout(tmp_path, wide_model, size):
+    app = wide_app(tmp_path, wide_model)
+    async with app.run_test(size=size) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        await wait_for(pilot, lambda: screen.frame.picks is not None, what="the worker's first frame")
+        first = screen.session.env.layouts[0]
+        (ox, oy), (bx, by) = first["object"], first["bin"]
+        assert (ox, oy) != (wide_model.scene.object.x, wide_model.scene.object.y)  # the scene file's base object is not layout 0's
+        scene = screen.query_one(SceneView).frame
+        assert scene.layout is not None and scene.layout["index"] == 0
+        assert scene.snapshot.object[:2] == pytest.approx((ox, oy)) and scene.snapshot.bin[:2] == pytest.approx((bx, by))
+        assert screen.heatmap_data().title.endswith("· layout 0's start")
+        assert screen.frame.q_obs == screen.session.env.observe(screen.session.env.layout_start_obs(0))
+        text = screen_text(app)
+        assert "layout 0" in text and "layout 1" not in text  # numbered from 0, as `solve --layouts`

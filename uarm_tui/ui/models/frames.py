@@ -32,11 +32,11 @@ class SceneFrame:
     layout: dict[str, Any] | None = None  # the episode's start layout (``info["layout"]``), random scenes only
 
 
-def layout_text(layout: dict[str, Any], layouts: int | None = None) -> str:
-    """``layout 3 of 24: object (-0.28, -0.10) · bin (-0.23, -0.09)``."""
+def layout_text(layout: dict[str, Any]) -> str:
+    """``layout 3: object (-0.28, -0.10) · bin (-0.23, -0.09)``; numbered from 0,
+    as ``solve --layouts``, ``test --layouts`` and ``reset(options={"layout": 3})``."""
     (ox, oy), (bx, by) = layout["object"], layout["bin"]
-    of = f" of {layouts}" if layouts else ""
-    return f"layout {layout['index'] + 1}{of}: object ({ox:+.2f}, {oy:+.2f}) · bin ({bx:+.2f}, {by:+.2f})"
+    return f"layout {layout['index']}: object ({ox:+.2f}, {oy:+.2f}) · bin ({bx:+.2f}, {by:+.2f})"
 
 
 def snapshot_of(rec: Any) -> SceneSnapshot:

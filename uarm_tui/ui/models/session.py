@@ -271,7 +271,7 @@ class TrainingSession:
     def run(self, publisher: Publisher) -> None:
         """The worker's body: returns after :meth:`close`."""
         self.publisher = publisher
-        self._publish_between(SceneFrame(start_snapshot(self.env.scene), caption="ready"))
+        self._publish_between(self.ready_frame("ready"))
         while True:
             with self._cond:
                 while not (self._closing or self._commands or self._demand()):
@@ -326,7 +326,7 @@ class TrainingSession:
             self.agent_name = cmd.agent or self.agent_name
             self._install(cmd.table, cmd.progress, cmd.stop_reason, cmd.source, cmd.history)
             self.publisher.replaced(cmd.text)
-            self._publish_between(SceneFrame(start_snapshot(self.env.scene), caption=cmd.text))
+            self._publish_between(self.ready_frame(cmd.text))
 
     def _pause_with(self, text: str) -> None:
         """Pause training and say why."""
@@ -411,6 +411,12 @@ class TrainingSession:
         self._after_episode(r, stop)
         last = before[0] or start_snapshot(self.env.scene, self.layout_now())
         self._publish_between(SceneFrame(last, caption=_episode_caption(summary), layout=self.layout_now()))
+
+    def ready_frame(self, caption: str) -> SceneFrame:
+        """The picture before any episode: in a scene with several layouts, the first
+        one's (layout 0, whose start the heatmap shows too), not the scene file's base."""
+        layout = dict(self.env.layouts[0]) if len(self.env.layouts) > 1 else None
+        return SceneFrame(start_snapshot(self.env.scene, layout), caption=caption, layout=layout)
 
     def layout_now(self) -> dict[str, Any] | None:
         """The current episode's start layout, in a scene with several (else ``None``)."""
@@ -505,7 +511,7 @@ class TrainingSession:
         if frame.layout is None:
             return self._frame(frame, self.env.start_obs, "next episode's start", None, False)
         k = frame.layout["index"]  # random layouts: the next one is drawn at reset, so the last episode's
-        return self._frame(frame, self._start_of(frame.layout), f"layout {k + 1}'s start", None, False)
+        return self._frame(frame, self._start_of(frame.layout), f"layout {k}'s start", None, False)
 
     def _start_of(self, layout: dict[str, Any] | None) -> int:
         """The start state code of ``layout`` (the scene's start when there is one

@@ -26,7 +26,6 @@ from uarm_tui.errors import UarmError
 from uarm_tui.learn.trainer import Progress
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.ui.models.context import DashboardContext
-from uarm_tui.ui.models.frames import SceneFrame, start_snapshot
 from uarm_tui.ui.models.heatmap_model import ACTIONS, POSITIONS, HeatmapData
 from uarm_tui.ui.models.history import EpisodeHistory
 from uarm_tui.ui.messages import EpisodesFinished, FrameReady, ScreenPublisher, SessionFailed, TableReplaced, TableSaved, TrainingStopped
@@ -96,7 +95,7 @@ class TrainingScreen(Screen):
         self.history = EpisodeHistory(CHART_WINDOW, ROLLING)
         self.rates = RateMeter()
         # built here, before the worker starts (later frames come from the worker)
-        self.frame: LiveFrame = self.session.between_frame(SceneFrame(start_snapshot(ctx.scene), caption="ready"))
+        self.frame: LiveFrame = self.session.between_frame(self.session.ready_frame("ready"))
         self.view = ACTIONS
         self.show_map = False  # the heat panel shows the pick-from map instead of the heatmap
         self.table_name = loaded.path.name if loaded else NEW_TABLE
@@ -116,7 +115,7 @@ class TrainingScreen(Screen):
         yield Static(self._title(), id="title")
         with Grid(id="training"):
             with Panel(id="scene-panel", classes="panel", title="Scene (2D plus height)"):
-                yield SceneView(self.ctx.scene, SceneFrame(start_snapshot(self.ctx.scene), caption="ready"), id="scene")
+                yield SceneView(self.ctx.scene, self.frame.scene, id="scene")
             with Panel(id="metrics-panel", classes="panel", title="Learning"):
                 yield MetricsPanel(id="metrics")
                 yield EpisodeStrip(id="strip")
@@ -469,7 +468,7 @@ class TrainingScreen(Screen):
 
 def distance_title(env) -> str:
     """The distance chart's title; with several layouts, Q* is that of the first one's start."""
-    return "distance to Q*" if len(env.layouts) < 2 else "distance to Q* (layout 1)"
+    return "distance to Q*" if len(env.layouts) < 2 else "distance to Q* (layout 0)"
 
 
 def _file_note(path: Path) -> str:

@@ -94,7 +94,7 @@ def draw_pickmap(scene, picks: PickMap | None, width: int, height: int) -> list[
     failing = [m for m in picks.marks if not m.optimal][:3]
     for m in failing:
         how = f"{count(m.actions)} actions (optimum {count(m.least_actions)})" if m.success else "fails"
-        lines += wrap([(f"layout {m.index + 1}: object ({m.object[0]:+.2f}, {m.object[1]:+.2f}) bin ({m.bin[0]:+.2f}, {m.bin[1]:+.2f}): {how}", "grey62")], width)
+        lines += wrap([(f"layout {m.index}: object ({m.object[0]:+.2f}, {m.object[1]:+.2f}) bin ({m.bin[0]:+.2f}, {m.bin[1]:+.2f}): {how}", "grey62")], width)
     return lines[:height]
 
 

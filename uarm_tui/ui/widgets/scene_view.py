@@ -303,7 +303,7 @@ def status_lines(scene: SceneConfig, frame: SceneFrame, width: int = 10**6) -> l
     if not (narrow and not displaced and unremarkable):
         groups.append([(text, "") for text in (obj, bin_words) if text])
     if frame.layout is not None and narrow:  # the drawing places both; the number says which layout
-        groups[0].append((f"layout {frame.layout['index'] + 1}", ""))
+        groups[0].append((f"layout {frame.layout['index']}", ""))
     elif frame.layout is not None:
         groups.append([(layout_text(frame.layout), "")])
     if frame.caption:
