@@ -226,3 +226,18 @@ async def test_a_replay_of_a_random_scene_starts_at_its_layout_and_steps_to_the_
         await wait_for(pilot, lambda: not screen.animating, what="still")
         assert screen.position == len(replay.steps)
         assert f"layout {k}: object ({ox:+.2f}, {oy:+.2f})" in screen_text(app)
+
+
+def test_the_pick_from_map_numbers_layouts_from_0_as_test_layouts_does(model):
+    """The map's failing-layout lines and `test --layouts` name the same layout the same way."""
+    from uarm_tui.commands.greedy_test_layouts import _layout_name
+    from uarm_tui.ui.models.pickmap_model import pick_map
+    from uarm_tui.ui.widgets.pickmap import draw_pickmap
+
+    trainer = Trainer(PickPlaceEnv(RANDOM, model=model), LEARN, 0)  # untrained: every layout fails
+    picks = pick_map(trainer)
+    text = "\n".join(line.plain for line in draw_pickmap(RANDOM, picks, 200, 60))
+    first = trainer.test_layouts()[0]
+    assert not first.result.success and _layout_name(first).startswith("layout 0:")
+    ox, oy = first.optimum.object
+    assert f"layout 0: object ({ox:+.2f}, {oy:+.2f})" in text
