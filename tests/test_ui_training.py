@@ -378,3 +378,71 @@ async def test_before_the_first_episode_the_scene_and_the_heatmap_show_the_same_
         assert screen.frame.q_obs == screen.session.env.observe(screen.session.env.layout_start_obs(0))
         text = screen_text(app)
         assert "layout 0" in text and "layout 1" not in text  # numbered from 0, as `solve --layouts`
+
+
+class _ZeroQStar:
+    """Q* = 0 everywhere: the distance is then the largest |Q| on the greedy path."""
+
+    def __init__(self, start: int) -> None:
+        self.start = start
+
+    def value(self, obs, action):
+        return 0.0
+
+
+class _SlowWatch:
+    """A Q* watch that finishes when the test says so."""
+
+    def __init__(self, start: int) -> None:
+        import threading
+
+        self.release, self.start = threading.Event(), start
+        self.qstar, self.attempted, self.note = None, True, "Q* is being computed"
+
+    @property
+    def ready(self) -> bool:
+        return self.qstar is not None
+
+    def compute(self):
+        self.release.wait(30)
+        self.qstar = _ZeroQStar(self.start)
+        return self
+
+
+@run_async
+async def test_the_distance_to_qstar_is_charted_once_qstar_is_ready_even_when_paused(tmp_path, model, monkeypatch):
+    from uarm_tui.learn.qstar import follow
+    from uarm_tui.sim.env import PickPlaceEnv
+    from uarm_tui.ui.models import qstar_watch
+
+    watch = _SlowWatch(PickPlaceEnv(model=model).start_obs)
+    monkeypatch.setattr(qstar_watch.QStarWatch, "of", classmethod(lambda cls, *a: watch))
+    app = UarmApp(DashboardContext(SCENE, LearnConfig(min_episodes=10**6, max_episodes=10**6), 0, table_dir=tmp_path / "t", replay_dir=tmp_path / "r", model=model, measure_qstar=True))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        for _ in range(23):
+            screen.session.step_episode()
+        await wait_for(pilot, lambda: screen.frame.progress.episodes == 23 and not screen.session.busy, what="23 episodes")
+        chart = screen.query_one("#distance-chart", EpisodeChart)
+        assert "Q* is being computed" in chart.text
+        watch.release.set()  # Q* is ready now, training stays paused
+        await wait_for(pilot, lambda: len(chart.values) > 0, what="the distance")
+        table = screen.session.trainer.table
+        env = screen.session.env
+        expected = max(abs(table.values(s)[a]) for s, a in follow(env, table.greedy).pairs)
+        assert list(chart.episodes) == [23] and chart.values[-1] == pytest.approx(expected)
+        assert "no episodes yet" not in screen_text(app) and "ep 23" in chart.text
+
+
+def test_a_distance_of_zero_is_drawn_as_zero_not_as_full_bars():
+    from uarm_tui.ui.widgets.chart import draw_chart
+    from uarm_tui.ui.widgets.multichart import draw_multichart
+
+    lines = [line.plain for line in draw_chart("distance to Q*", list(range(10, 510, 10)), [0.0] * 50, 40, 6, lo=0)]
+    plot = [line.split("┤", 1)[1] for line in lines[1:-1]]
+    assert all(not row.strip() for row in plot), lines  # no bar: zero
+    assert lines[-2].lstrip().startswith("0┤") and "last 0" in lines[0]  # the floor is labelled 0
+    race = [line.plain for line in draw_multichart("max |Q-Q*|", [("a", [10, 20], [0.0, 0.0])], 40, 8, lo=0)]
+    dots = [i for i, line in enumerate(race) if "•" in line and "┤" in line]
+    assert dots and race[dots[0]].lstrip().startswith("0┤")  # the race's dots sit on the 0 floor

@@ -147,12 +147,13 @@ def test_an_object_carried_into_the_bin_stays_drawn_in_the_gripper():
 
 
 def test_a_constant_series_still_draws_its_bars():
-    for value in (12.0, -10.0, 0.0):
+    for value in (12.0, -10.0):
         lines = plain(draw_chart("reward per episode", list(range(1, 51)), [value] * 50, 40, 6)).splitlines()
         plot = "".join(line.split("┤", 1)[1] if "┤" in line else line.split("┼", 1)[-1] for line in lines[1:-1])
         assert plot.count("█") >= 40, (value, lines)  # every column drawn, full height
-    top = lines[1]
-    assert top.lstrip().startswith("0┤") or top.lstrip().startswith("0┼")  # the value itself labels the top
+        top = lines[1]
+        assert top.lstrip().startswith(f"{value:g}┤")  # the value itself labels the top
+    # zero is drawn as zero (empty columns over a 0 floor): tests/test_ui_training.py
 
 
 def test_numbers_on_screen_are_for_people():

@@ -40,6 +40,7 @@ def run(args: argparse.Namespace) -> int:
 
     return run_dashboard(
         settings.scene, settings.learn, args.table, settings.seed, loaded=settings.loaded, agent=getattr(args, "agent", None) or "qlearning",
+        config=args.config,
     )
 
 

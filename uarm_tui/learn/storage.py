@@ -199,6 +199,21 @@ def load_table(path: Path | str, scene: SceneConfig | None = None) -> LoadedTabl
     return LoadedTable(table, manifest, path, made_for, learn)
 
 
+def load_manifest(path: Path | str) -> tuple[dict[str, Any], SceneConfig]:
+    """A table's manifest and the scene it was made for, checked, without reading
+    its arrays (a listing of tables). Any problem is a one-line :class:`UarmError`."""
+    path = Path(path)
+    size = _check_file(path)
+    try:
+        with zipfile.ZipFile(path) as archive:
+            manifest = _read_manifest(path, archive, _check_members(path, archive, size)["manifest"])
+    except zipfile.BadZipFile:
+        raise UarmError("not a uarm-tui table (not a valid .npz archive; truncated or corrupt?)", path) from None
+    except (OSError, EOFError, ValueError, RuntimeError, NotImplementedError, OverflowError) as exc:
+        raise UarmError(f"corrupt table file ({type(exc).__name__}: {one_line(exc, 120)})", path) from None
+    return manifest, _check_manifest(path, manifest, None)
+
+
 def _check_file(path: Path) -> int:
     if is_temporary(path):
         raise UarmError("is the temporary file of a save that was interrupted (.NAME.tmp-...), not a table", path)

@@ -2,7 +2,9 @@
 ``uarm-tui replay PATH``).
 
 The command palette (ctrl+p) lists every key of the current screen, built from
-the screen's own bindings, so the footer, the palette and the keys never disagree.
+the screen's own bindings, so the footer, the palette and the keys never disagree;
+``?`` shows the same keys on one screen (with those of the focused widget, such as
+the heatmap's cursor, and the app's own).
 """
 
 from __future__ import annotations
@@ -53,10 +55,11 @@ class UarmApp(App):
 
             self.push_screen(ReplayScreen(self.replay, self.ctx.replay_dir if self.ctx else None, standalone=True))
         else:
+            from uarm_tui.ui.screens.preparing import PreparingScreen
             from uarm_tui.ui.screens.training import TrainingScreen
 
-            assert self.ctx is not None
-            self.push_screen(TrainingScreen(self.ctx))
+            assert self.ctx is not None  # the scene's model is built first, in a worker, unless one is shared
+            self.push_screen(TrainingScreen(self.ctx) if self.ctx.model is not None else PreparingScreen(self.ctx))
 
     def on_unmount(self) -> None:
         self.close_sessions()
@@ -76,24 +79,59 @@ class UarmApp(App):
         training.action_quit()
 
     def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
-        for binding in getattr(type(screen), "BINDINGS", ()):
+        """The screen's keys, then Textual's commands less those the keys already
+        offer (one "Quit", one help: ``?`` rather than Textual's "Keys" panel)."""
+        bindings = list(getattr(type(screen), "BINDINGS", ()))
+        for binding in bindings:
             key = self.get_key_display(dataclasses.replace(binding, key=binding.key.split(",")[0]))
             what = binding.tooltip or binding.description
             yield SystemCommand(what[0].upper() + what[1:], f"key: {key}", functools.partial(screen.run_action, binding.action))
-        yield from super().get_system_commands(screen)
+        offered = {b.action.removeprefix("app.") for b in bindings}
+        covered = {"Quit"} if "quit" in offered else set()
+        if "help" in offered:
+            covered.add("Keys")
+        yield from (c for c in super().get_system_commands(screen) if c.title not in covered)
+
+    def action_help(self) -> None:
+        """``?``: the keys of the screen below, in a dialog."""
+        from uarm_tui.ui.screens.dialogs import HelpScreen
+
+        screen = self.screen
+        name = type(screen).__name__.removesuffix("Screen").lower() or "this"
+        self.push_screen(HelpScreen(f"Keys of the {name} screen", screen_keys(self, screen)))
 
 
-def run_dashboard(scene: SceneConfig, learn: LearnConfig, table_path: Path | None, seed: int, *, loaded=None, agent: str = "qlearning") -> int:
+def screen_keys(app: App, screen: Screen) -> list[tuple[str, str]]:
+    """Every key active on ``screen`` (its own, the focused widget's, the app's) as
+    ``(keys, what it does)``, one line per action; alternative keys joined by ``/``."""
+    rows: dict[tuple[int, str], tuple[list[str], str]] = {}
+    for key, active in screen.active_bindings.items():
+        b = active.binding
+        what = b.tooltip or b.description or b.action
+        if not what:
+            continue
+        keys, _ = rows.setdefault((id(active.node), b.action), ([], what[0].upper() + what[1:]))
+        shown = app.get_key_display(dataclasses.replace(b, key=key))
+        if shown not in keys:
+            keys.append(shown)
+    return [(" / ".join(keys), what) for keys, what in rows.values()]
+
+
+def run_dashboard(
+    scene: SceneConfig, learn: LearnConfig, table_path: Path | None, seed: int, *, loaded=None, agent: str = "qlearning",
+    config: Path | None = None,
+) -> int:
     """Open the training screen. ``table_path`` is loaded (and validated) here unless
     the caller passes it already ``loaded``; a bad table raises UarmError before
-    the terminal is taken over."""
+    the terminal is taken over. ``config``: the file the scene came from (its name
+    is the scene's in the header)."""
     if table_path is not None and loaded is None:
         from uarm_tui.learn.storage import load_table
 
         loaded = load_table(table_path, scene)
     if loaded is not None:
         agent = loaded.agent
-    app = UarmApp(DashboardContext(scene, learn, seed, agent, loaded, measure_qstar=True))
+    app = UarmApp(DashboardContext(scene, learn, seed, agent, loaded, measure_qstar=True, config=config))
     try:
         app.run()
     finally:

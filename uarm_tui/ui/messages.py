@@ -1,12 +1,16 @@
-"""Messages from the training worker thread to the training screen: one class per event.
+"""Messages from the dashboard's workers to its screens: one class per event.
 
-Episode batches are never replaced (every finished episode reaches the
-metrics); frames are, because only the newest picture matters.
+The one event style of the dashboard: every piece of work off the event loop is
+a Textual worker (``@work(thread=True)``) that reports by posting one of these
+(``post_message`` is thread-safe), and every screen handles them with
+``@on(MessageClass)``. Episode batches are never replaced (every finished
+episode reaches the metrics); frames are, because only the newest picture matters.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 from textual.message import Message
 
@@ -59,6 +63,59 @@ class TableReplaced(Message):
     def __init__(self, text: str) -> None:
         super().__init__()
         self.text = text
+
+
+class QStarReady(Message):
+    """The Q* computation finished (or was refused, or failed: the watch's note says)."""
+
+
+class DistanceMeasured(Message):
+    """The distance to Q* was measured now (between episodes): every sample so far."""
+
+    def __init__(self, distances: tuple[tuple[int, float], ...]) -> None:
+        super().__init__()
+        self.distances = distances
+
+
+class TableLoaded(Message):
+    """A table from the load dialog was read and validated, with its history."""
+
+    def __init__(self, loaded: Any, history: Any, about: str) -> None:
+        super().__init__()
+        self.loaded, self.history, self.about = loaded, history, about
+
+
+class LoadFailed(Message):
+    """A table could not be loaded: one line to show."""
+
+    def __init__(self, text: str) -> None:
+        super().__init__()
+        self.text = text
+
+
+class HistoryRead(Message):
+    """The opened table's episode CSV was read (``table_switches``: how many switches
+    the screen had made when the read began; an older table's history is dropped)."""
+
+    def __init__(self, history: Any, about: str, table_switches: int) -> None:
+        super().__init__()
+        self.history, self.about, self.table_switches = history, about, table_switches
+
+
+class RaceUpdated(Message):
+    """Every racing learner's news since the last one (never replaced: it carries episodes)."""
+
+    def __init__(self, updates: tuple[Any, ...]) -> None:
+        super().__init__()
+        self.updates = updates
+
+
+class ScenePrepared(Message):
+    """The scene's model is built: ``ctx`` carries it."""
+
+    def __init__(self, ctx: Any) -> None:
+        super().__init__()
+        self.ctx = ctx
 
 
 class ScreenPublisher:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 from pathlib import Path
 from typing import Any
 
@@ -22,3 +23,11 @@ class DashboardContext:
     replay_dir: Path = REPLAY_DIR
     model: Any = None  # a SceneModel to share (its exact transition cache), e.g. between tests
     measure_qstar: bool = False  # chart the distance to Q* (computed on a thread of its own); on in `uarm-tui tui`
+    config: Path | None = None  # the --config file the scene came from (it names the scene)
+
+    @functools.cached_property
+    def scene_label(self) -> str:
+        """The scene's name for people: ``default``, its file's name, else its digest (read once)."""
+        from uarm_tui.ui.models.scene_names import scene_label
+
+        return scene_label(self.scene, self.config)

@@ -174,7 +174,7 @@ class TrainingSession:
         if self.measure_qstar:
             from uarm_tui.ui.models.qstar_watch import QStarWatch
 
-            self.qstar = QStarWatch.of(self.env.scene, self.config.discount)
+            self.qstar = QStarWatch.of(self.env.scene, self.config.discount, self.env.codec.n)
         self._distances: deque[tuple[int, float]] = deque(maxlen=DISTANCE_KEPT)
         self._picks: PickMap | None = None
         self._picks_at = 0.0
@@ -493,12 +493,26 @@ class TrainingSession:
             self._picks = pick_map(self.trainer)
             self._picks_at = now
 
-    def _sample_distance(self, episode: int) -> None:
-        if self.qstar is None or not self.qstar.ready or episode % DISTANCE_EVERY:
+    def _sample_distance(self, episode: int, now: bool = False) -> None:
+        """Every DISTANCE_EVERY episodes (``now``: at once, e.g. when Q* has just become ready)."""
+        if self.qstar is None or not self.qstar.ready or (episode % DISTANCE_EVERY and not now):
             return
+        if self._distances and self._distances[-1][0] == episode:
+            return  # measured already
         from uarm_tui.learn.qstar import distance
 
         self._distances.append((episode, distance(self.trainer.table, self.env, self.config.discount, self.qstar.qstar)))
+
+    def measure_distance(self, answer: Callable[[tuple[tuple[int, float], ...]], None]) -> None:
+        """Measure the distance to Q* at the next safe point, whatever the episode count
+        (Q* just became ready: a paused run charts it without training on);
+        ``answer`` gets every sample so far, on the worker."""
+
+        def measure(trainer: Trainer) -> tuple[tuple[int, float], ...]:
+            self._sample_distance(trainer.progress.episodes, now=True)
+            return tuple(self._distances)
+
+        self.ask(measure, answer)
 
     def qstar_note(self) -> str:
         if self.qstar is None:

@@ -9,14 +9,15 @@ a link fails if the name was taken meanwhile, even by another process.
 
 from __future__ import annotations
 
-import os
+import dataclasses
+import datetime
 from pathlib import Path
-from typing import Any
-
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from uarm_tui.atomic import ensure_dir, is_temporary
+from uarm_tui.errors import UarmError
 from uarm_tui.learn.storage import SUFFIX
+from uarm_tui.numbers import count
 from uarm_tui.paths import TABLE_DIR
 
 if TYPE_CHECKING:
@@ -61,10 +62,59 @@ def table_files(directory: Path = TABLE_DIR) -> list[Path]:
     return sorted(files, key=lambda p: (-p.stat().st_mtime, p.name))
 
 
-def describe_table(manifest: dict[str, Any]) -> str:
-    """One line about a table for the picker."""
+def describe_table(manifest: dict[str, Any], created: bool = True) -> str:
+    """``2,502 episodes, seed 0, qlearning, 2026-12-16T12:00:00+00:00``: a table in one line."""
     p = manifest.get("progress", {})
-    return (
-        f"{p.get('episodes', '?')} episodes, seed {manifest.get('seed', '?')}, "
-        f"{manifest.get('agent', '?')}, {manifest.get('created', '')}"
-    )
+    episodes = p.get("episodes")
+    when = f", {manifest.get('created', '')}" if created else ""
+    return f"{count(episodes) if isinstance(episodes, int) else '?'} episodes, seed {manifest.get('seed', '?')}, {manifest.get('agent', '?')}{when}"
+
+
+MAX_LISTED = 200  # tables whose manifests the load dialog reads (newest first)
+
+
+@dataclasses.dataclass(frozen=True)
+class TableEntry:
+    """One table of the load dialog: whose scene it is, and a line about it."""
+
+    path: Path
+    scene_name: str  # its scene's file name (``fine``), ``default``, or the digest where no file has it
+    same_scene: bool  # made for the scene the dashboard shows
+    about: str
+    scene: Any = None  # the scene it was made for (None: unreadable)
+
+
+def list_tables(directory: Path, scene: Any, config: Path | None = None) -> list[TableEntry]:
+    """The tables of ``directory`` (at most :data:`MAX_LISTED`), this scene's first,
+    each with the name of its scene; an unreadable one says why."""
+    from uarm_tui.learn.storage import load_manifest
+    from uarm_tui.ui.models.scene_names import scene_labels
+
+    read: list[tuple[Path, dict[str, Any] | None, Any, str]] = []
+    for path in table_files(directory)[:MAX_LISTED]:
+        try:
+            manifest, made_for = load_manifest(path)
+        except UarmError as exc:
+            read.append((path, None, None, str(exc).removeprefix(f"{path}: ")))
+            continue
+        read.append((path, manifest, made_for, ""))
+    names = iter(scene_labels([s for _, _, s, _ in read if s is not None], config))
+    entries = []
+    for path, manifest, made_for, problem in read:
+        if manifest is None:
+            entries.append(TableEntry(path, "?", False, f"unreadable: {problem}"))
+            continue
+        name = next(names)
+        same = made_for.digest() == scene.digest()
+        entries.append(TableEntry(path, name, same, f"scene {name} · {describe_table(manifest, created=False)} · {file_note(path)}", made_for))
+    return sorted(entries, key=lambda e: not e.same_scene)  # stable: newest first within each
+
+
+def file_note(path: Path) -> str:
+    """``12 kB, 2026-12-16 12:00``: the file's size and time."""
+    try:
+        st = path.stat()
+    except OSError:
+        return ""
+    when = datetime.datetime.fromtimestamp(st.st_mtime).strftime("%Y-%m-%d %H:%M")
+    return f"{st.st_size / 1024:,.0f} kB, {when}"

@@ -1,20 +1,37 @@
-"""Small modal dialogs: confirm before losing learning, and pick a file from a list."""
+"""Small modal dialogs: confirm before losing learning, a yes/no choice, pick a
+file or learners from a list, and the keys of a screen (``?``).
+
+Their buttons stack one per line where the terminal is too narrow to set them
+side by side (class ``-narrow``), so none is ever cut (``Cancel (esc)`` at 60x15).
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from rich.text import Text
+from textual import events, on
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual.containers import Horizontal, Vertical
+from textual.containers import Horizontal, Vertical, VerticalScroll
 from textual.screen import ModalScreen
-from textual.widgets import Button, Label, OptionList
+from textual.widgets import Button, Label, OptionList, Static
 from textual.widgets.option_list import Option
 
 SAVE, DISCARD, CANCEL = "save", "discard", "cancel"
+HELP = Binding("question_mark", "app.help", "keys", tooltip="every key of this screen, with what it does")
+NARROW_BELOW = 80  # columns: the buttons stack below this
 
 
-class ConfirmDiscard(ModalScreen[str]):
+class _Buttons(ModalScreen):
+    """A dialog whose buttons stack where they would not fit side by side."""
+
+    @on(events.Resize)
+    def _resized(self, event: events.Resize) -> None:
+        self.set_class(event.size.width < NARROW_BELOW, "-narrow")
+
+
+class ConfirmDiscard(_Buttons):
     """Asks what to do with unsaved learning: save first, discard it, or cancel."""
 
     BINDINGS = [
@@ -36,11 +53,44 @@ class ConfirmDiscard(ModalScreen[str]):
                 yield Button(f"{self.discard_label} (d)", id=DISCARD, variant="error")
                 yield Button("Cancel (esc)", id=CANCEL)
 
-    def on_button_pressed(self, event: Button.Pressed) -> None:
+    @on(Button.Pressed)
+    def _pressed(self, event: Button.Pressed) -> None:
         self.dismiss(str(event.button.id))
 
     def action_choose(self, choice: str) -> None:
         self.dismiss(choice)
+
+
+class Choice(_Buttons):
+    """A yes/no question: ``yes_label`` (its key in brackets at the end, e.g. ``(o)``) or cancel."""
+
+    BINDINGS = [Binding("escape,c", "choose(False)", "cancel")]
+
+    def __init__(self, question: str, yes_label: str) -> None:
+        super().__init__()
+        self.question = question
+        self.yes_label = yes_label
+        self.yes_key = yes_label.rsplit("(", 1)[-1].rstrip(")") if yes_label.endswith(")") else ""
+
+    def compose(self) -> ComposeResult:
+        with Vertical(id="dialog"):
+            yield Label(self.question, id="question")
+            with Horizontal(id="buttons"):
+                yield Button(self.yes_label, id="yes", variant="primary")
+                yield Button("Cancel (esc)", id="no")
+
+    @on(events.Key)
+    def _key(self, event: events.Key) -> None:
+        if self.yes_key and event.key == self.yes_key:
+            event.stop()
+            self.dismiss(True)
+
+    @on(Button.Pressed)
+    def _pressed(self, event: Button.Pressed) -> None:
+        self.dismiss(event.button.id == "yes")
+
+    def action_choose(self, yes: bool) -> None:
+        self.dismiss(yes)
 
 
 class FilePicker(ModalScreen[Path | None]):
@@ -63,7 +113,8 @@ class FilePicker(ModalScreen[Path | None]):
                 yield Label(self.empty, id="empty")
             yield Label("enter: open   escape: cancel", classes="hint")
 
-    def on_option_list_option_selected(self, event: OptionList.OptionSelected) -> None:
+    @on(OptionList.OptionSelected)
+    def _selected(self, event: OptionList.OptionSelected) -> None:
         self.dismiss(self.entries[int(event.option.id or 0)][0])
 
     def action_cancel(self) -> None:
@@ -93,7 +144,8 @@ class LearnerPicker(ModalScreen[str | None]):
 
         self.query_one(OptionList).highlighted = AGENTS.index(self.current) if self.current in AGENTS else 0
 
-    def on_option_list_option_selected(self, event: OptionList.OptionSelected) -> None:
+    @on(OptionList.OptionSelected)
+    def _selected(self, event: OptionList.OptionSelected) -> None:
         self.dismiss(event.option.id)
 
     def action_cancel(self) -> None:
@@ -104,37 +156,77 @@ RACE_DEFAULT = ("qlearning", "sarsa", "dyna-q")
 RACE_SIZES = (2, 4)  # at least, at most
 
 
+TICKED, UNTICKED = "[x]", "[ ]"  # in words, not by colour alone
+
+
 class RacePicker(ModalScreen["list[str] | None"]):
     """Tick 2 to 4 learners (space), enter starts the race, escape cancels."""
 
-    BINDINGS = [Binding("escape", "cancel", "cancel"), Binding("enter", "start", "start", priority=True)]
+    BINDINGS = [
+        Binding("escape", "cancel", "cancel"),
+        Binding("enter", "start", "start", priority=True),
+        Binding("space", "tick", "tick", priority=True),
+    ]
 
-    def compose(self) -> ComposeResult:
-        from textual.widgets import SelectionList
-
+    def __init__(self) -> None:
+        super().__init__()
         from uarm_tui.learn.config import AGENTS
 
+        self.names = tuple(AGENTS)
+        self.ticked = {name: name in RACE_DEFAULT for name in self.names}
+
+    def compose(self) -> ComposeResult:
         lo, hi = RACE_SIZES
         with Vertical(id="dialog"):
             yield Label(f"Race which learners? Tick {lo} to {hi} (space), then enter.", id="question")
-            yield SelectionList[str](*((name, name, name in RACE_DEFAULT) for name in AGENTS), id="racers")
+            yield OptionList(*(Option(self._prompt(name), id=name) for name in self.names), id="racers")
             yield Label("", id="race-problem")
-            yield Label("space: tick   enter: start   escape: cancel", classes="hint")
+            yield Label(Text(f"space: tick {TICKED} / untick {UNTICKED}   enter: start   escape: cancel"), classes="hint")
+
+    def _prompt(self, name: str) -> Text:
+        return Text(f"{TICKED if self.ticked[name] else UNTICKED} {name}", style="bold" if self.ticked[name] else "")
 
     def chosen(self) -> list[str]:
-        from textual.widgets import SelectionList
+        return [name for name in self.names if self.ticked[name]]
 
-        return list(self.query_one(SelectionList).selected)
+    def action_tick(self) -> None:
+        options = self.query_one(OptionList)
+        k = options.highlighted
+        if k is None:
+            return
+        name = self.names[k]
+        self.ticked[name] = not self.ticked[name]
+        options.replace_option_prompt_at_index(k, self._prompt(name))
 
     def action_start(self) -> None:
-        from uarm_tui.learn.config import AGENTS
-
         lo, hi = RACE_SIZES
-        names = [a for a in AGENTS if a in self.chosen()]
+        names = self.chosen()
         if not lo <= len(names) <= hi:
             self.query_one("#race-problem", Label).update(f"tick {lo} to {hi} learners ({len(names)} ticked)")
             return
         self.dismiss(names)
 
     def action_cancel(self) -> None:
+        self.dismiss(None)
+
+
+class HelpScreen(ModalScreen[None]):
+    """``?``: every key of the screen it was opened on, with what it does."""
+
+    BINDINGS = [Binding("escape,question_mark,q", "close", "close")]
+
+    def __init__(self, title: str, keys: list[tuple[str, str]]) -> None:
+        super().__init__()
+        self.title_text = title
+        self.keys = keys
+
+    def compose(self) -> ComposeResult:
+        width = max((len(k) for k, _ in self.keys), default=1)
+        with Vertical(id="dialog"):
+            yield Label(self.title_text, id="question")
+            with VerticalScroll(id="help-keys"):
+                yield Static("\n".join(f"{key.rjust(width)}  {what}" for key, what in self.keys), id="help-text", markup=False)
+            yield Label("escape or ?: close", classes="hint")
+
+    def action_close(self) -> None:
         self.dismiss(None)

@@ -34,6 +34,7 @@ from uarm_tui.sim.interface import Outcome
 from uarm_tui.ui.models.frames import rule_text
 from uarm_tui.numbers import count, signed
 from uarm_tui.ui.models.play import PlayEpisode, Score, benchmarks, comparison, save_play_replay
+from uarm_tui.ui.screens.dialogs import HELP
 from uarm_tui.ui.screens.sizing import adapt
 from uarm_tui.ui.widgets.keybar import KeyBar
 from uarm_tui.ui.widgets.lines import Line, LinesWidget, wrap
@@ -75,10 +76,14 @@ class PlayScreen(Screen):
         Binding("e", "engage", "engage", tooltip="play: engage the gripper"),
         Binding("r", "release", "release", tooltip="play: disengage the gripper"),
         Binding("escape,q", "leave", "back", tooltip="back to training"),
+        HELP,
     ]
 
-    def __init__(self, scene: SceneConfig, learn: LearnConfig, seed: int, agent: str, replay_dir: Path, episodes: int, session=None) -> None:
+    def __init__(self, scene: SceneConfig, learn: LearnConfig, seed: int, agent: str, replay_dir: Path, episodes: int, session=None, scene_name: str | None = None) -> None:
         super().__init__()
+        from uarm_tui.ui.models.scene_names import scene_label
+
+        self.scene_name = scene_name or scene_label(scene)
         self.scene, self.learn, self.seed, self.agent = scene, learn, seed, agent
         self.replay_dir = replay_dir
         self.episodes = episodes  # the table's training episodes (named in the replay)
@@ -91,7 +96,7 @@ class PlayScreen(Screen):
         self._table_ready = threading.Event()
 
     def compose(self) -> ComposeResult:
-        yield Static(f"uarm-tui · play · you choose every action · scene {self.scene.digest()}", id="title")
+        yield Static(f"uarm-tui · play · you choose every action · scene {self.scene_name}", id="title")
         with Grid(id="play"):
             with Panel(id="play-scene-panel", classes="panel", title="Scene"):
                 yield SceneView(self.scene, self.play.frame(), id="play-scene")
@@ -215,6 +220,7 @@ class RelativePlayScreen(PlayScreen, inherit_bindings=False):
         Binding("e", "engage", "engage", tooltip="play: engage the gripper"),
         Binding("r", "release", "release", tooltip="play: disengage the gripper"),
         Binding("escape,q", "leave", "back", tooltip="back to training"),
+        HELP,
     ]
     KEYS_TEXT = "one step per key: arrows -x/+x/+y/-y, u or page up: up, d or page down: down; e engages, r releases; esc leaves"
 
@@ -233,10 +239,10 @@ class RelativePlayScreen(PlayScreen, inherit_bindings=False):
         self._act(lambda: self.play.step_move(axis, sign))
 
 
-def play_screen(scene: SceneConfig, learn: LearnConfig, seed: int, agent: str, replay_dir: Path, episodes: int, session=None) -> PlayScreen:
+def play_screen(scene: SceneConfig, learn: LearnConfig, seed: int, agent: str, replay_dir: Path, episodes: int, session=None, scene_name: str | None = None) -> PlayScreen:
     """The play screen for ``scene``: a target cursor (lattice actions) or one step per key (relative moves)."""
     cls = RelativePlayScreen if scene.relative else PlayScreen
-    return cls(scene, learn, seed, agent, replay_dir, episodes, session)
+    return cls(scene, learn, seed, agent, replay_dir, episodes, session, scene_name)
 
 
 __all__ = ["PlayScreen", "RelativePlayScreen", "PlayInfo", "Score", "play_screen"]

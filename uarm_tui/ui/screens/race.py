@@ -9,19 +9,18 @@ compare`` runs it over many seeds, headless). Esc goes back to training.
 
 from __future__ import annotations
 
-import functools
-
-from textual import events
+from textual import events, on, work
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Grid, Horizontal
-from textual.message import Message
 from textual.screen import Screen
 from textual.widgets import Footer, Static
 
 from uarm_tui.numbers import count, plural, signed
 from uarm_tui.ui.models.history import EpisodeHistory
+from uarm_tui.ui.messages import QStarReady, RaceUpdated
 from uarm_tui.ui.models.race import LaneUpdate, RaceSession
+from uarm_tui.ui.screens.dialogs import HELP
 from uarm_tui.ui.screens.sizing import adapt
 from uarm_tui.ui.widgets.keybar import KeyBar
 from uarm_tui.ui.widgets.lines import Line, LinesWidget, wrap
@@ -31,14 +30,6 @@ from uarm_tui.ui.widgets.pickmap import percent
 
 CHART_WINDOW, ROLLING = 500, 100  # as on the training screen
 UI_HZ = 10
-
-
-class RaceUpdated(Message):
-    """Every learner's news since the last one (never replaced: it carries episodes)."""
-
-    def __init__(self, updates: tuple[LaneUpdate, ...]) -> None:
-        super().__init__()
-        self.updates = updates
 
 
 def lane_lines(u: LaneUpdate, h: EpisodeHistory, width: int) -> list[Line]:
@@ -96,6 +87,7 @@ class RaceScreen(Screen):
         Binding("space", "toggle", "run", tooltip="start or pause the race"),
         Binding("escape", "back", "back", tooltip="back to training (the race's tables are not kept)"),
         Binding("q", "back", "back", show=False, tooltip="back to training"),
+        HELP,
     ]
 
     def __init__(self, ctx, config, seed: int, names: tuple[str, ...], start: bool = True) -> None:
@@ -110,7 +102,7 @@ class RaceScreen(Screen):
         if ctx.measure_qstar:
             from uarm_tui.ui.models.qstar_watch import QStarWatch
 
-            qstar = QStarWatch.of(ctx.scene, config.discount)
+            qstar = QStarWatch.of(ctx.scene, config.discount, model.codec.n)
         self.qstar = qstar
         self.session = RaceSession(lambda: PickPlaceEnv(model=model), config, seed, names, qstar=qstar)
         self.histories = [EpisodeHistory(CHART_WINDOW, ROLLING) for _ in names]
@@ -138,22 +130,39 @@ class RaceScreen(Screen):
 
     def _title(self) -> str:
         state = "running" if self.session.running else "paused"
-        return f"uarm-tui · race · scene {self.ctx.scene.digest()} · seed {self.session.seed} · {len(self.names)} learners · {state}"
+        return f"uarm-tui · race · scene {self.ctx.scene_label} · seed {self.session.seed} · {len(self.names)} learners · {state}"
 
     def on_mount(self) -> None:
         for i in range(len(self.names)):
             self.query_one(f"#lane-{i}").styles.border_title_color = COLOURS[i % len(COLOURS)].split()[-1]
         getattr(self.app, "sessions", []).append(self.session)
-        publish = lambda updates: self.post_message(RaceUpdated(updates))  # noqa: E731 (thread-safe post)
-        self.worker = self.run_worker(functools.partial(self.session.run, publish), name="race", thread=True, exit_on_error=True)
+        self.worker = self._race()
+        if self.qstar is not None and not self.qstar.ready and self.qstar.attempted:
+            self._compute_qstar(self.qstar)
         self.set_interval(1 / UI_HZ, self._redraw)
         if self._start:
             self.action_toggle()
 
-    def on_resize(self, event: events.Resize) -> None:
+    @work(thread=True, name="race", exit_on_error=True)
+    def _race(self) -> None:
+        """The race's loop, until it is closed; it reports by messages (``post_message`` is thread-safe)."""
+        self.session.run(lambda updates: self.post_message(RaceUpdated(updates)))
+
+    @work(thread=True, group="qstar")
+    def _compute_qstar(self, watch) -> None:
+        watch.compute()
+        self.post_message(QStarReady())
+
+    @on(QStarReady)
+    def _qstar_ready(self) -> None:
+        self._dirty = True
+
+    @on(events.Resize)
+    def _resized(self, event: events.Resize) -> None:
         adapt(self, event.size)
 
-    def on_race_updated(self, message: RaceUpdated) -> None:
+    @on(RaceUpdated)
+    def _race_updated(self, message: RaceUpdated) -> None:
         for u in message.updates:
             self.histories[u.lane].extend(u.batch)
             self.latest[u.lane] = u

@@ -29,7 +29,7 @@ from uarm_tui.ui.models.heatmap_model import HeatmapData, action_view
 from uarm_tui.numbers import count, plural, seconds, signed
 from uarm_tui.ui.models.pace import DEFAULT_PACE, next_pace
 from uarm_tui.ui.models.play import HUMAN
-from uarm_tui.ui.screens.dialogs import FilePicker
+from uarm_tui.ui.screens.dialogs import HELP, FilePicker
 from uarm_tui.ui.screens.sizing import adapt
 from uarm_tui.ui.widgets.heatmap import Heatmap
 from uarm_tui.ui.widgets.keybar import KeyBar
@@ -51,6 +51,7 @@ class ReplayScreen(Screen):
         Binding("plus,equals_sign", "pace(-1)", "faster", tooltip="play faster"),
         Binding("o", "open", "open", tooltip="open another replay from replays/"),
         Binding("escape,q", "back", "back", tooltip="leave the replay"),
+        HELP,
     ]
 
     def __init__(self, replay, replay_dir: Path | None = None, standalone: bool = False) -> None:

@@ -1,16 +1,16 @@
 """The training screen: controls, live metrics and charts, the scene, the Q-table heatmap.
 
 Training runs in a thread worker (:class:`~uarm_tui.ui.models.session.TrainingSession`)
-that posts messages here. Handlers only store what arrived; a timer redraws the
-charts, metrics and heatmap at most ``UI_HZ`` times a second, so however fast
-episodes finish, the event loop stays free for keys.
+that posts messages here; so do the other workers (loading a table, reading its
+history, Q*): every one is ``@work`` and reports with a message of
+``uarm_tui.ui.messages``, handled by ``@on``. Handlers only store what arrived; a
+timer redraws the charts, metrics and heatmap at most ``UI_HZ`` times a second,
+so however fast episodes finish, the event loop stays free for keys.
 """
 
 from __future__ import annotations
 
 import dataclasses
-import datetime
-import functools
 from pathlib import Path
 
 from textual import on, work
@@ -28,15 +28,18 @@ from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.ui.models.context import DashboardContext
 from uarm_tui.ui.models.heatmap_model import ACTIONS, POSITIONS, HeatmapData
 from uarm_tui.ui.models.history import EpisodeHistory
-from uarm_tui.ui.messages import EpisodesFinished, FrameReady, ScreenPublisher, SessionFailed, TableReplaced, TableSaved, TrainingStopped
+from uarm_tui.ui.messages import (
+    DistanceMeasured, EpisodesFinished, FrameReady, HistoryRead, LoadFailed, QStarReady, ScreenPublisher,
+    SessionFailed, TableLoaded, TableReplaced, TableSaved, TrainingStopped,
+)
 from uarm_tui.numbers import seconds
 from uarm_tui.ui.models.pace import next_pace
 from uarm_tui.ui.models.past_episodes import read_history
 from uarm_tui.ui.models.rates import RateMeter
-from uarm_tui.ui.screens.dialogs import CANCEL, SAVE, ConfirmDiscard, FilePicker, LearnerPicker, RacePicker
+from uarm_tui.ui.screens.dialogs import CANCEL, HELP, SAVE, Choice, ConfirmDiscard, FilePicker, LearnerPicker, RacePicker
 from uarm_tui.ui.screens.sizing import adapt
-from uarm_tui.ui.models.session import LiveFrame, TrainingSession
-from uarm_tui.ui.models.table_files import describe_table, table_files
+from uarm_tui.ui.models.session import DISTANCE_EVERY, LiveFrame, TrainingSession
+from uarm_tui.ui.models.table_files import describe_table, list_tables
 from uarm_tui.ui.widgets.chart import EpisodeChart
 from uarm_tui.ui.widgets.heatmap import Heatmap
 from uarm_tui.ui.widgets.keybar import KeyBar
@@ -52,6 +55,7 @@ HEAVY_EVERY = 3  # charts and heatmap every 3rd tick while training at full spee
 CHART_WINDOW = 500  # episodes kept for the charts (bounded memory)
 ROLLING = 100  # episodes in the rolling success rate
 NEW_TABLE = "new"  # the table's name until it is saved
+LOADING_HISTORY = "loading history..."  # while an opened table's episode CSV is read
 
 
 class TrainingScreen(Screen):
@@ -70,9 +74,10 @@ class TrainingScreen(Screen):
         Binding("r", "reset", "reset", tooltip="start again from an empty table"),
         Binding("o", "replays", "replay", tooltip="open a replay from replays/"),
         Binding("p", "play", "play", tooltip="play one episode yourself: you choose every action"),
-        Binding("minus", "pace(1)", "slower", show=False, tooltip="animated mode: slower moves"),
-        Binding("plus,equals_sign", "pace(-1)", "faster", show=False, tooltip="animated mode: faster moves"),
+        Binding("minus", "pace(1)", "slower", tooltip="animated mode: slower moves"),
+        Binding("plus,equals_sign", "pace(-1)", "faster", tooltip="animated mode: faster moves"),
         Binding("q", "quit", "quit", tooltip="quit (asks first if the table has unsaved learning)"),
+        HELP,
     ]
 
     def __init__(self, ctx: DashboardContext) -> None:
@@ -108,6 +113,7 @@ class TrainingScreen(Screen):
         self._scene_dirty = False
         self._ticks = 0
         self._after_save = None  # what "save first" continues with, once the save succeeded
+        self.loading_history = False  # the opened table's CSV is being read
         self.worker: Worker | None = None
 
     # --- layout ------------------------------------------------------------------------
@@ -134,30 +140,69 @@ class TrainingScreen(Screen):
 
     def _title(self) -> str:
         c = self.ctx
-        return f"uarm-tui · training · scene {c.scene.digest()} · seed {self.session.seed} · {self.session.trainer.agent.name}"
+        return f"uarm-tui · training · scene {c.scene_label} · seed {self.session.seed} · {self.session.trainer.agent.name}"
 
     def on_mount(self) -> None:
         getattr(self.app, "sessions", []).append(self.session)
         self.query_one(Heatmap).focus()
-        publisher = ScreenPublisher(self)
-        self.worker = self.run_worker(functools.partial(self.session.run, publisher), name="training", thread=True, exit_on_error=True)
+        self.worker = self._train()
         self.set_interval(1 / UI_HZ, self._redraw)
         self._update_metrics()
         self._update_heatmap()
-        if self.ctx.loaded is not None:
+        if self.ctx.loaded is not None and self.ctx.loaded.progress["episodes"]:
+            self.loading_history = True  # drawn first; the charts fill in once the CSV is read
+            self.query_one("#charts-panel", Panel).border_subtitle = LOADING_HISTORY
             self._read_history(self.ctx.loaded.path, self.ctx.loaded.progress["episodes"], 0)
+        self._watch_qstar()
 
-    def on_resize(self, event: events.Resize) -> None:
+    @on(events.Resize)
+    def _resized(self, event: events.Resize) -> None:
         adapt(self, event.size)
 
-    # --- messages from the worker ------------------------------------------------------
-    def on_episodes_finished(self, message: EpisodesFinished) -> None:
+    # --- workers -------------------------------------------------------------------------
+    @work(thread=True, name="training", exit_on_error=True)
+    def _train(self) -> None:
+        """The training session's loop, until it is closed; it reports by messages."""
+        self.session.run(ScreenPublisher(self))
+
+    def _watch_qstar(self) -> None:
+        """Chart the distance to Q* as soon as it is known (now, if it is already)."""
+        watch = self.session.qstar
+        if watch is None:
+            return
+        if watch.ready:
+            self._qstar_ready()
+        elif watch.attempted:
+            self._compute_qstar(watch)
+
+    @work(thread=True, group="qstar")
+    def _compute_qstar(self, watch) -> None:
+        watch.compute()
+        self.post_message(QStarReady())
+
+    @on(QStarReady)
+    def _qstar_ready(self, message: QStarReady | None = None) -> None:
+        """Measure at once, so a paused run (or one that stopped meanwhile) charts it too."""
+        self.session.measure_distance(lambda distances: self.post_message(DistanceMeasured(distances)))
+        self._charts_dirty = True
+
+    @on(DistanceMeasured)
+    def _distance_measured(self, message: DistanceMeasured) -> None:
+        if len(message.distances) > len(self.frame.distances) or not self.frame.distances:
+            self.frame = dataclasses.replace(self.frame, distances=message.distances, qstar_note=self.session.qstar_note())
+        self._charts_dirty = True
+        self._redraw(force=True)
+
+    # --- messages from the training worker -----------------------------------------------
+    @on(EpisodesFinished)
+    def _episodes_finished(self, message: EpisodesFinished) -> None:
         self.history.extend(message.batch)
         self.rates.add(self.history.count, self.history.steps)
         self._charts_dirty = True
         self._heat_dirty = True
 
-    def on_frame_ready(self, message: FrameReady) -> None:
+    @on(FrameReady)
+    def _frame_ready(self, message: FrameReady) -> None:
         self.frame = message.frame
         self._heat_dirty = True
         if self._full_speed():
@@ -202,13 +247,16 @@ class TrainingScreen(Screen):
         self.query_one("#title", Static).update(self._title())
         self._charts_dirty = True
         self._update_metrics()
+        self._watch_qstar()  # a loaded table may bring another discount: its own Q*
 
-    def on_worker_state_changed(self, event: Worker.StateChanged) -> None:
+    @on(Worker.StateChanged)
+    def _worker_changed(self, event: Worker.StateChanged) -> None:
         if event.worker is self.worker and event.state in (WorkerState.SUCCESS, WorkerState.ERROR, WorkerState.CANCELLED):
             if self.quitting:
                 self.app.exit()
 
-    def on_heatmap_cursor_moved(self, message: Heatmap.CursorMoved) -> None:
+    @on(Heatmap.CursorMoved)
+    def _cursor_moved(self, message: Heatmap.CursorMoved) -> None:
         self.query_one("#cursor", Static).update(message.heatmap.cursor_text())
 
     # --- drawing -------------------------------------------------------------------------
@@ -226,9 +274,10 @@ class TrainingScreen(Screen):
         if self._charts_dirty and heavy:
             self._charts_dirty = False
             h = self.history
-            self.query_one("#reward-chart", EpisodeChart).show(h.episodes, h.rewards)
-            self.query_one("#actions-chart", EpisodeChart).show(h.episodes, h.actions)
-            self.query_one("#success-chart", EpisodeChart).show(h.episodes, h.success_rate)
+            empty = f"({LOADING_HISTORY})" if self.loading_history else None
+            self.query_one("#reward-chart", EpisodeChart).show(h.episodes, h.rewards, empty)
+            self.query_one("#actions-chart", EpisodeChart).show(h.episodes, h.actions, empty)
+            self.query_one("#success-chart", EpisodeChart).show(h.episodes, h.success_rate, empty)
             self._update_distance()
             self.query_one(EpisodeStrip).show(h.outcomes)
             self._update_metrics()
@@ -264,7 +313,8 @@ class TrainingScreen(Screen):
         f = self.frame
         first = self.history.episodes[0] if self.history.count else 0
         shown = [(k, d) for k, d in f.distances if k >= first]  # the charts' window
-        self.query_one("#distance-chart", EpisodeChart).show([k for k, _ in shown], [d for _, d in shown], f.qstar_note or None)
+        empty = f.qstar_note or f"(Q* is ready: measured now, then every {DISTANCE_EVERY} episodes)"
+        self.query_one("#distance-chart", EpisodeChart).show([k for k, _ in shown], [d for _, d in shown], empty)
 
     def heatmap_data(self) -> HeatmapData:
         """What the heatmap shows now (tests read it too): the view chosen, of the
@@ -391,28 +441,61 @@ class TrainingScreen(Screen):
         self._after_confirm("The table has unsaved learning. Load another table?", self._pick_table, "Load anyway")
 
     def _pick_table(self) -> None:
-        """The list is read now, after any "Save first", so the table just saved is in it."""
-        entries = [(p, _file_note(p)) for p in table_files(self.ctx.table_dir)]
+        """The list is read now, after any "Save first", so the table just saved is in it.
+        Every table is listed with its scene's name; one of another scene opens with
+        its own scene (after asking)."""
+        listed = {e.path: e for e in list_tables(self.ctx.table_dir, self.ctx.scene, self.ctx.config)}
+        entries = [(e.path, e.about if e.same_scene or e.scene is None else f"{e.about} · opens with scene {e.scene_name}") for e in listed.values()]
+
+        def chosen(path: Path | None) -> None:
+            entry = listed.get(path) if path is not None else None
+            if entry is None:
+                return
+            if entry.same_scene or entry.scene is None:  # an unreadable one: load says why
+                self._load_table(entry.path)
+                return
+            question = (
+                f"{entry.path.name} was made for scene {entry.scene_name}, not for this one ({self.ctx.scene_label}). "
+                f"Open it with scene {entry.scene_name}? (The dashboard switches to that scene.)"
+            )
+            self.app.push_screen(
+                Choice(question, f"Open with scene {entry.scene_name} (o)"),
+                lambda yes: yes and self._load_table(entry.path, own_scene=True),
+            )
+
         self.app.push_screen(
             FilePicker(f"Load a table from {self.ctx.table_dir}/", entries, f"no tables in {self.ctx.table_dir}/ yet (s saves one)"),
-            lambda path: path and self._load_table(path),
+            chosen,
         )
 
     @work(thread=True, exclusive=True, group="load")
-    def _load_table(self, path: Path) -> None:
-        """Reading and validating a table takes a moment: off the event loop."""
+    def _load_table(self, path: Path, own_scene: bool = False) -> None:
+        """Reading and validating a table takes a moment: off the event loop.
+        ``own_scene``: it may be of another scene (it then opens with that scene)."""
         from uarm_tui.learn.storage import load_table
 
         try:
-            loaded = load_table(path, self.ctx.scene)
+            loaded = load_table(path, None if own_scene else self.ctx.scene)
         except UarmError as exc:
-            self.app.call_from_thread(self.notify, str(exc), title="cannot load", severity="error", timeout=8)
+            self.post_message(LoadFailed(str(exc)))
+            return
+        if loaded.scene.digest() != self.ctx.scene.digest():
+            self.post_message(TableLoaded(loaded, None, ""))  # the new dashboard reads its history
             return
         history, about = read_history(loaded.path, loaded.progress["episodes"], CHART_WINDOW, ROLLING)
-        self.app.call_from_thread(self._install_table, loaded, history, about)
+        self.post_message(TableLoaded(loaded, history, about))
 
-    def _install_table(self, loaded, history: EpisodeHistory, about: str) -> None:
+    @on(LoadFailed)
+    def _load_failed(self, message: LoadFailed) -> None:
+        self.notify(message.text, title="cannot load", severity="error", timeout=8)
+
+    @on(TableLoaded)
+    def _table_loaded(self, message: TableLoaded) -> None:
+        loaded, history, about = message.loaded, message.history, message.about
         self.session.pause()
+        if loaded.scene.digest() != self.ctx.scene.digest():
+            self._open_with_its_scene(loaded)
+            return
         self.table_name = loaded.path.name
         self._incoming_history = history  # shown when the session reports the switch
         text = f"loaded {loaded.path} ({describe_table(loaded.manifest)})" + (f"; {about}" if about else "")
@@ -422,20 +505,36 @@ class TrainingScreen(Screen):
             source=loaded.path, history=tuple(loaded.manifest.get("history", ())),
         )
 
+    def _open_with_its_scene(self, loaded) -> None:
+        """A dashboard on the table's own scene (its model built first), this one closed."""
+        from uarm_tui.ui.screens.preparing import PreparingScreen
+
+        ctx = dataclasses.replace(
+            self.ctx, scene=loaded.scene, learn=loaded.learn, seed=loaded.seed, agent=loaded.agent,
+            loaded=loaded, model=None, config=None,
+        )
+        self.session.close()
+        self.app.switch_screen(PreparingScreen(ctx))
+
     @work(thread=True, group="history")
     def _read_history(self, path: Path, episodes: int, replacements: int) -> None:
-        """The table the dashboard opened on: its charts, read off the event loop."""
+        """The table the dashboard opened on: its charts, read off the event loop
+        (a 100,000-row CSV takes seconds: the screen is drawn and answers keys meanwhile)."""
         history, about = read_history(path, episodes, CHART_WINDOW, ROLLING)
-        self.app.call_from_thread(self._show_history, history, about, replacements)
+        self.post_message(HistoryRead(history, about, replacements))
 
-    def _show_history(self, history: EpisodeHistory, about: str, replacements: int) -> None:
-        if replacements != self._replacements or self.history.count:
-            return  # another table meanwhile, or training already went on: that one's charts stay
-        self.history = history
+    @on(HistoryRead)
+    def _history_read(self, message: HistoryRead) -> None:
+        self.loading_history = False
+        self.query_one("#charts-panel", Panel).border_subtitle = ""
         self._charts_dirty = True
+        if message.table_switches != self._replacements or self.history.count:
+            self._redraw(force=True)
+            return  # another table meanwhile, or training already went on: that one's charts stay
+        self.history = message.history
         self._redraw(force=True)
-        if about:
-            self.notify(about)
+        if message.about:
+            self.notify(message.about)
 
     def action_replays(self) -> None:
         from uarm_tui.ui.screens.replay import open_replay_picker
@@ -450,7 +549,7 @@ class TrainingScreen(Screen):
         self.session.pause()
         self._update_metrics()
         s = self.session
-        self.app.push_screen(play_screen(self.ctx.scene, s.config, s.seed, s.agent_name, self.ctx.replay_dir, self.frame.progress.episodes, s))
+        self.app.push_screen(play_screen(self.ctx.scene, s.config, s.seed, s.agent_name, self.ctx.replay_dir, self.frame.progress.episodes, s, self.ctx.scene_label))
 
     def action_quit(self) -> None:
         def leave() -> None:
@@ -470,11 +569,3 @@ def distance_title(env) -> str:
     """The distance chart's title; with several layouts, Q* is that of the first one's start."""
     return "distance to Q*" if len(env.layouts) < 2 else "distance to Q* (layout 0)"
 
-
-def _file_note(path: Path) -> str:
-    try:
-        st = path.stat()
-    except OSError:
-        return ""
-    when = datetime.datetime.fromtimestamp(st.st_mtime).strftime("%Y-%m-%d %H:%M")
-    return f"{st.st_size / 1024:.0f} kB, {when}"

@@ -38,6 +38,21 @@ def resample(values: Sequence[float], width: int) -> list[float]:
     return out
 
 
+def value_range(values: Sequence[float], lo: float | None, hi: float | None) -> tuple[float, float]:
+    """The y axis: ``lo``/``hi`` where fixed, else the values' own. A constant series
+    draws full columns at its value (every episode +12), except at the floor (a
+    distance of 0 where ``lo`` = 0, or any 0): zero is drawn as zero, empty columns
+    over a ``0`` floor, never full ones that would read as a maximum."""
+    floor = lo
+    lo = min(values) if lo is None else lo
+    hi = max(values) if hi is None else hi
+    if hi > lo:
+        return lo, hi
+    if hi == 0 or (floor is not None and hi <= floor):
+        return lo, lo + max(abs(lo), 1.0)
+    return hi - max(abs(hi), 1.0), hi
+
+
 def draw_chart(
     title: str,
     episodes: Sequence[int],
@@ -58,10 +73,7 @@ def draw_chart(
     if not vals:
         lines += wrap([(empty, "grey50")], width)  # a long note (why no Q*) wraps, never cut
         return lines[:height]
-    lo = min(vals) if lo is None else lo
-    hi = max(vals) if hi is None else hi
-    if hi <= lo:  # a constant series (every episode +12, say): full columns at that value
-        lo, hi = hi - max(abs(hi), 1.0), hi
+    lo, hi = value_range(vals, lo, hi)
     cols = resample(vals, plot_w)
     grid = [[" "] * len(cols) for _ in range(rows)]
     styles = []

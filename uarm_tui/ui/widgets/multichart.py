@@ -12,7 +12,7 @@ from __future__ import annotations
 from typing import Sequence
 
 from uarm_tui.numbers import count
-from uarm_tui.ui.widgets.chart import AXIS, _label
+from uarm_tui.ui.widgets.chart import AXIS, _label, value_range
 from uarm_tui.ui.widgets.lines import Line, LinesWidget, wrap
 
 COLOURS = ("bold cyan", "bold magenta", "bold yellow", "bold green")
@@ -29,10 +29,7 @@ def draw_multichart(title: str, series: Sequence[Series], width: int, height: in
     rows = max(height - 2 - len(legend), 1)
     plot_w = max(width - AXIS, 1)
     first, last = min(e for e, _ in points), max(e for e, _ in points)
-    lo = min(v for _, v in points) if lo is None else lo
-    hi = max(v for _, v in points) if hi is None else hi
-    if hi <= lo:
-        lo, hi = hi - max(abs(hi), 1.0), hi
+    lo, hi = value_range([v for _, v in points], lo, hi)
     span = max(last - first + 1, 1)
     cols = min(plot_w, span)
     grid = [[(" ", "")] * cols for _ in range(rows)]
