@@ -15,11 +15,14 @@ import sys
 from pathlib import Path
 from typing import Iterable
 
+from textual import on, work
 from textual.app import App, SystemCommand
 from textual.screen import Screen
 
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.sim.config import SceneConfig
+from uarm_tui.errors import UarmError
+from uarm_tui.ui.messages import ReplayLoaded, ReplaysListed
 from uarm_tui.ui.models.context import DashboardContext
 
 UI_DIR = Path(__file__).parent
@@ -78,12 +81,56 @@ class UarmApp(App):
             self.pop_screen()
         training.action_quit()
 
+    # --- opening replays (from the training and the replay screens) ---------------------
+    @work(thread=True, group="replay-list")
+    def list_replays(self, directory: Path, replace: Screen | None = None) -> None:
+        """Read the valid replays of ``directory`` off the event loop, then offer them."""
+        from uarm_tui.ui.screens.replay import replay_entries
+
+        self.post_message(ReplaysListed(directory, replay_entries(directory), replace))
+
+    @on(ReplaysListed)
+    def _replays_listed(self, message: ReplaysListed) -> None:
+        from uarm_tui.ui.screens.dialogs import FilePicker
+
+        d = message.directory
+        picker = FilePicker(f"Open a replay from {d}/", message.entries, f"no replays in {d}/ (uarm-tui train records some)")
+        self.push_screen(picker, lambda path: path is not None and self._load_replay(path, d, message.replace))
+
+    @work(thread=True, group="replay-load")
+    def _load_replay(self, path: Path, directory: Path, replace: Screen | None) -> None:
+        from uarm_tui.replay.format import load_replay
+
+        try:
+            replay = load_replay(path)
+        except UarmError as exc:
+            self.notify(str(exc), title="cannot open replay", severity="error", timeout=8)  # thread-safe
+            return
+        self.post_message(ReplayLoaded(replay, directory, replace))
+
+    @on(ReplayLoaded)
+    def _replay_loaded(self, message: ReplayLoaded) -> None:
+        from uarm_tui.ui.screens.replay import ReplayScreen
+
+        replace = message.replace
+        screen = ReplayScreen(message.replay, message.directory, bool(replace and replace.standalone))
+        if replace is not None:
+            self.switch_screen(screen)
+        else:
+            self.push_screen(screen)
+
+    def notify(self, message: str, *, title: str = "", severity="information", timeout: float | None = None, markup: bool = True) -> None:
+        """One line where it fits (``table saved: saved ...``): the title leads the
+        message instead of taking a row of its own (see widgets.tcss: where toasts go)."""
+        text = f"{title}: {message}" if title else message
+        super().notify(text, title="", severity=severity, timeout=timeout, markup=markup)
+
     def get_system_commands(self, screen: Screen) -> Iterable[SystemCommand]:
         """The screen's keys, then Textual's commands less those the keys already
         offer (one "Quit", one help: ``?`` rather than Textual's "Keys" panel)."""
         bindings = list(getattr(type(screen), "BINDINGS", ()))
         for binding in bindings:
-            key = self.get_key_display(dataclasses.replace(binding, key=binding.key.split(",")[0]))
+            key = self.get_key_display(dataclasses.replace(binding, key=binding.key.split(",")[0], key_display=None))
             what = binding.tooltip or binding.description
             yield SystemCommand(what[0].upper() + what[1:], f"key: {key}", functools.partial(screen.run_action, binding.action))
         offered = {b.action.removeprefix("app.") for b in bindings}
@@ -101,20 +148,41 @@ class UarmApp(App):
         self.push_screen(HelpScreen(f"Keys of the {name} screen", screen_keys(self, screen)))
 
 
+APP_KEYS = {  # the app's own keys that ? lists (not focus, copy, scrolling), in its words
+    "command_palette": "the command palette: every command of this screen, searchable",
+    "quit": "quit (the training screen asks first if learning is unsaved)",
+}
+
+
 def screen_keys(app: App, screen: Screen) -> list[tuple[str, str]]:
-    """Every key active on ``screen`` (its own, the focused widget's, the app's) as
-    ``(keys, what it does)``, one line per action; alternative keys joined by ``/``."""
-    rows: dict[tuple[int, str], tuple[list[str], str]] = {}
-    for key, active in screen.active_bindings.items():
+    """Every key of ``screen`` as ``(keys, what it does)``: its own, then the focused
+    widget's own (the heatmap's cursor), then the app's palette and quit keys; one
+    line per action, alternative keys joined by ``/``."""
+    focused = screen.focused
+    mine = {b.action for b in getattr(type(screen), "BINDINGS", ())}
+    widget = {b.action for b in vars(type(focused)).get("BINDINGS", ())} if focused is not None else set()
+
+    def described(active) -> tuple[int, str] | None:
         b = active.binding
-        what = b.tooltip or b.description or b.action
-        if not what:
+        if active.node is screen and b.action in mine:
+            return 0, b.tooltip or b.description
+        if focused is not None and active.node is focused and b.action in widget:
+            return 1, b.tooltip or b.description
+        if active.node is app and b.action in APP_KEYS:
+            return 2, APP_KEYS[b.action]
+        return None
+
+    rows: dict[tuple[int, int, str], tuple[list[str], str]] = {}
+    for key, active in screen.active_bindings.items():
+        found = described(active)
+        if found is None or not found[1]:
             continue
-        keys, _ = rows.setdefault((id(active.node), b.action), ([], what[0].upper() + what[1:]))
-        shown = app.get_key_display(dataclasses.replace(b, key=key))
+        rank, what = found
+        keys, _ = rows.setdefault((rank, id(active.node), active.binding.action), ([], what[0].upper() + what[1:]))
+        shown = app.get_key_display(dataclasses.replace(active.binding, key=key, key_display=None))
         if shown not in keys:
             keys.append(shown)
-    return [(" / ".join(keys), what) for keys, what in rows.values()]
+    return [(" / ".join(keys), what) for _, (keys, what) in sorted(rows.items(), key=lambda kv: kv[0][0])]
 
 
 def run_dashboard(

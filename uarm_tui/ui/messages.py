@@ -118,6 +118,30 @@ class ScenePrepared(Message):
         self.ctx = ctx
 
 
+class ReplaysListed(Message):
+    """The valid replays of a directory, each with a line about it, for the picker."""
+
+    def __init__(self, directory: Path, entries: list[tuple[Path, str]], replace: Any) -> None:
+        super().__init__()
+        self.directory, self.entries, self.replace = directory, entries, replace
+
+
+class ReplayLoaded(Message):
+    """A replay was read and validated: show it (in place of ``replace``, if given)."""
+
+    def __init__(self, replay: Any, directory: Path, replace: Any) -> None:
+        super().__init__()
+        self.replay, self.directory, self.replace = replay, directory, replace
+
+
+class PlayFinished(Message):
+    """A played episode was compared (optimum, the arm's greedy episode) and saved."""
+
+    def __init__(self, line: str, saved: Path | None, note: str) -> None:
+        super().__init__()
+        self.line, self.saved, self.note = line, saved, note
+
+
 class ScreenPublisher:
     """The session's :class:`~uarm_tui.ui.models.session.Publisher`: posts to a widget (thread-safe)."""
 

@@ -221,11 +221,17 @@ class HelpScreen(ModalScreen[None]):
         self.keys = keys
 
     def compose(self) -> ComposeResult:
-        width = max((len(k) for k, _ in self.keys), default=1)
+        from rich.table import Table
+
+        grid = Table.grid(padding=(0, 2))
+        grid.add_column(justify="right", style="bold", no_wrap=True)
+        grid.add_column()
+        for key, what in self.keys:
+            grid.add_row(Text(key), Text(what))
         with Vertical(id="dialog"):
             yield Label(self.title_text, id="question")
             with VerticalScroll(id="help-keys"):
-                yield Static("\n".join(f"{key.rjust(width)}  {what}" for key, what in self.keys), id="help-text", markup=False)
+                yield Static(grid, id="help-text")
             yield Label("escape or ?: close", classes="hint")
 
     def action_close(self) -> None:

@@ -20,7 +20,7 @@ from __future__ import annotations
 import threading
 from pathlib import Path
 
-from textual import events, work
+from textual import events, on, work
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Grid
@@ -34,6 +34,7 @@ from uarm_tui.sim.interface import Outcome
 from uarm_tui.ui.models.frames import rule_text
 from uarm_tui.numbers import count, signed
 from uarm_tui.ui.models.play import PlayEpisode, Score, benchmarks, comparison, save_play_replay
+from uarm_tui.ui.messages import PlayFinished
 from uarm_tui.ui.screens.dialogs import HELP
 from uarm_tui.ui.screens.sizing import adapt
 from uarm_tui.ui.widgets.keybar import KeyBar
@@ -112,7 +113,8 @@ class PlayScreen(Screen):
             self._table_ready.set()
         self._show()
 
-    def on_resize(self, event: events.Resize) -> None:
+    @on(events.Resize)
+    def _resized(self, event: events.Resize) -> None:
         adapt(self, event.size)
 
     def _got_table(self, table) -> None:  # on the training worker
@@ -193,9 +195,11 @@ class PlayScreen(Screen):
             saved = save_play_replay(self.replay_dir, self.play, self.learn, self.seed, self.episodes)
         except (UarmError, ValueError) as exc:
             note = f"replay not saved: {exc}"
-        self.app.call_from_thread(self._finished, line, saved, note)
+        self.post_message(PlayFinished(line, saved, note))
 
-    def _finished(self, line: str, saved: Path | None, note: str) -> None:
+    @on(PlayFinished)
+    def _finished(self, message: PlayFinished) -> None:
+        line, saved, note = message.line, message.saved, message.note
         self.result_line, self.saved, self.note = line, saved, note
         self._show()
         if saved is not None:

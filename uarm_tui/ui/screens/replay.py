@@ -15,7 +15,7 @@ from rich.table import Table
 from rich.text import Text
 from textual.app import App, ComposeResult
 from textual.binding import Binding
-from textual import events
+from textual import events, on
 from textual.containers import Grid, VerticalScroll
 from textual.screen import Screen
 from textual.widgets import Footer, Static
@@ -109,7 +109,8 @@ class ReplayScreen(Screen):
         self.set_interval(TICK, self._tick)
         self._show()
 
-    def on_resize(self, event: events.Resize) -> None:
+    @on(events.Resize)
+    def _resized(self, event: events.Resize) -> None:
         adapt(self, event.size)
         self.query_one("#title", Static).update(self._title())
 
@@ -168,7 +169,8 @@ class ReplayScreen(Screen):
         heat.show(self.heatmap_data())
         self.query_one("#replay-cursor", Static).update(heat.cursor_text())
 
-    def on_heatmap_cursor_moved(self, message: Heatmap.CursorMoved) -> None:
+    @on(Heatmap.CursorMoved)
+    def _cursor_moved(self, message: Heatmap.CursorMoved) -> None:
         self.query_one("#replay-cursor", Static).update(message.heatmap.cursor_text())
 
     # --- moving ----------------------------------------------------------------------------
@@ -253,37 +255,16 @@ def _about(header: dict) -> str:
 
 
 def open_replay_picker(app: App, directory: Path, replace: Screen | None = None) -> None:
-    """List the valid replays of ``directory`` (off the event loop), then open the chosen one."""
+    """List the valid replays of ``directory`` (off the event loop), then open the
+    chosen one (in place of ``replace``, if given): the app's workers do both."""
+    app.list_replays(directory, replace)
 
-    def listing() -> None:
-        from uarm_tui.replay.listing import list_replays
 
-        try:
-            entries = [(p, _about(h)) for p, h in list_replays(directory)]
-        except UarmError:
-            entries = []
-        app.call_from_thread(app.push_screen, FilePicker(f"Open a replay from {directory}/", entries, f"no replays in {directory}/ (uarm-tui train records some)"), chosen)
+def replay_entries(directory: Path) -> list[tuple[Path, str]]:
+    """The picker's lines: every valid replay of ``directory`` with a line about it."""
+    from uarm_tui.replay.listing import list_replays
 
-    def chosen(path: Path | None) -> None:
-        if path is not None:
-            app.run_worker(lambda: load(path), thread=True, group="replay-load")
-
-    def load(path: Path) -> None:
-        from uarm_tui.replay.format import load_replay
-
-        try:
-            replay = load_replay(path)
-        except UarmError as exc:
-            app.call_from_thread(app.notify, str(exc), title="cannot open replay", severity="error", timeout=8)
-            return
-
-        def show() -> None:
-            standalone = bool(replace and replace.standalone)
-            if replace is not None:
-                app.switch_screen(ReplayScreen(replay, directory, standalone))
-            else:
-                app.push_screen(ReplayScreen(replay, directory, standalone))
-
-        app.call_from_thread(show)
-
-    app.run_worker(listing, thread=True, group="replay-list")
+    try:
+        return [(p, _about(h)) for p, h in list_replays(directory)]
+    except UarmError:
+        return []

@@ -74,8 +74,8 @@ class TrainingScreen(Screen):
         Binding("r", "reset", "reset", tooltip="start again from an empty table"),
         Binding("o", "replays", "replay", tooltip="open a replay from replays/"),
         Binding("p", "play", "play", tooltip="play one episode yourself: you choose every action"),
-        Binding("minus", "pace(1)", "slower", tooltip="animated mode: slower moves"),
-        Binding("plus,equals_sign", "pace(-1)", "faster", tooltip="animated mode: faster moves"),
+        Binding("minus", "pace(1)", "pace", key_display="-/+", tooltip="animated mode: slower moves (- slower, + faster)"),
+        Binding("plus,equals_sign", "pace(-1)", "faster", show=False, tooltip="animated mode: faster moves"),
         Binding("q", "quit", "quit", tooltip="quit (asks first if the table has unsaved learning)"),
         HELP,
     ]

@@ -73,7 +73,10 @@ class KeyBar(LinesWidget):
 
     def build(self, width: int, height: int) -> list[Line]:
         app = self.app if self.is_attached else None
-        return draw_keys(key_phrases(app, self.bindings), width)
+        pairs = key_phrases(app, self.bindings)
+        if any(b.action == "app.help" for b in self.bindings):
+            pairs.remove(PALETTE)  # ? lists every key, the palette's too: a row saved at 80x24
+        return draw_keys(pairs, width)
 
     def get_content_height(self, container, viewport, width: int) -> int:
         return len(self.build(width, 0))
