@@ -241,3 +241,24 @@ def test_the_pick_from_map_numbers_layouts_from_0_as_test_layouts_does(model):
     assert not first.result.success and _layout_name(first).startswith("layout 0:")
     ox, oy = first.optimum.object
     assert f"layout 0: object ({ox:+.2f}, {oy:+.2f})" in text
+
+
+@pytest.mark.parametrize("size", [(120, 40), (80, 24)])
+@run_async
+async def test_the_race_picker_says_ticked_and_unticked_in_marks_not_colour(tmp_path, size):
+    app = app_on(tmp_path, SceneModel(SceneConfig()), scene=SceneConfig())
+    async with app.run_test(size=size) as pilot:
+        await pilot.pause()
+        await pilot.press("c")
+        await wait_for(pilot, lambda: isinstance(app.screen, RacePicker), what="the picker")
+        from uarm_tui.learn.config import AGENTS
+
+        text = screen_text(app)
+        for name in AGENTS:
+            mark = "[x]" if name in ("qlearning", "sarsa", "dyna-q") else "[ ]"
+            assert f"{mark} {name}" in text, (name, text)
+        assert "▐X▌" not in text
+        await pilot.press("space")  # untick the first, qlearning
+        await pilot.pause()
+        assert "[ ] qlearning" in screen_text(app) and app.screen.chosen() == ["sarsa", "dyna-q"]
+        await pilot.press("escape")

@@ -446,3 +446,275 @@ def test_a_distance_of_zero_is_drawn_as_zero_not_as_full_bars():
     race = [line.plain for line in draw_multichart("max |Q-Q*|", [("a", [10, 20], [0.0, 0.0])], 40, 8, lo=0)]
     dots = [i for i, line in enumerate(race) if "•" in line and "┤" in line]
     assert dots and race[dots[0]].lstrip().startswith("0┤")  # the race's dots sit on the 0 floor
+
+
+OTHER_SCENE_TOML = '[scene.layout]\nobject = "random"\n'  # a small scene of its own (4 layouts), named "other"
+
+
+def _table_of_other_scene(tmp_path: Path, episodes: int = 5) -> tuple[Path, SceneConfig]:
+    """``tmp_path/scenes/other.toml`` and a table of its scene in ``tmp_path/tables``."""
+    from uarm_tui.atomic import ensure_dir
+    from uarm_tui.learn.trainer import Trainer
+    from uarm_tui.sim.config import load_scene
+    from uarm_tui.sim.env import PickPlaceEnv
+
+    scene_file = ensure_dir(tmp_path / "scenes") / "other.toml"
+    scene_file.write_text(OTHER_SCENE_TOML)
+    scene = load_scene(scene_file)
+    trainer = Trainer(PickPlaceEnv(scene), LearnConfig(min_episodes=10**6, max_episodes=10**6), 0)
+    for _ in range(episodes):
+        trainer.run_one()
+    return save_trained(ensure_dir(tmp_path / "tables"), trainer), scene
+
+
+@pytest.mark.parametrize("size", [(120, 40), (80, 24)])
+@run_async
+async def test_the_header_names_the_scene_file_not_its_hash(tmp_path, wide_model, size, monkeypatch):
+    monkeypatch.chdir(Path(__file__).resolve().parents[1])  # scenes/ is where names are found
+    app = wide_app(tmp_path, wide_model)
+    async with app.run_test(size=size) as pilot:
+        await pilot.pause()
+        title = screen_text(app).splitlines()[0]
+        assert "scene wide" in title and wide_model.scene.digest() not in screen_text(app)
+
+
+@run_async
+async def test_the_load_dialog_names_each_tables_scene_and_opens_another_scenes_table_with_it(tmp_path, model, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    other_table, other_scene = _table_of_other_scene(tmp_path)
+    app = make_app(tmp_path, model)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        await pilot.press("e")
+        await wait_for(pilot, lambda: screen.history.count == 1 and not screen.session.busy, what="one episode")
+        await pilot.press("s")
+        await wait_for(pilot, lambda: not screen.session.unsaved, what="the save")
+        await pilot.press("l")
+        await wait_for(pilot, lambda: isinstance(app.screen, FilePicker), what="the list")
+        text = screen_text(app)
+        names = [p.name for p, _ in app.screen.entries]
+        assert names == ["dashboard-seed0-ep00001.npz", other_table.name]  # this scene's first
+        about = dict((p.name, a) for p, a in app.screen.entries)
+        assert about["dashboard-seed0-ep00001.npz"].startswith("scene default · 1 episodes")
+        assert about[other_table.name].startswith("scene other · 5 episodes") and "opens with scene other" in about[other_table.name]
+        assert "scene other" in text and other_scene.digest() not in text and SCENE.digest() not in text
+        await pilot.press("down", "enter")  # the other scene's table: it asks
+        from uarm_tui.ui.screens.dialogs import Choice
+
+        await wait_for(pilot, lambda: isinstance(app.screen, Choice), what="the offer")
+        text = screen_text(app)
+        assert "made for scene other" in text and "Open with scene other (o)" in text and "Cancel (esc)" in text
+        await pilot.press("o")
+        await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen) and app.screen is not screen, what="the other scene's dashboard")
+        other = training(app)
+        await wait_for(pilot, lambda: other.frame.progress.episodes == 5, what="its table")
+        assert other.ctx.scene.digest() == other_scene.digest() and other.table_name == other_table.name
+        assert "scene other" in screen_text(app).splitlines()[0]
+        assert other.session.trainer.table == load_table(other_table).table
+
+
+@run_async
+async def test_the_palette_has_one_quit_and_the_footer_lists_the_pace_keys(tmp_path, model):
+    app = make_app(tmp_path, model)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        titles = [c.title for c in app.get_system_commands(app.screen)]
+        assert len([t for t in titles if t.lower().startswith("quit")]) == 1, titles
+        assert "Keys" not in titles and "Every key of this screen, with what it does" in titles
+        for size in ((120, 40), (80, 24)):
+            await pilot.resize_terminal(*size)
+            await pilot.pause(0.2)
+            keys = "\n".join(screen_text(app).splitlines()[-3:])
+            assert "-/+ pace" in keys and "? keys" in keys and "q quit" in keys, (size, keys)
+
+
+@pytest.mark.parametrize("size", [(120, 40), (80, 24)])
+@run_async
+async def test_question_mark_lists_every_key_of_the_screen(tmp_path, model, size):
+    from uarm_tui.ui.screens.dialogs import HelpScreen
+
+    app = make_app(tmp_path, model)
+    async with app.run_test(size=size) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        await pilot.press("question_mark")
+        await wait_for(pilot, lambda: isinstance(app.screen, HelpScreen), what="the help")
+        help_ = app.screen
+        listed = dict(help_.keys)
+        for b in TrainingScreen.BINDINGS:  # every key of the screen, in its own words
+            what = b.tooltip or b.description
+            assert what[0].upper() + what[1:] in listed.values(), what
+        assert listed["-"].startswith("Animated mode: slower") and listed["+ / ="].startswith("Animated mode: faster")
+        assert listed["← / shift+←"] == "Cursor left"  # the focused heatmap's keys too
+        assert "^p" in listed and "^q" in listed
+        text = screen_text(app)
+        assert "Keys of the training screen" in text and "Start or pause training" in text
+        await pilot.press("escape")
+        await wait_for(pilot, lambda: app.screen is screen, what="back")
+
+
+@pytest.mark.parametrize("size", [(60, 15), (70, 20)])
+@run_async
+async def test_the_quit_dialog_fits_a_small_terminal(tmp_path, model, size):
+    app = make_app(tmp_path, model)
+    async with app.run_test(size=size) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        await pilot.press("e")
+        await wait_for(pilot, lambda: screen.history.count == 1 and not screen.session.busy, what="one episode")
+        await pilot.press("q")
+        await wait_for(pilot, lambda: isinstance(app.screen, ConfirmDiscard), what="the question")
+        await pilot.pause(0.2)
+        text = screen_text(app)
+        for button in ("Save first (s)", "Quit without saving (d)", "Cancel (esc)"):
+            assert button in text, (button, text)
+
+
+@pytest.mark.parametrize("size", [(60, 15), (70, 20), (100, 23)])
+@run_async
+async def test_a_terminal_below_80x24_says_the_size_needed(tmp_path, model, size):
+    app = make_app(tmp_path, model)
+    async with app.run_test(size=size) as pilot:
+        await pilot.pause()
+        w, h = size
+        assert f"the dashboard needs 80x24 (this is {w}x{h}): panels hidden" in screen_text(app)
+        await pilot.resize_terminal(80, 24)
+        await pilot.pause(0.2)
+        assert "dashboard needs" not in screen_text(app)  # large enough now: the note goes
+
+
+@pytest.mark.parametrize("size", [(120, 40), (80, 24)])
+@run_async
+async def test_notifications_hide_neither_the_keys_nor_the_scene_status(tmp_path, model, size):
+    app = make_app(tmp_path, model)
+    async with app.run_test(size=size, notifications=True) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        await pilot.press("e")
+        await wait_for(pilot, lambda: screen.history.count == 1 and not screen.session.busy, what="one episode")
+        before = screen_text(app).splitlines()
+        await pilot.press("s")
+        await wait_for(pilot, lambda: not screen.session.unsaved, what="the save")
+        await pilot.pause(0.5)
+        after = screen_text(app).splitlines()
+        top = "".join(after[:3])
+        assert "saved" in top and "dashboard-seed0-ep00001" in top  # shown, at the top
+        status = next(i for i, line in enumerate(before) if "gripper (" in line)
+        for i in range(len(before) - 3, len(before)):  # the keys
+            assert after[i] == before[i], (i, before[i], after[i])
+        half = size[0] // 2
+        for i in (status, status + 1):  # the scene's status lines (the left column)
+            assert after[i][:half].rstrip() == before[i][:half].rstrip(), (i, before[i], after[i])
+        metrics = [i for i, line in enumerate(before) if "episode " in line and "/ 10,000" in line]
+        assert metrics and after[metrics[0]] == before[metrics[0]]  # the metrics too
+
+
+def _big_table(tmp_path: Path, model: SceneModel, rows: int = 100_000) -> Path:
+    """A table whose episode CSV has ``rows`` rows (made up: only its length matters here)."""
+    import dataclasses as dc
+
+    from uarm_tui.atomic import ensure_dir
+    from uarm_tui.learn.run import TrainingRun
+    from uarm_tui.learn.session_history import SessionHistory
+    from uarm_tui.learn.trainer import Progress
+    from uarm_tui.sim.env import PickPlaceEnv
+    from uarm_tui.ui.models.table_files import save_new_table
+
+    @dc.dataclass
+    class Row:
+        episode: int
+        success: bool
+        reward: float
+        actions: int
+        explorations: int = 1
+        epsilon: float = 0.1
+        rule: int = 8
+        truncated: bool = False
+
+    env = PickPlaceEnv(model=model)
+    run = TrainingRun(env, LearnConfig(min_episodes=10**6, max_episodes=10**6), 0, "qlearning", table=QTable(env.codec.n, env.lattice.n_actions),
+                      progress=Progress(episodes=rows, successes=0, steps=5 * rows))
+    files = SessionHistory()
+    for k in range(1, rows + 1):
+        files.on_episode(run, Row(k, False, -float(k % 9), 5))
+    return save_new_table(ensure_dir(tmp_path / "tables"), run, files)
+
+
+@run_async
+async def test_a_long_history_loads_in_the_background_after_the_first_paint(tmp_path, model, monkeypatch):
+    import threading
+
+    from uarm_tui.ui.screens import training as training_module
+
+    path = _big_table(tmp_path, model)
+    release, real = threading.Event(), training_module.read_history
+
+    def held(*args):  # however fast the machine, the first look comes before the read ends
+        release.wait(30)
+        return real(*args)
+
+    monkeypatch.setattr(training_module, "read_history", held)
+    app = make_app(tmp_path, model, loaded=load_table(path, SCENE))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause(0.3)
+        screen = training(app)
+        first = screen_text(app)
+        release.set()
+        assert "loading history..." in first and "Learning" in first and screen.history.count == 0, first[-1500:]  # drawn before the CSV is read
+        await wait_for(pilot, lambda: screen.history.count == 100_000, timeout=60, what="the history")
+        await pilot.pause(0.3)
+        text = screen_text(app)
+        assert "loading history" not in text and "ep 100,000" in text
+
+
+def test_the_qstar_watch_builds_no_scene_model_on_the_event_loop(monkeypatch, model):
+    """Opening the dashboard on a big scene must not rebuild its model just to size Q*
+    (``scenes/wide-transfer.toml``: seconds of layout checks before the first paint)."""
+    from uarm_tui.sim import model as model_module
+    from uarm_tui.sim.env import PickPlaceEnv
+    from uarm_tui.ui.models.session import TrainingSession
+
+    env = PickPlaceEnv(model=model)
+    built = []
+    original = model_module.SceneModel.__init__
+    monkeypatch.setattr(model_module.SceneModel, "__init__", lambda self, *a, **k: (built.append(1), original(self, *a, **k))[1])
+    session = TrainingSession(env, LearnConfig(discount=0.77), 0, measure_qstar=True)
+    assert session.qstar is not None and not session.qstar.ready and built == []
+
+
+@run_async
+async def test_the_dashboard_draws_a_first_screen_while_the_scene_model_is_built(tmp_path, monkeypatch):
+    import threading
+
+    from uarm_tui.sim import env as env_module
+    from uarm_tui.ui.screens.preparing import PreparingScreen
+
+    release, real = threading.Event(), env_module.PickPlaceEnv
+
+    def slow_env(*args, **kwargs):  # a scene whose model takes as long as the test wants
+        release.wait(30)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(env_module, "PickPlaceEnv", slow_env)
+    app = UarmApp(DashboardContext(SCENE, LearnConfig(), 0, table_dir=tmp_path / "t", replay_dir=tmp_path / "r"))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause(0.3)
+        assert isinstance(app.screen, PreparingScreen) and "preparing scene default" in screen_text(app)
+        monkeypatch.setattr(env_module, "PickPlaceEnv", real)
+        release.set()
+        await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen), what="the training screen")
+        assert "Learning" in screen_text(app)
+
+
+def test_one_event_style_in_the_dashboard():
+    """Workers are @work and report with messages; handlers are @on (issue 21)."""
+    import re
+
+    ui = Path(__file__).resolve().parents[1] / "uarm_tui" / "ui"
+    found = []
+    for path in [ui / "app.py", *sorted((ui / "screens").glob("*.py")), *sorted((ui / "models").glob("*.py"))]:
+        text = path.read_text()
+        for pattern in (r"threading\.Thread\(", r"call_from_thread", r"run_worker\(", r"\n    def on_(?!mount\b|unmount\b)\w+\(self, (message|event)"):
+            found += [f"{path.relative_to(ui)}: {pattern}" for _ in re.finditer(pattern, text)]
+    assert found == []

@@ -215,7 +215,7 @@ class TrainingScreen(Screen):
     @on(TableSaved)
     def _saved(self, message: TableSaved) -> None:
         self.table_name = message.path.name
-        self.notify(f"saved {message.path}", title="table saved")
+        self.notify(f"{message.path.name} in {message.path.parent}/", title="table saved")  # the name first: it fits
         then, self._after_save = self._after_save, None
         if then is not None:
             then()
