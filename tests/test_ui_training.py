@@ -345,6 +345,11 @@ async def test_a_damaged_history_is_skipped_and_the_table_still_loads(tmp_path, 
 
 # --- issue 20: what a new user sees -----------------------------------------------------
 
+
+async def one_episode(pilot, screen: TrainingScreen) -> None:
+    await pilot.press("e")
+    await wait_for(pilot, lambda: screen.history.count == 1 and not screen.session.busy, what="one episode")
+
 ROOT_SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
 
@@ -486,8 +491,7 @@ async def test_the_load_dialog_names_each_tables_scene_and_opens_another_scenes_
     async with app.run_test(size=SIZE) as pilot:
         await pilot.pause()
         screen = training(app)
-        await pilot.press("e")
-        await wait_for(pilot, lambda: screen.history.count == 1 and not screen.session.busy, what="one episode")
+        await one_episode(pilot, screen)
         await pilot.press("s")
         await wait_for(pilot, lambda: not screen.session.unsaved, what="the save")
         await pilot.press("l")
@@ -561,8 +565,7 @@ async def test_the_quit_dialog_fits_a_small_terminal(tmp_path, model, size):
     async with app.run_test(size=size) as pilot:
         await pilot.pause()
         screen = training(app)
-        await pilot.press("e")
-        await wait_for(pilot, lambda: screen.history.count == 1 and not screen.session.busy, what="one episode")
+        await one_episode(pilot, screen)
         await pilot.press("q")
         await wait_for(pilot, lambda: isinstance(app.screen, ConfirmDiscard), what="the question")
         await pilot.pause(0.2)
@@ -591,8 +594,7 @@ async def test_notifications_hide_neither_the_keys_nor_the_scene_status(tmp_path
     async with app.run_test(size=size, notifications=True) as pilot:
         await pilot.pause()
         screen = training(app)
-        await pilot.press("e")
-        await wait_for(pilot, lambda: screen.history.count == 1 and not screen.session.busy, what="one episode")
+        await one_episode(pilot, screen)
         before = screen_text(app).splitlines()
         await pilot.press("s")
         await wait_for(pilot, lambda: not screen.session.unsaved, what="the save")
