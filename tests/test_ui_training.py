@@ -553,7 +553,7 @@ async def test_question_mark_lists_every_key_of_the_screen(tmp_path, model, size
         assert listed["← / shift+←"] == "Cursor left"  # the focused heatmap's keys too
         assert "^p" in listed and "^q" in listed
         text = screen_text(app)
-        assert "Keys of the training screen" in text and "Start or pause training" in text
+        assert "Keys of the training screen" in text and "Start or pause training" in text and "escape or ?: close" in text
         await pilot.press("escape")
         await wait_for(pilot, lambda: app.screen is screen, what="back")
 
