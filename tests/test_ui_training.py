@@ -500,7 +500,7 @@ async def test_the_load_dialog_names_each_tables_scene_and_opens_another_scenes_
         names = [p.name for p, _ in app.screen.entries]
         assert names == ["dashboard-seed0-ep00001.npz", other_table.name]  # this scene's first
         about = dict((p.name, a) for p, a in app.screen.entries)
-        assert about["dashboard-seed0-ep00001.npz"].startswith("scene default · 1 episodes")
+        assert about["dashboard-seed0-ep00001.npz"].startswith("scene default · 1 episode, seed 0")
         assert about[other_table.name].startswith("scene other · 5 episodes") and "opens with scene other" in about[other_table.name]
         assert "scene other" in text and other_scene.digest() not in text and SCENE.digest() not in text
         await pilot.press("down", "enter")  # the other scene's table: it asks

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 from uarm_tui.atomic import ensure_dir, is_temporary
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.storage import SUFFIX
-from uarm_tui.numbers import count
+from uarm_tui.numbers import plural
 from uarm_tui.paths import TABLE_DIR
 
 if TYPE_CHECKING:
@@ -67,7 +67,8 @@ def describe_table(manifest: dict[str, Any], created: bool = True) -> str:
     p = manifest.get("progress", {})
     episodes = p.get("episodes")
     when = f", {manifest.get('created', '')}" if created else ""
-    return f"{count(episodes) if isinstance(episodes, int) else '?'} episodes, seed {manifest.get('seed', '?')}, {manifest.get('agent', '?')}{when}"
+    done = plural(episodes, "episode") if isinstance(episodes, int) else "? episodes"
+    return f"{done}, seed {manifest.get('seed', '?')}, {manifest.get('agent', '?')}{when}"
 
 
 MAX_LISTED = 200  # tables whose manifests the load dialog reads (newest first)

@@ -23,15 +23,15 @@ HELP = Binding("question_mark", "app.help", "keys", tooltip="every key of this s
 NARROW_BELOW = 80  # columns: the buttons stack below this
 
 
-class _Buttons(ModalScreen):
-    """A dialog whose buttons stack where they would not fit side by side."""
+class _Dialog(ModalScreen):
+    """A dialog that takes the whole width of a narrow terminal, its buttons stacked."""
 
     @on(events.Resize)
     def _resized(self, event: events.Resize) -> None:
         self.set_class(event.size.width < NARROW_BELOW, "-narrow")
 
 
-class ConfirmDiscard(_Buttons):
+class ConfirmDiscard(_Dialog):
     """Asks what to do with unsaved learning: save first, discard it, or cancel."""
 
     BINDINGS = [
@@ -61,7 +61,7 @@ class ConfirmDiscard(_Buttons):
         self.dismiss(choice)
 
 
-class Choice(_Buttons):
+class Choice(_Dialog):
     """A yes/no question: ``yes_label`` (its key in brackets at the end, e.g. ``(o)``) or cancel."""
 
     BINDINGS = [Binding("escape,c", "choose(False)", "cancel")]
@@ -93,7 +93,7 @@ class Choice(_Buttons):
         self.dismiss(yes)
 
 
-class FilePicker(ModalScreen[Path | None]):
+class FilePicker(_Dialog):
     """A list of files with one line about each; enter opens, escape cancels."""
 
     BINDINGS = [Binding("escape", "cancel", "cancel")]
@@ -121,7 +121,7 @@ class FilePicker(ModalScreen[Path | None]):
         self.dismiss(None)
 
 
-class LearnerPicker(ModalScreen[str | None]):
+class LearnerPicker(_Dialog):
     """The learners (``uarm_tui.learn.config.AGENTS``); enter picks one, escape cancels."""
 
     BINDINGS = [Binding("escape", "cancel", "cancel")]
@@ -159,7 +159,7 @@ RACE_SIZES = (2, 4)  # at least, at most
 TICKED, UNTICKED = "[x]", "[ ]"  # in words, not by colour alone
 
 
-class RacePicker(ModalScreen["list[str] | None"]):
+class RacePicker(_Dialog):
     """Tick 2 to 4 learners (space), enter starts the race, escape cancels."""
 
     BINDINGS = [
@@ -210,7 +210,7 @@ class RacePicker(ModalScreen["list[str] | None"]):
         self.dismiss(None)
 
 
-class HelpScreen(ModalScreen[None]):
+class HelpScreen(_Dialog):
     """``?``: every key of the screen it was opened on, with what it does."""
 
     BINDINGS = [Binding("escape,question_mark,q", "close", "close")]
