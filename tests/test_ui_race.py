@@ -257,7 +257,7 @@ async def test_the_race_picker_says_ticked_and_unticked_in_marks_not_colour(tmp_
         for name in AGENTS:
             mark = "[x]" if name in ("qlearning", "sarsa", "dyna-q") else "[ ]"
             assert f"{mark} {name}" in text, (name, text)
-        assert "▐X▌" not in text
+        assert "▐X▌" not in text and "space: tick [x] / untick [ ]   enter: start   esc: cancel" in text
         await pilot.press("space")  # untick the first, qlearning
         await pilot.pause()
         assert "[ ] qlearning" in screen_text(app) and app.screen.chosen() == ["sarsa", "dyna-q"]

@@ -181,7 +181,7 @@ class RacePicker(_Dialog):
             yield Label(f"Race which learners? Tick {lo} to {hi} (space), then enter.", id="question")
             yield OptionList(*(Option(self._prompt(name), id=name) for name in self.names), id="racers")
             yield Label("", id="race-problem")
-            yield Label(Text(f"space: tick {TICKED} / untick {UNTICKED}   enter: start   escape: cancel"), classes="hint")
+            yield Label(Text(f"space: tick {TICKED} / untick {UNTICKED}   enter: start   esc: cancel"), classes="hint")
 
     def _prompt(self, name: str) -> Text:
         return Text(f"{TICKED if self.ticked[name] else UNTICKED} {name}", style="bold" if self.ticked[name] else "")
