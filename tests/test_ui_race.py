@@ -262,3 +262,33 @@ async def test_the_race_picker_says_ticked_and_unticked_in_marks_not_colour(tmp_
         await pilot.pause()
         assert "[ ] qlearning" in screen_text(app) and app.screen.chosen() == ["sarsa", "dyna-q"]
         await pilot.press("escape")
+
+
+@run_async
+async def test_the_race_builds_its_scene_model_behind_a_first_screen(tmp_path, monkeypatch):
+    """A wide scene's model takes seconds: the race's own is built in a worker, never on the event loop."""
+    import threading
+
+    from uarm_tui.sim import env as env_module
+    from uarm_tui.ui.screens.preparing import PreparingScreen
+
+    app = app_on(tmp_path, SceneModel(SceneConfig()), scene=SceneConfig())
+    async with app.run_test(size=(120, 40)) as pilot:
+        await pilot.pause()
+        release, real = threading.Event(), env_module.PickPlaceEnv
+
+        def slow_env(*args, **kwargs):
+            release.wait(30)
+            return real(*args, **kwargs)
+
+        monkeypatch.setattr(env_module, "PickPlaceEnv", slow_env)
+        await pilot.press("c")
+        await wait_for(pilot, lambda: isinstance(app.screen, RacePicker), what="the picker")
+        await pilot.press("enter")
+        await wait_for(pilot, lambda: isinstance(app.screen, PreparingScreen), what="the first screen")
+        assert "preparing scene default" in screen_text(app)
+        monkeypatch.setattr(env_module, "PickPlaceEnv", real)
+        release.set()
+        await wait_for(pilot, lambda: isinstance(app.screen, RaceScreen), what="the race")
+        await pilot.press("escape")
+        await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen), what="back")

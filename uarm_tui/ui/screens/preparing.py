@@ -11,17 +11,21 @@ from textual.app import ComposeResult
 from textual.screen import Screen
 from textual.widgets import Static
 
+from uarm_tui.errors import UarmError
 from uarm_tui.ui.messages import ScenePrepared
 from uarm_tui.ui.models.context import DashboardContext
 from uarm_tui.ui.screens.sizing import adapt
 
 
 class PreparingScreen(Screen):
-    def __init__(self, ctx: DashboardContext, then=None) -> None:
-        """``then(ctx)``: the screen to show once the model is built (default: training)."""
+    def __init__(self, ctx: DashboardContext, then=None, refused: str = "cannot open") -> None:
+        """``then(ctx)``: the screen to show once the model is built (default: training);
+        if it raises UarmError (a learner refusing its settings, say), that is a
+        notification titled ``refused`` and the screen below comes back."""
         super().__init__()
         self.ctx = ctx
         self.then = then
+        self.refused = refused
 
     def compose(self) -> ComposeResult:
         yield Static(f"uarm-tui · preparing scene {self.ctx.scene_label} (its layouts and moves)...", id="title")
@@ -45,5 +49,13 @@ class PreparingScreen(Screen):
     def _prepared(self, message: ScenePrepared) -> None:
         from uarm_tui.ui.screens.training import TrainingScreen
 
-        then = self.then or TrainingScreen
-        self.app.switch_screen(then(message.ctx))
+        if self.then is None:
+            self.app.switch_screen(TrainingScreen(message.ctx))
+            return
+        try:
+            screen = self.then(message.ctx)
+        except UarmError as exc:
+            self.app.notify(str(exc), title=self.refused, severity="error", timeout=8)
+            self.app.pop_screen()
+            return
+        self.app.switch_screen(screen)

@@ -90,14 +90,15 @@ class RaceScreen(Screen):
         HELP,
     ]
 
-    def __init__(self, ctx, config, seed: int, names: tuple[str, ...], start: bool = True) -> None:
+    def __init__(self, ctx, config, seed: int, names: tuple[str, ...], start: bool = True, model=None) -> None:
+        """``model``: the race's own scene model (built in a worker by the caller), else built here."""
         super().__init__()
         from uarm_tui.sim.env import PickPlaceEnv
         from uarm_tui.sim.model import SceneModel
 
         self.ctx = ctx
         self.names = names
-        model = SceneModel(ctx.scene)  # the race's own (its worker is its only user)
+        model = model if model is not None else SceneModel(ctx.scene)  # the race's own (its worker is its only user)
         qstar = None
         if ctx.measure_qstar:
             from uarm_tui.ui.models.qstar_watch import QStarWatch

@@ -392,17 +392,18 @@ class TrainingScreen(Screen):
         self.app.push_screen(LearnerPicker(current), chosen)
 
     def action_race(self) -> None:
+        from uarm_tui.ui.screens.preparing import PreparingScreen
         from uarm_tui.ui.screens.race import RaceScreen
 
         def chosen(names: list[str] | None) -> None:
             if not names:
                 return
-            try:
-                race = RaceScreen(self.ctx, self.session.config, self.session.seed, tuple(names))
-            except UarmError as exc:  # a learner that refuses these settings
-                self.notify(str(exc), title="cannot race", severity="error", timeout=8)
-                return
-            self.app.push_screen(race)
+            config, seed = self.session.config, self.session.seed
+
+            def race(ctx: DashboardContext) -> RaceScreen:  # its own model, built by the preparing screen's worker
+                return RaceScreen(self.ctx, config, seed, tuple(names), model=ctx.model)
+
+            self.app.push_screen(PreparingScreen(dataclasses.replace(self.ctx, model=None), race, "cannot race"))
 
         self.session.pause()
         self._update_metrics()
