@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import io
-import platform
 import sys
 import time
 from pathlib import Path
@@ -34,13 +33,15 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "bench"))
 sys.path.insert(0, str(ROOT / "tests"))
 
-from bench_sim import pin_to_one_core  # noqa: E402
+from bench_common import add_cpu_flag, pin_to_one_core, where  # noqa: E402
 
 from uarm_tui.learn.config import LearnConfig, load_learn  # noqa: E402
 from uarm_tui.learn.solver import solve_layouts  # noqa: E402
 from uarm_tui.learn.trainer import Trainer  # noqa: E402
-from uarm_tui.sim.config import SceneConfig, load_scene  # noqa: E402
+from uarm_tui.sim.config import SceneConfig  # noqa: E402
+from uarm_tui.sim.factory import load_scene
 from uarm_tui.sim.env import PickPlaceEnv  # noqa: E402
+from uarm_tui.learn.run_state import RunState
 
 
 class PhysicsClock:
@@ -64,7 +65,7 @@ class PhysicsClock:
 def table_bytes(trainer: Trainer) -> int:
     """The bytes of the table file ``train`` writes (uncompressed ``.npz``: loading
     refuses compressed members), but for its few-hundred-byte manifest."""
-    states, values = trainer.table.to_arrays()
+    states, values = trainer.values.to_arrays().values()
     buf = io.BytesIO()
     np.savez(buf, states=states, values=values)
     return len(buf.getvalue())
@@ -78,7 +79,7 @@ def run(scene: SceneConfig, learn: LearnConfig, seed: int, agent: str = "qlearni
     t1 = time.perf_counter()
     optima = solve_layouts(env)
     t_solve = time.perf_counter() - t1
-    trainer = Trainer(env, learn, seed, agent=agent, optima=optima)
+    trainer = Trainer(env, RunState(learn, seed, agent), optima=optima)
     t2 = time.perf_counter()
     results = list(trainer.episodes())
     t_train = time.perf_counter() - t2
@@ -93,7 +94,7 @@ def run(scene: SceneConfig, learn: LearnConfig, seed: int, agent: str = "qlearni
         "wall": wall,
         "episodes": len(results),
         "stop": trainer.stop_reason,
-        "states": len(trainer.table),
+        "states": len(trainer.values),
         "bytes": table_bytes(trainer),
         "physics": clock.seconds / wall,
         "optimal": sum(t.optimal for t in tested),
@@ -104,7 +105,7 @@ def contacts() -> int:
     """Every move of several scenes against the swept-geometry check of the tests."""
     from test_sim_physics import SCENES, check_moves, every_move
 
-    from uarm_tui.sim.config import scene_from_mapping
+    from uarm_tui.sim.factory import scene_from_mapping
 
     total_missed = 0
     for name, (table, _) in sorted(SCENES.items()):
@@ -129,9 +130,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--agent", default="qlearning", help="the learner (as train --agent)")
     p.add_argument("--baseline-episodes", type=int, default=10_000, help="episodes for the report's actions on the wide layouts")
     p.add_argument("--contacts", action="store_true", help="check every move for missed contacts instead")
-    p.add_argument("--cpu", type=int, default=None)
+    add_cpu_flag(p)
     args = p.parse_args(argv)
-    print(pin_to_one_core(args.cpu), f"· Python {platform.python_version()}")
+    print(where(pin_to_one_core(args.cpu)))
     if args.contacts:
         return contacts()
     import dataclasses

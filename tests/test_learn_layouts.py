@@ -16,8 +16,9 @@ from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.trainer import LAYOUT_CHECK_EVERY, Trainer
 from uarm_tui.replay.format import load_replay
 from uarm_tui.replay.verify import verify_replay
-from uarm_tui.sim.config import scene_from_mapping
+from uarm_tui.sim.factory import scene_from_mapping
 from uarm_tui.sim.env import PickPlaceEnv
+from uarm_tui.learn.run_state import RunState
 
 SMALL_RANDOM = """
 [scene.layout]
@@ -94,8 +95,8 @@ def test_episodes_draw_their_layout_from_the_run_seed():
     scene = scene_from_mapping({"layout": {"object": "random"}})
 
     def layouts(seed):
-        t = Trainer(PickPlaceEnv(scene), LearnConfig(), seed)
-        return [t.run_one().layout for _ in range(40)]
+        t = Trainer(PickPlaceEnv(scene), RunState(LearnConfig(), seed))
+        return [t.train_episode().layout for _ in range(40)]
 
     first = layouts(0)
     assert first == layouts(0) and first != layouts(1)

@@ -17,6 +17,7 @@ from uarm_tui.ui.app import UarmApp
 from uarm_tui.ui.models.context import DashboardContext
 from uarm_tui.ui.screens.play import PlayScreen
 from uarm_tui.ui.screens.training import TrainingScreen
+from uarm_tui.learn.run_state import RunState
 
 from ui_helpers import run_async, screen_text, wait_for, save_trained
 
@@ -103,7 +104,7 @@ async def test_the_arm_is_the_current_greedy_policy(tmp_path, model):
     """With a table trained to the stopping rule, the arm's episode is the optimum."""
     from uarm_tui.learn.storage import load_table
     from uarm_tui.learn.trainer import Trainer
-    trainer = Trainer(PickPlaceEnv(model=model), LearnConfig(), 0)
+    trainer = Trainer(PickPlaceEnv(model=model), RunState(LearnConfig(), 0))
     for _ in trainer.episodes():
         pass
     path = save_trained(tmp_path, trainer)
@@ -135,7 +136,7 @@ def test_play_in_a_random_scene_is_scored_against_its_own_layout():
     """With random layouts the played episode starts from the layout its seed draws,
     and the optimum it is compared with is that layout's (not the first one's)."""
     from uarm_tui.learn.solver import solve
-    from uarm_tui.sim.config import scene_from_mapping
+    from uarm_tui.sim.factory import scene_from_mapping
     from uarm_tui.ui.models.play import PlayEpisode, benchmarks
 
     scene = scene_from_mapping({"layout": {"object": "random"}})

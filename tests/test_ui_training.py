@@ -22,6 +22,7 @@ from uarm_tui.ui.widgets.chart import EpisodeChart
 from uarm_tui.ui.widgets.heatmap import Heatmap
 from uarm_tui.ui.widgets.metrics import MetricsPanel
 from uarm_tui.ui.widgets.scene_view import SceneView
+from uarm_tui.learn.run_state import RunState
 
 from ui_helpers import run_async, screen_text, wait_for, save_trained
 
@@ -61,7 +62,7 @@ async def test_training_moves_the_episode_count_and_the_charts(tmp_path, model):
         from uarm_tui.learn.trainer import Trainer
         from uarm_tui.sim.env import PickPlaceEnv
 
-        headless = list(Trainer(PickPlaceEnv(model=model), LearnConfig(min_episodes=400, max_episodes=400), 0).episodes())
+        headless = list(Trainer(PickPlaceEnv(model=model), RunState(LearnConfig(min_episodes=400, max_episodes=400), 0)).episodes())
         assert list(reward.values) == [r.reward for r in headless]
         assert list(screen.query_one("#actions-chart", EpisodeChart).values) == [r.actions for r in headless]
         last100 = sum(r.success for r in headless[-100:]) / 100
@@ -135,20 +136,20 @@ async def test_save_writes_a_new_table_and_load_brings_it_back(tmp_path, model):
         screen = training(app)
         await pilot.press("space")
         await wait_for(pilot, lambda: not screen.session.running and screen.history.count == 50, what="50 episodes")
-        trained = screen.session.trainer.table.copy()
+        trained = screen.session.run_.values.copy()
         await pilot.press("s")
         saved = tmp_path / "tables" / "dashboard-seed0-ep00050.npz"
         await wait_for(pilot, lambda: saved.exists() and not screen.session.unsaved, what="the save")
-        assert load_table(saved, SCENE).table == trained
+        assert load_table(saved, SCENE).values == trained
         await pilot.press("s")  # a second save never overwrites the first
         await wait_for(pilot, lambda: (tmp_path / "tables" / "dashboard-seed0-ep00050-2.npz").exists(), what="second save")
         await pilot.press("r")  # saved: no question asked
-        await wait_for(pilot, lambda: len(screen.session.trainer.table) == 0, what="reset")
+        await wait_for(pilot, lambda: len(screen.session.run_.values) == 0, what="reset")
         await pilot.press("l")
         await wait_for(pilot, lambda: isinstance(app.screen, FilePicker), what="the picker")
         await pilot.press("enter")
         await wait_for(pilot, lambda: screen.session.progress.episodes == 50, what="the load")
-        assert screen.session.trainer.table == trained and not screen.session.unsaved
+        assert screen.session.run_.values == trained and not screen.session.unsaved
 
 
 @run_async
@@ -190,9 +191,14 @@ async def test_compact_layout_at_80x24_still_draws_everything(tmp_path, model):
         assert screen.has_class("-compact")
         await pilot.press("space")
         await wait_for(pilot, lambda: screen.history.count == 30, what="30 episodes")
-        text = screen_text(app)
-        for words in ("top view", "side view", "episode", "reward per episode", "Q of each action", "space run"):
+        text = screen_text(app)  # one page of panels at a time, tab shows the next
+        for words in ("top view", "side view", "episode", "space run", "tab ▸ Q-table"):
             assert words in text, words
+        await pilot.press("tab")
+        assert "Q of each action" in screen_text(app) and "tab ▸ charts" in screen_text(app)
+        await pilot.press("tab")
+        assert "reward per episode" in screen_text(app)
+        await pilot.press("tab")
         await pilot.press("z", "z", "z")  # zoom the Q-table panel
         assert screen.maximized is not None and screen.maximized.id == "heat-panel"
         await pilot.press("z", "z")
@@ -260,7 +266,7 @@ async def test_the_table_line_names_a_new_table_without_calling_it_empty(tmp_pat
         await pilot.press("e", "e", "e")
         await wait_for(pilot, lambda: screen.history.count == 3 and not screen.session.busy, what="3 episodes")
         line = metrics_row(screen, "table")
-        states = len(screen.session.trainer.table)
+        states = len(screen.session.run_.values)
         assert states > 0 and "empty" not in line
         assert line.split() == ["table", "new", f"{states:,}", "states", "unsaved"]
         await pilot.press("s")
@@ -293,8 +299,8 @@ def _trained_table_with_csv(tmp_path: Path, model: SceneModel, episodes: int, na
     from uarm_tui.atomic import ensure_dir
 
     learn = LearnConfig(min_episodes=10**6, max_episodes=10**6)
-    trainer = Trainer(PickPlaceEnv(model=model), learn, 0)
-    results = [trainer.run_one() for _ in range(episodes)]
+    trainer = Trainer(PickPlaceEnv(model=model), RunState(learn, 0))
+    results = [trainer.train_episode() for _ in range(episodes)]
     saved = save_trained(ensure_dir(tmp_path / "tables"), trainer, results)
     path = saved.with_name(f"{name}.npz")
     for suffix in (".npz", ".episodes.csv", ".log"):  # under the name the test asks for
@@ -355,9 +361,9 @@ ROOT_SCENES = Path(__file__).resolve().parents[1] / "scenes"
 
 @pytest.fixture(scope="module")
 def wide_model() -> SceneModel:
-    from uarm_tui.sim.config import load_scene
+    from uarm_tui.sim.factory import load_scene, scene_model
 
-    return SceneModel(load_scene(ROOT_SCENES / "wide.toml"))
+    return scene_model(load_scene(ROOT_SCENES / "wide.toml"))
 
 
 def wide_app(tmp_path: Path, wide_model: SceneModel, **kw) -> UarmApp:
@@ -433,7 +439,7 @@ async def test_the_distance_to_qstar_is_charted_once_qstar_is_ready_even_when_pa
         assert "Q* is being computed" in chart.text
         watch.release.set()  # Q* is ready now, training stays paused
         await wait_for(pilot, lambda: len(chart.values) > 0, what="the distance")
-        table = screen.session.trainer.table
+        table = screen.session.run_.values
         env = screen.session.env
         expected = max(abs(table.values(s)[a]) for s, a in follow(env, table.greedy).pairs)
         assert list(chart.episodes) == [23] and chart.values[-1] == pytest.approx(expected)
@@ -460,15 +466,15 @@ def _table_of_other_scene(tmp_path: Path, episodes: int = 5) -> tuple[Path, Scen
     """``tmp_path/scenes/other.toml`` and a table of its scene in ``tmp_path/tables``."""
     from uarm_tui.atomic import ensure_dir
     from uarm_tui.learn.trainer import Trainer
-    from uarm_tui.sim.config import load_scene
     from uarm_tui.sim.env import PickPlaceEnv
+    from uarm_tui.sim.factory import load_scene, scene_model
 
     scene_file = ensure_dir(tmp_path / "scenes") / "other.toml"
     scene_file.write_text(OTHER_SCENE_TOML)
     scene = load_scene(scene_file)
-    trainer = Trainer(PickPlaceEnv(scene), LearnConfig(min_episodes=10**6, max_episodes=10**6), 0)
+    trainer = Trainer(PickPlaceEnv(model=scene_model(scene)), RunState(LearnConfig(min_episodes=10**6, max_episodes=10**6), 0))
     for _ in range(episodes):
-        trainer.run_one()
+        trainer.train_episode()
     return save_trained(ensure_dir(tmp_path / "tables"), trainer), scene
 
 
@@ -515,7 +521,7 @@ async def test_the_load_dialog_names_each_tables_scene_and_opens_another_scenes_
         await wait_for(pilot, lambda: other.frame.progress.episodes == 5, what="its table")
         assert other.ctx.scene.digest() == other_scene.digest() and other.table_name == other_table.name
         assert "scene other" in screen_text(app).splitlines()[0]
-        assert other.session.trainer.table == load_table(other_table).table
+        assert other.session.run_.values == load_table(other_table).values
 
 
 @run_async
@@ -635,8 +641,8 @@ def _big_table(tmp_path: Path, model: SceneModel, rows: int = 100_000) -> Path:
         truncated: bool = False
 
     env = PickPlaceEnv(model=model)
-    run = TrainingRun(env, LearnConfig(min_episodes=10**6, max_episodes=10**6), 0, "qlearning", table=QTable(env.codec.n, env.lattice.n_actions),
-                      progress=Progress(episodes=rows, successes=0, steps=5 * rows))
+    run = TrainingRun(env, RunState(LearnConfig(min_episodes=10**6, max_episodes=10**6), 0, values=QTable(env.codec.n, env.lattice.n_actions),
+                                    progress=Progress(episodes=rows, successes=0, steps=5 * rows)))
     files = SessionHistory()
     for k in range(1, rows + 1):
         files.on_episode(run, Row(k, False, -float(k % 9), 5))
@@ -681,7 +687,7 @@ def test_the_qstar_watch_builds_no_scene_model_on_the_event_loop(monkeypatch, mo
     built = []
     original = model_module.SceneModel.__init__
     monkeypatch.setattr(model_module.SceneModel, "__init__", lambda self, *a, **k: (built.append(1), original(self, *a, **k))[1])
-    session = TrainingSession(env, LearnConfig(discount=0.77), 0, measure_qstar=True)
+    session = TrainingSession(env, RunState(LearnConfig(discount=0.77), 0), measure_qstar=True)
     assert session.qstar is not None and not session.qstar.ready and built == []
 
 
@@ -689,21 +695,21 @@ def test_the_qstar_watch_builds_no_scene_model_on_the_event_loop(monkeypatch, mo
 async def test_the_dashboard_draws_a_first_screen_while_the_scene_model_is_built(tmp_path, monkeypatch):
     import threading
 
-    from uarm_tui.sim import env as env_module
+    from uarm_tui.sim import factory as env_module
     from uarm_tui.ui.screens.preparing import PreparingScreen
 
-    release, real = threading.Event(), env_module.PickPlaceEnv
+    release, real = threading.Event(), env_module.scene_model
 
     def slow_env(*args, **kwargs):  # a scene whose model takes as long as the test wants
         release.wait(30)
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(env_module, "PickPlaceEnv", slow_env)
+    monkeypatch.setattr(env_module, "scene_model", slow_env)
     app = UarmApp(DashboardContext(SCENE, LearnConfig(), 0, table_dir=tmp_path / "t", replay_dir=tmp_path / "r"))
     async with app.run_test(size=SIZE) as pilot:
         await pilot.pause(0.3)
         assert isinstance(app.screen, PreparingScreen) and "preparing scene default" in screen_text(app)
-        monkeypatch.setattr(env_module, "PickPlaceEnv", real)
+        monkeypatch.setattr(env_module, "scene_model", real)
         release.set()
         await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen), what="the training screen")
         assert "Learning" in screen_text(app)

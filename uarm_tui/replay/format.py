@@ -28,12 +28,13 @@ from uarm_tui.atomic import check_regular_file, describe_os_error, is_temporary,
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed
+from uarm_tui.bounded_read import LineTooLong, TooLarge, capped_lines
 from uarm_tui.replay.checks import line_error
 from uarm_tui.replay.schema import HUMAN, FORMAT, MAX_FILE_BYTES, MAX_LINE_BYTES, SUFFIX, TAGS, VERSION
 from uarm_tui.replay.validate import check_header, check_outcome, check_step
 from uarm_tui.sim.config import SceneConfig
-from uarm_tui.sim.lattice import Lattice
-from uarm_tui.sim.rules import RULE_BY_NUMBER
+from uarm_tui.sim.factory import Lattice
+from uarm_tui.sim.interface import RULE_BY_NUMBER, LayoutInfo
 
 __all__ = [
     "FORMAT", "MAX_FILE_BYTES", "MAX_LINE_BYTES", "SUFFIX", "TAGS", "VERSION", "Replay", "ReplayExistsError",
@@ -112,8 +113,15 @@ def make_header(
         "scene": scene.to_dict(),
         "learn": learn.to_dict(),
         **({"layout": int(result.layout)} if scene.layout.random else {}),
+        **({"layout_at": layout_at(result.layout_info)} if scene.layout.random and result.layout_info else {}),
         **({"start": [int(i) for i in result.start]} if getattr(result, "start", None) is not None else {}),
     }
+
+
+def layout_at(info: LayoutInfo) -> dict[str, list[float]]:
+    """The header's ``layout_at``: where the start layout puts the object and the bin
+    (so that drawing a replay needs no simulator to find them)."""
+    return {"object": [float(v) for v in info["object"]], "bin": [float(v) for v in info["bin"]]}
 
 
 def step_to_json(rec: StepRecord, lattice: Lattice) -> dict[str, Any]:
@@ -196,19 +204,12 @@ def load_replay(path: str | Path) -> Replay:
 
 def _read_lines(handle: Any, path: Path) -> Iterator[tuple[int, bytes]]:
     """Numbered lines, each read with a length limit (no unbounded reads)."""
-    n = 0
-    total = 0
-    while True:
-        raw = handle.readline(MAX_LINE_BYTES + 1)
-        if not raw:
-            return
-        n += 1
-        total += len(raw)
-        if len(raw) > MAX_LINE_BYTES:
-            raise line_error(path, n, f"longer than {MAX_LINE_BYTES} bytes; not a replay line")
-        if total > MAX_FILE_BYTES:
-            raise UarmError(f"too large for a replay (over {MAX_FILE_BYTES} bytes)", path)
-        yield n, raw
+    try:
+        yield from capped_lines(handle, MAX_LINE_BYTES, MAX_FILE_BYTES)
+    except LineTooLong as exc:
+        raise line_error(path, exc.number, f"longer than {MAX_LINE_BYTES} bytes; not a replay line") from None
+    except TooLarge:
+        raise UarmError(f"too large for a replay (over {MAX_FILE_BYTES} bytes)", path) from None
 
 
 def _split(data: bytes) -> Iterator[tuple[int, bytes]]:

@@ -13,10 +13,11 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
 from uarm_tui.robot.config import RobotConfig
-from uarm_tui.robot.transform import ArmPoint, to_arm
+from uarm_tui.robot.path import step_paths
+from uarm_tui.robot.transform import ArmPoint, to_arm, to_scene
 
 CLOSE, OPEN = "M2232 V1", "M2232 V0"  # the Swift Pro gripper: V1 closes (grabs), V0 opens
 
@@ -67,7 +68,8 @@ def _moves(src: Sequence[float] | None, dst: Sequence[float], step: int, what: s
 
     The firmware turns the joints together along one G0, so the effector bends
     away from the straight line; short pieces keep it close to the line the
-    simulator moved along. The first move (from wherever the arm is) is never split."""
+    simulator moved along. The first move (from wherever the arm is) is one line
+    here; :func:`approach` replaces it when the arm's pose is known."""
     end = (float(dst[0]), float(dst[1]), float(dst[2]))
     pieces = 1
     if src is not None and cfg.max_segment > 0:
@@ -82,17 +84,49 @@ def _moves(src: Sequence[float] | None, dst: Sequence[float], step: int, what: s
     return lines
 
 
-def build_program(steps: Iterable[Any], start: Sequence[float], cfg: RobotConfig) -> Program:
-    """The program of an episode: ``steps`` are step records (``label``, ``gripper``)."""
+def build_program(
+    steps: Iterable[Any], start: Sequence[float], cfg: RobotConfig, lifts: Mapping[int, float] | None = None,
+) -> Program:
+    """The program of an episode: ``steps`` are step records (``label``, ``gripper``); ``lifts`` raise
+    carried moves by whole mm (:mod:`uarm_tui.robot.lift`), each rising straight up first."""
     lines = _grip(OPEN, 0, "start: open the gripper", cfg)
-    lines += _moves(None, start, 0, "start pose", cfg)
-    here: Sequence[float] = start
-    for k, rec in enumerate(steps, start=1):
-        if rec.label == "engage":
-            lines += _grip(CLOSE, k, rec.label, cfg)
-        elif rec.label == "disengage":
-            lines += _grip(OPEN, k, rec.label, cfg)
-        else:
-            lines += _moves(here, rec.gripper, k, rec.label, cfg)
-            here = rec.gripper
+    lines += _moves(None, start, 0, START_POSE, cfg)
+    for path in step_paths(steps, start, lifts):
+        k, label = path.step, path.rec.label
+        if label == "engage":
+            lines += _grip(CLOSE, k, label, cfg)
+        elif label == "disengage":
+            lines += _grip(OPEN, k, label, cfg)
+        for leg in path.legs:
+            if leg.rise:
+                what = f"lift: straight up {mm((leg.end[2] - leg.start[2]) * 1000.0)} mm"
+            else:
+                what = label if path.lift == 0 else f"{label} lifted {mm(path.lift)} mm"
+            lines += _moves(leg.start, leg.end, k, what, cfg)
     return Program(tuple(lines))
+
+
+START_POSE = "start pose"
+
+
+def approach(current: Sequence[float], program: Program, cfg: RobotConfig) -> Program:
+    """``program`` with its single ``G0`` to the start pose replaced by a safe approach from ``current``
+    (the arm's pose, mm in its frame, as ``P2220`` reports it).
+
+    From an unknown pose one ``G0`` would swing the gripper through the scene (the
+    joints turn together), so the arm first rises straight up to the safe height
+    (the start pose's Z, or where it already is if higher), crosses at that height
+    to above the start pose, and comes straight down to it: three straight lines,
+    split as every move is."""
+    i, start = next((k, line) for k, line in enumerate(program.lines) if line.what == START_POSE)
+    here = ArmPoint(*(float(v) for v in current))
+    safe = max(here.z, start.arm.z)  # type: ignore[union-attr]
+    corners = [here, ArmPoint(here.x, here.y, safe), ArmPoint(start.arm.x, start.arm.y, safe), start.arm]  # type: ignore[union-attr]
+    labels = (f"approach: straight up to Z={mm(safe)}", "approach: across to above the start pose", "approach: down to the start pose")
+    lines: list[ProgramLine] = []
+    for a, b, what in zip(corners, corners[1:], labels):
+        if math.dist(a, b) > 0.01:
+            lines += _moves(to_scene(a, cfg), to_scene(b, cfg), 0, what, cfg)
+    if not lines or math.dist(lines[-1].arm, start.arm) > 1e-6:  # type: ignore[arg-type]
+        lines.append(start)
+    return Program(program.lines[:i] + tuple(lines) + program.lines[i + 1:])

@@ -62,7 +62,7 @@ class UarmApp(App):
             from uarm_tui.ui.screens.training import TrainingScreen
 
             assert self.ctx is not None  # the scene's model is built first, in a worker, unless one is shared
-            self.push_screen(TrainingScreen(self.ctx) if self.ctx.model is not None else PreparingScreen(self.ctx))
+            self.push_screen(TrainingScreen(self.ctx) if self.ctx.model is not None else PreparingScreen(self.ctx, TrainingScreen))
 
     def on_unmount(self) -> None:
         self.close_sessions()

@@ -20,12 +20,12 @@ from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.episode import EpisodeResult, StepRecord, step_record
 from uarm_tui.replay.schema import HUMAN  # the replay's agent
 from uarm_tui.sim.config import SceneConfig
-from uarm_tui.sim.env import PickPlaceEnv
+from uarm_tui.sim.factory import PickPlaceEnv
 from uarm_tui.ui.models.frames import SceneFrame, caption_of, snapshot_of, start_snapshot
 from uarm_tui.numbers import count, signed
 
 if TYPE_CHECKING:
-    from uarm_tui.learn.qtable import QTable
+    from uarm_tui.learn.values import LearnedValues
 
 PLAY_TAG = "play"  # the replay's tag
 CHOOSER = "chosen by you"
@@ -107,7 +107,7 @@ class PlayEpisode:
         the gripper's cell (they cost a move and leave it where it is)."""
         if not self.relative or self.done:
             return ()
-        from uarm_tui.sim.lattice import RELATIVE_MOVES
+        from uarm_tui.sim.interface import RELATIVE_MOVES
 
         return tuple(RELATIVE_MOVES[a][2] for a in self.lattice.blocked_moves(self.gripper_cell))
 
@@ -166,19 +166,20 @@ class PlayEpisode:
 
 
 def benchmarks(
-    scene: SceneConfig, learn: LearnConfig, seed: int, agent: str, table: "QTable | None", layout: int = 0
+    scene: SceneConfig, learn: LearnConfig, seed: int, agent: str, table: "LearnedValues | None", layout: int = 0
 ) -> tuple[Score, Score | None]:
     """The exact optimum of the scene and the greedy episode of ``table`` (a private
     copy), each on an environment of its own. Takes a moment (the solver): call it
     off the event loop."""
-    from uarm_tui.learn.trainer import Trainer
+    from uarm_tui.learn.run import TrainingRun
+    from uarm_tui.learn.run_state import RunState
 
-    trainer = Trainer(PickPlaceEnv(scene), learn, seed, agent, table=table)
-    best = trainer.optima[layout]  # the played layout's own optimum
+    run = TrainingRun(PickPlaceEnv(scene), RunState(learn, seed, agent, table))
+    best = run.optima[layout]  # the played layout's own optimum
     optimum = Score(best.least_actions, best.best_return, True)
     if table is None:
         return optimum, None
-    g = trainer.test_episode(layout=layout if trainer.layouts > 1 else None)
+    g = run.test_episode(layout=layout if run.layouts > 1 else None)
     return optimum, Score(g.actions, g.reward, g.success)
 
 

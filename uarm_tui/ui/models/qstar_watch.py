@@ -57,7 +57,7 @@ class QStarWatch:
         """Compute Q* unless it is known, too large, or failed already; blocks (run it
         in a worker). A second caller waits for the first one's result."""
         from uarm_tui.learn.qstar import QStar
-        from uarm_tui.sim.env import PickPlaceEnv
+        from uarm_tui.sim.factory import PickPlaceEnv
 
         with self._computing:
             if self.ready or not self.attempted or self.note.startswith("Q* failed"):

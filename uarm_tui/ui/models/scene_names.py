@@ -26,7 +26,8 @@ def scene_label(scene: Any, config: Path | None = None, directory: Path = SCENE_
 
 def scene_labels(scenes: list[Any], config: Path | None = None, directory: Path = SCENE_DIR) -> list[str]:
     """:func:`scene_label` of each scene, reading the scene files once."""
-    from uarm_tui.sim.config import SceneConfig, load_scene
+    from uarm_tui.sim.config import SceneConfig
+    from uarm_tui.sim.factory import load_scene
 
     known = {SceneConfig().digest(): DEFAULT_NAME}
     wanted = {s.digest() for s in scenes} - set(known)

@@ -1,10 +1,11 @@
 """The first screen while a scene's model is built: a wide scene checks that each of
 its layouts can succeed (``scenes/wide-transfer.toml``: ~3 s), which must not
-leave the terminal blank. Built in a worker, then the training screen replaces it."""
+leave the terminal blank. Built in a worker, then the screen asked for (training, the race) replaces it."""
 
 from __future__ import annotations
 
 import dataclasses
+from typing import Callable
 
 from textual import events, on, work
 from textual.app import ComposeResult
@@ -18,10 +19,10 @@ from uarm_tui.ui.screens.sizing import adapt
 
 
 class PreparingScreen(Screen):
-    def __init__(self, ctx: DashboardContext, then=None, refused: str = "cannot open") -> None:
-        """``then(ctx)``: the screen to show once the model is built (default: training);
-        if it raises UarmError (a learner refusing its settings, say), that is a
-        notification titled ``refused`` and the screen below comes back."""
+    def __init__(self, ctx: DashboardContext, then: Callable[[DashboardContext], Screen], refused: str | None = None) -> None:
+        """``then(ctx)``: the screen to show once the model is built (``ctx.model``).
+        With ``refused``, a UarmError it raises (a learner refusing its settings, say)
+        is a notification of that title and the screen below comes back."""
         super().__init__()
         self.ctx = ctx
         self.then = then
@@ -40,17 +41,15 @@ class PreparingScreen(Screen):
 
     @work(thread=True, group="prepare", exit_on_error=True)
     def _prepare(self) -> None:
-        from uarm_tui.sim.env import PickPlaceEnv
+        from uarm_tui.sim.factory import scene_model
 
-        model = PickPlaceEnv(self.ctx.scene).model
+        model = scene_model(self.ctx.scene)
         self.post_message(ScenePrepared(dataclasses.replace(self.ctx, model=model)))
 
     @on(ScenePrepared)
     def _prepared(self, message: ScenePrepared) -> None:
-        from uarm_tui.ui.screens.training import TrainingScreen
-
-        if self.then is None:
-            self.app.switch_screen(TrainingScreen(message.ctx))
+        if self.refused is None:
+            self.app.switch_screen(self.then(message.ctx))
             return
         try:
             screen = self.then(message.ctx)
