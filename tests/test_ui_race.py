@@ -84,7 +84,7 @@ async def test_the_scene_view_shows_the_episodes_layout(tmp_path, model):
         layout = frame.layout
         assert layout is not None and layout["index"] == screen.session.env.layout
         (ox, oy), (bx, by) = layout["object"], layout["bin"]
-        assert f"layout {layout['index'] + 1}: object ({ox:+.2f}, {oy:+.2f}) · bin ({bx:+.2f}, {by:+.2f})" in screen_text(app)
+        assert f"layout {layout['index']}: object ({ox:+.2f}, {oy:+.2f}) · bin ({bx:+.2f}, {by:+.2f})" in screen_text(app)
         assert "bin in place" in screen_text(app) or "DISPLACED" in screen_text(app)
 
 
@@ -166,8 +166,8 @@ def test_a_scene_too_large_for_qstar_says_so(tmp_path):
     from uarm_tui.ui.models.qstar_watch import STATE_LIMIT, QStarWatch
 
     wide = load_scene(ROOT / "scenes" / "wide.toml")
-    watch = QStarWatch.of(wide, 0.8)
     n = PickPlaceEnv(wide).codec.n  # Q* is over states (the egocentric view has more observations)
+    watch = QStarWatch.of(wide, 0.8, n)
     assert n > STATE_LIMIT and not watch.ready
     assert watch.note == f"Q* not computed: up to {n:,} states here (the limit is {STATE_LIMIT:,})"
 
@@ -227,4 +227,70 @@ async def test_a_replay_of_a_random_scene_starts_at_its_layout_and_steps_to_the_
         await pilot.press("end")
         await wait_for(pilot, lambda: not screen.animating, what="still")
         assert screen.position == len(replay.steps)
-        assert f"layout {k + 1}: object ({ox:+.2f}, {oy:+.2f})" in screen_text(app)
+        assert f"layout {k}: object ({ox:+.2f}, {oy:+.2f})" in screen_text(app)
+
+
+def test_the_pick_from_map_numbers_layouts_from_0_as_test_layouts_does(model):
+    """The map's failing-layout lines and `test --layouts` name the same layout the same way."""
+    from uarm_tui.commands.greedy_test_layouts import _layout_name
+    from uarm_tui.ui.models.pickmap_model import pick_map
+    from uarm_tui.ui.widgets.pickmap import draw_pickmap
+
+    trainer = Trainer(PickPlaceEnv(RANDOM, model=model), RunState(LEARN, 0))  # untrained: every layout fails
+    picks = pick_map(trainer)
+    text = "\n".join(line.plain for line in draw_pickmap(RANDOM, picks, 200, 60))
+    first = trainer.test_layouts()[0]
+    assert not first.result.success and _layout_name(first).startswith("layout 0:")
+    ox, oy = first.optimum.object
+    assert f"layout 0: object ({ox:+.2f}, {oy:+.2f})" in text
+
+
+@pytest.mark.parametrize("size", [(120, 40), (80, 24)])
+@run_async
+async def test_the_race_picker_says_ticked_and_unticked_in_marks_not_colour(tmp_path, size):
+    app = app_on(tmp_path, SceneModel(SceneConfig()), scene=SceneConfig())
+    async with app.run_test(size=size) as pilot:
+        await pilot.pause()
+        await pilot.press("c")
+        await wait_for(pilot, lambda: isinstance(app.screen, RacePicker), what="the picker")
+        from uarm_tui.learn.config import AGENTS
+
+        text = screen_text(app)
+        for name in AGENTS:
+            mark = "[x]" if name in ("qlearning", "sarsa", "dyna-q") else "[ ]"
+            assert f"{mark} {name}" in text, (name, text)
+        assert "▐X▌" not in text and "space: tick [x] / untick [ ]   enter: start   esc: cancel" in text
+        await pilot.press("space")  # untick the first, qlearning
+        await pilot.pause()
+        assert "[ ] qlearning" in screen_text(app) and app.screen.chosen() == ["sarsa", "dyna-q"]
+        await pilot.press("escape")
+
+
+@run_async
+async def test_the_race_builds_its_scene_model_behind_a_first_screen(tmp_path, monkeypatch):
+    """A wide scene's model takes seconds: the race's own is built in a worker, never on the event loop."""
+    import threading
+
+    from uarm_tui.sim import factory as env_module
+    from uarm_tui.ui.screens.preparing import PreparingScreen
+
+    app = app_on(tmp_path, SceneModel(SceneConfig()), scene=SceneConfig())
+    async with app.run_test(size=(120, 40)) as pilot:
+        await pilot.pause()
+        release, real = threading.Event(), env_module.scene_model
+
+        def slow_env(*args, **kwargs):
+            release.wait(30)
+            return real(*args, **kwargs)
+
+        monkeypatch.setattr(env_module, "scene_model", slow_env)
+        await pilot.press("c")
+        await wait_for(pilot, lambda: isinstance(app.screen, RacePicker), what="the picker")
+        await pilot.press("enter")
+        await wait_for(pilot, lambda: isinstance(app.screen, PreparingScreen), what="the first screen")
+        assert "preparing scene default" in screen_text(app)
+        monkeypatch.setattr(env_module, "scene_model", real)
+        release.set()
+        await wait_for(pilot, lambda: isinstance(app.screen, RaceScreen), what="the race")
+        await pilot.press("escape")
+        await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen), what="back")

@@ -156,7 +156,7 @@ class TrainingSession:
         if self.measure_qstar:
             from uarm_tui.ui.models.qstar_watch import QStarWatch
 
-            self.qstar = QStarWatch.of(self.env.scene, self.config.discount)
+            self.qstar = QStarWatch.of(self.env.scene, self.config.discount, self.env.codec.n)
         self._distances: deque[tuple[int, float]] = deque(maxlen=DISTANCE_KEPT)
         self._picks: PickMap | None = None
         self._picks_at = 0.0
@@ -239,7 +239,7 @@ class TrainingSession:
     def run(self, publisher: Publisher) -> None:
         """The worker's body: returns after :meth:`close`."""
         self.publisher = publisher
-        self._publish_between(SceneFrame(start_snapshot(self.env.scene), caption="ready"))
+        self._publish_between(self.ready_frame("ready"))
         while True:
             with self._cond:
                 while not (self._closing or self._commands or self._demand()):
@@ -291,7 +291,7 @@ class TrainingSession:
         else:
             self._install(cmd.state or RunState(self.config, self.seed, self.agent_name), cmd.source)
             self.publisher.replaced(cmd.text)
-            self._publish_between(SceneFrame(start_snapshot(self.env.scene), caption=cmd.text))
+            self._publish_between(self.ready_frame(cmd.text))
 
     def _pause_with(self, text: str) -> None:
         """Pause training and say why."""
@@ -377,6 +377,12 @@ class TrainingSession:
         last = before[0] or start_snapshot(self.env.scene, self.layout_now())
         self._publish_between(SceneFrame(last, caption=_episode_caption(summary), layout=self.layout_now()))
 
+    def ready_frame(self, caption: str) -> SceneFrame:
+        """The picture before any episode: in a scene with several layouts, the first
+        one's (layout 0, whose start the heatmap shows too), not the scene file's base."""
+        layout = dict(self.env.layouts[0]) if len(self.env.layouts) > 1 else None
+        return SceneFrame(start_snapshot(self.env.scene, layout), caption=caption, layout=layout)
+
     def layout_now(self) -> dict[str, Any] | None:
         """The current episode's start layout, in a scene with several (else ``None``)."""
         if len(self.env.layouts) < 2:
@@ -452,12 +458,26 @@ class TrainingSession:
             self._picks = pick_map(self.run_)
             self._picks_at = now
 
-    def _sample_distance(self, episode: int) -> None:
-        if self.qstar is None or not self.qstar.ready or episode % DISTANCE_EVERY:
+    def _sample_distance(self, episode: int, now: bool = False) -> None:
+        """Every DISTANCE_EVERY episodes (``now``: at once, e.g. when Q* has just become ready)."""
+        if self.qstar is None or not self.qstar.ready or (episode % DISTANCE_EVERY and not now):
             return
+        if self._distances and self._distances[-1][0] == episode:
+            return  # measured already
         from uarm_tui.learn.qstar import distance
 
         self._distances.append((episode, distance(self.run_.values, self.env, self.config.discount, self.qstar.qstar)))
+
+    def measure_distance(self, answer: Callable[[tuple[tuple[int, float], ...]], None]) -> None:
+        """Measure the distance to Q* at the next safe point, whatever the episode count
+        (Q* just became ready: a paused run charts it without training on);
+        ``answer`` gets every sample so far, on the worker."""
+
+        def measure(run: TrainingRun) -> tuple[tuple[int, float], ...]:
+            self._sample_distance(run.progress.episodes, now=True)
+            return tuple(self._distances)
+
+        self.ask(measure, answer)
 
     def qstar_note(self) -> str:
         if self.qstar is None:
@@ -470,7 +490,7 @@ class TrainingSession:
         if frame.layout is None:
             return self._frame(frame, self.env.start_obs, "next episode's start", None, False)
         k = frame.layout["index"]  # random layouts: the next one is drawn at reset, so the last episode's
-        return self._frame(frame, self._start_of(frame.layout), f"layout {k + 1}'s start", None, False)
+        return self._frame(frame, self._start_of(frame.layout), f"layout {k}'s start", None, False)
 
     def _start_of(self, layout: dict[str, Any] | None) -> int:
         """The start state code of ``layout`` (the scene's start when there is one
