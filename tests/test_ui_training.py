@@ -347,3 +347,382 @@ async def test_a_damaged_history_is_skipped_and_the_table_still_loads(tmp_path, 
         screen = training(app)
         await wait_for(pilot, lambda: any("history not shown" in n.message for n in app._notifications), what="the note")
         assert screen.history.count == 0 and screen.session.progress.episodes == 30
+
+
+# --- issue 20: what a new user sees -----------------------------------------------------
+
+
+async def one_episode(pilot, screen: TrainingScreen) -> None:
+    await pilot.press("e")
+    await wait_for(pilot, lambda: screen.history.count == 1 and not screen.session.busy, what="one episode")
+
+ROOT_SCENES = Path(__file__).resolve().parents[1] / "scenes"
+
+
+@pytest.fixture(scope="module")
+def wide_model() -> SceneModel:
+    from uarm_tui.sim.factory import load_scene, scene_model
+
+    return scene_model(load_scene(ROOT_SCENES / "wide.toml"))
+
+
+def wide_app(tmp_path: Path, wide_model: SceneModel, **kw) -> UarmApp:
+    scene = wide_model.scene
+    return UarmApp(DashboardContext(scene, LearnConfig(min_episodes=10**6, max_episodes=10**6), 0, table_dir=tmp_path / "tables", replay_dir=tmp_path / "replays", model=wide_model, **kw))
+
+
+@pytest.mark.parametrize("size", [(120, 40), (80, 24)])
+@run_async
+async def test_before_the_first_episode_the_scene_and_the_heatmap_show_the_same_layout(tmp_path, wide_model, size):
+    app = wide_app(tmp_path, wide_model)
+    async with app.run_test(size=size) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        await wait_for(pilot, lambda: screen.frame.picks is not None, what="the worker's first frame")
+        first = screen.session.env.layouts[0]
+        (ox, oy), (bx, by) = first["object"], first["bin"]
+        assert (ox, oy) != (wide_model.scene.object.x, wide_model.scene.object.y)  # the scene file's base object is not layout 0's
+        scene = screen.query_one(SceneView).frame
+        assert scene.layout is not None and scene.layout["index"] == 0
+        assert scene.snapshot.object[:2] == pytest.approx((ox, oy)) and scene.snapshot.bin[:2] == pytest.approx((bx, by))
+        assert screen.heatmap_data().title.endswith("· layout 0's start")
+        assert screen.frame.q_obs == screen.session.env.observe(screen.session.env.layout_start_obs(0))
+        text = screen_text(app)
+        assert "layout 0" in text and "layout 1" not in text  # numbered from 0, as `solve --layouts`
+
+
+class _ZeroQStar:
+    """Q* = 0 everywhere: the distance is then the largest |Q| on the greedy path."""
+
+    def __init__(self, start: int) -> None:
+        self.start = start
+
+    def value(self, obs, action):
+        return 0.0
+
+
+class _SlowWatch:
+    """A Q* watch that finishes when the test says so."""
+
+    def __init__(self, start: int) -> None:
+        import threading
+
+        self.release, self.start = threading.Event(), start
+        self.qstar, self.attempted, self.note = None, True, "Q* is being computed"
+
+    @property
+    def ready(self) -> bool:
+        return self.qstar is not None
+
+    def compute(self):
+        self.release.wait(30)
+        self.qstar = _ZeroQStar(self.start)
+        return self
+
+
+@run_async
+async def test_the_distance_to_qstar_is_charted_once_qstar_is_ready_even_when_paused(tmp_path, model, monkeypatch):
+    from uarm_tui.learn.qstar import follow
+    from uarm_tui.sim.env import PickPlaceEnv
+    from uarm_tui.ui.models import qstar_watch
+
+    watch = _SlowWatch(PickPlaceEnv(model=model).start_obs)
+    monkeypatch.setattr(qstar_watch.QStarWatch, "of", classmethod(lambda cls, *a: watch))
+    app = UarmApp(DashboardContext(SCENE, LearnConfig(min_episodes=10**6, max_episodes=10**6), 0, table_dir=tmp_path / "t", replay_dir=tmp_path / "r", model=model, measure_qstar=True))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        for _ in range(23):
+            screen.session.step_episode()
+        await wait_for(pilot, lambda: screen.frame.progress.episodes == 23 and not screen.session.busy, what="23 episodes")
+        chart = screen.query_one("#distance-chart", EpisodeChart)
+        assert "Q* is being computed" in chart.text
+        watch.release.set()  # Q* is ready now, training stays paused
+        await wait_for(pilot, lambda: len(chart.values) > 0, what="the distance")
+        table = screen.session.run_.values
+        env = screen.session.env
+        expected = max(abs(table.values(s)[a]) for s, a in follow(env, table.greedy).pairs)
+        assert list(chart.episodes) == [23] and chart.values[-1] == pytest.approx(expected)
+        assert "no episodes yet" not in screen_text(app) and "ep 23" in chart.text
+
+
+def test_a_distance_of_zero_is_drawn_as_zero_not_as_full_bars():
+    from uarm_tui.ui.widgets.chart import draw_chart
+    from uarm_tui.ui.widgets.multichart import draw_multichart
+
+    lines = [line.plain for line in draw_chart("distance to Q*", list(range(10, 510, 10)), [0.0] * 50, 40, 6, lo=0)]
+    plot = [line.split("┤", 1)[1] for line in lines[1:-1]]
+    assert all(not row.strip() for row in plot), lines  # no bar: zero
+    assert lines[-2].lstrip().startswith("0┤") and "last 0" in lines[0]  # the floor is labelled 0
+    race = [line.plain for line in draw_multichart("max |Q-Q*|", [("a", [10, 20], [0.0, 0.0])], 40, 8, lo=0)]
+    dots = [i for i, line in enumerate(race) if "•" in line and "┤" in line]
+    assert dots and race[dots[0]].lstrip().startswith("0┤")  # the race's dots sit on the 0 floor
+
+
+OTHER_SCENE_TOML = '[scene.layout]\nobject = "random"\n'  # a small scene of its own (4 layouts), named "other"
+
+
+def _table_of_other_scene(tmp_path: Path, episodes: int = 5) -> tuple[Path, SceneConfig]:
+    """``tmp_path/scenes/other.toml`` and a table of its scene in ``tmp_path/tables``."""
+    from uarm_tui.atomic import ensure_dir
+    from uarm_tui.learn.trainer import Trainer
+    from uarm_tui.sim.env import PickPlaceEnv
+    from uarm_tui.sim.factory import load_scene, scene_model
+
+    scene_file = ensure_dir(tmp_path / "scenes") / "other.toml"
+    scene_file.write_text(OTHER_SCENE_TOML)
+    scene = load_scene(scene_file)
+    trainer = Trainer(PickPlaceEnv(model=scene_model(scene)), RunState(LearnConfig(min_episodes=10**6, max_episodes=10**6), 0))
+    for _ in range(episodes):
+        trainer.train_episode()
+    return save_trained(ensure_dir(tmp_path / "tables"), trainer), scene
+
+
+@pytest.mark.parametrize("size", [(120, 40), (80, 24)])
+@run_async
+async def test_the_header_names_the_scene_file_not_its_hash(tmp_path, wide_model, size, monkeypatch):
+    monkeypatch.chdir(Path(__file__).resolve().parents[1])  # scenes/ is where names are found
+    app = wide_app(tmp_path, wide_model)
+    async with app.run_test(size=size) as pilot:
+        await pilot.pause()
+        title = screen_text(app).splitlines()[0]
+        assert "scene wide" in title and wide_model.scene.digest() not in screen_text(app)
+
+
+@run_async
+async def test_the_load_dialog_names_each_tables_scene_and_opens_another_scenes_table_with_it(tmp_path, model, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    other_table, other_scene = _table_of_other_scene(tmp_path)
+    app = make_app(tmp_path, model)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        await one_episode(pilot, screen)
+        await pilot.press("s")
+        await wait_for(pilot, lambda: not screen.session.unsaved, what="the save")
+        await pilot.press("l")
+        await wait_for(pilot, lambda: isinstance(app.screen, FilePicker), what="the list")
+        text = screen_text(app)
+        names = [p.name for p, _ in app.screen.entries]
+        assert names == ["dashboard-seed0-ep00001.npz", other_table.name]  # this scene's first
+        about = dict((p.name, a) for p, a in app.screen.entries)
+        assert about["dashboard-seed0-ep00001.npz"].startswith("scene default · 1 episode, seed 0")
+        assert about[other_table.name].startswith("scene other · 5 episodes") and "opens with scene other" in about[other_table.name]
+        assert "scene other" in text and other_scene.digest() not in text and SCENE.digest() not in text
+        await pilot.press("down", "enter")  # the other scene's table: it asks
+        from uarm_tui.ui.screens.dialogs import Choice
+
+        await wait_for(pilot, lambda: isinstance(app.screen, Choice), what="the offer")
+        text = screen_text(app)
+        assert "made for scene other" in text and "Open with scene other (o)" in text and "Cancel (esc)" in text
+        await pilot.press("o")
+        await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen) and app.screen is not screen, what="the other scene's dashboard")
+        other = training(app)
+        await wait_for(pilot, lambda: other.frame.progress.episodes == 5, what="its table")
+        assert other.ctx.scene.digest() == other_scene.digest() and other.table_name == other_table.name
+        assert "scene other" in screen_text(app).splitlines()[0]
+        assert other.session.run_.values == load_table(other_table).values
+
+
+@run_async
+async def test_the_palette_has_one_quit_and_the_footer_lists_the_pace_keys(tmp_path, model):
+    app = make_app(tmp_path, model)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        titles = [c.title for c in app.get_system_commands(app.screen)]
+        assert len([t for t in titles if t.lower().startswith("quit")]) == 1, titles
+        assert "Keys" not in titles and "Every key of this screen, with what it does" in titles
+        for size in ((120, 40), (80, 24)):
+            await pilot.resize_terminal(*size)
+            await pilot.pause(0.2)
+            keys = "\n".join(screen_text(app).splitlines()[-3:])
+            assert "-/+ pace" in keys and "? keys" in keys and "q quit" in keys, (size, keys)
+
+
+@pytest.mark.parametrize("size", [(120, 40), (80, 24)])
+@run_async
+async def test_question_mark_lists_every_key_of_the_screen(tmp_path, model, size):
+    from uarm_tui.ui.screens.dialogs import HelpScreen
+
+    app = make_app(tmp_path, model)
+    async with app.run_test(size=size) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        await pilot.press("question_mark")
+        await wait_for(pilot, lambda: isinstance(app.screen, HelpScreen), what="the help")
+        help_ = app.screen
+        listed = dict(help_.keys)
+        for b in TrainingScreen.BINDINGS:  # every key of the screen, in its own words
+            what = b.tooltip or b.description
+            assert what[0].upper() + what[1:] in listed.values(), what
+        assert listed["-"].startswith("Animated mode: slower") and listed["+ / ="].startswith("Animated mode: faster")
+        assert listed["← / shift+←"] == "Cursor left"  # the focused heatmap's keys too
+        assert "^p" in listed and "^q" in listed
+        text = screen_text(app)
+        assert "Keys of the training screen" in text and "Start or pause training" in text and "escape or ?: close" in text
+        await pilot.press("escape")
+        await wait_for(pilot, lambda: app.screen is screen, what="back")
+
+
+@pytest.mark.parametrize("size", [(60, 15), (70, 20)])
+@run_async
+async def test_the_quit_dialog_fits_a_small_terminal(tmp_path, model, size):
+    app = make_app(tmp_path, model)
+    async with app.run_test(size=size) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        await one_episode(pilot, screen)
+        await pilot.press("q")
+        await wait_for(pilot, lambda: isinstance(app.screen, ConfirmDiscard), what="the question")
+        await pilot.pause(0.2)
+        text = screen_text(app)
+        for button in ("Save first (s)", "Quit without saving (d)", "Cancel (esc)"):
+            assert button in text, (button, text)
+
+
+@pytest.mark.parametrize("size", [(60, 15), (70, 20), (100, 23)])
+@run_async
+async def test_a_terminal_below_80x24_says_the_size_needed(tmp_path, model, size):
+    app = make_app(tmp_path, model)
+    async with app.run_test(size=size) as pilot:
+        await pilot.pause()
+        w, h = size
+        assert f"the dashboard needs 80x24 (this is {w}x{h}): panels hidden" in screen_text(app)
+        await pilot.resize_terminal(80, 24)
+        await pilot.pause(0.2)
+        assert "dashboard needs" not in screen_text(app)  # large enough now: the note goes
+
+
+@pytest.mark.parametrize("size", [(120, 40), (80, 24)])
+@run_async
+async def test_notifications_hide_neither_the_keys_nor_the_scene_status(tmp_path, model, size):
+    app = make_app(tmp_path, model)
+    async with app.run_test(size=size, notifications=True) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        await one_episode(pilot, screen)
+        before = screen_text(app).splitlines()
+        await pilot.press("s")
+        await wait_for(pilot, lambda: not screen.session.unsaved, what="the save")
+        await pilot.pause(0.5)
+        after = screen_text(app).splitlines()
+        top = "".join(after[:3])
+        assert "saved" in top and "dashboard-seed0-ep00001" in top  # shown, at the top
+        status = next(i for i, line in enumerate(before) if "gripper (" in line)
+        for i in range(len(before) - 3, len(before)):  # the keys
+            assert after[i] == before[i], (i, before[i], after[i])
+        half = size[0] // 2
+        for i in (status, status + 1):  # the scene's status lines (the left column)
+            assert after[i][:half].rstrip() == before[i][:half].rstrip(), (i, before[i], after[i])
+        metrics = [i for i, line in enumerate(before) if "episode " in line and "/ 10,000" in line]
+        assert metrics and after[metrics[0]] == before[metrics[0]]  # the metrics too
+
+
+def _big_table(tmp_path: Path, model: SceneModel, rows: int = 100_000) -> Path:
+    """A table whose episode CSV has ``rows`` rows (made up: only its length matters here)."""
+    import dataclasses as dc
+
+    from uarm_tui.atomic import ensure_dir
+    from uarm_tui.learn.run import TrainingRun
+    from uarm_tui.learn.session_history import SessionHistory
+    from uarm_tui.learn.trainer import Progress
+    from uarm_tui.sim.env import PickPlaceEnv
+    from uarm_tui.ui.models.table_files import save_new_table
+
+    @dc.dataclass
+    class Row:
+        episode: int
+        success: bool
+        reward: float
+        actions: int
+        explorations: int = 1
+        epsilon: float = 0.1
+        rule: int = 8
+        truncated: bool = False
+
+    env = PickPlaceEnv(model=model)
+    run = TrainingRun(env, RunState(LearnConfig(min_episodes=10**6, max_episodes=10**6), 0, values=QTable(env.codec.n, env.lattice.n_actions),
+                                    progress=Progress(episodes=rows, successes=0, steps=5 * rows)))
+    files = SessionHistory()
+    for k in range(1, rows + 1):
+        files.on_episode(run, Row(k, False, -float(k % 9), 5))
+    return save_new_table(ensure_dir(tmp_path / "tables"), run, files)
+
+
+@run_async
+async def test_a_long_history_loads_in_the_background_after_the_first_paint(tmp_path, model, monkeypatch):
+    import threading
+
+    from uarm_tui.ui.screens import training as training_module
+
+    path = _big_table(tmp_path, model)
+    release, real = threading.Event(), training_module.read_history
+
+    def held(*args):  # however fast the machine, the first look comes before the read ends
+        release.wait(30)
+        return real(*args)
+
+    monkeypatch.setattr(training_module, "read_history", held)
+    app = make_app(tmp_path, model, loaded=load_table(path, SCENE))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause(0.3)
+        screen = training(app)
+        first = screen_text(app)
+        release.set()
+        assert "loading history..." in first and "Learning" in first and screen.history.count == 0, first[-1500:]  # drawn before the CSV is read
+        await wait_for(pilot, lambda: screen.history.count == 100_000, timeout=60, what="the history")
+        await pilot.pause(0.3)
+        text = screen_text(app)
+        assert "loading history" not in text and "ep 100,000" in text
+
+
+def test_the_qstar_watch_builds_no_scene_model_on_the_event_loop(monkeypatch, model):
+    """Opening the dashboard on a big scene must not rebuild its model just to size Q*
+    (``scenes/wide-transfer.toml``: seconds of layout checks before the first paint)."""
+    from uarm_tui.sim import model as model_module
+    from uarm_tui.sim.env import PickPlaceEnv
+    from uarm_tui.ui.models.session import TrainingSession
+
+    env = PickPlaceEnv(model=model)
+    built = []
+    original = model_module.SceneModel.__init__
+    monkeypatch.setattr(model_module.SceneModel, "__init__", lambda self, *a, **k: (built.append(1), original(self, *a, **k))[1])
+    session = TrainingSession(env, RunState(LearnConfig(discount=0.77), 0), measure_qstar=True)
+    assert session.qstar is not None and not session.qstar.ready and built == []
+
+
+@run_async
+async def test_the_dashboard_draws_a_first_screen_while_the_scene_model_is_built(tmp_path, monkeypatch):
+    import threading
+
+    from uarm_tui.sim import factory as env_module
+    from uarm_tui.ui.screens.preparing import PreparingScreen
+
+    release, real = threading.Event(), env_module.scene_model
+
+    def slow_env(*args, **kwargs):  # a scene whose model takes as long as the test wants
+        release.wait(30)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(env_module, "scene_model", slow_env)
+    app = UarmApp(DashboardContext(SCENE, LearnConfig(), 0, table_dir=tmp_path / "t", replay_dir=tmp_path / "r"))
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause(0.3)
+        assert isinstance(app.screen, PreparingScreen) and "preparing scene default" in screen_text(app)
+        monkeypatch.setattr(env_module, "scene_model", real)
+        release.set()
+        await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen), what="the training screen")
+        assert "Learning" in screen_text(app)
+
+
+def test_one_event_style_in_the_dashboard():
+    """Workers are @work and report with messages; handlers are @on (issue 21)."""
+    import re
+
+    ui = Path(__file__).resolve().parents[1] / "uarm_tui" / "ui"
+    found = []
+    for path in [ui / "app.py", *sorted((ui / "screens").glob("*.py")), *sorted((ui / "models").glob("*.py"))]:
+        text = path.read_text()
+        for pattern in (r"threading\.Thread\(", r"call_from_thread", r"run_worker\(", r"\n    def on_(?!mount\b|unmount\b)\w+\(self, (message|event)"):
+            found += [f"{path.relative_to(ui)}: {pattern}" for _ in re.finditer(pattern, text)]
+    assert found == []

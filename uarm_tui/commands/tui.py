@@ -51,7 +51,9 @@ def run(args: argparse.Namespace) -> int:
 
     from uarm_tui.ui.app import run_dashboard
 
-    return run_dashboard(settings.scene, settings.learn, args.table, settings.seed, loaded=settings.loaded, agent=agent)
+    return run_dashboard(
+        settings.scene, settings.learn, args.table, settings.seed, loaded=settings.loaded, agent=agent, config=args.config,
+    )
 
 
 def check_terminal() -> None:
