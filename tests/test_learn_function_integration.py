@@ -182,9 +182,20 @@ def test_a_pickled_member_is_refused(capsys, config, tmp_path) -> None:
 def test_a_learner_that_cannot_read_the_view_is_refused(capsys, config, tmp_path) -> None:
     rc, _, err = run_cli(capsys, "train", "--config", str(config), "--agent", "qlearning", "--out-dir", str(tmp_path))
     assert rc == 2 and err.count("\n") == 1 and "linear-q, dqn" in err
-    rc, _, err = run_cli(capsys, "train", "--agent", "dqn", "--out-dir", str(tmp_path))
+    chosen = tmp_path / "ego.toml"
+    chosen.write_text('[scene]\nobservation = "egocentric"\nactions = "relative"\n')
+    rc, _, err = run_cli(capsys, "train", "--config", str(chosen), "--agent", "dqn", "--out-dir", str(tmp_path))
     assert rc == 2 and err.count("\n") == 1 and 'observation = "features"' in err
     assert not list(tmp_path.glob("*.npz"))
+
+
+def test_a_function_learner_on_a_scene_whose_view_nobody_chose_reads_the_features(capsys, tmp_path) -> None:
+    rc, stdout, err = run_cli(capsys, "train", "--agent", "linear-q", "--episodes", "3", "--out-dir", str(tmp_path), "--no-replays", "--json")
+    assert rc == 0, err
+    loaded = load_table(json.loads(stdout)["table"])
+    assert loaded.scene.features and loaded.agent == "linear-q"
+    rc, _, err = run_cli(capsys, "test", "--table", json.loads(stdout)["table"], "--quiet")
+    assert rc == 0, err
 
 
 def test_without_the_deep_extra_dqn_says_how_to_install_it(config, tmp_path) -> None:

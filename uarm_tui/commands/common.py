@@ -208,6 +208,7 @@ def resolve_run(args: argparse.Namespace) -> RunSettings:
     file_scene, file_learn = read_config(args.config)
     loaded = load_table(args.table) if args.table is not None else None
     scene = build_scene(args, file_scene, loaded.scene if loaded else None)
+    scene = with_learner_view(scene, getattr(args, "agent", None), "observation" in file_scene or loaded is not None)
     if loaded is not None:
         from uarm_tui.commands.scene_names import require_table_scene
 
@@ -216,6 +217,18 @@ def resolve_run(args: argparse.Namespace) -> RunSettings:
     budget = resolve_episodes(args) if getattr(args, "episodes", None) is not None else 0
     learn = build_learn(args, file_learn, loaded.learn if loaded else None, at_least=done + (budget or 0))
     return RunSettings(scene, learn, resolve_seed(args, loaded.seed if loaded else 0), loaded)
+
+
+def with_learner_view(scene: SceneConfig, agent: str | None, chosen: bool) -> SceneConfig:
+    """``--agent linear-q``/``dqn`` on a scene whose ``observation`` nobody chose (no
+    ``[scene] observation`` in the file, no table) gets the feature view those
+    learners read, so ``train --agent dqn`` works on the default scene; a view
+    chosen explicitly is kept (and a learner that cannot read it is refused later)."""
+    from uarm_tui.learn.config import FUNCTION_AGENTS
+
+    if agent in FUNCTION_AGENTS and not chosen and not scene.features:
+        return dataclasses.replace(scene, observation="features")
+    return scene
 
 
 def resolve_seed(args: argparse.Namespace, default: int = 0) -> int:
