@@ -40,9 +40,9 @@ class LaneUpdate:
 
 
 class _Lane:
-    def __init__(self, index: int, name: str, env: Any, config: LearnConfig, seed: int) -> None:
+    def __init__(self, index: int, name: str, env: Any, learn: LearnConfig, seed: int) -> None:
         self.index, self.name, self.env = index, name, env
-        self.run = TrainingRun(env, RunState(config, seed, name))
+        self.run = TrainingRun(env, RunState(learn, seed, name))
         self.batch: list[EpisodeSummary] = []
         self.distances: deque[tuple[int, float]] = deque(maxlen=DISTANCE_KEPT)
         self.picks: PickMap | None = None
@@ -58,13 +58,13 @@ class RaceSession:
     """``publish(updates)`` receives a tuple of :class:`LaneUpdate`, one per learner."""
 
     def __init__(
-        self, make_env: Callable[[], Any], config: LearnConfig, seed: int, names: tuple[str, ...],
+        self, make_env: Callable[[], Any], learn: LearnConfig, seed: int, names: tuple[str, ...],
         qstar: Any = None, frame_hz: float = 15.0,
     ) -> None:
-        self.config = config
+        self.learn = learn
         self.seed = seed
         self.qstar = qstar  # a QStarWatch, or None
-        self.lanes = [_Lane(i, name, make_env(), config, seed) for i, name in enumerate(names)]
+        self.lanes = [_Lane(i, name, make_env(), learn, seed) for i, name in enumerate(names)]
         self.frame_interval = 1.0 / frame_hz
         self._cond = threading.Condition()
         self.running = False
@@ -144,4 +144,4 @@ class RaceSession:
             return
         from uarm_tui.learn.qstar import distance
 
-        lane.distances.append((episode, distance(lane.run.values, lane.env, self.config.discount, self.qstar.qstar)))
+        lane.distances.append((episode, distance(lane.run.values, lane.env, self.learn.discount, self.qstar.qstar)))

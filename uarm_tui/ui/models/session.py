@@ -144,7 +144,7 @@ class TrainingSession:
     def _install(self, state: RunState, source: Path | None = None) -> None:
         old = getattr(self, "run_", None)
         optima = old.solved_optima if old is not None else None  # same scene: reuse the solved optima
-        self.config, self.seed, self.agent_name = state.learn, state.seed, state.agent
+        self.learn, self.seed, self.agent_name = state.learn, state.seed, state.agent
         self.run_ = TrainingRun(self.env, state, optima=optima)
         if self.files is not None:
             self.files.close()
@@ -156,7 +156,7 @@ class TrainingSession:
         if self.measure_qstar:
             from uarm_tui.ui.models.qstar_watch import QStarWatch
 
-            self.qstar = QStarWatch.of(self.env.scene, self.config.discount, self.env.codec.n)
+            self.qstar = QStarWatch.of(self.env.scene, self.learn.discount, self.env.codec.n)
         self._distances: deque[tuple[int, float]] = deque(maxlen=DISTANCE_KEPT)
         self._picks: PickMap | None = None
         self._picks_at = 0.0
@@ -289,7 +289,7 @@ class TrainingSession:
             self.saved_generation = gen
             self.publisher.saved(path)
         else:
-            self._install(cmd.state or RunState(self.config, self.seed, self.agent_name), cmd.source)
+            self._install(cmd.state or RunState(self.learn, self.seed, self.agent_name), cmd.source)
             self.publisher.replaced(cmd.text)
             self._publish_between(self.ready_frame(cmd.text))
 
@@ -302,7 +302,7 @@ class TrainingSession:
     def _at_limit(self) -> bool:
         if self.run_.at_limit() != MAX_EPISODES:
             return False
-        self._pause_with(f"max_episodes ({count(self.config.max_episodes)}) reached; raise it in the config to go on")
+        self._pause_with(f"max_episodes ({count(self.learn.max_episodes)}) reached; raise it in the config to go on")
         return True
 
     def _after_episode(self, r: Any, stop: str | None) -> bool:
@@ -313,7 +313,7 @@ class TrainingSession:
             self._pause_with(f"stopping rule met at episode {count(r.episode)}; space trains on")
             return True
         if stop == MAX_EPISODES:
-            self._pause_with(f"max_episodes ({count(self.config.max_episodes)}) reached")
+            self._pause_with(f"max_episodes ({count(self.learn.max_episodes)}) reached")
             return True
         return False
 
@@ -466,7 +466,7 @@ class TrainingSession:
             return  # measured already
         from uarm_tui.learn.qstar import distance
 
-        self._distances.append((episode, distance(self.run_.values, self.env, self.config.discount, self.qstar.qstar)))
+        self._distances.append((episode, distance(self.run_.values, self.env, self.learn.discount, self.qstar.qstar)))
 
     def measure_distance(self, answer: Callable[[tuple[tuple[int, float], ...]], None]) -> None:
         """Measure the distance to Q* at the next safe point, whatever the episode count

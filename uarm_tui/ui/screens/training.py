@@ -306,8 +306,8 @@ class TrainingScreen(Screen):
         self.query_one(MetricsPanel).show(
             MetricsState(
                 progress=p,
-                epsilon=s.config.epsilon_for(p.episodes + 1),
-                max_episodes=s.config.max_episodes,
+                epsilon=s.learn.epsilon_for(p.episodes + 1),
+                max_episodes=s.learn.max_episodes,
                 table_rows=self.frame.table_rows,
                 mode=mode,
                 pace=pace,
@@ -403,7 +403,7 @@ class TrainingScreen(Screen):
                 self.session.pause()
                 self.table_name = NEW_TABLE
                 self._incoming_history = None
-                self.session.replace(f"learner {name}: an empty table", RunState(self.session.config, self.session.seed, name))
+                self.session.replace(f"learner {name}: an empty table", RunState(self.session.learn, self.session.seed, name))
 
             self._after_confirm(f"The table has unsaved learning. Switch to {name} (an empty table)?", switch, "Switch anyway")
 
@@ -416,7 +416,7 @@ class TrainingScreen(Screen):
         def chosen(names: list[str] | None) -> None:
             if not names:
                 return
-            config, seed = self.session.config, self.session.seed
+            config, seed = self.session.learn, self.session.seed
 
             def race(ctx: DashboardContext) -> RaceScreen:  # its own model, built by the preparing screen's worker
                 return RaceScreen(self.ctx, config, seed, tuple(names), model=ctx.model)
@@ -564,7 +564,7 @@ class TrainingScreen(Screen):
         self.session.pause()
         self._update_metrics()
         s = self.session
-        self.app.push_screen(play_screen(self.ctx.scene, s.config, s.seed, s.agent_name, self.ctx.replay_dir, self.frame.progress.episodes, s, self.ctx.scene_label))
+        self.app.push_screen(play_screen(self.ctx.scene, s.learn, s.seed, s.agent_name, self.ctx.replay_dir, self.frame.progress.episodes, s, self.ctx.scene_label))
 
     def action_quit(self) -> None:
         def leave() -> None:
