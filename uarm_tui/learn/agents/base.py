@@ -8,6 +8,9 @@ simulator, only observations and rewards. The training loop calls
 saved; every reader outside the learner sees it as ``values``
 (:class:`~uarm_tui.learn.values.LearnedValues`). Anything else a learner keeps
 (a second estimate, a model, exploration values) lives in memory only.
+
+A learner keeps its :class:`LearnConfig` as ``config``, where the rest of the
+project says ``learn``: ``learn`` is the learner's update method.
 """
 
 from __future__ import annotations
