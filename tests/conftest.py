@@ -1,4 +1,4 @@
-"""Fixtures shared by the test modules."""
+"""Fixtures shared by the test modules, and how the suite is spread over the cores."""
 
 from __future__ import annotations
 
@@ -6,6 +6,27 @@ import pytest
 
 from uarm_tui.learn.solver import Optimum, solve
 from uarm_tui.sim.env import PickPlaceEnv
+
+# Test files that explore the default scene's whole reachable graph (36,518 state-action
+# pairs, about 7 s of physics): one worker runs them all, so `default_env` simulates each
+# pair once per run rather than once per worker.
+DEFAULT_GRAPH_FILES = ("test_learn_qstar.py", "test_learn_optimum_log.py", "test_learn_solver.py")
+
+
+def pytest_xdist_auto_num_workers(config: pytest.Config) -> int | None:
+    """`-n auto` (pyproject.toml): no workers under `-s`, whose output only shows from
+    this process; otherwise xdist's count of cores (capped by `--maxprocesses`)."""
+    return 0 if config.getoption("capture") == "no" else None
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Under `--dist loadgroup` a worker takes a whole group: each file is one (its module
+    fixtures are built once), except the files that share the default scene's graph,
+    which are one group together. An explicit `xdist_group` mark wins."""
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            name = "default-graph" if item.path.name in DEFAULT_GRAPH_FILES else item.path.name
+            item.add_marker(pytest.mark.xdist_group(name))
 
 
 @pytest.fixture
@@ -17,6 +38,14 @@ def work(tmp_path, monkeypatch):
 
 
 @pytest.fixture(scope="session")
-def default_optimum() -> Optimum:
+def default_env() -> PickPlaceEnv:
+    """The default scene, shared by the tests that read its whole reachable graph through
+    the planning interface (``transition``, ``start_obs``): its exact transition cache
+    then simulates each pair once per test process. A test that steps it resets it first."""
+    return PickPlaceEnv()
+
+
+@pytest.fixture(scope="session")
+def default_optimum(default_env) -> Optimum:
     """The exact optimum of the default scene (solved once per test session)."""
-    return solve(PickPlaceEnv())
+    return solve(default_env)

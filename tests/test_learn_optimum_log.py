@@ -16,10 +16,8 @@ LEARN = LearnConfig()
 
 
 @pytest.fixture(scope="module")
-def env():
-    from uarm_tui.sim.env import PickPlaceEnv
-
-    return PickPlaceEnv()  # the default scene: test_learn_qstar computes (and caches) the same Q*
+def env(default_env):
+    return default_env  # the default scene: test_learn_qstar computes (and caches) the same Q*
 
 
 @pytest.fixture(scope="module")

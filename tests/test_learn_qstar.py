@@ -14,10 +14,8 @@ DISCOUNT = LearnConfig().discount
 
 
 @pytest.fixture(scope="module")
-def env():
-    from uarm_tui.sim.env import PickPlaceEnv
-
-    return PickPlaceEnv()
+def env(default_env):
+    return default_env  # the default scene, its graph simulated once per run (conftest.py)
 
 
 @pytest.fixture(scope="module")

@@ -18,8 +18,8 @@ from uarm_tui.sim import PickPlaceEnv, SceneModel
 
 
 @pytest.fixture(scope="module")
-def env() -> PickPlaceEnv:
-    return PickPlaceEnv(cache=True)
+def env(default_env) -> PickPlaceEnv:
+    return default_env  # cached, its graph simulated once per run (conftest.py)
 
 
 @pytest.fixture(scope="module")
