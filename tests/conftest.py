@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import signal
+
 import pytest
 
 from uarm_tui.learn.solver import Optimum, solve
@@ -11,6 +13,14 @@ from uarm_tui.sim.env import PickPlaceEnv
 # pairs, about 7 s of physics): one worker runs them all, so `default_env` simulates each
 # pair once per run rather than once per worker.
 DEFAULT_GRAPH_FILES = ("test_learn_qstar.py", "test_learn_optimum_log.py", "test_learn_solver.py")
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    """Tests that press Ctrl-C (``signal.raise_signal``, ``os.kill``) need Python's own
+    SIGINT handler, in this process and in each worker. A run started in the background
+    by a non-interactive shell (``cmd &``, nohup) inherits SIGINT ignored instead."""
+    if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
 
 
 def pytest_xdist_auto_num_workers(config: pytest.Config) -> int | None:
