@@ -312,3 +312,22 @@ def test_a_short_chart_keeps_its_level_readable():
     assert len(lines) == 4 and "ep 1–ep 100" in lines[0]
     plot = lines[1:]
     assert [line.lstrip().split("┤")[0].split("┼")[0] for line in plot] == ["12", "0", "-10"]
+
+
+def test_the_metrics_say_what_a_new_table_and_the_speed_are_in_words():
+    """A table nothing was learnt into is not "saved" (issue 20), and one episode a second is singular."""
+    from uarm_tui.learn.run_state import Progress
+    from uarm_tui.ui.models.history import EpisodeHistory
+    from uarm_tui.ui.widgets.metrics import MetricsState, metrics_lines
+
+    def text(**kw) -> str:
+        base = dict(progress=Progress(), epsilon=0.3, max_episodes=10_000, table_rows=0, mode="running", pace="full speed",
+                    rates=None, table_name="new", unsaved=False, stop_note="")
+        return "\n".join(line.plain if hasattr(line, "plain") else str(line) for line in metrics_lines(MetricsState(**{**base, **kw}), EpisodeHistory(), 60))
+
+    fresh = text()
+    assert "nothing learnt yet" in fresh and " saved" not in fresh
+    assert "unsaved" in text(table_rows=3, unsaved=True, progress=Progress(episodes=2))
+    assert "saved" in text(table_rows=184, table_name="default.npz", progress=Progress(episodes=2502))
+    speed = text(rates=(1.0, 12345.0))
+    assert "1 episode/s" in speed and "12,345 steps/s" in speed

@@ -7,7 +7,7 @@ import dataclasses
 from uarm_tui.learn.trainer import Progress
 from uarm_tui.ui.models.history import EpisodeHistory
 from uarm_tui.sim.interface import Outcome
-from uarm_tui.numbers import count, plural, signed
+from uarm_tui.numbers import count, per_second, plural, signed
 from uarm_tui.ui.widgets.lines import Line, LinesWidget, Phrase, wrap
 
 LABEL = 10
@@ -41,12 +41,15 @@ def metrics_lines(m: MetricsState, h: EpisodeHistory, width: int) -> list[Line]:
     lines += _row("first at", width, (f"success {count(p.first_success)}", ""), (f"optimal {count(p.first_optimal)}", ""))
     if m.rates is not None:  # only while running: a paused screen says PAUSED above
         eps, sps = m.rates
-        lines += _row("speed", width, (f"{eps:,.0f} episodes/s", ""), (f"{sps:,.0f} steps/s", ""))
+        lines += _row("speed", width, (per_second(eps, "episode"), ""), (per_second(sps, "step"), ""))
     if h.last is not None:
         s = h.last
         what = Outcome.of(s.success, s.truncated)
         lines += _row("last", width, (f"{count(s.episode)}: {what} {signed(s.reward)} in {count(s.actions)}", ""), (f"({count(s.explorations)} explored)", "grey62"))
-    saved = ("unsaved", "bold yellow") if m.unsaved else ("saved", "grey62")
+    if m.unsaved:
+        saved = ("unsaved", "bold yellow")
+    else:  # a table nothing has been learnt into yet has nothing to save, and was never saved
+        saved = ("nothing learnt yet", "grey62") if m.table_rows == 0 and p.episodes == 0 else ("saved", "grey62")
     lines += _row("table", width, (m.table_name, ""), (plural(m.table_rows, "state"), "grey62"), saved)
     if m.stop_note:
         lines += _row("note", width, (m.stop_note, "italic"))
