@@ -454,6 +454,9 @@ def test_a_distance_of_zero_is_drawn_as_zero_not_as_full_bars():
     plot = [line.split("┤", 1)[1] for line in lines[1:-1]]
     assert all(not row.strip() for row in plot), lines  # no bar: zero
     assert lines[-2].lstrip().startswith("0┤") and "last 0" in lines[0]  # the floor is labelled 0
+    almost = [line.plain for line in draw_chart("distance to Q*", list(range(10, 510, 10)), [3e-13] * 50, 40, 6, lo=0)]
+    assert all(not line.split("┤", 1)[1].strip() for line in almost[1:-1]), almost  # float noise is zero too
+    assert "0.00┤" not in "\n".join(almost)  # never full bars under a 0.00 label
     race = [line.plain for line in draw_multichart("max |Q-Q*|", [("a", [10, 20], [0.0, 0.0])], 40, 8, lo=0)]
     dots = [i for i, line in enumerate(race) if "•" in line and "┤" in line]
     assert dots and race[dots[0]].lstrip().startswith("0┤")  # the race's dots sit on the 0 floor

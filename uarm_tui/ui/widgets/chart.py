@@ -38,6 +38,9 @@ def resample(values: Sequence[float], width: int) -> list[float]:
     return out
 
 
+SAME = 5e-3  # values closer than this look the same on a label with two decimals
+
+
 def value_range(values: Sequence[float], lo: float | None, hi: float | None) -> tuple[float, float]:
     """The y axis: ``lo``/``hi`` where fixed, else the values' own. A constant series
     draws full columns at its value (every episode +12), except at the floor (a
@@ -46,9 +49,10 @@ def value_range(values: Sequence[float], lo: float | None, hi: float | None) -> 
     floor = lo
     lo = min(values) if lo is None else lo
     hi = max(values) if hi is None else hi
-    if hi > lo:
+    if hi - lo > SAME * max(1.0, abs(hi)):
         return lo, hi
-    if hi == 0 or (floor is not None and hi <= floor):
+    # no span a label can show (a distance of 1e-12 over a 0 floor reads "0.00"): constant
+    if abs(hi) <= SAME or (floor is not None and hi <= floor + SAME):
         return lo, lo + max(abs(lo), 1.0)
     return hi - max(abs(hi), 1.0), hi
 
