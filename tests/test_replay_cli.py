@@ -250,8 +250,10 @@ def test_list_shows_valid_replays_and_flags_invalid_ones(capsys, recorded: list[
 def test_list_errors_and_empty_directory(capsys, tmp_path: Path) -> None:
     code, out, err = run(capsys, "--list", str(tmp_path / "nowhere"))
     assert code == 2 and err.strip() == f"uarm-tui: error: {tmp_path / 'nowhere'}: no such directory"
-    code, out, err = run(capsys, "--list", str(tmp_path))
-    assert code == 0 and out.strip() == f"no replays in {tmp_path}"
+    empty = tmp_path / ("a-long-folder-name-" * 5)  # longer than 80 columns: the path is never broken
+    empty.mkdir()
+    code, out, err = run(capsys, "--list", str(empty))
+    assert code == 0 and out.strip() == f"no replays in {empty}"
 
 
 def test_usage_errors(capsys, recorded: list[Path]) -> None:

@@ -92,7 +92,7 @@ def _list(directory: Path, width: int | None = None) -> int:
     entries = scan_replays(directory)
     console = make_console(width)
     if not entries:
-        console.print(f"no replays in {directory}", markup=False, highlight=False)
+        console.print(f"no replays in {directory}", markup=False, highlight=False, soft_wrap=True)  # a path is never broken
         return 0
     if any(isinstance(h, dict) for _, h in entries):
         console.print(listing(directory, entries, console.width))
