@@ -64,8 +64,7 @@ class EgocentricView:
 
     @cached_property
     def grasp_levels(self) -> int:
-        scene = self.lattice.scene
-        return scene.levels(scene.object.height, "object.height") - 1
+        return self.lattice.grasp_levels
 
     @cached_property
     def n_places(self) -> int:

@@ -71,8 +71,7 @@ class FeatureView:
 
     @cached_property
     def grasp_levels(self) -> int:
-        scene = self.lattice.scene
-        return scene.levels(scene.object.height, "object.height") - 1
+        return self.lattice.grasp_levels
 
     @cached_property
     def _bin_indices(self) -> tuple[tuple[float, float], ...]:

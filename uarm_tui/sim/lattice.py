@@ -31,6 +31,11 @@ class Lattice:
     def shape(self) -> tuple[int, int, int]:
         return self.scene.counts()
 
+    @cached_property
+    def grasp_levels(self) -> int:
+        """The levels a held object can hang at (1: the fingers one step above its base)."""
+        return self.scene.levels(self.scene.object.height, "object.height") - 1
+
     @property
     def n_cells(self) -> int:
         nx, ny, nz = self.shape

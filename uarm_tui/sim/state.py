@@ -73,7 +73,7 @@ class StateCodec:
 
     @cached_property
     def grasp_levels(self) -> int:
-        return self.lattice.scene.levels(self.lattice.scene.object.height, "object.height") - 1
+        return self.lattice.grasp_levels
 
     @cached_property
     def n_object_codes(self) -> int:
