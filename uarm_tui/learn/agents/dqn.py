@@ -69,6 +69,7 @@ class DQNAgent(FunctionAgent):
         self.buffer_action = np.zeros(cap, dtype=np.int64)
         self.buffer_reward = np.zeros(cap, dtype=np.float32)
         self.buffer_done = np.zeros(cap, dtype=np.float32)
+        self.buffer_next_id = np.zeros(cap, dtype=np.int64)  # the next state's id, for its untried mask
         self.priority = np.zeros(cap, dtype=np.float64)  # |TD error| + PRIORITY_FLOOR
         self.stored = 0  # transitions stored (the buffer holds the last ``cap``)
 
@@ -82,6 +83,7 @@ class DQNAgent(FunctionAgent):
         self.buffer_action[i] = action
         self.buffer_reward[i] = reward
         self.buffer_done[i] = float(terminated)
+        self.buffer_next_id[i] = self.state_id(next_obs)
         self.priority[i] = self.priority[:held].max(initial=1.0)  # new: drawn soon
         self.stored += 1
         self.values.env_steps += 1
@@ -100,7 +102,7 @@ class DQNAgent(FunctionAgent):
         with torch.no_grad():
             online_next, target_next = v.online(nxt), v.target(nxt)
             if net.untried_first:
-                untried = torch.from_numpy(self.untried_mask(self.buffer_next[idx]))
+                untried = torch.from_numpy(self.untried_mask(self.buffer_next_id[idx]))
                 online_next = online_next.masked_fill(untried, self.config.q_init)
                 target_next = target_next.masked_fill(untried, self.config.q_init)
             if net.double:

@@ -48,7 +48,8 @@ class FunctionAgent:
         self.update_hook: Optional[Callable[..., None]] = None  # the tables' debug log; nothing per pair here
         # act() is a function of (values, epsilon, generator) only without the untried-first optimism
         self.choices_replayable = not config.network.untried_first
-        self._tried: dict[bytes, bytearray] = {}
+        self._ids: dict[bytes, int] = {}  # observation bytes -> state id (see state_id)
+        self._tried = np.zeros((0, self.n_actions), dtype=np.uint8)  # per state id: 1 where the pair was tried
         self._rng = random.Random(f"uarm-tui:{self.name}")  # until act() hands over the episode's
 
     # --- the training loop's calls -----------------------------------------------------
@@ -65,8 +66,9 @@ class FunctionAgent:
         self._rng = rng  # the episode's generator: dqn draws its minibatches from it
         if rng.random() < epsilon:
             return rng.randrange(self.n_actions), True
-        action = self._best(self.behaviour_values(obs), rng)
-        return action, action != self.values.greedy_action(obs)
+        values = self.values.action_values(obs)  # one forward pass serves both choices
+        action = self._best(self._optimistic(obs, values), rng)
+        return action, action != int(np.argmax(values))  # the test policy: ties to the lowest
 
     def choose(self, values: Sequence[float], epsilon: float, rng: random.Random) -> tuple[int, bool]:
         """``act``'s choice where the values are ``values`` (what ``replay --verify``
@@ -94,27 +96,37 @@ class FunctionAgent:
     # --- optimism for untried pairs ------------------------------------------------------
     def behaviour_values(self, obs: Any) -> np.ndarray:
         """The learnt values with every pair never tried in this exact state at ``q_init``."""
-        values = self.values.action_values(obs)
-        if self.config.network.untried_first:
-            values = np.where(self.untried_mask([obs])[0], self.config.q_init, values)
-        return values
+        return self._optimistic(obs, self.values.action_values(obs))
 
-    def untried_mask(self, observations: Sequence[Any]) -> np.ndarray:
-        """``(len(observations), n_actions)`` booleans: never tried in that state."""
-        out = np.ones((len(observations), self.n_actions), dtype=bool)
-        for i, row in enumerate(observations):
-            tried = self._tried.get(_key(row))
-            if tried is not None:
-                out[i] = np.frombuffer(tried, dtype=np.uint8) == 0
-        return out
+    def _optimistic(self, obs: Any, values: np.ndarray) -> np.ndarray:
+        if not self.config.network.untried_first:
+            return values
+        k = self.state_id(obs)  # first: it may grow the array
+        return np.where(self._tried[k] == 0, self.config.q_init, values)
 
-    def note_tried(self, obs: Any, action: int) -> None:
+    def state_id(self, obs: Any) -> int:
+        """A small integer per distinct observation (its float32 bytes name the state):
+        the row of the tried-pairs array, and what the replay buffer keeps per
+        transition so a minibatch's masks are one array lookup."""
         key = _key(obs)
-        tried = self._tried.get(key)
-        if tried is None:
-            tried = self._tried[key] = bytearray(self.n_actions)
-            self.values.learnt_from = len(self._tried)
-        tried[action] = 1
+        k = self._ids.get(key)
+        if k is None:
+            k = self._ids[key] = len(self._ids)
+            if k == len(self._tried):  # grow by half again: amortised, bounded by the states seen
+                self._tried = np.concatenate([self._tried, np.zeros((len(self._tried) // 2 + 16, self.n_actions), np.uint8)])
+        return k
+
+    def untried_mask(self, ids: np.ndarray) -> np.ndarray:
+        """``(len(ids), n_actions)`` booleans: never tried in the state of each id."""
+        return self._tried[ids] == 0
+
+    def note_tried(self, obs: Any, action: int) -> int:
+        """Mark ``action`` tried in ``obs``; returns the state's id."""
+        k = self.state_id(obs)
+        if not self._tried[k].any():
+            self.values.learnt_from += 1
+        self._tried[k, action] = 1
+        return k
 
 
 def _key(obs: Any) -> bytes:
