@@ -114,6 +114,27 @@ def sb3(scene, learn, seed: int, budget: int) -> dict:
             "wall_s": out["wall_s"], "held_out": held, "stop": "optimal" if out["reached"] else "budget"}
 
 
+def step_cost(episodes: int, seed: int) -> str:
+    """CPU time per DQN action on the default scene with relative moves and the feature
+    view, ``episodes`` episodes (no stopping rule), and a digest of the weights after."""
+    import hashlib
+
+    from uarm_tui.learn.config import LearnConfig
+    from uarm_tui.learn.run import TrainingRun
+    from uarm_tui.learn.run_state import RunState
+    from uarm_tui.sim.factory import make_env, scene_from_mapping
+
+    env = make_env(scene_from_mapping({"observation": "features", "actions": "relative"}))
+    run = TrainingRun(env, RunState(LearnConfig(max_episodes=episodes, min_episodes=10**6), seed, "dqn"))
+    run.solve()
+    t0 = time.process_time()
+    for _ in run.episodes():
+        pass
+    cpu = time.process_time() - t0
+    digest = hashlib.sha256(run.values.to_arrays()["online"].tobytes()).hexdigest()[:12]
+    return f"dqn step cost: {run.progress.steps:,} actions in {cpu:.2f} s of CPU, {1000 * cpu / run.progress.steps:.2f} ms an action (weights {digest})"
+
+
 def episodes_text(k: int | None) -> str:
     return "never" if k is None else f"{k:,}"
 
@@ -131,8 +152,13 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--split-seeds", default=None, help="held-out split seeds to try (default: the file's)")
     p.add_argument("--learners", default="dqn,linear-q,qlearning-ego,sb3-dqn")
     p.add_argument("--budget", type=int, default=10_000, help="episode budget of every learner (default 10,000)")
+    p.add_argument("--step-cost", type=int, metavar="EPISODES", help="only time DQN's cost per action over this many episodes")
     add_cpu_flag(p)
     args = p.parse_args(argv)
+    if args.step_cost:
+        print(where(pin_to_one_core(args.cpu)))
+        print(step_cost(args.step_cost, 0))
+        return 0
     from uarm_tui.sweep.plan import parse_seeds
 
     seeds = parse_seeds(args.seeds, None, name="--seeds")
