@@ -181,6 +181,29 @@ def test_history_keeps_totals_but_a_bounded_window():
     assert EpisodeSummary(1, False, 0, -20, 100, 0, 8, True).outcome == FAILURE
 
 
+
+def test_history_batches_match_the_series_recomputed_from_every_episode():
+    """A large batch (full speed) skips episodes the window would push out at once:
+    the series and totals must be those recomputed here from the whole list."""
+    rng = __import__("random").Random(3)
+    window, rolling = 50, 10
+    all_eps = [EpisodeSummary(k, rng.random() < 0.4, rng.randrange(3), rng.uniform(-30, 10), rng.randrange(1, 20), 0.1, 7, False) for k in range(1, 2001)]
+    h = EpisodeHistory(window=window, rolling=rolling)
+    at = 0
+    for size in [1, 3, 49, 50, 51, 59, 60, 61, 200, 7, 1000, 2, 0, 9]:
+        h.extend(tuple(all_eps[at:at + size]))
+        at += size
+        seen = all_eps[:at]
+        assert (h.count, h.steps) == (at, sum(e.actions for e in seen))
+        assert h.successes == sum(e.success for e in seen)
+        assert h.clean_successes == sum(1 for e in seen if e.success and not e.explorations)
+        last = seen[-window:]
+        assert list(h.episodes) == [e.episode for e in last] and list(h.rewards) == [e.reward for e in last]
+        assert list(h.actions) == [e.actions for e in last] and list(h.outcomes) == [e.outcome for e in last]
+        rates = [sum(e.success for e in seen[max(0, i - rolling + 1):i + 1]) / len(seen[max(0, i - rolling + 1):i + 1]) for i in range(len(seen))]
+        assert list(h.success_rate) == rates[-window:]
+        assert h.last == (seen[-1] if seen else None)
+
 def _run_and_files(episodes: int = 7):
     run = TrainingRun(PickPlaceEnv(), RunState(LearnConfig(), 0))
     files = SessionHistory()

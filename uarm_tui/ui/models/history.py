@@ -62,21 +62,36 @@ class EpisodeHistory:
         self._recent_hits = 0
 
     def add(self, s: EpisodeSummary) -> None:
-        self.count += 1
-        self.successes += s.success
-        self.clean_successes += s.success and not s.explorations
-        self.steps += s.actions
-        self.last = s
-        if len(self._recent) == self.rolling:
-            self._recent_hits -= self._recent[0]
-        self._recent.append(s.success)
-        self._recent_hits += s.success
-        self.episodes.append(s.episode)
-        self.rewards.append(s.reward)
-        self.actions.append(s.actions)
-        self.success_rate.append(self._recent_hits / len(self._recent))
-        self.outcomes.append(s.outcome)
+        self.extend((s,))
 
     def extend(self, batch: list[EpisodeSummary] | tuple[EpisodeSummary, ...]) -> None:
-        for s in batch:
-            self.add(s)
+        """Add a batch; only its last ``window`` episodes reach the series (older ones
+        would be pushed out at once) and only the ``rolling`` before them feed the
+        rolling rate, so a large batch (full speed) costs the UI thread little."""
+        n = len(batch)
+        if not n:
+            return
+        self.count += n
+        for s in batch:  # totals: every episode
+            if s.success:
+                self.successes += 1
+                self.clean_successes += not s.explorations
+            self.steps += s.actions
+        self.last = batch[-1]
+        shown = max(0, n - self.window)
+        recent, rolling = self._recent, self.rolling
+        for s in batch[max(0, shown - rolling):shown]:  # only their part of the rolling rate
+            if len(recent) == rolling:
+                self._recent_hits -= recent[0]
+            recent.append(s.success)
+            self._recent_hits += s.success
+        for s in batch[shown:]:
+            if len(recent) == rolling:
+                self._recent_hits -= recent[0]
+            recent.append(s.success)
+            self._recent_hits += s.success
+            self.episodes.append(s.episode)
+            self.rewards.append(s.reward)
+            self.actions.append(s.actions)
+            self.success_rate.append(self._recent_hits / len(recent))
+            self.outcomes.append(s.outcome)
