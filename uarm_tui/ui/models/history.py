@@ -7,16 +7,15 @@ training runs.
 
 from __future__ import annotations
 
-import dataclasses
 from collections import deque
-from typing import Any
+from typing import Any, NamedTuple
 
 CLEAN_SUCCESS, EXPLORED_SUCCESS, FAILURE = "clean", "explored", "failure"
 
 
-@dataclasses.dataclass(frozen=True)
-class EpisodeSummary:
-    """What the dashboard keeps of one episode (small: thousands are posted per second)."""
+class EpisodeSummary(NamedTuple):
+    """What the dashboard keeps of one episode (small: thousands are posted per second;
+    a named tuple, immutable like a frozen dataclass but built several times faster)."""
 
     episode: int
     success: bool

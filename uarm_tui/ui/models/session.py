@@ -51,6 +51,7 @@ if TYPE_CHECKING:
 
 FRAMES_PER_MOVE = 8
 MAP_INTERVAL = 0.5  # s: the pick-from map (every layout tried greedily) at most this often
+HEAT_INTERVAL = 0.2  # s: at full speed, the heatmap's numbers at most this often (the screen draws them every 0.3 s)
 DISTANCE_EVERY = 10  # episodes between measurements of the distance to Q*
 DISTANCE_KEPT = 50  # measurements kept: the charts' last 500 episodes
 
@@ -160,6 +161,8 @@ class TrainingSession:
         self._distances: deque[tuple[int, float]] = deque(maxlen=DISTANCE_KEPT)
         self._picks: PickMap | None = None
         self._picks_at = 0.0
+        self._heat: tuple[HeatViews, int] | None = None  # the last frame's heatmap, and its observation
+        self._heat_at = 0.0
         self.generation = 0  # learning updates (actions) applied since install
         self.saved_generation = 0
 
@@ -345,7 +348,7 @@ class TrainingSession:
             ):
                 break
         self.publisher.episodes(tuple(batch))
-        self._publish_between(SceneFrame(self.env.snapshot(), caption=_episode_caption(batch[-1]), layout=self.layout_now()))
+        self._publish_between(SceneFrame(self.env.snapshot(), caption=_episode_caption(batch[-1]), layout=self.layout_now()), full_speed=True)
 
     def _gated_episode(self) -> None:
         """One episode whose every action is drawn and may wait for the user."""
@@ -445,10 +448,13 @@ class TrainingSession:
             code, title = self.env.encode(state), f"after step {rec.index}"
         self.publisher.frame(self._frame(frame, code, title, rec.action, True))
 
-    def _publish_between(self, frame: SceneFrame) -> None:
+    def _publish_between(self, frame: SceneFrame, full_speed: bool = False) -> None:
+        """``full_speed``: between two batches, where the last heatmap may be reused
+        (at most HEAT_INTERVAL old); both it and the map are exact whenever training rests."""
         assert self.publisher is not None
-        self._refresh_map(force=not self._demand())  # exact whenever training rests
-        self.publisher.frame(self.between_frame(frame))
+        rests = not self._demand()
+        self._refresh_map(force=rests)
+        self.publisher.frame(self.between_frame(frame, fresh=rests or not full_speed or self.animated))
 
     # --- measurements (worker only, between episodes) ----------------------------------
     def _refresh_map(self, force: bool = False) -> None:
@@ -484,30 +490,41 @@ class TrainingSession:
             return "distance to Q* not measured here"
         return "" if self.qstar.ready else self.qstar.note
 
-    def between_frame(self, frame: SceneFrame) -> LiveFrame:
+    def between_frame(self, frame: SceneFrame, fresh: bool = True) -> LiveFrame:
         """The frame between episodes (the start state the next one faces). Only
-        from the worker, or before it started: it reads the table."""
+        from the worker, or before it started: it reads the table. ``fresh`` False:
+        the heatmap of a frame less than HEAT_INTERVAL ago may be reused."""
         if frame.layout is None:
-            return self._frame(frame, self.env.start_obs, "next episode's start", None, False)
+            return self._frame(frame, self.env.start_obs, "next episode's start", None, False, fresh)
         k = frame.layout["index"]  # random layouts: the next one is drawn at reset, so the last episode's
-        return self._frame(frame, self._start_of(frame.layout), f"layout {k}'s start", None, False)
+        return self._frame(frame, self._start_of(frame.layout), f"layout {k}'s start", None, False, fresh)
 
     def _start_of(self, layout: dict[str, Any] | None) -> int:
         """The start state code of ``layout`` (the scene's start when there is one
         layout); the values are read at ``env.observe`` of it."""
         return self.env.start_obs if layout is None else self.env.layout_start_obs(layout["index"])
 
-    def _frame(self, scene: SceneFrame, code: int, title: str, chosen: int | None, in_episode: bool) -> LiveFrame:
+    def _frame(self, scene: SceneFrame, code: int, title: str, chosen: int | None, in_episode: bool, fresh: bool = True) -> LiveFrame:
         """``code`` is a state code; the heatmap reads the values at ``env.observe(code)``."""
         p = self.progress
         eps = self.run_.next_epsilon()  # the running (or next) episode's
         values = self.run_.values
         env = self.env
-        heat = heat_views(env.lattice, env.codec, values, code, title, env.observe, env.view)
+        heat, q_obs = self._heat_of(code, title, fresh)
         return LiveFrame(
-            scene, heat, len(values), env.observe(code), chosen, dataclasses.replace(p), eps, in_episode,
+            scene, heat, len(values), q_obs, chosen, dataclasses.replace(p), eps, in_episode,
             self._picks, tuple(self._distances), self.qstar_note(),
         )
+
+    def _heat_of(self, code: int, title: str, fresh: bool) -> tuple[HeatViews, int]:
+        """The heatmap's numbers (the costliest part of a frame) and the observation
+        they show; not ``fresh``: the last ones, if built less than HEAT_INTERVAL ago."""
+        now = time.perf_counter()
+        if fresh or self._heat is None or now - self._heat_at >= HEAT_INTERVAL:
+            env = self.env
+            self._heat = (heat_views(env.lattice, env.codec, self.run_.values, code, title, env.observe, env.view), env.observe(code))
+            self._heat_at = now
+        return self._heat
 
 
 def _episode_caption(s: EpisodeSummary) -> str:

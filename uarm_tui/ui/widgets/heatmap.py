@@ -90,7 +90,7 @@ class Heatmap(LinesWidget, can_focus=True):
             self.cursor = data.best if data.best is not None else (cells[0].key if cells else None)
         self.data = data
         self._version += 1
-        self.refresh(layout=True)
+        self.refresh()  # its size is the panel's (1fr), never its data's: no layout pass
 
     def cursor_cell(self) -> HeatCell | None:
         if self.data is None or self.cursor is None:
