@@ -43,7 +43,7 @@ from uarm_tui.ui.screens.sizing import adapt
 from uarm_tui.ui.models.session import DISTANCE_EVERY, LiveFrame, TrainingSession
 from uarm_tui.ui.models.table_files import describe_table, list_tables
 from uarm_tui.ui.widgets.chart import EpisodeChart
-from uarm_tui.ui.widgets.heatmap import Heatmap
+from uarm_tui.ui.widgets.heatmap import Heatmap, show_line
 from uarm_tui.ui.widgets.keybar import KeyBar
 from uarm_tui.ui.widgets.metrics import MetricsPanel, MetricsState
 from uarm_tui.ui.widgets.panel import Panel
@@ -340,7 +340,7 @@ class TrainingScreen(Screen):
         data = self.heatmap_data()
         self.pages.title("heat-panel", data.title)
         heat.show(data)
-        self.query_one("#cursor", Static).update(heat.cursor_text())
+        show_line(self.query_one("#cursor", Static), heat.cursor_text())
 
     # --- actions -------------------------------------------------------------------------
     def action_toggle(self) -> None:

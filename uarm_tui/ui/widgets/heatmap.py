@@ -16,9 +16,11 @@ from __future__ import annotations
 import dataclasses
 import re
 
+from rich.cells import cell_len
 from textual.binding import Binding
 from textual.geometry import Region
 from textual.message import Message
+from textual.widgets import Static
 
 from uarm_tui.ui.models.heatmap_model import COMPASS, POSITIONS, HeatCell, HeatmapData
 from uarm_tui.numbers import value as number
@@ -56,6 +58,17 @@ class _Box:
     x0: int
     x1: int
     key: int
+
+
+
+def show_line(target: Static, text: str) -> None:
+    """Put one line (the cursor's) in ``target``, a layout pass only when its height may
+    change: a whole-screen layout per heatmap redraw costs the worker much of its CPU
+    at full speed, and a text no wider than the widget before and after is one line both times."""
+    width = target.content_size.width
+    before = target.content
+    fits = width > 0 and isinstance(before, str) and "\n" not in text + before and max(cell_len(text), cell_len(before)) <= width
+    target.update(text, layout=not fits)
 
 
 class Heatmap(LinesWidget, can_focus=True):
