@@ -1,11 +1,11 @@
 """Training speed inside the dashboard vs headless, and key latency while training.
 
 Run:  python bench/bench_ui.py                 (about a minute)
-      python bench/bench_ui.py --repeat 2 --episodes 3000   (quicker, noisier)
+      python bench/bench_ui.py --repeat 2 --episodes 3000 --warm-episodes 5000   (quicker, noisier)
 
 Speed: the same training (seed 0, default settings except that the stopping
-rule may not fire before ``--episodes``, which is also the maximum, so every
-run trains exactly that many episodes) runs
+rule may not fire before ``--episodes`` (cold) or ``--warm-episodes`` (warm),
+which is also the maximum, so every run trains exactly that many episodes) runs
 
 * headless: ``Trainer.episodes()`` in a plain loop;
 * dashboard: the training screen under ``App.run_test()`` (120x40 headless
@@ -15,7 +15,9 @@ run trains exactly that many episodes) runs
 Each is run ``--repeat`` times, alternating, in two settings: cold (a fresh
 environment per run: physics fills the transition cache, what a user sees) and
 warm (the cache already full: only the learning loop is timed, the worst case
-for the ratio). The figure is the ratio of medians; the floor (issue 5) is 0.5.
+for the ratio; more episodes, so that a run lasts about a second and the
+others' load on a shared machine averages out). The figure is the ratio of
+medians; the floor (issue 5) is 0.5, the goal (issue 24) 0.9.
 
 Key latency: with training running at full speed (long enough not to end),
 ``--presses`` key presses (the heatmap view key ``v``) are sent at random
@@ -117,14 +119,18 @@ def summary(xs: list[float]) -> str:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--episodes", type=int, default=5000, help="episodes per training run (default 5000)")
+    ap.add_argument("--warm-episodes", type=int, default=20000, help="episodes per warm training run (default 20000)")
     ap.add_argument("--repeat", type=int, default=3, help="runs of each variant (default 3)")
     ap.add_argument("--presses", type=int, default=40, help="key presses for the latency test (default 40)")
     args = ap.parse_args(argv)
 
-    config = fixed_run(args.episodes)
-    print(f"training speed: {args.episodes} episodes, seed 0, terminal {SIZE[0]}x{SIZE[1]}, {args.repeat} runs each")
+    print(
+        f"training speed: {args.episodes} episodes cold, {args.warm_episodes} warm, seed 0, "
+        f"terminal {SIZE[0]}x{SIZE[1]}, {args.repeat} runs each"
+    )
     ratios = {}
     for setting in ("cold", "warm"):
+        config = fixed_run(args.episodes if setting == "cold" else args.warm_episodes)
         model = None
         if setting == "warm":
             model = SceneModel(SceneConfig())
