@@ -12,6 +12,7 @@ Each :class:`Transition` also carries its encoded next state and the environment
 from __future__ import annotations
 
 import dataclasses
+import threading
 from functools import cached_property
 from typing import NamedTuple
 
@@ -106,6 +107,9 @@ class SceneModel:
         self.layouts: tuple[Layout, ...] = layouts.layouts
         self.codec = StateCodec(self.lattice, len(self.bins))
         self.world = World(self.scene)
+        # a model shared between threads (the dashboard's race lanes and its Q* worker)
+        # simulates one move at a time: Chipmunk calls release the GIL
+        self._world_lock = threading.Lock()
         self.cache_enabled = cache
         self._cache: dict[tuple[ArmState, int], Transition] = {}
         self._failures: set[tuple[ArmState, int]] = set()  # plan_step's unresolved contacts
@@ -324,15 +328,16 @@ class SceneModel:
     def _world_move(self, s: ArmState, action: int, resolve: bool) -> MoveResult | None:
         lat = self.lattice
         standing = self.object_position(s) if s.place == Place.STANDING else None
-        return self.world.move(
-            lat.cell_point(s.gripper),
-            lat.cell_point(lat.move_target(s.gripper, action)),
-            s.engaged,
-            self.hang(s) if s.holding else None,
-            None if standing is None else standing[:2],
-            self.bins[s.bin],
-            resolve=resolve,
-        )
+        with self._world_lock:  # the world's reused spaces and buffers serve one move at a time
+            return self.world.move(
+                lat.cell_point(s.gripper),
+                lat.cell_point(lat.move_target(s.gripper, action)),
+                s.engaged,
+                self.hang(s) if s.holding else None,
+                None if standing is None else standing[:2],
+                self.bins[s.bin],
+                resolve=resolve,
+            )
 
     def _moved(self, s: ArmState, action: int, res: MoveResult) -> Transition:
         lat = self.lattice

@@ -59,7 +59,6 @@ _RAW_VELOCITY = _cp.cpBodyGetVelocity
 _RAW_SPIN = _cp.cpBodyGetAngularVelocity
 WILDCARD = int(_ffi.cast("uintptr_t", ~0))  # CP_WILDCARD_COLLISION_TYPE, as pymunk's on_collision(None, None)
 ALL_BITS = 0xFFFFFFFF  # a ShapeFilter's default categories and mask
-_SHAPE_OUT = (_ffi.new("cpShape **"), _ffi.new("cpShape **"))  # cpArbiterGetShapes' out-parameters
 
 
 @_ffi.callback("cpCollisionBeginFunc")
@@ -205,6 +204,9 @@ class _Rig:
         # (registering one costs a fraction of four): the possible pairs are
         # fingers-object, fingers-bin, held object-bin and object-bin.
         handler = _cp.cpSpaceAddCollisionHandler(space, WILDCARD, WILDCARD)
+        # cpArbiterGetShapes' out-parameters, the rig's own: Chipmunk calls release the GIL,
+        # so a buffer shared by every rig could be overwritten by another thread's step
+        self._shape_out = (_ffi.new("cpShape **"), _ffi.new("cpShape **"))
         self._handle = _ffi.new_handle(self)
         handler.userData = self._handle
         handler.beginFunc = _BEGIN
@@ -225,7 +227,7 @@ class _Rig:
         if self.first is None:
             self.first = self.frac
         if self.resolve:
-            a, b = _SHAPE_OUT
+            a, b = self._shape_out
             _cp.cpArbiterGetShapes(arbiter, a, b)
             kinds = (_cp.cpShapeGetCollisionType(a[0]), _cp.cpShapeGetCollisionType(b[0]))
             self.knocked |= OBJECT in kinds
