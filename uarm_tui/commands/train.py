@@ -37,8 +37,8 @@ RECORD_EVERY_RANGE = Range(1, 100_000_000)
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "train",
-        help="train a Q-table by Q-learning (from scratch, or resume one with --table)",
-        description="Train a Q-table until the report's stopping rule, --max-episodes or --episodes; "
+        help="train a learner (a Q-table, or linear-q or dqn weights) from scratch, or resume one with --table",
+        description="Train a learner (Q-learning by default) until the report's stopping rule, --max-episodes or --episodes; "
         "save NAME.npz, NAME.episodes.csv and NAME.log in --out-dir; then run one greedy test episode.",
     )
     add_seed(p, "run seed: every episode's randomness derives from (seed, episode); default 0, or the resumed table's")

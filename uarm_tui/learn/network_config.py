@@ -45,9 +45,5 @@ class NetworkConfig:
     def layer_sizes(self, n_features: int, n_actions: int) -> tuple[int, ...]:
         return (n_features, *([self.hidden_units] * self.hidden_layers), n_actions)
 
-    def parameter_count(self, n_features: int, n_actions: int) -> int:
-        sizes = self.layer_sizes(n_features, n_actions)
-        return sum((a + 1) * b for a, b in zip(sizes, sizes[1:]))
-
     def to_dict(self) -> dict[str, Any]:
         return to_mapping(self)

@@ -12,7 +12,6 @@ the worker only publishes frozen data (:class:`LaneUpdate`), at most
 from __future__ import annotations
 
 import dataclasses
-import threading
 import time
 from collections import deque
 from typing import Any, Callable
@@ -20,6 +19,7 @@ from typing import Any, Callable
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.run import TrainingRun
 from uarm_tui.learn.run_state import Progress, RunState
+from uarm_tui.ui.models.commanded import Commanded
 from uarm_tui.numbers import count
 from uarm_tui.ui.models.history import EpisodeSummary
 from uarm_tui.ui.models.pickmap_model import PickMap, pick_map
@@ -54,7 +54,7 @@ class _Lane:
         return LaneUpdate(self.index, self.name, batch, p, self.picks, tuple(self.distances), self.stopped)
 
 
-class RaceSession:
+class RaceSession(Commanded):
     """``publish(updates)`` receives a tuple of :class:`LaneUpdate`, one per learner."""
 
     def __init__(
@@ -66,18 +66,12 @@ class RaceSession:
         self.qstar = qstar  # a QStarWatch, or None
         self.lanes = [_Lane(i, name, make_env(), learn, seed) for i, name in enumerate(names)]
         self.frame_interval = 1.0 / frame_hz
-        self._cond = threading.Condition()
+        Commanded.__init__(self)
         self.running = False
         self._want_rounds = 0
         self._closing = False
 
     # --- from the UI thread --------------------------------------------------------
-    def _set(self, **changes: Any) -> None:
-        with self._cond:
-            for k, v in changes.items():
-                setattr(self, k, v)
-            self._cond.notify_all()
-
     def toggle(self) -> bool:
         self._set(running=not self.running)
         return self.running

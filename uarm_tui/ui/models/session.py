@@ -25,7 +25,6 @@ file write), so a key handler never waits on training.
 from __future__ import annotations
 
 import dataclasses
-import threading
 import time
 from collections import deque
 from pathlib import Path
@@ -42,6 +41,7 @@ from uarm_tui.ui.models.frames import SceneFrame, caption_of, move_frames, snaps
 from uarm_tui.ui.models.heatmap_model import HeatViews, heat_views
 from uarm_tui.ui.models.pickmap_model import PickMap, pick_map
 from uarm_tui.ui.models.history import EpisodeSummary
+from uarm_tui.ui.models.commanded import Commanded
 from uarm_tui.numbers import count, plural, signed
 from uarm_tui.ui.models.pace import DEFAULT_PACE
 from uarm_tui.ui.models.table_files import save_new_table
@@ -115,7 +115,7 @@ class _Replace:
 _Command = _Save | _Ask | _Replace
 
 
-class TrainingSession:
+class TrainingSession(Commanded):
     def __init__(
         self,
         env: "PickPlaceEnv",
@@ -127,7 +127,7 @@ class TrainingSession:
         self.env = env
         self.measure_qstar = measure_qstar
         self.frame_interval = 1.0 / frame_hz
-        self._cond = threading.Condition()
+        Commanded.__init__(self)
         self.running = False
         self.animated = False
         self.pace = DEFAULT_PACE
@@ -176,12 +176,6 @@ class TrainingSession:
         return self.run_.progress
 
     # --- commands from the UI thread (never block) -------------------------------
-    def _set(self, **changes: Any) -> None:
-        with self._cond:
-            for k, v in changes.items():
-                setattr(self, k, v)
-            self._cond.notify_all()
-
     def start(self) -> None:
         self._set(running=True)
 
