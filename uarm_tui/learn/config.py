@@ -7,7 +7,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from uarm_tui.learn.network_config import NetworkConfig
-from uarm_tui.settings import Range, build, config_table, register_table, setting, to_mapping, validate_ranges
+from uarm_tui.settings import Choice, Range, build, config_table, register_table, setting, to_mapping, validate_ranges
 
 UNIT = Range(0.0, 1.0)
 TABULAR_AGENTS = ("qlearning", "random", "sarsa", "expected-sarsa", "double-q", "dyna-q", "prioritized-sweeping")
@@ -27,6 +27,10 @@ def agents_for(features: bool) -> tuple[str, ...]:
     return FUNCTION_AGENTS if features else TABULAR_AGENTS
 PLANNERS = ("dyna-q", "prioritized-sweeping")  # learners with a model, for which the bonus defaults on
 PLANNER_BONUS = 1.0
+MAX_ACTORS = 64  # actor processes of one run (docs/training.md: where the learner becomes the bottleneck)
+ROUNDS, ASYNC = "rounds", "async"
+SHARED, APEX = "shared", "ape-x"
+ACTOR_DEFAULTS = {"actors": 1, "publish_every": 8, "actor_mode": ROUNDS, "actor_epsilon": SHARED}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -57,6 +61,21 @@ class LearnConfig:
     exploring_starts: float = setting(
         0.0, "share of training episodes that start with the gripper above a random point (tests never do)", UNIT
     )
+    actors: int = setting(
+        1, "actor processes playing episodes for this one learner (1: the learner plays its own, the serial run)",
+        Range(1, MAX_ACTORS),
+    )
+    publish_every: int = setting(
+        8, "episodes each actor plays on one copy of the values before the learner sends it fresh ones", Range(1, 10_000)
+    )
+    actor_mode: str = setting(
+        ROUNDS, "rounds: byte-identical runs for a seed; async: actors never wait for each other (faster, not reproducible)",
+        Choice((ROUNDS, ASYNC)),
+    )
+    actor_epsilon: str = setting(
+        SHARED, "shared: every actor explores at the schedule's epsilon; ape-x: actor i of N at epsilon^(1 + 7i/(N-1))",
+        Choice((SHARED, APEX)),
+    )
     network: NetworkConfig = NetworkConfig()  # [learn.network]: linear-q and dqn only
 
     def __post_init__(self) -> None:
@@ -84,7 +103,18 @@ class LearnConfig:
             del out["exploring_starts"]
         if self.network == NetworkConfig():
             del out["network"]
+        for name, default in ACTOR_DEFAULTS.items():
+            if out[name] == default:
+                del out[name]
         return out
+
+    def actor_epsilon_for(self, episode: int, actor: int) -> float:
+        """The exploration rate of episode ``episode`` played by actor ``actor`` (of
+        ``actors``): the schedule's, or under ``ape-x`` Horgan et al.'s spread of it."""
+        eps = self.epsilon_for(episode)
+        if self.actor_epsilon != APEX or self.actors < 2:
+            return eps
+        return eps ** (1.0 + 7.0 * actor / (self.actors - 1))
 
 
 def learn_from_mapping(data: Mapping[str, Any], where: str | None = None) -> LearnConfig:

@@ -85,6 +85,7 @@ class EpisodeResult:
     layout: int = 0  # the start layout's index (always 0 for a fixed scene)
     start: tuple[int, int, int] | None = None  # the gripper's start lattice point, if not the scene's (exploring starts)
     layout_info: LayoutInfo | None = None  # the start layout's positions, as reset's info["layout"] gave them
+    actor: int | None = None  # which parallel actor played it (None: the learner itself)
 
     @property
     def outcome(self) -> Outcome:
@@ -159,11 +160,14 @@ def run_episode(
     reset_seed: int | None = None,
     layout: int | None = None,
     gripper: tuple[int, int, int] | None = None,
+    on_transition: Callable[[Any, int, float, Any, bool], None] | None = None,
 ) -> EpisodeResult:
     """Play one episode. ``greedy`` uses the test policy (no exploration, no
     random ties); ``record`` keeps a :class:`StepRecord` per action. The start
     layout is ``layout``, or drawn by the environment from ``reset_seed``; the
-    gripper starts at the scene's start, or at lattice point ``gripper``."""
+    gripper starts at the scene's start, or at lattice point ``gripper``.
+    ``on_transition(obs, action, reward, next_obs, terminated)`` hears every step
+    (an actor's way of handing its experience to the learner)."""
     options: dict[str, Any] = {}
     if layout is not None:
         options["layout"] = layout
@@ -191,6 +195,8 @@ def run_episode(
         next_obs, reward, terminated, truncated, info = env.step(action)
         if learn:
             agent.learn(obs, action, reward, next_obs, terminated)
+        if on_transition is not None:
+            on_transition(obs, action, reward, next_obs, terminated)
         n += 1
         total += reward
         explorations += explored

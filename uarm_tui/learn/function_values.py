@@ -106,6 +106,13 @@ class LinearValues(_FunctionValues):
     def to_arrays(self) -> dict[str, np.ndarray]:
         return {"weights": self.weights.copy(), "bias": self.bias.copy()}
 
+    def published(self, changed: Any = None) -> tuple[np.ndarray, np.ndarray]:
+        """Every weight: a linear function changes everywhere at every step."""
+        return self.weights.copy(), self.bias.copy()
+
+    def receive(self, payload: tuple[np.ndarray, np.ndarray]) -> None:
+        self.weights, self.bias = payload[0].copy(), payload[1].copy()
+
     def manifest_fields(self) -> dict[str, Any]:
         return _fields(self, (N_FEATURES, self.n_actions))
 
@@ -213,20 +220,30 @@ class NetworkValues(_FunctionValues):
         return {"online": self._flat(self.online), "target": self._flat(self.target), "adam_exp_avg": avg,
                 "adam_exp_avg_sq": sq, "counters": counters}
 
+    def published(self, changed: Any = None) -> np.ndarray:
+        """The online network's weights (what acting reads), flat float32."""
+        return self._flat(self.online)
+
+    def receive(self, payload: np.ndarray) -> None:
+        self._load_flat(self.online, payload)
+
+    def _unflatten(self, flat: np.ndarray) -> list[Any]:
+        out, at = [], 0
+        for _, shape in parameter_shapes(self.layers):
+            n = math.prod(shape)
+            out.append(self.torch.from_numpy(np.array(flat[at:at + n], dtype=np.float32).reshape(shape)))
+            at += n
+        return out
+
+    def _load_flat(self, module: Any, flat: np.ndarray) -> None:
+        names = (n for n, _ in parameter_shapes(self.layers))
+        module.load_state_dict(dict(zip(names, self._unflatten(flat))))
+
     def load_arrays(self, arrays: Mapping[str, np.ndarray]) -> None:
         torch = self.torch
-        shapes = parameter_shapes(self.layers)
-
-        def unflatten(flat: np.ndarray) -> list[Any]:
-            out, at = [], 0
-            for _, shape in shapes:
-                n = math.prod(shape)
-                out.append(torch.from_numpy(np.array(flat[at:at + n], dtype=np.float32).reshape(shape)))
-                at += n
-            return out
-
+        unflatten = self._unflatten
         for name, module in (("online", self.online), ("target", self.target)):
-            module.load_state_dict(dict(zip((n for n, _ in shapes), unflatten(arrays[name]))))
+            self._load_flat(module, arrays[name])
         adam_steps, self.gradient_steps, self.env_steps = (int(v) for v in arrays["counters"])
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=self.network.learn_rate)
         if adam_steps:

@@ -86,6 +86,16 @@ class QTable:
             t.rows[int(s)] = [float(v) for v in row]
         return t
 
+    # --- PublishedValues: for parallel actors --------------------------------------
+    def published(self, changed: "set[int] | None") -> dict[int, list[float]]:
+        """The rows of ``changed`` (all rows: ``None``), copied."""
+        rows = self.rows
+        keys = rows if changed is None else changed
+        return {s: list(rows[s]) for s in keys if s in rows}
+
+    def receive(self, payload: dict[int, list[float]]) -> None:
+        self.rows.update(payload)
+
     def copy(self) -> "QTable":
         t = QTable(self.n_states, self.n_actions, self.q_init)
         t.rows = {s: list(r) for s, r in self.rows.items()}

@@ -30,6 +30,7 @@ from uarm_tui.sim.factory import make_env
 from uarm_tui.sim.interface import PlanningEnv
 
 if TYPE_CHECKING:
+    from uarm_tui.learn.actors.driver import ActorStats
     from uarm_tui.learn.interrupt import SigintLatch
     from uarm_tui.learn.outputs import RunOutputs
     from uarm_tui.sim.config import SceneConfig
@@ -180,6 +181,15 @@ class TrainingRun:
         (the schedule's, or what the learner's behaviour really uses: 0 under the bonus)."""
         return self.learner.behaviour_epsilon(self.trainer.next_epsilon())
 
+    def close(self) -> None:
+        """Stop the run's actors, if any (their episodes not yet applied are dropped)."""
+        self.trainer.close()
+
+    @property
+    def actor_stats(self) -> "ActorStats | None":
+        """What the actors did (None: a serial run)."""
+        return None if self.trainer.actors is None else self.trainer.actors.stats
+
     def flush(self) -> None:
         """Apply the learner's deferred update (an on-policy one defers its last): before saving."""
         self.trainer.agent.flush()
@@ -301,6 +311,8 @@ class TrainingRun:
             if outputs is not None:
                 outputs.abort()
             raise
+        finally:
+            self.close()
         if outputs is not None:
             log = outputs.logger
             p = self.progress

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import random
-from typing import Callable, Iterator
+from typing import TYPE_CHECKING, Callable, Iterator
 
 from uarm_tui.learn.agents import make_agent
 from uarm_tui.learn.config import LearnConfig
@@ -40,6 +40,9 @@ from uarm_tui.learn.run_state import Progress, RunState
 from uarm_tui.learn.solver import LayoutOptimum, OnSolveProgress, Optimum, solve_layouts
 from uarm_tui.learn.values import LearnedValues
 from uarm_tui.sim.interface import PlanningEnv
+
+if TYPE_CHECKING:
+    from uarm_tui.learn.actors.driver import ActorDriver
 
 STOP_RULE = "stopping_rule"
 MAX_EPISODES = "max_episodes"
@@ -98,6 +101,18 @@ class Trainer:
         self._all_optimal_at: int | None = None  # the episode after which every layout was last found optimal
         self.stop_reason: str | None = state.stop_reason  # why the run stopped (a resumed table's until decided anew)
         self.stopped_by_rule = False
+        self.actors: "ActorDriver | None" = None  # parallel actors play the episodes ([learn] actors > 1)
+        if self.learn.actors > 1:
+            from uarm_tui.learn.actors.actor import check_actors
+            from uarm_tui.learn.actors.driver import ActorDriver
+
+            check_actors(state.agent, self.learn)
+            self.actors = ActorDriver(self)
+
+    def close(self) -> None:
+        """Stop the actors, if any (a serial trainer holds nothing to release)."""
+        if self.actors is not None:
+            self.actors.close()
 
     @property
     def values(self) -> LearnedValues:
@@ -181,10 +196,15 @@ class Trainer:
         return self.layouts == 1 or k % LAYOUT_CHECK_EVERY == 0
 
     def train_episode(self, record: bool = False, on_step: Callable[[StepRecord], None] | None = None) -> EpisodeResult:
-        """Play and learn from the next episode; then note a first success and
-        whether the greedy policy has become optimal (checked after every episode)."""
-        p = self.progress
-        k = p.episodes + 1
+        """Play and learn from the next episode (or, with actors, learn from the next
+        one they played); then note a first success and whether the greedy policy
+        has become optimal (checked after every episode)."""
+        if self.actors is not None:
+            r = self.actors.next_result(on_step)
+            if r is None:  # nothing may be played: only at max_episodes, which after_episode stops first
+                raise RuntimeError("no episode left to apply")
+            return self._count(r)
+        k = self.progress.episodes + 1
         rng = random.Random(episode_seed(self.seed, k))
         start = None if self.layouts == 1 else reset_seed(self.seed, k)  # one layout: nothing to draw
         gripper = exploring_start(self.seed, k, self.learn.exploring_starts, self.env.start_positions)
@@ -192,6 +212,12 @@ class Trainer:
             self.env, self.agent, k, self.learn.epsilon_for(k), rng, record=record, on_step=on_step, reset_seed=start,
             gripper=gripper,
         )
+        return self._count(r)
+
+    def _count(self, r: EpisodeResult) -> EpisodeResult:
+        """Count episode ``r`` (the next one) and check the greedy policy if due."""
+        p = self.progress
+        k = r.episode
         p.episodes = k
         p.steps += r.actions
         if r.success:
@@ -217,12 +243,18 @@ class Trainer:
         ran = 0
         if self.after_episode(None, budget_used=budget is not None and budget <= 0) is not None:
             return
+        actors = self.actors
+        if actors is not None:  # they are handed episodes ahead: say which ones to record, and where to stop
+            actors.record = record
+            actors.limit = min(self.learn.max_episodes, self.progress.episodes + budget) if budget is not None else self.learn.max_episodes
         while True:
             k = self.progress.episodes + 1
             r = self.train_episode(record=bool(record and record(k)))
             ran += 1
             yield r
-            if self.after_episode(r, budget_used=budget is not None and ran >= budget, interrupted=interrupted()) is not None:
+            # Ctrl-C with actors: finish applying the round that has come back, then stop
+            stop_now = interrupted() and (actors is None or actors.round_done)
+            if self.after_episode(r, budget_used=budget is not None and ran >= budget, interrupted=stop_now) is not None:
                 return
 
     def test_episode(self, learn: bool = False, record: bool = False, layout: int | None = None) -> EpisodeResult:

@@ -70,6 +70,23 @@ class LearnedValues(Protocol):
         ...
 
 
+@runtime_checkable
+class PublishedValues(Protocol):
+    """What parallel actors need: the learner publishes what changed, an actor's
+    copy takes it in. The payload is plain data (picklable), and a copy that takes
+    every publication in order acts exactly as the learner's values would."""
+
+    def published(self, changed: "set[Any] | None") -> Any:
+        """What an actor's copy needs to catch up: the values of the observations in
+        ``changed`` (a table's updated rows), or everything (``None``; a network
+        always sends its weights)."""
+        ...
+
+    def receive(self, payload: Any) -> None:
+        """Take in a payload of :meth:`published` (from the learner's values)."""
+        ...
+
+
 @dataclasses.dataclass(frozen=True)
 class ValuesKind:
     """How storage validates and rebuilds one kind of values.

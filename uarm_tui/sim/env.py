@@ -242,6 +242,20 @@ class PickPlaceEnv(gym.Env):
         and open to model-based learners (Dyna-Q)."""
         return self.model.step(self.codec.decode(obs), int(action))
 
+    # --- SharingEnv: what parallel actors hand each other ----------------------------
+    def share_simulated(self) -> None:
+        self.model.note_fresh()
+
+    def take_simulated(self) -> list[Any]:
+        return self.model.take_fresh()
+
+    def add_simulated(self, entries: list[Any]) -> int:
+        return self.model.add_known(entries)
+
+    @property
+    def simulated_count(self) -> int:
+        return self.model.simulated
+
     def plan_transition(self, obs: int, action: int) -> Transition | None:
         """``transition``, or ``None`` when the action ends in a contact (always a
         failure), without resolving it: faster for planners that only need to know

@@ -250,3 +250,24 @@ class FastPlanningEnv(PlanningEnv, Protocol):
 
     # every action's outcome if it makes no contact, without physics, in action order
     def predict_transitions(self, obs: int) -> Sequence[TransitionResult]: ...
+
+
+@runtime_checkable
+class SharingEnv(PlanningEnv, Protocol):
+    """Optional: hand the transitions simulated here to another process's
+    environment of the same scene (parallel actors: what one actor simulated, no
+    other simulates again). The entries are opaque and picklable; the cache is
+    exact, so adding them never changes an outcome, only how fast it comes."""
+
+    # from now on, keep what is simulated here for take_simulated
+    def share_simulated(self) -> None: ...
+
+    # the transitions simulated here since the last call
+    def take_simulated(self) -> list[Any]: ...
+
+    # cache another environment's entries; returns how many were new here
+    def add_simulated(self, entries: list[Any]) -> int: ...
+
+    # transitions simulated with physics in this process so far
+    @property
+    def simulated_count(self) -> int: ...

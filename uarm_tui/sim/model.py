@@ -17,7 +17,7 @@ from functools import cached_property
 from typing import NamedTuple
 
 from uarm_tui.sim.config import SceneConfig
-from uarm_tui.sim.interface import BinPose, Place, StepInfo
+from uarm_tui.sim.interface import RULE_BY_NUMBER, BinPose, Place, StepInfo
 from uarm_tui.sim.lattice import Lattice, Point
 from uarm_tui.sim.layouts import XY, Layout, LayoutSet, drop_points, enumerate_layouts, fits_in_opening, touches_bin
 from uarm_tui.sim.physics import MoveResult, World
@@ -114,6 +114,7 @@ class SceneModel:
         self._cache: dict[tuple[ArmState, int], Transition] = {}
         self._failures: set[tuple[ArmState, int]] = set()  # plan_step's unresolved contacts
         self._drops: dict[int, tuple[tuple[int, int], ...]] = {}
+        self._fresh: list[tuple[tuple[ArmState, int], Transition]] | None = None  # see note_fresh
         self.simulated = 0
         self.n_actions = self.lattice.n_actions
 
@@ -151,6 +152,38 @@ class SceneModel:
     @property
     def cache_size(self) -> int:
         return len(self._cache)
+
+    # --- sharing what was simulated (parallel actors) ---------------------------------
+    def note_fresh(self) -> None:
+        """From now on, keep every transition simulated here for :meth:`take_fresh`:
+        parallel actors hand theirs to the others, so no transition is simulated
+        twice in two processes (the cache is exact, so sharing never changes a result)."""
+        if self._fresh is None:
+            self._fresh = []
+
+    def take_fresh(self) -> list[tuple]:
+        """The transitions simulated here since the last call, oldest first, each
+        as plain data ``(state, action, next state, rule number, path, object, bin)``
+        (the rest is rebuilt from those: a tenth of the pickle)."""
+        out = self._fresh or []
+        if self._fresh is not None:
+            self._fresh = []
+        return [(key[0], key[1], t.state, t.rule.number, t.path, t.object, t.bin) for key, t in out]
+
+    def add_known(self, entries: "list[tuple]") -> int:
+        """Cache transitions another process simulated (``take_fresh``'s entries);
+        returns how many were new here."""
+        if not self.cache_enabled:
+            return 0
+        cache, codec, added = self._cache, self.codec, 0
+        for s, action, nxt, rule_number, path, obj, bin_pose in entries:
+            key = (s, action)
+            if key not in cache:
+                rule = RULE_BY_NUMBER[rule_number]
+                info = step_info(codec, nxt, rule, path, obj, bin_pose)
+                cache[key] = Transition(nxt, rule.reward, rule, path, obj, bin_pose, codec.encode(nxt), info)
+                added += 1
+        return added
 
     # --- geometry of a state -------------------------------------------------------
     def bin_xy(self, s: ArmState) -> XY:
@@ -226,6 +259,8 @@ class SceneModel:
         t = self._simulate(s, action)
         if self.cache_enabled:
             self._cache[(s, action)] = t
+            if self._fresh is not None:
+                self._fresh.append(((s, action), t))
         return t
 
     def plan_step(self, s: ArmState, action: int) -> Transition | None:
@@ -248,6 +283,8 @@ class SceneModel:
         t = self._moved(s, action, res)
         if self.cache_enabled:
             self._cache[(s, action)] = t
+            if self._fresh is not None:
+                self._fresh.append(((s, action), t))
         return t
 
     def predict(self, s: ArmState, action: int) -> Transition | Prediction:

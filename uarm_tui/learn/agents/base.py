@@ -75,6 +75,16 @@ class TabularAgent:
     def flush(self) -> None:
         """Apply any deferred update (only on-policy learners defer); call before saving."""
 
+    def take_episode(self, epsilon: float, rng: random.Random) -> None:
+        """The next ``learn`` calls belong to an episode an actor played at
+        ``epsilon`` (parallel actors); ``rng`` is for the learner's own draws."""
+        self.epsilon = epsilon
+        self._rng = rng
+
+    def acted(self, obs: int, action: int) -> None:
+        """An actor took ``action`` in ``obs`` (called before that step's ``learn``):
+        what ``act`` would have settled; only on-policy learners defer anything."""
+
     def act(self, obs: int, epsilon: float, rng: random.Random) -> tuple[int, bool]:
         """``(action, explored)``; explored: not the action the test policy takes
         (``greedy``), so an episode without exploration is the test episode and the

@@ -59,6 +59,15 @@ class FunctionAgent:
     def flush(self) -> None:
         """Nothing is deferred: every update is applied when it is made."""
 
+    def take_episode(self, epsilon: float, rng: random.Random) -> None:
+        """The next ``learn`` calls belong to an episode an actor played at
+        ``epsilon`` (parallel actors); ``rng`` draws the learner's minibatches."""
+        self.epsilon = epsilon
+        self._rng = rng
+
+    def acted(self, obs: Any, action: int) -> None:
+        """An actor took ``action`` in ``obs``: nothing is deferred here."""
+
     def act(self, obs: Any, epsilon: float, rng: random.Random) -> tuple[int, bool]:
         """A random action with probability epsilon, else the best of
         :meth:`behaviour_values` (random ties); ``explored``: not the test policy's."""

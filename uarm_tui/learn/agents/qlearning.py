@@ -16,6 +16,7 @@ class QLearningAgent(TabularAgent):
     """
 
     name = "qlearning"
+    table_is_everything = True  # parallel actors may learn on their copies as they play
     ties_are_greedy = True
 
     def learn(self, obs: int, action: int, reward: float, next_obs: int, terminated: bool) -> None:

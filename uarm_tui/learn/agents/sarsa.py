@@ -20,6 +20,7 @@ class SarsaAgent(TabularAgent):
     """
 
     name = "sarsa"
+    table_is_everything = True  # parallel actors may learn on their copies as they play
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
@@ -27,6 +28,11 @@ class SarsaAgent(TabularAgent):
 
     def act(self, obs: int, epsilon: float, rng: random.Random) -> tuple[int, bool]:
         action, explored = super().act(obs, epsilon, rng)
+        self.acted(obs, action)
+        return action, explored
+
+    def acted(self, obs: int, action: int) -> None:
+        """The deferred update of the step before, now that ``a'`` is known."""
         p = self.pending
         if p is not None:
             self.pending = None
@@ -35,7 +41,6 @@ class SarsaAgent(TabularAgent):
                 self.step_towards(s, a, r + self.config.discount * self.table.row(obs)[action], r, s2, False)
             else:  # the episode ended by truncation and nobody called begin_episode
                 self._bootstrap(s, a, r, s2)
-        return action, explored
 
     def learn(self, obs: int, action: int, reward: float, next_obs: int, terminated: bool) -> None:
         self.flush()  # a step that no act() followed (greedy play with learning)
@@ -63,6 +68,7 @@ class ExpectedSarsaAgent(TabularAgent):
     once: nothing is deferred, so truncation needs no special case."""
 
     name = "expected-sarsa"
+    table_is_everything = True  # parallel actors may learn on their copies as they play
 
     def learn(self, obs: int, action: int, reward: float, next_obs: int, terminated: bool) -> None:
         self.count(obs, action, reward, terminated)

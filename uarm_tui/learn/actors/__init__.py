@@ -1,0 +1,15 @@
+"""Parallel actors feeding one learner: the report's "asynchronous methods ... to
+decrease training time", for one run.
+
+N actor processes (``[learn] actors``, ``train --actors N``) each own a simulator
+and play episodes with a recent copy of the learner's values; the learner (the
+calling process) applies their transitions in a fixed order, so a run is still
+one run: one table or network, one episode count, one stopping rule, one CSV.
+
+- :mod:`.messages`: what travels between them (assignments, played episodes).
+- :mod:`.actor`: one actor, independent of how it is hosted.
+- :mod:`.local`: actors as local processes; :mod:`.ray_actors`: as Ray actors.
+- :mod:`.driver`: the learner's side (rounds or async), used by the trainer.
+
+``actors = 1`` is the serial run: the learner plays its own episodes, as it always has.
+"""

@@ -1,0 +1,300 @@
+"""The learner's side of parallel actors: assign episodes, publish values, apply what comes back.
+
+**Rounds** (the default, ``[learn] actor_mode = "rounds"``): a round gives each of
+the N actors ``publish_every`` (K) consecutive episode numbers, actor 0 the first
+K. Every actor plays its episodes on the same copy of the values, the one
+published when the round was handed out, and the learner applies the round's
+episodes in episode order (actor 0's, then actor 1's, ...). Each episode's
+generators are seeded from (run seed, episode number), as in a serial run, so a
+seed gives the same run whatever the timing: byte-identical tables and CSVs.
+While the actors play round r + 1 the learner applies round r (``overlap``): so
+round r + 1 plays on the values published after round r - 1.
+
+**Async** (``actor_mode = "async"``): an actor is handed K more episodes, with the
+values as they are then, the moment it returns its last ones; the learner applies
+episodes in the order they arrive and numbers them so. Nobody waits for the
+slowest actor, and no run repeats another.
+
+The learner's own draws in an episode (double-q's coin, dqn's minibatches) use a
+generator of their own, seeded from the episode's.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import random
+import time
+from typing import TYPE_CHECKING, Any, Callable
+
+from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch, Played, Publication
+from uarm_tui.learn.config import ASYNC
+from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, exploring_start, reset_seed
+from uarm_tui.learn.qtable import QTable
+
+if TYPE_CHECKING:
+    from uarm_tui.learn.trainer import Trainer
+
+POLL_SECONDS = 0.5  # how long async waits for any actor before asking again
+
+
+@dataclasses.dataclass
+class ActorStats:
+    """What the benchmark and the status line report about the actors."""
+
+    actors: int
+    where: str = "local processes"
+    rounds: int = 0
+    played: int = 0  # episodes played by actors (some may never be applied: after a stop)
+    physics: int = 0  # transitions the actors simulated with physics
+    shared: int = 0  # batches of simulated transitions passed on to the other actors
+    duplicated: int = 0  # simulated by two actors (counted when one's arrive at the other: exact for 2 actors)
+    restarts: int = 0
+    wait_seconds: float = 0.0  # the learner waiting for actors
+    busy_seconds: float = 0.0  # the actors' own time, summed
+    per_actor: list[int] = dataclasses.field(default_factory=list)  # applied episodes by actor
+
+
+class ActorDriver:
+    """Owned by a :class:`~uarm_tui.learn.trainer.Trainer` whose ``learn.actors`` > 1.
+    Actors start on first need and stop with :meth:`close`."""
+
+    def __init__(self, trainer: "Trainer", pool_factory: Callable[..., Any] | None = None) -> None:
+        self.trainer = trainer
+        learn = trainer.learn
+        self.n = learn.actors
+        self.k = learn.publish_every
+        self.asynchronous = learn.actor_mode == ASYNC
+        self.overlap = True
+        self.pool_factory = pool_factory
+        self.pool: Any = None
+        self.pending: collections.deque[Played] = collections.deque()
+        self.limit = learn.max_episodes  # the last episode number that may be applied
+        self.record: Callable[[int], bool] | None = None
+        self.record_all = False
+        self.stats = ActorStats(self.n, per_actor=[0] * self.n)
+        values = trainer.agent.values
+        self._tabular = isinstance(values, QTable)
+        # what each copy lacks: one copy in rounds (every actor holds the same), one per actor in async
+        channels = self.n if self.asynchronous else 1
+        self._changed: list[set[Any]] = [set() for _ in range(channels)] if self._tabular else []
+        self._outbox: list[list[Any]] = [[] for _ in range(channels)]  # simulated transitions the copy lacks
+        self._mirror: Any = None  # rounds: the values as last published
+        self._assigned = trainer.progress.episodes  # the last episode number handed out
+        self._dispatched = [0] * self.n  # async: episodes handed to each actor so far
+        self._in_flight = False  # rounds: a round is out
+        self._busy: set[int] = set()  # async: actors with a request out
+        self._hook: Any = None
+        self._inner_hook: Any = None
+
+    # --- what the trainer calls ------------------------------------------------------
+    @property
+    def round_done(self) -> bool:
+        """Has every episode handed back so far been applied (a Ctrl-C stops here)?"""
+        return not self.pending
+
+    def next_result(self, on_step: Callable[[StepRecord], None] | None = None) -> EpisodeResult | None:
+        """Apply the next played episode in the learner's order, and return it
+        (None: nothing more may be played, the limit is reached)."""
+        if not self.pending:
+            if self.asynchronous:
+                self._async_step()
+            else:
+                self._round()
+        if not self.pending:
+            return None
+        played = self.pending.popleft()
+        r = self._apply(played)
+        if on_step is not None and r.steps is not None:
+            for s in r.steps:
+                on_step(s)
+        return r
+
+    def close(self) -> None:
+        if self.pool is not None:
+            self.stats.restarts = self.pool.restarts
+            self.pool.close()
+            self.pool = None
+        self.pending.clear()
+        self._in_flight = False
+        self._busy.clear()
+
+    # --- the learner's updates -------------------------------------------------------
+    def _watch_updates(self) -> None:
+        """Note which rows the learner changes (what the next publication sends),
+        keeping any other hook (the debug log) in the chain."""
+        agent = self.trainer.agent
+        if not self._tabular or agent.update_hook is self._hook and self._hook is not None:
+            return
+        self._inner_hook = agent.update_hook
+        changed = self._changed
+
+        def hook(obs: int, *rest: Any) -> None:
+            for c in changed:
+                c.add(obs)
+            if self._inner_hook is not None:
+                self._inner_hook(obs, *rest)
+
+        self._hook = agent.update_hook = hook
+
+    def _apply(self, played: Played) -> EpisodeResult:
+        trainer = self.trainer
+        k = trainer.progress.episodes + 1
+        r = played.result
+        if r.episode != k:  # async: numbered in the order applied
+            r = dataclasses.replace(r, episode=k)
+        self._watch_updates()
+        agent = trainer.agent
+        agent.begin_episode()
+        agent.take_episode(played.assignment.epsilon, random.Random(played.assignment.seed + ":learner"))
+        for obs, action, reward, next_obs, terminated in played.transitions:
+            agent.acted(obs, action)
+            agent.learn(obs, action, reward, next_obs, terminated)
+        if r.actor is not None:
+            self.stats.per_actor[r.actor] += 1
+        return r
+
+    # --- handing out and collecting --------------------------------------------------
+    def _assignment(self, episode: int, actor: int, seed: str) -> Assignment:
+        t = self.trainer
+        record = self.record_all or bool(self.record and self.record(episode))
+        numbered = seed == episode_seed(t.seed, episode)
+        return Assignment(
+            episode, t.learn.actor_epsilon_for(episode, actor), seed,
+            None if t.layouts == 1 else (reset_seed(t.seed, episode) if numbered else _seed_int(seed)),
+            exploring_start(t.seed, episode, t.learn.exploring_starts, t.env.start_positions) if numbered
+            else _exploring_start(seed, t.learn.exploring_starts, t.env.start_positions),
+            record,
+        )
+
+    def _publication(self, channel: int) -> bytes:
+        """The next publication for a copy, pickled (once for every actor of a round)."""
+        import pickle
+
+        values = self.trainer.agent.values
+        if self._tabular:
+            changed = self._changed[channel]
+            payload = values.published(changed) if changed else None  # type: ignore[attr-defined]
+            changed.clear()
+        else:
+            payload = values.published(None)  # type: ignore[attr-defined]
+        out, self._outbox[channel] = self._outbox[channel], []
+        if self._mirror is not None and not self.asynchronous and payload is not None:
+            self._mirror.receive(payload)
+        return pickle.dumps(Publication(payload, out), protocol=pickle.HIGHEST_PROTOCOL)
+
+    def _start_pool(self) -> None:
+        t = self.trainer
+        specs = [ActorSpec(t.env.scene, t.learn, t.agent.name, t.seed, i) for i in range(self.n)]
+        values = t.agent.values
+        self._mirror = values.copy()
+        for c in self._changed:
+            c.clear()
+        if self.pool_factory is None:
+            from uarm_tui.learn.actors.local import LocalActors
+
+            self.pool_factory = LocalActors
+        self.pool = self.pool_factory(specs, self._full)
+        self.stats.where = getattr(self.pool, "where", "local processes")
+
+    def _full(self) -> Any:
+        """What a (re)started actor starts from: the values it would hold now."""
+        source = self.trainer.agent.values if self.asynchronous or self._mirror is None else self._mirror
+        return source.published(None)
+
+    def _take(self, batch: Batch) -> None:
+        """Note a batch's simulated transitions: the learner's cache, and every other actor's next publication."""
+        s = self.stats
+        s.played += len(batch.played)
+        s.physics += batch.physics
+        s.busy_seconds += batch.busy
+        s.duplicated += batch.duplicated
+        if batch.simulated:
+            s.shared += 1
+            for j, out in enumerate(self._outbox):
+                if j != batch.actor or not self.asynchronous:
+                    out.append((batch.actor, batch.simulated))
+
+    def _dispatch_round(self) -> None:
+        from uarm_tui.learn.actors.local import request
+
+        if self.pool is None:
+            self._start_pool()
+        first = self._assigned + 1
+        last = min(self.limit, self._assigned + self.n * self.k)
+        if first > last:
+            self._in_flight = False
+            return
+        t = self.trainer
+        publication = self._publication(0)
+        self._round_actors = []
+        for i in range(self.n):
+            lo = first + i * self.k
+            hi = min(last, lo + self.k - 1)
+            if lo > hi:
+                break
+            assignments = [self._assignment(e, i, episode_seed(t.seed, e)) for e in range(lo, hi + 1)]
+            self.pool.submit(i, request(publication, assignments))
+            self._round_actors.append(i)
+        self._assigned = last
+        self._in_flight = True
+        self.stats.rounds += 1
+
+    def _round(self) -> None:
+        if not self._in_flight:
+            self._dispatch_round()
+        if not self._in_flight:
+            return
+        waited = time.perf_counter()
+        batches = [self.pool.collect(i) for i in self._round_actors]
+        self.stats.wait_seconds += time.perf_counter() - waited
+        self._in_flight = False
+        for b in batches:
+            self._take(b)
+        if self.overlap:
+            self._dispatch_round()
+        for b in batches:
+            self.pending.extend(b.played)
+
+    def _async_step(self) -> None:
+        from uarm_tui.learn.actors.local import request
+
+        if self.pool is None:
+            self._start_pool()
+        t = self.trainer
+        for i in range(self.n):
+            if i not in self._busy and self._assigned < self.limit:
+                count = min(self.k, self.limit - self._assigned)
+                assignments = []
+                for _ in range(count):
+                    self._assigned += 1
+                    self._dispatched[i] += 1
+                    assignments.append(self._assignment(self._assigned, i, f"uarm-tui:{t.seed}:actor{i}:{self._dispatched[i]}"))
+                self.pool.submit(i, request(self._publication(i), assignments))
+                self._busy.add(i)
+        if not self._busy:
+            return
+        waited = time.perf_counter()
+        ready: list[int] = []
+        while not ready:
+            ready = self.pool.ready(POLL_SECONDS)
+        self.stats.wait_seconds += time.perf_counter() - waited
+        i = ready[0]
+        batch = self.pool.collect(i)
+        self._busy.discard(i)
+        self._take(batch)
+        self.stats.rounds += 1
+        self.pending.extend(batch.played)
+
+
+def _seed_int(seed: str) -> int:
+    import hashlib
+
+    return int.from_bytes(hashlib.sha256(f"{seed}:reset".encode()).digest()[:8], "little")
+
+
+def _exploring_start(seed: str, share: float, starts: Any) -> tuple[int, int, int] | None:
+    if share <= 0.0 or not starts:
+        return None
+    rng = random.Random(f"{seed}:start")
+    return starts[rng.randrange(len(starts))] if rng.random() < share else None

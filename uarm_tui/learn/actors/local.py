@@ -1,0 +1,163 @@
+"""Actors as local processes, one pipe each; a lost process is started again.
+
+Each process ignores SIGINT (the learner decides what a Ctrl-C means: finish the
+round, save, exit) and dies with the learner (``PR_SET_PDEATHSIG``). The
+learner pickles a publication once for every actor. A process that dies (killed,
+out of memory) is started again from the values the learner last published
+(:class:`~uarm_tui.learn.actors.driver.ActorDriver` keeps that copy) and given
+its request again: nothing the learner has applied is lost, and in rounds the
+replayed request gives the same episodes.
+"""
+
+from __future__ import annotations
+
+import pickle
+import signal
+from typing import Any, Callable
+
+from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch
+
+MAX_RESTARTS = 10  # restarts of one actor in one run before the run gives up
+READY_SECONDS = 120.0  # an actor that has not started by then is not going to
+
+
+def _serve(conn: Any, spec: ActorSpec, values: Any) -> None:
+    """A process's whole life: build the actor, then answer requests until told to stop."""
+    from uarm_tui.learn.actors.actor import Actor
+    from uarm_tui.sweep.lifeline import die_with_parent
+
+    die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    actor = Actor(spec, values)
+    conn.send_bytes(b"ready")
+    while True:
+        try:
+            data = conn.recv_bytes()
+        except EOFError:
+            return
+        if not data:
+            return
+        published, assignments = pickle.loads(data)
+        publication = pickle.loads(published) if published else None
+        conn.send_bytes(pickle.dumps(actor.serve(publication, assignments), protocol=pickle.HIGHEST_PROTOCOL))
+
+
+class ActorLost(Exception):
+    """An actor could not be started again (``MAX_RESTARTS``), or not at all."""
+
+
+class LocalActors:
+    """N actor processes. ``submit(i, publication, assignments)`` sends a request;
+    ``collect(i)`` waits for its :class:`Batch`; ``ready()`` lists actors whose
+    reply is waiting. ``full()`` gives the values a restarted actor starts from."""
+
+    where = "local processes"
+
+    def __init__(self, specs: list[ActorSpec], full: Callable[[], Any]) -> None:
+        import multiprocessing
+
+        from uarm_tui.sweep.executors import FORKSERVER_PRELOAD, start_method
+
+        method = start_method()
+        self._ctx = multiprocessing.get_context(method)
+        if method == "forkserver":
+            self._ctx.set_forkserver_preload(FORKSERVER_PRELOAD + ["uarm_tui.learn.actors.actor"])
+        self.specs = specs
+        self.full = full
+        self.n = len(specs)
+        self.restarts = 0
+        self._restarts = [0] * self.n
+        self._procs: list[Any] = [None] * self.n
+        self._conns: list[Any] = [None] * self.n
+        self._last: list[bytes | None] = [None] * self.n  # each actor's request in flight (resent after a loss)
+        values = full()
+        for i in range(self.n):
+            self._start(i, values)
+        for i in range(self.n):
+            self._await_ready(i)
+
+    def _start(self, i: int, values: Any) -> None:
+        parent, child = self._ctx.Pipe(duplex=True)
+        proc = self._ctx.Process(target=_serve, args=(child, self.specs[i], values), name=f"uarm-tui actor {i}", daemon=True)
+        proc.start()
+        child.close()
+        self._procs[i], self._conns[i] = proc, parent
+
+    def _await_ready(self, i: int) -> None:
+        conn = self._conns[i]
+        try:
+            if not conn.poll(READY_SECONDS) or conn.recv_bytes() != b"ready":
+                raise ActorLost(f"actor {i} did not start")
+        except (EOFError, OSError):
+            raise ActorLost(f"actor {i} died while starting (exit code {self._procs[i].exitcode})") from None
+
+    def _restart(self, i: int) -> None:
+        self._restarts[i] += 1
+        self.restarts += 1
+        if self._restarts[i] > MAX_RESTARTS:
+            raise ActorLost(f"actor {i} was lost {self._restarts[i]} times")
+        old = self._procs[i]
+        if old.is_alive():
+            old.kill()
+        old.join(5)
+        self._conns[i].close()
+        self._start(i, self.full())
+        self._await_ready(i)
+
+    def submit(self, i: int, request: bytes) -> None:
+        """Send actor ``i`` a request made by :func:`request` (pickled once for all)."""
+        self._last[i] = request
+        try:
+            self._conns[i].send_bytes(request)
+        except (BrokenPipeError, ConnectionResetError, OSError):
+            self._recover(i)
+
+    def _recover(self, i: int) -> None:
+        while True:
+            self._restart(i)
+            try:
+                self._conns[i].send_bytes(self._last[i])
+                return
+            except (BrokenPipeError, ConnectionResetError, OSError):
+                continue
+
+    def ready(self, timeout: float) -> list[int]:
+        """Actors whose reply (or loss) is waiting, after at most ``timeout`` seconds."""
+        from multiprocessing.connection import wait
+
+        by_conn = {id(c): i for i, c in enumerate(self._conns) if self._last[i] is not None}
+        waiting = [self._conns[i] for i in by_conn.values()]
+        return sorted(by_conn[id(c)] for c in wait(waiting, timeout))
+
+    def collect(self, i: int) -> Batch:
+        """Actor ``i``'s reply to its request (started again and asked again if lost)."""
+        while True:
+            try:
+                batch = pickle.loads(self._conns[i].recv_bytes())
+                self._last[i] = None
+                return batch
+            except (EOFError, ConnectionResetError, OSError):
+                self._recover(i)
+
+    def pids(self) -> list[int]:
+        return [p.pid for p in self._procs]
+
+    def close(self) -> None:
+        for conn in self._conns:
+            try:
+                conn.send_bytes(b"")
+            except OSError:
+                pass
+        for proc in self._procs:
+            proc.join(2)
+            if proc.is_alive():
+                proc.kill()
+                proc.join(2)
+        for conn in self._conns:
+            conn.close()
+
+
+def request(publication: bytes, assignments: list[Assignment]) -> bytes:
+    """A request: a pickled :class:`Publication` (the same bytes for every actor of a
+    round) and the actor's own assignments."""
+    return pickle.dumps((publication, assignments), protocol=pickle.HIGHEST_PROTOCOL)

@@ -1,0 +1,69 @@
+"""What the learner and its actors hand each other (plain, picklable data)."""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+from uarm_tui.learn.config import LearnConfig
+from uarm_tui.learn.episode import EpisodeResult
+
+
+@dataclasses.dataclass(frozen=True)
+class ActorSpec:
+    """What an actor needs to start: the scene, the settings, the learner's name,
+    the run seed and its own index."""
+
+    scene: Any  # a SceneConfig
+    learn: LearnConfig
+    agent: str
+    seed: int
+    index: int
+
+
+@dataclasses.dataclass(frozen=True)
+class Assignment:
+    """One episode to play: its number (the learner's, in rounds), exploration rate
+    and generators' seeds, where it starts, and whether to keep its step records."""
+
+    episode: int
+    epsilon: float
+    seed: str  # the episode generator's seed (random.Random)
+    reset_seed: int | None  # the start layout's draw (None: a fixed scene)
+    gripper: tuple[int, int, int] | None  # an exploring start, or None
+    record: bool
+
+
+@dataclasses.dataclass(frozen=True)
+class Publication:
+    """Fresh values for an actor's copy (``values``: a payload of
+    :meth:`~uarm_tui.learn.values.PublishedValues.published`, or None) and
+    transitions other actors simulated (for its cache)."""
+
+    values: Any
+    simulated: list[tuple[int, bytes]]  # (actor, its pickled SharingEnv entries), passed on unopened
+
+
+@dataclasses.dataclass(frozen=True)
+class Played:
+    """One played episode: its result (step records built, if recorded) and its
+    transitions ``(obs, action, reward, next_obs, terminated)``, in order."""
+
+    assignment: Assignment
+    result: EpisodeResult
+    transitions: list[tuple[Any, int, float, Any, bool]]
+
+
+@dataclasses.dataclass(frozen=True)
+class Batch:
+    """An actor's reply: its episodes in the order played, the transitions it
+    simulated meanwhile (pickled: the learner passes them on unopened), how many
+    that was, its busy seconds, and how many of the transitions that arrived with
+    the request it had simulated already (duplicated physics)."""
+
+    actor: int
+    played: list[Played]
+    simulated: bytes
+    physics: int
+    busy: float
+    duplicated: int
