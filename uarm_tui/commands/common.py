@@ -119,6 +119,32 @@ def add_learn_flags(p: argparse.ArgumentParser, fields: tuple[str, ...] = tuple(
         )
 
 
+ACTOR_FLAGS = {"actors": "--actors", "publish_every": "--publish-every"}  # numeric actor settings -> flag
+
+
+def add_actor_flags(p: argparse.ArgumentParser, ray: bool = True) -> None:
+    """Parallel actors for one run ([learn] actors, publish_every, actor_mode, actor_epsilon; docs/training.md)."""
+    g = p.add_argument_group("parallel actors (override [learn]; docs/training.md)")
+    for name, flag in ACTOR_FLAGS.items():
+        f = _field(LearnConfig, name)
+        rng = f.metadata.get("range")
+        g.add_argument(flag, dest=name, type=number_type(flag, rng, True), metavar="N", help=f"{f.metadata['doc']}; in {rng} (default {f.default})")
+    g.add_argument(
+        "--async", dest="actors_async", action="store_true",
+        help="actors never wait for each other or for a round: faster, but no two runs are the same ([learn] actor_mode = \"async\")",
+    )
+    g.add_argument(
+        "--actor-epsilon", choices=("shared", "ape-x"), dest="actor_epsilon",
+        help="shared: every actor explores at the schedule's epsilon (default); ape-x: actor i of N at epsilon^(1 + 7i/(N-1))",
+    )
+    if ray:
+        g.add_argument(
+            "--ray", nargs="?", const="local", metavar="ADDRESS",
+            help="run the actors as Ray actors: on a new local Ray (no ADDRESS), a running cluster (auto) or ray://HOST:PORT; "
+            "the learner stays in this process (needs the [ray] extra)",
+        )
+
+
 def check_flag(flag: str, value: Any, valid: Range | None, integer: bool) -> Any:
     """Validate one flag value like a config key: ``--epsilon must be in [0, 1], got 2.0``."""
     return check_number(flag, value, valid, integer, None)
@@ -172,11 +198,15 @@ def build_learn(
     if file_learn:
         parsed = to_mapping(build(LearnConfig, file_learn, str(args.config), prefix="learn."))  # validates each key
         values.update({k: parsed[k] for k in file_learn})
-    for name, flag in LEARN_FLAGS.items():
+    for name, flag in {**LEARN_FLAGS, **ACTOR_FLAGS}.items():
         value = getattr(args, name, None)
         if value is not None:
             f = _field(LearnConfig, name)
             values[name] = check_flag(flag, value, f.metadata.get("range"), _is_int(LearnConfig, name))
+    if getattr(args, "actors_async", False):
+        values["actor_mode"] = "async"
+    if getattr(args, "actor_epsilon", None) is not None:
+        values["actor_epsilon"] = args.actor_epsilon
     values["max_episodes"] = max(values["max_episodes"], at_least)
     asked_min = getattr(args, "min_episodes", None) is not None or "min_episodes" in file_learn
     if asked_min and values["min_episodes"] > values["max_episodes"]:

@@ -16,6 +16,7 @@ from pathlib import Path
 from typing import Any
 
 from uarm_tui.commands.common import (
+    add_actor_flags,
     add_config,
     add_episodes,
     add_learn_flags,
@@ -72,6 +73,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     add_output(p)
     add_learn_flags(p)
+    add_actor_flags(p)
     add_max_actions(p)
     p.set_defaults(run=run)
 
@@ -80,6 +82,17 @@ def default_name(agent: str, seed: int, resumed: Path | None, scene: str | None 
     from uarm_tui.learn.outputs import run_name
 
     return resumed.stem if resumed is not None else run_name(agent, seed, scene)
+
+
+def host_actors(run_: Any, ray: str | None) -> None:
+    """``--ray [ADDRESS]``: the run's actors become Ray actors (refused without actors, or without Ray)."""
+    if ray is None:
+        return
+    if run_.learn.actors < 2:
+        raise UarmError("--ray runs the actors on Ray: give --actors 2 or more (or [learn] actors)")
+    from uarm_tui.learn.actors.ray_actors import ray_pool
+
+    run_.host_actors(ray_pool(ray))
 
 
 def check_name(name: str) -> str:
@@ -138,6 +151,7 @@ def resolve(args: argparse.Namespace) -> TrainPlan:
     else:
         state = RunState(learn, settings.seed, args.agent or default_agent(settings.scene.features))
     run_ = TrainingRun(env, state)
+    host_actors(run_, getattr(args, "ray", None))
     if args.name is not None:
         check_name(args.name)
     name = args.name or default_name(run_.agent, run_.seed, args.table, scene_name(settings.scene, args.config))
@@ -181,7 +195,7 @@ def execute(args: argparse.Namespace, plan: TrainPlan, started: float) -> TrainO
     with SigintLatch(quiet=args.json) as latch:
         outputs = RunOutputs(
             paths, level, args.table if loaded else None, run_.start_episode, loaded.csv_sha256 if loaded else None,
-            qstar_every=args.qstar_every,
+            qstar_every=args.qstar_every, actor_column=learn.actors > 1,
         )
         try:
             log = outputs.logger
@@ -196,6 +210,12 @@ def execute(args: argparse.Namespace, plan: TrainPlan, started: float) -> TrainO
                 trace_updates(run_.learner, log)
             log.info("uarm-tui %s train: seed %d, agent %s, scene %s", __version__, run_.seed, run_.agent, scene.digest())
             log.info("learn settings: %s", learn.to_dict())
+            if learn.actors > 1:
+                log.info(
+                    "%d actors (%s), %s mode, %d episodes each between publications, %s exploration",
+                    learn.actors, "Ray" if getattr(args, "ray", None) else "local processes", learn.actor_mode,
+                    learn.publish_every, learn.actor_epsilon,
+                )
             log.info("optimum: %d actions %s, best return %+g", optimum.least_actions, list(optimum.actions), optimum.best_return)
             if loaded is not None:
                 log.info("resumed %s at episode %d", args.table, run_.start_episode)

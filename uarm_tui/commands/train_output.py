@@ -63,6 +63,10 @@ class ProgressBar:
         if self.last is not None:
             fields.append(Field(f"last {signed(self.last.reward)} in {self.last.actions:,}", 20))
             fields.append(Field(f"eps {self.last.epsilon:.3f}", 10))
+        actors = getattr(self.run, "actor_stats", None)
+        if actors is not None:  # which actor played the last episode, and how the work is shared
+            last = "" if self.last is None or self.last.actor is None else f" (last: {self.last.actor})"
+            fields.append(Field(f"{actors.actors} actors{last}", 50))
         steps = self.run.progress.steps - self.steps0
         fields.append(Field(per_second(steps / elapsed if elapsed > 0 else 0.0, "step"), 30))
         fields.append(Field(f"{duration(elapsed)} taken", 15))
@@ -114,6 +118,7 @@ def result_json(summary: Any, paths: Any, replays: list[Path]) -> dict[str, Any]
         "layouts": summary.layouts,
         "optimal_layouts": summary.optimal_layouts,
         "test": episode_json(summary.test),
+        **({"actors": summary.actors} if summary.actors is not None else {}),
     }
 
 
@@ -126,6 +131,17 @@ def _episode_or_never(k: int | None, reason: str) -> str:
     if k is not None:
         return f"episode {k:,}"
     return "not yet" if reason in RESUMABLE else "never"
+
+
+def actors_line(a: dict[str, Any]) -> str:
+    """The actors' part of the run: who played what, and how busy the learner was."""
+    applied = " + ".join(f"{n:,}" for n in a["applied"])
+    share = "" if a["learner_share"] is None else f"; the learner was busy {percent(a['learner_share'])} of the time"
+    restarts = f"; {plural(a['restarts'], 'actor')} started again" if a["restarts"] else ""
+    return (
+        f"{a['actors']} {a['where']}, {applied} episodes applied{share}; "
+        f"{a['physics']:,} transitions simulated, {a['duplicated_physics']:,} of them twice{restarts}"
+    )
 
 
 def print_summary(result: dict, test: Any, replays_dir: Path | None, *, quiet: bool) -> None:
@@ -164,6 +180,8 @@ def print_summary(result: dict, test: Any, replays_dir: Path | None, *, quiet: b
     speed = result["steps"] / result["wall_time"] if result["wall_time"] else 0.0
     t.add_row("steps", f"{result['steps']:,} this run ({per_second(speed, 'step')} of wall time)")
     t.add_row("wall time", f"{result['wall_time']:.2f} s")
+    if "actors" in result:
+        t.add_row("actors", actors_line(result["actors"]))
     t.add_row("table", f"{result['table']} ({result['table_bytes'] / 1024:,.1f} KiB, {result['visited_states']:,} states)")
     t.add_row("episode CSV", result["csv"])
     t.add_row("run log", result["log"])

@@ -86,6 +86,7 @@ class EpisodeResult:
     start: tuple[int, int, int] | None = None  # the gripper's start lattice point, if not the scene's (exploring starts)
     layout_info: LayoutInfo | None = None  # the start layout's positions, as reset's info["layout"] gave them
     actor: int | None = None  # which parallel actor played it (None: the learner itself)
+    rng: str | None = None  # its generator's seed, when not episode_seed(run seed, episode) (async actors)
 
     @property
     def outcome(self) -> Outcome:

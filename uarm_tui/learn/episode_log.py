@@ -35,6 +35,9 @@ if TYPE_CHECKING:
 
 CSV_COLUMNS = ("episode", "success", "reward", "actions", "explorations", "epsilon", "rule")
 CSV_HEADER = ",".join(CSV_COLUMNS) + "\n"
+# a run with parallel actors adds which actor played each episode (empty: the learner itself)
+ACTOR_CSV_HEADER = CSV_HEADER[:-1] + ",actor\n"
+CSV_HEADERS = (CSV_HEADER, ACTOR_CSV_HEADER)
 CSV_SUFFIX = ".episodes.csv"
 LOG_SUFFIX = ".log"
 LOG_FORMAT = "%(asctime)s %(levelname)s %(message)s"
@@ -45,9 +48,12 @@ def _number(x: float) -> str:
     return str(int(x)) if float(x).is_integer() else repr(float(x))
 
 
-def csv_row(r: "EpisodeResult") -> str:
+def csv_row(r: "EpisodeResult", actor_column: bool = False) -> str:
     """One episode as a CSV line (deterministic text: same run, same bytes)."""
-    return f"{r.episode},{int(r.success)},{_number(r.reward)},{r.actions},{r.explorations},{r.epsilon:.12g},{r.rule}\n"
+    row = f"{r.episode},{int(r.success)},{_number(r.reward)},{r.actions},{r.explorations},{r.epsilon:.12g},{r.rule}"
+    if actor_column:
+        return f"{row},{'' if r.actor is None else r.actor}\n"
+    return row + "\n"
 
 
 def csv_path(table_path: Path) -> Path:
@@ -62,11 +68,16 @@ def log_path(table_path: Path) -> Path:
 MAX_ROW_CHARS = 200  # an episode row is ~40 characters; a longer "row" is not one
 
 
-def _row_problem(fields: list[str]) -> str | None:
+def _row_problem(fields: list[str], actor_column: bool = False) -> str | None:
     """What is wrong with one split CSV row, or None (every column checked, so a
     resumed CSV never carries a damaged row into the new one)."""
-    if len(fields) != len(CSV_COLUMNS):
-        return f"not an episode row ({len(fields)} columns, expected {len(CSV_COLUMNS)})"
+    wanted = len(CSV_COLUMNS) + actor_column
+    if len(fields) != wanted:
+        return f"not an episode row ({len(fields)} columns, expected {wanted})"
+    if actor_column:
+        actor = fields.pop()
+        if actor and not (actor.isascii() and actor.isdigit() and len(actor) <= 3):
+            return f"actor {actor[:20]!r} is not an actor's number"
     episode, success, reward, actions, explorations, epsilon, rule = fields
     if not (episode.isascii() and episode.isdigit() and int(episode) >= 1):
         return f"episode {episode[:20]!r} is not a whole number >= 1"
@@ -87,6 +98,21 @@ def _row_problem(fields: list[str]) -> str | None:
     return None
 
 
+def csv_header(path: Path) -> str:
+    """The header line of an episode CSV: one of :data:`CSV_HEADERS`, else refused."""
+    check_regular_file(path, "episode CSV")
+    try:
+        with path.open("r", encoding="utf-8", newline="") as f:
+            line = f.readline(len(ACTOR_CSV_HEADER) + 1)
+    except UnicodeDecodeError:
+        raise UarmError("not UTF-8 text", path) from None
+    except OSError as exc:
+        raise UarmError(f"cannot read: {describe_os_error(exc)}", path) from None
+    if line not in CSV_HEADERS:
+        raise UarmError(f"line 1: expected the header {CSV_HEADER.strip()!r} (or with ',actor')", path)
+    return line
+
+
 def copy_csv_rows(path: Path, upto: int, write: Callable[[str], None]) -> int:
     """Stream the previous run's rows for episodes ``<= upto`` into ``write``, validated.
 
@@ -97,16 +123,16 @@ def copy_csv_rows(path: Path, upto: int, write: Callable[[str], None]) -> int:
     allocate without bound. Returns the number of rows copied."""
     copied = 0
     last = None
-    check_regular_file(path, "episode CSV")
+    header = csv_header(path)
+    actor_column = header == ACTOR_CSV_HEADER
     try:
         with path.open("r", encoding="utf-8", newline="") as f:
-            if f.readline(len(CSV_HEADER) + 1) != CSV_HEADER:
-                raise UarmError(f"line 1: expected the header {CSV_HEADER.strip()!r}", path)
+            f.readline(len(header) + 1)
             for number, line in _rows(f, path):
                 if not line.endswith("\n"):
                     what = "longer than an episode row" if len(line) > MAX_ROW_CHARS else "incomplete (cut off?)"
                     raise UarmError(f"line {number}: {what}", path)
-                problem = _row_problem(line[:-1].split(","))
+                problem = _row_problem(line[:-1].split(","), actor_column)
                 if problem:
                     raise UarmError(f"line {number}: {problem}", path)
                 episode = int(line.split(",", 1)[0])
@@ -143,13 +169,23 @@ class EpisodeCSV:
     resumed table's) must match the copied rows, so a CSV from another run (a
     crash between the commits of the CSV and of a ``--force``-d table) is caught."""
 
-    def __init__(self, target: Path, previous: Path | None = None, upto: int = 0, previous_sha256: str | None = None) -> None:
+    def __init__(
+        self, target: Path, previous: Path | None = None, upto: int = 0, previous_sha256: str | None = None,
+        actor_column: bool = False,
+    ) -> None:
+        header = ACTOR_CSV_HEADER if actor_column else CSV_HEADER
+        if previous is not None:  # a resumed CSV keeps the columns it began with
+            try:
+                header = csv_header(previous)
+            except UarmError as exc:
+                raise UarmError(f"{exc.problem} (move it away to resume without it)", exc.where) from None
+        self.actor_column = header == ACTOR_CSV_HEADER
         self.file = StreamingFile(target)
         self._digest = hashlib.sha256()
         self.rows = 0
         self.first: int | None = None
         self.last: int | None = None
-        self._put(CSV_HEADER)
+        self._put(header)
         if previous is not None:
             try:
                 self.rows = copy_csv_rows(previous, upto, self._put_row)
@@ -175,7 +211,7 @@ class EpisodeCSV:
         self.last = episode
 
     def write(self, result: "EpisodeResult") -> None:
-        self._put(csv_row(result))
+        self._put(csv_row(result, self.actor_column))
         self.rows += 1
         self.first = result.episode if self.first is None else self.first
         self.last = result.episode
@@ -272,6 +308,7 @@ class RunFiles:
         previous_table: Path | None = None,
         episodes_before: int = 0,
         previous_sha256: str | None = None,
+        actor_column: bool = False,
     ) -> None:
         self.previous_csv_missing = False
         old_csv = previous_log = None
@@ -281,7 +318,7 @@ class RunFiles:
                 self.previous_csv_missing = True
                 old_csv = None
             previous_log = log_path(previous_table)
-        self.csv = EpisodeCSV(csv_target, old_csv, episodes_before, previous_sha256)
+        self.csv = EpisodeCSV(csv_target, old_csv, episodes_before, previous_sha256, actor_column)
         try:
             self.log = RunLog(log_target, level, previous_log)
         except BaseException:

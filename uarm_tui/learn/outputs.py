@@ -113,10 +113,11 @@ class RunOutputs:
         episodes_before: int = 0,
         previous_sha256: str | None = None,
         qstar_every: int | None = None,
+        actor_column: bool = False,
     ) -> None:
         self.paths = paths
         self.leftovers = leftovers(paths)  # before this run makes its own temporary files
-        self.files = RunFiles(paths.csv, paths.log, level, resumed, episodes_before, previous_sha256)
+        self.files = RunFiles(paths.csv, paths.log, level, resumed, episodes_before, previous_sha256, actor_column)
         self.logger = self.files.logger
         self.optimum: OptimumLog | None = None
         if qstar_every is not None:

@@ -98,10 +98,12 @@ class RunSummary:
     wall_time: float
     test: EpisodeResult = dataclasses.field(repr=False, compare=False)
     curves: EpisodeCurves | None = dataclasses.field(default=None, repr=False, compare=False)
+    # parallel actors: how many, where, the work shared (None: a serial run)
+    actors: dict[str, Any] | None = dataclasses.field(default=None, repr=False, compare=False)
 
     def row(self) -> dict[str, object]:
         """Every field but ``test`` and ``curves``, JSON-safe."""
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in ("test", "curves")}
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in ("test", "curves", "actors")}
 
 
 class TrainingRun:
@@ -184,6 +186,13 @@ class TrainingRun:
     def close(self) -> None:
         """Stop the run's actors, if any (their episodes not yet applied are dropped)."""
         self.trainer.close()
+
+    def host_actors(self, pool_factory: Callable[..., Any]) -> None:
+        """Where the actors run (default: local processes), e.g. Ray actors
+        (:func:`uarm_tui.learn.actors.ray_actors.ray_pool`)."""
+        if self.trainer.actors is None:
+            raise ValueError("a serial run has no actors to host")
+        self.trainer.actors.pool_factory = pool_factory
 
     @property
     def actor_stats(self) -> "ActorStats | None":
@@ -282,6 +291,7 @@ class TrainingRun:
             least_actions=opt.least_actions, best_return=opt.best_return,
             layouts=self.layouts, optimal_layouts=optimal, visited_states=len(self.values),
             table_checksum=table_checksum(self.values), wall_time=round(wall_time, 4), test=test, curves=curves,
+            actors=None if self.actor_stats is None else self.actor_stats.report(wall_time),
         )
 
     # --- a whole headless run ------------------------------------------------------
@@ -353,5 +363,5 @@ def run_headless(
     if save_to is not None:
         save_to = Path(save_to)
         paths = plan_outputs(save_to.parent, save_to.name.removesuffix(".npz"), chosen=True, force=force)
-        outputs = RunOutputs(paths)
+        outputs = RunOutputs(paths, actor_column=learn.actors > 1)
     return run.execute(budget, outputs=outputs, keep_curves=keep_curves, started=started)

@@ -115,6 +115,7 @@ def make_header(
         **({"layout": int(result.layout)} if scene.layout.random else {}),
         **({"layout_at": layout_at(result.layout_info)} if scene.layout.random and result.layout_info else {}),
         **({"start": [int(i) for i in result.start]} if getattr(result, "start", None) is not None else {}),
+        **({"actor": int(result.actor)} if getattr(result, "actor", None) is not None else {}),
     }
 
 

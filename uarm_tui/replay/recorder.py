@@ -120,7 +120,7 @@ class ReplayRecorder:
             tag=tag,
             episode=episode,
             table_checksum=self.checksum() if self.checksum is not None else None,
-            rng=rng,
+            rng=rng if rng is not None else result.rng,
         )
         if path is not None:
             saved = save_replay(path, header, result.steps)

@@ -22,6 +22,7 @@ HEADER_KEYS = (
     "layout",  # only for scenes with random layouts: the episode's start layout
     "layout_at",  # with "layout" (written since it exists): that layout's object and bin centres, {"object": [x, y], "bin": [x, y]}
     "start",  # only for exploring starts: the gripper's start lattice point [ix, iy, iz]
+    "actor",  # only for a run with parallel actors: which actor played the episode (0 to 63)
 )  # fmt: skip
 OUTCOME_KEYS = ("success", "return", "actions", "explorations", "truncated", "rule", "rule_name")
 STEP_KEYS = (

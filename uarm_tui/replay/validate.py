@@ -16,7 +16,7 @@ from typing import Any
 from uarm_tui import __version__
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.agents import AGENT_CLASSES
-from uarm_tui.learn.config import LearnConfig, learn_from_mapping
+from uarm_tui.learn.config import MAX_ACTORS, LearnConfig, learn_from_mapping
 from uarm_tui.learn.episode import StepRecord
 from uarm_tui.replay.checks import MAX_COORD, Fields, line_error
 from uarm_tui.replay.schema import (
@@ -128,6 +128,8 @@ def check_header(obj: dict[str, Any], path: Path) -> Context:
             x, y = at.numbers(key, 2, MAX_COORD)
             if not (x0 - 1e-6 <= x <= x1 + 1e-6 and y0 - 1e-6 <= y <= y1 + 1e-6):
                 at.fail(f"layout_at.{key} = [{x!r}, {y!r}] is outside the active space")
+    if "actor" in obj:
+        f.integer("actor", 0, MAX_ACTORS - 1)
     lattice, codec = _lattice(scene)
     if "start" in obj:
         start = obj["start"]

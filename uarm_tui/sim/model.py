@@ -115,6 +115,7 @@ class SceneModel:
         self._failures: set[tuple[ArmState, int]] = set()  # plan_step's unresolved contacts
         self._drops: dict[int, tuple[tuple[int, int], ...]] = {}
         self._fresh: list[tuple[tuple[ArmState, int], Transition]] | None = None  # see note_fresh
+        self._known: dict[tuple[ArmState, int], tuple] = {}  # add_known's entries, not yet needed here
         self.simulated = 0
         self.n_actions = self.lattice.n_actions
 
@@ -171,19 +172,28 @@ class SceneModel:
         return [(key[0], key[1], t.state, t.rule.number, t.path, t.object, t.bin) for key, t in out]
 
     def add_known(self, entries: "list[tuple]") -> int:
-        """Cache transitions another process simulated (``take_fresh``'s entries);
-        returns how many were new here."""
+        """Take transitions another process simulated (``take_fresh``'s entries),
+        to be rebuilt when first needed; returns how many were new here."""
         if not self.cache_enabled:
             return 0
-        cache, codec, added = self._cache, self.codec, 0
-        for s, action, nxt, rule_number, path, obj, bin_pose in entries:
-            key = (s, action)
-            if key not in cache:
-                rule = RULE_BY_NUMBER[rule_number]
-                info = step_info(codec, nxt, rule, path, obj, bin_pose)
-                cache[key] = Transition(nxt, rule.reward, rule, path, obj, bin_pose, codec.encode(nxt), info)
+        cache, known, added = self._cache, self._known, 0
+        for entry in entries:
+            key = (entry[0], entry[1])
+            if key not in cache and key not in known:
+                known[key] = entry
                 added += 1
         return added
+
+    def _take_known(self, key: tuple[ArmState, int]) -> Transition | None:
+        """The transition of ``key`` if another process simulated it, now cached here."""
+        entry = self._known.pop(key, None)
+        if entry is None:
+            return None
+        _, _, nxt, rule_number, path, obj, bin_pose = entry
+        rule = RULE_BY_NUMBER[rule_number]
+        info = step_info(self.codec, nxt, rule, path, obj, bin_pose)
+        t = self._cache[key] = Transition(nxt, rule.reward, rule, path, obj, bin_pose, self.codec.encode(nxt), info)
+        return t
 
     # --- geometry of a state -------------------------------------------------------
     def bin_xy(self, s: ArmState) -> XY:
@@ -255,6 +265,10 @@ class SceneModel:
             hit = self._cache.get((s, action))
             if hit is not None:  # only valid (state, action) pairs are ever stored
                 return hit
+            if self._known:
+                hit = self._take_known((s, action))
+                if hit is not None:
+                    return hit
         self._check(s, action)
         t = self._simulate(s, action)
         if self.cache_enabled:
@@ -272,6 +286,10 @@ class SceneModel:
             return hit
         if (s, action) in self._failures:
             return None
+        if self._known:
+            hit = self._take_known((s, action))
+            if hit is not None:
+                return hit
         self._check(s, action)
         if not self.lattice.is_move(action) or self.lattice.blocked(s.gripper, action):
             return self.step(s, action)

@@ -84,4 +84,4 @@ class Actor:
             reset_seed=a.reset_seed, gripper=a.gripper, on_transition=heard,
         )
         steps = tuple(r.steps) if r.steps is not None else None  # built here: the learner's env need not rebuild them
-        return Played(a, dataclasses.replace(r, steps=steps, actor=self.index), transitions)
+        return Played(a, dataclasses.replace(r, steps=steps, actor=self.index, rng=a.seed), transitions)

@@ -54,6 +54,17 @@ class ActorStats:
     busy_seconds: float = 0.0  # the actors' own time, summed
     per_actor: list[int] = dataclasses.field(default_factory=list)  # applied episodes by actor
 
+    def report(self, wall: float) -> dict[str, Any]:
+        """For ``train --json`` and the summary: the counts, and the learner's share of the wall time."""
+        learner = max(0.0, wall - self.wait_seconds)
+        return {
+            "actors": self.actors, "where": self.where, "handouts": self.rounds, "played": self.played,
+            "applied": list(self.per_actor), "physics": self.physics, "duplicated_physics": self.duplicated,
+            "restarts": self.restarts, "learner_seconds": round(learner, 3),
+            "learner_share": round(learner / wall, 4) if wall > 0 else None,
+            "actor_busy_seconds": round(self.busy_seconds, 3),
+        }
+
 
 class ActorDriver:
     """Owned by a :class:`~uarm_tui.learn.trainer.Trainer` whose ``learn.actors`` > 1.
@@ -65,7 +76,7 @@ class ActorDriver:
         self.n = learn.actors
         self.k = learn.publish_every
         self.asynchronous = learn.actor_mode == ASYNC
-        self.overlap = True
+        self.overlap = True  # rounds: hand out round r + 1 before applying round r (bench_actors measures both)
         self.pool_factory = pool_factory
         self.pool: Any = None
         self.pending: collections.deque[Played] = collections.deque()
@@ -86,6 +97,9 @@ class ActorDriver:
         self._busy: set[int] = set()  # async: actors with a request out
         self._hook: Any = None
         self._inner_hook: Any = None
+        # a learner that updates only the rows of the steps it learns from: those are the changed rows
+        self._rows_are_steps = bool(getattr(trainer.agent, "table_is_everything", False))
+        self._settles = type(trainer.agent).acted is not _no_acted(trainer.agent)  # does acted() do anything?
 
     # --- what the trainer calls ------------------------------------------------------
     @property
@@ -124,7 +138,7 @@ class ActorDriver:
         """Note which rows the learner changes (what the next publication sends),
         keeping any other hook (the debug log) in the chain."""
         agent = self.trainer.agent
-        if not self._tabular or agent.update_hook is self._hook and self._hook is not None:
+        if not self._tabular or self._rows_are_steps or agent.update_hook is self._hook and self._hook is not None:
             return
         self._inner_hook = agent.update_hook
         changed = self._changed
@@ -141,15 +155,26 @@ class ActorDriver:
         trainer = self.trainer
         k = trainer.progress.episodes + 1
         r = played.result
-        if r.episode != k:  # async: numbered in the order applied
-            r = dataclasses.replace(r, episode=k)
+        numbered = played.assignment.seed == episode_seed(trainer.seed, k)
+        if r.episode != k or numbered:  # async: numbered in the order applied; rng only when not the episode's own
+            r = dataclasses.replace(r, episode=k, rng=None if numbered else r.rng)
         self._watch_updates()
         agent = trainer.agent
         agent.begin_episode()
         agent.take_episode(played.assignment.epsilon, random.Random(played.assignment.seed + ":learner"))
-        for obs, action, reward, next_obs, terminated in played.transitions:
-            agent.acted(obs, action)
-            agent.learn(obs, action, reward, next_obs, terminated)
+        learn = agent.learn
+        if self._settles:
+            acted = agent.acted
+            for obs, action, reward, next_obs, terminated in played.transitions:
+                acted(obs, action)
+                learn(obs, action, reward, next_obs, terminated)
+        else:
+            for obs, action, reward, next_obs, terminated in played.transitions:
+                learn(obs, action, reward, next_obs, terminated)
+        if self._tabular and self._rows_are_steps:
+            rows = {t[0] for t in played.transitions}
+            for c in self._changed:
+                c.update(rows)
         if r.actor is not None:
             self.stats.per_actor[r.actor] += 1
         return r
@@ -285,6 +310,13 @@ class ActorDriver:
         self._take(batch)
         self.stats.rounds += 1
         self.pending.extend(batch.played)
+
+
+def _no_acted(agent: Any) -> Any:
+    """The do-nothing ``acted`` of the agent's base class."""
+    from uarm_tui.learn.agents import FunctionAgent, TabularAgent
+
+    return FunctionAgent.acted if isinstance(agent, FunctionAgent) else TabularAgent.acted
 
 
 def _seed_int(seed: str) -> int:

@@ -26,7 +26,7 @@ def summary_of_row(line: str) -> EpisodeSummary:
 
     The CSV has no "truncated" column: an episode that ended without a rule that
     ends episodes ran out of actions."""
-    episode, success, reward, actions, explorations, epsilon, rule = line.rstrip("\n").split(",")
+    episode, success, reward, actions, explorations, epsilon, rule = line.rstrip("\n").split(",")[:7]  # (then ,actor)
     rule_number = int(rule)
     known = RULE_BY_NUMBER.get(rule_number)
     truncated = success == "0" and not (known is not None and known.ends)
