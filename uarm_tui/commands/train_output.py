@@ -118,7 +118,7 @@ def result_json(summary: Any, paths: Any, replays: list[Path]) -> dict[str, Any]
         "layouts": summary.layouts,
         "optimal_layouts": summary.optimal_layouts,
         "test": episode_json(summary.test),
-        **({"actors": summary.actors} if summary.actors is not None else {}),
+        **({"actors": summary.actor_report} if summary.actor_report is not None else {}),
     }
 
 

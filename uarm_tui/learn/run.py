@@ -99,11 +99,11 @@ class RunSummary:
     test: EpisodeResult = dataclasses.field(repr=False, compare=False)
     curves: EpisodeCurves | None = dataclasses.field(default=None, repr=False, compare=False)
     # parallel actors: how many, where, the work shared (None: a serial run)
-    actors: dict[str, Any] | None = dataclasses.field(default=None, repr=False, compare=False)
+    actor_report: dict[str, Any] | None = dataclasses.field(default=None, repr=False, compare=False)
 
     def row(self) -> dict[str, object]:
         """Every field but ``test`` and ``curves``, JSON-safe."""
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in ("test", "curves", "actors")}
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self) if f.name not in ("test", "curves", "actor_report")}
 
 
 class TrainingRun:
@@ -291,7 +291,7 @@ class TrainingRun:
             least_actions=opt.least_actions, best_return=opt.best_return,
             layouts=self.layouts, optimal_layouts=optimal, visited_states=len(self.values),
             table_checksum=table_checksum(self.values), wall_time=round(wall_time, 4), test=test, curves=curves,
-            actors=None if self.actor_stats is None else self.actor_stats.report(wall_time),
+            actor_report=None if self.actor_stats is None else self.actor_stats.report(wall_time),
         )
 
     # --- a whole headless run ------------------------------------------------------

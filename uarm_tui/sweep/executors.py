@@ -19,6 +19,7 @@ import logging
 from typing import Any, Iterator, Protocol, Sequence
 
 from uarm_tui.errors import UarmError
+from uarm_tui.subprocesses import start_method, worker_context
 from uarm_tui.sweep.plan import Run
 from uarm_tui.sweep.worker import Outcome, Task, execute, failure, pool_worker_init, ray_entry
 
@@ -56,14 +57,6 @@ class SerialExecutor:
             yield run, self.task(run)
 
 
-def start_method() -> str:
-    """'forkserver' where there is one (workers fork from a clean server that has already
-    imported the simulator, so they start fast and inherit no threads or locks), else 'spawn'."""
-    import multiprocessing
-
-    return "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
-
-
 class PoolExecutor:
     """A local pool of worker processes (``--workers N``)."""
 
@@ -76,12 +69,9 @@ class PoolExecutor:
         self.method = start_method()
 
     def _pool(self) -> Any:
-        import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
 
-        ctx = multiprocessing.get_context(self.method)
-        if self.method == "forkserver":
-            ctx.set_forkserver_preload(FORKSERVER_PRELOAD)
+        ctx = worker_context(FORKSERVER_PRELOAD)
         return ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=pool_worker_init)
 
     def results(self, runs: Sequence[Run], stop: Stop) -> Iterator[tuple[Run, Outcome]]:

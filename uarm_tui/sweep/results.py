@@ -32,7 +32,7 @@ from uarm_tui.errors import UarmError
 from uarm_tui.sweep.plan import KEY_LENGTH, Run
 
 SETTINGS_COLUMNS = ("scene", "scene_digest", "agent", "seed", "budget")
-NOT_SUMMARY = ("seed", "agent", "wall_time", "test", "curves")  # settings, the last column, not in rows
+NOT_SUMMARY = ("seed", "agent", "wall_time", "test", "curves", "actor_report")  # settings, the last column, not in rows
 
 
 @functools.lru_cache(maxsize=None)

@@ -25,15 +25,25 @@ import collections
 import dataclasses
 import random
 import time
-from typing import TYPE_CHECKING, Any, Callable
+from typing import Any, Callable, Protocol
 
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch, Played, Publication
-from uarm_tui.learn.config import ASYNC
+from uarm_tui.learn.config import ASYNC, LearnConfig
 from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, exploring_start, reset_seed
 from uarm_tui.learn.qtable import QTable
+from uarm_tui.learn.run_state import Progress
 
-if TYPE_CHECKING:
-    from uarm_tui.learn.trainer import Trainer
+
+
+class LearnerSide(Protocol):
+    """What the driver reads of the trainer that owns it (a Protocol: the trainer imports the driver)."""
+
+    env: Any
+    learn: LearnConfig
+    seed: int
+    agent: Any
+    progress: Progress
+    layouts: int
 
 POLL_SECONDS = 0.5  # how long async waits for any actor before asking again
 
@@ -50,7 +60,7 @@ class ActorStats:
     shared: int = 0  # batches of simulated transitions passed on to the other actors
     duplicated: int = 0  # simulated by two actors (counted when one's arrive at the other: exact for 2 actors)
     restarts: int = 0
-    wait_seconds: float = 0.0  # the learner waiting for actors
+    wait_seconds: float = 0.0  # the learner waiting for actors (to start, then to play)
     busy_seconds: float = 0.0  # the actors' own time, summed
     per_actor: list[int] = dataclasses.field(default_factory=list)  # applied episodes by actor
 
@@ -70,7 +80,7 @@ class ActorDriver:
     """Owned by a :class:`~uarm_tui.learn.trainer.Trainer` whose ``learn.actors`` > 1.
     Actors start on first need and stop with :meth:`close`."""
 
-    def __init__(self, trainer: "Trainer", pool_factory: Callable[..., Any] | None = None) -> None:
+    def __init__(self, trainer: LearnerSide, pool_factory: Callable[..., Any] | None = None) -> None:
         self.trainer = trainer
         learn = trainer.learn
         self.n = learn.actors
@@ -219,7 +229,9 @@ class ActorDriver:
             from uarm_tui.learn.actors.local import LocalActors
 
             self.pool_factory = LocalActors
+        started = time.perf_counter()
         self.pool = self.pool_factory(specs, self._full)
+        self.stats.wait_seconds += time.perf_counter() - started  # starting them is waiting too
         self.stats.where = getattr(self.pool, "where", "local processes")
 
     def _full(self) -> Any:

@@ -17,6 +17,7 @@ from typing import Any, Callable
 
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch
 
+ACTOR_PRELOAD = ["uarm_tui.sweep.forkserver_lifeline", "uarm_tui.learn.actors.actor", "uarm_tui.sim.factory"]
 MAX_RESTARTS = 10  # restarts of one actor in one run before the run gives up
 READY_SECONDS = 120.0  # an actor that has not started by then is not going to
 
@@ -54,14 +55,9 @@ class LocalActors:
     where = "local processes"
 
     def __init__(self, specs: list[ActorSpec], full: Callable[[], Any]) -> None:
-        import multiprocessing
+        from uarm_tui.subprocesses import worker_context
 
-        from uarm_tui.sweep.executors import FORKSERVER_PRELOAD, start_method
-
-        method = start_method()
-        self._ctx = multiprocessing.get_context(method)
-        if method == "forkserver":
-            self._ctx.set_forkserver_preload(FORKSERVER_PRELOAD + ["uarm_tui.learn.actors.actor"])
+        self._ctx = worker_context(ACTOR_PRELOAD)
         self.specs = specs
         self.full = full
         self.n = len(specs)

@@ -1,0 +1,21 @@
+"""How the project starts worker processes (sweep workers, parallel actors)."""
+
+from __future__ import annotations
+
+import multiprocessing
+from typing import Any
+
+
+def start_method() -> str:
+    """'forkserver' where there is one (workers fork from a clean server that has already
+    imported the simulator, so they start fast and inherit no threads or locks), else 'spawn'."""
+    return "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
+
+
+def worker_context(preload: list[str]) -> Any:
+    """A multiprocessing context of :func:`start_method`, its fork server preloading ``preload``."""
+    method = start_method()
+    ctx = multiprocessing.get_context(method)
+    if method == "forkserver":
+        ctx.set_forkserver_preload(preload)
+    return ctx
