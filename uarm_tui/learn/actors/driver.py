@@ -7,8 +7,13 @@ published when the round was handed out, and the learner applies the round's
 episodes in episode order (actor 0's, then actor 1's, ...). Each episode's
 generators are seeded from (run seed, episode number), as in a serial run, so a
 seed gives the same run whatever the timing: byte-identical tables and CSVs.
-While the actors play round r + 1 the learner applies round r (``overlap``): so
-round r + 1 plays on the values published after round r - 1.
+The next round is handed out once the learner has applied this one, so every
+round starts from the learner's values exactly: a run resumed after a Ctrl-C
+(which finishes the round) continues as if it had never stopped. (``overlap``,
+off by default and measured by ``bench/bench_actors.py --no-overlap``'s
+counterpart, hands out round r + 1 before applying round r: the actors never
+wait for the learner, but round r + 1 plays on the values of round r - 1 and a
+resume no longer repeats the run exactly.)
 
 **Async** (``actor_mode = "async"``): an actor is handed K more episodes, with the
 values as they are then, the moment it returns its last ones; the learner applies
@@ -86,7 +91,7 @@ class ActorDriver:
         self.n = learn.actors
         self.k = learn.publish_every
         self.asynchronous = learn.actor_mode == ASYNC
-        self.overlap = True  # rounds: hand out round r + 1 before applying round r (bench_actors measures both)
+        self.overlap = False  # rounds: hand out round r + 1 before applying round r (bench_actors measures both)
         self.pool_factory = pool_factory
         self.pool: Any = None
         self.pending: collections.deque[Played] = collections.deque()

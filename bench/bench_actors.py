@@ -1,0 +1,195 @@
+"""Parallel actors feeding one learner, against the serial run, measured in the same run.
+
+Run:  python bench/bench_actors.py                       (wide scene and DQN, seed 0, 3 repeats)
+      python bench/bench_actors.py --part wide --repeat 5
+      python bench/bench_actors.py --part dqn --seeds 0 1
+      python bench/bench_actors.py --part wide --publish-every 1 8 32   (staleness vs hand-outs)
+
+Every figure is a whole training run to its stop (the generalised stopping rule on
+``scenes/wide.toml`` with Q-learning and the file's ``[learn]``; the report's
+stopping rule for ``dqn`` on the default scene with the feature view), the
+variants of one repetition run one after another, and each repetition's ratio
+is against the serial run of that same repetition (the machine's speed drifts).
+Nothing is pinned: the actors need both cores.
+
+Variants: ``serial`` (one process), ``rounds`` (``--actors 2``, byte-identical
+runs), ``rounds-overlap`` (round r + 1 handed out before round r is applied, so
+the actors never wait for the learner; only with ``--overlap``), ``async``
+(``--actors 2 --async``) and ``ray`` (``--actors 2 --ray``: a new local Ray;
+skipped without the ``[ray]`` extra; its start-up is counted).
+
+Per run it prints wall time, episodes to the stop (staleness may cost episodes),
+the learner's share of the wall time (its own work: applying updates, the
+greedy checks; the rest it waits for actors; Amdahl bounds the speed-up by it),
+the transitions simulated with physics and how many of them twice, and at the
+end, from the measured per-episode costs, the speed-up to expect from N actors
+on a machine with enough cores (docs/training.md).
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "bench"))
+
+from bench_common import where  # noqa: E402
+
+from uarm_tui.learn.config import LearnConfig, load_learn  # noqa: E402
+from uarm_tui.learn.run import TrainingRun  # noqa: E402
+from uarm_tui.learn.run_state import RunState  # noqa: E402
+from uarm_tui.sim.factory import load_scene, make_env  # noqa: E402
+
+WIDE = ROOT / "scenes" / "wide.toml"
+
+
+@dataclasses.dataclass(frozen=True)
+class Measured:
+    variant: str
+    seed: int
+    wall: float
+    episodes: int
+    first_optimal: int | None
+    stop: str
+    learner_cpu: float  # the calling process's CPU seconds (the learner, or the whole serial run)
+    learner_share: float | None  # with actors: the learner's own share of the wall time
+    physics: int  # transitions simulated with physics (all processes)
+    duplicated: int
+    actor_busy: float
+    checksum: str
+
+
+def train(scene: Any, learn: LearnConfig, agent: str, seed: int, variant: str) -> Measured:
+    env = make_env(scene)
+    run = TrainingRun(env, RunState(learn, seed, agent))
+    if variant == "ray":
+        from uarm_tui.learn.actors.ray_actors import ray_pool
+
+        run.host_actors(ray_pool("local"))
+    if variant == "rounds-overlap" and run.trainer.actors is not None:
+        run.trainer.actors.overlap = True
+    run.optimum  # noqa: B018  (solved before the clock starts, as train does before training)
+    physics_before = env.simulated_count
+    t0, c0 = time.perf_counter(), time.process_time()
+    try:
+        for _ in run.episodes():
+            pass
+    finally:
+        wall, cpu = time.perf_counter() - t0, time.process_time() - c0
+        run.close()
+    stats = run.actor_stats
+    report = None if stats is None else stats.report(wall)
+    from uarm_tui.learn.storage import table_checksum
+
+    return Measured(
+        variant, seed, wall, run.progress.episodes, run.progress.first_optimal, str(run.stop_reason), cpu,
+        None if report is None else report["learner_share"],
+        (env.simulated_count - physics_before) + (0 if stats is None else stats.physics),
+        0 if stats is None else stats.duplicated, 0.0 if stats is None else stats.busy_seconds,
+        table_checksum(run.values)[:12],
+    )
+
+
+def variants_of(args: argparse.Namespace) -> list[tuple[str, dict[str, Any]]]:
+    out: list[tuple[str, dict[str, Any]]] = [("serial", {"actors": 1})]
+    for k in args.publish_every:
+        tag = "" if len(args.publish_every) == 1 else f" K={k}"
+        out.append(("rounds" + tag, {"actors": args.actors, "publish_every": k}))
+        if args.overlap:
+            out.append(("rounds-overlap" + tag, {"actors": args.actors, "publish_every": k}))
+        out.append(("async" + tag, {"actors": args.actors, "publish_every": k, "actor_mode": "async"}))
+    if not args.no_ray:
+        try:
+            import ray  # noqa: F401
+
+            from uarm_tui.learn.actors.ray_actors import ray_pool  # noqa: F401
+
+            out.append(("ray", {"actors": args.actors, "publish_every": args.publish_every[0]}))
+        except ImportError as exc:
+            print(f"ray: skipped ({exc})")
+    return out
+
+
+def part(name: str, scene: Any, learn: LearnConfig, agent: str, args: argparse.Namespace) -> list[Measured]:
+    print(f"\n## {name}: {agent}, {args.repeat} repeats, seeds {args.seeds}")
+    print(f"{'variant':<22} {'seed':>4} {'wall s':>7} {'vs serial':>9} {'episodes':>8} {'first opt':>9} {'stop':<14} "
+          f"{'learner':>7} {'physics':>8} {'twice':>6} {'table':<12}")
+    rows: list[Measured] = []
+    for seed in args.seeds:
+        for _ in range(args.repeat):
+            serial: Measured | None = None
+            for variant, overrides in variants_of(args):
+                base = variant.split(" ")[0]
+                m = train(scene, dataclasses.replace(learn, **overrides), agent, seed, base)
+                m = dataclasses.replace(m, variant=variant)
+                serial = m if variant == "serial" else serial
+                ratio = m.wall / serial.wall if serial else float("nan")
+                share = "-" if m.learner_share is None else f"{m.learner_share:.0%}"
+                print(f"{m.variant:<22} {seed:>4} {m.wall:>7.1f} {ratio:>8.2f}x {m.episodes:>8,} "
+                      f"{m.first_optimal if m.first_optimal is not None else '-':>9} {m.stop:<14} {share:>7} "
+                      f"{m.physics:>8,} {m.duplicated:>6,} {m.checksum:<12}", flush=True)
+                rows.append(m)
+    summarise(rows)
+    return rows
+
+
+def summarise(rows: list[Measured]) -> None:
+    """Median ratios, and the speed-up curve that the measured costs imply."""
+    by_variant: dict[str, list[float]] = {}
+    serial_rows = [r for r in rows if r.variant == "serial"]
+    for r in rows:
+        if r.variant == "serial":
+            continue
+        same = [s for s in serial_rows if s.seed == r.seed]
+        # pair each variant run with the serial run of its repetition (the one measured just before it)
+        before = [s for s in same if rows.index(s) < rows.index(r)]
+        if before:
+            by_variant.setdefault(r.variant, []).append(r.wall / before[-1].wall)
+    print("\nmedian wall time against the serial run of the same repetition:")
+    for variant, ratios in by_variant.items():
+        print(f"  {variant:<22} {statistics.median(ratios):.2f}x  (of {len(ratios)}: {', '.join(f'{x:.2f}' for x in ratios)})")
+    rounds = [r for r in rows if r.variant.startswith("rounds") and r.learner_share is not None]
+    if rounds and serial_rows:
+        learner_per_episode = statistics.median(r.learner_cpu / r.episodes for r in rounds)
+        actor_per_episode = statistics.median(r.actor_busy / r.episodes for r in rounds)
+        serial_per_episode = statistics.median(s.wall / s.episodes for s in serial_rows)
+        bottleneck = actor_per_episode / learner_per_episode if learner_per_episode > 0 else float("inf")
+        print(
+            f"\nper episode (medians): serial {serial_per_episode * 1e3:.2f} ms; with actors the learner "
+            f"{learner_per_episode * 1e3:.2f} ms of CPU and each actor {actor_per_episode * 1e3:.2f} ms busy"
+        )
+        print(f"the learner bounds the throughput at 1 / {learner_per_episode * 1e3:.2f} ms: with one core per process,")
+        print(f"N actors give min(N / {actor_per_episode * 1e3:.2f} ms, 1 / {learner_per_episode * 1e3:.2f} ms) episodes/s;")
+        print(f"the learner becomes the bottleneck at N = {bottleneck:.1f} actors")
+        for n in (1, 2, 4, 8, 16, 32, 64):
+            rate = min(n / actor_per_episode, 1 / learner_per_episode)
+            print(f"  N = {n:>2}: {rate * serial_per_episode:5.2f}x the serial run's episodes per second")
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("--part", choices=("wide", "dqn", "all"), default="all")
+    p.add_argument("--seeds", type=int, nargs="+", default=[0])
+    p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--actors", type=int, default=2)
+    p.add_argument("--publish-every", type=int, nargs="+", default=[8])
+    p.add_argument("--overlap", action="store_true", help="also measure rounds handed out before the last is applied")
+    p.add_argument("--no-ray", action="store_true")
+    args = p.parse_args()
+    print(where("not pinned: the actors use every core"))
+    if args.part in ("wide", "all"):
+        part("scenes/wide.toml", load_scene(WIDE), load_learn(WIDE), "qlearning", args)
+    if args.part in ("dqn", "all"):
+        scene = dataclasses.replace(load_scene(None), observation="features")
+        part("default scene, feature view", scene, LearnConfig(), "dqn", args)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
