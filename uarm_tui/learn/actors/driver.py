@@ -10,8 +10,7 @@ seed gives the same run whatever the timing: byte-identical tables and CSVs.
 The next round is handed out once the learner has applied this one, so every
 round starts from the learner's values exactly: a run resumed after a Ctrl-C
 (which finishes the round) continues as if it had never stopped. (``overlap``,
-off by default and measured by ``bench/bench_actors.py --no-overlap``'s
-counterpart, hands out round r + 1 before applying round r: the actors never
+off by default and measured by ``bench/bench_actors.py --overlap``, hands out round r + 1 before applying round r: the actors never
 wait for the learner, but round r + 1 plays on the values of round r - 1 and a
 resume no longer repeats the run exactly.)
 

@@ -15,6 +15,7 @@ import pickle
 import signal
 from typing import Any, Callable
 
+from uarm_tui.errors import UarmError
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch
 
 ACTOR_PRELOAD = ["uarm_tui.sweep.forkserver_lifeline", "uarm_tui.learn.actors.actor", "uarm_tui.sim.factory"]
@@ -43,8 +44,8 @@ def _serve(conn: Any, spec: ActorSpec, values: Any) -> None:
         conn.send_bytes(pickle.dumps(actor.serve(publication, assignments), protocol=pickle.HIGHEST_PROTOCOL))
 
 
-class ActorLost(Exception):
-    """An actor could not be started again (``MAX_RESTARTS``), or not at all."""
+class ActorLost(UarmError):
+    """An actor could not be started again (``MAX_RESTARTS``), or not at all: the run stops, in one line."""
 
 
 class LocalActors:
