@@ -55,6 +55,10 @@ class Actor:
         if publication is not None:
             if publication.values is not None:
                 self.agent.values.receive(publication.values)  # type: ignore[attr-defined]
+            if self._marks_tried:
+                for source, pairs in publication.tried:
+                    if source != self.index:
+                        self.agent.tried_elsewhere(pairs)  # type: ignore[attr-defined]
             if sharing:
                 for source, blob in publication.simulated:
                     if source == self.index:

@@ -32,6 +32,7 @@ import time
 from typing import Any, Callable, Protocol
 
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch, Played, Publication
+from uarm_tui.learn.agents.function_base import tried_key
 from uarm_tui.learn.config import ASYNC, LearnConfig
 from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, exploring_start, reset_seed
 from uarm_tui.learn.qtable import QTable
@@ -104,6 +105,9 @@ class ActorDriver:
         channels = self.n if self.asynchronous else 1
         self._changed: list[set[Any]] = [set() for _ in range(channels)] if self._tabular else []
         self._outbox: list[list[Any]] = [[] for _ in range(channels)]  # simulated transitions the copy lacks
+        net = trainer.learn.network
+        self._shares_tried = not self._tabular and net.untried_first  # function learners' optimism for untried pairs
+        self._tried_out: list[list[Any]] = [[] for _ in range(channels)]  # (actor, pairs) the copy lacks
         self._mirror: Any = None  # rounds: the values as last published
         self._assigned = trainer.progress.episodes  # the last episode number handed out
         self._dispatched = [0] * self.n  # async: episodes handed to each actor so far
@@ -191,6 +195,11 @@ class ActorDriver:
                 c.update(rows)
         if r.actor is not None:
             self.stats.per_actor[r.actor] += 1
+            if self._shares_tried:
+                pairs = [(tried_key(t[0]), t[1]) for t in played.transitions]
+                for j, out in enumerate(self._tried_out):
+                    if j != r.actor or not self.asynchronous:
+                        out.append((r.actor, pairs))
         return r
 
     # --- handing out and collecting --------------------------------------------------
@@ -218,9 +227,10 @@ class ActorDriver:
         else:
             payload = values.published(None)  # type: ignore[attr-defined]
         out, self._outbox[channel] = self._outbox[channel], []
+        tried, self._tried_out[channel] = self._tried_out[channel], []
         if self._mirror is not None and not self.asynchronous and payload is not None:
             self._mirror.receive(payload)
-        return pickle.dumps(Publication(payload, out), protocol=pickle.HIGHEST_PROTOCOL)
+        return pickle.dumps(Publication(payload, out, tried), protocol=pickle.HIGHEST_PROTOCOL)
 
     def _start_pool(self) -> None:
         t = self.trainer

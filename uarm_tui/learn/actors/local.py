@@ -11,11 +11,13 @@ replayed request gives the same episodes.
 
 from __future__ import annotations
 
+import dataclasses
 import pickle
 import signal
 from typing import Any, Callable
 
 from uarm_tui.errors import UarmError
+from uarm_tui.settings import one_line
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch
 
 ACTOR_PRELOAD = ["uarm_tui.sweep.forkserver_lifeline", "uarm_tui.learn.actors.actor", "uarm_tui.sim.factory"]
@@ -41,7 +43,22 @@ def _serve(conn: Any, spec: ActorSpec, values: Any) -> None:
             return
         published, assignments = pickle.loads(data)
         publication = pickle.loads(published) if published else None
-        conn.send_bytes(pickle.dumps(actor.serve(publication, assignments), protocol=pickle.HIGHEST_PROTOCOL))
+        try:
+            reply: Any = actor.serve(publication, assignments)
+        except Exception as exc:  # a bug, not a loss: say it once, do not start the actor again
+            reply = ActorFailed(spec.index, f"{type(exc).__name__}: {exc}")
+        conn.send_bytes(pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL))
+
+
+@dataclasses.dataclass(frozen=True)
+class ActorFailed:
+    """An actor's reply when playing raised: the learner stops the run with it, in one line."""
+
+    actor: int
+    problem: str
+
+    def error(self) -> UarmError:
+        return UarmError(f"actor {self.actor} failed: {one_line(self.problem)}")
 
 
 class ActorLost(UarmError):
@@ -132,6 +149,8 @@ class LocalActors:
             try:
                 batch = pickle.loads(self._conns[i].recv_bytes())
                 self._last[i] = None
+                if isinstance(batch, ActorFailed):
+                    raise batch.error()
                 return batch
             except (EOFError, ConnectionResetError, OSError):
                 self._recover(i)

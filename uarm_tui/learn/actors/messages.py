@@ -42,6 +42,8 @@ class Publication:
 
     values: Any
     simulated: list[tuple[int, bytes]]  # (actor, its pickled SharingEnv entries), passed on unopened
+    # a function learner's optimism for untried pairs: (actor, [(observation bytes, action)]) others tried
+    tried: list[tuple[int, list[tuple[bytes, int]]]] = dataclasses.field(default_factory=list)
 
 
 @dataclasses.dataclass(frozen=True)

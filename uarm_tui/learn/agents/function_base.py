@@ -117,13 +117,22 @@ class FunctionAgent:
         """A small integer per distinct observation (its float32 bytes name the state):
         the row of the tried-pairs array, and what the replay buffer keeps per
         transition so a minibatch's masks are one array lookup."""
-        key = _key(obs)
+        return self._id_of_key(_key(obs))
+
+    def _id_of_key(self, key: bytes) -> int:
         k = self._ids.get(key)
         if k is None:
             k = self._ids[key] = len(self._ids)
             if k == len(self._tried):  # grow by half again: amortised, bounded by the states seen
                 self._tried = np.concatenate([self._tried, np.zeros((len(self._tried) // 2 + 16, self.n_actions), np.uint8)])
         return k
+
+    def tried_elsewhere(self, pairs: "list[tuple[bytes, int]]") -> None:
+        """Mark pairs another actor tried (``(observation bytes, action)``, see
+        :func:`tried_key`), so that parallel actors do not each try every new pair."""
+        for key, action in pairs:
+            k = self._id_of_key(key)  # first: it may grow the array
+            self._tried[k, action] = 1
 
     def untried_mask(self, ids: np.ndarray) -> np.ndarray:
         """``(len(ids), n_actions)`` booleans: never tried in the state of each id."""
@@ -136,6 +145,11 @@ class FunctionAgent:
             self.values.learnt_from += 1
         self._tried[k, action] = 1
         return k
+
+
+def tried_key(obs: Any) -> bytes:
+    """What names an observation's state between processes (its float32 bytes)."""
+    return _key(obs)
 
 
 def _key(obs: Any) -> bytes:
