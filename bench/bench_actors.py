@@ -15,8 +15,10 @@ Nothing is pinned: the actors need both cores.
 Variants: ``serial`` (one process), ``rounds`` (``--actors 2``, byte-identical
 runs), ``rounds-overlap`` (round r + 1 handed out before round r is applied, so
 the actors never wait for the learner; only with ``--overlap``), ``async``
-(``--actors 2 --async``) and ``ray`` (``--actors 2 --ray``: a new local Ray;
-skipped without the ``[ray]`` extra; its start-up is counted).
+(``--actors 2 --async``), ``rounds-unshared`` (the actors keep what they
+simulate to themselves: what sharing saves; only with ``--unshared``) and
+``ray`` (``--actors 2 --ray``: a new local Ray; skipped without the ``[ray]``
+extra; its start-up is counted).
 
 Per run it prints wall time, episodes to the stop (staleness may cost episodes),
 the learner's share of the wall time (its own work: applying updates, the
@@ -74,6 +76,8 @@ def train(scene: Any, learn: LearnConfig, agent: str, seed: int, variant: str) -
         run.host_actors(ray_pool("local"))
     if variant == "rounds-overlap" and run.trainer.actors is not None:
         run.trainer.actors.overlap = True
+    if variant == "rounds-unshared" and run.trainer.actors is not None:
+        run.trainer.actors.share_simulated = False
     run.optimum  # noqa: B018  (solved before the clock starts, as train does before training)
     physics_before = env.simulated_count
     t0, c0 = time.perf_counter(), time.process_time()
@@ -103,6 +107,8 @@ def variants_of(args: argparse.Namespace) -> list[tuple[str, dict[str, Any]]]:
         out.append(("rounds" + tag, {"actors": args.actors, "publish_every": k}))
         if args.overlap:
             out.append(("rounds-overlap" + tag, {"actors": args.actors, "publish_every": k}))
+        if args.unshared:
+            out.append(("rounds-unshared" + tag, {"actors": args.actors, "publish_every": k}))
         out.append(("async" + tag, {"actors": args.actors, "publish_every": k, "actor_mode": "async"}))
     if not args.no_ray:
         try:
@@ -180,6 +186,7 @@ def main() -> int:
     p.add_argument("--actors", type=int, default=2)
     p.add_argument("--publish-every", type=int, nargs="+", default=[8])
     p.add_argument("--overlap", action="store_true", help="also measure rounds handed out before the last is applied")
+    p.add_argument("--unshared", action="store_true", help="also measure rounds whose actors keep what they simulate to themselves")
     p.add_argument("--no-ray", action="store_true")
     args = p.parse_args()
     print(where("not pinned: the actors use every core"))

@@ -37,8 +37,9 @@ class Actor:
     def __init__(self, spec: ActorSpec, values: Any) -> None:
         self.index = spec.index
         self.env = make_env(spec.scene)
-        if isinstance(self.env, SharingEnv):
-            self.env.share_simulated()
+        self.sharing = spec.share_simulated and isinstance(self.env, SharingEnv)
+        if self.sharing:
+            self.env.share_simulated()  # type: ignore[attr-defined]
         self.agent = make_agent(spec.agent, None, spec.learn, self.env, spec.seed)
         self.agent.values.receive(values)  # type: ignore[attr-defined]
         self._marks_tried = isinstance(self.agent, FunctionAgent) and spec.learn.network.untried_first
@@ -49,8 +50,8 @@ class Actor:
     def serve(self, publication: Publication | None, assignments: list[Assignment]) -> Batch:
         """Take in the publication, then play the assignments in order."""
         started = time.perf_counter()
-        env = self.env
-        sharing = isinstance(env, SharingEnv)
+        env: Any = self.env
+        sharing = self.sharing
         duplicated = 0
         if publication is not None:
             if publication.values is not None:
@@ -65,12 +66,13 @@ class Actor:
                         continue
                     entries = pickle.loads(blob)
                     duplicated += len(entries) - env.add_simulated(entries)
-        physics_before = env.simulated_count if sharing else 0
+        counts = isinstance(env, SharingEnv)
+        physics_before = env.simulated_count if counts else 0
         played = [self.play(a) for a in assignments]
         fresh = env.take_simulated() if sharing else []
         return Batch(
             self.index, played, pickle.dumps(fresh, protocol=pickle.HIGHEST_PROTOCOL) if fresh else b"",
-            (env.simulated_count - physics_before) if sharing else 0, time.perf_counter() - started, duplicated,
+            (env.simulated_count - physics_before) if counts else 0, time.perf_counter() - started, duplicated,
         )
 
     def play(self, a: Assignment) -> Played:

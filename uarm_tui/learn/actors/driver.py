@@ -92,6 +92,7 @@ class ActorDriver:
         self.k = learn.publish_every
         self.asynchronous = learn.actor_mode == ASYNC
         self.overlap = False  # rounds: hand out round r + 1 before applying round r (bench_actors measures both)
+        self.share_simulated = True  # actors hand each other what they simulate (bench_actors measures without)
         self.pool_factory = pool_factory
         self.pool: Any = None
         self.pending: collections.deque[Played] = collections.deque()
@@ -234,7 +235,7 @@ class ActorDriver:
 
     def _start_pool(self) -> None:
         t = self.trainer
-        specs = [ActorSpec(t.env.scene, t.learn, t.agent.name, t.seed, i) for i in range(self.n)]
+        specs = [ActorSpec(t.env.scene, t.learn, t.agent.name, t.seed, i, self.share_simulated) for i in range(self.n)]
         values = t.agent.values
         self._mirror = values.copy()
         for c in self._changed:

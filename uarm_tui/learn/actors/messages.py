@@ -19,6 +19,7 @@ class ActorSpec:
     agent: str
     seed: int
     index: int
+    share_simulated: bool = True  # hand what it simulates to the others (bench_actors measures without)
 
 
 @dataclasses.dataclass(frozen=True)
