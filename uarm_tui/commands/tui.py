@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from uarm_tui.commands.common import add_config, add_seed
+from uarm_tui.commands.common import add_actor_flags, add_config, add_seed
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -27,7 +27,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     from uarm_tui.learn.config import AGENTS  # a tuple of names: light
 
     p.add_argument("--agent", choices=AGENTS, help="the learner of a new table (default qlearning, dqn with [scene] observation = \"features\"; a loaded table keeps its own); n switches it in the dashboard")
+    add_actor_flags(p, ray=False)
+    p.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS", help="refused here, with the reason: the dashboard's actors are local processes (train --actors N --ray runs them on Ray)")
     p.set_defaults(run=run)
+
+
+RAY_REFUSED = (
+    "--ray: the dashboard runs its actors as local processes (Ray takes seconds to start and its processes "
+    "write to the terminal the dashboard draws on); use train --actors N --ray"
+)
 
 
 def run(args: argparse.Namespace) -> int:
@@ -35,6 +43,10 @@ def run(args: argparse.Namespace) -> int:
 
     from uarm_tui.learn.config import agents_for, default_agent
 
+    if getattr(args, "ray", None) is not None:
+        from uarm_tui.errors import UarmError
+
+        raise UarmError(RAY_REFUSED)
     settings = resolve_run(args)
     features = settings.scene.features
     agent = getattr(args, "agent", None) or (settings.loaded.agent if settings.loaded else default_agent(features))
@@ -43,6 +55,9 @@ def run(args: argparse.Namespace) -> int:
         from uarm_tui.sim.factory import make_env
 
         make_agent(agent, None, settings.learn, make_env(settings.scene))
+    from uarm_tui.learn.actors.actor import check_actors
+
+    check_actors(agent, settings.learn)  # a learner actors cannot play for: one line now
     if agent == "dqn":
         from uarm_tui.learn.function_values import require_torch
 

@@ -8,7 +8,9 @@ visible in any directory, never left behind) and, at each save, writes the rows
 up to the saved table's episode count next to the table, together with it:
 CSV, log, then the table, as ``train`` commits them. Memory stays flat however
 long it trains; a loaded table's own CSV rows (and log) are copied in first,
-so a saved CSV always covers every episode its table has seen.
+so a saved CSV always covers every episode its table has seen. A session with
+parallel actors adds the ``actor`` column (``ACTOR_CSV_HEADER``), as ``train``
+does; a loaded table's CSV keeps the columns it began with.
 """
 
 from __future__ import annotations
@@ -22,7 +24,9 @@ from typing import IO, TYPE_CHECKING, Any
 
 from uarm_tui.atomic import PreparedFile, prepare_atomic
 from uarm_tui.errors import UarmError
-from uarm_tui.learn.episode_log import CSV_HEADER, LOG_FORMAT, copy_csv_rows, csv_path, csv_row, log_episode, log_path
+from uarm_tui.learn.episode_log import (
+    ACTOR_CSV_HEADER, CSV_HEADER, LOG_FORMAT, copy_csv_rows, csv_header, csv_path, csv_row, log_episode, log_path,
+)
 from uarm_tui.learn.storage import SUFFIX, prepare_table
 
 if TYPE_CHECKING:
@@ -46,21 +50,28 @@ class _Handler(logging.Handler):
 class SessionHistory:
     """Every episode of a session's table so far, as CSV rows and log lines."""
 
-    def __init__(self, previous_table: Path | None = None, upto: int = 0) -> None:
+    def __init__(self, previous_table: Path | None = None, upto: int = 0, actor_column: bool = False) -> None:
         self.csv: IO[str] = tempfile.TemporaryFile("w+", encoding="utf-8", newline="")
         self.log: IO[str] = tempfile.TemporaryFile("w+", encoding="utf-8", newline="")
-        self.csv.write(CSV_HEADER)
+        self.header = ACTOR_CSV_HEADER if actor_column else CSV_HEADER
         self.rows = 0
         self.missing_previous = False
-        if previous_table is not None and upto:
-            previous = csv_path(previous_table)
+        previous = csv_path(previous_table) if previous_table is not None and upto else None
+        if previous is not None and previous.is_file():
+            try:  # a loaded table's CSV keeps the columns it began with
+                self.header = csv_header(previous)
+            except UarmError:  # damaged: refused again (and dropped) below
+                pass
+        self.actor_column = self.header == ACTOR_CSV_HEADER
+        self.csv.write(self.header)
+        if previous is not None:
             try:
                 self.rows = copy_csv_rows(previous, upto, self.csv.write) if previous.is_file() else 0
                 self.missing_previous = not previous.is_file()
             except UarmError:  # damaged: the saved CSV starts after the table's episodes, as train's does
                 self.csv.seek(0)
                 self.csv.truncate()
-                self.csv.write(CSV_HEADER)
+                self.csv.write(self.header)
                 self.rows, self.missing_previous = 0, True
             old_log = log_path(previous_table)
             if old_log.is_file():
@@ -74,7 +85,7 @@ class SessionHistory:
         self.logger.addHandler(handler)
 
     def on_episode(self, run: "TrainingRun", result: "EpisodeResult") -> None:
-        self.csv.write(csv_row(result))
+        self.csv.write(csv_row(result, self.actor_column))
         self.rows += 1
         log_episode(self.logger, result, run.progress)
 
@@ -92,7 +103,7 @@ class SessionHistory:
             self.csv.flush()
             self.csv.seek(0)
             for line in self.csv:
-                if line != CSV_HEADER:
+                if line != self.header:
                     episode = int(line.split(",", 1)[0])
                     if episode > upto:
                         break

@@ -200,11 +200,27 @@ def run_dashboard(
     if loaded is not None:
         agent = loaded.agent
     app = UarmApp(DashboardContext(scene, learn, seed, agent, loaded, measure_qstar=True, config=config))
+    start_resource_tracker()
     try:
         app.run()
     finally:
         app.close_sessions()
     return 0
+
+
+def start_resource_tracker() -> None:
+    """Start multiprocessing's resource tracker now, before Textual takes the terminal.
+
+    Parallel actors (``[learn] actors``, also a loaded table's) start processes
+    from the training worker, and the first process start launches the tracker,
+    handing it ``sys.stderr.fileno()``: under Textual that is its capture's -1,
+    and the start fails (``bad value(s) in fds_to_keep``). Once running, it is reused."""
+    try:
+        from multiprocessing import resource_tracker
+
+        resource_tracker.ensure_running()
+    except (ImportError, OSError):  # no tracker on this platform: nothing to start
+        pass
 
 
 def run_replay(path: Path | str) -> int:

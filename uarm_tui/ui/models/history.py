@@ -25,10 +25,11 @@ class EpisodeSummary(NamedTuple):
     epsilon: float
     rule: int
     truncated: bool
+    actor: int | None = None  # the parallel actor that played it (None: the learner itself)
 
     @classmethod
     def of(cls, r: Any) -> "EpisodeSummary":
-        return cls(r.episode, r.success, r.explorations, r.reward, r.actions, r.epsilon, r.rule, r.truncated)
+        return cls(r.episode, r.success, r.explorations, r.reward, r.actions, r.epsilon, r.rule, r.truncated, r.actor)
 
     @property
     def outcome(self) -> str:

@@ -22,15 +22,17 @@ from uarm_tui.ui.models.history import EpisodeHistory, EpisodeSummary
 
 
 def summary_of_row(line: str) -> EpisodeSummary:
-    """One validated CSV row (``episode,success,reward,actions,explorations,epsilon,rule``).
+    """One validated CSV row (``episode,success,reward,actions,explorations,epsilon,rule``,
+    then ``actor`` in a run with parallel actors).
 
     The CSV has no "truncated" column: an episode that ended without a rule that
     ends episodes ran out of actions."""
-    episode, success, reward, actions, explorations, epsilon, rule = line.rstrip("\n").split(",")[:7]  # (then ,actor)
+    episode, success, reward, actions, explorations, epsilon, rule, *rest = line.rstrip("\n").split(",")
+    actor = int(rest[0]) if rest and rest[0] else None
     rule_number = int(rule)
     known = RULE_BY_NUMBER.get(rule_number)
     truncated = success == "0" and not (known is not None and known.ends)
-    return EpisodeSummary(int(episode), success == "1", int(explorations), float(reward), int(actions), float(epsilon), rule_number, truncated)
+    return EpisodeSummary(int(episode), success == "1", int(explorations), float(reward), int(actions), float(epsilon), rule_number, truncated, actor)
 
 
 def read_history(table_path: Path, episodes: int, window: int, rolling: int) -> tuple[EpisodeHistory, str]:

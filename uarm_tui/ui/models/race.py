@@ -7,6 +7,11 @@ exact transition cache (a physics result computed for one learner serves all),
 and no Pymunk world is ever touched by two threads. Like the training session,
 the worker only publishes frozen data (:class:`LaneUpdate`), at most
 ``frame_hz`` times a second; the screen only flips flags. No textual import.
+
+The race is always serial: with ``[learn] actors`` > 1 each lane would start
+actor processes of its own (4 lanes of N), and the lanes' shared model and
+round-robin turns are what make it a fair race; so its lanes train with
+``actors = 1`` whatever the dashboard's setting (the race screen says so).
 """
 
 from __future__ import annotations
@@ -61,7 +66,7 @@ class RaceSession(Commanded):
         self, make_env: Callable[[], Any], learn: LearnConfig, seed: int, names: tuple[str, ...],
         qstar: Any = None, frame_hz: float = 15.0,
     ) -> None:
-        self.learn = learn
+        self.learn = learn = serial(learn)
         self.seed = seed
         self.qstar = qstar  # a QStarWatch, or None
         self.lanes = [_Lane(i, name, make_env(), learn, seed) for i, name in enumerate(names)]
@@ -139,3 +144,8 @@ class RaceSession(Commanded):
         from uarm_tui.learn.qstar import distance
 
         lane.distances.append((episode, distance(lane.run.values, lane.env, self.learn.discount, self.qstar.qstar)))
+
+
+def serial(learn: LearnConfig) -> LearnConfig:
+    """The settings a race lane trains with: those given, without parallel actors."""
+    return learn if learn.actors == 1 else dataclasses.replace(learn, actors=1)

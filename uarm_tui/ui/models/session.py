@@ -20,6 +20,14 @@ file write), so a key handler never waits on training.
   counter matches it, so a resumed run replays that episode exactly. Each save
   also writes the table's episode CSV and run log (``SessionHistory``), as
   ``train`` does, with the run's own manifest.
+* Parallel actors (``[learn] actors`` > 1, ``uarm-tui --actors N``): the run's
+  actor processes play the episodes and ``run_one`` applies them one by one, so
+  the live metrics follow the learner's order; each frame carries how many each
+  actor contributed. Their episodes are played in other processes, so there are
+  no moves to watch: animated mode and single actions are refused (``watchable``).
+  The processes start with the first episode, stay (idle) while training is
+  paused, and stop at ``max_episodes``, when the run is replaced (reset, load,
+  another learner) and when the worker ends (quitting).
 """
 
 from __future__ import annotations
@@ -71,6 +79,7 @@ class LiveFrame:
     picks: PickMap | None = None  # the greedy policy on every layout, as last measured
     distances: tuple[tuple[int, float], ...] = ()  # (episode, max |Q - Q*| on the greedy path)
     qstar_note: str = ""  # why there are no distances (Q* computing, too large, off)
+    actors: tuple[int, ...] = ()  # parallel actors: the episodes each has contributed to this run (empty: serial)
 
 
 class Publisher(Protocol):
@@ -143,15 +152,22 @@ class TrainingSession(Commanded):
 
     # --- state -------------------------------------------------------------------
     def _install(self, state: RunState, source: Path | None = None) -> None:
+        """Switch to ``state`` (a new run, built first: if it is refused, the old one stays)."""
         old = getattr(self, "run_", None)
         optima = old.solved_optima if old is not None else None  # same scene: reuse the solved optima
+        run = TrainingRun(self.env, state, optima=optima)
+        if old is not None:
+            old.close()  # its actor processes, if any
         self.learn, self.seed, self.agent_name = state.learn, state.seed, state.agent
-        self.run_ = TrainingRun(self.env, state, optima=optima)
+        self.run_ = run
         if self.files is not None:
             self.files.close()
         done = self.run_.progress.episodes
-        self.files = SessionHistory(source, done)  # the table's CSV and log so far, continued by each episode
+        # the table's CSV and log so far, continued by each episode (with an actor column if actors play them)
+        self.files = SessionHistory(source, done, actor_column=state.learn.actors > 1)
         self.run_.observe(self.files)
+        if not self.watchable:  # actors play the episodes: nothing to watch move by move
+            self._set(animated=False, _want_actions=0)
         self.rule_armed = state.stop_reason != STOP_RULE  # once met, the stopping rule no longer pauses
         self.qstar = None
         if self.measure_qstar:
@@ -175,6 +191,17 @@ class TrainingSession(Commanded):
     def progress(self) -> Progress:
         return self.run_.progress
 
+    @property
+    def watchable(self) -> bool:
+        """Can episodes be watched move by move (animated mode, single actions)? Not
+        when parallel actors play them: their moves happen in other processes."""
+        return self.run_.trainer.actors is None
+
+    def actor_counts(self) -> tuple[int, ...]:
+        """The episodes each actor has contributed to this run (empty: a serial run)."""
+        stats = self.run_.actor_stats
+        return () if stats is None else tuple(stats.per_actor)
+
     # --- commands from the UI thread (never block) -------------------------------
     def start(self) -> None:
         self._set(running=True)
@@ -192,12 +219,14 @@ class TrainingSession(Commanded):
             self._cond.notify_all()
 
     def step_action(self) -> None:
+        if not self.watchable:
+            return
         with self._cond:
             self._want_actions += 1
             self._cond.notify_all()
 
     def set_animated(self, animated: bool) -> None:
-        self._set(animated=animated)
+        self._set(animated=animated and self.watchable)
 
     def set_pace(self, pace: float) -> None:
         self._set(pace=pace)
@@ -236,6 +265,12 @@ class TrainingSession(Commanded):
     def run(self, publisher: Publisher) -> None:
         """The worker's body: returns after :meth:`close`."""
         self.publisher = publisher
+        try:
+            self._serve()
+        finally:
+            self.run_.close()  # the actor processes, if any, end with the worker
+
+    def _serve(self) -> None:
         self._publish_between(self.ready_frame("ready"))
         while True:
             with self._cond:
@@ -286,20 +321,26 @@ class TrainingSession(Commanded):
             self.saved_generation = gen
             self.publisher.saved(path)
         else:
-            self._install(cmd.state or RunState(self.learn, self.seed, self.agent_name), cmd.source)
+            try:
+                self._install(cmd.state or RunState(self.learn, self.seed, self.agent_name), cmd.source)
+            except UarmError as exc:  # e.g. a learner that actors cannot play for: the run so far stays
+                self.publisher.failed(str(exc))
+                return
             self.publisher.replaced(cmd.text)
             self._publish_between(self.ready_frame(cmd.text))
 
-    def _pause_with(self, text: str) -> None:
-        """Pause training and say why."""
+    def _pause_with(self, text: str, done: bool = False) -> None:
+        """Pause training and say why; ``done``: nothing more can be played (its actors stop)."""
         self.pause()
+        if done:
+            self.run_.close()
         assert self.publisher is not None
         self.publisher.stopped(text)
 
     def _at_limit(self) -> bool:
         if self.run_.at_limit() != MAX_EPISODES:
             return False
-        self._pause_with(f"max_episodes ({count(self.learn.max_episodes)}) reached; raise it in the config to go on")
+        self._pause_with(f"max_episodes ({count(self.learn.max_episodes)}) reached; raise it in the config to go on", done=True)
         return True
 
     def _after_episode(self, r: Any, stop: str | None) -> bool:
@@ -310,7 +351,7 @@ class TrainingSession(Commanded):
             self._pause_with(f"stopping rule met at episode {count(r.episode)}; space trains on")
             return True
         if stop == MAX_EPISODES:
-            self._pause_with(f"max_episodes ({count(self.learn.max_episodes)}) reached")
+            self._pause_with(f"max_episodes ({count(self.learn.max_episodes)}) reached", done=True)
             return True
         return False
 
@@ -507,7 +548,7 @@ class TrainingSession(Commanded):
         heat, q_obs = self._heat_of(code, title, fresh)
         return LiveFrame(
             scene, heat, len(values), q_obs, chosen, dataclasses.replace(p), eps, in_episode,
-            self._picks, tuple(self._distances), self.qstar_note(),
+            self._picks, tuple(self._distances), self.qstar_note(), self.actor_counts(),
         )
 
     def _heat_of(self, code: int, title: str, fresh: bool) -> tuple[HeatViews, int]:

@@ -97,6 +97,7 @@ class RaceScreen(Screen):
 
         self.ctx = ctx
         self.names = names
+        self.actors = config.actors  # the training screen's setting; the race's lanes train serially
         model = model if model is not None else scene_model(ctx.scene)  # the race's own (its worker is its only user)
         qstar = None
         if ctx.measure_qstar:
@@ -130,7 +131,8 @@ class RaceScreen(Screen):
 
     def _title(self) -> str:
         state = "running" if self.session.running else "paused"
-        return f"uarm-tui · race · scene {self.ctx.scene_label} · seed {self.session.seed} · {len(self.names)} learners · {state}"
+        serial = " · serial (no actors)" if self.actors > 1 else ""  # the race never uses actors: models/race.py
+        return f"uarm-tui · race · scene {self.ctx.scene_label} · seed {self.session.seed} · {len(self.names)} learners{serial} · {state}"
 
     def on_mount(self) -> None:
         for i in range(len(self.names)):

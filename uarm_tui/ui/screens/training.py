@@ -145,7 +145,8 @@ class TrainingScreen(Screen):
 
     def _title(self) -> str:
         c = self.ctx
-        return f"uarm-tui · training · scene {c.scene_label} · seed {self.session.seed} · {self.session.agent_name}"
+        actors = f" · {self.session.learn.actors} actors" if self.session.learn.actors > 1 else ""
+        return f"uarm-tui · training · scene {c.scene_label} · seed {self.session.seed} · {self.session.agent_name}{actors}"
 
     def on_mount(self) -> None:
         getattr(self.app, "sessions", []).append(self.session)
@@ -315,6 +316,7 @@ class TrainingScreen(Screen):
                 table_name=self.table_name,
                 unsaved=s.unsaved,
                 stop_note=self.note,
+                actors=self.frame.actors,
             ),
             self.history,
         )
@@ -353,11 +355,26 @@ class TrainingScreen(Screen):
         self.session.step_episode()
 
     def action_action(self) -> None:
+        if self._refuse_watching("single actions"):
+            return
         self.session.step_action()
 
     def action_animate(self) -> None:
+        if self._refuse_watching("animated mode"):
+            return
         self.session.set_animated(not self.session.animated)
         self._update_metrics()
+
+    def _refuse_watching(self, what: str) -> bool:
+        """With parallel actors the moves happen in their processes: say so, instead of watching."""
+        if self.session.watchable:
+            return False
+        self.notify(
+            f"{what}: the {self.session.learn.actors} actors play the episodes in their own processes, so there are "
+            "no moves to watch here; e runs one episode (open the dashboard with --actors 1 to watch)",
+            severity="warning", timeout=8,
+        )
+        return True
 
     def action_pace(self, direction: int) -> None:
         self.session.set_pace(next_pace(self.session.pace, direction))

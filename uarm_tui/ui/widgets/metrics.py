@@ -1,4 +1,4 @@
-"""The live numbers: episode, epsilon, totals, speed, the last episode, the stop state."""
+"""The live numbers: episode, epsilon, totals, speed, the last episode, the actors, the stop state."""
 
 from __future__ import annotations
 
@@ -25,6 +25,7 @@ class MetricsState:
     table_name: str
     unsaved: bool
     stop_note: str
+    actors: tuple[int, ...] = ()  # parallel actors: episodes each contributed to this run (empty: serial)
 
 
 def _row(label: str, width: int, *phrases: Phrase) -> list[Line]:
@@ -46,6 +47,8 @@ def metrics_lines(m: MetricsState, h: EpisodeHistory, width: int) -> list[Line]:
         s = h.last
         what = Outcome.of(s.success, s.truncated)
         lines += _row("last", width, (f"{count(s.episode)}: {what} {signed(s.reward)} in {count(s.actions)}", ""), (f"({count(s.explorations)} explored)", "grey62"))
+    if m.actors:
+        lines += actor_row(m.actors, h.last.actor if h.last is not None else None, width)
     if m.unsaved:
         saved = ("unsaved", "bold yellow")
     else:  # a table nothing has been learnt into yet has nothing to save, and was never saved
@@ -54,6 +57,13 @@ def metrics_lines(m: MetricsState, h: EpisodeHistory, width: int) -> list[Line]:
     if m.stop_note:
         lines += _row("note", width, (m.stop_note, "italic"))
     return lines
+
+
+def actor_row(counts: tuple[int, ...], last: int | None, width: int) -> list[Line]:
+    """``actors    2: 1,204 + 1,198 episodes   last by actor 1`` (the applied episodes of this run)."""
+    played = (f"{len(counts)}: {' + '.join(count(c) for c in counts)} episodes", "")
+    by = (f"last by actor {last}", "grey62") if last is not None else ("none applied yet", "grey62")
+    return _row("actors", width, played, by)
 
 
 class MetricsPanel(LinesWidget):
