@@ -145,6 +145,16 @@ def add_actor_flags(p: argparse.ArgumentParser, ray: bool = True) -> None:
         )
 
 
+def actor_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """The actor flags given (:func:`add_actor_flags`), as ``[learn]`` keys and values."""
+    out = {name: getattr(args, name) for name in ACTOR_FLAGS if getattr(args, name, None) is not None}
+    if getattr(args, "actors_async", False):
+        out["actor_mode"] = "async"
+    if getattr(args, "actor_epsilon", None) is not None:
+        out["actor_epsilon"] = args.actor_epsilon
+    return out
+
+
 def check_flag(flag: str, value: Any, valid: Range | None, integer: bool) -> Any:
     """Validate one flag value like a config key: ``--epsilon must be in [0, 1], got 2.0``."""
     return check_number(flag, value, valid, integer, None)
@@ -203,10 +213,7 @@ def build_learn(
         if value is not None:
             f = _field(LearnConfig, name)
             values[name] = check_flag(flag, value, f.metadata.get("range"), _is_int(LearnConfig, name))
-    if getattr(args, "actors_async", False):
-        values["actor_mode"] = "async"
-    if getattr(args, "actor_epsilon", None) is not None:
-        values["actor_epsilon"] = args.actor_epsilon
+    values.update({k: v for k, v in actor_settings(args).items() if k not in ACTOR_FLAGS})  # --async, --actor-epsilon
     values["max_episodes"] = max(values["max_episodes"], at_least)
     asked_min = getattr(args, "min_episodes", None) is not None or "min_episodes" in file_learn
     if asked_min and values["min_episodes"] > values["max_episodes"]:

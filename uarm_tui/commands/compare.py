@@ -17,7 +17,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from uarm_tui.commands.common import add_config, add_episodes
+from uarm_tui.commands.common import add_actor_flags, add_config, add_episodes
 from uarm_tui.commands.sweep import add_executor_flags, add_report_flags
 from uarm_tui.errors import UarmError
 
@@ -48,6 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--force", action="store_true", help="discard an existing race in DIR (its rows, curves and figures) "
                    "and start again; without it, a rerun of the same race resumes it")
     add_executor_flags(p)
+    add_actor_flags(p, ray=False)  # --ray is the executor here: each run's actors are local processes of its worker
     g = p.add_argument_group("report")
     add_report_flags(g)
     o = p.add_mutually_exclusive_group()
@@ -60,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     import sys
 
     from uarm_tui.commands.common import build_learn, build_scene, read_config, resolve_episodes
-    from uarm_tui.commands.sweep import close_executor, print_people_json, start_executor
+    from uarm_tui.commands.sweep import close_executor, most_actors, print_people_json, start_executor
     from uarm_tui.learn.config import AGENTS, agents_for
     from uarm_tui.sweep.engine import SweepLatch, run_sweep, stdout_to_stderr
     from uarm_tui.sweep.figures import PLOT_INSTALL, have_matplotlib
@@ -77,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     runs = with_outputs(plan.runs, None, keep_curves=True)
 
     with stdout_to_stderr():
-        executor = start_executor(args, len(runs))  # before any file: "--ray needs Ray" comes first
+        executor = start_executor(args, len(runs), most_actors(runs))  # before any file: "--ray needs Ray" comes first
         try:
             results, curves_dir = open_race(args.out, runs, args.force)
             if results.keys:
@@ -127,7 +128,7 @@ def open_race(out_dir: Path, runs: Any, force: bool) -> tuple[Any, Path]:
 
     from uarm_tui.atomic import ensure_dir
     from uarm_tui.sweep.curves import CURVES_DIR, curves_path
-    from uarm_tui.sweep.results import BUSY, OK, ResultsFile
+    from uarm_tui.sweep.results import BUSY, OK, ResultsFile, uses_actors
 
     out = ensure_dir(out_dir)
     csv_path = out / CSV_NAME
@@ -143,12 +144,12 @@ def open_race(out_dir: Path, runs: Any, force: bool) -> tuple[Any, Path]:
         return row["status"] == OK and not curves_path(curves_dir, row["key"]).exists()
 
     try:
-        results = ResultsFile(csv_path, drop=drop)
+        results = ResultsFile(csv_path, drop=drop, actors=uses_actors(runs))
     except UarmError as exc:
         if not force or exc.problem == BUSY or not os.path.lexists(csv_path):
             raise
         os.unlink(csv_path)  # --force over a file this version cannot read (damaged, or an older version's)
-        results = ResultsFile(csv_path)
+        results = ResultsFile(csv_path, actors=uses_actors(runs))
     if force or results.keys != keys:  # figures of an older or unfinished race: redrawn at the end
         for stale in [out / f"{FIGURE_STEM}.png", out / f"{FIGURE_STEM}.svg"] + (
                 [curves_path(curves_dir, k) for k in keys] if force else []):

@@ -14,7 +14,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from uarm_tui.commands.common import number_type
+from uarm_tui.commands.common import add_actor_flags, number_type
 from uarm_tui.errors import UarmError
 from uarm_tui.settings import Range
 
@@ -45,7 +45,8 @@ def add_executor_flags(p: argparse.ArgumentParser) -> None:
     g = p.add_mutually_exclusive_group()
     g.add_argument(
         "--workers", type=number_type("--workers", WORKERS_RANGE, True), metavar="N",
-        help=f"local worker processes, in {WORKERS_RANGE} (default: every core, {default_workers()} here; 1 runs in this process)",
+        help=f"local worker processes, in {WORKERS_RANGE} (default: every core, {default_workers()} here, divided by the "
+        "most actors a run has, [learn] actors; 1 runs in this process)",
     )
     g.add_argument(
         "--ray", nargs="?", const=LOCAL_RAY, metavar="ADDRESS",
@@ -69,6 +70,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--keep-tables", type=Path, metavar="DIR", help="also save every run's table, episode CSV and log in DIR")
     p.add_argument("--repair", action="store_true", help="drop a torn last line of results.csv (a cut-off write) instead of refusing the file")
     p.add_argument("--retry-failed", action="store_true", help="drop the rows of failed runs from results.csv and run them again")
+    add_actor_flags(p, ray=False)  # every run's actors are local processes of the process that trains it
     g = p.add_argument_group("report")
     g.add_argument("--report", type=Path, metavar="RESULTS.csv", help="print the report of a results file instead of running")
     g.add_argument("--by", metavar="COL,COL", help="group by these columns (default: every setting that varies, but the seed)")
@@ -100,24 +102,31 @@ def run(args: argparse.Namespace) -> int:
     return sweep(args)
 
 
-def make_executor(args: argparse.Namespace, todo: int) -> Any:
+def make_executor(args: argparse.Namespace, todo: int, actors: int = 1) -> Any:
+    """``actors``: the most actor processes a run starts; by default each run then
+    gets that many cores (``default_workers() // actors`` workers, at least one)."""
     from uarm_tui.sweep.executors import PoolExecutor, RayExecutor, SerialExecutor, import_ray
 
     if args.ray is not None:
         import_ray(args.ray or None)  # before anything else: one line if it (or its client) is not installed
         return RayExecutor(args.ray or None)
-    workers = args.workers or default_workers()
+    workers = args.workers or max(1, default_workers() // actors)
     if workers == 1 or todo <= 1:
         return SerialExecutor()
     return PoolExecutor(min(workers, todo))
 
 
-def start_executor(args: argparse.Namespace, todo: int) -> Any:
+def most_actors(runs: Any) -> int:
+    """The most parallel actors any of ``runs`` starts (1: none has actors)."""
+    return max((int(r.learn.get("actors", 1)) for r in runs), default=1)
+
+
+def start_executor(args: argparse.Namespace, todo: int, actors: int = 1) -> Any:
     """The executor, connected if it is Ray (so a cluster that cannot be reached is refused
     before any file is written), and a line on stderr saying which Ray the runs go to."""
     import sys
 
-    executor = make_executor(args, todo)
+    executor = make_executor(args, todo, actors)
     connect = getattr(executor, "connect", None)
     if connect is not None:
         connect()
@@ -137,25 +146,28 @@ def sweep(args: argparse.Namespace) -> int:
     from uarm_tui.atomic import ensure_dir
     from uarm_tui.sweep.engine import SweepLatch, run_sweep, stdout_to_stderr
     from uarm_tui.sweep.executors import PoolExecutor
+    from uarm_tui.commands.common import actor_settings
     from uarm_tui.sweep.plan import load_plan, with_outputs
-    from uarm_tui.sweep.results import ResultsFile
+    from uarm_tui.sweep.results import ResultsFile, uses_actors
 
-    plan = load_plan(args.sweep)
+    plan = load_plan(args.sweep, learn=actor_settings(args))
+    actors = most_actors(plan.runs)
     out = args.out if args.out is not None else Path("sweeps") / args.sweep.stem
     results_path = out / RESULTS_NAME
     if args.dry_run:
         return dry_run(args, plan, results_path)
     with stdout_to_stderr():
-        executor = start_executor(args, len(plan.runs))  # before any file: "--ray needs Ray" comes first
+        executor = start_executor(args, len(plan.runs), actors)  # before any file: "--ray needs Ray" comes first
         try:
             keep = ensure_dir(args.keep_tables) if args.keep_tables is not None else None
             runs = with_outputs(plan.runs, keep)
-            results = ResultsFile(ensure_dir(out) / RESULTS_NAME, repair=args.repair, drop_failed=args.retry_failed)
+            results = ResultsFile(ensure_dir(out) / RESULTS_NAME, repair=args.repair, drop_failed=args.retry_failed,
+                                  actors=uses_actors(runs))
             if results.repaired is not None:
                 print(f"uarm-tui: warning: {results.path}: dropped the torn line {results.repaired} (its run is redone)", file=sys.stderr)
             todo = sum(r.key not in results.keys for r in runs)
             if todo < executor.workers and isinstance(executor, PoolExecutor):
-                executor = make_executor(args, todo)  # no idle workers for a nearly finished sweep
+                executor = make_executor(args, todo, actors)  # no idle workers for a nearly finished sweep
             show = not (args.json or args.quiet) and sys.stderr.isatty()
             try:
                 with SweepLatch(quiet=args.json) as stop:
@@ -209,7 +221,7 @@ def dry_run(args: argparse.Namespace, plan: Any, results_path: Path) -> int:
     if args.ray is not None:
         workers, where = None, "Ray" + (f" at {args.ray}" if args.ray else " (local)")
     else:
-        workers = args.workers or default_workers()
+        workers = args.workers or max(1, default_workers() // most_actors(plan.runs))
         where = "this process" if workers == 1 else f"{workers} worker processes"
     plan_json = {
         "command": "sweep --dry-run", "sweep": str(args.sweep), "results": str(results_path), "runs": len(plan.runs),

@@ -160,10 +160,14 @@ def _table(data: Mapping[str, Any], name: str, where: str | None) -> dict[str, A
     return dict(table)
 
 
-def load_plan(path: str | Path, known_agents: Sequence[str] | None = None) -> Plan:
-    """Read and expand a sweep file; every way it can be wrong is one line naming the key."""
+def load_plan(path: str | Path, known_agents: Sequence[str] | None = None, learn: Mapping[str, Any] | None = None) -> Plan:
+    """Read and expand a sweep file; every way it can be wrong is one line naming the key.
+    ``learn``: settings over the file's ``[learn]`` for every run (an axis of the same key included)."""
     p = Path(path)
-    return expand(read_toml(p), str(p), base_dir=p.parent, known_agents=known_agents)
+    data = read_toml(p)
+    if learn:
+        data = {**data, "learn": {**_table(data, "learn", str(p)), **learn}}
+    return expand(data, str(p), base_dir=p.parent, known_agents=known_agents)
 
 
 def expand(

@@ -13,6 +13,9 @@ sweeps from using one file at once.
 Columns (docs/sweeps.md): the key, ``status`` (``ok`` or ``error``), the
 run's settings (scene name and digest, agent, seed, budget, every learning
 setting), its figures (the run summary's fields), ``error`` and ``wall_time``.
+The parallel-actor settings (``ACTOR_SETTINGS``) are columns only in a file
+created for runs that set one of them: the results of a sweep without actors
+keep the columns they had before actors existed.
 """
 
 from __future__ import annotations
@@ -50,17 +53,27 @@ MAX_ERROR_TEXT = 300
 SYNC_INTERVAL = 0.2  # seconds between fsyncs of appended rows (group commit)
 
 
-def learn_columns() -> tuple[str, ...]:
+ACTOR_SETTINGS = ("actors", "publish_every", "actor_mode", "actor_epsilon")  # columns only where runs set them
+
+
+def learn_columns(actors: bool = True) -> tuple[str, ...]:
+    """Every learning setting (``actors`` False: but the parallel-actor ones)."""
     from uarm_tui.learn.config import LearnConfig
 
     names = tuple(f.name for f in dataclasses.fields(LearnConfig))
     clash = set(names) & set(SETTINGS_COLUMNS + summary_columns() + ("key", "status", "error", "wall_time"))
     assert not clash, f"learning settings named like results columns: {clash}"
-    return names
+    return names if actors else tuple(n for n in names if n not in ACTOR_SETTINGS)
 
 
-def columns() -> tuple[str, ...]:
-    return ("key", "status", *SETTINGS_COLUMNS, *learn_columns(), *summary_columns(), "error", "wall_time")
+def columns(actors: bool = False) -> tuple[str, ...]:
+    """A results file's columns; ``actors``: with the parallel-actor settings."""
+    return ("key", "status", *SETTINGS_COLUMNS, *learn_columns(actors), *summary_columns(), "error", "wall_time")
+
+
+def uses_actors(runs: Iterable[Run]) -> bool:
+    """Does any run set a parallel-actor setting (its file then has their columns)?"""
+    return any(name in r.learn for r in runs for name in ACTOR_SETTINGS)
 
 
 def format_value(value: Any) -> str:
@@ -222,12 +235,14 @@ class ResultsFile:
     under another sweep that is appending to it; a second sweep is refused at once.
 
     ``drop(row)`` removes rows before the sweep runs (their runs are redone), by an
-    atomic rewrite under the lock; ``drop_failed`` drops the failed runs' rows."""
+    atomic rewrite under the lock; ``drop_failed`` drops the failed runs' rows.
+    ``actors``: the runs set parallel-actor settings, so a new file gets their
+    columns, and a file without them is refused; a file with them takes any run."""
 
     def __init__(self, path: Path, *, repair: bool = False, drop_failed: bool = False,
-                 drop: Callable[[Mapping[str, str]], bool] | None = None) -> None:
+                 drop: Callable[[Mapping[str, str]], bool] | None = None, actors: bool = False) -> None:
         self.path = Path(path)
-        self.names = columns()
+        self.names = columns(actors)
         self.repaired: int | None = None
         self.dropped = 0
         self._synced = 0.0
@@ -265,7 +280,14 @@ class ResultsFile:
         raise UarmError(BUSY, self.path)
 
     def _read(self, repair: bool, drop: Callable[[Mapping[str, str]], bool] | None, drop_failed: bool) -> list[dict[str, str]]:
-        contents = read_results(self.path, self.names)
+        contents = read_results(self.path)
+        if contents.header == columns(True) and self.names == columns(False):
+            self.names = contents.header  # a file with the actor columns: its rows keep them, runs without actors too
+        elif contents.header == columns(False) and self.names == columns(True):
+            raise UarmError("has no columns for the parallel-actor settings, which this sweep's runs set ([learn] "
+                            "actors, publish_every, actor_mode, actor_epsilon): write to a new results file (--out)", self.path)
+        if contents.header != tuple(self.names):
+            read_results(self.path, self.names)  # refused, saying how the columns differ
         if contents.torn_line is not None and not repair:
             raise UarmError(torn_message(contents.torn_line), self.path)
         kept = [r for r in contents.rows

@@ -44,6 +44,8 @@ class UarmApp(App):
         self.ctx = ctx
         self.replay = replay
         self.sessions: list = []  # training sessions started here, closed for sure at the end
+        if ctx is not None:
+            start_resource_tracker()  # before Textual captures stderr: parallel actors need it
 
     def close_sessions(self) -> None:
         """Stop every training worker: the interpreter waits for worker threads at exit."""
@@ -200,7 +202,6 @@ def run_dashboard(
     if loaded is not None:
         agent = loaded.agent
     app = UarmApp(DashboardContext(scene, learn, seed, agent, loaded, measure_qstar=True, config=config))
-    start_resource_tracker()
     try:
         app.run()
     finally:
