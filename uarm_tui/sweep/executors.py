@@ -255,7 +255,7 @@ class RayExecutor:
             while True:
                 while queue and not stop.pressed and len(in_flight) < self.workers:
                     run = queue.popleft()
-                    in_flight[remote.remote(task_ref, run)] = run
+                    in_flight[remote.options(num_cpus=run_cpus(run)).remote(task_ref, run)] = run
                 if not in_flight:
                     return
                 ready, _ = ray.wait(list(in_flight), num_returns=1, timeout=0.2)
@@ -277,3 +277,9 @@ class RayExecutor:
             raise
         finally:
             self.close()
+
+
+def run_cpus(run: Run) -> int:
+    """The CPUs a Ray task asks for: one, or one per actor of a run with parallel actors
+    (local processes of the task's worker; the learner mostly waits for them)."""
+    return max(1, int(run.learn.get("actors", 1)))
