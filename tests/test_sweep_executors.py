@@ -315,7 +315,7 @@ def test_json_stdout_holds_only_json_when_something_writes_to_fd_1(tmp_path, mon
     from uarm_tui.commands import sweep as sweep_command
     from uarm_tui.sweep.executors import SerialExecutor
 
-    monkeypatch.setattr(sweep_command, "make_executor", lambda args, todo: SerialExecutor(sweep_fakes.noisy_task))
+    monkeypatch.setattr(sweep_command, "make_executor", lambda args, todo, actors=1: SerialExecutor(sweep_fakes.noisy_task))
     sweep = tmp_path / "tiny.toml"
     sweep.write_text(TINY_SWEEP)
     rc = main(["sweep", str(sweep), "--out", str(tmp_path / "o"), "--json"])

@@ -144,6 +144,27 @@ async def test_watching_moves_is_refused_with_actors(tmp_path, model):
         await pilot.press("q")
 
 
+@run_async
+async def test_switching_to_a_learner_actors_cannot_play_for_is_refused_and_keeps_the_table(tmp_path, model):
+    from uarm_tui.learn.config import TABULAR_AGENTS
+
+    app = make_app(tmp_path, model, ACTORS)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        screen = training(app)
+        await pilot.press("e")
+        await wait_for(pilot, lambda: screen.history.count == 1, what="one episode")
+        await pilot.press("n")
+        await pilot.pause()
+        await pilot.press(*["down"] * TABULAR_AGENTS.index("dyna-q"), "enter")  # the list starts at qlearning
+        await pilot.pause()
+        notes = " ".join(str(n.message) for n in app._notifications)
+        assert "cannot switch to dyna-q" in notes and "count-based bonus" in notes, notes
+        assert screen.session.agent_name == "qlearning" and screen.session.progress.episodes == 1
+        await pilot.press("q")
+        await pilot.press("d")
+
+
 def test_the_race_trains_its_lanes_serially(model):
     race = RaceSession(lambda: PickPlaceEnv(model=model), ACTORS, 0, ("qlearning", "sarsa"))
     assert all(lane.run.trainer.actors is None for lane in race.lanes)

@@ -415,6 +415,13 @@ class TrainingScreen(Screen):
         def chosen(name: str | None) -> None:
             if name is None or name == current:
                 return
+            from uarm_tui.learn.actors.actor import check_actors
+
+            try:
+                check_actors(name, self.session.learn)  # with actors: a learner they can play for
+            except UarmError as exc:
+                self.notify(str(exc), title=f"cannot switch to {name}", severity="error", timeout=10)
+                return
 
             def switch() -> None:
                 self.session.pause()
