@@ -18,16 +18,6 @@ from uarm_tui.sweep.plan import expand
 from uarm_tui.sweep.results import ACTOR_SETTINGS, columns, learn_columns, load_rows
 
 BUDGET = 150
-AXIS_SWEEP = f"""
-[sweep]
-agents = ["qlearning"]
-seeds = "0-1"
-episodes = {BUDGET}
-[learn]
-actors = [1, 2]
-max_episodes = {BUDGET}
-min_episodes = {BUDGET}
-"""
 PLAIN_SWEEP = f"""
 [sweep]
 agents = ["qlearning"]
@@ -37,6 +27,7 @@ episodes = {BUDGET}
 max_episodes = {BUDGET}
 min_episodes = {BUDGET}
 """
+AXIS_SWEEP = PLAIN_SWEEP.replace("[learn]\n", "[learn]\nactors = [1, 2]\n")
 
 
 def header(path) -> list[str]:

@@ -129,8 +129,14 @@ async def test_quitting_and_resetting_stop_the_actor_processes(tmp_path, model):
     wait_until_gone(second)
 
 
+def notes(app: UarmApp) -> str:
+    return " ".join(str(n.message) for n in app._notifications)
+
+
 @run_async
-async def test_watching_moves_is_refused_with_actors(tmp_path, model):
+async def test_watching_moves_and_a_learner_actors_cannot_play_for_are_refused(tmp_path, model):
+    from uarm_tui.learn.config import TABULAR_AGENTS
+
     app = make_app(tmp_path, model, ACTORS)
     async with app.run_test(size=SIZE) as pilot:
         await pilot.pause()
@@ -139,27 +145,14 @@ async def test_watching_moves_is_refused_with_actors(tmp_path, model):
         await pilot.press("a")
         await pilot.pause()
         assert not screen.session.animated and screen.session._want_actions == 0
-        notes = " ".join(str(n.message) for n in app._notifications)
-        assert "no moves to watch" in notes and "animated mode" in notes and "single actions" in notes
-        await pilot.press("q")
-
-
-@run_async
-async def test_switching_to_a_learner_actors_cannot_play_for_is_refused_and_keeps_the_table(tmp_path, model):
-    from uarm_tui.learn.config import TABULAR_AGENTS
-
-    app = make_app(tmp_path, model, ACTORS)
-    async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
-        screen = training(app)
+        assert "no moves to watch" in notes(app) and "animated mode" in notes(app) and "single actions" in notes(app)
         await pilot.press("e")
         await wait_for(pilot, lambda: screen.history.count == 1, what="one episode")
         await pilot.press("n")
         await pilot.pause()
         await pilot.press(*["down"] * TABULAR_AGENTS.index("dyna-q"), "enter")  # the list starts at qlearning
         await pilot.pause()
-        notes = " ".join(str(n.message) for n in app._notifications)
-        assert "cannot switch to dyna-q" in notes and "count-based bonus" in notes, notes
+        assert "cannot switch to dyna-q" in notes(app) and "count-based bonus" in notes(app), notes(app)
         assert screen.session.agent_name == "qlearning" and screen.session.progress.episodes == 1
         await pilot.press("q")
         await pilot.press("d")

@@ -109,7 +109,7 @@ def row_for(run: Run, summary: Mapping[str, Any] | None, error: str | None, wall
         "key": run.key, "status": OK if error is None else ERROR, "scene": run.scene_name,
         "scene_digest": run.scene_digest, "agent": run.agent, "seed": run.seed, "budget": run.budget,
     }
-    row.update({name: run.learn.get(name) for name in learn_columns()})
+    row.update({name: run.learn.get(name) for name in learn_columns(uses_actors((run,)))})
     for name in summary_columns():
         row[name] = None if summary is None else summary.get(name)
     row["error"] = None if error is None else " ".join(error.split())[:MAX_ERROR_TEXT]
@@ -133,9 +133,10 @@ class Contents:
     complete_bytes: int = 0  # length of the file up to its last complete line
 
 
-def read_results(path: Path, expect: Sequence[str] | None = None) -> Contents:
+def read_results(path: Path, expect: Sequence[str] | None = None, also: Sequence[Sequence[str]] = ()) -> Contents:
     """Read and validate a results file. A torn last line is reported in ``torn_line``
-    (never returned as a row); any other damage is a one-line error naming the line."""
+    (never returned as a row); any other damage is a one-line error naming the line.
+    ``expect``: the header it must have (or one of ``also``)."""
     check_regular_file(path, "results file")
     try:
         raw = path.read_bytes()
@@ -156,7 +157,7 @@ def read_results(path: Path, expect: Sequence[str] | None = None) -> Contents:
     header = tuple(_fields(lines[0], path, 1))
     if "key" not in header or "status" not in header:
         raise UarmError("not a sweep results file (its header has no key and status columns)", path)
-    if expect is not None and header != tuple(expect):
+    if expect is not None and header != tuple(expect) and header not in {tuple(a) for a in also}:
         missing = [c for c in expect if c not in header]
         extra = [c for c in header if c not in expect]
         detail = "; ".join(x for x in (
@@ -280,14 +281,13 @@ class ResultsFile:
         raise UarmError(BUSY, self.path)
 
     def _read(self, repair: bool, drop: Callable[[Mapping[str, str]], bool] | None, drop_failed: bool) -> list[dict[str, str]]:
-        contents = read_results(self.path)
-        if contents.header == columns(True) and self.names == columns(False):
+        other = columns(self.names != columns(True))  # the header with (or without) the actor columns
+        contents = read_results(self.path, self.names, also=(other,))
+        if contents.header == columns(True):
             self.names = contents.header  # a file with the actor columns: its rows keep them, runs without actors too
-        elif contents.header == columns(False) and self.names == columns(True):
+        elif contents.header != tuple(self.names):
             raise UarmError("has no columns for the parallel-actor settings, which this sweep's runs set ([learn] "
                             "actors, publish_every, actor_mode, actor_epsilon): write to a new results file (--out)", self.path)
-        if contents.header != tuple(self.names):
-            read_results(self.path, self.names)  # refused, saying how the columns differ
         if contents.torn_line is not None and not repair:
             raise UarmError(torn_message(contents.torn_line), self.path)
         kept = [r for r in contents.rows

@@ -131,7 +131,7 @@ class RaceScreen(Screen):
 
     def _title(self) -> str:
         state = "running" if self.session.running else "paused"
-        serial = " · serial (no actors)" if self.actors > 1 else ""  # the race never uses actors: models/race.py
+        serial = " · no actors" if self.actors > 1 else ""  # the race never uses actors: models/race.py
         return f"uarm-tui · race · scene {self.ctx.scene_label} · seed {self.session.seed} · {len(self.names)} learners{serial} · {state}"
 
     def on_mount(self) -> None:
