@@ -167,7 +167,12 @@ def test_the_race_trains_its_lanes_serially(model):
 def test_the_session_csv_has_the_actor_column_and_a_loaded_csv_keeps_its_own(tmp_path):
     saved = run_headless(SCENE, LearnConfig(actors=2, min_episodes=30, max_episodes=30), 0, save_to=tmp_path / "a.npz")
     assert saved.episodes == 30
-    assert (tmp_path / "a.episodes.csv").read_text().startswith(ACTOR_CSV_HEADER)
+    written = (tmp_path / "a.episodes.csv").read_text()
+    assert written.startswith(ACTOR_CSV_HEADER)
+    from uarm_tui.ui.models.past_episodes import read_history
+
+    history, _ = read_history(tmp_path / "a.npz", 30, 500, 100)  # a loaded table's charts read the actor column too
+    assert history.count == 30 and history.last.actor == int(written.splitlines()[-1].rsplit(",", 1)[1])
     serial = SessionHistory(tmp_path / "a.npz", 30, actor_column=False)  # a table trained with actors, continued serially
     run = TrainingRun(PickPlaceEnv(SCENE), RunState(LearnConfig(), 0))
     serial.on_episode(run, run.run_one()[0])
