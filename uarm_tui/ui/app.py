@@ -44,6 +44,8 @@ class UarmApp(App):
         self.ctx = ctx
         self.replay = replay
         self.sessions: list = []  # training sessions started here, closed for sure at the end
+        if ctx is not None:
+            start_resource_tracker()  # before Textual captures stderr: parallel actors need it
 
     def close_sessions(self) -> None:
         """Stop every training worker: the interpreter waits for worker threads at exit."""
@@ -205,6 +207,21 @@ def run_dashboard(
     finally:
         app.close_sessions()
     return 0
+
+
+def start_resource_tracker() -> None:
+    """Start multiprocessing's resource tracker now, before Textual takes the terminal.
+
+    Parallel actors (``[learn] actors``, also a loaded table's) start processes
+    from the training worker, and the first process start launches the tracker,
+    handing it ``sys.stderr.fileno()``: under Textual that is its capture's -1,
+    and the start fails (``bad value(s) in fds_to_keep``). Once running, it is reused."""
+    try:
+        from multiprocessing import resource_tracker
+
+        resource_tracker.ensure_running()
+    except (ImportError, OSError):  # no tracker on this platform: nothing to start
+        pass
 
 
 def run_replay(path: Path | str) -> int:
