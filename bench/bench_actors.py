@@ -17,7 +17,8 @@ runs), ``rounds-overlap`` (round r + 1 handed out before round r is applied, so
 the actors never wait for the learner; only with ``--overlap``), ``async``
 (``--actors 2 --async``), ``rounds-unshared`` (the actors keep what they
 simulate to themselves: what sharing saves; only with ``--unshared``) and
-``ray`` (``--actors 2 --ray``: a new local Ray; skipped without the ``[ray]``
+``rounds-ape-x`` (actor i explores at epsilon^(1 + 7i/(N-1)); with
+``--apex``) and ``ray`` (``--actors 2 --ray``: a new local Ray; skipped without the ``[ray]``
 extra; its start-up is counted).
 
 Per run it prints wall time, episodes to the stop (staleness may cost episodes),
@@ -107,6 +108,8 @@ def variants_of(args: argparse.Namespace) -> list[tuple[str, dict[str, Any]]]:
         out.append(("rounds" + tag, {"actors": args.actors, "publish_every": k}))
         if args.overlap:
             out.append(("rounds-overlap" + tag, {"actors": args.actors, "publish_every": k}))
+        if args.apex:
+            out.append(("rounds-ape-x" + tag, {"actors": args.actors, "publish_every": k, "actor_epsilon": "ape-x"}))
         if args.unshared:
             out.append(("rounds-unshared" + tag, {"actors": args.actors, "publish_every": k}))
         out.append(("async" + tag, {"actors": args.actors, "publish_every": k, "actor_mode": "async"}))
@@ -187,6 +190,7 @@ def main() -> int:
     p.add_argument("--publish-every", type=int, nargs="+", default=[8])
     p.add_argument("--overlap", action="store_true", help="also measure rounds handed out before the last is applied")
     p.add_argument("--unshared", action="store_true", help="also measure rounds whose actors keep what they simulate to themselves")
+    p.add_argument("--apex", action="store_true", help="also measure rounds with Ape-X's spread of epsilon over the actors")
     p.add_argument("--no-ray", action="store_true")
     args = p.parse_args()
     print(where("not pinned: the actors use every core"))
