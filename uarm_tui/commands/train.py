@@ -125,7 +125,13 @@ def run(args: argparse.Namespace) -> int:
 
     started = time.perf_counter()
     plan = resolve(args)
-    return report(args, plan, execute(args, plan, started))
+    if getattr(args, "ray", None) is None:
+        return report(args, plan, execute(args, plan, started))
+    from uarm_tui.sweep.engine import stdout_to_stderr
+
+    with stdout_to_stderr():  # Ray's own lines ("(raylet) A worker died ...") go to stderr: --json stays JSON
+        outcome = execute(args, plan, started)
+    return report(args, plan, outcome)
 
 
 def resolve(args: argparse.Namespace) -> TrainPlan:

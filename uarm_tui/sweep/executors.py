@@ -184,8 +184,9 @@ class RayExecutor:
     name = "ray"
 
     def __init__(self, address: str | None, task: Task = execute, max_retries: int = MAX_RETRIES,
-                 num_cpus: int | None = None) -> None:
+                 num_cpus: int | None = None, purpose: str = "this sweep") -> None:
         self.address = address
+        self.purpose = purpose  # what a new local Ray is started for (the summary says so)
         self.task = task
         self.max_retries = max_retries
         self.num_cpus = num_cpus
@@ -220,7 +221,7 @@ class RayExecutor:
             from uarm_tui.sweep import watchdog
 
             self._watchdog = watchdog.start(os.getpid())  # its processes die with the sweep, even on SIGKILL
-            self._describe("a new local Ray started for this sweep")
+            self._describe(f"a new local Ray started for {self.purpose}")
         elif self.address.startswith("ray://"):
             self._describe(f"the Ray cluster at {self.address} (Ray Client)")
         else:

@@ -34,13 +34,15 @@ def check_actors(agent: str, learn: LearnConfig) -> None:
 
 
 class Actor:
-    def __init__(self, spec: ActorSpec, values: Any) -> None:
+    def __init__(self, spec: ActorSpec, values: Any, own: Any = None) -> None:
         self.index = spec.index
         self.env = make_env(spec.scene)
         if isinstance(self.env, SharingEnv):
             self.env.share_simulated()
         self.agent = make_agent(spec.agent, None, spec.learn, self.env, spec.seed)
         self.agent.values.receive(values)  # type: ignore[attr-defined]
+        if own is not None:  # a restart: what its own learning had changed (Batch.own), as the lost copy held it
+            self.agent.values.receive(own)  # type: ignore[attr-defined]
         self._marks_tried = isinstance(self.agent, FunctionAgent) and spec.learn.network.untried_first
         # a learner whose table is all it knows also learns on its own copy as it plays, as the serial run
         # does (the learner's rows replace these at the next publication); the others act on the copy alone
@@ -64,9 +66,13 @@ class Actor:
         physics_before = env.simulated_count if sharing else 0
         played = [self.play(a) for a in assignments]
         fresh = env.take_simulated() if sharing else []
+        own = None
+        if self._learns:  # the rows its own learning changed: the next publication replaces them all
+            rows = {t[0] for p in played for t in p.transitions}
+            own = self.agent.values.published(rows) if rows else None  # type: ignore[attr-defined]
         return Batch(
             self.index, played, pickle.dumps(fresh, protocol=pickle.HIGHEST_PROTOCOL) if fresh else b"",
-            (env.simulated_count - physics_before) if sharing else 0, time.perf_counter() - started, duplicated,
+            (env.simulated_count - physics_before) if sharing else 0, time.perf_counter() - started, duplicated, own,
         )
 
     def play(self, a: Assignment) -> Played:

@@ -22,14 +22,14 @@ MAX_RESTARTS = 10  # restarts of one actor in one run before the run gives up
 READY_SECONDS = 120.0  # an actor that has not started by then is not going to
 
 
-def _serve(conn: Any, spec: ActorSpec, values: Any) -> None:
+def _serve(conn: Any, spec: ActorSpec, values: Any, own: Any = None) -> None:
     """A process's whole life: build the actor, then answer requests until told to stop."""
     from uarm_tui.learn.actors.actor import Actor
     from uarm_tui.sweep.lifeline import die_with_parent
 
     die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    actor = Actor(spec, values)
+    actor = Actor(spec, values, own)
     conn.send_bytes(b"ready")
     while True:
         try:
@@ -38,9 +38,15 @@ def _serve(conn: Any, spec: ActorSpec, values: Any) -> None:
             return
         if not data:
             return
-        published, assignments = pickle.loads(data)
-        publication = pickle.loads(published) if published else None
-        conn.send_bytes(pickle.dumps(actor.serve(publication, assignments), protocol=pickle.HIGHEST_PROTOCOL))
+        conn.send_bytes(answer(actor, data))
+
+
+def answer(actor: Any, data: bytes) -> bytes:
+    """An actor's reply to a request made by :func:`request`: its pickled :class:`Batch`
+    (the same for every host: a local process, a Ray actor)."""
+    published, assignments = pickle.loads(data)
+    publication = pickle.loads(published) if published else None
+    return pickle.dumps(actor.serve(publication, assignments), protocol=pickle.HIGHEST_PROTOCOL)
 
 
 class ActorLost(Exception):
@@ -66,15 +72,16 @@ class LocalActors:
         self._procs: list[Any] = [None] * self.n
         self._conns: list[Any] = [None] * self.n
         self._last: list[bytes | None] = [None] * self.n  # each actor's request in flight (resent after a loss)
+        self._own: list[Any] = [None] * self.n  # each actor's Batch.own, from its last reply (a restart starts from it)
         values = full()
         for i in range(self.n):
             self._start(i, values)
         for i in range(self.n):
             self._await_ready(i)
 
-    def _start(self, i: int, values: Any) -> None:
+    def _start(self, i: int, values: Any, own: Any = None) -> None:
         parent, child = self._ctx.Pipe(duplex=True)
-        proc = self._ctx.Process(target=_serve, args=(child, self.specs[i], values), name=f"uarm-tui actor {i}", daemon=True)
+        proc = self._ctx.Process(target=_serve, args=(child, self.specs[i], values, own), name=f"uarm-tui actor {i}", daemon=True)
         proc.start()
         child.close()
         self._procs[i], self._conns[i] = proc, parent
@@ -97,7 +104,7 @@ class LocalActors:
             old.kill()
         old.join(5)
         self._conns[i].close()
-        self._start(i, self.full())
+        self._start(i, self.full(), self._own[i])
         self._await_ready(i)
 
     def submit(self, i: int, request: bytes) -> None:
@@ -131,6 +138,7 @@ class LocalActors:
             try:
                 batch = pickle.loads(self._conns[i].recv_bytes())
                 self._last[i] = None
+                self._own[i] = batch.own
                 return batch
             except (EOFError, ConnectionResetError, OSError):
                 self._recover(i)

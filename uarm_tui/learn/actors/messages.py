@@ -59,7 +59,10 @@ class Batch:
     """An actor's reply: its episodes in the order played, the transitions it
     simulated meanwhile (pickled: the learner passes them on unopened), how many
     that was, its busy seconds, and how many of the transitions that arrived with
-    the request it had simulated already (duplicated physics)."""
+    the request it had simulated already (duplicated physics). ``own``: the rows its
+    own learning on its copy changed meanwhile (a payload of ``published``; None:
+    it learns nothing), which a restart of this actor starts from, on top of the
+    learner's values, so that the restarted copy is the one that was lost."""
 
     actor: int
     played: list[Played]
@@ -67,3 +70,4 @@ class Batch:
     physics: int
     busy: float
     duplicated: int
+    own: Any = None

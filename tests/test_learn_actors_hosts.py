@@ -1,0 +1,159 @@
+"""Where the actors run: Ray actors give the table local processes give; a killed
+actor (a local process, a Ray actor) is started again and changes nothing; Ray
+missing is one line.
+
+Every run goes through the command line and is compared with a run on local
+processes, none killed, by its saved files: the CSV byte for byte, the table's
+arrays byte for byte (its manifest too, but for its creation time).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from cli_helpers import cli
+from uarm_tui.commands import train as train_command
+from uarm_tui.learn.actors.local import LocalActors
+from uarm_tui.sweep.watchdog import start_time
+
+RUN = ("train", "--actors", "2", "--episodes", "1000", "--seed", "3", "--no-replays", "--json")  # 63 rounds of 2 x 8
+
+
+def saved(out_dir):
+    """The run's saved results: its CSV's bytes, and its table's members' bytes (the manifest without ``created``)."""
+    (csv,) = out_dir.glob("*.episodes.csv")
+    (table,) = out_dir.glob("*.npz")
+    with np.load(table, allow_pickle=False) as npz:
+        members = {k: npz[k].tobytes() for k in npz.files if k != "manifest"}
+        manifest = json.loads(bytes(npz["manifest"]))
+    manifest.pop("created")
+    return csv.read_bytes(), members, manifest
+
+
+def train(out_dir, *flags):
+    """The run's actors report (``--json``); Ray's own lines, which ``train`` sends to
+    stderr at the descriptor level, reach this in-process stdout too: skipped."""
+    rc, out, err = cli(*RUN, "--out-dir", str(out_dir), *flags)
+    assert rc == 0, err
+    return json.loads(out.splitlines()[-1])["actors"]
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The run on local processes, none killed."""
+    out = tmp_path_factory.mktemp("reference")
+    report = train(out)
+    assert report["where"] == "local processes" and report["restarts"] == 0 and report["handouts"] == 63
+    return saved(out)
+
+
+class KillingPool:
+    """A pool (local processes or Ray actors) whose actor is killed with SIGKILL around
+    chosen requests: ``kills`` maps a request's number (1: the first) to ``"before"``
+    (killed, and gone, before the request is sent) or ``"after"`` (killed just after:
+    most likely while it plays)."""
+
+    def __init__(self, pool, kills):
+        self.pool = pool
+        self.kills = kills
+        self.requests = 0
+        self.killed = []
+
+    def __getattr__(self, name):
+        return getattr(self.pool, name)
+
+    def submit(self, i, request):
+        self.requests += 1
+        when = self.kills.get(self.requests)
+        if when == "before":
+            self._kill(i)
+        self.pool.submit(i, request)
+        if when == "after":
+            self._kill(i)
+
+    def _kill(self, i):
+        pid = self.pool.pids()[i]
+        born = start_time(pid)
+        os.kill(pid, signal.SIGKILL)
+        deadline = time.monotonic() + 30
+        while start_time(pid) == born and time.monotonic() < deadline:  # gone, or a zombie: its pipes are closed
+            time.sleep(0.01)
+        self.killed.append(pid)
+
+
+def host_killing(monkeypatch, kills):
+    """``train`` hosts its actors in a :class:`KillingPool` (around what ``--ray`` would choose)."""
+    pools = []
+
+    def host_actors(run_, ray):
+        if ray is None:
+            make = LocalActors
+        else:
+            from uarm_tui.learn.actors.ray_actors import ray_pool
+
+            make = ray_pool(ray)
+
+        def factory(specs, full):
+            pools.append(KillingPool(make(specs, full), kills))
+            return pools[-1]
+
+        run_.host_actors(factory)
+
+    monkeypatch.setattr(train_command, "host_actors", host_actors)
+    return pools
+
+
+def test_a_killed_local_actor_is_started_again_and_the_run_is_the_same(tmp_path, monkeypatch, reference):
+    pools = host_killing(monkeypatch, {9: "before", 30: "after", 31: "before"})  # actor 0 in round 5, actor 1 in 15 and 16
+    report = train(tmp_path)
+    (pool,) = pools
+    assert len(pool.killed) == 3 and len(set(pool.killed)) == 3  # three different processes
+    assert report["restarts"] >= 2  # the "before" kills always cost a restart; the "after" one, unless it had replied
+    assert report["applied"] == [504, 496]
+    assert saved(tmp_path) == reference
+
+
+@pytest.fixture
+def ray():
+    return pytest.importorskip("ray", reason="Ray is not installed (pip install 'uarm-tui[ray]'); CI installs it")
+
+
+def test_ray_actors_give_the_table_local_processes_give_and_leave_no_ray_running(tmp_path, reference, ray):
+    report = train(tmp_path, "--ray")
+    assert report["where"].startswith("Ray actors (a new local Ray started for these actors, ")
+    assert report["restarts"] == 0 and report["applied"] == [504, 496]
+    assert saved(tmp_path) == reference
+    assert not ray.is_initialized()  # the Ray started for the actors was shut down
+
+
+def test_a_killed_ray_actor_is_started_again_and_the_run_is_the_same(tmp_path, monkeypatch, reference, ray):
+    pools = host_killing(monkeypatch, {9: "before", 31: "before"})
+    report = train(tmp_path, "--ray")
+    (pool,) = pools
+    assert len(set(pool.killed)) == 2 and pool.pids() != pool.killed
+    assert report["restarts"] == 2
+    assert saved(tmp_path) == reference
+    assert not ray.is_initialized()
+
+
+def test_ray_missing_is_one_line_naming_the_extra(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "ray", None)  # import ray raises ImportError
+    rc, out, err = cli(*RUN, "--out-dir", str(tmp_path / "o"), "--ray")
+    assert rc == 2 and out == ""
+    assert err == "uarm-tui: error: --ray needs Ray, which is not installed here: pip install 'uarm-tui[ray]'\n"
+    assert not (tmp_path / "o").exists()
+
+
+def test_the_ray_client_missing_is_one_line_naming_the_extra(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "grpc", None)  # Ray without ray[client]
+    rc, out, err = cli(*RUN, "--out-dir", str(tmp_path / "o"), "--ray", "ray://127.0.0.1:10001")
+    assert rc == 2 and out == "" and err.count("\n") == 1
+    assert "--ray ray://127.0.0.1:10001 needs the Ray Client, which is not installed here: pip install 'uarm-tui[ray]'" in err
+    assert not (tmp_path / "o").exists()

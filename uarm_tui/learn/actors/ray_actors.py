@@ -1,0 +1,180 @@
+"""Actors as Ray actors (``train --actors N --ray [ADDRESS]``): on a new local Ray, a
+running cluster (``auto``, ``HOST:PORT``) or through the Ray Client (``ray://HOST:PORT``).
+
+The pool protocol of :class:`~uarm_tui.learn.actors.local.LocalActors`, so the
+learner (this process) cannot tell them apart: each Ray actor holds one
+:class:`~uarm_tui.learn.actors.actor.Actor` and answers the same request bytes
+(:func:`~uarm_tui.learn.actors.local.answer`), so a seed gives the same table on
+Ray as on local processes. Ray is reached as sweeps reach it
+(:class:`~uarm_tui.sweep.executors.RayExecutor`: the same addresses, one-line
+errors and, for a local Ray, the watchdog).
+
+Each actor asks Ray for one CPU: it plays episodes without pause, so on a
+cluster Ray spreads the actors one core each. The learner is not a Ray task and
+takes none of Ray's CPUs, so on a 2-core machine 2 actors fill a local Ray of 2
+CPUs and the learner runs beside them, as with local processes (a local Ray is
+given at least N CPUs, so N actors always fit; a cluster with fewer than N CPUs
+is refused in one line rather than left waiting).
+
+A lost actor (its process killed, its node gone: ``RayActorError``) is started
+again here, not by Ray (``max_restarts=0``): Ray would rebuild it from the
+values it was first given, while it must start from the values the learner
+last published (``full()``) and be given its request again, as a lost local
+process is. Nothing the learner has applied is lost, and in rounds the
+replayed request gives the same episodes.
+"""
+
+from __future__ import annotations
+
+import os
+import pickle
+import signal
+from typing import Any, Callable
+
+from uarm_tui.errors import UarmError
+from uarm_tui.learn.actors.local import MAX_RESTARTS, READY_SECONDS, ActorLost, answer
+from uarm_tui.learn.actors.messages import ActorSpec, Batch
+
+ACTOR_CPUS = 1  # Ray CPUs per actor (see the module's docstring)
+
+
+def ray_pool(address: str) -> Callable[[list[ActorSpec], Callable[[], Any]], "RayActors"]:
+    """A pool factory for :meth:`~uarm_tui.learn.run.TrainingRun.host_actors`. Ray (and,
+    for ``ray://``, its client) must be importable now: refused in one line before any
+    file is written. Ray itself is reached when the actors start."""
+    from uarm_tui.sweep.executors import import_ray
+
+    import_ray(address)
+
+    def factory(specs: list[ActorSpec], full: Callable[[], Any]) -> RayActors:
+        return RayActors(specs, full, address)
+
+    return factory
+
+
+class RayHostedActor:
+    """One Ray actor's state: an actor answering requests, as a local process does."""
+
+    def __init__(self, spec: ActorSpec, values: Any, own: Any = None) -> None:
+        from uarm_tui.learn.actors.actor import Actor
+
+        try:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)  # the learner decides what a Ctrl-C means
+        except ValueError:  # not the worker's main thread: Ray's own handling stands
+            pass
+        self.actor = Actor(spec, values, own)
+
+    def pid(self) -> int:
+        return os.getpid()
+
+    def serve(self, request: bytes) -> bytes:
+        return answer(self.actor, request)
+
+
+class RayActors:
+    """N Ray actors; the learner stays in the calling process. ``address``: ``"local"``
+    (a new local Ray of our own), ``"auto"``, ``HOST:PORT`` or ``ray://HOST:PORT``."""
+
+    def __init__(self, specs: list[ActorSpec], full: Callable[[], Any], address: str = "local") -> None:
+        from uarm_tui.sweep.executors import LOCAL_RAY, RayExecutor
+
+        self.specs = specs
+        self.full = full
+        self.n = len(specs)
+        self.restarts = 0
+        self._restarts = [0] * self.n
+        self._actors: list[Any] = [None] * self.n
+        self._pids: list[int] = [0] * self.n
+        self._refs: list[Any] = [None] * self.n  # each actor's reply in flight
+        self._last: list[bytes | None] = [None] * self.n  # each actor's request in flight (resent after a loss)
+        self._own: list[Any] = [None] * self.n  # each actor's Batch.own, from its last reply (a restart starts from it)
+        local = address == LOCAL_RAY
+        self._connection = RayExecutor(
+            None if local else address, num_cpus=max(os.cpu_count() or 1, self.n) if local else None, purpose="these actors",
+        )
+        ray, _ = self._connection.connect()
+        self._ray = ray
+        try:
+            cpus = self._connection.workers
+            if cpus < self.n * ACTOR_CPUS:
+                raise UarmError(
+                    f"--actors {self.n} on Ray needs {self.n * ACTOR_CPUS} CPUs (one per actor); "
+                    f"{self._connection.cluster.rsplit(', ', 1)[0]} has {cpus}"
+                )
+            self.where = f"Ray actors ({self._connection.cluster})"
+            self._remote = ray.remote(num_cpus=ACTOR_CPUS, max_restarts=0)(RayHostedActor)
+            values = ray.put(full())  # stored once for every actor
+            for i in range(self.n):
+                self._actors[i] = self._remote.remote(specs[i], values)
+            self._await_ready(list(range(self.n)))
+        except BaseException:
+            self.close()
+            raise
+
+    def _await_ready(self, which: list[int]) -> None:
+        ray = self._ray
+        refs = [self._actors[i].pid.remote() for i in which]
+        try:
+            pids = ray.get(refs, timeout=READY_SECONDS)
+        except ray.exceptions.GetTimeoutError:
+            raise ActorLost(f"Ray actors {which} did not start in {READY_SECONDS:g} s") from None
+        except ray.exceptions.RayActorError as exc:
+            raise ActorLost(f"a Ray actor died while starting: {' '.join(str(exc).split())[:300]}") from None
+        for i, pid in zip(which, pids):
+            self._pids[i] = pid
+
+    def _restart(self, i: int) -> None:
+        self._restarts[i] += 1
+        self.restarts += 1
+        if self._restarts[i] > MAX_RESTARTS:
+            raise ActorLost(f"actor {i} was lost {self._restarts[i]} times")
+        self._kill(i)
+        self._actors[i] = self._remote.remote(self.specs[i], self.full(), self._own[i])
+        self._await_ready([i])
+
+    def _kill(self, i: int) -> None:
+        try:
+            self._ray.kill(self._actors[i], no_restart=True)
+        except Exception:  # gone already, or its cluster is
+            pass
+
+    def submit(self, i: int, request: bytes) -> None:
+        """Send actor ``i`` a request made by :func:`~uarm_tui.learn.actors.local.request`."""
+        self._last[i] = request
+        self._refs[i] = self._actors[i].serve.remote(request)
+
+    def ready(self, timeout: float) -> list[int]:
+        """Actors whose reply (or loss) is waiting, after at most ``timeout`` seconds."""
+        by_ref = {ref: i for i, ref in enumerate(self._refs) if ref is not None}
+        if not by_ref:
+            return []
+        wait = self._ray.wait
+        done, _ = wait(list(by_ref), num_returns=1, timeout=timeout)
+        if done:
+            done, _ = wait(list(by_ref), num_returns=len(by_ref), timeout=0)
+        return sorted(by_ref[r] for r in done)
+
+    def collect(self, i: int) -> Batch:
+        """Actor ``i``'s reply to its request (started again and asked again if lost)."""
+        lost = self._ray.exceptions.RayActorError
+        while True:
+            try:
+                batch = pickle.loads(self._ray.get(self._refs[i]))  # our own actor's Batch, as local.py reads it
+                self._refs[i] = self._last[i] = None
+                self._own[i] = batch.own
+                return batch
+            except lost:
+                self._restart(i)
+                self._refs[i] = self._actors[i].serve.remote(self._last[i])
+
+    def pids(self) -> list[int]:
+        """Each actor's process id (on its node), as it last started."""
+        return list(self._pids)
+
+    def close(self) -> None:
+        """Kill the actors, and shut down a Ray started for them."""
+        for i in range(self.n):
+            if self._actors[i] is not None:
+                self._kill(i)
+                self._actors[i] = None
+        self._connection.close()
