@@ -38,11 +38,10 @@ def saved(out_dir):
 
 
 def train(out_dir, *flags):
-    """The run's actors report (``--json``); Ray's own lines, which ``train`` sends to
-    stderr at the descriptor level, reach this in-process stdout too: skipped."""
+    """The run's actors report (``--json``: stdout holds one JSON object and nothing else)."""
     rc, out, err = cli(*RUN, "--out-dir", str(out_dir), *flags)
     assert rc == 0, err
-    return json.loads(out.splitlines()[-1])["actors"]
+    return json.loads(out)["actors"]
 
 
 @pytest.fixture(scope="module")
@@ -90,6 +89,7 @@ class KillingPool:
 
 def host_killing(monkeypatch, kills):
     """``train`` hosts its actors in a :class:`KillingPool` (around what ``--ray`` would choose)."""
+    kills = {int(k): v for k, v in kills.items()}
     pools = []
 
     def host_actors(run_, ray):
@@ -111,7 +111,7 @@ def host_killing(monkeypatch, kills):
 
 
 def test_a_killed_local_actor_is_started_again_and_the_run_is_the_same(tmp_path, monkeypatch, reference):
-    pools = host_killing(monkeypatch, {9: "before", 30: "after", 31: "before"})  # actor 0 in round 5, actor 1 in 15 and 16
+    pools = host_killing(monkeypatch, {9: "before", 30: "after", 31: "before"})  # actor 0 in round 5, 1 in 15, 0 in 16
     report = train(tmp_path)
     (pool,) = pools
     assert len(pool.killed) == 3 and len(set(pool.killed)) == 3  # three different processes
@@ -125,22 +125,41 @@ def ray():
     return pytest.importorskip("ray", reason="Ray is not installed (pip install 'uarm-tui[ray]'); CI installs it")
 
 
-def test_ray_actors_give_the_table_local_processes_give_and_leave_no_ray_running(tmp_path, reference, ray):
-    report = train(tmp_path, "--ray")
+KILLING_RUNNER = """
+import json, sys
+import pytest
+sys.path.insert(0, sys.argv[1])
+import test_learn_actors_hosts as t
+from uarm_tui.cli import main
+pools = t.host_killing(pytest.MonkeyPatch(), json.loads(sys.argv[2]))
+rc = main(sys.argv[3:])
+pool = pools[0]
+import ray
+left = {"killed": pool.killed, "pids": pool.pids(), "restarts": pool.restarts, "ray_running": ray.is_initialized()}
+sys.stderr.write("POOL " + json.dumps(left) + "\\n")
+sys.exit(rc)
+"""
+
+
+def test_ray_actors_give_the_table_local_processes_give_even_when_killed(tmp_path, reference, ray):
+    """``--ray``: a new local Ray, shut down at the end; two actors killed mid-run, started
+    again; the table and CSV of local processes none killed. In a process of its own,
+    with its real stdout: Ray's line about the lost worker ("(raylet) A worker died
+    ...") must not reach it, so that --json stays JSON."""
+    import subprocess
+
+    kills = {"9": "before", "31": "before"}  # actor 0 in round 5, actor 0 in round 16
+    command = [sys.executable, "-c", KILLING_RUNNER, os.path.dirname(__file__), json.dumps(kills),
+               *RUN, "--out-dir", str(tmp_path), "--ray"]
+    done = subprocess.run(command, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    report = json.loads(done.stdout)["actors"]  # the whole of stdout: one JSON object
+    pool = json.loads(done.stderr.rsplit("POOL ", 1)[1])
+    assert len(set(pool["killed"])) == 2 and not set(pool["pids"]) & set(pool["killed"])
+    assert report["restarts"] == pool["restarts"] == 2 and report["applied"] == [504, 496]
     assert report["where"].startswith("Ray actors (a new local Ray started for these actors, ")
-    assert report["restarts"] == 0 and report["applied"] == [504, 496]
+    assert not pool["ray_running"]  # the Ray started for the actors was shut down
     assert saved(tmp_path) == reference
-    assert not ray.is_initialized()  # the Ray started for the actors was shut down
-
-
-def test_a_killed_ray_actor_is_started_again_and_the_run_is_the_same(tmp_path, monkeypatch, reference, ray):
-    pools = host_killing(monkeypatch, {9: "before", 31: "before"})
-    report = train(tmp_path, "--ray")
-    (pool,) = pools
-    assert len(set(pool.killed)) == 2 and pool.pids() != pool.killed
-    assert report["restarts"] == 2
-    assert saved(tmp_path) == reference
-    assert not ray.is_initialized()
 
 
 def test_ray_missing_is_one_line_naming_the_extra(tmp_path, monkeypatch):
