@@ -4,8 +4,8 @@ a new local Ray (``--ray``) and on a separate Ray cluster started here with
 
 Prints each one's wall time (the command's own, start-up included, and the run's
 ``wall_time`` from its JSON) as a ratio of the local processes' measured here, and
-checks that all three saved the same table (its arrays and manifest but for
-``created``) and the same episode CSV, byte for byte. Exit status 1 if not.
+checks that all three saved the same table (its values' checksum, and its manifest
+but for ``created``) and the same episode CSV, byte for byte. Exit status 1 if not.
 
     python bench/bench_actors_ray.py                                   # default scene, 2,000 episodes
     python bench/bench_actors_ray.py --config scenes/wide.toml --episodes 3000
@@ -31,7 +31,7 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+from uarm_tui.learn.storage import load_table, table_checksum
 
 
 def load() -> str:
@@ -44,14 +44,14 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
-def saved(out: Path) -> tuple[bytes, dict, dict]:
+def saved(out: Path) -> tuple[bytes, str, dict]:
+    """The run's CSV bytes, its table's checksum (the values' bytes) and its manifest but for ``created``."""
     (csv,) = out.glob("*.episodes.csv")
     (table,) = out.glob("*.npz")
-    with np.load(table, allow_pickle=False) as npz:
-        members = {k: npz[k].tobytes() for k in npz.files if k != "manifest"}
-        manifest = json.loads(bytes(npz["manifest"]))
+    loaded = load_table(table)
+    manifest = dict(loaded.manifest)
     manifest.pop("created")
-    return csv.read_bytes(), members, manifest
+    return csv.read_bytes(), table_checksum(loaded.values), manifest
 
 
 def train(flags: list[str], out: Path, env: dict[str, str]) -> tuple[float, dict]:

@@ -178,35 +178,13 @@ def test_the_ray_client_missing_is_one_line_naming_the_extra(tmp_path, monkeypat
     assert not (tmp_path / "o").exists()
 
 
-class OneCpuCluster:
-    """Just enough of Ray for a cluster of one CPU (``ray.init`` joins it)."""
-
-    def __init__(self):
-        self.calls = []
-
-    def is_initialized(self):
-        return False
-
-    def init(self, address=None, **kwargs):
-        self.calls.append(address)
-
-        class Context:
-            address_info = {"gcs_address": "127.0.0.1:4242"}
-
-        return Context()
-
-    def cluster_resources(self):
-        return {"CPU": 1.0}
-
-    def shutdown(self):
-        self.calls.append("shutdown")
-
-
 def test_a_cluster_with_fewer_cpus_than_actors_is_refused_in_one_line(tmp_path, monkeypatch):
-    fake = OneCpuCluster()
+    from test_sweep_executors import FakeRay  # a cluster of 3 CPUs
+
+    fake = FakeRay()
     monkeypatch.setitem(sys.modules, "ray", fake)
-    rc, out, err = cli(*RUN, "--out-dir", str(tmp_path / "o"), "--ray", "auto")
+    rc, out, err = cli(*RUN, "--out-dir", str(tmp_path / "o"), "--ray", "auto", "--actors", "4")
     assert rc == 2 and out == "" and err.count("\n") == 1, err
-    assert "--actors 2 on Ray needs 2 CPUs (one per actor); the Ray cluster at 127.0.0.1:4242 has 1" in err
+    assert "--actors 4 on Ray needs 4 CPUs (one per actor); the Ray cluster at 127.0.0.1:4242 has 3" in err
     assert fake.calls == ["auto", "shutdown"]  # joined, refused, left
     assert not list((tmp_path / "o").glob("*.npz")) and not list((tmp_path / "o").glob("*.csv"))
