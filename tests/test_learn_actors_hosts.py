@@ -45,12 +45,20 @@ def train(out_dir, *flags):
 
 
 @pytest.fixture(scope="module")
-def reference(tmp_path_factory):
-    """The run on local processes, none killed."""
-    out = tmp_path_factory.mktemp("reference")
-    report = train(out)
-    assert report["where"] == "local processes" and report["restarts"] == 0 and report["handouts"] == 63
-    return saved(out)
+def references(tmp_path_factory):
+    """The run of an agent on local processes, none killed (each made once: ask before
+    setting up kills)."""
+    made = {}
+
+    def reference(agent="qlearning"):
+        if agent not in made:
+            out = tmp_path_factory.mktemp(f"reference-{agent}")
+            report = train(out, "--agent", agent)
+            assert report["where"] == "local processes" and report["restarts"] == 0 and report["handouts"] == 63
+            made[agent] = saved(out)
+        return made[agent]
+
+    return reference
 
 
 class KillingPool:
@@ -110,9 +118,11 @@ def host_killing(monkeypatch, kills):
     return pools
 
 
-def test_a_killed_local_actor_is_started_again_and_the_run_is_the_same(tmp_path, monkeypatch, reference):
+@pytest.mark.parametrize("agent", ["qlearning", "sarsa"])  # sarsa: an on-policy update deferred to the next step
+def test_a_killed_local_actor_is_started_again_and_the_run_is_the_same(tmp_path, monkeypatch, references, agent):
+    reference = references(agent)  # before the kills are set up
     pools = host_killing(monkeypatch, {9: "before", 30: "after", 31: "before"})  # actor 0 in round 5, 1 in 15, 0 in 16
-    report = train(tmp_path)
+    report = train(tmp_path, "--agent", agent)
     (pool,) = pools
     assert len(pool.killed) == 3 and len(set(pool.killed)) == 3  # three different processes
     assert report["restarts"] >= 2  # the "before" kills always cost a restart; the "after" one, unless it had replied
@@ -141,7 +151,7 @@ sys.exit(rc)
 """
 
 
-def test_ray_actors_give_the_table_local_processes_give_even_when_killed(tmp_path, reference, ray):
+def test_ray_actors_give_the_table_local_processes_give_even_when_killed(tmp_path, references, ray):
     """``--ray``: a new local Ray, shut down at the end; two actors killed mid-run, started
     again; the table and CSV of local processes none killed. In a process of its own,
     with its real stdout: Ray's line about the lost worker ("(raylet) A worker died
@@ -159,7 +169,7 @@ def test_ray_actors_give_the_table_local_processes_give_even_when_killed(tmp_pat
     assert report["restarts"] == pool["restarts"] == 2 and report["applied"] == [504, 496]
     assert report["where"].startswith("Ray actors (a new local Ray started for these actors, ")
     assert not pool["ray_running"]  # the Ray started for the actors was shut down
-    assert saved(tmp_path) == reference
+    assert saved(tmp_path) == references()
 
 
 def test_ray_missing_is_one_line_naming_the_extra(tmp_path, monkeypatch):
