@@ -198,3 +198,17 @@ def test_a_cluster_with_fewer_cpus_than_actors_is_refused_in_one_line(tmp_path, 
     assert "--actors 4 on Ray needs 4 CPUs (one per actor); the Ray cluster at 127.0.0.1:4242 has 3" in err
     assert fake.calls == ["auto", "shutdown"]  # joined, refused, left
     assert not list((tmp_path / "o").glob("*.npz")) and not list((tmp_path / "o").glob("*.csv"))
+
+
+def test_a_killed_function_learners_actor_remembers_the_pairs_it_tried(tmp_path, monkeypatch):
+    """linear-q explores untried pairs first (``[learn.network] untried_first``): which
+    pairs an actor tried is part of its copy, and a restarted one is told them."""
+    run = ("train", "--config", "scenes/wide-features.toml", "--agent", "linear-q", "--actors", "2",
+           "--episodes", "96", "--seed", "3", "--no-replays", "--json")
+    rc, out, err = cli(*run, "--out-dir", str(tmp_path / "reference"))
+    assert rc == 0, err
+    pools = host_killing(monkeypatch, {7: "before"})  # actor 0 in round 4 of 6
+    rc, out, err = cli(*run, "--out-dir", str(tmp_path / "killed"))
+    assert rc == 0, err
+    assert json.loads(out)["actors"]["restarts"] == 1 and len(pools[0].killed) == 1
+    assert saved(tmp_path / "killed") == saved(tmp_path / "reference")

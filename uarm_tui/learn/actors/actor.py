@@ -15,8 +15,10 @@ import random
 import time
 from typing import Any
 
+import numpy as np
+
 from uarm_tui.errors import UarmError
-from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch, Played, Publication
+from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch, Played, Publication, Restore
 from uarm_tui.learn.agents import FunctionAgent, make_agent
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.episode import run_episode
@@ -34,16 +36,21 @@ def check_actors(agent: str, learn: LearnConfig) -> None:
 
 
 class Actor:
-    def __init__(self, spec: ActorSpec, values: Any, own: Any = None) -> None:
+    def __init__(self, spec: ActorSpec, values: Any, restore: Restore | None = None) -> None:
         self.index = spec.index
         self.env = make_env(spec.scene)
         if isinstance(self.env, SharingEnv):
             self.env.share_simulated()
         self.agent = make_agent(spec.agent, None, spec.learn, self.env, spec.seed)
         self.agent.values.receive(values)  # type: ignore[attr-defined]
-        if own is not None:  # a restart: what its own learning had changed (Batch.own), as the lost copy held it
-            self.agent.values.receive(own)  # type: ignore[attr-defined]
         self._marks_tried = isinstance(self.agent, FunctionAgent) and spec.learn.network.untried_first
+        self._tried: set[tuple[bytes, int]] = set()  # the pairs tried so far (what Batch.tried reports the new ones of)
+        if restore is not None:  # a restart: the copy as it was lost
+            if restore.own is not None:
+                self.agent.values.receive(restore.own)  # type: ignore[attr-defined]
+            for obs, action in restore.tried:
+                self.agent.note_tried(obs, action)  # type: ignore[attr-defined]
+                self._tried.add((_state_key(obs), action))
         # a learner whose table is all it knows also learns on its own copy as it plays, as the serial run
         # does (the learner's rows replace these at the next publication); the others act on the copy alone
         self._learns = bool(getattr(self.agent, "table_is_everything", False))
@@ -73,7 +80,18 @@ class Actor:
         return Batch(
             self.index, played, pickle.dumps(fresh, protocol=pickle.HIGHEST_PROTOCOL) if fresh else b"",
             (env.simulated_count - physics_before) if sharing else 0, time.perf_counter() - started, duplicated, own,
+            self._newly_tried(played) if self._marks_tried else (),
         )
+
+    def _newly_tried(self, played: list[Played]) -> tuple[tuple[Any, int], ...]:
+        new = []
+        for p in played:
+            for obs, action, *_ in p.transitions:
+                key = (_state_key(obs), action)
+                if key not in self._tried:
+                    self._tried.add(key)
+                    new.append((obs, action))
+        return tuple(new)
 
     def play(self, a: Assignment) -> Played:
         transitions: list[tuple[Any, int, float, Any, bool]] = []
@@ -91,3 +109,8 @@ class Actor:
         )
         steps = tuple(r.steps) if r.steps is not None else None  # built here: the learner's env need not rebuild them
         return Played(a, dataclasses.replace(r, steps=steps, actor=self.index, rng=a.seed), transitions)
+
+
+def _state_key(obs: Any) -> bytes:
+    """An observation's float32 bytes: what names a state to a function learner's tried pairs."""
+    return np.asarray(obs, dtype=np.float32).tobytes()

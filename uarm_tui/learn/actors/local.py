@@ -4,8 +4,9 @@ Each process ignores SIGINT (the learner decides what a Ctrl-C means: finish the
 round, save, exit) and dies with the learner (``PR_SET_PDEATHSIG``). The
 learner pickles a publication once for every actor. A process that dies (killed,
 out of memory) is started again from the values the learner last published
-(:class:`~uarm_tui.learn.actors.driver.ActorDriver` keeps that copy) and given
-its request again: nothing the learner has applied is lost, and in rounds the
+(:class:`~uarm_tui.learn.actors.driver.ActorDriver` keeps that copy) and what
+its own copy held beyond them (:class:`~uarm_tui.learn.actors.messages.Restore`),
+and given its request again: nothing the learner has applied is lost, and in rounds the
 replayed request gives the same episodes.
 """
 
@@ -15,21 +16,21 @@ import pickle
 import signal
 from typing import Any, Callable
 
-from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch
+from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch, Restore
 
 ACTOR_PRELOAD = ["uarm_tui.sweep.forkserver_lifeline", "uarm_tui.learn.actors.actor", "uarm_tui.sim.factory"]
 MAX_RESTARTS = 10  # restarts of one actor in one run before the run gives up
 READY_SECONDS = 120.0  # an actor that has not started by then is not going to
 
 
-def _serve(conn: Any, spec: ActorSpec, values: Any, own: Any = None) -> None:
+def _serve(conn: Any, spec: ActorSpec, values: Any, restore: Restore | None = None) -> None:
     """A process's whole life: build the actor, then answer requests until told to stop."""
     from uarm_tui.learn.actors.actor import Actor
     from uarm_tui.sweep.lifeline import die_with_parent
 
     die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    actor = Actor(spec, values, own)
+    actor = Actor(spec, values, restore)
     conn.send_bytes(b"ready")
     while True:
         try:
@@ -72,16 +73,16 @@ class LocalActors:
         self._procs: list[Any] = [None] * self.n
         self._conns: list[Any] = [None] * self.n
         self._last: list[bytes | None] = [None] * self.n  # each actor's request in flight (resent after a loss)
-        self._own: list[Any] = [None] * self.n  # each actor's Batch.own, from its last reply (a restart starts from it)
+        self._restore = [Restore() for _ in range(self.n)]  # what a restart needs beyond full(), from the replies
         values = full()
         for i in range(self.n):
             self._start(i, values)
         for i in range(self.n):
             self._await_ready(i)
 
-    def _start(self, i: int, values: Any, own: Any = None) -> None:
+    def _start(self, i: int, values: Any, restore: Restore | None = None) -> None:
         parent, child = self._ctx.Pipe(duplex=True)
-        proc = self._ctx.Process(target=_serve, args=(child, self.specs[i], values, own), name=f"uarm-tui actor {i}", daemon=True)
+        proc = self._ctx.Process(target=_serve, args=(child, self.specs[i], values, restore), name=f"uarm-tui actor {i}", daemon=True)
         proc.start()
         child.close()
         self._procs[i], self._conns[i] = proc, parent
@@ -104,7 +105,7 @@ class LocalActors:
             old.kill()
         old.join(5)
         self._conns[i].close()
-        self._start(i, self.full(), self._own[i])
+        self._start(i, self.full(), self._restore[i])
         self._await_ready(i)
 
     def submit(self, i: int, request: bytes) -> None:
@@ -138,7 +139,7 @@ class LocalActors:
             try:
                 batch = pickle.loads(self._conns[i].recv_bytes())
                 self._last[i] = None
-                self._own[i] = batch.own
+                self._restore[i].take(batch)
                 return batch
             except (EOFError, ConnectionResetError, OSError):
                 self._recover(i)

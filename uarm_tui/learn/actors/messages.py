@@ -59,10 +59,8 @@ class Batch:
     """An actor's reply: its episodes in the order played, the transitions it
     simulated meanwhile (pickled: the learner passes them on unopened), how many
     that was, its busy seconds, and how many of the transitions that arrived with
-    the request it had simulated already (duplicated physics). ``own``: the rows its
-    own learning on its copy changed meanwhile (a payload of ``published``; None:
-    it learns nothing), which a restart of this actor starts from, on top of the
-    learner's values, so that the restarted copy is the one that was lost."""
+    the request it had simulated already (duplicated physics). ``own`` and ``tried``:
+    what its copy now holds beyond the learner's values (see :class:`Restore`)."""
 
     actor: int
     played: list[Played]
@@ -70,4 +68,21 @@ class Batch:
     physics: int
     busy: float
     duplicated: int
-    own: Any = None
+    own: Any = None  # the rows its own learning changed meanwhile (a payload of ``published``), or None
+    tried: tuple[tuple[Any, int], ...] = ()  # the (obs, action) pairs it tried for the first time meanwhile
+
+
+class Restore:
+    """What a restarted actor needs beyond the learner's values for its copy to be the
+    one that was lost (so that a kill changes nothing): the rows its own learning
+    changed in its last batch (every older one the learner has published since), and
+    every pair it has tried (the untried-first optimism of a function learner).
+    A pool keeps one per actor and :meth:`take` s each reply."""
+
+    def __init__(self) -> None:
+        self.own: Any = None
+        self.tried: list[tuple[Any, int]] = []  # bounded by the pairs the actor can see
+
+    def take(self, batch: Batch) -> None:
+        self.own = batch.own
+        self.tried.extend(batch.tried)

@@ -19,8 +19,9 @@ is refused in one line rather than left waiting).
 A lost actor (its process killed, its node gone: ``RayActorError``) is started
 again here, not by Ray (``max_restarts=0``): Ray would rebuild it from the
 values it was first given, while it must start from the values the learner
-last published (``full()``) and be given its request again, as a lost local
-process is. Nothing the learner has applied is lost, and in rounds the
+last published (``full()``) and what its copy held beyond them
+(:class:`~uarm_tui.learn.actors.messages.Restore`), and be given its request
+again, as a lost local process is. Nothing the learner has applied is lost, and in rounds the
 replayed request gives the same episodes.
 """
 
@@ -33,7 +34,7 @@ from typing import Any, Callable
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.actors.local import MAX_RESTARTS, READY_SECONDS, ActorLost, answer
-from uarm_tui.learn.actors.messages import ActorSpec, Batch
+from uarm_tui.learn.actors.messages import ActorSpec, Batch, Restore
 
 ACTOR_CPUS = 1  # Ray CPUs per actor (see the module's docstring)
 
@@ -55,14 +56,14 @@ def ray_pool(address: str) -> Callable[[list[ActorSpec], Callable[[], Any]], "Ra
 class RayHostedActor:
     """One Ray actor's state: an actor answering requests, as a local process does."""
 
-    def __init__(self, spec: ActorSpec, values: Any, own: Any = None) -> None:
+    def __init__(self, spec: ActorSpec, values: Any, restore: Restore | None = None) -> None:
         from uarm_tui.learn.actors.actor import Actor
 
         try:
             signal.signal(signal.SIGINT, signal.SIG_IGN)  # the learner decides what a Ctrl-C means
         except ValueError:  # not the worker's main thread: Ray's own handling stands
             pass
-        self.actor = Actor(spec, values, own)
+        self.actor = Actor(spec, values, restore)
 
     def pid(self) -> int:
         return os.getpid()
@@ -87,7 +88,7 @@ class RayActors:
         self._pids: list[int] = [0] * self.n
         self._refs: list[Any] = [None] * self.n  # each actor's reply in flight
         self._last: list[bytes | None] = [None] * self.n  # each actor's request in flight (resent after a loss)
-        self._own: list[Any] = [None] * self.n  # each actor's Batch.own, from its last reply (a restart starts from it)
+        self._restore = [Restore() for _ in range(self.n)]  # what a restart needs beyond full(), from the replies
         local = address == LOCAL_RAY
         self._connection = RayExecutor(
             None if local else address, num_cpus=max(os.cpu_count() or 1, self.n) if local else None, purpose="these actors",
@@ -129,7 +130,7 @@ class RayActors:
         if self._restarts[i] > MAX_RESTARTS:
             raise ActorLost(f"actor {i} was lost {self._restarts[i]} times")
         self._kill(i)
-        self._actors[i] = self._remote.remote(self.specs[i], self.full(), self._own[i])
+        self._actors[i] = self._remote.remote(self.specs[i], self.full(), self._restore[i])
         self._await_ready([i])
 
     def _kill(self, i: int) -> None:
@@ -161,7 +162,7 @@ class RayActors:
             try:
                 batch = pickle.loads(self._ray.get(self._refs[i]))  # our own actor's Batch, as local.py reads it
                 self._refs[i] = self._last[i] = None
-                self._own[i] = batch.own
+                self._restore[i].take(batch)
                 return batch
             except lost:
                 self._restart(i)
