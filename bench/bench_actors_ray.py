@@ -1,6 +1,7 @@
 """Actors on Ray: the same run (``train --actors 2``, one seed) on local processes, on
 a new local Ray (``--ray``) and on a separate Ray cluster started here with
-``ray start --head`` (``--ray HOST:PORT``), in one run.
+``ray start --head`` (``--ray auto``, with ``RAY_ADDRESS`` naming that cluster),
+in one run.
 
 Prints each one's wall time (the command's own, start-up included, and the run's
 ``wall_time`` from its JSON) as a ratio of the local processes' measured here, and
@@ -143,12 +144,13 @@ def main() -> int:
         t0 = time.perf_counter()
         cluster = Cluster(max(args.actors, os.cpu_count() or 1))
         print(f"ray start --head: {time.perf_counter() - t0:.1f} s to come up at {cluster.address}")
-        hosts = {"local processes": [], "new local Ray": ["--ray"], "Ray cluster": ["--ray", cluster.address]}
+        joined = dict(env, RAY_ADDRESS=cluster.address)  # what `--ray auto` joins (never another user's cluster)
+        hosts = {"local processes": ([], env), "new local Ray": (["--ray"], env), "Ray cluster": (["--ray", "auto"], joined)}
         with tempfile.TemporaryDirectory() as tmp:
             for r in range(args.rounds):
-                for name, extra in hosts.items():
+                for name, (extra, environment) in hosts.items():
                     out = Path(tmp) / f"{name.replace(' ', '-')}-{r}"
-                    wall, report = train(flags + extra, out, env)
+                    wall, report = train(flags + extra, out, environment)
                     results.setdefault(name, saved(out))
                     if saved(out) != results[name]:
                         print(f"{name}: round {r + 1} saved a different run from round 1")
