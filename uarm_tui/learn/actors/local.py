@@ -4,8 +4,9 @@ Each process ignores SIGINT (the learner decides what a Ctrl-C means: finish the
 round, save, exit) and dies with the learner (``PR_SET_PDEATHSIG``). The
 learner pickles a publication once for every actor. A process that dies (killed,
 out of memory) is started again from the values the learner last published
-(:class:`~uarm_tui.learn.actors.driver.ActorDriver` keeps that copy) and given
-its request again: nothing the learner has applied is lost, and in rounds the
+(:class:`~uarm_tui.learn.actors.driver.ActorDriver` keeps that copy) and what
+its own copy held beyond them (:class:`~uarm_tui.learn.actors.messages.Restore`),
+and given its request again: nothing the learner has applied is lost, and in rounds the
 replayed request gives the same episodes.
 """
 
@@ -17,22 +18,22 @@ import signal
 from typing import Any, Callable
 
 from uarm_tui.errors import UarmError
+from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch, Restore
 from uarm_tui.settings import one_line
-from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch
 
 ACTOR_PRELOAD = ["uarm_tui.sweep.forkserver_lifeline", "uarm_tui.learn.actors.actor", "uarm_tui.sim.factory"]
 MAX_RESTARTS = 10  # restarts of one actor in one run before the run gives up
 READY_SECONDS = 120.0  # an actor that has not started by then is not going to
 
 
-def _serve(conn: Any, spec: ActorSpec, values: Any) -> None:
+def _serve(conn: Any, spec: ActorSpec, values: Any, restore: Restore | None = None) -> None:
     """A process's whole life: build the actor, then answer requests until told to stop."""
     from uarm_tui.learn.actors.actor import Actor
     from uarm_tui.sweep.lifeline import die_with_parent
 
     die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    actor = Actor(spec, values)
+    actor = Actor(spec, values, restore)
     conn.send_bytes(b"ready")
     while True:
         try:
@@ -41,13 +42,19 @@ def _serve(conn: Any, spec: ActorSpec, values: Any) -> None:
             return
         if not data:
             return
-        published, assignments = pickle.loads(data)
-        publication = pickle.loads(published) if published else None
-        try:
-            reply: Any = actor.serve(publication, assignments)
-        except Exception as exc:  # a bug, not a loss: say it once, do not start the actor again
-            reply = ActorFailed(spec.index, f"{type(exc).__name__}: {exc}")
-        conn.send_bytes(pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL))
+        conn.send_bytes(answer(actor, data))
+
+
+def answer(actor: Any, data: bytes) -> bytes:
+    """An actor's reply to a request made by :func:`request`: its pickled :class:`Batch`
+    (the same for every host: a local process, a Ray actor), or :class:`ActorFailed`."""
+    published, assignments = pickle.loads(data)
+    publication = pickle.loads(published) if published else None
+    try:
+        reply: Any = actor.serve(publication, assignments)
+    except Exception as exc:  # a bug, not a loss: say it once, do not start the actor again
+        reply = ActorFailed(actor.index, f"{type(exc).__name__}: {exc}")
+    return pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -84,15 +91,16 @@ class LocalActors:
         self._procs: list[Any] = [None] * self.n
         self._conns: list[Any] = [None] * self.n
         self._last: list[bytes | None] = [None] * self.n  # each actor's request in flight (resent after a loss)
+        self._restore = [Restore() for _ in range(self.n)]  # what a restart needs beyond full(), from the replies
         values = full()
         for i in range(self.n):
             self._start(i, values)
         for i in range(self.n):
             self._await_ready(i)
 
-    def _start(self, i: int, values: Any) -> None:
+    def _start(self, i: int, values: Any, restore: Restore | None = None) -> None:
         parent, child = self._ctx.Pipe(duplex=True)
-        proc = self._ctx.Process(target=_serve, args=(child, self.specs[i], values), name=f"uarm-tui actor {i}", daemon=True)
+        proc = self._ctx.Process(target=_serve, args=(child, self.specs[i], values, restore), name=f"uarm-tui actor {i}", daemon=True)
         proc.start()
         child.close()
         self._procs[i], self._conns[i] = proc, parent
@@ -115,7 +123,7 @@ class LocalActors:
             old.kill()
         old.join(5)
         self._conns[i].close()
-        self._start(i, self.full())
+        self._start(i, self.full(), self._restore[i])
         self._await_ready(i)
 
     def submit(self, i: int, request: bytes) -> None:
@@ -151,6 +159,7 @@ class LocalActors:
                 self._last[i] = None
                 if isinstance(batch, ActorFailed):
                     raise batch.error()
+                self._restore[i].take(batch)
                 return batch
             except (EOFError, ConnectionResetError, OSError):
                 self._recover(i)
