@@ -15,11 +15,11 @@ import random
 import time
 from typing import Any
 
-import numpy as np
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch, Played, Publication, Restore
 from uarm_tui.learn.agents import FunctionAgent, make_agent
+from uarm_tui.learn.agents.function_base import tried_key
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.episode import run_episode
 from uarm_tui.sim.factory import make_env
@@ -49,9 +49,9 @@ class Actor:
         if restore is not None:  # a restart: the copy as it was lost
             if restore.own is not None:
                 self.agent.values.receive(restore.own)  # type: ignore[attr-defined]
-            for obs, action in restore.tried:
-                self.agent.note_tried(obs, action)  # type: ignore[attr-defined]
-                self._tried.add((_state_key(obs), action))
+            if restore.tried:
+                self.agent.tried_elsewhere(restore.tried)  # type: ignore[attr-defined]
+                self._tried.update(restore.tried)
         # a learner whose table is all it knows also learns on its own copy as it plays, as the serial run
         # does (the learner's rows replace these at the next publication); the others act on the copy alone
         self._learns = bool(getattr(self.agent, "table_is_everything", False))
@@ -62,13 +62,16 @@ class Actor:
         env: Any = self.env
         sharing = self.sharing
         duplicated = 0
+        heard_of: list[tuple[bytes, int]] = []  # pairs others tried, new here (a restart needs them too)
         if publication is not None:
             if publication.values is not None:
                 self.agent.values.receive(publication.values)  # type: ignore[attr-defined]
             if self._marks_tried:
                 for source, pairs in publication.tried:
                     if source != self.index:
-                        self.agent.tried_elsewhere(pairs)  # type: ignore[attr-defined]
+                        heard_of.extend(p for p in pairs if p not in self._tried)
+                        self._tried.update(pairs)
+                self.agent.tried_elsewhere(heard_of)  # type: ignore[attr-defined]
             if sharing:
                 for source, blob in publication.simulated:
                     if source == self.index:
@@ -86,17 +89,18 @@ class Actor:
         return Batch(
             self.index, played, pickle.dumps(fresh, protocol=pickle.HIGHEST_PROTOCOL) if fresh else b"",
             (env.simulated_count - physics_before) if counts else 0, time.perf_counter() - started, duplicated, own,
-            self._newly_tried(played) if self._marks_tried else (),
+            (*heard_of, *self._newly_tried(played)) if self._marks_tried else (),
         )
 
-    def _newly_tried(self, played: list[Played]) -> tuple[tuple[Any, int], ...]:
+    def _newly_tried(self, played: list[Played]) -> tuple[tuple[bytes, int], ...]:
+        """The pairs this actor tried for the first time in ``played`` (as tried_key, action)."""
         new = []
         for p in played:
             for obs, action, *_ in p.transitions:
-                key = (_state_key(obs), action)
+                key = (tried_key(obs), action)
                 if key not in self._tried:
                     self._tried.add(key)
-                    new.append((obs, action))
+                    new.append(key)
         return tuple(new)
 
     def play(self, a: Assignment) -> Played:
@@ -115,8 +119,3 @@ class Actor:
         )
         steps = tuple(r.steps) if r.steps is not None else None  # built here: the learner's env need not rebuild them
         return Played(a, dataclasses.replace(r, steps=steps, actor=self.index, rng=a.seed), transitions)
-
-
-def _state_key(obs: Any) -> bytes:
-    """An observation's float32 bytes: what names a state to a function learner's tried pairs."""
-    return np.asarray(obs, dtype=np.float32).tobytes()

@@ -72,7 +72,7 @@ class Batch:
     busy: float
     duplicated: int
     own: Any = None  # the rows its own learning changed meanwhile (a payload of ``published``), or None
-    tried: tuple[tuple[Any, int], ...] = ()  # the (obs, action) pairs it tried for the first time meanwhile
+    tried: tuple[tuple[bytes, int], ...] = ()  # (tried_key, action) pairs it tried, or heard of, for the first time meanwhile
 
 
 class Restore:
@@ -84,7 +84,7 @@ class Restore:
 
     def __init__(self) -> None:
         self.own: Any = None
-        self.tried: list[tuple[Any, int]] = []  # bounded by the pairs the actor can see
+        self.tried: list[tuple[bytes, int]] = []  # (tried_key, action): bounded by the pairs the actor can see
 
     def take(self, batch: Batch) -> None:
         self.own = batch.own
