@@ -45,6 +45,11 @@ class Actor:
         # a learner whose table is all it knows also learns on its own copy as it plays, as the serial run
         # does (the learner's rows replace these at the next publication); the others act on the copy alone
         self._learns = bool(getattr(self.agent, "table_is_everything", False))
+        # what that learning overwrote, put back before the next request: each request plays on the values
+        # published with it and its own learning only, so an actor started again plays it the same
+        self._local: dict[tuple[Any, int], float] = {}
+        if self._learns:
+            self.agent.update_hook = lambda obs, action, old, *rest: self._local.setdefault((obs, action), old)
 
     def serve(self, publication: Publication | None, assignments: list[Assignment]) -> Batch:
         """Take in the publication, then play the assignments in order."""
@@ -52,6 +57,11 @@ class Actor:
         env = self.env
         sharing = isinstance(env, SharingEnv)
         duplicated = 0
+        if self._local:
+            rows = self.agent.values.rows  # type: ignore[attr-defined]
+            for (obs, action), old in self._local.items():
+                rows[obs][action] = old
+            self._local.clear()
         if publication is not None:
             if publication.values is not None:
                 self.agent.values.receive(publication.values)  # type: ignore[attr-defined]

@@ -1,0 +1,123 @@
+"""Parallel actors under faults: Ctrl-C finishes the round, saves consistent files, exits
+130 and resumes with ``--table --force``; an actor process killed mid-run is started
+again and the run is the run it would have been. (The rest: test_learn_actors.py.)"""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import pytest
+
+from uarm_tui.learn.actors.local import LocalActors
+from uarm_tui.learn.config import LearnConfig
+from uarm_tui.learn.run import TrainingRun
+from uarm_tui.learn.run_state import RunState
+from uarm_tui.learn.storage import load_table, table_checksum
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.factory import make_env
+
+from cli_helpers import cli
+from test_learn_actors import K, round_actor, rows, table_bytes, train
+from test_reliability_interrupts import LONG, Proc, assert_consistent
+
+pytestmark = pytest.mark.skipif(os.name != "posix", reason="POSIX signals")
+
+
+# --- 3. Ctrl-C and resume -------------------------------------------------------------------
+def test_ctrl_c_finishes_the_round_saves_consistent_files_and_resumes(work):
+    out, n, pause = work / "out", 2, 250
+    proc = Proc(work, "train", "--seed", "4", "--actors", str(n), "--no-replays", "--quiet", "--out-dir", "out", "--name", "cut",
+                "--episodes", "600", *LONG, UARM_TUI_PAUSE_AT_EPISODE=str(pause))
+    proc.wait_marker()
+    proc.signal(signal.SIGINT)
+    rc, stdout, err = proc.finish()
+    assert rc == 130, err
+    assert "Traceback" not in err
+    stopped = -(-pause // (n * K)) * n * K  # the end of the round episode 250 belongs to: 256
+    assert f"{stopped} episodes (interrupted)" in stdout
+    assert f"interrupted after episode {stopped}" in err
+    assert_consistent(out, "cut", stopped)  # the CSV's last episode is the table's count, the sha256 matches
+    assert load_table(out / "cut.npz").manifest["stop_reason"] == "interrupted"
+    assert [int(r[-1]) for r in rows(out / "cut.episodes.csv")] == [round_actor(e, n) for e in range(1, stopped + 1)]
+
+    rc, _, err = cli("train", "--table", "out/cut.npz", "--force", "--episodes", str(600 - stopped), "--no-replays", "--json",
+                     "--out-dir", "out")
+    assert rc == 0, err
+    assert_consistent(out, "cut", 600)
+    resumed = rows(out / "cut.episodes.csv")
+    assert len(resumed[0]) == 8  # still the actor column
+    # the resumed run hands out rounds from episode 257 on, actor 0 first
+    assert [int(r[-1]) for r in resumed] == [round_actor(e, n) for e in range(1, 601)]
+
+    whole = train("--seed", "4", "--actors", str(n), "--episodes", "600", *LONG, "--no-replays", "--out-dir", "out", "--name", "whole")
+    uninterrupted = rows(whole["csv"])
+    assert resumed[:stopped] == uninterrupted[:stopped]
+    # What is true (and documented here): with overlap, round r + 1 plays on the values
+    # published after round r - 1. A resumed run's first round plays on every value
+    # applied before the stop, so from episode 257 on it is not the uninterrupted run.
+    assert resumed[stopped:] != uninterrupted[stopped:]
+
+
+def test_a_resumed_actor_run_is_itself_reproducible(work):
+    first = train("--seed", "4", "--actors", "2", "--episodes", "48", "--no-replays", "--out-dir", "a", "--name", "x")
+    train("--seed", "4", "--actors", "2", "--episodes", "48", "--no-replays", "--out-dir", "b", "--name", "x")
+    for d in ("a", "b"):
+        train("--table", f"{d}/x.npz", "--force", "--episodes", "40", "--no-replays", "--out-dir", d)
+    assert table_bytes("a/x.npz") == table_bytes("b/x.npz")
+    assert (work / "a" / "x.episodes.csv").read_bytes() == (work / "b" / "x.episodes.csv").read_bytes()
+    assert load_table(first["table"]).manifest["progress"]["episodes"] == 88
+
+
+# --- a lost actor -----------------------------------------------------------------------------
+class KillingActors(LocalActors):
+    """Local actors, one of which is killed (SIGKILL) once: just before its ``at``-th
+    request is sent (``when = "before"``) or just after (``"after"``: mid-play)."""
+
+    def __init__(self, *args, victim: int = 1, at: int = 6, when: str = "after", **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self.victim, self.at, self.when, self.sent = victim, at, when, 0
+
+    def _kill(self) -> None:
+        proc = self._procs[self.victim]
+        os.kill(proc.pid, signal.SIGKILL)
+        proc.join(10)
+
+    def submit(self, i: int, request: bytes) -> None:
+        hit = False
+        if i == self.victim:
+            self.sent += 1
+            hit = self.sent == self.at
+        if hit and self.when == "before":
+            self._kill()
+        super().submit(i, request)
+        if hit and self.when == "after":
+            self._kill()
+
+
+def actor_run(agent: str, episodes: int, mode: str = "rounds", killer: dict | None = None) -> tuple[str, int]:
+    learn = LearnConfig(actors=2, actor_mode=mode, max_episodes=episodes, min_episodes=episodes)
+    run = TrainingRun(make_env(SceneConfig()), RunState(learn, 3, agent))
+    results = []
+    if killer is not None:
+        run.host_actors(lambda specs, full: KillingActors(specs, full, **killer))
+    summary = run.execute(episodes)
+    results = summary.actor_report
+    assert summary.episodes == episodes
+    return table_checksum(run.values), results["restarts"]
+
+
+@pytest.mark.parametrize("agent", ["qlearning", "sarsa", "double-q"])
+@pytest.mark.parametrize("when", ["before", "after"])
+def test_a_killed_actor_is_started_again_and_the_run_is_unchanged(agent, when):
+    episodes = 600
+    reference, restarts = actor_run(agent, episodes)
+    assert restarts == 0
+    killed, restarts = actor_run(agent, episodes, killer={"at": 20, "when": when})
+    assert restarts == 1
+    assert killed == reference
+
+
+def test_a_killed_actor_in_async_mode_is_started_again_and_the_run_finishes():
+    checksum, restarts = actor_run("qlearning", 300, mode="async", killer={"at": 5, "when": "after"})
+    assert restarts == 1 and len(checksum) == 64
