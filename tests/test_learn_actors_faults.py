@@ -4,8 +4,12 @@ again and the run is the run it would have been. (The rest: test_learn_actors.py
 
 from __future__ import annotations
 
+import json
 import os
 import signal
+import subprocess
+import sys
+import time
 
 import pytest
 
@@ -19,7 +23,7 @@ from uarm_tui.sim.factory import make_env
 
 from cli_helpers import cli
 from test_learn_actors import K, round_actor, rows, table_bytes, train
-from test_reliability_interrupts import LONG, Proc, assert_consistent
+from test_reliability_interrupts import LONG, TIMEOUT, Proc, assert_consistent
 
 pytestmark = pytest.mark.skipif(os.name != "posix", reason="POSIX signals")
 
@@ -57,6 +61,32 @@ def test_ctrl_c_finishes_the_round_saves_consistent_files_and_resumes(work):
     # published after round r - 1. A resumed run's first round plays on every value
     # applied before the stop, so from episode 257 on it is not the uninterrupted run.
     assert resumed[stopped:] != uninterrupted[stopped:]
+
+
+@pytest.mark.parametrize("mode", [[], ["--async"]], ids=["rounds", "async"])
+def test_ctrl_c_at_a_terminal_reaches_every_process_and_only_the_learner_acts_on_it(work, mode):
+    """A terminal's Ctrl-C goes to the whole process group: the actors (and their fork
+    server) ignore it, and the learner finishes the batch it has, saves and exits 130.
+    Async applies an actor's K episodes together, so it also stops on a multiple of K."""
+    marker = work / "paused"
+    env = dict(os.environ, UARM_TUI_PAUSE_AT_EPISODE="100", UARM_TUI_PAUSE_MARKER=str(marker), UARM_TUI_PAUSE_SECONDS="60")
+    p = subprocess.Popen(
+        [sys.executable, "-m", "uarm_tui", "train", "--seed", "4", "--actors", "2", *mode, "--no-replays", "--json",
+         "--out-dir", "out", "--name", "cut", "--episodes", "600", *LONG],
+        cwd=work, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+    )
+    deadline = time.monotonic() + TIMEOUT
+    while not marker.exists():
+        assert p.poll() is None and time.monotonic() < deadline, p.communicate()
+        time.sleep(0.01)
+    os.killpg(p.pid, signal.SIGINT)
+    out, err = p.communicate(timeout=TIMEOUT)
+    assert p.returncode == 130, err
+    assert "Traceback" not in err
+    result = json.loads(out)
+    stopped = -(-100 // (2 * K)) * 2 * K if not mode else -(-100 // K) * K
+    assert result["episodes"] == stopped and result["actors"]["restarts"] == 0
+    assert_consistent(work / "out", "cut", stopped)
 
 
 def test_a_resumed_actor_run_is_itself_reproducible(work):
