@@ -281,26 +281,18 @@ def test_ape_x_epsilon_shows_in_each_actors_csv_rows(work):
 
 
 # --- 10. every learner that takes actors, deterministically ---------------------------------
-FEATURES = """[scene]
-observation = "features"
-
-[learn.network]
-hidden_units = 8
-batch_size = 8
-learning_starts = 16
-replay_size = 500
-"""
+NETWORK = {"hidden_units": 8, "batch_size": 4, "learning_starts": 8, "replay_size": 200}  # tiny: a test, not a study
+FEATURES = '[scene]\nobservation = "features"\n\n[learn.network]\n' + "".join(f"{k} = {v}\n" for k, v in NETWORK.items())
 
 
-@pytest.mark.parametrize(
-    "agent, config",
-    [
-        ("qlearning", None), ("sarsa", None), ("expected-sarsa", None), ("double-q", None), ("random", None),
-        ("dyna-q", "[learn]\nexploration_bonus = 0\nplanning_steps = 3\n"),
-        ("prioritized-sweeping", "[learn]\nexploration_bonus = 0\nplanning_steps = 3\n"),
-        ("linear-q", FEATURES), ("dqn", FEATURES),
-    ],
-)
+NO_BONUS = "[learn]\nexploration_bonus = 0\nplanning_steps = 3\n"
+LEARNERS = [
+    ("qlearning", None), ("sarsa", None), ("expected-sarsa", None), ("double-q", None), ("random", None),
+    ("dyna-q", NO_BONUS), ("prioritized-sweeping", NO_BONUS), ("linear-q", FEATURES), ("dqn", FEATURES),
+]
+
+
+@pytest.mark.parametrize("agent, config", LEARNERS, ids=[a for a, _ in LEARNERS])
 def test_every_learner_with_actors_is_deterministic(work, agent, config):
     if agent == "dqn":
         pytest.importorskip("torch")
