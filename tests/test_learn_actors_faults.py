@@ -125,16 +125,16 @@ class KillingActors(LocalActors):
             self._kill()
 
 
-def actor_run(agent: str, episodes: int, mode: str = "rounds", killer: dict | None = None) -> tuple[str, int]:
+def actor_run(
+    agent: str, episodes: int, mode: str = "rounds", killer: dict | None = None, max_actions: int = 100
+) -> tuple[str, int]:
     learn = LearnConfig(actors=2, actor_mode=mode, max_episodes=episodes, min_episodes=episodes)
-    run = TrainingRun(make_env(SceneConfig()), RunState(learn, 3, agent))
-    results = []
+    run = TrainingRun(make_env(SceneConfig(max_actions=max_actions)), RunState(learn, 3, agent))
     if killer is not None:
         run.host_actors(lambda specs, full: KillingActors(specs, full, **killer))
     summary = run.execute(episodes)
-    results = summary.actor_report
     assert summary.episodes == episodes
-    return table_checksum(run.values), results["restarts"]
+    return table_checksum(run.values), summary.actor_report["restarts"]
 
 
 @pytest.mark.parametrize("agent", ["qlearning", "sarsa", "double-q"])
@@ -146,6 +146,16 @@ def test_a_killed_actor_is_started_again_and_the_run_is_unchanged(agent, when):
     killed, restarts = actor_run(agent, episodes, killer={"at": 20, "when": when})
     assert restarts == 1
     assert killed == reference
+
+
+@pytest.mark.parametrize("when", ["before", "after"])
+def test_a_killed_sarsa_actor_whose_last_episode_was_cut_short_is_started_again_unchanged(when):
+    """Episodes of at most 5 actions (the optimum's length) are often truncated; SARSA
+    defers a truncated episode's last update to the next episode's start. Actor 1's 9th
+    request ended with one (episode 144), which its restarted self never played."""
+    reference, _ = actor_run("sarsa", 300, max_actions=5)
+    killed, restarts = actor_run("sarsa", 300, killer={"at": 10, "when": when}, max_actions=5)
+    assert restarts == 1 and killed == reference
 
 
 def test_a_killed_actor_in_async_mode_is_started_again_and_the_run_finishes():

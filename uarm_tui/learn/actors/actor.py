@@ -73,6 +73,8 @@ class Actor:
                     duplicated += len(entries) - env.add_simulated(entries)
         physics_before = env.simulated_count if sharing else 0
         played = [self.play(a) for a in assignments]
+        if self._learns:
+            self.agent.flush()  # a deferred update (SARSA's after a truncation) ends with the request: put back next time
         fresh = env.take_simulated() if sharing else []
         return Batch(
             self.index, played, pickle.dumps(fresh, protocol=pickle.HIGHEST_PROTOCOL) if fresh else b"",
