@@ -147,7 +147,7 @@ def test_a_resumed_csv_keeps_its_header_whatever_the_actors(work):
     assert [r[-1] for r in got] == [str(round_actor(e, 2)) for e in range(1, 33)] + [""] * 10  # the learner's own: no actor
 
 
-@pytest.mark.parametrize("actor", ["x", "-1", "1.5", "1234"])
+@pytest.mark.parametrize("actor", ["x", "-1", "1.5", "1234", str(MAX_ACTORS)])
 def test_a_damaged_actor_field_is_refused_on_resume(work, actor):
     result = train("--seed", "2", "--actors", "2", "--episodes", "16", "--no-replays", "--out-dir", "out")
     csv = Path(result["csv"])

@@ -28,6 +28,7 @@ from typing import TYPE_CHECKING, Any, Callable, Iterator
 from uarm_tui.atomic import StreamingFile, check_regular_file, describe_os_error
 from uarm_tui.bounded_read import LineTooLong, capped_lines
 from uarm_tui.errors import UarmError
+from uarm_tui.learn.config import MAX_ACTORS
 
 if TYPE_CHECKING:
     from uarm_tui.learn.episode import Agent, EpisodeResult
@@ -76,8 +77,8 @@ def _row_problem(fields: list[str], actor_column: bool = False) -> str | None:
         return f"not an episode row ({len(fields)} columns, expected {wanted})"
     if actor_column:
         actor = fields.pop()
-        if actor and not (actor.isascii() and actor.isdigit() and len(actor) <= 3):
-            return f"actor {actor[:20]!r} is not an actor's number"
+        if actor and not (actor.isascii() and actor.isdigit() and len(actor) <= 3 and int(actor) < MAX_ACTORS):
+            return f"actor {actor[:20]!r} is not an actor's number (0 to {MAX_ACTORS - 1})"
     episode, success, reward, actions, explorations, epsilon, rule = fields
     if not (episode.isascii() and episode.isdigit() and int(episode) >= 1):
         return f"episode {episode[:20]!r} is not a whole number >= 1"
