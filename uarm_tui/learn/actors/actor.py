@@ -81,6 +81,8 @@ class Actor:
         counts = isinstance(env, SharingEnv)
         physics_before = env.simulated_count if counts else 0
         played = [self.play(a) for a in assignments]
+        if self._learns:
+            self.agent.flush()  # a deferred update (SARSA's after a truncation) ends with the request, in its rows
         fresh = env.take_simulated() if sharing else []
         own = None
         if self._learns:  # the rows its own learning changed: the next publication replaces them all
