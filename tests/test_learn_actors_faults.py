@@ -11,6 +11,7 @@ import subprocess
 import sys
 import time
 
+import numpy as np
 import pytest
 
 from uarm_tui.learn.actors.local import LocalActors
@@ -56,11 +57,11 @@ def test_ctrl_c_finishes_the_round_saves_consistent_files_and_resumes(work):
 
     whole = train("--seed", "4", "--actors", str(n), "--episodes", "600", *LONG, "--no-replays", "--out-dir", "out", "--name", "whole")
     uninterrupted = rows(whole["csv"])
-    assert resumed[:stopped] == uninterrupted[:stopped]
-    # What is true (and documented here): with overlap, round r + 1 plays on the values
-    # published after round r - 1. A resumed run's first round plays on every value
-    # applied before the stop, so from episode 257 on it is not the uninterrupted run.
-    assert resumed[stopped:] != uninterrupted[stopped:]
+    # every round starts from the learner's values exactly, and Ctrl-C finishes the round:
+    # the resumed run is the uninterrupted one, row for row, table for table
+    assert resumed == uninterrupted
+    with np.load(out / "cut.npz", allow_pickle=False) as cut, np.load(whole["table"], allow_pickle=False) as ref:
+        assert all(cut[m].tobytes() == ref[m].tobytes() for m in ("states", "values"))
 
 
 @pytest.mark.parametrize("mode", [[], ["--async"]], ids=["rounds", "async"])

@@ -34,6 +34,9 @@ from uarm_tui.settings import Range
 NAME_PATTERN = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]*")
 LOG_LEVELS = ("warning", "info", "debug")
 RECORD_EVERY_RANGE = Range(1, 100_000_000)
+ACTORS_PRESSED_TEXT = (
+    "uarm-tui: Ctrl-C: finishing the actors' round and saving (Ctrl-C again quits at once, saving nothing)"
+)
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
@@ -198,7 +201,10 @@ def execute(args: argparse.Namespace, plan: TrainPlan, started: float) -> TrainO
             checksum=lambda: table_checksum(run_.values),
         )
     level = getattr(logging, args.log_level.upper())
-    with SigintLatch(quiet=args.json) as latch:
+    latch_ = SigintLatch(quiet=args.json)
+    if learn.actors > 1:  # Ctrl-C finishes the round the actors have handed back
+        latch_.pressed_text = ACTORS_PRESSED_TEXT
+    with latch_ as latch:
         outputs = RunOutputs(
             paths, level, args.table if loaded else None, run_.start_episode, loaded.csv_sha256 if loaded else None,
             qstar_every=args.qstar_every, actor_column=learn.actors > 1,

@@ -111,7 +111,6 @@ class ActorDriver:
         self._tried_out: list[list[Any]] = [[] for _ in range(channels)]  # (actor, pairs) the copy lacks
         self._mirror: Any = None  # rounds: the values as last published
         self._assigned = trainer.progress.episodes  # the last episode number handed out
-        self._dispatched = [0] * self.n  # async: episodes handed to each actor so far
         self._in_flight = False  # rounds: a round is out
         self._busy: set[int] = set()  # async: actors with a request out
         self._hook: Any = None
@@ -319,9 +318,8 @@ class ActorDriver:
                 count = min(self.k, self.limit - self._assigned)
                 assignments = []
                 for _ in range(count):
-                    self._assigned += 1
-                    self._dispatched[i] += 1
-                    assignments.append(self._assignment(self._assigned, i, f"uarm-tui:{t.seed}:actor{i}:{self._dispatched[i]}"))
+                    self._assigned += 1  # counts on from a resumed table's episodes: a resume never repeats a seed
+                    assignments.append(self._assignment(self._assigned, i, f"uarm-tui:{t.seed}:actor{i}:{self._assigned}"))
                 self.pool.submit(i, request(self._publication(i), assignments))
                 self._busy.add(i)
         if not self._busy:

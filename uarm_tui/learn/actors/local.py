@@ -82,7 +82,9 @@ class LocalActors:
     def __init__(self, specs: list[ActorSpec], full: Callable[[], Any]) -> None:
         from uarm_tui.subprocesses import worker_context
 
-        self._ctx = worker_context(ACTOR_PRELOAD)
+        # a network's actors fork from a server that has imported torch already (2 s each otherwise)
+        torch = ["uarm_tui.learn.function_values", "torch"] if specs and specs[0].agent == "dqn" else []
+        self._ctx = worker_context(ACTOR_PRELOAD + torch)
         self.specs = specs
         self.full = full
         self.n = len(specs)
