@@ -195,7 +195,7 @@ class TrainingSession(Commanded):
     def watchable(self) -> bool:
         """Can episodes be watched move by move (animated mode, single actions)? Not
         when parallel actors play them: their moves happen in other processes."""
-        return self.run_.trainer.actors is None
+        return self.run_.actor_stats is None
 
     def actor_counts(self) -> tuple[int, ...]:
         """The episodes each actor has contributed to this run (empty: a serial run)."""
