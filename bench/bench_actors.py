@@ -65,6 +65,7 @@ class Measured:
     physics: int  # transitions simulated with physics (all processes)
     duplicated: int
     actor_busy: float
+    actor_cpu: float
     checksum: str
 
 
@@ -97,7 +98,7 @@ def train(scene: Any, learn: LearnConfig, agent: str, seed: int, variant: str) -
         None if report is None else report["learner_share"],
         (env.simulated_count - physics_before) + (0 if stats is None else stats.physics),
         0 if stats is None else stats.duplicated, 0.0 if stats is None else stats.busy_seconds,
-        table_checksum(run.values)[:12],
+        0.0 if stats is None else stats.cpu_seconds, table_checksum(run.values)[:12],
     )
 
 
@@ -166,12 +167,14 @@ def summarise(rows: list[Measured]) -> None:
     rounds = [r for r in rows if r.variant.startswith("rounds") and r.learner_share is not None]
     if rounds and serial_rows:
         learner_per_episode = statistics.median(r.learner_cpu / r.episodes for r in rounds)
-        actor_per_episode = statistics.median(r.actor_busy / r.episodes for r in rounds)
-        serial_per_episode = statistics.median(s.wall / s.episodes for s in serial_rows)
+        actor_per_episode = statistics.median(r.actor_cpu / r.episodes for r in rounds)
+        actor_busy_per_episode = statistics.median(r.actor_busy / r.episodes for r in rounds)
+        serial_per_episode = statistics.median(s.learner_cpu / s.episodes for s in serial_rows)
         bottleneck = actor_per_episode / learner_per_episode if learner_per_episode > 0 else float("inf")
         print(
-            f"\nper episode (medians): serial {serial_per_episode * 1e3:.2f} ms; with actors the learner "
-            f"{learner_per_episode * 1e3:.2f} ms of CPU and each actor {actor_per_episode * 1e3:.2f} ms busy"
+            f"\nCPU per episode (medians): serial {serial_per_episode * 1e3:.2f} ms; with actors the learner "
+            f"{learner_per_episode * 1e3:.2f} ms and an actor {actor_per_episode * 1e3:.2f} ms "
+            f"(busy {actor_busy_per_episode * 1e3:.2f} ms of wall time here, sharing the cores)"
         )
         print(f"the learner bounds the throughput at 1 / {learner_per_episode * 1e3:.2f} ms: with one core per process,")
         print(f"N actors give min(N / {actor_per_episode * 1e3:.2f} ms, 1 / {learner_per_episode * 1e3:.2f} ms) episodes/s;")

@@ -58,7 +58,7 @@ class Actor:
 
     def serve(self, publication: Publication | None, assignments: list[Assignment]) -> Batch:
         """Take in the publication, then play the assignments in order."""
-        started = time.perf_counter()
+        started, cpu = time.perf_counter(), time.process_time()
         env: Any = self.env
         sharing = self.sharing
         duplicated = 0
@@ -91,7 +91,7 @@ class Actor:
         return Batch(
             self.index, played, pickle.dumps(fresh, protocol=pickle.HIGHEST_PROTOCOL) if fresh else b"",
             (env.simulated_count - physics_before) if counts else 0, time.perf_counter() - started, duplicated, own,
-            (*heard_of, *self._newly_tried(played)) if self._marks_tried else (),
+            (*heard_of, *self._newly_tried(played)) if self._marks_tried else (), time.process_time() - cpu,
         )
 
     def _newly_tried(self, played: list[Played]) -> tuple[tuple[bytes, int], ...]:

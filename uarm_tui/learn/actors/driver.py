@@ -67,6 +67,7 @@ class ActorStats:
     restarts: int = 0
     wait_seconds: float = 0.0  # the learner waiting for actors (to start, then to play)
     busy_seconds: float = 0.0  # the actors' own time, summed
+    cpu_seconds: float = 0.0  # the actors' CPU time, summed (busy, less waiting for a core)
     per_actor: list[int] = dataclasses.field(default_factory=list)  # applied episodes by actor
 
     def report(self, wall: float) -> dict[str, Any]:
@@ -77,7 +78,7 @@ class ActorStats:
             "applied": list(self.per_actor), "physics": self.physics, "duplicated_physics": self.duplicated,
             "restarts": self.restarts, "learner_seconds": round(learner, 3),
             "learner_share": round(learner / wall, 4) if wall > 0 else None,
-            "actor_busy_seconds": round(self.busy_seconds, 3),
+            "actor_busy_seconds": round(self.busy_seconds, 3), "actor_cpu_seconds": round(self.cpu_seconds, 3),
         }
 
 
@@ -259,6 +260,7 @@ class ActorDriver:
         s.played += len(batch.played)
         s.physics += batch.physics
         s.busy_seconds += batch.busy
+        s.cpu_seconds += batch.cpu
         s.duplicated += batch.duplicated
         if batch.simulated:
             s.shared += 1
