@@ -62,7 +62,6 @@ class ActorStats:
     rounds: int = 0
     played: int = 0  # episodes played by actors (some may never be applied: after a stop)
     physics: int = 0  # transitions the actors simulated with physics
-    shared: int = 0  # batches of simulated transitions passed on to the other actors
     duplicated: int = 0  # simulated by two actors (counted when one's arrive at the other: exact for 2 actors)
     restarts: int = 0
     wait_seconds: float = 0.0  # the learner waiting for actors (to start, then to play)
@@ -263,7 +262,6 @@ class ActorDriver:
         s.cpu_seconds += batch.cpu
         s.duplicated += batch.duplicated
         if batch.simulated:
-            s.shared += 1
             for j, out in enumerate(self._outbox):
                 if j != batch.actor or not self.asynchronous:
                     out.append((batch.actor, batch.simulated))

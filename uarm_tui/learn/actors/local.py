@@ -72,7 +72,41 @@ class ActorLost(UarmError):
     """An actor could not be started again (``MAX_RESTARTS``), or not at all: the run stops, in one line."""
 
 
-class LocalActors:
+class ActorHost:
+    """What every host of actors (local processes, Ray actors) keeps per actor and does
+    the same way: each actor's request in flight (resent after a loss), its
+    :class:`Restore` (what a restart needs beyond ``full()``, taken from its replies),
+    the losses counted against :data:`MAX_RESTARTS`, and the reading of a reply."""
+
+    where = ""
+
+    def __init__(self, specs: list[ActorSpec], full: Callable[[], Any]) -> None:
+        self.specs = specs
+        self.full = full
+        self.n = len(specs)
+        self.restarts = 0
+        self._restarts = [0] * self.n
+        self._last: list[bytes | None] = [None] * self.n
+        self._restore = [Restore() for _ in range(self.n)]
+
+    def _count_loss(self, i: int) -> None:
+        """Count a loss of actor ``i``: past MAX_RESTARTS the run stops, in one line."""
+        self._restarts[i] += 1
+        self.restarts += 1
+        if self._restarts[i] > MAX_RESTARTS:
+            raise ActorLost(f"actor {i} was lost {self._restarts[i]} times")
+
+    def _reply(self, i: int, data: bytes) -> Batch:
+        """Actor ``i``'s pickled reply (our own actor's, see :func:`answer`) as a Batch."""
+        batch = pickle.loads(data)
+        self._last[i] = None
+        if isinstance(batch, ActorFailed):
+            raise batch.error()
+        self._restore[i].take(batch)
+        return batch
+
+
+class LocalActors(ActorHost):
     """N actor processes. ``submit(i, publication, assignments)`` sends a request;
     ``collect(i)`` waits for its :class:`Batch`; ``ready()`` lists actors whose
     reply is waiting. ``full()`` gives the values a restarted actor starts from."""
@@ -85,15 +119,9 @@ class LocalActors:
         # a network's actors fork from a server that has imported torch already (2 s each otherwise)
         torch = ["uarm_tui.learn.function_values", "torch"] if specs and specs[0].agent == "dqn" else []
         self._ctx = worker_context(ACTOR_PRELOAD + torch)
-        self.specs = specs
-        self.full = full
-        self.n = len(specs)
-        self.restarts = 0
-        self._restarts = [0] * self.n
+        super().__init__(specs, full)
         self._procs: list[Any] = [None] * self.n
         self._conns: list[Any] = [None] * self.n
-        self._last: list[bytes | None] = [None] * self.n  # each actor's request in flight (resent after a loss)
-        self._restore = [Restore() for _ in range(self.n)]  # what a restart needs beyond full(), from the replies
         values = full()
         for i in range(self.n):
             self._start(i, values)
@@ -116,10 +144,7 @@ class LocalActors:
             raise ActorLost(f"actor {i} died while starting (exit code {self._procs[i].exitcode})") from None
 
     def _restart(self, i: int) -> None:
-        self._restarts[i] += 1
-        self.restarts += 1
-        if self._restarts[i] > MAX_RESTARTS:
-            raise ActorLost(f"actor {i} was lost {self._restarts[i]} times")
+        self._count_loss(i)
         old = self._procs[i]
         if old.is_alive():
             old.kill()
@@ -157,14 +182,11 @@ class LocalActors:
         """Actor ``i``'s reply to its request (started again and asked again if lost)."""
         while True:
             try:
-                batch = pickle.loads(self._conns[i].recv_bytes())
-                self._last[i] = None
-                if isinstance(batch, ActorFailed):
-                    raise batch.error()
-                self._restore[i].take(batch)
-                return batch
+                data = self._conns[i].recv_bytes()
             except (EOFError, ConnectionResetError, OSError):
                 self._recover(i)
+                continue
+            return self._reply(i, data)
 
     def pids(self) -> list[int]:
         return [p.pid for p in self._procs]

@@ -28,12 +28,11 @@ replayed request gives the same episodes.
 from __future__ import annotations
 
 import os
-import pickle
 import signal
 from typing import Any, Callable
 
 from uarm_tui.errors import UarmError
-from uarm_tui.learn.actors.local import MAX_RESTARTS, READY_SECONDS, ActorFailed, ActorLost, answer
+from uarm_tui.learn.actors.local import READY_SECONDS, ActorHost, ActorLost, answer
 from uarm_tui.learn.actors.messages import ActorSpec, Batch, Restore
 
 ACTOR_CPUS = 1  # Ray CPUs per actor (see the module's docstring)
@@ -72,23 +71,17 @@ class RayHostedActor:
         return answer(self.actor, request)
 
 
-class RayActors:
+class RayActors(ActorHost):
     """N Ray actors; the learner stays in the calling process. ``address``: ``"local"``
     (a new local Ray of our own), ``"auto"``, ``HOST:PORT`` or ``ray://HOST:PORT``."""
 
     def __init__(self, specs: list[ActorSpec], full: Callable[[], Any], address: str = "local") -> None:
         from uarm_tui.sweep.executors import LOCAL_RAY, RayExecutor
 
-        self.specs = specs
-        self.full = full
-        self.n = len(specs)
-        self.restarts = 0
-        self._restarts = [0] * self.n
+        super().__init__(specs, full)
         self._actors: list[Any] = [None] * self.n
         self._pids: list[int] = [0] * self.n
         self._refs: list[Any] = [None] * self.n  # each actor's reply in flight
-        self._last: list[bytes | None] = [None] * self.n  # each actor's request in flight (resent after a loss)
-        self._restore = [Restore() for _ in range(self.n)]  # what a restart needs beyond full(), from the replies
         local = address == LOCAL_RAY
         self._connection = RayExecutor(
             None if local else address, num_cpus=max(os.cpu_count() or 1, self.n) if local else None, purpose="these actors",
@@ -125,10 +118,7 @@ class RayActors:
             self._pids[i] = pid
 
     def _restart(self, i: int) -> None:
-        self._restarts[i] += 1
-        self.restarts += 1
-        if self._restarts[i] > MAX_RESTARTS:
-            raise ActorLost(f"actor {i} was lost {self._restarts[i]} times")
+        self._count_loss(i)
         self._kill(i)
         self._actors[i] = self._remote.remote(self.specs[i], self.full(), self._restore[i])
         self._await_ready([i])
@@ -160,15 +150,13 @@ class RayActors:
         lost = self._ray.exceptions.RayActorError
         while True:
             try:
-                batch = pickle.loads(self._ray.get(self._refs[i]))  # our own actor's Batch, as local.py reads it
-                self._refs[i] = self._last[i] = None
-                if isinstance(batch, ActorFailed):
-                    raise batch.error()
-                self._restore[i].take(batch)
-                return batch
+                data = self._ray.get(self._refs[i])
             except lost:
                 self._restart(i)
                 self._refs[i] = self._actors[i].serve.remote(self._last[i])
+                continue
+            self._refs[i] = None
+            return self._reply(i, data)
 
     def pids(self) -> list[int]:
         """Each actor's process id (on its node), as it last started."""
