@@ -14,6 +14,7 @@ import os
 import signal
 import sys
 import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -203,8 +204,15 @@ def test_a_cluster_with_fewer_cpus_than_actors_is_refused_in_one_line(tmp_path, 
 def test_a_killed_function_learners_actor_remembers_the_pairs_it_tried(tmp_path, monkeypatch):
     """linear-q explores untried pairs first (``[learn.network] untried_first``): which
     pairs an actor tried is part of its copy, and a restarted one is told them."""
-    run = ("train", "--config", "scenes/wide-features.toml", "--agent", "linear-q", "--actors", "2",
-           "--episodes", "96", "--seed", "3", "--no-replays", "--json")
+    shipped_path = Path(__file__).resolve().parent.parent / "scenes" / "wide-features.toml"
+    shipped = shipped_path.read_text()
+    assert "guide = 0.2" in shipped
+    config = tmp_path / "unguided.toml"
+    config.write_text(shipped.replace("guide = 0.2", "guide = 0"))  # actors refuse a guide
+    common = ("--agent", "linear-q", "--actors", "2", "--episodes", "96", "--seed", "3", "--no-replays", "--json")
+    run = ("train", "--config", str(config), *common)
+    rc, out, err = cli("train", "--config", str(shipped_path), *common, "--out-dir", str(tmp_path / "guided"))
+    assert rc == 2 and err.count("\n") == 1 and "guide = 0 to use actors" in err, err
     rc, out, err = cli(*run, "--out-dir", str(tmp_path / "reference"))
     assert rc == 0, err
     pools = host_killing(monkeypatch, {7: "before"})  # actor 0 in round 4 of 6

@@ -85,6 +85,26 @@ def test_train_test_record_verify_and_qstar(agent, capsys, config, tmp_path) -> 
         assert v.ok, v.summary()
 
 
+GUIDED = CONFIG.replace('observation = "features"\n', 'observation = "features"\nactions = "relative"\n\n[scene.layout]\nobject = "random"\n') + (
+    'novelty = "egocentric"\nguide = 0.5\nuntried_first = false\n'
+)
+
+
+@pytest.mark.parametrize("agent", ["linear-q", "dqn"])
+def test_a_guided_run_is_deterministic_and_its_replays_verify(agent, capsys, tmp_path) -> None:
+    config = tmp_path / "guided.toml"
+    config.write_text(GUIDED)
+    runs = [train(capsys, config, tmp_path / k, agent, "--episodes", "14", "--record-every", "3") for k in "ab"]
+    a, b = (load_table(r["table"]).values.to_arrays() for r in runs)
+    assert all(a[k].tobytes() == b[k].tobytes() for k in a)
+    assert Path(runs[0]["csv"]).read_bytes() == Path(runs[1]["csv"]).read_bytes()
+    replays = sorted((tmp_path / "a" / "r").glob("*.jsonl"))
+    assert len(replays) >= 4
+    for path in replays:  # the guide's choices are not the network's: replayed as recorded
+        v = verify_replay(load_replay(path))
+        assert v.ok, v.summary()
+
+
 def test_dqn_is_deterministic_and_resumes(capsys, config, tmp_path) -> None:
     a = train(capsys, config, tmp_path / "a", "dqn", "--episodes", "25", "--no-replays")
     b = train(capsys, config, tmp_path / "b", "dqn", "--episodes", "25", "--no-replays")
@@ -101,6 +121,8 @@ def test_dqn_is_deterministic_and_resumes(capsys, config, tmp_path) -> None:
     assert rc == 0, err
     resumed = load_table(a["table"])
     assert resumed.progress["episodes"] == 45 and resumed.agent == "dqn"
+    # which pairs were tried is not saved: the resumed part explored by epsilon alone (docs/learners.md)
+    assert load_table(a["table"]).learn.network.untried_first is False and ta.learn.network.untried_first is True
     assert int(resumed.values.to_arrays()["counters"][1]) > int(arrays_a["counters"][1])  # gradient steps went on
 
 

@@ -231,6 +231,8 @@ def execute(args: argparse.Namespace, plan: TrainPlan, started: float) -> TrainO
             log.info("optimum: %d actions %s, best return %+g", optimum.least_actions, list(optimum.actions), optimum.best_return)
             if loaded is not None:
                 log.info("resumed %s at episode %d", args.table, run_.start_episode)
+                if run_.learn.network != learn.network:
+                    log.info("a resumed %s explores by epsilon alone: which pairs were tried is not saved", run_.agent)
             show_bar = not (args.quiet or args.json) and sys.stderr.isatty()
             wants = None if recorder is None else (lambda k: recorder.wants(k, run_.progress.first_success is not None))
             with ProgressBar(show_bar, run_, plan.budget) as bar:

@@ -10,9 +10,10 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from uarm_tui.settings import Range, setting, to_mapping, validate_ranges
+from uarm_tui.settings import Choice, Range, setting, to_mapping, validate_ranges
 
 MAX_PARAMETERS = 2_000_000  # a network larger than this is refused before it is built
+STATE, EGOCENTRIC = "state", "egocentric"  # what counts as the same state for the untried-pairs optimism
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,6 +37,18 @@ class NetworkConfig:
     untried_first: bool = setting(
         True, "optimism for untried pairs: exploration and targets value a pair never tried in its state at q_init, "
         "as an unvisited table row does (the test policy reads the learned values alone)"
+    )
+    novelty: str = setting(
+        STATE, "what the untried-pairs optimism counts as one state: 'state', the exact state; 'egocentric', what the "
+        "gripper sees (the object's offset, the bin's within 3 steps until the grasp, height, faces, grip, place), "
+        "so a pair tried in one layout is tried in every layout that looks the same from the gripper",
+        Choice((STATE, EGOCENTRIC)),
+    )
+    guide: float = setting(
+        0.0, "share of training episodes whose behaviour is a guide table's: a Q-table over the novelty keys "
+        "(q_init for new rows, [learn] learn_rate and discount) learnt from every transition; the other episodes "
+        "act on the network, whose errors only its own actions expose (0: no guide)",
+        Range(0.0, 1.0),
     )
     linear_rate: float = setting(0.1, "linear-q's normalised step size (divided by |features|^2 + 1)", Range(0.0, 1.0, lo_open=True))
 

@@ -12,6 +12,8 @@ from typing import TYPE_CHECKING, Any
 
 from uarm_tui.learn.config import LearnConfig
 
+FUNCTION_KINDS = ("linear", "dqn")  # values whose learner keeps an exploration memory that is not saved
+
 if TYPE_CHECKING:
     from uarm_tui.learn.storage import LoadedTable
     from uarm_tui.learn.values import LearnedValues
@@ -50,7 +52,22 @@ class RunState:
         """Continue a saved table: its values, progress, history and stop, with
         ``learn`` (default the table's), ``seed`` and ``agent`` (default the table's)."""
         learn = loaded.learn if learn is None else learn
+        if getattr(loaded.values, "kind", None) in FUNCTION_KINDS and loaded.progress.get("episodes", 0) > 0:
+            learn = without_lost_memory(learn)
         return cls(
             learn, loaded.seed if seed is None else seed, agent or loaded.agent, loaded.values, Progress(**loaded.progress),
             tuple(loaded.manifest.get("history", [])), loaded.manifest.get("stop_reason"),
         )
+
+
+def without_lost_memory(learn: LearnConfig) -> LearnConfig:
+    """A resumed function learner's settings: no optimism for untried pairs and no
+    guide. Which pairs were tried (and the guide table) live only in memory; a
+    resumed run that counted every pair as untried again would pull every learnt
+    value back up to ``q_init`` (measured on the wide scene: a run with 48 of 48
+    training layouts optimal had 0 of 48 after 2,000 resumed episodes), so it
+    explores by epsilon alone."""
+    net = learn.network
+    if not net.untried_first and net.guide == 0:
+        return learn
+    return dataclasses.replace(learn, network=dataclasses.replace(net, untried_first=False, guide=0.0))

@@ -33,6 +33,11 @@ def check_actors(agent: str, learn: LearnConfig) -> None:
             f"--actors {learn.actors}: {agent} explores by a count-based bonus over what the learner itself tried, "
             "which actors cannot see; set [learn] exploration_bonus = 0 to use actors with it"
         )
+    if learn.actors > 1 and agent in ("dqn", "linear-q") and learn.network.guide > 0:
+        raise UarmError(
+            f"--actors {learn.actors}: {agent} explores by a guide table learnt from what the learner itself "
+            "played, which actors cannot see; set [learn.network] guide = 0 to use actors with it"
+        )
 
 
 class Actor:

@@ -42,7 +42,8 @@ class DQNAgent(FunctionAgent):
 
     The buffer is not saved: a resumed run keeps the weights, the target network,
     Adam's moments and the step counters, and refills the buffer, so it continues
-    what was learnt but is not bit-identical to an uninterrupted run."""
+    what was learnt but is not bit-identical to an uninterrupted run; nor are the
+    tried pairs, so it explores by epsilon alone (``run_state.without_lost_memory``)."""
 
     name = "dqn"
     values_class = NetworkValues
@@ -74,7 +75,7 @@ class DQNAgent(FunctionAgent):
         self.stored = 0  # transitions stored (the buffer holds the last ``cap``)
 
     def learn(self, obs: Any, action: int, reward: float, next_obs: Any, terminated: bool) -> None:
-        self.note_tried(obs, action)
+        self.note_transition(obs, action, reward, next_obs, terminated)
         net = self.config.network
         i = self.stored % net.replay_size
         held = min(self.stored, net.replay_size)

@@ -34,7 +34,7 @@ class LinearQAgent(FunctionAgent):
         return LinearValues(n_states_of(env), int(env.action_space.n), config.q_init)
 
     def learn(self, obs: Any, action: int, reward: float, next_obs: Any, terminated: bool) -> None:
-        self.note_tried(obs, action)
+        self.note_transition(obs, action, reward, next_obs, terminated)
         v = self.values
         x = as_features(obs, N_FEATURES)
         target = float(reward)
