@@ -10,9 +10,7 @@ from __future__ import annotations
 import dataclasses
 from typing import TYPE_CHECKING, Any
 
-from uarm_tui.learn.config import LearnConfig
-
-FUNCTION_KINDS = ("linear", "dqn")  # values whose learner keeps an exploration memory that is not saved
+from uarm_tui.learn.config import FUNCTION_AGENTS, LearnConfig
 
 if TYPE_CHECKING:
     from uarm_tui.learn.storage import LoadedTable
@@ -52,7 +50,7 @@ class RunState:
         """Continue a saved table: its values, progress, history and stop, with
         ``learn`` (default the table's), ``seed`` and ``agent`` (default the table's)."""
         learn = loaded.learn if learn is None else learn
-        if getattr(loaded.values, "kind", None) in FUNCTION_KINDS and loaded.progress.get("episodes", 0) > 0:
+        if loaded.agent in FUNCTION_AGENTS and loaded.progress["episodes"] > 0:  # an exploration memory was lost
             learn = without_lost_memory(learn)
         return cls(
             learn, loaded.seed if seed is None else seed, agent or loaded.agent, loaded.values, Progress(**loaded.progress),

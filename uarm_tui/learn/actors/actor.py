@@ -15,12 +15,11 @@ import random
 import time
 from typing import Any
 
-
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch, Played, Publication, Restore
 from uarm_tui.learn.agents import FunctionAgent, make_agent
 from uarm_tui.learn.agents.function_base import tried_key
-from uarm_tui.learn.config import LearnConfig
+from uarm_tui.learn.config import FUNCTION_AGENTS, LearnConfig
 from uarm_tui.learn.episode import run_episode
 from uarm_tui.sim.factory import make_env
 from uarm_tui.sim.interface import SharingEnv
@@ -33,7 +32,7 @@ def check_actors(agent: str, learn: LearnConfig) -> None:
             f"--actors {learn.actors}: {agent} explores by a count-based bonus over what the learner itself tried, "
             "which actors cannot see; set [learn] exploration_bonus = 0 to use actors with it"
         )
-    if learn.actors > 1 and agent in ("dqn", "linear-q") and learn.network.guide > 0:
+    if learn.actors > 1 and agent in FUNCTION_AGENTS and learn.network.guide > 0:
         raise UarmError(
             f"--actors {learn.actors}: {agent} explores by a guide table learnt from what the learner itself "
             "played, which actors cannot see; set [learn.network] guide = 0 to use actors with it"

@@ -72,8 +72,8 @@ class Batch:
     busy: float
     duplicated: int
     own: Any = None  # the rows its own learning changed meanwhile (a payload of ``published``), or None
-    tried: tuple[tuple[bytes, int], ...] = ()
-    cpu: float = 0.0  # its CPU seconds for this batch (busy is wall time, which includes waiting for a core)  # (tried_key, action) pairs it tried, or heard of, for the first time meanwhile
+    tried: tuple[tuple[bytes, int], ...] = ()  # (tried_key, action) pairs it tried, or heard of, for the first time meanwhile
+    cpu: float = 0.0  # its CPU seconds for this batch (busy is wall time, which includes waiting for a core)
 
 
 class Restore:

@@ -61,11 +61,10 @@ class FunctionAgent:
         self.update_hook: Optional[Callable[..., None]] = None  # the tables' debug log; nothing per pair here
         # act() is a function of (values, epsilon, generator) only without the untried-first optimism and the guide
         self.choices_replayable = not config.network.untried_first and config.network.guide == 0
-        self._novelty = config.network.novelty
-        self._key = novelty_key(self._novelty)
+        self._key = novelty_key(config.network.novelty)
         self._ids: dict[bytes, int] = {}  # novelty key -> state id (see state_id)
         # the exact states learnt from, for the count (``len(values)``), when novelty keys are coarser
-        self._learnt: set[bytes] | None = None if self._novelty == STATE else set()
+        self._learnt: set[bytes] | None = None if config.network.novelty == STATE else set()
         self._tried = np.zeros((0, self.n_actions), dtype=np.uint8)  # per state id: 1 where the pair was tried
         self._guide = np.zeros((0, self.n_actions)) if config.network.guide > 0 else None  # per state id (see guide)
         self._episodes = 0  # episodes begun (which ones the guide plays)
@@ -163,9 +162,7 @@ class FunctionAgent:
         """Mark pairs another actor tried (``(observation bytes, action)``, see
         :func:`tried_key`), so that parallel actors do not each try every new pair."""
         for key, action in pairs:
-            if self._novelty != STATE:
-                key = self._key(np.frombuffer(key, dtype=np.float32))
-            k = self._id_of_key(key)  # first: it may grow the array
+            k = self._id_of_key(self._key(np.frombuffer(key, dtype=np.float32)))  # first: it may grow the array
             self._tried[k, action] = 1
 
     def untried_mask(self, ids: np.ndarray) -> np.ndarray:
