@@ -33,7 +33,7 @@ from uarm_tui.sim.config import MAX_LAYOUTS, MAX_OBSERVATIONS, SceneConfig
 from uarm_tui.sim.egocentric import EgocentricView
 from uarm_tui.sim.interface import LayoutInfo, PlanningEnv
 from uarm_tui.sim.lattice import Lattice
-from uarm_tui.sim.layouts import LayoutSet, enumerate_layouts, observation_count
+from uarm_tui.sim.layouts import LayoutSet, count_layouts, enumerate_layouts, observation_count
 from uarm_tui.sim import glyphs
 from uarm_tui.sim.render import SceneSnapshot, ViewGrid, draw, gripper_char, paint_side, paint_top, span
 from uarm_tui.sim.state import ArmState, StateCodec
@@ -53,18 +53,20 @@ __all__ = [
 def check_scene(scene: SceneConfig) -> LayoutSet:
     """Refuse a scene whose settings are each valid but make too much together:
     no valid start layout, more layouts than can be solved, or more observations
-    than a table can index. Returns the candidate layouts it counted."""
-    layouts = enumerate_layouts(scene)
-    if not layouts.layouts:
+    than a table can index. The layouts are counted before any is built (a scene
+    can make millions). Returns the candidate layouts."""
+    count = count_layouts(scene)
+    if not count:
         raise ValueError(
             f"scene.layout (object = {scene.layout.object}, bin = {scene.layout.bin}) has no valid layout: no object "
             "position reachable straight down has a bin position inside the space, clear of it, with a drop point"
         )
-    if len(layouts.layouts) > MAX_LAYOUTS:
+    if count > MAX_LAYOUTS:
         raise ValueError(
-            f"scene.layout makes {len(layouts.layouts):,} layouts; at most {MAX_LAYOUTS:,} are supported "
+            f"scene.layout makes {count:,} layouts; at most {MAX_LAYOUTS:,} are supported "
             "(each is solved exactly: a larger step or a smaller space)"
         )
+    layouts = enumerate_layouts(scene)
     n = observation_count(scene, len(layouts.bins))
     if scene.egocentric:
         n = max(n, EgocentricView(Lattice(scene), layouts.bins).n)

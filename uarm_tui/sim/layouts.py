@@ -15,6 +15,8 @@ Pure geometry: no Pymunk, so the scene's validation can count layouts cheaply.
 
 from __future__ import annotations
 
+import bisect
+import collections
 import dataclasses
 import math
 
@@ -90,36 +92,96 @@ def drop_points(scene: SceneConfig, bin_xy: XY) -> list[XY]:
     return [p for p in _interior_xy(scene) if fits_in_opening(scene, p[0], p[1], bin_xy)]
 
 
-def object_positions(scene: SceneConfig) -> list[XY]:
+def _axes(scene: SceneConfig) -> tuple[list[float], list[float]]:
+    """The interior lattice x and y (``_interior_xy`` is their product, rounded alike)."""
+    nx, ny, _ = scene.counts()
+    (x0, _), (y0, _), _ = scene.ranges()
+    return (
+        [round(x0 + ix * scene.step, 10) for ix in range(1, nx - 1)],
+        [round(y0 + iy * scene.step, 10) for iy in range(1, ny - 1)],
+    )
+
+
+def _object_axes(scene: SceneConfig) -> tuple[list[float], list[float]]:
+    """The object's x and y: its positions are their product (x major)."""
     o = scene.object
     if scene.layout.object == "fixed":
-        return [(o.x, o.y)]
+        return [o.x], [o.y]
     (x0, x1), (y0, y1), _ = scene.ranges()
     r = o.radius
-    return [(x, y) for x, y in _interior_xy(scene) if x0 < x - r and x + r < x1 and y0 < y - r and y + r < y1]
+    xs, ys = _axes(scene)
+    return [x for x in xs if x0 < x - r and x + r < x1], [y for y in ys if y0 < y - r and y + r < y1]
+
+
+def _fits_along(points: list[float], centre: float, r: float, inner_half: float) -> bool:
+    """Is one of ``points`` (sorted) inside the opening along one axis (``fits_in_opening``'s
+    test for that axis)? Only the two nearest the centre can be: the distance grows away from it."""
+    k = bisect.bisect_left(points, centre)
+    return any(abs(p - centre) + r <= inner_half + H_EPS for p in points[max(k - 1, 0):k + 1])
+
+
+def _bin_axes(scene: SceneConfig) -> tuple[list[float], list[float]]:
+    """The bin's x and y: its positions are their product (x major). A drop point is
+    an interior lattice xy inside the opening along both axes, so a centre has one
+    exactly when each of its coordinates has one along its axis."""
+    b = scene.bin
+    if scene.layout.bin == "fixed":
+        return [b.x], [b.y]
+    (x0, x1), (y0, y1), _ = scene.ranges()
+    step, r = scene.step, scene.object.radius
+    xs, ys = _axes(scene)
+
+    def along(centre: float, half: float, lo: float, hi: float, points: list[float]) -> list[float]:
+        first = math.ceil((lo + half - centre) / step - 1e-6)
+        last = math.floor((hi - half - centre) / step + 1e-6)
+        out = [round(centre + i * step, 10) for i in range(first, last + 1)]
+        return [c for c in out if _fits_along(points, c, r, half - b.wall)]
+
+    return along(b.x, b.half_width, x0, x1, xs), along(b.y, b.half_depth, y0, y1, ys)
+
+
+def object_positions(scene: SceneConfig) -> list[XY]:
+    ox, oy = _object_axes(scene)
+    return [(x, y) for x in ox for y in oy]
 
 
 def bin_positions(scene: SceneConfig) -> list[XY]:
     """The configured centre, or every centre a whole number of steps from it with
     the bin wholly inside the active space and at least one drop point."""
-    b = scene.bin
-    if scene.layout.bin == "fixed":
-        return [(b.x, b.y)]
-    (x0, x1), (y0, y1), _ = scene.ranges()
-    step = scene.step
+    bx, by = _bin_axes(scene)
+    return [(x, y) for x in bx for y in by]
 
-    def offsets(centre: float, half: float, lo: float, hi: float) -> range:
-        first = math.ceil((lo + half - centre) / step - 1e-6)
-        last = math.floor((hi - half - centre) / step + 1e-6)
-        return range(first, last + 1)
 
-    out = []
-    for i in offsets(b.x, b.half_width, x0, x1):
-        for j in offsets(b.y, b.half_depth, y0, y1):
-            p = (round(b.x + i * step, 10), round(b.y + j * step, 10))
-            if drop_points(scene, p):
-                out.append(p)
-    return out
+def _near(objects: list[float], bins: list[float], half: float, reach: float) -> collections.Counter[float]:
+    """How many (object, bin) coordinate pairs along one axis leave each gap ``<= reach``
+    (the gap: ``clear_of_bin``'s distance from the object to the bin's side along this
+    axis); pairs farther apart are clear whatever the other axis. ``bins`` is sorted."""
+    gaps: collections.Counter[float] = collections.Counter()
+    for o in objects:
+        lo = bisect.bisect_left(bins, o - half - reach - 1e-9)
+        hi = bisect.bisect_right(bins, o + half + reach + 1e-9)
+        for c in bins[lo:hi]:
+            gap = max(abs(o - c) - half, 0.0)
+            if gap <= reach:
+                gaps[gap] += 1
+    return gaps
+
+
+def count_layouts(scene: SceneConfig) -> int:
+    """``len(enumerate_layouts(scene).layouts)`` without building any list of layouts
+    or positions: the object's and the bin's positions are products of one list per
+    axis, and only pairs close along both axes can be too close (``clear_of_bin``), so
+    the work grows with the lattice's side, not with the layouts (millions of them
+    are counted in milliseconds, and a scene that makes too many is refused at once)."""
+    if not scene.layout.random:
+        return 1
+    (ox, oy), (bx, by) = _object_axes(scene), _bin_axes(scene)
+    b, reach = scene.bin, scene.object.radius + scene.gripper.radius
+    near_x, near_y = _near(ox, bx, b.half_width, reach), _near(oy, by, b.half_depth, reach)
+    too_close = sum(
+        kx * ky for gx, kx in near_x.items() for gy, ky in near_y.items() if not math.hypot(gx, gy) > reach
+    )
+    return len(ox) * len(oy) * len(bx) * len(by) - too_close
 
 
 def enumerate_layouts(scene: SceneConfig) -> LayoutSet:
