@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from cli_helpers import cli
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import LearnConfig
-from uarm_tui.sweep.plan import expand, load_plan, parse_seeds, run_key
+from uarm_tui.sweep.plan import MAX_RUNS, expand, load_plan, parse_seeds, run_key
 from uarm_tui.sim.config import SceneConfig
 
 AGENT_NAMES = ("qlearning", "random")
@@ -145,11 +145,11 @@ def test_seed_specs_are_counted_before_they_are_expanded(tmp_path, ranges):
     spec = ",".join(f"{i * 1_000_000}-{i * 1_000_000 + 999_999}" for i in range(ranges))  # a million seeds each
     path = tmp_path / "big.toml"
     path.write_text(f'[sweep]\nseeds = "{spec}"\n')
-    with pytest.raises(UarmError, match=f"sweep.seeds has {ranges * 1_000_000:,} seeds; at most 1,000,000"):
+    with pytest.raises(UarmError, match=f"sweep.seeds has {ranges * 1_000_000:,} seeds; at most {MAX_RUNS:,}"):
         load_plan(path)  # counted, not expanded (before: 36 s and 1.3 GB, or a MemoryError)
     rc, out, err = cli("sweep", str(path), "--dry-run")
     assert rc == 2 and out == "" and err.count("\n") == 1 and str(path) in err
-    assert parse_seeds("0-999999") == tuple(range(1_000_000))  # the bound itself is allowed
+    assert parse_seeds(f"0-{MAX_RUNS - 1}") == tuple(range(MAX_RUNS))  # the bound itself is allowed
 
 
 def test_dry_run_prints_the_plan_and_the_failure_when_the_first_run_cannot_train(tmp_path):

@@ -29,6 +29,7 @@ import dataclasses
 import hashlib
 import itertools
 import json
+import math
 from pathlib import Path
 from typing import Any, Iterable, Mapping, Sequence
 
@@ -37,7 +38,11 @@ from uarm_tui.settings import SEED_RANGE, Range, check_number, read_toml, show_k
 
 TABLES = ("sweep", "learn", "scene", "scenes")
 SWEEP_KEYS = ("agents", "seeds", "episodes", "scenes")
-MAX_RUNS = 1_000_000  # runs in a grid, and seeds in a seed list
+# What a plan can expand and check in seconds (a run takes about 20 us to expand, a scene
+# or a combination of [learn] settings about 1-3 ms to check): counted before anything is built.
+MAX_RUNS = 100_000  # runs in a grid, and seeds in a seed list (1,000,000 took 32 s and 385 MB)
+MAX_SCENES = 1_000  # scenes: files and [scenes.NAME] variants (10,000 took 28 s)
+MAX_SETTINGS = 2_000  # combinations of the [learn] lists
 MAX_SEED_TEXT = 100_000  # characters of a seed spec ("0-9,20,...")
 EPISODES_RANGE = Range(1, 100_000_000)
 DEFAULT_SCENE = "default"
@@ -195,12 +200,9 @@ def expand(
     if "episodes" in sweep:
         budget = int(check_number("sweep.episodes", sweep["episodes"], EPISODES_RANGE, True, where))
 
+    check_size(data, sweep, len(agents), len(seeds), where)
     scenes = _scenes(data, sweep, where, base_dir, scene_from_mapping, load_scene)
     learn_axes, learns = _learn_grid(_table(data, "learn", where), where, learn_from_mapping)
-
-    total = len(scenes) * len(learns) * len(agents) * len(seeds)
-    if total > MAX_RUNS:
-        raise UarmError(f"the grid has {total:,} runs; at most {MAX_RUNS:,} are supported", where)
     runs = []
     scene_data = [(name, scene.to_dict(), scene.digest()) for name, scene in scenes]  # once each, not per run
     learn_data = [learn.to_dict() for learn in learns]
@@ -215,6 +217,34 @@ def expand(
     axes["agent"] = agents
     axes["seed"] = seeds
     return Plan(tuple(runs), axes, where)
+
+
+def check_size(data: Mapping[str, Any], sweep: Mapping[str, Any], agents: int, seeds: int, where: str | None) -> None:
+    """Refuse a grid too large to check and expand in seconds, counted from the file's
+    lengths before any scene or setting is checked or any run is built."""
+    files = sweep.get("scenes", [])
+    variants = data.get("scenes", {})
+    n_scenes = (len(files) if isinstance(files, list) else 0) + (len(variants) if isinstance(variants, Mapping) else 0)
+    if n_scenes > MAX_SCENES:
+        raise UarmError(f"sweep.scenes and [scenes.*] make {n_scenes:,} scenes; at most {MAX_SCENES:,} are supported "
+                        "(each is checked whole)", where)
+    learn = data.get("learn", {})
+    lists = [len(v) for v in learn.values() if isinstance(v, list)] if isinstance(learn, Mapping) else []
+    n_settings = math.prod(lists)
+    if n_settings > MAX_SETTINGS:
+        raise UarmError(f"the [learn] lists make {n_settings:,} combinations of settings ({' x '.join(f'{n:,}' for n in lists)}); "
+                        f"at most {MAX_SETTINGS:,} are supported (each is checked whole)", where)
+    check_runs(max(n_scenes, 1), n_settings, agents, seeds, where)
+
+
+def check_runs(scenes: int, settings: int, agents: int, seeds: int, where: str | None = None) -> None:
+    """Refuse a grid of more than ``MAX_RUNS`` runs, from its axes' lengths."""
+    total = scenes * settings * agents * seeds
+    if total > MAX_RUNS:
+        raise UarmError(
+            f"the grid has {total:,} runs ({scenes:,} scenes x {settings:,} settings x {agents:,} agents x {seeds:,} seeds); "
+            f"at most {MAX_RUNS:,} are supported", where,
+        )
 
 
 def _scenes(data, sweep, where, base_dir, scene_from_mapping, load_scene) -> list[tuple[str, Any]]:
@@ -290,6 +320,7 @@ def preset(
     scene_name: str = DEFAULT_SCENE,
 ) -> Plan:
     """A grid made in code (``compare``): the agents x the seeds on one scene and one setting."""
+    check_runs(1, 1, len(agents), len(seeds))
     digest, scene_dict, settings = scene.digest(), scene.to_dict(), learn.to_dict()
     runs = tuple(
         Run(key=run_key(a, s, digest, settings, budget), agent=a, seed=s, scene_name=scene_name,
