@@ -297,3 +297,56 @@ def test_the_lock_follows_the_file_when_a_rewrite_replaces_it(tmp_path):
         with pytest.raises(UarmError, match="another sweep is writing"):
             ResultsFile(path)
     ResultsFile(path).close()  # released at the end
+
+
+def _without_column(data: bytes, name: str) -> bytes:
+    import csv
+    import io
+
+    rows = list(csv.reader(io.StringIO(data.decode())))
+    drop = rows[0].index(name)
+    out = io.StringIO()
+    csv.writer(out, lineterminator="\n").writerows([r[:drop] + r[drop + 1:] for r in rows])
+    return out.getvalue().encode()
+
+
+@pytest.mark.parametrize("damage", [
+    lambda b: _without_column(b, "first_optimal"),
+    lambda b: b.replace(b",first_optimal,", b",first_opt\x00imal,", 1),
+    lambda b: _without_column(b, "actors"),  # a file with the actor columns but one
+], ids=["a-column-removed", "a-nul-in-the-header", "an-actor-column-removed"])
+def test_the_report_and_the_dry_run_refuse_columns_a_sweep_refuses_with_the_same_line(tmp_path, damage):
+    """Before, --report and --dry-run read such a file and printed wrong figures
+    (first_optimal removed: "first optimal 0/4 never" for 3/4) with exit 0."""
+    sweep = tmp_path / "s.toml"
+    sweep.write_text('[sweep]\nseeds = "0-3"\nepisodes = 3\n')
+    out = tmp_path / "out"
+    path = out / "results.csv"
+    out.mkdir()
+    runs = expand({"sweep": {"seeds": "0-3"}, "learn": {"actors": [1, 2]}}).runs  # a file with the actor columns
+    run_sweep(runs, ResultsFile(path, actors=True), SerialExecutor(sweep_fakes.fake_task), Flag())
+    path.write_bytes(damage(path.read_bytes()))
+    damaged = path.read_bytes()
+    refusals = [cli("sweep", str(sweep), "--out", str(out), "--workers", "1"),
+                cli("sweep", str(sweep), "--out", str(out), "--dry-run"),
+                cli("sweep", "--report", str(path))]
+    for rc, stdout, err in refusals:
+        assert rc == 2 and stdout == "" and err.count("\n") == 1 and str(path) in err and "columns differ" in err, err
+    assert len({err for _, _, err in refusals}) == 1  # the same line from all three
+    with pytest.raises(UarmError, match="columns differ"):
+        load_rows(path)
+    assert path.read_bytes() == damaged  # refusing changes nothing
+
+
+def test_the_dry_run_of_actor_runs_refuses_a_file_without_actor_columns_as_the_sweep_does(tmp_path):
+    sweep = tmp_path / "s.toml"
+    sweep.write_text('[sweep]\nseeds = "0-1"\nepisodes = 3\n[learn]\nactors = 2\n')
+    out = tmp_path / "out"
+    out.mkdir()
+    run_sweep(grid("0-1"), ResultsFile(out / "results.csv"), SerialExecutor(sweep_fakes.fake_task), Flag())
+    sweep_rc, _, sweep_err = cli("sweep", str(sweep), "--out", str(out), "--workers", "1")
+    dry_rc, dry_out, dry_err = cli("sweep", str(sweep), "--out", str(out), "--dry-run")
+    assert sweep_rc == dry_rc == 2 and dry_out == "" and "no columns for the parallel-actor settings" in dry_err
+    assert dry_err == sweep_err
+    rc, _, err = cli("sweep", "--report", str(out / "results.csv"))  # the report takes either header
+    assert rc == 0, err

@@ -206,11 +206,11 @@ def summary_line(s: dict[str, Any]) -> str:
 
 
 def dry_run(args: argparse.Namespace, plan: Any, results_path: Path) -> int:
-    from uarm_tui.sweep.results import read_results, torn_message
+    from uarm_tui.sweep.results import read_checked, torn_message, uses_actors
 
     done_keys: set[str] = set()
     if results_path.exists():
-        contents = read_results(results_path)
+        contents = read_checked(results_path, uses_actors(plan.runs))  # refused as the sweep would refuse it
         done_keys = {r["key"] for r in contents.rows}
         if contents.torn_line is not None:
             import sys

@@ -183,6 +183,22 @@ def read_results(path: Path, expect: Sequence[str] | None = None, also: Sequence
     return Contents(header, rows, torn, len(raw) - len(tail.encode("utf-8")))
 
 
+NO_ACTOR_COLUMNS = ("has no columns for the parallel-actor settings, which this sweep's runs set ([learn] actors, "
+                    "publish_every, actor_mode, actor_epsilon): write to a new results file (--out)")
+
+
+def read_checked(path: Path, actors: bool = False) -> Contents:
+    """A results file whose header is this version's, with the parallel-actor columns
+    or without them (``actors``: the runs set them, so only with them): what a sweep,
+    its dry run and the report all accept, so that none of them reads figures from a
+    column that moved or is missing."""
+    names = columns(actors)
+    contents = read_results(path, names, also=(columns(not actors),))
+    if contents.header not in (names, columns(True)):
+        raise UarmError(NO_ACTOR_COLUMNS, path)
+    return contents
+
+
 def _fields(line: str, path: Path, number: int) -> list[str]:
     try:
         parsed = list(csv.reader([line], strict=True))
@@ -281,13 +297,9 @@ class ResultsFile:
         raise UarmError(BUSY, self.path)
 
     def _read(self, repair: bool, drop: Callable[[Mapping[str, str]], bool] | None, drop_failed: bool) -> list[dict[str, str]]:
-        other = columns(self.names != columns(True))  # the header with (or without) the actor columns
-        contents = read_results(self.path, self.names, also=(other,))
+        contents = read_checked(self.path, actors=self.names == columns(True))
         if contents.header == columns(True):
             self.names = contents.header  # a file with the actor columns: its rows keep them, runs without actors too
-        elif contents.header != tuple(self.names):
-            raise UarmError("has no columns for the parallel-actor settings, which this sweep's runs set ([learn] "
-                            "actors, publish_every, actor_mode, actor_epsilon): write to a new results file (--out)", self.path)
         if contents.torn_line is not None and not repair:
             raise UarmError(torn_message(contents.torn_line), self.path)
         kept = [r for r in contents.rows
@@ -413,8 +425,9 @@ def show_text(text: str, most: int = 40) -> str:
 
 def load_rows(path: Path) -> list[dict[str, Any]]:
     """The rows of a results file with typed values, for the report; a torn file is refused,
-    and so is a value of the wrong type in a typed column (a number written by hand)."""
-    contents = read_results(path)
+    and so are columns other than this version's (as a sweep refuses them) and a value of
+    the wrong type in a typed column (a number written by hand)."""
+    contents = read_checked(path)
     if contents.torn_line is not None:
         raise UarmError(torn_message(contents.torn_line).replace("pass --repair", "run the sweep with --repair"), path)
     text = text_columns()
