@@ -170,6 +170,27 @@ def test_second_ctrl_c_during_the_commit_renames_waits_for_them(work):
     assert_consistent(out, "seed0", 120)
 
 
+def test_second_ctrl_c_of_a_json_sweep_still_prints_its_one_object(work):
+    """Before, ``sweep --json`` printed nothing after a second Ctrl-C; it prints the
+    object it prints after one, ``interrupted: true``, counting the recorded runs."""
+    (work / "one.toml").write_text('[sweep]\nseeds = "0"\nepisodes = 3\n')
+    (work / "three.toml").write_text('[sweep]\nseeds = "0-2"\nepisodes = 3\n')
+    rc, _, err = cli("sweep", "one.toml", "--out", "out", "--workers", "1", "--json")  # seed 0 is recorded
+    assert rc == 0, err
+    proc = Proc(work, "sweep", "three.toml", "--out", "out", "--workers", "1", "--json", UARM_TUI_PAUSE_AT_EPISODE="1")
+    proc.wait_marker()  # in seed 1's run
+    proc.signal(signal.SIGINT)  # no new run ...
+    time.sleep(0.5)  # (two signals at once would be one)
+    proc.signal(signal.SIGINT)  # ... and the running one cancelled
+    rc, stdout, err = proc.finish()
+    assert rc == 130, err
+    summary = json.loads(stdout)  # one object, and nothing else on stdout
+    assert summary["interrupted"] is True and summary["command"] == "sweep"
+    assert (summary["runs"], summary["already_done"], summary["done"], summary["remaining"]) == (3, 1, 0, 2)
+    assert "interrupted again" in err and "Traceback" not in err
+    assert len(csv_rows(work / "out" / "results.csv")) == 1  # seed 0's row stays; seed 1's run is redone next time
+
+
 # --- SIGKILL in the middle of a save ------------------------------------------------------
 @pytest.fixture
 def previous_run(work):

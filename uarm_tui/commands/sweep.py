@@ -144,7 +144,7 @@ def sweep(args: argparse.Namespace) -> int:
     import sys
 
     from uarm_tui.atomic import ensure_dir
-    from uarm_tui.sweep.engine import SweepLatch, run_sweep, stdout_to_stderr
+    from uarm_tui.sweep.engine import SweepCancelled, SweepLatch, run_sweep, stdout_to_stderr
     from uarm_tui.sweep.executors import PoolExecutor
     from uarm_tui.commands.common import actor_settings
     from uarm_tui.sweep.plan import load_plan, with_outputs
@@ -169,13 +169,12 @@ def sweep(args: argparse.Namespace) -> int:
             if todo < executor.workers and isinstance(executor, PoolExecutor):
                 executor = make_executor(args, todo, actors)  # no idle workers for a nearly finished sweep
             show = not (args.json or args.quiet) and sys.stderr.isatty()
+            cancelled = False
             try:
                 with SweepLatch(quiet=args.json) as stop:
                     outcome = run_sweep(runs, results, executor, stop, show_progress=show)
-            except KeyboardInterrupt:
-                print(f"uarm-tui: interrupted again: cancelled the running runs; every finished run is in {results.path} "
-                      "(the same command resumes)", file=sys.stderr)
-                return 130
+            except SweepCancelled as exc:  # Ctrl-C again: the summary still says what was recorded
+                outcome, cancelled = exc.result, True
         finally:
             close_executor(executor)
     summary = {
@@ -189,8 +188,11 @@ def sweep(args: argparse.Namespace) -> int:
         print_people_json(summary)
     else:
         print(summary_line(summary))
-        if outcome.interrupted:
-            print(f"uarm-tui: interrupted: {outcome.remaining:,} runs not run; the same command resumes", file=sys.stderr)
+    if cancelled:
+        print(f"uarm-tui: interrupted again: cancelled the running runs; every finished run is in {results.path} "
+              "(the same command resumes)", file=sys.stderr)
+    elif outcome.interrupted and not args.json:
+        print(f"uarm-tui: interrupted: {outcome.remaining:,} runs not run; the same command resumes", file=sys.stderr)
     return 130 if outcome.interrupted else 0
 
 

@@ -3,7 +3,8 @@
 Ctrl-C (once): no new run is dispatched; the runs already executing finish and
 their rows are appended; then the sweep returns with ``interrupted`` set (the
 command exits 130). Ctrl-C again: the running runs are cancelled (their rows
-are lost, they are redone next time); every row already appended stays.
+are lost, they are redone next time); every row already appended stays, and
+:class:`SweepCancelled` carries the counts so far (``--json`` still prints them).
 """
 
 from __future__ import annotations
@@ -48,6 +49,15 @@ class SweepResult:
         return self.total - self.skipped - self.done
 
 
+class SweepCancelled(KeyboardInterrupt):
+    """A second Ctrl-C cancelled the running runs; ``result`` counts what was recorded
+    before (a ``KeyboardInterrupt`` still, for callers that only stop on it)."""
+
+    def __init__(self, result: SweepResult) -> None:
+        super().__init__()
+        self.result = result
+
+
 def run_sweep(
     runs: Sequence[Run],
     results: ResultsFile,
@@ -63,14 +73,19 @@ def run_sweep(
     started = time.perf_counter()
     todo = [r for r in runs if r.key not in results.keys]
     outcome_of = SweepResult(total=len(runs), skipped=len(runs) - len(todo))
-    with results, SweepProgress(len(todo), show_progress, executor.name) as progress:
-        for run, outcome in executor.results(todo, stop):
-            if on_outcome is not None:
-                on_outcome(run, outcome)
-            results.append(outcome.row)
-            outcome_of.done += 1
-            outcome_of.failed += int(outcome.failed)
-            progress.advance(outcome.failed)
+    try:
+        with results, SweepProgress(len(todo), show_progress, executor.name) as progress:
+            for run, outcome in executor.results(todo, stop):
+                if on_outcome is not None:
+                    on_outcome(run, outcome)
+                results.append(outcome.row)
+                outcome_of.done += 1
+                outcome_of.failed += int(outcome.failed)
+                progress.advance(outcome.failed)
+    except KeyboardInterrupt:
+        outcome_of.interrupted = True
+        outcome_of.wall_time = time.perf_counter() - started
+        raise SweepCancelled(outcome_of) from None
     outcome_of.interrupted = bool(stop.pressed)
     outcome_of.wall_time = time.perf_counter() - started
     return outcome_of
