@@ -37,11 +37,16 @@ def test_a_chosen_name_that_exists_is_refused_and_a_default_one_moves_on(tmp_pat
     first = plan_outputs(tmp_path, "run", chosen=True, force=False)
     assert first.table == tmp_path / "run.npz"
     first.csv.write_text("taken")  # any one of the files takes the name
+    first.release()  # (the run is over)
     with pytest.raises(UarmError, match="already exists") as err:
         plan_outputs(tmp_path, "run", chosen=True, force=False)
     assert str(first.csv) in str(err.value)
-    assert plan_outputs(tmp_path, "run", chosen=False, force=False).table == tmp_path / "run-2.npz"
-    assert plan_outputs(tmp_path, "run", chosen=True, force=True).table == tmp_path / "run.npz"
+    moved = plan_outputs(tmp_path, "run", chosen=False, force=False)
+    assert moved.table == tmp_path / "run-2.npz" and moved.passed_over == "run.npz exists (kept)"
+    moved.release()
+    forced = plan_outputs(tmp_path, "run", chosen=True, force=True)
+    assert forced.table == tmp_path / "run.npz"
+    forced.release()
     (tmp_path / "odd.log").mkdir()
     with pytest.raises(UarmError, match="is a directory"):
         plan_outputs(tmp_path, "odd", chosen=True, force=True)
@@ -69,7 +74,8 @@ def test_an_aborted_run_leaves_nothing(tmp_path):
     outputs = RunOutputs(paths)
     episodes(run, outputs, 2)
     outputs.abort()
-    assert sorted(p.name for p in Path(tmp_path).iterdir()) == []
+    paths.release()
+    assert sorted(p.name for p in Path(tmp_path).iterdir()) == []  # the name's lock file included
 
 
 def test_a_table_that_cannot_be_written_commits_nothing(tmp_path, monkeypatch):
@@ -80,6 +86,7 @@ def test_a_table_that_cannot_be_written_commits_nothing(tmp_path, monkeypatch):
     paths = plan_outputs(tmp_path, "run", chosen=True, force=False)
     for p in (paths.table, paths.csv, paths.log):
         p.write_text("earlier")
+    paths.release()
     paths = plan_outputs(tmp_path, "run", chosen=True, force=True)
     run = fake_run()
     outputs = RunOutputs(paths)

@@ -24,6 +24,7 @@ import pytest
 from uarm_tui.atomic import is_temporary
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.storage import load_table
+from uarm_tui.locks import is_lock_file
 from uarm_tui.replay.format import load_replay
 from uarm_tui.replay.listing import list_replays, scan_replays
 from uarm_tui.ui.models.table_files import table_files
@@ -74,7 +75,8 @@ class Proc:
 
 
 def snapshot(d: Path) -> dict[str, bytes]:
-    return {p.name: p.read_bytes() for p in sorted(d.iterdir()) if p.is_file() and not is_temporary(p)}
+    """The files of ``d``, leaving out temporary files and the lock a killed run leaves (``.NAME.lock``)."""
+    return {p.name: p.read_bytes() for p in sorted(d.iterdir()) if p.is_file() and not is_temporary(p) and not is_lock_file(p)}
 
 
 def temporaries(d: Path) -> list[Path]:
@@ -203,12 +205,14 @@ def test_sigkill_during_a_save_keeps_the_previous_files(work, previous_run, suff
         if ".npz" in tmp.name:
             with pytest.raises(UarmError, match="temporary file"):
                 load_table(tmp)
-    # and training resumes from the intact table
+    assert (out / ".seed0.lock").is_file()  # the killed run's lock file stays, but the kernel dropped its lock
+    # and training resumes from the intact table: the dead run's lock blocks nothing
     rc, res, err = cli("train", "--table", "out/seed0.npz", "--force", "--episodes", "10", "--no-replays", "--json", "--out-dir", "out")
     assert rc == 0, err
     assert json.loads(res)["total_episodes"] == 1510
     assert "leftover" in err and all(p.name in err for p in leftovers)  # pointed out, never deleted
     assert all(p.exists() for p in leftovers)
+    assert not (out / ".seed0.lock").exists()  # a run that ends removes its lock file
 
 
 def test_sigkill_while_the_csv_streams_keeps_the_previous_files(work, previous_run):

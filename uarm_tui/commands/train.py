@@ -128,13 +128,16 @@ def run(args: argparse.Namespace) -> int:
 
     started = time.perf_counter()
     plan = resolve(args)
-    if getattr(args, "ray", None) is None:
-        return report(args, plan, execute(args, plan, started))
-    from uarm_tui.sweep.engine import stdout_to_stderr
+    try:  # the output name stays locked for the run's whole life: no other run writes it meanwhile
+        if getattr(args, "ray", None) is None:
+            return report(args, plan, execute(args, plan, started))
+        from uarm_tui.sweep.engine import stdout_to_stderr
 
-    with stdout_to_stderr():  # Ray's own lines ("(raylet) A worker died ...") go to stderr: --json stays JSON
-        outcome = execute(args, plan, started)
-    return report(args, plan, outcome)
+        with stdout_to_stderr():  # Ray's own lines ("(raylet) A worker died ...") go to stderr: --json stays JSON
+            outcome = execute(args, plan, started)
+        return report(args, plan, outcome)
+    finally:
+        plan.paths.release()
 
 
 def resolve(args: argparse.Namespace) -> TrainPlan:
@@ -166,8 +169,8 @@ def resolve(args: argparse.Namespace) -> TrainPlan:
     name = args.name or default_name(run_.agent, run_.seed, args.table, scene_name(settings.scene, args.config))
     out_dir = args.out_dir if args.out_dir is not None else (args.table.parent if args.table is not None else TABLE_DIR)
     paths = plan_outputs(out_dir, name, chosen=args.name is not None, force=args.force)
-    if paths.table.stem != name and not (args.quiet or args.json):
-        warn(f"uarm-tui: {name}.npz exists (kept); this run writes {paths.table}, {paths.csv.name} and {paths.log.name}")
+    if paths.passed_over is not None and not (args.quiet or args.json):
+        warn(f"uarm-tui: {paths.passed_over}; this run writes {paths.table}, {paths.csv.name} and {paths.log.name}")
     return TrainPlan(settings, budget, every, run_, paths, name)
 
 
@@ -182,7 +185,7 @@ def execute(args: argparse.Namespace, plan: TrainPlan, started: float) -> TrainO
     from uarm_tui.commands.train_output import ProgressBar, warn
     from uarm_tui.learn.episode_log import trace_updates
     from uarm_tui.learn.interrupt import SigintLatch
-    from uarm_tui.learn.outputs import RunOutputs
+    from uarm_tui.learn.outputs import RunOutputs, resume_command
 
     run_, paths, loaded, scene, learn = plan.run, plan.paths, plan.settings.loaded, plan.settings.scene, plan.settings.learn
     try:
@@ -247,7 +250,7 @@ def execute(args: argparse.Namespace, plan: TrainPlan, started: float) -> TrainO
             warn(
                 f"uarm-tui: interrupted after episode {run_.progress.episodes:,}: saved the table to {paths.table}, "
                 f"the episode CSV to {paths.csv} and the run log to {paths.log} "
-                f"(resume with: uarm-tui train --table {paths.table} --force)"
+                f"(resume with: {resume_command(paths.table)})"
             )
         latch.raise_if_pending()  # a second Ctrl-C during the renames: quit now that they are done
     if recorder is not None:

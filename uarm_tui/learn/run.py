@@ -359,9 +359,12 @@ def run_headless(
     started = time.perf_counter()
     env = make_env(scene)
     run = TrainingRun(env, RunState(learn, seed, agent), optimum=optimum)
-    outputs = None
     if save_to is not None:
         save_to = Path(save_to)
         paths = plan_outputs(save_to.parent, save_to.name.removesuffix(".npz"), chosen=True, force=force)
-        outputs = RunOutputs(paths, actor_column=learn.actors > 1)
-    return run.execute(budget, outputs=outputs, keep_curves=keep_curves, started=started)
+        try:
+            outputs = RunOutputs(paths, actor_column=learn.actors > 1)
+            return run.execute(budget, outputs=outputs, keep_curves=keep_curves, started=started)
+        finally:
+            paths.release()  # the name was locked from the plan to the commit
+    return run.execute(budget, keep_curves=keep_curves, started=started)

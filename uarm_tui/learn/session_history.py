@@ -27,6 +27,7 @@ from uarm_tui.errors import UarmError
 from uarm_tui.learn.episode_log import (
     ACTOR_CSV_HEADER, CSV_HEADER, LOG_FORMAT, copy_csv_rows, csv_header, csv_path, csv_row, log_episode, log_path,
 )
+from uarm_tui.learn.outputs import lock_name
 from uarm_tui.learn.storage import SUFFIX, prepare_table
 
 if TYPE_CHECKING:
@@ -36,6 +37,7 @@ if TYPE_CHECKING:
 
 CHUNK = 1 << 16
 MAX_COPIES = 10_000
+DASHBOARD_HOLDER = "the uarm-tui dashboard (saving)"
 
 
 class _Handler(logging.Handler):
@@ -137,14 +139,24 @@ class SessionHistory:
     def save_new(self, directory: Path, stem: str, values: "LearnedValues", manifest: dict[str, Any], upto: int) -> Path:
         """Save ``values`` with its CSV (rows up to ``upto``) and log under the first
         free ``STEM``, ``STEM-2``, ... in ``directory`` (no file of that stem may
-        exist); returns the table's path. Nothing existing is ever replaced."""
+        exist, and no other process may be writing it: the name is locked as
+        ``train`` locks its own while it saves); returns the table's path. Nothing
+        existing is ever replaced."""
         for copy in range(1, MAX_COPIES + 1):
             name = stem if copy == 1 else f"{stem}-{copy}"
             table_file = directory / f"{name}{SUFFIX}"
+            lock = lock_name(directory, name, DASHBOARD_HOLDER)
+            if lock is None:  # a train run (or another dashboard) is writing this name: the next one
+                continue
             if not any(os.path.lexists(p) for p in (table_file, csv_path(table_file), log_path(table_file))):
                 break
+            lock.release()
         else:
             raise UarmError(f"{MAX_COPIES} tables named {stem}-N already; clean up", directory)
+        with lock:
+            return self._save_as(table_file, values, manifest, upto)
+
+    def _save_as(self, table_file: Path, values: "LearnedValues", manifest: dict[str, Any], upto: int) -> Path:
         csv_file, info = self._prepare_csv(csv_path(table_file), upto)
         parts = [csv_file]
         try:

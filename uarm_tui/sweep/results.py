@@ -32,6 +32,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 
 from uarm_tui.atomic import check_regular_file, check_writable_target, describe_os_error, prepare_atomic, write_atomic
 from uarm_tui.errors import UarmError
+from uarm_tui.locks import LOCK_ATTEMPTS, same_file, try_lock
 from uarm_tui.sweep.plan import KEY_LENGTH, Run
 
 SETTINGS_COLUMNS = ("scene", "scene_digest", "agent", "seed", "budget")
@@ -205,28 +206,6 @@ def torn_message(line: int) -> str:
 
 
 BUSY = "another sweep is writing this results file (wait for it to finish, or use another --out)"
-LOCK_ATTEMPTS = 10  # reopen after finding the file replaced meanwhile (by the lock's previous holder)
-
-
-def _try_lock(fd: int) -> bool:
-    """An exclusive ``flock`` without waiting (always granted where there is none)."""
-    try:
-        import fcntl
-    except ImportError:  # pragma: no cover - not POSIX: no lock
-        return True
-    try:
-        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except OSError:
-        return False
-    return True
-
-
-def _same_file(fd: int, path: Path) -> bool:
-    try:
-        here, there = os.fstat(fd), os.stat(path)
-    except OSError:
-        return False
-    return (here.st_dev, here.st_ino) == (there.st_dev, there.st_ino)
 
 
 class ResultsFile:
@@ -272,10 +251,10 @@ class ResultsFile:
                 continue
             except OSError as exc:
                 raise UarmError(f"cannot write: {describe_os_error(exc)}", self.path) from None
-            if not _try_lock(fd):
+            if not try_lock(fd):
                 os.close(fd)
                 raise UarmError(BUSY, self.path)
-            if _same_file(fd, self.path):
+            if same_file(fd, self.path):
                 return fd
             os.close(fd)  # we locked a file that had just been replaced: lock the new one
         raise UarmError(BUSY, self.path)
@@ -313,7 +292,7 @@ class ResultsFile:
             fd = os.open(self.path, os.O_WRONLY | os.O_APPEND)
         except OSError as exc:
             raise UarmError(f"cannot write: {describe_os_error(exc)}", self.path) from None
-        if not _try_lock(fd):
+        if not try_lock(fd):
             os.close(fd)
             raise UarmError(BUSY, self.path)
         os.close(self._fd)
