@@ -4,7 +4,11 @@ scene is refused by name, pointing at the tables of the scene asked for."""
 from __future__ import annotations
 
 import shutil
+import subprocess
+import sys
 from pathlib import Path
+
+import pytest
 
 from cli_helpers import run_cli
 
@@ -64,3 +68,39 @@ def test_with_no_table_of_the_scene_it_says_how_to_train_one(capsys, work):
     rc, out, err = run_cli(capsys, "test", "--config", str(config))
     assert rc == 2 and "made for the default scene, not for scenes/fine.toml" in err
     assert "no table of scenes/fine.toml in saved_tables/ yet (train one: uarm-tui train --config scenes/fine.toml)" in err
+
+
+FEATURES = """[scene]
+observation = "features"
+
+[learn.network]
+hidden_units = 8
+batch_size = 8
+learning_starts = 16
+replay_size = 500
+"""
+
+
+def test_naming_the_tables_of_a_scene_reads_manifests_only_never_torch(capsys, work):
+    """Issue 32: with a DQN table in saved_tables/, the one-line refusal took 10 s,
+    because listing the tables of the scene loaded each one (a DQN's loads torch)."""
+    pytest.importorskip("torch")
+    (work / "scenes").mkdir()
+    (work / "scenes" / "feat.toml").write_text(FEATURES)
+    rc, out, err = run_cli(capsys, "train", "--config", "scenes/feat.toml", "--agent", "dqn", "--episodes", "1",
+                           "--no-replays", "--quiet")
+    assert rc == 0, err
+    dqn = [n for n in names(work / "saved_tables") if n.endswith(".npz")]
+    assert len(dqn) == 1 and "dqn" in dqn[0]
+    shutil.copy(ROOT / "saved_tables" / "default.npz", work / "saved_tables" / "seed0.npz")
+    script = (
+        "import sys\n"
+        "from uarm_tui.cli import main\n"
+        "rc = main(['test', '--table', 'saved_tables/seed0.npz', '--config', 'scenes/feat.toml'])\n"
+        "print(rc, 'torch' in sys.modules)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", script], cwd=work, capture_output=True, text=True, timeout=120)
+    assert done.stdout.split() == ["2", "False"], (done.stdout, done.stderr)
+    assert done.stderr.count("\n") == 1
+    # the DQN table was read (its manifest) and named as the scene's table
+    assert f"tables of scenes/feat.toml: saved_tables/{dqn[0]} (pass --table PATH)" in done.stderr

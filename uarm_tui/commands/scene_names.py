@@ -49,15 +49,16 @@ def describe_scene(scene: Any, config: Path | None = None) -> str:
 
 
 def tables_of_scene(scene: Any, directory: Path = DEFAULT_TABLE.parent) -> list[Path]:
-    """The tables in ``directory`` made for ``scene`` (at most ``MAX_TABLES_SCANNED`` read; unreadable ones skipped)."""
-    from uarm_tui.learn.storage import SUFFIX, load_table
+    """The tables in ``directory`` made for ``scene`` (at most ``MAX_TABLES_SCANNED`` read; unreadable ones skipped).
+    Only their manifests are read: a network's weights would cost loading torch (seconds) for one hint."""
+    from uarm_tui.learn.storage import SUFFIX, load_manifest
 
     if not directory.is_dir():
         return []
     found = []
     for path in sorted(directory.glob(f"*{SUFFIX}"))[:MAX_TABLES_SCANNED]:
         try:
-            if load_table(path).scene.digest() == scene.digest():
+            if load_manifest(path)[1].digest() == scene.digest():
                 found.append(path)
         except (UarmError, OSError):
             continue
