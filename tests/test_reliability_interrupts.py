@@ -172,6 +172,17 @@ def test_second_ctrl_c_during_the_commit_renames_waits_for_them(work):
     assert_consistent(out, "seed0", 120)
 
 
+@pytest.mark.parametrize("command", [["train", "--no-replays"], ["--help"]])
+def test_ctrl_c_while_the_command_line_starts_is_one_line_and_130(work, command):
+    """The first tenth of a second (the parser being built, before any command's own
+    Ctrl-C handling): one line, exit status 130, no traceback."""
+    proc = Proc(work, *command, UARM_TUI_PAUSE_AT_START="1")
+    assert proc.wait_marker() == "start"
+    proc.signal(signal.SIGINT)
+    rc, stdout, err = proc.finish()
+    assert (rc, stdout, err) == (130, "", "uarm-tui: interrupted\n")
+
+
 # --- SIGKILL in the middle of a save ------------------------------------------------------
 @pytest.fixture
 def previous_run(work):

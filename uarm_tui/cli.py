@@ -16,6 +16,7 @@ from typing import Sequence
 
 from uarm_tui import __version__
 from uarm_tui.errors import UarmError
+from uarm_tui.faults import pause_at_start
 
 COMMANDS = ("train", "test", "solve", "replay", "tui", "robot", "sweep", "compare")
 # ``test`` lives in greedy_test.py, so that no tool or reader takes it for a test file.
@@ -67,12 +68,23 @@ def build_parser() -> argparse.ArgumentParser:
     )
     parser.add_argument("--version", action="version", version=f"uarm-tui {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)
+    pause_at_start()
     for name in COMMANDS:
         importlib.import_module(f"uarm_tui.commands.{MODULES[name]}").register(sub)
     return parser
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Run one command; Ctrl-C at any moment, even while the parser is still being
+    built, ends it with one line and exit status 130."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print("uarm-tui: interrupted", file=sys.stderr)
+        return 130
+
+
+def _main(argv: Sequence[str] | None) -> int:
     args_list = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     if not args_list or args_list[0].startswith("-") and args_list[0] not in ("-h", "--help", "--version"):
@@ -85,9 +97,6 @@ def main(argv: Sequence[str] | None = None) -> int:
     except UarmError as exc:
         print(f"uarm-tui: error: {exc}", file=sys.stderr)
         return exc.exit_code
-    except KeyboardInterrupt:
-        print("uarm-tui: interrupted", file=sys.stderr)
-        return 130
     except BrokenPipeError:
         return 1
 

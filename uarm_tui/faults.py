@@ -9,6 +9,8 @@ process in the middle of a save or after a given training episode:
   ``os.replace`` instead.
 * ``UARM_TUI_PAUSE_AT_EPISODE=N``: ``train`` waits after episode N (until
   Ctrl-C or the timeout).
+* ``UARM_TUI_PAUSE_AT_START=1``: the command line waits while its parser is
+  being built (the first tenth of a second of every command).
 * ``UARM_TUI_PAUSE_MARKER``: a file written when a pause begins (with the
   target's path), so the test knows when to strike.
 * ``UARM_TUI_PAUSE_SECONDS``: the longest pause (default 30).
@@ -23,6 +25,7 @@ from typing import Callable
 
 PAUSE_IN_SAVE_ENV = "UARM_TUI_PAUSE_IN_SAVE"
 PAUSE_AT_EPISODE_ENV = "UARM_TUI_PAUSE_AT_EPISODE"
+PAUSE_AT_START_ENV = "UARM_TUI_PAUSE_AT_START"
 PAUSE_MARKER_ENV = "UARM_TUI_PAUSE_MARKER"
 PAUSE_SECONDS_ENV = "UARM_TUI_PAUSE_SECONDS"
 COMMIT_STAGE = "commit:"
@@ -70,3 +73,11 @@ def pause_after_episode(released: Callable[[], bool]) -> None:
     deadline = time.monotonic() + _longest()
     while not released() and time.monotonic() < deadline:
         time.sleep(0.01)
+
+
+def pause_at_start() -> None:
+    """Wait (marked ``start``) if ``UARM_TUI_PAUSE_AT_START`` is set: a test's moment
+    to press Ctrl-C before any command has begun."""
+    if os.environ.get(PAUSE_AT_START_ENV):
+        _mark("start")
+        time.sleep(_longest())
