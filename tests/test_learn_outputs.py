@@ -42,7 +42,7 @@ def test_a_chosen_name_that_exists_is_refused_and_a_default_one_moves_on(tmp_pat
         plan_outputs(tmp_path, "run", chosen=True, force=False)
     assert str(first.csv) in str(err.value)
     moved = plan_outputs(tmp_path, "run", chosen=False, force=False)
-    assert moved.table == tmp_path / "run-2.npz" and moved.passed_over == "run.npz exists (kept)"
+    assert moved.table == tmp_path / "run-2.npz" and moved.passed_over == f"{tmp_path}/run.npz exists (kept)"
     moved.release()
     forced = plan_outputs(tmp_path, "run", chosen=True, force=True)
     assert forced.table == tmp_path / "run.npz"

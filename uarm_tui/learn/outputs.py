@@ -131,7 +131,7 @@ def _kept(paths: OutputPaths) -> str:
     """Why a default name was passed over because its files exist (said once, for the first)."""
     episodes = interrupted_after(paths.table)
     if episodes is None:
-        return f"{paths.table.name} exists (kept)"
+        return f"{paths.table} exists (kept)"
     return (f"{paths.table} holds a run interrupted after episode {episodes:,} "
             f"(kept; resume it with {resume_command(paths.table)})")
 
@@ -154,7 +154,7 @@ def plan_outputs(out_dir: Path, name: str, *, chosen: bool, force: bool, holder:
                     f"another run is writing it ({holder_of(d, stem)}); wait for it to finish, or choose another --name",
                     paths.table,
                 )
-            passed_over = passed_over or f"{paths.table.name} is being written by another run ({holder_of(d, stem)})"
+            passed_over = passed_over or f"{paths.table} is being written by another run ({holder_of(d, stem)})"
             continue
         try:
             existing = _taken(paths)
