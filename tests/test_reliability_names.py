@@ -31,14 +31,26 @@ pytestmark = pytest.mark.skipif(os.name != "posix", reason="flock and POSIX sign
 QUICK = ["--episodes", "3", "--no-replays", "--out-dir", "out"]
 
 
+@pytest.fixture
+def procs():
+    """The ``Proc`` subprocesses a test starts, killed if it fails before they end."""
+    started: list[Proc] = []
+    yield started
+    for proc in started:
+        if proc.p.poll() is None:
+            proc.p.kill()
+            proc.p.communicate()
+
+
 def one_line(err: str) -> str:
     assert err.count("\n") == 1 and "Traceback" not in err, err
     return err
 
 
-def test_a_second_writer_of_a_live_run_s_name_is_refused_and_the_live_run_keeps_its_files(work):
+def test_a_second_writer_of_a_live_run_s_name_is_refused_and_the_live_run_keeps_its_files(work, procs):
     out = work / "out"
     live = Proc(work, "train", "--no-replays", "--quiet", "--out-dir", "out", *LONG, UARM_TUI_PAUSE_AT_EPISODE="5")
+    procs.append(live)
     live.wait_marker()  # training seed0, its CSV and log streaming to temporary files
     streaming = temporaries(out)
     assert streaming
@@ -62,10 +74,11 @@ def test_a_second_writer_of_a_live_run_s_name_is_refused_and_the_live_run_keeps_
     assert not lock_path(out, "seed0").exists() and not lock_path(out, "seed0-2").exists()
 
 
-def test_an_interrupted_run_s_name_says_how_to_resume_it_and_that_command_resumes(work):
+def test_an_interrupted_run_s_name_says_how_to_resume_it_and_that_command_resumes(work, procs):
     out = work / "out"
     cut = Proc(work, "train", "--name", "cut", "--no-replays", "--quiet", "--out-dir", "out", *LONG,
                UARM_TUI_PAUSE_AT_EPISODE="4")
+    procs.append(cut)
     cut.wait_marker()
     cut.signal(signal.SIGINT)
     assert cut.finish()[0] == 130
@@ -82,6 +95,7 @@ def test_an_interrupted_run_s_name_says_how_to_resume_it_and_that_command_resume
     assert_consistent(out, "cut", 6)
     # a default name passes an interrupted run by, and says how to resume it
     cut = Proc(work, "train", "--no-replays", "--quiet", "--out-dir", "out", *LONG, UARM_TUI_PAUSE_AT_EPISODE="3")
+    procs.append(cut)
     cut.wait_marker()
     cut.signal(signal.SIGINT)
     assert cut.finish()[0] == 130
