@@ -182,3 +182,13 @@ def test_a_run_cannot_take_a_name_while_the_dashboard_saves_it(tmp_path, monkeyp
     again = lock_name(tmp_path, "dash", "uarm-tui train")
     assert again is not None  # released once saved
     again.release()
+
+
+def test_a_lock_file_planted_as_a_link_is_refused_and_its_target_untouched(tmp_path):
+    target = tmp_path / "precious.txt"
+    target.write_text("keep")
+    lock_path(tmp_path, "run").symlink_to(target)
+    with pytest.raises(UarmError, match="cannot create the lock file") as refused:
+        plan_outputs(tmp_path, "run", chosen=True, force=False)
+    assert str(lock_path(tmp_path, "run")) in str(refused.value) and "\n" not in str(refused.value)
+    assert target.read_text() == "keep"

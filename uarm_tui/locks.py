@@ -63,6 +63,18 @@ def holder_text(what: str) -> str:
     return f"pid {os.getpid()}, {what}, since {now}"
 
 
+NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)  # a planted link is refused, never written through
+
+
+def _open(path: Path) -> int:
+    """The lock file, created if need be; read-only if it is someone else's (a stale one
+    in a shared directory): a ``flock`` needs no write access, only the holder's note does."""
+    try:
+        return os.open(path, os.O_RDWR | os.O_CREAT | NOFOLLOW, 0o666)
+    except PermissionError:
+        return os.open(path, os.O_RDONLY | NOFOLLOW)
+
+
 class FileLock:
     """An exclusive lock on a lock file, held until :meth:`release` (or the process ends).
 
@@ -79,7 +91,7 @@ class FileLock:
         path = Path(path)
         for _ in range(LOCK_ATTEMPTS):
             try:
-                fd = os.open(path, os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0), 0o666)
+                fd = _open(path)
             except OSError as exc:
                 raise UarmError(f"cannot create the lock file: {describe_os_error(exc)}", path) from None
             if not try_lock(fd):
@@ -130,10 +142,17 @@ class FileLock:
 def read_holder(path: Path) -> str:
     """Who holds a lock, as its file says (one printable line), or ``another process``."""
     try:
-        with open(path, "rb") as handle:
-            raw = handle.read(MAX_HOLDER_BYTES)
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | NOFOLLOW)  # never blocks, even on a planted pipe
     except OSError:
-        raw = b""
+        fd = -1
+    raw = b""
+    if fd >= 0:
+        try:
+            raw = os.read(fd, MAX_HOLDER_BYTES)
+        except OSError:
+            pass
+        finally:
+            os.close(fd)
     line = raw.decode("utf-8", "replace").split("\n", 1)[0]
     text = "".join(c for c in line if c.isprintable()).strip()
     return text or "another process"
