@@ -145,10 +145,13 @@ class SessionHistory:
         for copy in range(1, MAX_COPIES + 1):
             name = stem if copy == 1 else f"{stem}-{copy}"
             table_file = directory / f"{name}{SUFFIX}"
+            files = (table_file, csv_path(table_file), log_path(table_file))
+            if any(os.path.lexists(p) for p in files):
+                continue
             lock = lock_name(directory, name, DASHBOARD_HOLDER)
             if lock is None:  # a train run (or another dashboard) is writing this name: the next one
                 continue
-            if not any(os.path.lexists(p) for p in (table_file, csv_path(table_file), log_path(table_file))):
+            if not any(os.path.lexists(p) for p in files):  # (looked at again, now that nobody else may write them)
                 break
             lock.release()
         else:
