@@ -25,8 +25,12 @@ against something it did not write. Each behaviour names its file and tag:
 - ``S1000 V0`` / ``V1`` (suspend / resume motion) from V4.5.0 (its README:
   "Add S1000 start/stop motion interface"); E20 before.
 
-The firmware computes in 32-bit floats (AVR); this model uses Python's floats.
-A test can make it answer something else, or nothing, for any line.
+The firmware computes in 32-bit floats (AVR: ``double`` is ``float``). Whether a
+``G0`` is refused (E22) is decided by :class:`Kinematics32`, the same arithmetic
+in numpy's float32, operation by operation in the C source's order, from the
+``G0``'s text (``read_float`` of ``src/nuts_bolts.c``); :class:`Kinematics`, in
+Python's floats, says where the arm goes. A test can make it answer something
+else, or nothing, for any line.
 """
 
 from __future__ import annotations
@@ -41,7 +45,9 @@ import termios
 import threading
 import time
 import tty
-from typing import Callable
+from typing import Callable, Sequence
+
+import numpy as np
 
 NUMBER = r"-?\d+(?:\.\d+)?"
 G0 = re.compile(rf"G0 X({NUMBER}) Y({NUMBER}) Z({NUMBER}) F({NUMBER})")
@@ -127,6 +133,101 @@ class Kinematics:
         return ((stretch + self.center) * math.cos(rc), (stretch + self.center) * math.sin(rc), height + self.z_basic)
 
 
+F32 = np.float32
+RAD_TO_DEG_32 = F32(57.29578)  # RAD_TO_DEG (src/uarm_coord_convert.h), a float on the AVR
+MAX_INT_DIGITS = 8  # src/nuts_bolts.h
+
+
+def read_float32(texts: Sequence[str]) -> np.ndarray:
+    """``read_float`` (``src/nuts_bolts.c``) of each number: its digits as an integer, then scaled by
+    float32 multiplications by 0.01 (and 0.1 or 10), as the firmware parses a G-code word."""
+    ints, exps, negative = [], [], []
+    for text in texts:
+        sign = text[:1] in "+-"
+        digits, exp, count, decimal = 0, 0, 0, False
+        for ch in text[1:] if sign else text:
+            if ch.isdigit():
+                count += 1
+                if count <= MAX_INT_DIGITS:
+                    exp -= decimal
+                    digits = digits * 10 + int(ch)
+                elif not decimal:
+                    exp += 1
+            elif ch == "." and not decimal:
+                decimal = True
+            else:
+                break
+        ints.append(digits)
+        exps.append(exp)
+        negative.append(text.startswith("-"))
+    value = np.array(ints, dtype=np.uint32).astype(F32)
+    exp = np.array(exps)
+    live = value != 0
+    while np.any(live & (exp <= -2)):
+        step = live & (exp <= -2)
+        value = np.where(step, value * F32(0.01), value)
+        exp = np.where(step, exp + 2, exp)
+    value = np.where(live & (exp < 0), value * F32(0.1), value)
+    while np.any(live & (exp > 0)):
+        step = live & (exp > 0)
+        value = np.where(step, value * F32(10.0), value)
+        exp = np.where(step, exp - 1, exp)
+    return np.where(np.array(negative), -value, value).astype(F32)
+
+
+class Kinematics32:
+    """``coord_effect2arm``, ``coord_to_angle`` and ``is_angle_legal`` in 32-bit floats, over arrays of targets.
+
+    Each operation rounds to float32 as the AVR's does; the constants are floats
+    (``ARM_A2`` is ``ARM_A*ARM_A`` folded in float). numpy's ``arccos`` stands in
+    for avr-libc's ``acos``: both give NaN outside [-1, 1], which is what matters
+    here (its last bit may differ)."""
+
+    def __init__(self, version: tuple[int, ...]) -> None:
+        k = Kinematics(version)
+        self.arm_a, self.arm_b, self.z_basic = F32(k.arm_a), F32(k.arm_b), F32(k.z_basic)
+        self.min_a, self.min_b, self.sign_rule = F32(k.min_a), F32(k.min_b), k.sign_rule
+
+    def angles(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The firmware's (anglea, angleb, anglec) for effector targets (float32 arrays); NaN where it has none."""
+        with np.errstate(all="ignore"):
+            x, y, z = (np.asarray(v, dtype=F32) for v in (x, y, z))
+            base = np.where(x > 0, np.arctan(y / x), np.where(x == 0, np.where(y > 0, F32(90), F32(-90)) / RAD_TO_DEG_32, F32(np.nan)))
+            x = x - F32(FRONT) * np.cos(base)  # coord_effect2arm
+            y = y - F32(FRONT) * np.sin(base)
+            z = z + F32(HEIGHT)
+            a, b = self.arm_a, self.arm_b
+            a2, b2 = F32(a * a), F32(b * b)
+            stretch = np.sqrt(x * x + y * y) - F32(13.2)
+            height = z - self.z_basic
+            xx = stretch * stretch + height * height
+            xxx = (a2 - b2) + xx
+            anglea = np.arccos((stretch * xxx - height * np.sqrt(F32(4.0) * a2 * xx - xxx * xxx)) / (xx * F32(2.0) * a)) * RAD_TO_DEG_32
+            xxx = (b2 - a2) + xx
+            angleb = np.arccos((stretch * xxx + height * np.sqrt(F32(4.0) * b2 * xx - xxx * xxx)) / (xx * F32(2.0) * b)) * RAD_TO_DEG_32
+            angleb = np.where(height > a * np.sin(anglea / RAD_TO_DEG_32), -angleb, angleb)
+            if self.sign_rule:  # V4.8.0
+                anglea = np.where((np.abs(height) > b * np.sin(angleb / RAD_TO_DEG_32)) & (height < 0), -anglea, anglea)
+            anglec = np.where(x == 0, np.where(y > 0, F32(90), F32(-90)), np.where(x < 0, F32(np.nan), np.arctan(y / x) * RAD_TO_DEG_32))
+        return anglea.astype(F32), angleb.astype(F32), anglec.astype(F32)
+
+    def legal(self, a: np.ndarray, b: np.ndarray, c: np.ndarray) -> np.ndarray:
+        """``is_angle_legal``, element by element (NaN is illegal: every comparison with it is false)."""
+        between = (F32(180) - a) - b
+        return (
+            (a <= F32(135.6)) & (a >= self.min_a) & (b <= F32(119.9)) & (b >= self.min_b)
+            & (between <= F32(151)) & (between >= F32(10)) & (c <= F32(90)) & (c >= F32(-90))
+        )
+
+    def accepts(self, x: np.ndarray, y: np.ndarray, z: np.ndarray) -> np.ndarray:
+        """Whether ``G0`` to each target (already float32, as parsed) passes ``mc_line``'s check (no E22)."""
+        return self.legal(*self.angles(x, y, z))
+
+    def accepts_text(self, xs: Sequence[str], ys: Sequence[str], zs: Sequence[str]) -> np.ndarray:
+        """As :meth:`accepts`, for the numbers as the G-code writes them."""
+        return self.accepts(read_float32(xs), read_float32(ys), read_float32(zs))
+
+
 def _sqrt(v: float) -> float:
     return math.sqrt(v) if v >= 0 else math.nan  # C's sqrt of a negative number is NaN
 
@@ -171,6 +272,7 @@ class FakeFirmware:
         self.on_line = on_line
         self.version = version
         self.kin = Kinematics(version_of(version))
+        self.kin32 = Kinematics32(version_of(version))
         self.work_mode = work_mode
         self.banner = banner
         self.pose = pose  # the effector, as P2220 reports it
@@ -280,6 +382,11 @@ class FakeFirmware:
             self._busy_until = when + int(command[7:]) / 1000.0
         self._due.append((when, f"@5 V1\r\n${n} {result}\n".encode()))  # a power report now and then, then the answer
 
+    def _angles(self, point: tuple[float, float, float]) -> tuple[float, float, float]:
+        """The joint angles of an accepted target, in Python's floats (for the trail and the pose); an arm
+        within a rounding of level (Python's cosine just past 1, float32's not) counts as level."""
+        return tuple(0.0 if math.isnan(v) else v for v in self.kin.coord_to_angle(*effect2arm(*point)))  # type: ignore[return-value]
+
     def _execute(self, command: str) -> str:
         v = version_of(self.version)
         if command == "P2220":
@@ -303,11 +410,11 @@ class FakeFirmware:
         if not self.motors_attached and v >= (4, 10):
             return "E27"
         x, y, z, f = (float(g) for g in m.groups())
-        angles = self.kin.coord_to_angle(*effect2arm(x, y, z))
-        if not self.kin.is_angle_legal(*angles):
+        if not self.kin32.accepts_text(*([g] for g in m.groups()[:3]))[0]:  # the AVR's float arithmetic decides
             return "E22"
+        angles = self._angles((x, y, z))
         if f != 0 or v < (4, 10):  # mc_line of V4.10.0: with F0 nothing moves
-            here = self.kin.coord_to_angle(*effect2arm(*self.pose))
+            here = self._angles(self.pose)
             for i in range(1, JOINT_SAMPLES + 1):
                 a = [u + (w - u) * i / JOINT_SAMPLES for u, w in zip(here, angles)]
                 self.trail.append((self.gripping, arm2effect(*self.kin.angle_to_coord(*a))))

@@ -14,17 +14,19 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from cli_helpers import cli
-from robot_firmware import Kinematics, arm2effect, effect2arm
+from robot_firmware import G0, Kinematics, Kinematics32, arm2effect, effect2arm, read_float32
 from uarm_tui.robot.clearance import first_shortfall
 from uarm_tui.robot.config import RobotConfig, load_robot
 from uarm_tui.robot.firmware import V4_8
-from uarm_tui.robot.gcode import approach, build_program, mm
+from uarm_tui.robot.gcode import ProgramLine, approach, build_program, mm, move_line
 from uarm_tui.robot.lift import CannotLift, plan_lifts
 from uarm_tui.robot.reach import (
-    LOWER_ARM, SHOULDER_FORWARD, SHOULDER_HEIGHT, UPPER_ARM, Joints, effector_point, joints, limits, reach_problem, slack,
+    FLOAT_TOLERANCE, LEVEL_TOLERANCE, LOWER_ARM, SHOULDER_FORWARD, SHOULDER_HEIGHT, UPPER_ARM, Joints, effector_point,
+    first_unreachable, joints, limits, reach_problem, slack,
 )
 from uarm_tui.robot.transform import ArmPoint, to_arm, to_scene
 from uarm_tui.errors import UarmError
@@ -286,29 +288,91 @@ def grid_points() -> list[ArmPoint]:
 GRID = grid_points()
 
 
+def level_points() -> list[ArmPoint]:
+    """Targets with the lower or the upper arm within 0.5° of level (angle 0), where the firmware's ``acos``
+    argument is within a rounding of 1; random, so off any grid."""
+    fk = Kinematics((4, 10, 0))
+    rng = random.Random(11)
+    points = []
+    while len(points) < 4000:
+        near, other = rng.uniform(-0.5, 0.5), rng.uniform(-3.0, 118.0)
+        lower, upper = (near, other) if rng.random() < 0.5 else (other, near)
+        if 10.5 < 180 - lower - upper < 150.5:
+            points.append(ArmPoint(*arm2effect(*fk.angle_to_coord(lower, upper, rng.uniform(-88, 88)))))
+    return points
+
+
+LEVEL = level_points()
+
+
 def firmware_takes(p: ArmPoint, version: tuple[int, ...]) -> bool:
     """The firmware accepts G0 to ``p`` (no E22) and the arm ends up there."""
     kin = Kinematics(version)
     return kin.accepts(*p) and math.dist(kin.lands(*p), p) < 0.01
 
 
+def refused_as_sent(lines: list[ProgramLine], versions: list[tuple[int, ...]]) -> list[str]:
+    """The G0 lines some release refuses as the firmware reads them: their text parsed and solved in 32-bit
+    floats (E22, NaN included), also one float32 step off in any coordinate (``mc_line`` solves the target
+    again as ``current + (target - current)``), or solved to another point than the text asks for."""
+    words = [G0.fullmatch(line.text).groups()[:3] for line in lines]
+    xyz = [read_float32([w[i] for w in words]) for i in range(3)]
+    bad = np.zeros(len(lines), dtype=bool)
+    for version in versions:
+        kin32 = Kinematics32(version)
+        bad |= ~kin32.accepts(*xyz)
+        for i in range(3):
+            for way in (-np.inf, np.inf):
+                nudged = list(xyz)
+                nudged[i] = np.nextafter(xyz[i], np.float32(way))
+                bad |= ~kin32.accepts(*nudged)
+        kin = Kinematics(version)
+        for k, w in enumerate(words):
+            q = tuple(float(v) for v in w)
+            bad[k] |= not bad[k] and not math.dist(kin.lands(*q), q) < 0.01
+    return [line.text for line, b in zip(lines, bad) if b]
+
+
+def as_line(p: ArmPoint, cfg: RobotConfig) -> ProgramLine:
+    return ProgramLine(move_line(p, cfg), 1, "move", None, p)
+
+
 @pytest.mark.parametrize("firmware", ["any", *RELEASES])
 def test_the_reach_check_never_accepts_what_the_firmware_refuses(firmware):
+    """Checked on what is sent: the G0's two-decimal text, read and solved by the firmware in 32-bit floats."""
     versions = list(RELEASES.values()) if firmware == "any" else [RELEASES[firmware]]
     for margin in (0.0, 2.0):
         cfg = RobotConfig(firmware=firmware, angle_margin=margin)
-        accepted = [p for p in GRID if reach_problem(p, cfg) is None]
-        wrong = [p for p in accepted if not all(firmware_takes(p, v) for v in versions)]
-        assert wrong == [], f"{len(wrong)} of {len(accepted)} accepted points are refused or missed, e.g. {wrong[:3]}"
+        accepted = [line for line in (as_line(p, cfg) for p in GRID + LEVEL) if first_unreachable([line], cfg) is None]
+        wrong = refused_as_sent(accepted, versions)
+        assert wrong == [], f"{len(wrong)} of {len(accepted)} accepted lines are refused or missed, e.g. {wrong[:3]}"
         assert len(accepted) > 1000
-    # without a margin the check agrees with the firmware exactly (away from a limit's float rounding)
+    # without a margin the check agrees with the firmware (away from its tolerances, docs/robot.md)
     cfg = RobotConfig(firmware=firmware, angle_margin=0.0)
     missed = [
         p for p in GRID
         if reach_problem(p, cfg) is not None and all(firmware_takes(p, v) for v in versions)
-        and min(Kinematics(v).margin(*p) for v in versions) > 1e-6
+        and min(Kinematics(v).margin(*p) for v in versions) > FLOAT_TOLERANCE + 1e-6
+        and min(abs(a) for v in versions for a in Kinematics(v).coord_to_angle(*effect2arm(*p))[:2]) > LEVEL_TOLERANCE + 1e-6
     ]
     assert missed == [], f"{len(missed)} points the firmware takes are refused, e.g. {missed[:3]}"
+
+
+def test_the_level_grid_holds_targets_the_firmware_s_floats_refuse():
+    """Without the level tolerance these would pass: inside every limit, yet NaN in the firmware's float32."""
+    kin32 = Kinematics32((4, 10, 0))
+    cfg = RobotConfig(firmware="4.10", angle_margin=0.0)
+    lines = [as_line(p, cfg) for p in LEVEL]
+    words = [G0.fullmatch(line.text).groups()[:3] for line in lines]
+    a, b, c = kin32.angles(*(read_float32([w[i] for w in words]) for i in range(3)))
+    assert np.isnan(a).sum() + np.isnan(b).sum() > 10
+    # the reported target: its upper arm level to 0.0001°; its cosine rounds to 1 in float32 and past 1 in
+    # Python's floats, so whether the arm answers E22 hangs on the last bit of acos's argument
+    reported = ("187.31", "131.15", "174.92")
+    a, b, c = kin32.angles(*(read_float32([v]) for v in reported))
+    assert abs(b[0]) < 1e-3 and math.isnan(Kinematics((4, 10, 0)).coord_to_angle(*effect2arm(*map(float, reported)))[1])
+    problem = reach_problem(ArmPoint(*map(float, reported)), RobotConfig(firmware="4.10"))
+    assert problem is not None and "upper-arm angle" in problem and "of level" in problem, problem
 
 
 def test_the_grid_covers_the_elbow_below_the_shoulder():
@@ -319,7 +383,8 @@ def test_the_grid_covers_the_elbow_below_the_shoulder():
     taken = [p for p in below if firmware_takes(p, (4, 10, 0))]
     assert len(below) > 1000 and len(taken) > 100
     assert all(reach_problem(p, RobotConfig(firmware="4.10", angle_margin=0.0)) is None for p in taken
-               if kin.margin(*p) > 1e-6)
+               if kin.margin(*p) > FLOAT_TOLERANCE + 1e-6
+               and min(map(abs, kin.coord_to_angle(*effect2arm(*p))[:2])) > LEVEL_TOLERANCE + 1e-6)
     assert not any(firmware_takes(p, (4, 7, 0)) for p in taken)  # before 4.8.0 they land elsewhere
     assert all(reach_problem(p, RobotConfig(firmware="4.7", angle_margin=0.0)) for p in taken)
 
@@ -465,7 +530,7 @@ def test_a_lift_that_leaves_the_reach_is_refused_where_the_firmware_refuses_it(t
     assert_shipped_refused(
         config, "step 4 (move (-0.24, -0.10, 0.10)) needs a lift of 3 mm to clear the bin wall by 3 mm, but then "
         "step 4 (move (-0.24, -0.10, 0.10) lifted 3 mm [4/4]) goes to X=352.8 Y=-10.0 Z=103.0 mm, out of the "
-        "Swift Pro's reach: angle between the arms 151.5° outside [10°, 151°] (firmware 4.8-4.10)",
+        "Swift Pro's reach: angle between the arms 151.5° outside [10.01°, 150.99°] (firmware 4.8-4.10)",
     )
 
 

@@ -239,7 +239,7 @@ def _point(p: Any, digits: int) -> str:
 def _print_listing(program: Any, episode: _Episode, cfg: Any, notes: list[str]) -> None:
     """The program with, per line, its step, action and target in both frames; then the reach margins."""
     from uarm_tui.robot.gcode import START_POSE, mm
-    from uarm_tui.robot.reach import joint_path_deviation, slack
+    from uarm_tui.robot.reach import LEVEL_TOLERANCE, joint_path_deviation, margin_of, sent_point, slack
 
     print(f"{episode.source}: {episode.summary}")
     print(
@@ -255,11 +255,12 @@ def _print_listing(program: Any, episode: _Episode, cfg: Any, notes: list[str]) 
     for r in rows:
         print("  ".join(cell.rjust(w) if c < 2 else cell.ljust(w) for c, (cell, w) in enumerate(zip(r, widths))).rstrip())
     moves = program.moves()
-    closest = min(moves, key=lambda m: slack(m.arm, cfg))
+    closest = min(moves, key=lambda m: slack(sent_point(m.arm), cfg))
     releases = "every firmware 4.1 to 4.10" if cfg.firmware == "any" else f"firmware {cfg.firmware}"
     print(
-        f"reach: all {len(moves)} G0 targets inside the Swift Pro's joint limits ({releases}) with at least "
-        f"{cfg.angle_margin:g}° to spare (closest: {slack(closest.arm, cfg):.1f}°, step {closest.step})"
+        f"reach: all {len(moves)} G0 targets, as sent, inside the Swift Pro's joint limits ({releases}) with at least "
+        f"{margin_of(cfg):g}° to spare (closest: {slack(sent_point(closest.arm), cfg):.1f}°, step {closest.step}), "
+        f"neither arm within {LEVEL_TOLERANCE:g}° of level"
     )
     if len(moves) > 1:
         worst = max(joint_path_deviation(a.arm, b.arm, cfg) for a, b in zip(moves, moves[1:]))

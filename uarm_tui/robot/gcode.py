@@ -18,6 +18,7 @@ from typing import Any, Iterable, Mapping, Sequence
 from uarm_tui.robot.config import RobotConfig
 from uarm_tui.robot.path import step_paths
 from uarm_tui.robot.transform import ArmPoint, to_arm, to_scene
+from uarm_tui.robot.written import mm
 
 CLOSE, OPEN = "M2232 V1", "M2232 V0"  # the Swift Pro gripper: V1 closes (grabs), V0 opens
 
@@ -44,12 +45,6 @@ class Program:
 
     def moves(self) -> list[ProgramLine]:
         return [line for line in self.lines if line.arm is not None]
-
-
-def mm(value: float) -> str:
-    """A coordinate for the firmware: at most two decimals, no trailing zeros, never ``-0``."""
-    text = f"{value:.2f}".rstrip("0").rstrip(".")
-    return "0" if text in ("-0", "") else text
 
 
 def move_line(p: ArmPoint, cfg: RobotConfig) -> str:

@@ -13,6 +13,14 @@ angle and move elsewhere, so a negative angle is refused for them). The limits
 are linear in the angles, so the set of legal joint angles is convex: a ``G0``
 move, which the firmware runs as one straight line in joint space between two
 legal targets, never leaves it on the way.
+
+Two tolerances stand for the firmware's arithmetic, which is 32-bit ``float``
+on the AVR where ours is 64-bit (docs/robot.md, "The envelope"): every angle
+stays at least ``FLOAT_TOLERANCE`` inside its limits even with no margin, and
+neither arm may be within ``LEVEL_TOLERANCE`` of level (angle 0), where
+``acos``'s argument is within a rounding of 1: the firmware's may round past 1,
+give NaN and refuse the move (E22). The point checked is the one sent, its
+coordinates rounded to the two decimals the G-code carries (:func:`sent_point`).
 """
 
 from __future__ import annotations
@@ -23,12 +31,26 @@ from typing import Any, NamedTuple
 from uarm_tui.robot.config import RobotConfig
 from uarm_tui.robot.firmware import V4_8, ArmModel, models
 from uarm_tui.robot.transform import ArmPoint
+from uarm_tui.robot.written import as_sent
 
 # The Swift Pro of firmware 4.2 and later (src/uarm_coord_convert.c); uarm_tui.robot.firmware has every release
 LOWER_ARM = V4_8.lower_arm  # mm, ARM_A
 UPPER_ARM = V4_8.upper_arm  # mm, ARM_B
 SHOULDER_HEIGHT = V4_8.shoulder_height  # mm, Z_BASIC: the shoulder axis above the base frame's origin
 SHOULDER_FORWARD = V4_8.shoulder_forward  # mm, length_center_to_origin: the shoulder axis ahead of the base axis
+
+
+# Measured with tests/robot_firmware.py's float32 emulation over 60,000 targets across the joint range: its
+# angles differ from ours by at most 0.002° (and its cosines by 5e-7) away from level; within 0.1° of level
+# about 1 in 70 comes out NaN. Both tolerances keep a factor of 5 or more on that.
+FLOAT_TOLERANCE = 0.01  # degrees: the least distance inside every limit, whatever the margin
+LEVEL_TOLERANCE = 0.25  # degrees: the least |angle| of either arm (cos 0.25° = 1 - 9.5e-6)
+_LEVEL_COS = math.cos(math.radians(LEVEL_TOLERANCE))
+
+
+def sent_point(p: ArmPoint) -> ArmPoint:
+    """``p`` as the G-code writes it (two decimals): the target the firmware is given."""
+    return ArmPoint(as_sent(p.x), as_sent(p.y), as_sent(p.z))
 
 
 class Joints(NamedTuple):
@@ -47,8 +69,9 @@ def wrist_point(p: ArmPoint, cfg: RobotConfig) -> tuple[float, float, float] | N
     return (p.x - cfg.effector_front * math.cos(base), p.y - cfg.effector_front * math.sin(base), p.z + cfg.effector_height)
 
 
-def joints(p: ArmPoint, cfg: RobotConfig, arm: ArmModel = V4_8) -> Joints | None:
-    """The angles ``arm``'s firmware computes for an effector target (``coord_to_angle``), or None where it has none."""
+def _cosines(p: ArmPoint, cfg: RobotConfig, arm: ArmModel) -> tuple[float, float, float, float, float] | None:
+    """``coord_to_angle``'s two ``acos`` arguments (lower arm, upper arm), the wrist's height over the
+    shoulder, and the wrist's x and y; None where the arms cannot form a triangle to the wrist."""
     w = wrist_point(p, cfg)
     if w is None:
         return None
@@ -66,6 +89,15 @@ def joints(p: ArmPoint, cfg: RobotConfig, arm: ArmModel = V4_8) -> Joints | None
         return None
     ca = (stretch * ka - height * math.sqrt(ra)) / (xx * 2.0 * arm.lower_arm)
     cb = (stretch * kb + height * math.sqrt(rb)) / (xx * 2.0 * arm.upper_arm)
+    return ca, cb, height, x, y
+
+
+def joints(p: ArmPoint, cfg: RobotConfig, arm: ArmModel = V4_8) -> Joints | None:
+    """The angles ``arm``'s firmware computes for an effector target (``coord_to_angle``), or None where it has none."""
+    found = _cosines(p, cfg, arm)
+    if found is None:
+        return None
+    ca, cb, height, x, y = found
     if not (-1.0 <= ca <= 1.0 and -1.0 <= cb <= 1.0):
         return None
     lower = math.degrees(math.acos(ca))
@@ -75,6 +107,17 @@ def joints(p: ArmPoint, cfg: RobotConfig, arm: ArmModel = V4_8) -> Joints | None
     if arm.signed_lower and height < 0 and abs(height) > arm.upper_arm * math.sin(math.radians(upper)):
         lower = -lower  # the elbow is below the shoulder: the 4.8.0 rule
     return Joints(lower, upper, math.degrees(math.atan2(y, x)))
+
+
+def level_arm(p: ArmPoint, cfg: RobotConfig, arm: ArmModel = V4_8) -> str | None:
+    """Which arm (``"lower"``/``"upper"``) is within ``LEVEL_TOLERANCE`` of level at ``p``, if either."""
+    found = _cosines(p, cfg, arm)
+    if found is None:
+        return None
+    for name, cos in (("lower", found[0]), ("upper", found[1])):
+        if abs(cos) >= _LEVEL_COS:
+            return name
+    return None
 
 
 def effector_point(j: Joints, cfg: RobotConfig, arm: ArmModel = V4_8) -> ArmPoint:
@@ -103,11 +146,22 @@ def _values(j: Joints) -> tuple[float, float, float, float]:
     return (j.lower, j.upper, 180.0 - j.lower - j.upper, j.base)
 
 
+def margin_of(cfg: RobotConfig) -> float:
+    """Degrees each angle must stay inside its limits: ``angle_margin``, and never less than ``FLOAT_TOLERANCE``."""
+    return max(cfg.angle_margin, FLOAT_TOLERANCE)
+
+
 def _problem(p: ArmPoint, cfg: RobotConfig, arm: ArmModel) -> str | None:
+    level = level_arm(p, cfg, arm)
+    if level is not None:
+        return (
+            f"{level}-arm angle within {LEVEL_TOLERANCE:g}° of level (0°), where the firmware's 32-bit arithmetic "
+            "can round acos's argument past 1 and refuse the move (E22)"
+        )
     j = joints(p, cfg, arm)
     if j is None:
         return "beyond the arms' length (no joint angles reach it)"
-    m = cfg.angle_margin
+    m = margin_of(cfg)
     for (name, (lo, hi)), value in zip(limits(arm), _values(j)):
         if not lo + m <= value <= hi - m:
             return f"{name} {value:.1f}° outside [{lo + m:g}°, {hi - m:g}°]"
@@ -135,13 +189,13 @@ def reach_problem(p: ArmPoint, cfg: RobotConfig) -> str | None:
 
 def slack(p: ArmPoint, cfg: RobotConfig) -> float:
     """Degrees between ``p``'s joint angles and the nearest joint limit, over the releases ``cfg.firmware``
-    stands for (negative: outside; -inf: no solution, or a solution somewhere else)."""
+    stands for (negative: outside; -inf: no solution, an arm level, or a solution somewhere else)."""
     if p.x <= 0:
         return -math.inf
     worst = math.inf
     for arm in models(cfg.firmware):
         j = joints(p, cfg, arm)
-        if j is None or math.dist(effector_point(j, cfg, arm), p) > ELSEWHERE_MM:
+        if j is None or level_arm(p, cfg, arm) or math.dist(effector_point(j, cfg, arm), p) > ELSEWHERE_MM:
             return -math.inf
         worst = min(worst, *(min(v - lo, hi - v) for (_, (lo, hi)), v in zip(limits(arm), _values(j))))
     return worst
@@ -173,13 +227,14 @@ def _distance_to_segment(p: ArmPoint, a: ArmPoint, b: ArmPoint) -> float:
 
 
 def first_unreachable(lines: Any, cfg: RobotConfig) -> tuple[Any, str] | None:
-    """The first program line whose target the arm cannot safely reach, and why (None: all fine)."""
+    """The first program line whose target, as sent (:func:`sent_point`), the arm cannot safely reach, and why
+    (None: all fine)."""
     for line in lines:
         if line.arm is None:
             continue
         if line.scene is not None and line.scene[2] < 0:
             return line, "below the table (scene z < 0)"
-        problem = reach_problem(line.arm, cfg)
+        problem = reach_problem(sent_point(line.arm), cfg)
         if problem is not None:
             return line, problem
     return None
