@@ -185,6 +185,8 @@ def test_a_robot_table_changes_the_frame(tmp_path):
         ("[robot]\nfeed = 100\n", "unknown key robot.feed (known keys:"),
         ("[robot]\nfeed_rate = 0\n", "robot.feed_rate must be in (0, 200], got 0"),
         ("[robot]\nfeed_rate = 1500\n", "robot.feed_rate must be in (0, 200], got 1500"),
+        ("[robot]\nfeed_rate = 0.004\n", "robot.feed_rate = 0.004 is written F0 in the G-code (two decimals), and with "
+         "F0 firmware 4.10 skips every move yet answers ok: use at least 0.01"),
         ("[robot]\nfirmware = 4.8\n", "robot.firmware must be \"any\", \"4.1\", "),
         ("[robot]\nfirmware = \"4.11\"\n", "robot.firmware must be \"any\", \"4.1\", "),
         ("[robot]\nclearance = -1\n", "robot.clearance must be in [0, 50], got -1"),
@@ -419,6 +421,20 @@ def test_the_feed_rate_is_inside_the_protocol_s_range():
         RobotConfig(feed_rate=0.0)
     with pytest.raises(UarmError):
         RobotConfig(feed_rate=201.0)
+
+
+@pytest.mark.parametrize("rate", [0.001, 0.004, 0.0049])
+def test_a_feed_rate_printed_as_f0_is_refused(rate):
+    """In range (0, 200], yet written F0 with two decimals: firmware 4.10 would skip every move."""
+    with pytest.raises(ValueError, match=r"is written F0 in the G-code"):
+        RobotConfig(feed_rate=rate)
+
+
+@pytest.mark.parametrize("rate", [0.005, 0.01, 0.5, 200.0])
+def test_the_smallest_feed_rates_that_print_above_zero_are_accepted(rate):
+    program = build_program([Rec("move", (-0.30, -0.10, 0.10))], (-0.30, -0.10, 0.14), RobotConfig(feed_rate=rate))
+    feeds = {float(f) for f in re.findall(r" F(\S+)", program.text)}
+    assert feeds and all(f > 0 and abs(f - rate) <= 0.005 for f in feeds)
 
 
 # --- the first move -------------------------------------------------------------------

@@ -354,6 +354,17 @@ def test_without_pyserial_sending_says_how_to_install_it(monkeypatch, zero):
     assert rc == 0 and out.startswith("M2232 V0\n")
 
 
+def test_a_feed_rate_that_prints_f0_is_refused_before_the_port_is_opened(tmp_path):
+    """``feed_rate = 0.004`` was in (0, 200] but printed F0: firmware 4.10 skipped every move, the run reported
+    success and the gripper closed at the rest pose. Now it is one line and the arm hears nothing."""
+    cfg = config(tmp_path, "grip_wait = 0\nfeed_rate = 0.004\n")
+    with FakeFirmware() as fw:
+        rc, out, err = send(fw, cfg, "--timeout", "2")
+    assert rc == 2, (out, err)
+    assert "robot.feed_rate = 0.004 is written F0 in the G-code" in one_error_line(err)
+    assert fw.received == [] and fw.trail == []
+
+
 def test_out_of_reach_is_refused_before_the_port_is_opened(tmp_path, monkeypatch):
     config = tmp_path / "far.toml"
     config.write_text("[robot]\nbase_x = -0.9\n")  # the arm 0.6 m from the object: out of reach

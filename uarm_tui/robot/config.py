@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any, Mapping
 
 from uarm_tui.robot.firmware import ANY, RELEASES
+from uarm_tui.robot.written import as_sent, mm
 from uarm_tui.settings import Choice, Range, build, config_table, register_table, setting, to_mapping, validate_ranges
 
 SCENE_SPAN = Range(-10.0, 10.0)  # metres: any sane table
@@ -58,11 +59,25 @@ class RobotConfig:
 
     def __post_init__(self) -> None:
         validate_ranges(self, prefix="robot.")
+        problem = feed_problem(self.feed_rate)
+        if problem is not None:
+            raise ValueError(f"robot.feed_rate = {problem}")
 
     def to_dict(self) -> dict[str, Any]:
         return to_mapping(self)
 
 
+
+
+def feed_problem(value: float) -> str | None:
+    """Why a feed rate in range cannot be sent, or None: checked on the ``F`` the G-code prints, since a
+    rate that rounds to ``F0`` (two decimals) makes firmware 4.10 skip every move while answering ok."""
+    if as_sent(value) > 0:
+        return None
+    return (
+        f"{value:g} is written F{mm(value)} in the G-code (two decimals), and with F0 firmware 4.10 skips every "
+        "move yet answers ok: use at least 0.01"
+    )
 
 
 def robot_from_mapping(data: Mapping[str, Any], where: str | None = None) -> RobotConfig:
