@@ -16,6 +16,7 @@ import re
 import signal
 import sys
 from pathlib import Path
+from typing import Callable
 
 import pytest
 
@@ -126,7 +127,9 @@ def test_an_error_reply_stops_sending_with_one_line(zero):
     line = one_error_line(err)
     assert f"the arm refused line 3 ({expected[2]}): E22 (the position is out of reach)" in line
     assert "2 of" in line and "lines were acknowledged" in line
-    assert fw.received == ["P2220", *expected[:3]]  # nothing after the refused line
+    assert line.endswith("; the arm acknowledged the stop command (S1000 V0) and holds where it is")
+    assert fw.received == ["P2220", *expected[:3], "S1000 V0"]  # nothing after the refused line but the stop command
+    assert fw.suspended
 
 
 @pytest.mark.parametrize(
@@ -162,7 +165,50 @@ def test_silence_is_a_timeout_with_one_line(zero):
     line = one_error_line(err)
     assert f"no reply to line 2 ({expected[1]}) within 0.3 s" in line
     assert "1 of" in line
-    assert fw.received == ["P2220", *expected[:2]]
+    assert line.endswith("; the arm acknowledged the stop command (S1000 V0) and holds where it is")
+    assert fw.received == ["P2220", *expected[:2], "S1000 V0"]  # line 2 may still be running: stopped
+    assert fw.suspended
+
+
+def power_lost_at(line: int) -> Callable[[int, str], object]:
+    """The fake reports its power supply gone (``@5 V0``) instead of answering ``line``, and then answers it
+    nothing (its motors are unpowered)."""
+    return lambda n, c: b"@5 V0\r\n" if n == line else MODEL
+
+
+def test_a_power_loss_report_stops_sending_with_one_line(quick):
+    """``@5 V0`` was skipped like any report, and the sender waited out --timeout for an ok that never came."""
+    expected = program_lines(SHIPPED, "--config", str(quick))
+    with FakeFirmware(power_lost_at(3)) as fw:
+        rc, out, err = send(fw, quick, "--timeout", "5")
+    assert rc == 2
+    line = one_error_line(err)
+    assert f"the arm reports that its power supply was lost (@5 V0) while waiting for line 3 ({expected[2]})" in line
+    assert f"; 2 of {len(expected)} lines were acknowledged; " in line
+    assert line.endswith("the arm acknowledged the stop command (S1000 V0) and holds where it is")
+    assert fw.received == ["P2220", *expected[:3], "S1000 V0"]
+    assert fw.suspended
+
+
+@pytest.mark.parametrize("answer", [power_lost_at(3), lambda n, c: None if n == 3 else MODEL], ids=["power", "silence"])
+def test_after_an_error_firmware_without_a_stop_command_says_to_switch_off(quick, answer):
+    with FakeFirmware(answer, version="V4.4.0") as fw:
+        rc, out, err = send(fw, quick, "--timeout", "0.5")
+    assert rc == 2
+    assert one_error_line(err).endswith(
+        "this firmware has no stop command (S1000 came with 4.5.0): switch the arm off to stop it at once")
+    assert "S1000 V0" not in fw.received
+
+
+def test_a_silent_stop_command_is_waited_for_at_most_timeout(quick):
+    """The arm answers nothing after line 2: the stop command goes out, and its silence is reported."""
+    with FakeFirmware(lambda n, c: MODEL if n == 0 and c == "P2220" or 0 < n < 2 else None) as fw:
+        rc, out, err = send(fw, quick, "--timeout", "0.3")
+    assert rc == 2
+    line = one_error_line(err)
+    assert "no reply to line 2" in line
+    assert "sent the stop command (S1000 V0) but no reply to line 0 (S1000 V0) within 0.3 s" in line
+    assert fw.received[-1] == "S1000 V0"
 
 
 def test_a_pause_gives_the_next_line_more_time(tmp_path):

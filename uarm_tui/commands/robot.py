@@ -282,7 +282,7 @@ def _send(program: Any, args: argparse.Namespace, cfg: Any) -> int:
     """Open the port, wait for the arm's banner, check its firmware and work mode, query its pose, send
     the program with a safe approach from that pose; Ctrl-C sends the stop command."""
     from uarm_tui.errors import UarmError
-    from uarm_tui.robot.serial_link import Link, Progress, import_serial, open_port
+    from uarm_tui.robot.serial_link import STOP_WAIT, Link, Progress, import_serial, open_port
 
     import_serial()  # a missing pyserial is reported before anything else
     port = open_port(args.port, args.baud)
@@ -311,8 +311,11 @@ def _send(program: Any, args: argparse.Namespace, cfg: Any) -> int:
             )
             link.send_program([line.text for line in lines], timeout=args.timeout, progress=progress, on_ok=report)
         except UarmError as exc:
-            done = "" if progress is None else f"; {progress.acknowledged} of {progress.total} lines were acknowledged"
-            raise UarmError(f"{exc.problem}{done}", exc.where) from None
+            if progress is None:  # before the program: nothing was sent that moves the arm
+                raise
+            done = f"; {progress.acknowledged} of {progress.total} lines were acknowledged"
+            stop = _stop(link, progress, stoppable, min(STOP_WAIT, args.timeout))
+            raise UarmError(f"{exc.problem}{done}; {stop}", exc.where) from None
         except KeyboardInterrupt:
             stop = _stop(link, progress, stoppable)
             print(f"uarm-tui: interrupted: {_stopped(progress, lines, stop)}", file=sys.stderr, flush=True)
@@ -365,13 +368,14 @@ def _with_approach(program: Any, here: Any, cfg: Any, where: str) -> Any:
     return lines
 
 
-def _stop(link: Any, progress: Any, stoppable: bool) -> str:
-    """After Ctrl-C: the stop command if a line may be running, and what became of it."""
+def _stop(link: Any, progress: Any, stoppable: bool, wait: float | None = None) -> str:
+    """After Ctrl-C, an error or a timeout: the stop command if a line may be running, and what became of it
+    (waiting up to ``wait`` s for its ok; the stop command's own wait if None)."""
     if progress is None or (progress.in_flight is None and progress.acknowledged == 0):
         return "nothing was moving"
     if not stoppable:
         return "this firmware has no stop command (S1000 came with 4.5.0): switch the arm off to stop it at once"
-    return link.stop(progress)
+    return link.stop(progress) if wait is None else link.stop(progress, wait)
 
 
 def _stopped(progress: Any, lines: Any, stop: str) -> str:

@@ -8,7 +8,10 @@ only once the arm has finished them (the firmware reports them when it is idle
 again), so waiting for each ``ok`` before sending the next line keeps the arm
 exactly one step behind the screen. ``P`` queries and ``S`` system commands are
 answered at once, even while the arm moves. Lines starting ``@`` are the
-firmware's unsolicited reports (power, limit switch, ...) and are skipped.
+firmware's unsolicited reports (power, limit switch, ...) and are skipped, but
+for ``@5 V0``: the power supply is gone (``report_parse_result`` prints
+``@5 V<status>`` whenever ``get_power_status`` changes), the motors are
+unpowered, and sending stops with a one-line error.
 
 Opening the port resets the arm's Arduino, which boots and prints its banner
 (``src/uarm_swift.c``): ``device name``, ``soft ver``, ``api ver``,
@@ -43,10 +46,19 @@ QUERY = 0  # the line number of queries and of the stop command, outside the pro
 STOP_COMMAND = "S1000 V0"  # "suspend motion" (the protocol document; S1000 arrived in 4.5.0)
 STOP_WAIT = 5.0  # seconds to wait for the stop command's ok (a second Ctrl-C gives up at once)
 PAUSE = re.compile(r"G2004 P(\d+)")
+POWER_LOST = re.compile(r"@5\s+V0")  # src/uarm_protocol.c: the power report, V0 = no power supply
 
 
 class LinkError(UarmError):
     """The port or the arm misbehaved: one line, exit 2."""
+
+
+def power_lost(doing: str, where: str) -> LinkError:
+    return LinkError(
+        f"the arm reports that its power supply was lost (@5 V0) {doing}: the motors are unpowered and the arm "
+        "may sag; check its power cable and switch",
+        where,
+    )
 
 
 def import_serial() -> Any:
@@ -189,6 +201,8 @@ class Link:
             text = raw.decode("ascii", errors="replace").strip()
             if text == "@1":
                 break
+            if POWER_LOST.fullmatch(text):
+                raise power_lost("while it started", self.where)
             key, colon, value = text.partition(":")
             if colon and key.strip() in ("soft ver", "work mode"):
                 seen[key.strip()] = value.strip()
@@ -227,8 +241,9 @@ class Link:
             progress.acknowledged = n
             on_ok(i)
 
-    def stop(self, progress: Progress) -> str:
-        """Send the stop command (``S1000 V0``) after Ctrl-C; say what became of it.
+    def stop(self, progress: Progress, wait: float = STOP_WAIT) -> str:
+        """Send the stop command (``S1000 V0``) after Ctrl-C or an error; wait up to ``wait`` s for its ok and
+        say what became of it.
 
         The line in flight may still be acknowledged meanwhile: it then counts."""
 
@@ -240,7 +255,10 @@ class Link:
 
         try:
             self.write(QUERY, STOP_COMMAND)
-            self.reply(QUERY, STOP_COMMAND, STOP_WAIT, late_ok)
+        except UarmError as exc:
+            return f"could not send the stop command ({STOP_COMMAND}): {exc.problem}: switch the arm off"
+        try:
+            self.reply(QUERY, STOP_COMMAND, wait, late_ok)
         except UarmError as exc:
             return f"sent the stop command ({STOP_COMMAND}) but {exc.problem}: switch the arm off"
         except KeyboardInterrupt:
@@ -263,6 +281,8 @@ def wait_ok(
                 where,
             )
         text = raw.decode("ascii", errors="replace").strip()
+        if POWER_LOST.fullmatch(text):
+            raise power_lost(f"while waiting for line {n} ({command})", where)
         if not text or text.startswith("@"):
             continue  # blank, or an unsolicited report
         words = text.split()
