@@ -52,8 +52,15 @@ def shipped_steps() -> tuple[list[float], list[dict]]:
 
 
 class Rec:
-    def __init__(self, label: str, gripper) -> None:
-        self.label, self.gripper = label, gripper
+    def __init__(self, label: str, gripper, holding: bool = False) -> None:
+        self.label, self.gripper, self.holding = label, gripper, holding
+
+
+def commands(gcode: str) -> list[str]:
+    """The commands ``--gcode`` printed, after its one comment line (which the firmware ignores)."""
+    comment, *rest = gcode.splitlines()
+    assert comment.startswith("; ") and not any(line.startswith(";") for line in rest), gcode
+    return rest
 
 
 # --- the frame ----------------------------------------------------------------------
@@ -176,7 +183,7 @@ def test_a_robot_table_changes_the_frame(tmp_path):
     rc, out, err = cli("robot", str(SHIPPED), "--config", str(config), "--gcode")
     assert rc == 0, err
     # facing the scene's +y from (-0.26, -0.29): the start (-0.30, -0.10, 0.14) is 190 mm ahead, 40 mm to the left
-    assert out.splitlines()[2] == "G0 X190 Y40 Z140 F60"
+    assert commands(out)[2] == "G0 X190 Y40 Z140 F60"
 
 
 @pytest.mark.parametrize(
@@ -211,7 +218,7 @@ def test_a_bad_robot_table_is_one_line_naming_the_key(tmp_path, text, message):
 def test_the_listing_sends_nothing_and_shows_every_line(zero):
     rc, out, err = cli("robot", str(SHIPPED), "--config", zero)
     assert rc == 0, err
-    program = cli("robot", str(SHIPPED), "--gcode", "--config", zero)[1].splitlines()
+    program = commands(cli("robot", str(SHIPPED), "--gcode", "--config", zero)[1])
     for command in program:
         assert command in out
     assert "inside the Swift Pro's joint limits" in out
@@ -489,10 +496,10 @@ def gcode_by_hand_lifted(zero_program: list[str], lift: int) -> list[str]:
 
 def test_the_shipped_replay_is_lifted_3_mm_by_default(zero):
     """Its carry passes level with the rim: by default step 4 is raised 3 mm, and the listing and --gcode say so."""
-    zero_program = cli("robot", str(SHIPPED), "--gcode", "--config", zero)[1].splitlines()
-    rc, out, err = cli("robot", str(SHIPPED), "--gcode")
+    zero_program = commands(cli("robot", str(SHIPPED), "--gcode", "--config", zero, "--no-park")[1])
+    rc, out, err = cli("robot", str(SHIPPED), "--gcode", "--no-park")
     assert rc == 0, err
-    assert out.splitlines() == gcode_by_hand_lifted(zero_program, 3)
+    assert commands(out) == gcode_by_hand_lifted(zero_program, 3)
     assert err.splitlines() == [
         "uarm-tui: step 4: lifted 3.0 mm to clear the bin wall by 3 mm (the learned move passes 0.0 mm over its top)",
         "uarm-tui: step 5: releases 3.0 mm higher than the simulator, with the object wholly over the bin's opening "
@@ -503,10 +510,10 @@ def test_the_shipped_replay_is_lifted_3_mm_by_default(zero):
     assert "lift: step 4: lifted 3.0 mm to clear the bin wall by 3 mm" in listing
     assert re.search(r"\n +17 +4 +lift: straight up 3 mm +\(-0\.300, -0\.080, 0\.103\) +\(170\.0, 10\.0, 103\.0\) +"
                      r"G0 X170 Y10 Z103 F100\n", listing)
-    for command in out.splitlines():
+    for command in commands(out):
         assert command in listing
     # the default table's greedy episode is the same episode, lifted the same way
-    assert cli("robot", "--gcode")[1] == out
+    assert cli("robot", "--gcode", "--no-park")[1] == out
 
 
 def assert_shipped_refused(config: Path, problem: str) -> None:
@@ -538,7 +545,7 @@ def test_a_lift_that_leaves_the_reach_is_refused_where_the_firmware_refuses_it(t
     config = tmp_path / "far.toml"
     far = '[robot]\nfirmware = "4.10"\nangle_margin = 0\nbase_x = -0.5928\n'
     config.write_text(far + "clearance = 0\n")
-    rc, out, err = cli("robot", str(SHIPPED), "--config", str(config), "--gcode")
+    rc, out, err = cli("robot", str(SHIPPED), "--config", str(config), "--gcode", "--no-park")
     assert rc == 0 and "G0 X352.8 Y-10 Z100 F100" in out.splitlines()
     g0 = re.compile(rf"G0 X({NUMBER}) Y({NUMBER}) Z({NUMBER}) ")
     assert all(kin.accepts(*map(float, m.groups())) for m in map(g0.match, out.splitlines()) if m)
@@ -562,9 +569,14 @@ def test_a_carry_that_already_clears_is_not_lifted(tmp_path):
 
     by_hand = ["M2232 V0", g0(start)]
     by_hand += [{"engage": "M2232 V1", "disengage": "M2232 V0"}.get(s["label"]) or g0(s["gripper"]) for s in steps]
+    # then the park, by hand: straight up from the last target to the start pose's height, across to the start pose
+    last = next(s["gripper"] for s in reversed(steps) if s["label"] not in ("engage", "disengage"))
+    safe = max(last[2], start[2])
+    by_hand += [g0((last[0], last[1], safe)), g0((start[0], start[1], safe))] + ([g0(start)] if start[2] < safe else [])
     rc, out, err = cli("robot", str(SHIPPED), "--gcode", "--config", str(config))
     assert rc == 0 and err == ""
-    assert out == "".join(line + "\n" for line in by_hand)
+    assert commands(out) == by_hand
+    assert by_hand[-2:] == ["G0 X230 Y-10 Z140 F100", "G0 X170 Y-10 Z140 F100"]  # from (230, -10, 100)
 
 
 def test_clearance_is_measured_from_the_object_s_base_to_the_rim():
@@ -684,3 +696,95 @@ def test_a_carry_through_the_wall_is_refused_not_lifted():
         "step 3 (move) carries the object's base 30.0 mm below the bin wall's top where it overlaps the wall: the "
         "simulator's object struck the bin there, and a lift would change the episode"
     )
+
+
+# --- a cautious first run: --feed, the park, the warning at the top of --gcode ----------------
+def test_feed_overrides_the_config_s_feed_rate(tmp_path):
+    config = tmp_path / "fast.toml"
+    config.write_text("[robot]\nfeed_rate = 150\n")
+    rc, out, err = cli("robot", str(SHIPPED), "--config", str(config), "--feed", "20", "--gcode")
+    assert rc == 0, err
+    feeds = [line.rsplit(" ", 1)[1] for line in commands(out) if line.startswith("G0 ")]
+    assert feeds and set(feeds) == {"F20"}
+    rc, out, err = cli("robot", str(SHIPPED), "--feed", "12.5")
+    assert rc == 0 and "feed F12.5 (joint-space rate)" in out
+
+
+@pytest.mark.parametrize(
+    "value, message",
+    [
+        ("0", "argument --feed: must be in (0, 200], got 0"),
+        ("250", "argument --feed: must be in (0, 200], got 250"),
+        ("0.004", "argument --feed: 0.004 is written F0 in the G-code (two decimals)"),
+        ("fast", "argument --feed: must be a number in (0, 200], got 'fast'"),
+    ],
+)
+def test_a_bad_feed_is_one_line(value, message):
+    rc, out, err = cli("robot", str(SHIPPED), "--feed", value, "--gcode")
+    assert rc == 2 and out == ""
+    assert message in err and err.count("error:") == 1, err
+
+
+def test_gcode_warns_at_the_top_that_the_first_g0_is_unsplit():
+    """A G-code comment: the firmware ignores a line that starts with none of $ # G M P S (receive_cmd_line)."""
+    rc, out, err = cli("robot", str(SHIPPED), "--gcode")
+    assert rc == 0, err
+    first = out.splitlines()[0]
+    assert first.startswith("; ") and "unsplit" in first and "start pose" in first
+    assert first[2] not in "$#GMPS"
+    assert commands(out)[:3] == ["M2232 V0", "G2004 P500", "G0 X170 Y-10 Z140 F100"]  # that first G0
+
+
+def test_the_program_parks_at_the_start_pose_straight_up_across_and_down():
+    """From the release at (230, -10, 103) mm: up to the start pose's Z=140, across to (170, -10); each piece
+    on one of the two legs, at most max_segment long, the last one the start pose's own line."""
+    rc, out, err = cli("robot", str(SHIPPED), "--gcode")
+    assert rc == 0, err
+    program = commands(out)
+    release = len(program) - 1 - program[::-1].index("M2232 V0")
+    assert program[release + 1] == "G2004 P500"
+    parked = [tuple(float(v) for v in re.findall(rf"[XYZ]({NUMBER})", line)) for line in program[release + 2:]]
+    assert parked[-1] == (170.0, -10.0, 140.0) and program[-1] == program[2]  # the start pose's line
+    legs = [((230.0, -10.0, 103.0), (230.0, -10.0, 140.0)), ((230.0, -10.0, 140.0), (170.0, -10.0, 140.0))]
+    here = (230.0, -10.0, 103.0)
+    for p in parked:
+        assert any(_on_segment(p, a, b) for a, b in legs), p
+        assert math.dist(here, p) <= 20.0 + 1e-6
+        here = p
+    rc, listing, err = cli("robot", str(SHIPPED))
+    assert f"park: lines {release + 3}-{len(program)} take the arm from the last target straight up to Z=140" in listing
+
+
+def test_no_park_ends_the_program_at_the_release():
+    rc, out, err = cli("robot", str(SHIPPED), "--gcode", "--no-park")
+    assert rc == 0, err
+    assert commands(out)[-2:] == ["M2232 V0", "G2004 P500"]
+    assert "park: none (--no-park)" in cli("robot", str(SHIPPED), "--no-park")[1]
+
+
+def test_a_park_out_of_reach_is_refused_naming_no_park(tmp_path):
+    """The arm far back (X=352.8 at the release): rising to Z=140 there leaves 4.10's reach."""
+    config = tmp_path / "far.toml"
+    config.write_text('[robot]\nfirmware = "4.10"\nangle_margin = 0\nbase_x = -0.5928\nclearance = 0\n')
+    rc, out, err = cli("robot", str(SHIPPED), "--config", str(config), "--gcode")
+    assert rc == 2 and out == ""
+    assert err.startswith(f"uarm-tui: error: {SHIPPED}: refused, nothing sent: the park after the last step fails "
+                          "(--no-park leaves the arm where the episode ends): step 5 (park: straight up to Z=140")
+    assert err.count("\n") == 1
+
+
+def test_an_episode_ending_with_the_object_held_is_not_parked():
+    """The park would carry the object along a path the clearance check never saw."""
+    from types import SimpleNamespace
+
+    from uarm_tui.commands.robot import _park
+
+    cfg = RobotConfig()
+    steps = [Rec("move", (-0.30, -0.10, 0.02)), Rec("engage", None, True), Rec("move", (-0.30, -0.10, 0.08), True)]
+    program = build_program(steps, (-0.30, -0.10, 0.14), cfg)
+    same, note = _park(program, SimpleNamespace(steps=steps, source=Path("x")), cfg, True)
+    assert same == program and note.startswith("none: the episode ends holding the object")
+    steps.append(Rec("disengage", None, False))
+    program = build_program(steps, (-0.30, -0.10, 0.14), cfg)
+    parked, note = _park(program, SimpleNamespace(steps=steps, source=Path("x")), cfg, True)
+    assert parked.lines[:len(program.lines)] == program.lines and parked.lines[-1].arm == program.lines[2].arm

@@ -53,9 +53,12 @@ def config(tmp_path: Path, text: str) -> str:
 
 
 def program_lines(*args: str) -> list[str]:
+    """The commands ``--gcode`` prints, without its comment line at the top (which is not sent)."""
     rc, out, err = cli("robot", *args, "--gcode")
     assert rc == 0, err
-    return out.splitlines()
+    comment, *commands = out.splitlines()
+    assert comment.startswith("; uarm-tui: the first G0 goes to the start pose in one unsplit move")
+    return commands
 
 
 def send(fw: FakeFirmware, cfg: Path | str, *more: str) -> tuple[int, str, str]:
@@ -364,6 +367,22 @@ def test_the_first_move_rises_straight_up_then_crosses_above_the_scene(zero):
     assert fw.received[fw.received.index("G2004 P500") + 1 + len(approach):] == expected[3:]  # then the program
 
 
+def test_the_arm_ends_parked_at_the_start_pose_with_its_gripper_open(quick):
+    """The fake arm's own pose after the run: back at the start pose (170, -10, 140), not over the bin; after the
+    release it never dips below the release's height (the fake samples each G0 along its joints' path)."""
+    with FakeFirmware() as fw:
+        rc, out, err = send(fw, quick, "--timeout", "2", "--feed", "20")
+    assert rc == 0, err
+    assert fw.pose == pytest.approx((170.0, -10.0, 140.0), abs=1e-6) and not fw.gripping
+    assert {c.rsplit(" ", 1)[1] for c in fw.received if c.startswith("G0 ")} == {"F20"}  # --feed
+    released = max(i for i, (gripping, _) in enumerate(fw.trail) if gripping)
+    assert min(p[2] for _, p in fw.trail[released:]) >= 100.0 - 0.5  # G0's joint-space curve strays < 0.5 mm
+    with FakeFirmware() as fw:
+        rc, out, err = send(fw, quick, "--timeout", "2", "--no-park")
+    assert rc == 0, err
+    assert fw.pose == pytest.approx((230.0, -10.0, 100.0), abs=1e-6)  # left where the episode released the object
+
+
 def test_an_approach_out_of_reach_is_refused_before_the_arm_moves(zero):
     with FakeFirmware(pose=(40.0, 0.0, 10.0)) as fw:  # folded in close to the base
         rc, out, err = send(fw, zero, "--timeout", "2")
@@ -397,7 +416,7 @@ def test_without_pyserial_sending_says_how_to_install_it(monkeypatch, zero):
     assert rc == 2
     assert err == "uarm-tui: error: pyserial is not installed: pip install 'uarm-tui[robot]'\n"
     rc, out, err = cli("robot", SHIPPED, "--gcode", "--config", str(zero))  # printing the program needs no pyserial
-    assert rc == 0 and out.startswith("M2232 V0\n")
+    assert rc == 0 and out.splitlines()[1] == "M2232 V0"
 
 
 def test_a_feed_rate_that_prints_f0_is_refused_before_the_port_is_opened(tmp_path):

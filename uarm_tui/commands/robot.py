@@ -19,7 +19,9 @@ from pathlib import Path
 from typing import Any
 
 from uarm_tui.commands.common import number_type
+from uarm_tui.robot.config import FEED_RANGE
 from uarm_tui.robot.serial_link import BAUD_RATES  # light: pyserial itself is imported only to send
+from uarm_tui.robot.written import mm
 from uarm_tui.settings import Range
 
 TIMEOUT_RANGE = Range(0.0, 600.0, lo_open=True)  # seconds to wait for each ok
@@ -51,6 +53,16 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="settings file; its [robot] table places the arm in the scene (base_x, base_y, rotation, tool_offset, "
         "feed_rate, ...: docs/robot.md); unknown tables or keys are errors",
     )
+    p.add_argument(
+        "--feed", type=_feed_type, metavar="RATE",
+        help=f"the feed rate of every G0 instead of [robot] feed_rate (a joint-space rate, docs/robot.md), in "
+        f"{FEED_RANGE} and printed above F0; a low one (e.g. 20) for a cautious first run",
+    )
+    p.add_argument(
+        "--no-park", dest="park", action="store_false",
+        help="leave the arm where the episode ends; by default it parks at the start pose (straight up, across, "
+        "down) after the last step, unless it still holds the object",
+    )
     out = p.add_mutually_exclusive_group()
     out.add_argument(
         "--gcode", action="store_true",
@@ -75,14 +87,27 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=run)
 
 
+def _feed_type(text: str) -> float:
+    """``--feed``: a number in the feed rate's range that does not print as ``F0``."""
+    from uarm_tui.robot.config import feed_problem
+
+    value = number_type("--feed", FEED_RANGE, False)(text)
+    problem = feed_problem(value)
+    if problem is not None:
+        raise argparse.ArgumentTypeError(problem)
+    return value
+
+
 def run(args: argparse.Namespace) -> int:
     from uarm_tui.errors import UarmError
     from uarm_tui.robot.config import load_robot
-    from uarm_tui.robot.gcode import build_program
+    from uarm_tui.robot.gcode import UNSPLIT_WARNING, build_program
 
     if args.replay is not None and args.table is not None:
         raise UarmError("give either a REPLAY file or --table, not both")
     cfg = load_robot(args.config)
+    if args.feed is not None:
+        cfg = dataclasses.replace(cfg, feed_rate=args.feed)
     episode = _episode(args)
     program = build_program(episode.steps, episode.start, cfg)
     _refuse_unreachable(program.lines, cfg, "refused, nothing sent", episode.source)
@@ -91,17 +116,45 @@ def run(args: argparse.Namespace) -> int:
         program = build_program(episode.steps, episode.start, cfg, plan.by_step())
         _refuse_lift_out_of_reach(program, plan, cfg, episode.source)
     notes = _lift_notes(plan, cfg)
+    program, park_note = _park(program, episode, cfg, args.park)
     if args.gcode:
         for note in notes:  # the program alone on stdout, as it would be sent; what changed on stderr
             print(f"uarm-tui: {note}", file=sys.stderr)
+        print(UNSPLIT_WARNING)  # a comment, which the firmware ignores
         sys.stdout.write(program.text)
         return 0
     if args.port is None:
-        _print_listing(program, episode, cfg, notes)
+        _print_listing(program, episode, cfg, notes, park_note)
         return 0
     for note in notes:
         print(note, flush=True)
     return _send(program, args, cfg)
+
+
+def _park(program: Any, episode: Any, cfg: Any, wanted: bool) -> tuple[Any, str]:
+    """The program with the park at its end (unless ``--no-park``, or the object is still held: the park
+    would carry it along a path nobody checked), and a sentence saying which."""
+    from uarm_tui.robot.gcode import park
+
+    if not wanted:
+        return program, "none (--no-park): the arm stays where the episode ends"
+    if not episode.steps:
+        return program, "none needed: the program ends at the start pose"
+    if getattr(episode.steps[-1], "holding", False):
+        return program, "none: the episode ends holding the object, and the park would carry it along an unchecked path"
+    parked = park(program, cfg)
+    added = parked.lines[len(program.lines):]
+    if not added:
+        return program, "none needed: the program ends at the start pose"
+    _refuse_unreachable(
+        added, cfg, "refused, nothing sent: the park after the last step fails (--no-park leaves the arm where the "
+        "episode ends)", episode.source,
+    )
+    first, safe = len(program.lines) + 1, max(line.arm.z for line in added)
+    return parked, (
+        f"lines {first}-{len(parked.lines)} take the arm from the last target straight up to Z={mm(safe)}, across "
+        "to above the start pose and down to it, where every run starts"
+    )
 
 
 def _plan_lifts(episode: Any, cfg: Any) -> Any:
@@ -236,7 +289,7 @@ def _point(p: Any, digits: int) -> str:
     return "(" + ", ".join(f"{v:.{digits}f}" for v in p) + ")"
 
 
-def _print_listing(program: Any, episode: _Episode, cfg: Any, notes: list[str]) -> None:
+def _print_listing(program: Any, episode: _Episode, cfg: Any, notes: list[str], park_note: str) -> None:
     """The program with, per line, its step, action and target in both frames; then the reach margins."""
     from uarm_tui.robot.gcode import START_POSE, mm
     from uarm_tui.robot.reach import LEVEL_TOLERANCE, joint_path_deviation, margin_of, sent_point, slack
@@ -273,6 +326,7 @@ def _print_listing(program: Any, episode: _Episode, cfg: Any, notes: list[str]) 
         f"start: when sending, the arm's pose is asked first (P2220); line {first}'s single G0 then becomes a straight "
         "rise to (at least) the start pose's height, a level crossing and a straight descent"
     )
+    print(f"park: {park_note}")
     if not episode.success:
         print("note: this episode did not succeed in the simulator; the arm would repeat its mistake")
     print("nothing sent: --gcode prints only the program, --port DEVICE sends it")

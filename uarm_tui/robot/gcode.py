@@ -21,6 +21,13 @@ from uarm_tui.robot.transform import ArmPoint, to_arm, to_scene
 from uarm_tui.robot.written import mm
 
 CLOSE, OPEN = "M2232 V1", "M2232 V0"  # the Swift Pro gripper: V1 closes (grabs), V0 opens
+# The first line of --gcode. The firmware ignores a line that starts with none of $ # G M P S (receive_cmd_line,
+# src/uarm_protocol.c), so the program can still be pasted whole into a serial terminal.
+UNSPLIT_WARNING = (
+    "; uarm-tui: the first G0 goes to the start pose in one unsplit move from wherever the arm is, its joints "
+    "turning together: move the arm above the start pose first (--port asks its pose and goes straight up, "
+    "across and down)"
+)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -102,26 +109,41 @@ def build_program(
 
 
 START_POSE = "start pose"
+PARK = "park"
+
+
+def _route(here: ArmPoint, to: ArmPoint, step: int, name: str, cfg: RobotConfig) -> list[ProgramLine]:
+    """From ``here`` to ``to`` (mm in the arm's frame) along three straight lines, split as every move is:
+    straight up to the safe height (``to``'s Z, or ``here``'s if higher), level to above ``to``, straight down.
+
+    One ``G0`` between two poses would swing the gripper through the scene (the joints turn together);
+    the route keeps it above the start pose's height wherever it crosses."""
+    safe = max(here.z, to.z)
+    corners = [here, ArmPoint(here.x, here.y, safe), ArmPoint(to.x, to.y, safe), to]
+    labels = (f"{name}: straight up to Z={mm(safe)}", f"{name}: across to above the start pose", f"{name}: down to the start pose")
+    lines: list[ProgramLine] = []
+    for a, b, what in zip(corners, corners[1:], labels):
+        if math.dist(a, b) > 0.01:
+            lines += _moves(to_scene(a, cfg), to_scene(b, cfg), step, what, cfg)
+    return lines
 
 
 def approach(current: Sequence[float], program: Program, cfg: RobotConfig) -> Program:
     """``program`` with its single ``G0`` to the start pose replaced by a safe approach from ``current``
-    (the arm's pose, mm in its frame, as ``P2220`` reports it).
-
-    From an unknown pose one ``G0`` would swing the gripper through the scene (the
-    joints turn together), so the arm first rises straight up to the safe height
-    (the start pose's Z, or where it already is if higher), crosses at that height
-    to above the start pose, and comes straight down to it: three straight lines,
-    split as every move is."""
+    (the arm's pose, mm in its frame, as ``P2220`` reports it): straight up, across, down (:func:`_route`)."""
     i, start = next((k, line) for k, line in enumerate(program.lines) if line.what == START_POSE)
-    here = ArmPoint(*(float(v) for v in current))
-    safe = max(here.z, start.arm.z)  # type: ignore[union-attr]
-    corners = [here, ArmPoint(here.x, here.y, safe), ArmPoint(start.arm.x, start.arm.y, safe), start.arm]  # type: ignore[union-attr]
-    labels = (f"approach: straight up to Z={mm(safe)}", "approach: across to above the start pose", "approach: down to the start pose")
-    lines: list[ProgramLine] = []
-    for a, b, what in zip(corners, corners[1:], labels):
-        if math.dist(a, b) > 0.01:
-            lines += _moves(to_scene(a, cfg), to_scene(b, cfg), 0, what, cfg)
+    lines = _route(ArmPoint(*(float(v) for v in current)), start.arm, 0, "approach", cfg)  # type: ignore[arg-type]
     if not lines or math.dist(lines[-1].arm, start.arm) > 1e-6:  # type: ignore[arg-type]
         lines.append(start)
     return Program(program.lines[:i] + tuple(lines) + program.lines[i + 1:])
+
+
+def park(program: Program, cfg: RobotConfig) -> Program:
+    """``program`` ending at the start pose, the documented safe pose above the scene: from the last target
+    straight up to its height, across, and down (:func:`_route`); the lines count as the last step's."""
+    start = next(line for line in program.lines if line.what == START_POSE)
+    last = program.moves()[-1]
+    lines = _route(last.arm, start.arm, program.lines[-1].step, PARK, cfg)  # type: ignore[arg-type]
+    if lines:  # end exactly where the program started, not at its round trip through the scene's frame
+        lines[-1] = dataclasses.replace(lines[-1], text=start.text, scene=start.scene, arm=start.arm)
+    return Program(program.lines + tuple(lines))
