@@ -173,6 +173,22 @@ def test_silence_is_a_timeout_with_one_line(zero):
     assert fw.suspended
 
 
+def test_a_line_finishing_while_the_stop_command_is_answered_after_a_timeout_counts(quick):
+    """Line 2's ok comes late, just before the stop command's: the message counts it."""
+    def late(n: int, command: str) -> object:
+        if n == 2:
+            return None
+        return b"$2 ok\n$0 ok\n" if command == "S1000 V0" else MODEL
+
+    expected = program_lines(SHIPPED, "--config", str(quick))
+    with FakeFirmware(late) as fw:
+        rc, out, err = send(fw, quick, "--timeout", "0.3")
+    assert rc == 2
+    line = one_error_line(err)
+    assert f"no reply to line 2 ({expected[1]}) within 0.3 s" in line
+    assert f"; 2 of {len(expected)} lines were acknowledged; the arm acknowledged the stop command" in line
+
+
 def power_lost_at(line: int) -> Callable[[int, str], object]:
     """The fake reports its power supply gone (``@5 V0``) instead of answering ``line``, and then answers it
     nothing (its motors are unpowered)."""

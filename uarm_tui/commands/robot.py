@@ -367,8 +367,8 @@ def _send(program: Any, args: argparse.Namespace, cfg: Any) -> int:
         except UarmError as exc:
             if progress is None:  # before the program: nothing was sent that moves the arm
                 raise
+            stop = _stop(link, progress, stoppable, min(STOP_WAIT, args.timeout))  # a late ok meanwhile counts
             done = f"; {progress.acknowledged} of {progress.total} lines were acknowledged"
-            stop = _stop(link, progress, stoppable, min(STOP_WAIT, args.timeout))
             raise UarmError(f"{exc.problem}{done}; {stop}", exc.where) from None
         except KeyboardInterrupt:
             stop = _stop(link, progress, stoppable)

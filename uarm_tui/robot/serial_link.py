@@ -201,8 +201,6 @@ class Link:
             text = raw.decode("ascii", errors="replace").strip()
             if text == "@1":
                 break
-            if POWER_LOST.fullmatch(text):
-                raise power_lost("while it started", self.where)
             key, colon, value = text.partition(":")
             if colon and key.strip() in ("soft ver", "work mode"):
                 seen[key.strip()] = value.strip()
