@@ -234,7 +234,8 @@ def test_a_pause_gives_the_next_line_more_time(tmp_path):
     """G2004 is answered at once; the firmware then holds the next command until the pause is over."""
     cfg = config(tmp_path, "grip_wait = 1600\n")
     with FakeFirmware() as fw:
-        rc, out, err = send(fw, cfg, "--timeout", "1.2")  # 1.6 s pause > 1.2 s timeout: allowed for
+        # 1.6 s pause > 1.2 s timeout: allowed for (no park: its first line would wait out the last pause too)
+        rc, out, err = send(fw, cfg, "--timeout", "1.2", "--no-park")
     assert rc == 0, err
     # the line after the first pause was answered more than --timeout after it was sent: the model paused
     pause = fw.received.index("G2004 P1600")  # its line number (P2220 is #0)

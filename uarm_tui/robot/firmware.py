@@ -21,6 +21,7 @@ The stop command (``S1000 V0``, "suspend motion") exists from V4.5.0 on
 from __future__ import annotations
 
 import dataclasses
+import functools
 import re
 
 ANY = "any"
@@ -64,6 +65,7 @@ def model_of(release: str) -> ArmModel:
     return V4_1 if v[1] == 1 else (V4_2 if v[1] < 8 else V4_8)
 
 
+@functools.lru_cache(maxsize=32)  # asked for every target of every program: the setting's few values, parsed once
 def models(setting: str) -> tuple[ArmModel, ...]:
     """The models a ``[robot] firmware`` setting must satisfy: all of them for ``"any"``, newest first."""
     return (V4_8, V4_2, V4_1) if setting == ANY else (model_of(setting),)
