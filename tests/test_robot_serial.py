@@ -16,6 +16,7 @@ import re
 import signal
 import sys
 from pathlib import Path
+from typing import Callable
 
 import pytest
 
@@ -52,9 +53,12 @@ def config(tmp_path: Path, text: str) -> str:
 
 
 def program_lines(*args: str) -> list[str]:
+    """The commands ``--gcode`` prints, without its comment line at the top (which is not sent)."""
     rc, out, err = cli("robot", *args, "--gcode")
     assert rc == 0, err
-    return out.splitlines()
+    comment, *commands = out.splitlines()
+    assert comment.startswith("; uarm-tui: the first G0 goes to the start pose in one unsplit move")
+    return commands
 
 
 def send(fw: FakeFirmware, cfg: Path | str, *more: str) -> tuple[int, str, str]:
@@ -126,7 +130,9 @@ def test_an_error_reply_stops_sending_with_one_line(zero):
     line = one_error_line(err)
     assert f"the arm refused line 3 ({expected[2]}): E22 (the position is out of reach)" in line
     assert "2 of" in line and "lines were acknowledged" in line
-    assert fw.received == ["P2220", *expected[:3]]  # nothing after the refused line
+    assert line.endswith("; the arm acknowledged the stop command (S1000 V0) and holds where it is")
+    assert fw.received == ["P2220", *expected[:3], "S1000 V0"]  # nothing after the refused line but the stop command
+    assert fw.suspended
 
 
 @pytest.mark.parametrize(
@@ -162,14 +168,74 @@ def test_silence_is_a_timeout_with_one_line(zero):
     line = one_error_line(err)
     assert f"no reply to line 2 ({expected[1]}) within 0.3 s" in line
     assert "1 of" in line
-    assert fw.received == ["P2220", *expected[:2]]
+    assert line.endswith("; the arm acknowledged the stop command (S1000 V0) and holds where it is")
+    assert fw.received == ["P2220", *expected[:2], "S1000 V0"]  # line 2 may still be running: stopped
+    assert fw.suspended
+
+
+def test_a_line_finishing_while_the_stop_command_is_answered_after_a_timeout_counts(quick):
+    """Line 2's ok comes late, just before the stop command's: the message counts it."""
+    def late(n: int, command: str) -> object:
+        if n == 2:
+            return None
+        return b"$2 ok\n$0 ok\n" if command == "S1000 V0" else MODEL
+
+    expected = program_lines(SHIPPED, "--config", str(quick))
+    with FakeFirmware(late) as fw:
+        rc, out, err = send(fw, quick, "--timeout", "0.3")
+    assert rc == 2
+    line = one_error_line(err)
+    assert f"no reply to line 2 ({expected[1]}) within 0.3 s" in line
+    assert f"; 2 of {len(expected)} lines were acknowledged; the arm acknowledged the stop command" in line
+
+
+def power_lost_at(line: int) -> Callable[[int, str], object]:
+    """The fake reports its power supply gone (``@5 V0``) instead of answering ``line``, and then answers it
+    nothing (its motors are unpowered)."""
+    return lambda n, c: b"@5 V0\r\n" if n == line else MODEL
+
+
+def test_a_power_loss_report_stops_sending_with_one_line(quick):
+    """``@5 V0`` was skipped like any report, and the sender waited out --timeout for an ok that never came."""
+    expected = program_lines(SHIPPED, "--config", str(quick))
+    with FakeFirmware(power_lost_at(3)) as fw:
+        rc, out, err = send(fw, quick, "--timeout", "5")
+    assert rc == 2
+    line = one_error_line(err)
+    assert f"the arm reports that its power supply was lost (@5 V0) while waiting for line 3 ({expected[2]})" in line
+    assert f"; 2 of {len(expected)} lines were acknowledged; " in line
+    assert line.endswith("the arm acknowledged the stop command (S1000 V0) and holds where it is")
+    assert fw.received == ["P2220", *expected[:3], "S1000 V0"]
+    assert fw.suspended
+
+
+@pytest.mark.parametrize("answer", [power_lost_at(3), lambda n, c: None if n == 3 else MODEL], ids=["power", "silence"])
+def test_after_an_error_firmware_without_a_stop_command_says_to_switch_off(quick, answer):
+    with FakeFirmware(answer, version="V4.4.0") as fw:
+        rc, out, err = send(fw, quick, "--timeout", "0.5")
+    assert rc == 2
+    assert one_error_line(err).endswith(
+        "this firmware has no stop command (S1000 came with 4.5.0): switch the arm off to stop it at once")
+    assert "S1000 V0" not in fw.received
+
+
+def test_a_silent_stop_command_is_waited_for_at_most_timeout(quick):
+    """The arm answers nothing after line 2: the stop command goes out, and its silence is reported."""
+    with FakeFirmware(lambda n, c: MODEL if n == 0 and c == "P2220" or 0 < n < 2 else None) as fw:
+        rc, out, err = send(fw, quick, "--timeout", "0.3")
+    assert rc == 2
+    line = one_error_line(err)
+    assert "no reply to line 2" in line
+    assert "sent the stop command (S1000 V0) but no reply to line 0 (S1000 V0) within 0.3 s" in line
+    assert fw.received[-1] == "S1000 V0"
 
 
 def test_a_pause_gives_the_next_line_more_time(tmp_path):
     """G2004 is answered at once; the firmware then holds the next command until the pause is over."""
     cfg = config(tmp_path, "grip_wait = 1600\n")
     with FakeFirmware() as fw:
-        rc, out, err = send(fw, cfg, "--timeout", "1.2")  # 1.6 s pause > 1.2 s timeout: allowed for
+        # 1.6 s pause > 1.2 s timeout: allowed for (no park: its first line would wait out the last pause too)
+        rc, out, err = send(fw, cfg, "--timeout", "1.2", "--no-park")
     assert rc == 0, err
     # the line after the first pause was answered more than --timeout after it was sent: the model paused
     pause = fw.received.index("G2004 P1600")  # its line number (P2220 is #0)
@@ -318,6 +384,22 @@ def test_the_first_move_rises_straight_up_then_crosses_above_the_scene(zero):
     assert fw.received[fw.received.index("G2004 P500") + 1 + len(approach):] == expected[3:]  # then the program
 
 
+def test_the_arm_ends_parked_at_the_start_pose_with_its_gripper_open(quick):
+    """The fake arm's own pose after the run: back at the start pose (170, -10, 140), not over the bin; after the
+    release it never dips below the release's height (the fake samples each G0 along its joints' path)."""
+    with FakeFirmware() as fw:
+        rc, out, err = send(fw, quick, "--timeout", "2", "--feed", "20")
+    assert rc == 0, err
+    assert fw.pose == pytest.approx((170.0, -10.0, 140.0), abs=1e-6) and not fw.gripping
+    assert {c.rsplit(" ", 1)[1] for c in fw.received if c.startswith("G0 ")} == {"F20"}  # --feed
+    released = max(i for i, (gripping, _) in enumerate(fw.trail) if gripping)
+    assert min(p[2] for _, p in fw.trail[released:]) >= 100.0 - 0.5  # G0's joint-space curve strays < 0.5 mm
+    with FakeFirmware() as fw:
+        rc, out, err = send(fw, quick, "--timeout", "2", "--no-park")
+    assert rc == 0, err
+    assert fw.pose == pytest.approx((230.0, -10.0, 100.0), abs=1e-6)  # left where the episode released the object
+
+
 def test_an_approach_out_of_reach_is_refused_before_the_arm_moves(zero):
     with FakeFirmware(pose=(40.0, 0.0, 10.0)) as fw:  # folded in close to the base
         rc, out, err = send(fw, zero, "--timeout", "2")
@@ -351,7 +433,18 @@ def test_without_pyserial_sending_says_how_to_install_it(monkeypatch, zero):
     assert rc == 2
     assert err == "uarm-tui: error: pyserial is not installed: pip install 'uarm-tui[robot]'\n"
     rc, out, err = cli("robot", SHIPPED, "--gcode", "--config", str(zero))  # printing the program needs no pyserial
-    assert rc == 0 and out.startswith("M2232 V0\n")
+    assert rc == 0 and out.splitlines()[1] == "M2232 V0"
+
+
+def test_a_feed_rate_that_prints_f0_is_refused_before_the_port_is_opened(tmp_path):
+    """``feed_rate = 0.004`` was in (0, 200] but printed F0: firmware 4.10 skipped every move, the run reported
+    success and the gripper closed at the rest pose. Now it is one line and the arm hears nothing."""
+    cfg = config(tmp_path, "grip_wait = 0\nfeed_rate = 0.004\n")
+    with FakeFirmware() as fw:
+        rc, out, err = send(fw, cfg, "--timeout", "2")
+    assert rc == 2, (out, err)
+    assert "robot.feed_rate = 0.004 is written F0 in the G-code" in one_error_line(err)
+    assert fw.received == [] and fw.trail == []
 
 
 def test_out_of_reach_is_refused_before_the_port_is_opened(tmp_path, monkeypatch):
