@@ -177,7 +177,7 @@ def test_ray_missing_is_one_line_naming_the_extra(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray raises ImportError
     rc, out, err = cli(*RUN, "--out-dir", str(tmp_path / "o"), "--ray")
     assert rc == 2 and out == ""
-    assert err == "uarm-tui: error: --ray needs Ray, which is not installed here: pip install 'uarm-tui[ray]'\n"
+    assert err == "uarm-tui: error: --ray needs Ray, which is not installed here: pip install 'uarm-tui[ray]' (in a checkout: pip install '.[ray]')\n"
     assert not (tmp_path / "o").exists()
 
 

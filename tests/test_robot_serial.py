@@ -349,7 +349,7 @@ def test_without_pyserial_sending_says_how_to_install_it(monkeypatch, zero):
     monkeypatch.setitem(sys.modules, "serial", None)  # import serial now raises ImportError
     rc, out, err = cli("robot", SHIPPED, "--config", str(zero), "--port", "/dev/ttyACM0")
     assert rc == 2
-    assert err == "uarm-tui: error: pyserial is not installed: pip install 'uarm-tui[robot]'\n"
+    assert err == "uarm-tui: error: pyserial is not installed: pip install 'uarm-tui[robot]' (in a checkout: pip install '.[robot]')\n"
     rc, out, err = cli("robot", SHIPPED, "--gcode", "--config", str(zero))  # printing the program needs no pyserial
     assert rc == 0 and out.startswith("M2232 V0\n")
 

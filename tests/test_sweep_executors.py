@@ -136,7 +136,7 @@ def test_ray_missing_is_one_line_saying_how_to_install_it(tmp_path, monkeypatch)
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray raises ImportError
     rc, out, err = cli("sweep", str(sweep), "--ray", "--out", str(tmp_path / "o"))
     assert rc == 2 and out == ""
-    assert err == "uarm-tui: error: --ray needs Ray, which is not installed here: pip install 'uarm-tui[ray]'\n"
+    assert err == "uarm-tui: error: --ray needs Ray, which is not installed here: pip install 'uarm-tui[ray]' (in a checkout: pip install '.[ray]')\n"
     assert not (tmp_path / "o").exists()
 
 

@@ -23,3 +23,9 @@ class UarmError(Exception):
 def _one_line(text: str) -> str:
     """File names and bad values may hold line breaks; the message must stay one line."""
     return text.replace("\r", "\\r").replace("\n", "\\n")
+
+
+def install_hint(extra: str) -> str:
+    """How to get an optional extra, for an installed package and for a checkout: a user
+    who ran ``pip install .`` has no ``uarm-tui`` on an index to install from."""
+    return f"pip install 'uarm-tui[{extra}]' (in a checkout: pip install '.[{extra}]')"

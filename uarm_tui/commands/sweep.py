@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from uarm_tui.commands.common import add_actor_flags, number_type
-from uarm_tui.errors import UarmError
+from uarm_tui.errors import UarmError, install_hint
 from uarm_tui.settings import Range
 
 WORKERS_RANGE = Range(1, 4096)
@@ -51,7 +51,7 @@ def add_executor_flags(p: argparse.ArgumentParser) -> None:
     g.add_argument(
         "--ray", nargs="?", const=LOCAL_RAY, metavar="ADDRESS",
         help="run each training run as a Ray task: 'auto' for a running cluster (ray start --head), "
-        "ray://HOST:10001 for Ray client, nothing for a local Ray; needs pip install 'uarm-tui[ray]'",
+        f"ray://HOST:10001 for Ray client, nothing for a local Ray; needs {install_hint('ray')}",
     )
 
 

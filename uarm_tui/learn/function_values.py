@@ -26,14 +26,14 @@ from typing import Any
 
 import numpy as np
 
-from uarm_tui.errors import UarmError
+from uarm_tui.errors import UarmError, install_hint
 from uarm_tui.learn.network_config import MAX_PARAMETERS, NetworkConfig
 from uarm_tui.learn.values import ValuesKind, register_kind
 from uarm_tui.sim.interface import FEATURE_NAMES
 
 N_FEATURES = len(FEATURE_NAMES)
 LINEAR, DQN = "linear", "dqn"
-INSTALL_HINT = "--agent dqn needs PyTorch: pip install 'uarm-tui[deep]' (torch==2.13.0, the CPU build)"
+INSTALL_HINT = f"--agent dqn needs PyTorch (torch==2.13.0, the CPU build): {install_hint('deep')}"
 
 
 def as_features(obs: Any, n_features: int) -> np.ndarray:

@@ -23,10 +23,10 @@ import re
 import time
 from typing import Any, Callable, Sequence
 
-from uarm_tui.errors import UarmError
+from uarm_tui.errors import UarmError, install_hint
 
 BAUD_RATES = (9600, 19200, 38400, 57600, 115200, 230400, 250000)  # --baud's choices; the Swift Pro's is 115200
-INSTALL_HINT = "pyserial is not installed: pip install 'uarm-tui[robot]'"
+INSTALL_HINT = f"pyserial is not installed: {install_hint('robot')}"
 # E20-E23 and E26-E27 from add_result_to_report (src/uarm_protocol.c, V4.10.0); E24-E25 from the protocol
 # document's "Err Output" table (doc/uArm Swift Pro Protocol V4.2.0_en.pdf)
 ERROR_CODES = {

@@ -18,14 +18,14 @@ import collections
 import logging
 from typing import Any, Iterator, Protocol, Sequence
 
-from uarm_tui.errors import UarmError
+from uarm_tui.errors import UarmError, install_hint
 from uarm_tui.subprocesses import start_method, worker_context
 from uarm_tui.sweep.plan import Run
 from uarm_tui.sweep.worker import Outcome, Task, execute, failure, pool_worker_init, ray_entry
 
 MAX_RETRIES = 3  # attempts after the first when a worker process is lost
-RAY_INSTALL = "pip install 'uarm-tui[ray]'"
-RAY_CLIENT_INSTALL = "pip install 'uarm-tui[ray]' (its ray[client] has the Ray Client)"
+RAY_INSTALL = install_hint("ray")
+RAY_CLIENT_INSTALL = f"{RAY_INSTALL}; its ray[client] has the Ray Client"
 LOCAL_RAY = "local"  # ray.init's address for a new local Ray, even where a cluster runs
 FORKSERVER_PRELOAD = ["uarm_tui.sweep.forkserver_lifeline", "uarm_tui.sweep.worker", "uarm_tui.learn.run", "uarm_tui.sim.config"]
 

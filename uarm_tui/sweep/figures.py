@@ -33,8 +33,9 @@ from pathlib import Path
 from typing import Any, Mapping, Sequence
 
 from uarm_tui.atomic import write_bytes_atomic
+from uarm_tui.errors import install_hint
 
-PLOT_INSTALL = "pip install 'uarm-tui[plot]'"
+PLOT_INSTALL = install_hint("plot")
 LEGEND = {  # the report's legend
     "success, no exploration": "#2ca02c",
     "success with exploration": "#87ceeb",
