@@ -39,6 +39,16 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
             item.add_marker(pytest.mark.xdist_group(name))
 
 
+@pytest.fixture(autouse=True)
+def no_columns(monkeypatch):
+    """Headless output folds to COLUMNS when it is set (uarm_tui/width.py): the suite reads
+    unfolded lines, whatever the shell that runs it exports. A test that wants a width sets it.
+    Set first, then deleted: readline (imported with pdb) may have put COLUMNS into the process's
+    C environment, which os.environ does not show but subprocesses inherit."""
+    monkeypatch.setenv("COLUMNS", "0")
+    monkeypatch.delenv("COLUMNS")
+
+
 @pytest.fixture
 def work(tmp_path, monkeypatch):
     """An empty working directory (the current one for the test) with an ``out/`` directory."""

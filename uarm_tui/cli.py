@@ -16,6 +16,7 @@ from typing import Sequence
 
 from uarm_tui import __version__
 from uarm_tui.errors import UarmError
+from uarm_tui.width import columns, say, wrap
 
 COMMANDS = ("train", "test", "solve", "replay", "tui", "robot", "sweep", "compare")
 # ``test`` lives in greedy_test.py, so that no tool or reader takes it for a test file.
@@ -34,7 +35,7 @@ class OneLineParser(argparse.ArgumentParser):
         if m:
             known = [k.strip().strip("'") for k in m["known"].split(",")]
             message += did_you_mean(m["got"], known)
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        self.exit(2, wrap(f"{self.prog}: error: {message}", columns(sys.stderr)) + "\n")
 
 
 def did_you_mean(got: str, known: Sequence[str]) -> str:
@@ -79,11 +80,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         args_list = ["tui", *args_list]  # no subcommand: the dashboard, with its flags
     args, extra = parser.parse_known_args(args_list)
     if extra:
-        parser.exit(2, unknown_arguments(parser, args, extra) + "\n")
+        parser.exit(2, wrap(unknown_arguments(parser, args, extra), columns(sys.stderr)) + "\n")
     try:
         return int(args.run(args) or 0)
     except UarmError as exc:
-        print(f"uarm-tui: error: {exc}", file=sys.stderr)
+        say(f"uarm-tui: error: {exc}", sys.stderr)
         return exc.exit_code
     except KeyboardInterrupt:
         print("uarm-tui: interrupted", file=sys.stderr)

@@ -20,6 +20,7 @@ from typing import Any
 from uarm_tui.commands.common import add_actor_flags, add_config, add_episodes
 from uarm_tui.commands.sweep import add_executor_flags, add_report_flags
 from uarm_tui.errors import UarmError
+from uarm_tui.width import say
 
 DEFAULT_SEEDS = "0-29"
 CSV_NAME = "compare.csv"
@@ -82,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
         try:
             results, curves_dir = open_race(args.out, runs, args.force)
             if results.keys:
-                print(f"uarm-tui: resuming the race in {args.out}: {len(results.keys):,} of {len(runs):,} runs already done",
+                say(f"uarm-tui: resuming the race in {args.out}: {len(results.keys):,} of {len(runs):,} runs already done",
                       file=sys.stderr)
             show = not (args.json or args.quiet) and sys.stderr.isatty()
             with SweepLatch(quiet=args.json) as stop:
@@ -114,9 +115,9 @@ def run(args: argparse.Namespace) -> int:
         })
     else:
         print_report(table, ("agent",), FIGURES, title=f"compare ({len(seeds):,} seeds)")
-        print(f"runs: {csv_path}" + (f"; figures: {', '.join(figures)}" if figures else ""))
+        say(f"runs: {csv_path}" + (f"; figures: {', '.join(figures)}" if figures else ""))
         if plot_note:
-            print(plot_note)
+            say(plot_note)
     return 130 if outcome.interrupted else 0
 
 

@@ -17,6 +17,7 @@ from uarm_tui.commands.common import TEST_EPISODES_RANGE, add_config, add_episod
 from uarm_tui.learn.config import UNIT
 from uarm_tui.numbers import signed
 from uarm_tui.paths import REPLAY_DIR
+from uarm_tui.width import say, two_column_rows
 
 DEFAULT_RECORD = "-"  # sentinel: --record with no PATH
 
@@ -158,7 +159,7 @@ def report(args: argparse.Namespace, plan: GreedyTestPlan, outcome: GreedyTestOu
         return 0
     what = "greedy test" if epsilon == 0.0 else f"test (epsilon {epsilon:g})"
     if args.quiet:
-        print(episode_line(first, what) if n == 1 else _many_line(results, what))
+        say(episode_line(first, what) if n == 1 else _many_line(results, what))
         return 0
     from rich.console import Console
     from rich.table import Table
@@ -167,15 +168,22 @@ def report(args: argparse.Namespace, plan: GreedyTestPlan, outcome: GreedyTestOu
     t = Table(title=f"{what} of {plan.table_path}", show_header=False, title_justify="left")
     t.add_column(style="bold")
     t.add_column()
-    t.add_row("table", f"{m['progress']['episodes']:,} episodes trained, seed {m['seed']}, agent {m['agent']}")
-    t.add_row("success", "yes" if first.success else "no" + (" (truncated)" if first.truncated else ""))
-    t.add_row("total steps", str(first.actions) + (f" (the least possible is {out['least_actions']})" if optimum else ""))
-    t.add_row("exploratory steps", str(first.explorations))
-    t.add_row("total reward", signed(first.reward))
+    rows: list[tuple[str, str]] = []
+
+    def add(label: str, value: str) -> None:
+        rows.append((label, value))
+
+    add("table", f"{m['progress']['episodes']:,} episodes trained, seed {m['seed']}, agent {m['agent']}")
+    add("success", "yes" if first.success else "no" + (" (truncated)" if first.truncated else ""))
+    add("total steps", str(first.actions) + (f" (the least possible is {out['least_actions']})" if optimum else ""))
+    add("exploratory steps", str(first.explorations))
+    add("total reward", signed(first.reward))
     if n > 1:
-        t.add_row("all episodes", _many_line(results, what))
+        add("all episodes", _many_line(results, what))
     if replay is not None:
-        t.add_row("replay", str(replay))
+        add("replay", str(replay))
+    for label, value in two_column_rows(rows, console.width):  # a long path breaks after a /, never cut
+        t.add_row(label, value)
     console.print(t)
     return 0
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 from typing import Any
+from uarm_tui.width import say
 
 WORST_SHOWN = 5
 
@@ -84,7 +85,7 @@ def report_layouts(args: argparse.Namespace, table_path: Path, loaded: Any, scen
         f"{optimal}/{n} optimal ({out['optimal_rate']:.0%})"
         + (f", {mean_extra:.2f} extra actions on average" if mean_extra is not None else "")
     )
-    print(line)
+    say(line)
     if args.quiet:
         return 0
     for r in worst[:WORST_SHOWN]:
@@ -93,7 +94,7 @@ def report_layouts(args: argparse.Namespace, table_path: Path, loaded: Any, scen
             f"({r.result.actions} vs {r.optimum.least_actions})" if r.result.success
             else f"{r.result.outcome} after {r.result.actions} actions"
         )
-        print(f"  worst: {_layout_name(r)}: {what}")
+        say(f"  worst: {_layout_name(r)}: {what}")
     return 0
 
 

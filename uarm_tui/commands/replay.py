@@ -14,6 +14,7 @@ from pathlib import Path
 
 from uarm_tui.commands.common import number_type
 from uarm_tui.settings import Range
+from uarm_tui.width import say
 
 DEFAULT_DIR = "replays"
 WIDTH_RANGE = Range(40, 1_000)
@@ -80,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
         from uarm_tui.replay.verify import verify_replay
 
         result = verify_replay(replay)
-        print(result.summary())
+        say(result.summary())
         return 0 if result.ok else 1
     return 0
 

@@ -21,6 +21,7 @@ from typing import Any
 from uarm_tui.commands.common import number_type
 from uarm_tui.robot.serial_link import BAUD_RATES  # light: pyserial itself is imported only to send
 from uarm_tui.settings import Range
+from uarm_tui.width import columns, say
 
 TIMEOUT_RANGE = Range(0.0, 600.0, lo_open=True)  # seconds to wait for each ok
 BAUD_RANGE = Range(min(BAUD_RATES), max(BAUD_RATES))
@@ -93,14 +94,14 @@ def run(args: argparse.Namespace) -> int:
     notes = _lift_notes(plan, cfg)
     if args.gcode:
         for note in notes:  # the program alone on stdout, as it would be sent; what changed on stderr
-            print(f"uarm-tui: {note}", file=sys.stderr)
+            say(f"uarm-tui: {note}", file=sys.stderr)
         sys.stdout.write(program.text)
         return 0
     if args.port is None:
         _print_listing(program, episode, cfg, notes)
         return 0
     for note in notes:
-        print(note, flush=True)
+        say(note, flush=True)
     return _send(program, args, cfg)
 
 
@@ -241,8 +242,8 @@ def _print_listing(program: Any, episode: _Episode, cfg: Any, notes: list[str]) 
     from uarm_tui.robot.gcode import START_POSE, mm
     from uarm_tui.robot.reach import joint_path_deviation, slack
 
-    print(f"{episode.source}: {episode.summary}")
-    print(
+    say(f"{episode.source}: {episode.summary}")
+    say(
         f"frame: arm base at ({cfg.base_x:.3f}, {cfg.base_y:.3f}) m facing {cfg.rotation:g}°, "
         f"tool offset {cfg.tool_offset:g} mm, feed F{mm(cfg.feed_rate)} (joint-space rate), firmware {cfg.firmware}"
     )
@@ -251,30 +252,52 @@ def _print_listing(program: Any, episode: _Episode, cfg: Any, notes: list[str]) 
         scene = "" if line.scene is None else _point(line.scene, 3)
         arm = "" if line.arm is None else _point(line.arm, 1)
         rows.append((str(i), str(line.step), line.what, scene, arm, line.text))
-    widths = [max(len(r[c]) for r in rows) for c in range(len(rows[0]))]
-    for r in rows:
-        print("  ".join(cell.rjust(w) if c < 2 else cell.ljust(w) for c, (cell, w) in enumerate(zip(r, widths))).rstrip())
+    for text in _listing_lines(rows, columns(sys.stdout)):
+        print(text)
     moves = program.moves()
     closest = min(moves, key=lambda m: slack(m.arm, cfg))
     releases = "every firmware 4.1 to 4.10" if cfg.firmware == "any" else f"firmware {cfg.firmware}"
-    print(
+    say(
         f"reach: all {len(moves)} G0 targets inside the Swift Pro's joint limits ({releases}) with at least "
         f"{cfg.angle_margin:g}° to spare (closest: {slack(closest.arm, cfg):.1f}°, step {closest.step})"
     )
     if len(moves) > 1:
         worst = max(joint_path_deviation(a.arm, b.arm, cfg) for a, b in zip(moves, moves[1:]))
-        print(f"paths: G0 turns the joints together, so a move strays up to {worst:.1f} mm from the simulator's straight line")
+        say(f"paths: G0 turns the joints together, so a move strays up to {worst:.1f} mm from the simulator's straight line")
     for note in notes:
-        print(f"lift: {note}")
-    print(f"carry: every carried move keeps the object at least {cfg.clearance:g} mm clear of the bin's walls")
+        say(f"lift: {note}")
+    say(f"carry: every carried move keeps the object at least {cfg.clearance:g} mm clear of the bin's walls")
     first = next(i for i, line in enumerate(program.lines, start=1) if line.what == START_POSE)
-    print(
+    say(
         f"start: when sending, the arm's pose is asked first (P2220); line {first}'s single G0 then becomes a straight "
         "rise to (at least) the start pose's height, a level crossing and a straight descent"
     )
     if not episode.success:
-        print("note: this episode did not succeed in the simulator; the arm would repeat its mistake")
-    print("nothing sent: --gcode prints only the program, --port DEVICE sends it")
+        say("note: this episode did not succeed in the simulator; the arm would repeat its mistake")
+    say("nothing sent: --gcode prints only the program, --port DEVICE sends it")
+
+
+def _listing_lines(rows: list[tuple[str, ...]], width: int | None) -> list[str]:
+    """The listing's columns, side by side; where that is wider than ``width`` (a terminal
+    of 80 columns), each line's two frames go on a line of their own below it, so no cell is cut."""
+    def lay(table: list[tuple[str, ...]]) -> list[str]:
+        widths = [max(len(r[c]) for r in table) for c in range(len(table[0]))]
+        return ["  ".join(cell.rjust(w) if c < 2 else cell.ljust(w) for c, (cell, w) in enumerate(zip(r, widths))).rstrip()
+                for r in table]
+
+    wide = lay(rows)
+    if width is None or max(map(len, wide)) <= width:
+        return wide
+    narrow = lay([(r[0], r[1], r[2], r[5]) for r in rows])
+    indent = " " * (len(rows[0][0]) + 2)  # under the step column
+    out = []
+    for r, text in zip(rows, narrow):
+        out.append(text)
+        if r is rows[0]:
+            out.append(f"{indent}scene (m), arm (mm)")
+        elif r[3] or r[4]:
+            out.append(f"{indent}{r[3]}, {r[4]}")
+    return out
 
 
 def _send(program: Any, args: argparse.Namespace, cfg: Any) -> int:
@@ -300,9 +323,9 @@ def _send(program: Any, args: argparse.Namespace, cfg: Any) -> int:
 
             def report(i: int) -> None:
                 line = lines[i]
-                print(f"{i + 1:>{len(str(total))}}/{total} ok  {line.text:<34} step {line.step}: {line.what}", flush=True)
+                say(f"{i + 1:>{len(str(total))}}/{total} ok  {line.text:<34} step {line.step}: {line.what}", flush=True)
 
-            print(
+            say(
                 f"sending {total} lines to {args.port} at {args.baud} baud (firmware {banner.version}, work mode "
                 f"{banner.work_mode}; the arm is at X={here[0]:g} Y={here[1]:g} Z={here[2]:g}; up to {args.timeout:g} s "
                 "for each ok)",
@@ -314,11 +337,11 @@ def _send(program: Any, args: argparse.Namespace, cfg: Any) -> int:
             raise UarmError(f"{exc.problem}{done}", exc.where) from None
         except KeyboardInterrupt:
             stop = _stop(link, progress, stoppable)
-            print(f"uarm-tui: interrupted: {_stopped(progress, lines, stop)}", file=sys.stderr, flush=True)
+            say(f"uarm-tui: interrupted: {_stopped(progress, lines, stop)}", file=sys.stderr, flush=True)
             return 130
     finally:
         port.close()
-    print(f"done: all {total} lines acknowledged", flush=True)
+    say(f"done: all {total} lines acknowledged", flush=True)
     return 0
 
 

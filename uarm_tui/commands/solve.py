@@ -12,6 +12,7 @@ from typing import Any
 
 from uarm_tui.commands.common import add_config, add_max_actions
 from uarm_tui.numbers import plural, signed, value
+from uarm_tui.width import say
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -85,14 +86,14 @@ def run(args: argparse.Namespace) -> int:
         return 0
     if len(env.layouts) > 1:
         lay = env.layouts[0]
-        print(f"layout 0 of {len(env.layouts):,}: object at {_xy(lay['object'])}, bin at {_xy(lay['bin'])} "
+        say(f"layout 0 of {len(env.layouts):,}: object at {_xy(lay['object'])}, bin at {_xy(lay['bin'])} "
               "(--layouts solves them all)")
     width = max(len(s["label"]) for s in steps)
     for s in steps:
         print(f"{s['step']:>3}. {s['label']:<{width}}  {signed(s['reward'])}")
     print(f"total: {plural(opt.least_actions, 'action')}, return {signed(opt.shortest_return)}")
     print(f"best return of any episode: {signed(opt.best_return)}")
-    print(f"gripper path: {travel_m:.3f} m, each move in a straight line; along the axes "
+    say(f"gripper path: {travel_m:.3f} m, each move in a straight line; along the axes "
           f"{plural(travel_steps, 'lattice step')} of {value(scene.step)} m ({value(travel_steps * scene.step)} m)")
     print(f"({opt.expanded:,} states expanded in {wall:.2f} s)")
     return 0

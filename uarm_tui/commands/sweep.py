@@ -17,6 +17,7 @@ from typing import Any
 from uarm_tui.commands.common import add_actor_flags, number_type
 from uarm_tui.errors import UarmError, install_hint
 from uarm_tui.settings import Range
+from uarm_tui.width import say
 
 WORKERS_RANGE = Range(1, 4096)
 RESAMPLES_RANGE = Range(100, 1_000_000)
@@ -130,7 +131,7 @@ def start_executor(args: argparse.Namespace, todo: int, actors: int = 1) -> Any:
     connect = getattr(executor, "connect", None)
     if connect is not None:
         connect()
-        print(f"uarm-tui: Ray: {executor.cluster}", file=sys.stderr)
+        say(f"uarm-tui: Ray: {executor.cluster}", file=sys.stderr)
     return executor
 
 
@@ -164,7 +165,7 @@ def sweep(args: argparse.Namespace) -> int:
             results = ResultsFile(ensure_dir(out) / RESULTS_NAME, repair=args.repair, drop_failed=args.retry_failed,
                                   actors=uses_actors(runs))
             if results.repaired is not None:
-                print(f"uarm-tui: warning: {results.path}: dropped the torn line {results.repaired} (its run is redone)", file=sys.stderr)
+                say(f"uarm-tui: warning: {results.path}: dropped the torn line {results.repaired} (its run is redone)", file=sys.stderr)
             todo = sum(r.key not in results.keys for r in runs)
             if todo < executor.workers and isinstance(executor, PoolExecutor):
                 executor = make_executor(args, todo, actors)  # no idle workers for a nearly finished sweep
@@ -173,7 +174,7 @@ def sweep(args: argparse.Namespace) -> int:
                 with SweepLatch(quiet=args.json) as stop:
                     outcome = run_sweep(runs, results, executor, stop, show_progress=show)
             except KeyboardInterrupt:
-                print(f"uarm-tui: interrupted again: cancelled the running runs; every finished run is in {results.path} "
+                say(f"uarm-tui: interrupted again: cancelled the running runs; every finished run is in {results.path} "
                       "(the same command resumes)", file=sys.stderr)
                 return 130
         finally:
@@ -188,9 +189,9 @@ def sweep(args: argparse.Namespace) -> int:
     if args.json:
         print_people_json(summary)
     else:
-        print(summary_line(summary))
+        say(summary_line(summary))
         if outcome.interrupted:
-            print(f"uarm-tui: interrupted: {outcome.remaining:,} runs not run; the same command resumes", file=sys.stderr)
+            say(f"uarm-tui: interrupted: {outcome.remaining:,} runs not run; the same command resumes", file=sys.stderr)
     return 130 if outcome.interrupted else 0
 
 
@@ -215,7 +216,7 @@ def dry_run(args: argparse.Namespace, plan: Any, results_path: Path) -> int:
         if contents.torn_line is not None:
             import sys
 
-            print(f"uarm-tui: warning: {results_path}: {torn_message(contents.torn_line)}", file=sys.stderr)
+            say(f"uarm-tui: warning: {results_path}: {torn_message(contents.torn_line)}", file=sys.stderr)
     todo = [r for r in plan.runs if r.key not in done_keys]
     estimate, failures = calibrate_some(todo)
     if args.ray is not None:
@@ -236,23 +237,23 @@ def dry_run(args: argparse.Namespace, plan: Any, results_path: Path) -> int:
     if args.json:
         print_people_json(plan_json)
         return 0
-    print(f"sweep {args.sweep}: {len(plan.runs):,} runs, {len(todo):,} to run "
+    say(f"sweep {args.sweep}: {len(plan.runs):,} runs, {len(todo):,} to run "
           f"({len(plan.runs) - len(todo):,} already in {results_path}), on {where}")
     for name, values in plan.axes.items():
-        print(f"  {name:<14} {len(values):>5,} x  {show_axis(values)}")
+        say(f"  {name:<14} {len(values):>5,} x  {show_axis(values)}")
     if estimate:
         rate = estimate["seconds_per_episode"]
         low, high = estimate["episodes_low"], estimate["episodes_high"]
-        print(f"calibration: {estimate['calibration_episodes']:,} episodes of the first run in "
+        say(f"calibration: {estimate['calibration_episodes']:,} episodes of the first run in "
               f"{estimate['calibration_seconds']:.2f} s ({rate * 1000:.3f} ms per episode, early training: an upper rate)")
         per = "" if workers else " (one worker; divide by the cluster's CPUs)"
         if low == high:
-            print(f"estimate: {low:,} episodes per run, {show_time(estimate['total_seconds_low'])} in all{per}")
+            say(f"estimate: {low:,} episodes per run, {show_time(estimate['total_seconds_low'])} in all{per}")
         else:
-            print(f"estimate: {show_time(estimate['total_seconds_low'])} if runs stop at min_episodes ({low:,}), "
+            say(f"estimate: {show_time(estimate['total_seconds_low'])} if runs stop at min_episodes ({low:,}), "
                   f"up to {show_time(estimate['total_seconds_high'])} if every run goes to max_episodes ({high:,}){per}")
     for failure in failures:
-        print(f"calibration failed: run {failure['run']} ({failure['scene']}, {failure['agent']}, seed {failure['seed']}): "
+        say(f"calibration failed: run {failure['run']} ({failure['scene']}, {failure['agent']}, seed {failure['seed']}): "
               f"{failure['error']}; runs like it will be recorded as errors (status error) and the sweep goes on")
     return 0
 

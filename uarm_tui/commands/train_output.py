@@ -28,7 +28,9 @@ LAYOUTS_RULE = "stopping rule (the greedy policy optimal on every training layou
 
 
 def warn(message: str) -> None:
-    print(message, file=sys.stderr, flush=True)
+    from uarm_tui.width import say
+
+    say(message, sys.stderr, flush=True)
 
 
 class ProgressBar:
@@ -147,7 +149,9 @@ def actors_line(a: dict[str, Any]) -> str:
 def print_summary(result: dict, test: Any, replays_dir: Path | None, *, quiet: bool) -> None:
     """The human summary (or, ``quiet``, one line)."""
     if quiet:
-        print(
+        from uarm_tui.width import say
+
+        say(
             f"{result['table']}: {plural(result['total_episodes'], 'episode')} "
             f"({STOP_WORDS.get(result['stop_reason'], str(result['stop_reason']))}), "
             f"{plural(result['total_successes'], 'success')}, {result['wall_time']:.2f} s; {episode_line(test)}"
@@ -156,36 +160,45 @@ def print_summary(result: dict, test: Any, replays_dir: Path | None, *, quiet: b
     from rich.console import Console
     from rich.table import Table
 
+    from uarm_tui.width import two_column_rows
+
     console = Console(highlight=False)
     t = Table(title="training summary", show_header=False, title_justify="left")
     t.add_column(style="bold")
     t.add_column()
+    rows: list[tuple[str, str]] = []
+
+    def add(label: str, value: str) -> None:
+        rows.append((label, value))
+
     first, last = result["first_episode"], result["total_episodes"]
-    t.add_row("episodes", f"{result['episodes']:,} this run (episodes {first:,} to {last:,}), {last:,} in total")
-    t.add_row("successes", f"{result['successes']:,} this run, {result['total_successes']:,} in total")
+    add("episodes", f"{result['episodes']:,} this run (episodes {first:,} to {last:,}), {last:,} in total")
+    add("successes", f"{result['successes']:,} this run, {result['total_successes']:,} in total")
     several = result["layouts"] > 1
     reason = result["stop_reason"]
-    t.add_row("stopped by", LAYOUTS_RULE if several and reason == "stopping_rule" else STOP_TEXT.get(reason, str(reason)))
-    t.add_row("first success", _episode_or_never(result["first_success"], reason))
-    t.add_row("first optimal policy", _episode_or_never(result["first_optimal"], reason))
+    add("stopped by", LAYOUTS_RULE if several and reason == "stopping_rule" else STOP_TEXT.get(reason, str(reason)))
+    add("first success", _episode_or_never(result["first_success"], reason))
+    add("first optimal policy", _episode_or_never(result["first_optimal"], reason))
     opt = result["optimum"]
     if several:
-        t.add_row(
+        add(
             "optimum",
             f"layout 0: {opt['least_actions']} actions, best return {signed(opt['best_return'])}; the greedy policy is "
             f"optimal on {result['optimal_layouts']:,} of {result['layouts']:,} layouts",
         )
     else:
-        t.add_row("optimum", f"{plural(opt['least_actions'], 'action')}, best return {signed(opt['best_return'])}")
+        add("optimum", f"{plural(opt['least_actions'], 'action')}, best return {signed(opt['best_return'])}")
     speed = result["steps"] / result["wall_time"] if result["wall_time"] else 0.0
-    t.add_row("steps", f"{result['steps']:,} this run ({per_second(speed, 'step')} of wall time)")
-    t.add_row("wall time", f"{result['wall_time']:.2f} s")
+    add("steps", f"{result['steps']:,} this run ({per_second(speed, 'step')} of wall time)")
+    add("wall time", f"{result['wall_time']:.2f} s")
     if "actors" in result:
-        t.add_row("actors", actors_line(result["actors"]))
-    t.add_row("table", f"{result['table']} ({result['table_bytes'] / 1024:,.1f} KiB, {result['visited_states']:,} states)")
-    t.add_row("episode CSV", result["csv"])
-    t.add_row("run log", result["log"])
+        add("actors", actors_line(result["actors"]))
+    add("table", f"{result['table']} ({result['table_bytes'] / 1024:,.1f} KiB, {result['visited_states']:,} states)")
+    add("episode CSV", result["csv"])
+    add("run log", result["log"])
     if replays_dir is not None:
-        t.add_row("replays", f"{len(result['replays'])} in {replays_dir}")
+        add("replays", f"{len(result['replays'])} in {replays_dir}")
+    for label, value in two_column_rows(rows, console.width):  # a long path breaks after a /, never cut
+        t.add_row(label, value)
     console.print(t)
     console.print(episode_line(test))

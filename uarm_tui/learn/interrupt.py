@@ -40,7 +40,9 @@ class SigintLatch:
         if not self.pressed:
             self.pressed = True
             if not self.quiet:
-                print(self.pressed_text, file=sys.stderr, flush=True)
+                from uarm_tui.width import say
+
+                say(self.pressed_text, sys.stderr, flush=True)
             return
         if self._deferring:
             self._pending = True

@@ -197,37 +197,77 @@ def show_setting(value: Any) -> str:
 
 def print_report(report: Sequence[Mapping[str, Any]], by: Sequence[str], figures: Sequence[str] = TABLE_FIGURES,
                  title: str = "sweep report", console: Any = None) -> None:
-    """The human table: per group its counts, then one line per figure: n, median, 95 % interval."""
+    """The human table: per group its counts, then one line per figure: n, median, 95 % interval.
+    Where that table is wider than the console (a terminal of 80 columns), each group is stacked
+    instead: a line of its settings and counts, then a narrow table of its figures, so that no
+    cell is cut (``uarm_tui.width``)."""
     from rich.console import Console
-    from rich.table import Table
+
+    from uarm_tui.width import table_width
 
     if console is None:
-        console = Console(highlight=False)
-        if not console.is_terminal:  # a file or a pipe: no need to squeeze the table into 80 columns
-            console = Console(highlight=False, width=160)
-    t = Table(
-        title=f"{title}: median and 95 % bootstrap CI per group", title_justify="left",
-        caption="optimal: runs whose greedy policy became optimal; rule: runs the stopping rule stopped; reached: runs "
-        "that reached the figure, of the runs counted (a run that never reached it counts as never, above every "
-        "number, in the median and CI); " + "; ".join(f"{LABELS[f]}: {FIGURES[f]}" for f in figures), caption_justify="left",
-    )
+        console = Console(highlight=False, width=table_width())
+    heading = f"{title}: median and 95 % bootstrap CI per group"
+    caption = ("optimal: runs whose greedy policy became optimal; rule: runs the stopping rule stopped; reached: runs "
+               "that reached the figure, of the runs counted (a run that never reached it counts as never, above every "
+               "number, in the median and CI); " + "; ".join(f"{LABELS[f]}: {FIGURES[f]}" for f in figures))
+    wide = _wide_table(report, by, figures, heading, caption)
+    if console.measure(wide, options=console.options.update_width(10**6)).maximum <= console.width:  # unclamped
+        console.print(wide)
+    else:
+        _print_stacked(console, report, by, figures, heading, caption)
+
+
+def _counts(entry: Mapping[str, Any]) -> tuple[str, str, str]:
+    """A group's runs (and failures), runs that reached the optimum, runs the rule stopped."""
+    ok = entry["runs"] - entry["failed"]
+    return (f"{entry['runs']:,}" + (f", {entry['failed']:,} failed" if entry["failed"] else ""),
+            f"{entry['reached_optimum']:,}/{ok:,}", f"{entry['stopped_by_rule']:,}/{ok:,}")
+
+
+def _figure_cells(entry: Mapping[str, Any], figure: str) -> tuple[str, str]:
+    est = entry["figures"].get(figure)
+    return ("0", "-") if est is None else (f"{est['reached']:,}/{est['n']:,}", show_estimate(est, figure))
+
+
+def _wide_table(report: Sequence[Mapping[str, Any]], by: Sequence[str], figures: Sequence[str], heading: str,
+                caption: str) -> Any:
+    from rich.table import Table
+
+    t = Table(title=heading, title_justify="left", caption=caption, caption_justify="left")
     for c in by:
         t.add_column(c, no_wrap=True)
     for name in ("runs", "optimal", "rule", "figure", "reached", "median [95 % CI]"):
         t.add_column(name, justify="left" if name == "figure" else "right", no_wrap=True)
     for entry in report:
-        ok = entry["runs"] - entry["failed"]
-        head = [
-            *(show_setting(entry["group"][c]) for c in by),
-            f"{entry['runs']:,}" + (f", {entry['failed']:,} failed" if entry["failed"] else ""),
-            f"{entry['reached_optimum']:,}/{ok:,}",
-            f"{entry['stopped_by_rule']:,}/{ok:,}",
-        ]
+        head = [*(show_setting(entry["group"][c]) for c in by), *_counts(entry)]
         for i, figure in enumerate(figures):
-            est = entry["figures"].get(figure)
-            cells = ["0", "-"] if est is None else [f"{est['reached']:,}/{est['n']:,}", show_estimate(est, figure)]
-            t.add_row(*(head if i == 0 else [""] * len(head)), LABELS[figure], *cells, end_section=i == len(figures) - 1)
-    console.print(t)
+            t.add_row(*(head if i == 0 else [""] * len(head)), LABELS[figure], *_figure_cells(entry, figure),
+                      end_section=i == len(figures) - 1)
+    return t
+
+
+def _print_stacked(console: Any, report: Sequence[Mapping[str, Any]], by: Sequence[str], figures: Sequence[str],
+                   heading: str, caption: str) -> None:
+    """Per group: ``agent qlearning: 30 runs, optimal 30/30, rule 30/30``, then its figures, one row each."""
+    from rich.table import Table
+    from rich.text import Text
+
+    console.print(Text(heading))
+    for entry in report:
+        runs, optimal, rule = _counts(entry)
+        settings = ", ".join(f"{c} {show_setting(entry['group'][c])}" for c in by)
+        console.print(Text(f"{settings}: runs {runs}, optimal {optimal}, rule {rule}"))
+        t = Table()
+        t.add_column("figure", no_wrap=True)
+        for name in ("reached", "median", "95 % CI"):
+            t.add_column(name, justify="right", no_wrap=True)
+        for figure in figures:
+            reached, shown = _figure_cells(entry, figure)
+            median, _, interval = shown.partition(" ")
+            t.add_row(LABELS[figure], reached, median, interval)
+        console.print(t)
+    console.print(Text(caption))
 
 
 def for_people(value: Any, digits: int = SIGNIFICANT) -> Any:
