@@ -218,3 +218,20 @@ def test_train_summary_at_80_columns_breaks_a_long_path_after_a_slash(tmp_path):
     joined = unfold("\n".join(cells))
     for path in (f"{out_dir}/{name}.npz", f"{out_dir}/{name}.episodes.csv", f"{out_dir}/{name}.log"):
         assert path in joined and (tmp_path / path).is_file()
+
+
+def test_every_help_at_80_columns_fits_and_breaks_no_name_at_a_hyphen(tmp_path):
+    """argparse's own folding breaks at hyphens (``prioritized-`` / ``sweeping``); ours only at spaces."""
+    from uarm_tui.cli import COMMANDS
+    from uarm_tui.learn.config import AGENTS
+
+    code = ("import contextlib, io, sys\nfrom uarm_tui.cli import main\n"
+            "for c in [[], *[[x] for x in sys.argv[1:]]]:\n"
+            "    with contextlib.suppress(SystemExit):\n        main([*c, '--help'])\n    print('=' * 3)\n")
+    env = dict(os.environ, COLUMNS=str(WIDTH), PYTHONPATH=str(ROOT))
+    p = subprocess.run([sys.executable, "-c", code, *COMMANDS], cwd=tmp_path, env=env, capture_output=True, text=True)
+    assert p.returncode == 0 and p.stdout.count("===") == len(COMMANDS) + 1, p.stderr
+    assert_fits(p.stdout)
+    for line in p.stdout.splitlines():
+        assert not re.search(r"\w-$", line), line  # a word cut at its hyphen
+    assert "prioritized-sweeping" in p.stdout and all(a in p.stdout for a in AGENTS)

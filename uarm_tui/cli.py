@@ -12,7 +12,7 @@ import argparse
 import importlib
 import re
 import sys
-from typing import Sequence
+from typing import Any, Sequence
 
 from uarm_tui import __version__
 from uarm_tui.errors import UarmError
@@ -26,9 +26,29 @@ MODULES = {name: name for name in COMMANDS} | {"test": "greedy_test"}
 INVALID_CHOICE = re.compile(r"invalid choice: '(?P<got>[^']*)' \(choose from (?P<known>.*)\)")
 
 
+class Formatter(argparse.HelpFormatter):
+    """Help folded at spaces only: a flag or a learner's name (``prioritized-sweeping``) is
+    never broken at one of its hyphens, as argparse's own folding does."""
+
+    def _split_lines(self, text: str, width: int) -> list[str]:
+        import textwrap
+
+        return textwrap.wrap(" ".join(text.split()), width, break_on_hyphens=False, break_long_words=False)
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        import textwrap
+
+        return textwrap.fill(" ".join(text.split()), width, initial_indent=indent, subsequent_indent=indent,
+                             break_on_hyphens=False, break_long_words=False)
+
+
 class OneLineParser(argparse.ArgumentParser):
     """Argument errors as one line and exit status 2, like every other bad input;
     a mistyped choice gets the closest one suggested."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", Formatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> None:  # type: ignore[override]
         m = INVALID_CHOICE.search(message)

@@ -49,7 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_config(p)
     p.add_argument("--table", type=Path, metavar="PATH", help="resume this table: the episode count and epsilon schedule continue")
     add_episodes(p, "episodes to run in this invocation (default: until a stop); raises --max-episodes to fit them")
-    p.add_argument("--agent", choices=AGENTS, help="the learner (default qlearning, dqn with [scene] observation = \"features\", or the resumed table's); random is the report's benchmark")
+    p.add_argument("--agent", choices=AGENTS, metavar="AGENT", help=f"the learner, one of {', '.join(AGENTS)} (default qlearning, dqn with [scene] observation = \"features\", or the resumed table's); random is the report's benchmark")
     p.add_argument(
         "--out-dir", type=Path, metavar="DIR",
         help=f"where the table, CSV and log go (default {TABLE_DIR}/, or the folder of the --table it resumes)",

@@ -26,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_seed(p, "run seed for a new table (default 0, or the table's)")
     from uarm_tui.learn.config import AGENTS  # a tuple of names: light
 
-    p.add_argument("--agent", choices=AGENTS, help="the learner of a new table (default qlearning, dqn with [scene] observation = \"features\"; a loaded table keeps its own); n switches it in the dashboard")
+    p.add_argument("--agent", choices=AGENTS, metavar="AGENT", help=f"the learner of a new table, one of {', '.join(AGENTS)} (default qlearning, dqn with [scene] observation = \"features\"; a loaded table keeps its own); n switches it in the dashboard")
     add_actor_flags(p, ray=False)
     p.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS", help="refused here, with the reason: the dashboard's actors are local processes (train --actors N --ray runs them on Ray)")
     p.set_defaults(run=run)
