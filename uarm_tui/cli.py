@@ -12,11 +12,12 @@ import argparse
 import importlib
 import re
 import sys
-from typing import Sequence
+from typing import Any, Sequence
 
 from uarm_tui import __version__
 from uarm_tui.errors import UarmError
 from uarm_tui.faults import pause_at_start
+from uarm_tui.width import columns, say, wrap
 
 COMMANDS = ("train", "test", "solve", "replay", "tui", "robot", "sweep", "compare")
 # ``test`` lives in greedy_test.py, so that no tool or reader takes it for a test file.
@@ -26,16 +27,36 @@ MODULES = {name: name for name in COMMANDS} | {"test": "greedy_test"}
 INVALID_CHOICE = re.compile(r"invalid choice: '(?P<got>[^']*)' \(choose from (?P<known>.*)\)")
 
 
+class Formatter(argparse.HelpFormatter):
+    """Help folded at spaces only: a flag or a learner's name (``prioritized-sweeping``) is
+    never broken at one of its hyphens, as argparse's own folding does."""
+
+    def _split_lines(self, text: str, width: int) -> list[str]:
+        import textwrap
+
+        return textwrap.wrap(" ".join(text.split()), width, break_on_hyphens=False, break_long_words=False)
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        import textwrap
+
+        return textwrap.fill(" ".join(text.split()), width, initial_indent=indent, subsequent_indent=indent,
+                             break_on_hyphens=False, break_long_words=False)
+
+
 class OneLineParser(argparse.ArgumentParser):
     """Argument errors as one line and exit status 2, like every other bad input;
     a mistyped choice gets the closest one suggested."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("formatter_class", Formatter)
+        super().__init__(*args, **kwargs)
 
     def error(self, message: str) -> None:  # type: ignore[override]
         m = INVALID_CHOICE.search(message)
         if m:
             known = [k.strip().strip("'") for k in m["known"].split(",")]
             message += did_you_mean(m["got"], known)
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        self.exit(2, wrap(f"{self.prog}: error: {message}", columns(sys.stderr)) + "\n")
 
 
 def did_you_mean(got: str, known: Sequence[str]) -> str:
@@ -91,11 +112,11 @@ def _main(argv: Sequence[str] | None) -> int:
         args_list = ["tui", *args_list]  # no subcommand: the dashboard, with its flags
     args, extra = parser.parse_known_args(args_list)
     if extra:
-        parser.exit(2, unknown_arguments(parser, args, extra) + "\n")
+        parser.exit(2, wrap(unknown_arguments(parser, args, extra), columns(sys.stderr)) + "\n")
     try:
         return int(args.run(args) or 0)
     except UarmError as exc:
-        print(f"uarm-tui: error: {exc}", file=sys.stderr)
+        say(f"uarm-tui: error: {exc}", sys.stderr)
         return exc.exit_code
     except BrokenPipeError:
         return 1
