@@ -57,9 +57,11 @@ class Rec:
 
 
 def commands(gcode: str) -> list[str]:
-    """The commands ``--gcode`` printed, after its one comment line (which the firmware ignores)."""
-    comment, *rest = gcode.splitlines()
-    assert comment.startswith("; ") and not any(line.startswith(";") for line in rest), gcode
+    """The commands ``--gcode`` printed, after its comment lines at the top (which the firmware ignores)."""
+    lines = gcode.splitlines()
+    start = next(i for i, line in enumerate(lines) if not line.startswith(";"))
+    rest = lines[start:]
+    assert start > 0 and lines[0].startswith("; ") and not any(line.startswith(";") for line in rest), gcode
     return rest
 
 
@@ -729,9 +731,11 @@ def test_gcode_warns_at_the_top_that_the_first_g0_is_unsplit():
     """A G-code comment: the firmware ignores a line that starts with none of $ # G M P S (receive_cmd_line)."""
     rc, out, err = cli("robot", str(SHIPPED), "--gcode")
     assert rc == 0, err
-    first = out.splitlines()[0]
-    assert first.startswith("; ") and "unsplit" in first and "start pose" in first
-    assert first[2] not in "$#GMPS"
+    lines = out.splitlines()
+    comments = lines[:lines.index(next(x for x in lines if not x.startswith(";")))]
+    first = " ".join(c.removeprefix("; ") for c in comments)
+    assert "unsplit" in first and "start pose" in first
+    assert all(c.startswith("; ") and c[2] not in "$#GMPS" and len(c) <= 78 for c in comments)
     assert commands(out)[:3] == ["M2232 V0", "G2004 P500", "G0 X170 Y-10 Z140 F100"]  # that first G0
 
 
@@ -769,7 +773,7 @@ def test_a_park_out_of_reach_is_refused_naming_no_park(tmp_path):
     rc, out, err = cli("robot", str(SHIPPED), "--config", str(config), "--gcode")
     assert rc == 2 and out == ""
     assert err.startswith(f"uarm-tui: error: {SHIPPED}: refused, nothing sent: the park after the last step fails "
-                          "(--no-park leaves the arm where the episode ends): step 5 (park: straight up to Z=140")
+                          "(--no-park leaves the arm where the episode ends): step 5 (park: up to Z=140")
     assert err.count("\n") == 1
 
 

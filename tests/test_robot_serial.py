@@ -56,9 +56,8 @@ def program_lines(*args: str) -> list[str]:
     """The commands ``--gcode`` prints, without its comment line at the top (which is not sent)."""
     rc, out, err = cli("robot", *args, "--gcode")
     assert rc == 0, err
-    comment, *commands = out.splitlines()
-    assert comment.startswith("; uarm-tui: the first G0 goes to the start pose in one unsplit move")
-    return commands
+    assert out.startswith("; uarm-tui: the first G0 goes to the start pose in one unsplit move")
+    return [line for line in out.splitlines() if not line.startswith(";")]
 
 
 def send(fw: FakeFirmware, cfg: Path | str, *more: str) -> tuple[int, str, str]:
@@ -433,7 +432,7 @@ def test_without_pyserial_sending_says_how_to_install_it(monkeypatch, zero):
     assert rc == 2
     assert err == "uarm-tui: error: pyserial is not installed: pip install 'uarm-tui[robot]' (in a checkout: pip install '.[robot]')\n"
     rc, out, err = cli("robot", SHIPPED, "--gcode", "--config", str(zero))  # printing the program needs no pyserial
-    assert rc == 0 and out.splitlines()[1] == "M2232 V0"
+    assert rc == 0 and [line for line in out.splitlines() if not line.startswith(";")][0] == "M2232 V0"
 
 
 def test_a_feed_rate_that_prints_f0_is_refused_before_the_port_is_opened(tmp_path):

@@ -326,7 +326,7 @@ def _print_listing(program: Any, episode: _Episode, cfg: Any, notes: list[str], 
         f"start: when sending, the arm's pose is asked first (P2220); line {first}'s single G0 then becomes a straight "
         "rise to (at least) the start pose's height, a level crossing and a straight descent"
     )
-    print(f"park: {park_note}")
+    say(f"park: {park_note}")
     if not episode.success:
         say("note: this episode did not succeed in the simulator; the arm would repeat its mistake")
     say("nothing sent: --gcode prints only the program, --port DEVICE sends it")
@@ -346,6 +346,12 @@ def _listing_lines(rows: list[tuple[str, ...]], width: int | None) -> list[str]:
     narrow = lay([(r[0], r[1], r[2], r[5]) for r in rows])
     indent = " " * (len(rows[0][0]) + 2)  # under the step column
     out = []
+    if max(map(len, narrow)) > width:  # narrower still: the G-code joins the frames on the line below
+        for r, text in zip(rows, lay([(r[0], r[1], r[2]) for r in rows])):
+            out.append(text)
+            below = ", ".join(c for c in (r[5], r[3], r[4]) if c)
+            out.append(f"{indent}{'G-code, scene (m), arm (mm)' if r is rows[0] else below}")
+        return out
     for r, text in zip(rows, narrow):
         out.append(text)
         if r is rows[0]:

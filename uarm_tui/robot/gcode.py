@@ -23,11 +23,12 @@ from uarm_tui.robot.written import mm
 CLOSE, OPEN = "M2232 V1", "M2232 V0"  # the Swift Pro gripper: V1 closes (grabs), V0 opens
 # The first line of --gcode. The firmware ignores a line that starts with none of $ # G M P S (receive_cmd_line,
 # src/uarm_protocol.c), so the program can still be pasted whole into a serial terminal.
-UNSPLIT_WARNING = (
-    "; uarm-tui: the first G0 goes to the start pose in one unsplit move from wherever the arm is, its joints "
-    "turning together: move the arm above the start pose first (--port asks its pose and goes straight up, "
-    "across and down)"
-)
+# Comment lines of at most 78 characters, so the program reads whole in an 80-column terminal.
+UNSPLIT_WARNING = "\n".join((
+    "; uarm-tui: the first G0 goes to the start pose in one unsplit move from",
+    "; wherever the arm is, its joints turning together: move the arm above the",
+    "; start pose first (--port asks its pose and goes straight up, across, down)",
+))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -120,7 +121,7 @@ def _route(here: ArmPoint, to: ArmPoint, step: int, name: str, cfg: RobotConfig)
     the route keeps it above the start pose's height wherever it crosses."""
     safe = max(here.z, to.z)
     corners = [here, ArmPoint(here.x, here.y, safe), ArmPoint(to.x, to.y, safe), to]
-    labels = (f"{name}: straight up to Z={mm(safe)}", f"{name}: across to above the start pose", f"{name}: down to the start pose")
+    labels = (f"{name}: up to Z={mm(safe)}", f"{name}: across, above the start", f"{name}: down to the start")
     lines: list[ProgramLine] = []
     for a, b, what in zip(corners, corners[1:], labels):
         if math.dist(a, b) > 0.01:
