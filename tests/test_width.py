@@ -199,7 +199,8 @@ def test_commands_at_80_columns_fit_and_keep_every_word(args, tmp_path):
     if args == ("robot", str(SHIPPED)):  # the folded listing moves the frames to a line of their own
         assert all(w in p.stdout for w in words(wide.stdout))
         gcode = run80("robot", str(SHIPPED), "--gcode", cwd=tmp_path).stdout.splitlines()
-        assert all(any(line.endswith(f"  {g}") for line in p.stdout.splitlines()) for g in gcode)
+        commands = [g for g in gcode if not g.startswith(";")]  # the comment lines at the top are --gcode's own
+        assert commands and all(any(g in line for line in p.stdout.splitlines()) for g in commands)
     else:  # the rest only folds: the same words, in the same order (timings aside)
         def same(folded: str, plain: str) -> bool:
             timing = re.compile(r"\d+\.\d+ s\b")
