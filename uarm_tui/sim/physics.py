@@ -40,8 +40,6 @@ import functools
 import math
 from typing import Any, Callable
 
-import pymunk
-
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.interface import MAX_PATH_POINTS
 from uarm_tui.sim.layouts import XY, fits_in_opening, touches_bin
@@ -530,32 +528,52 @@ class _Probe:
 
     def __init__(self, scene: SceneConfig) -> None:
         self.scene = scene
-        self.space = space = pymunk.Space()
+        # Chipmunk's own calls, as pymunk's Space, Body, Circle, Segment and add make
+        # them, freed together by __del__: pymunk's wrappers are reference cycles
+        # (each holds a handle to itself) freed one by one by whichever thread's
+        # garbage collector finds them, which aborted Chipmunk when it freed a
+        # body while another thread freed its space (see _Rig.__del__)
+        self._space = space = _cp.cpSpaceNew()
         g, o, b = scene.gripper, scene.object, scene.bin
         self.finger_r = g.radius * MM + QUERY_SLACK
         self.held_r = o.radius * MM + QUERY_SLACK
-        self.object = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
-        shape = pymunk.Circle(self.object, o.radius * MM)
-        shape.filter = pymunk.ShapeFilter(categories=CAT[OBJECT])
+        self.object = _cp.cpBodyNewKinematic()
+        shape = _cp.cpCircleShapeNew(self.object, o.radius * MM, (0.0, 0.0))
+        _cp.cpShapeSetFilter(shape, (0, CAT[OBJECT], ALL_BITS))
         hx, hy = (b.half_width - b.wall / 2) * MM, (b.half_depth - b.wall / 2) * MM
-        self.bin = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        self.bin = _cp.cpBodyNewKinematic()
         corners = [(-hx, -hy), (hx, -hy), (hx, hy), (-hx, hy)]
-        walls = [pymunk.Segment(self.bin, corners[i], corners[(i + 1) % 4], b.wall / 2 * MM) for i in range(4)]
+        walls = [_cp.cpSegmentShapeNew(self.bin, corners[i], corners[(i + 1) % 4], b.wall / 2 * MM) for i in range(4)]
         for w in walls:
-            w.filter = pymunk.ShapeFilter(categories=CAT[BIN])
-        space.add(self.object, shape, self.bin, *walls)
+            _cp.cpShapeSetFilter(w, (0, CAT[BIN], ALL_BITS))
+        _cp.cpSpaceAddBody(space, self.object)
+        _cp.cpSpaceAddShape(space, shape)
+        _cp.cpSpaceAddBody(space, self.bin)
+        for w in walls:
+            _cp.cpSpaceAddShape(space, w)
+        self.bodies = [self.object, self.bin]
+        self.shapes = [shape, *walls]
         self.at: tuple[XY | None, XY | None] = (None, None)
-        self._space = space._space
         self._hit = _ffi.new("cpSegmentQueryInfo *")
         self._heights: dict[float | None, tuple[tuple[Window, Window, Window], tuple[float, ...]]] = {}
 
+    def __del__(self) -> None:
+        try:
+            _cp.cpSpaceFree(self._space)
+            for shape in self.shapes:
+                _cp.cpShapeFree(shape)
+            for body in self.bodies:
+                _cp.cpBodyFree(body)
+        except (AttributeError, TypeError):  # pragma: no cover - interpreter shutdown
+            pass
+
     def place(self, object_xy: XY | None, bin_xy: XY) -> None:
         if object_xy != self.at[0] and object_xy is not None:
-            self.object.position = (object_xy[0] * MM, object_xy[1] * MM)
-            self.space.reindex_shapes_for_body(self.object)
+            _cp.cpBodySetPosition(self.object, (object_xy[0] * MM, object_xy[1] * MM))
+            _cp.cpSpaceReindexShapesForBody(self._space, self.object)
         if bin_xy != self.at[1]:
-            self.bin.position = (bin_xy[0] * MM, bin_xy[1] * MM)
-            self.space.reindex_shapes_for_body(self.bin)
+            _cp.cpBodySetPosition(self.bin, (bin_xy[0] * MM, bin_xy[1] * MM))
+            _cp.cpSpaceReindexShapesForBody(self._space, self.bin)
         self.at = (object_xy, bin_xy)
 
     def _windows(self, hang: float | None) -> tuple[tuple[Window, Window, Window], tuple[float, ...]]:
