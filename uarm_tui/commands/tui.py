@@ -59,16 +59,30 @@ def run(args: argparse.Namespace) -> int:
 
     check_actors(agent, settings.learn)  # a learner actors cannot play for: one line now
     if agent == "dqn":
-        from uarm_tui.learn.function_values import require_torch
-
-        require_torch()  # without the [deep] extra: one line now, not a traceback in the worker
+        require_torch_installed()  # without the [deep] extra: one line now; imported while the first screen shows
     check_terminal()
+    from uarm_tui.commands.common import read_config
+
+    view_chosen = settings.loaded is not None or "observation" in read_config(args.config)[0]
 
     from uarm_tui.ui.app import run_dashboard
 
     return run_dashboard(
         settings.scene, settings.learn, args.table, settings.seed, loaded=settings.loaded, agent=agent, config=args.config,
+        view_chosen=view_chosen,
     )
+
+
+def require_torch_installed() -> None:
+    """Refuse in one line (exit 2) when torch is not installed, without importing it
+    (seconds, cold: the dashboard imports it while its first screen is drawn)."""
+    import importlib.util
+
+    if importlib.util.find_spec("torch") is None:
+        from uarm_tui.errors import UarmError
+        from uarm_tui.learn.function_values import INSTALL_HINT
+
+        raise UarmError(INSTALL_HINT)
 
 
 def check_terminal() -> None:

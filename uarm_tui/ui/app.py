@@ -189,19 +189,20 @@ def screen_keys(app: App, screen: Screen) -> list[tuple[str, str]]:
 
 def run_dashboard(
     scene: SceneConfig, learn: LearnConfig, table_path: Path | None, seed: int, *, loaded=None, agent: str = "qlearning",
-    config: Path | None = None,
+    config: Path | None = None, view_chosen: bool = False,
 ) -> int:
     """Open the training screen. ``table_path`` is loaded (and validated) here unless
     the caller passes it already ``loaded``; a bad table raises UarmError before
     the terminal is taken over. ``config``: the file the scene came from (its name
-    is the scene's in the header)."""
+    is the scene's in the header); ``view_chosen``: the file or the table set the
+    scene's observation, so the learner picker offers only the learners of that view."""
     if table_path is not None and loaded is None:
         from uarm_tui.learn.storage import load_table
 
         loaded = load_table(table_path, scene)
     if loaded is not None:
         agent = loaded.agent
-    app = UarmApp(DashboardContext(scene, learn, seed, agent, loaded, measure_qstar=True, config=config))
+    app = UarmApp(DashboardContext(scene, learn, seed, agent, loaded, measure_qstar=True, config=config, view_chosen=view_chosen))
     try:
         app.run()
     finally:

@@ -24,6 +24,25 @@ class DashboardContext:
     model: Any = None  # a SceneModel to share (its exact transition cache), e.g. between tests
     measure_qstar: bool = False  # chart the distance to Q* (computed on a thread of its own); on in `uarm-tui tui`
     config: Path | None = None  # the --config file the scene came from (it names the scene)
+    view_chosen: bool = False  # the file or a table set [scene] observation: the learners are that view's
+
+    def learners(self) -> tuple[str, ...]:
+        """The learners the picker offers: every one when nobody chose the scene's view
+        (``uarm-tui --agent dqn`` reads the default scene's features, so the dashboard
+        switches views as the command line does), else those of the chosen view."""
+        from uarm_tui.learn.config import AGENTS, agents_for
+
+        return agents_for(self.scene.features) if self.view_chosen else AGENTS
+
+    def scene_for(self, agent: str) -> SceneConfig:
+        """The scene ``agent`` trains on: this one, or this one read with the view it
+        needs (features for the function learners, the absolute view for the tables)."""
+        from uarm_tui.learn.config import FUNCTION_AGENTS
+
+        wants_features = agent in FUNCTION_AGENTS
+        if wants_features == self.scene.features or self.view_chosen:
+            return self.scene
+        return dataclasses.replace(self.scene, observation="features" if wants_features else "absolute")
 
     @functools.cached_property
     def scene_label(self) -> str:

@@ -1,5 +1,7 @@
 """A scene as a person knows it: its file's name (``fine`` for ``scenes/fine.toml``),
-``default`` for the built-in scene, and its digest only where no file has it.
+``default`` for the built-in scene, and its digest only where no file has it. A
+scene that is one of those but for its view (``uarm-tui --agent dqn`` reads the
+default scene's features) is that name with the view: ``default (features)``.
 
 The dashboard's header and its table list name scenes this way; a table's manifest
 records the scene itself (and its digest), not the file it came from, so the
@@ -30,6 +32,7 @@ def scene_labels(scenes: list[Any], config: Path | None = None, directory: Path 
     from uarm_tui.sim.factory import load_scene
 
     known = {SceneConfig().digest(): DEFAULT_NAME}
+    named: list[tuple[Any, str]] = [(SceneConfig(), DEFAULT_NAME)]  # the scenes with a name, to match views against
     wanted = {s.digest() for s in scenes} - set(known)
     files = [config] if config is not None else []
     if wanted and Path(directory).is_dir():
@@ -38,10 +41,26 @@ def scene_labels(scenes: list[Any], config: Path | None = None, directory: Path 
         if not wanted:
             break
         try:
-            digest = load_scene(path).digest()
+            scene = load_scene(path)
         except (UarmError, OSError, ValueError):
             continue  # a broken file names nothing
-        if digest in wanted:
-            known[digest] = path.stem
-            wanted.discard(digest)
+        named.append((scene, path.stem))
+        if scene.digest() in wanted:
+            known[scene.digest()] = path.stem
+            wanted.discard(scene.digest())
+    for s in scenes:
+        if s.digest() in wanted:
+            name = next((n for base, n in named if _in_view(base, s.observation) == s.digest()), None)
+            if name is not None:
+                known[s.digest()] = f"{name} ({s.observation})"
     return [known.get(s.digest(), s.digest()) for s in scenes]
+
+
+def _in_view(scene: Any, observation: str) -> str | None:
+    """The digest of ``scene`` read with another ``observation`` (``None``: that view is invalid for it)."""
+    import dataclasses
+
+    try:
+        return dataclasses.replace(scene, observation=observation).digest()
+    except ValueError:
+        return None

@@ -122,20 +122,22 @@ class FilePicker(_Dialog):
 
 
 class LearnerPicker(_Dialog):
-    """The learners that read the scene's observation (``learn.config.agents_for``);
-    enter picks one, escape cancels."""
+    """The learners offered (``DashboardContext.learners``), each one that needs
+    another view of the scene saying which (``notes``); enter picks one, escape cancels."""
 
     BINDINGS = [Binding("escape", "cancel", "cancel")]
 
-    def __init__(self, current: str, agents: tuple[str, ...]) -> None:
+    def __init__(self, current: str, agents: tuple[str, ...], notes: dict[str, str] | None = None) -> None:
         super().__init__()
         self.current = current
         self.agents = agents
+        self.notes = notes or {}
 
     def compose(self) -> ComposeResult:
         with Vertical(id="dialog"):
             yield Label("Train with which learner? (a new learner starts an empty table)", id="question")
-            options = [Option(name + ("  [dim](now)[/dim]" if name == self.current else ""), id=name) for name in self.agents]
+            options = [Option(name + ("  [dim](now)[/dim]" if name == self.current else "")
+                              + (f"  [dim]({self.notes[name]})[/dim]" if name in self.notes else ""), id=name) for name in self.agents]
             yield OptionList(*options, id="learners")
             yield Label("enter: choose   escape: cancel", classes="hint")
 

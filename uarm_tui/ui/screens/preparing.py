@@ -1,6 +1,8 @@
 """The first screen while a scene's model is built: a wide scene checks that each of
 its layouts can succeed (``scenes/wide-transfer.toml``: ~3 s), which must not
-leave the terminal blank. Built in a worker, then the screen asked for (training, the race) replaces it."""
+leave the terminal blank; so must importing torch for ``dqn`` (seconds, cold). Built
+in a worker, then the screen asked for (training, the race) replaces it. A ``space``
+pressed meanwhile is kept: that screen starts running at once."""
 
 from __future__ import annotations
 
@@ -9,6 +11,7 @@ from typing import Callable
 
 from textual import events, on, work
 from textual.app import ComposeResult
+from textual.binding import Binding
 from textual.screen import Screen
 from textual.widgets import Static
 
@@ -19,6 +22,8 @@ from uarm_tui.ui.screens.sizing import adapt
 
 
 class PreparingScreen(Screen):
+    BINDINGS = [Binding("space", "start", "run when ready", tooltip="start as soon as the scene is ready")]
+
     def __init__(self, ctx: DashboardContext, then: Callable[[DashboardContext], Screen], refused: str | None = None) -> None:
         """``then(ctx)``: the screen to show once the model is built (``ctx.model``).
         With ``refused``, a UarmError it raises (a learner refusing its settings, say)
@@ -27,10 +32,20 @@ class PreparingScreen(Screen):
         self.ctx = ctx
         self.then = then
         self.refused = refused
+        self.start_when_ready = False
 
     def compose(self) -> ComposeResult:
-        yield Static(f"uarm-tui · preparing scene {self.ctx.scene_label} (its layouts and moves)...", id="title")
-        yield Static(f"preparing scene {self.ctx.scene_label}...", id="preparing")
+        torch = " and loading torch for dqn" if self.ctx.agent == "dqn" else ""
+        yield Static(f"uarm-tui · preparing scene {self.ctx.scene_label} (its layouts and moves{torch})...", id="title")
+        yield Static(self._text(), id="preparing")
+
+    def _text(self) -> str:
+        then = "it starts as soon as it is ready" if self.start_when_ready else "space: start as soon as it is ready"
+        return f"preparing scene {self.ctx.scene_label}...\n{then}"
+
+    def action_start(self) -> None:
+        self.start_when_ready = True
+        self.query_one("#preparing", Static).update(self._text())
 
     def on_mount(self) -> None:
         self._prepare()
@@ -44,17 +59,21 @@ class PreparingScreen(Screen):
         from uarm_tui.sim.factory import scene_model
 
         model = scene_model(self.ctx.scene)
+        if self.ctx.agent == "dqn":  # its network's library: imported here, not on the event loop
+            from uarm_tui.learn.function_values import require_torch
+
+            require_torch()
         self.post_message(ScenePrepared(dataclasses.replace(self.ctx, model=model)))
 
     @on(ScenePrepared)
     def _prepared(self, message: ScenePrepared) -> None:
-        if self.refused is None:
-            self.app.switch_screen(self.then(message.ctx))
-            return
         try:
             screen = self.then(message.ctx)
         except UarmError as exc:
+            if self.refused is None:
+                raise
             self.app.notify(str(exc), title=self.refused, severity="error", timeout=8)
             self.app.pop_screen()
             return
+        screen.start_running = self.start_when_ready  # a space pressed here: it runs once mounted
         self.app.switch_screen(screen)

@@ -111,6 +111,7 @@ class RaceScreen(Screen):
         self.distances: list[tuple[tuple[int, float], ...]] = [()] * len(names)
         self._dirty = False
         self._start = start
+        self.start_running = False  # a space pressed while the scene was prepared (PreparingScreen)
         self.layouts = len(self.session.lanes[0].env.layouts)
 
     def compose(self) -> ComposeResult:
@@ -142,7 +143,7 @@ class RaceScreen(Screen):
         if self.qstar is not None and not self.qstar.ready and self.qstar.attempted:
             self._compute_qstar(self.qstar)
         self.set_interval(1 / UI_HZ, self._redraw)
-        if self._start:
+        if self._start or self.start_running:
             self.action_toggle()
 
     @work(thread=True, name="race", exit_on_error=True)

@@ -121,6 +121,7 @@ class TrainingScreen(Screen):
         self.loading_history = False  # the opened table's CSV is being read
         self.worker: Worker | None = None
         self.pages = Pages(self, TRAINING_PAGES, PANEL_TITLES)
+        self.start_running = False  # a space pressed while the scene was prepared: run once mounted
 
     # --- layout ------------------------------------------------------------------------
     def compose(self) -> ComposeResult:
@@ -152,6 +153,8 @@ class TrainingScreen(Screen):
         getattr(self.app, "sessions", []).append(self.session)
         self.query_one(Heatmap).focus()
         self.worker = self._train()
+        if self.start_running:
+            self.session.start()
         self.set_interval(1 / UI_HZ, self._redraw)
         self._update_metrics()
         self._update_heatmap()
@@ -409,7 +412,9 @@ class TrainingScreen(Screen):
         self._update_heatmap()
 
     def action_learner(self) -> None:
-        """Pick a learner; a new one starts from an empty table (after asking about unsaved learning)."""
+        """Pick a learner; a new one starts from an empty table (after asking about unsaved
+        learning). One that reads another view of the scene (dqn on the default scene)
+        opens a dashboard on that view, as ``uarm-tui --agent dqn`` does."""
         current = self.session.agent_name
 
         def chosen(name: str | None) -> None:
@@ -419,7 +424,12 @@ class TrainingScreen(Screen):
 
             try:
                 check_actors(name, self.session.learn)  # with actors: a learner they can play for
-            except UarmError as exc:
+                scene = self.ctx.scene_for(name)
+                if scene is not self.ctx.scene:
+                    from uarm_tui.sim.factory import check_scene
+
+                    check_scene(scene)
+            except (UarmError, ValueError) as exc:
                 self.notify(str(exc), title=f"cannot switch to {name}", severity="error", timeout=10)
                 return
 
@@ -427,11 +437,18 @@ class TrainingScreen(Screen):
                 self.session.pause()
                 self.table_name = NEW_TABLE
                 self._incoming_history = None
+                if scene is not self.ctx.scene:
+                    self._open_scene(dataclasses.replace(
+                        self.ctx, scene=scene, learn=self.session.learn, seed=self.session.seed, agent=name, loaded=None, model=None,
+                    ))
+                    return
                 self.session.replace(f"learner {name}: an empty table", RunState(self.session.learn, self.session.seed, name))
 
             self._after_confirm(f"The table has unsaved learning. Switch to {name} (an empty table)?", switch, "Switch anyway")
 
-        self.app.push_screen(LearnerPicker(current, agents_for(self.ctx.scene.features)), chosen)
+        learners = self.ctx.learners()
+        views = {name: f"reads the {self.ctx.scene_for(name).observation} view" for name in learners if self.ctx.scene_for(name) is not self.ctx.scene}
+        self.app.push_screen(LearnerPicker(current, learners, views), chosen)
 
     def action_race(self) -> None:
         from uarm_tui.ui.screens.preparing import PreparingScreen
@@ -545,13 +562,16 @@ class TrainingScreen(Screen):
         self.session.replace(text, RunState.resume(loaded), source=loaded.path)
 
     def _open_with_its_scene(self, loaded) -> None:
-        """A dashboard on the table's own scene (its model built first), this one closed."""
+        """A dashboard on the table's own scene, whose view the table fixes."""
+        self._open_scene(dataclasses.replace(
+            self.ctx, scene=loaded.scene, learn=loaded.learn, seed=loaded.seed, agent=loaded.agent,
+            loaded=loaded, model=None, config=None, view_chosen=True,
+        ))
+
+    def _open_scene(self, ctx: DashboardContext) -> None:
+        """A dashboard on ``ctx`` (another scene, or this one in another view), its model built first; this one closed."""
         from uarm_tui.ui.screens.preparing import PreparingScreen
 
-        ctx = dataclasses.replace(
-            self.ctx, scene=loaded.scene, learn=loaded.learn, seed=loaded.seed, agent=loaded.agent,
-            loaded=loaded, model=None, config=None,
-        )
         self.session.close()
         self.app.switch_screen(PreparingScreen(ctx, TrainingScreen))
 
