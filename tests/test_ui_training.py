@@ -596,9 +596,14 @@ async def test_a_terminal_below_80x24_says_the_size_needed(tmp_path, model, size
         assert "dashboard needs" not in screen_text(app)  # large enough now: the note goes
 
 
+def _rows_without_notices(lines: list[str]) -> list[str]:
+    """The screen's rows but those of notices (a toast's rows start with its bar)."""
+    return [line for line in lines if not line.startswith("▌")]
+
+
 @pytest.mark.parametrize("size", [(120, 40), (80, 24)])
 @run_async
-async def test_notifications_hide_neither_the_keys_nor_the_scene_status(tmp_path, model, size):
+async def test_notifications_hide_neither_the_title_nor_the_keys_nor_the_panels_borders(tmp_path, model, size):
     app = make_app(tmp_path, model)
     async with app.run_test(size=size, notifications=True) as pilot:
         await pilot.pause()
@@ -609,16 +614,33 @@ async def test_notifications_hide_neither_the_keys_nor_the_scene_status(tmp_path
         await wait_for(pilot, lambda: not screen.session.unsaved, what="the save")
         await pilot.pause(0.5)
         after = screen_text(app).splitlines()
-        top = "".join(after[:3])
-        assert "saved" in top and "dashboard-seed0-ep00001" in top  # shown, at the top
-        status = next(i for i, line in enumerate(before) if "gripper (" in line)
-        for i in range(len(before) - 3, len(before)):  # the keys
-            assert after[i] == before[i], (i, before[i], after[i])
+        assert after[0] == before[0] and "uarm-tui · training" in after[0]  # the title, whole
+        notice = [line for line in after if line.startswith("▌")]
+        assert notice and after[1] == notice[0] and "table saved: dashboard-seed0-ep00001.npz" in " ".join(notice)  # under it
+        rest = _rows_without_notices(after)
+        assert rest[-2:] == before[-2:]  # the keys
+        assert rest[1] == before[1] and rest[1].startswith("─") or rest[1].startswith("╭")  # the panels' top border, whole
         half = size[0] // 2
-        for i in (status, status + 1):  # the scene's status lines (the left column)
-            assert after[i][:half].rstrip() == before[i][:half].rstrip(), (i, before[i], after[i])
-        metrics = [i for i, line in enumerate(before) if "episode " in line and "/ 10,000" in line]
-        assert metrics and after[metrics[0]] == before[metrics[0]]  # the metrics too
+        status = [line[:half].rstrip() for line in before if "gripper (" in line or "episode 1:" in line]
+        assert len(status) == 2 and all(any(line.startswith(s) for line in after) for s in status)  # the scene's status lines
+        metrics = [line for line in before if "episode " in line and "/ 10,000" in line]
+        assert metrics and metrics[0] in after  # the metrics too
+
+
+@run_async
+async def test_a_long_notice_at_80x24_shows_every_line_of_its_advice(tmp_path, model):
+    app = make_app(tmp_path, model, LearnConfig(actors=2))
+    async with app.run_test(size=(80, 24), notifications=True) as pilot:
+        await pilot.pause()
+        before = screen_text(app).splitlines()
+        await pilot.press("m")
+        await pilot.pause(0.5)
+        after = screen_text(app).splitlines()
+        notice = " ".join(line.removeprefix("▌").strip() for line in after if line.startswith("▌"))
+        message = next(n.message for n in app._notifications)
+        assert notice == message and "--actors 1 to watch" in notice, (notice, message)  # every word, nothing cut
+        assert after[0] == before[0]  # the title is not covered
+        assert _rows_without_notices(after)[-2:] == before[-2:]
 
 
 def _big_table(tmp_path: Path, model: SceneModel, rows: int = 100_000) -> Path:
