@@ -50,11 +50,11 @@ def draw_keys(pairs: list[tuple[str, str]], width: int) -> list[Line]:
 
 
 def footer_fits(pairs: list[tuple[str, str]], width: int) -> bool:
-    """Would Textual's one-line footer show every key? Each key takes ``KEY DESC``
-    and two cells of padding, the palette key at the right two more (measured
-    against Textual 8.2's footer)."""
-    *keys, palette = pairs
-    used = sum(len(k) + len(d) + 2 for k, d in keys) + len(palette[0]) + len(palette[1]) + 3
+    """Would Textual's one-line footer show every key? Each key, the palette's at the
+    right too, takes `` KEY DESC `` (three cells besides its words), but the last
+    key's trailing blank may lie under the palette's (tests/test_ui_keys.py checks
+    it against Textual's footer)."""
+    used = sum(len(k) + len(d) + 3 for k, d in pairs) - 1
     return used <= width
 
 
