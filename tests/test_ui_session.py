@@ -292,3 +292,23 @@ def test_frames_carry_a_frozen_picture_of_the_table_not_the_table(running):
     assert [c.value for c in frame.heat.positions.cells()] == positions
     with pytest.raises(dc.FrozenInstanceError):
         frame.heat.actions.panels = ()
+
+
+@pytest.mark.parametrize("animated", [False, True])
+def test_a_batch_of_episodes_goes_out_with_its_frame_never_before_the_frame_is_built(running, model, monkeypatch, animated):
+    """With dqn a frame's heatmap and map take long: a batch published before them
+    showed ``last 13`` beside ``episode 11`` until its frame came."""
+    from uarm_tui.ui.models import session as session_module
+
+    log: list[str] = []
+    real = session_module.heat_views
+    monkeypatch.setattr(session_module, "heat_views", lambda *a, **k: (log.append("built"), real(*a, **k))[1])
+    s, rec = running(LearnConfig(min_episodes=6, max_episodes=6))
+    rec.episodes = lambda batch: (log.append("episodes"), Recorder.episodes(rec, batch))
+    rec.frame = lambda frame: (log.append("frame"), Recorder.frame(rec, frame))
+    s.set_animated(animated)
+    s.set_pace(0.01)
+    s.start()
+    rec.wait(lambda: len(rec.summaries) == 6 and log[-1] == "frame")
+    assert all(log[i + 1] == "frame" for i, what in enumerate(log) if what == "episodes"), log
+    assert rec.frames[-1].progress.episodes == rec.summaries[-1].episode

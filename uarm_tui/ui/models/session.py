@@ -382,8 +382,11 @@ class TrainingSession(Commanded):
                 or time.perf_counter() >= deadline
             ):
                 break
+        # the frame is built before the batch goes out (its heatmap and map take long with
+        # dqn): the metrics' counts and the last episode then arrive together, never apart
+        frame = self._between(SceneFrame(self.env.snapshot(), caption=_episode_caption(batch[-1]), layout=self.layout_now()), full_speed=True)
         self.publisher.episodes(tuple(batch))
-        self._publish_between(SceneFrame(self.env.snapshot(), caption=_episode_caption(batch[-1]), layout=self.layout_now()), full_speed=True)
+        self.publisher.frame(frame)
 
     def _gated_episode(self) -> None:
         """One episode whose every action is drawn and may wait for the user."""
@@ -410,10 +413,11 @@ class TrainingSession(Commanded):
         self._consume_episode_request()
         self._sample_distance(r.episode)
         summary = EpisodeSummary.of(r)
-        self.publisher.episodes((summary,))
         self._after_episode(r, stop)
         last = before[0] or start_snapshot(self.env.scene, self.layout_now())
-        self._publish_between(SceneFrame(last, caption=_episode_caption(summary), layout=self.layout_now()))
+        frame = self._between(SceneFrame(last, caption=_episode_caption(summary), layout=self.layout_now()))
+        self.publisher.episodes((summary,))  # with its frame (see _fast_batch)
+        self.publisher.frame(frame)
 
     def ready_frame(self, caption: str) -> SceneFrame:
         """The picture before any episode: in a scene with several layouts, the first
@@ -484,12 +488,16 @@ class TrainingSession(Commanded):
         self.publisher.frame(self._frame(frame, code, title, rec.action, True))
 
     def _publish_between(self, frame: SceneFrame, full_speed: bool = False) -> None:
-        """``full_speed``: between two batches, where the last heatmap may be reused
-        (at most HEAT_INTERVAL old); both it and the map are exact whenever training rests."""
         assert self.publisher is not None
+        self.publisher.frame(self._between(frame, full_speed))
+
+    def _between(self, frame: SceneFrame, full_speed: bool = False) -> LiveFrame:
+        """The frame between episodes. ``full_speed``: between two batches, where the last
+        heatmap may be reused (at most HEAT_INTERVAL old); both it and the map are exact
+        whenever training rests."""
         rests = not self._demand()
         self._refresh_map(force=rests)
-        self.publisher.frame(self.between_frame(frame, fresh=rests or not full_speed or self.animated))
+        return self.between_frame(frame, fresh=rests or not full_speed or self.animated)
 
     # --- measurements (worker only, between episodes) ----------------------------------
     def _refresh_map(self, force: bool = False) -> None:
