@@ -91,6 +91,12 @@ async def test_the_dashboard_trains_with_actors_as_train_does_and_shows_them(tmp
         text = screen.query_one(MetricsPanel).text
         assert f"actors    2: {per_actor[0]:,} + {per_actor[1]:,} episodes" in text, text
         assert f"last by actor {ref_rows[-1][-1]}" in text, text
+        # the actors' moves are not here: the scene shows the next start, not this env's leftovers
+        from uarm_tui.ui.models.frames import start_snapshot
+
+        scene = screen.frame.scene
+        assert scene.snapshot == start_snapshot(SCENE), scene.snapshot
+        assert scene.caption.startswith(f"episode {EPISODES}: ") and f"played by actor {ref_rows[-1][-1]}" in scene.caption
         wait_until_gone(pids)  # max_episodes: nothing more to play, the processes stop
         await pilot.press("s")
         await wait_for(pilot, lambda: screen.table_name != "new", what="the save")

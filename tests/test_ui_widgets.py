@@ -331,3 +331,14 @@ def test_the_metrics_say_what_a_new_table_and_the_speed_are_in_words():
     assert "saved" in text(table_rows=184, table_name="default.npz", progress=Progress(episodes=2502))
     speed = text(rates=(1.0, 12345.0))
     assert "1 episode/s" in speed and "12,345 steps/s" in speed
+
+
+def test_a_bin_only_touched_says_so_and_no_turn_is_signed_minus_zero():
+    s = start_snapshot(SCENE)
+    hx, hy = SCENE.bin.x, SCENE.bin.y
+    touched = dataclasses.replace(s, object_status="bin_displaced", bin=(hx + 0.0001, hy, -0.003))  # 0.1 mm, -0.17°
+    _, words = _views_and_status(draw_scene(SCENE, SceneFrame(touched), 120, 30))
+    assert "bin DISPLACED (touched: 0.1 mm, 0°)" in words and "-0°" not in words
+    turned = dataclasses.replace(s, object_status="bin_displaced", bin=(hx + 0.0001, hy, -0.2))  # 0.1 mm, -11°
+    _, words = _views_and_status(draw_scene(SCENE, SceneFrame(turned), 120, 30))
+    assert "bin DISPLACED 0.1 mm -11°" in words

@@ -384,7 +384,7 @@ class TrainingSession(Commanded):
                 break
         # the frame is built before the batch goes out (its heatmap and map take long with
         # dqn): the metrics' counts and the last episode then arrive together, never apart
-        frame = self._between(SceneFrame(self.env.snapshot(), caption=_episode_caption(batch[-1]), layout=self.layout_now()), full_speed=True)
+        frame = self._between(self._after_batch(batch[-1]), full_speed=True)
         self.publisher.episodes(tuple(batch))
         self.publisher.frame(frame)
 
@@ -418,6 +418,14 @@ class TrainingSession(Commanded):
         frame = self._between(SceneFrame(last, caption=_episode_caption(summary), layout=self.layout_now()))
         self.publisher.episodes((summary,))  # with its frame (see _fast_batch)
         self.publisher.frame(frame)
+
+    def _after_batch(self, last: EpisodeSummary) -> SceneFrame:
+        """The picture after a batch: where the last episode ended, or, when actors
+        played it in their own processes (this env never moved), the next start."""
+        caption = _episode_caption(last)
+        if last.actor is not None:
+            return self.ready_frame(f"{caption} (played by actor {last.actor}; shown: the start)")
+        return SceneFrame(self.env.snapshot(), caption=caption, layout=self.layout_now())
 
     def ready_frame(self, caption: str) -> SceneFrame:
         """The picture before any episode: in a scene with several layouts, the first

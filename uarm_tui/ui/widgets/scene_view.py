@@ -227,6 +227,16 @@ OBJECT_WORDS = {
 NARROW = 50  # below this width the status uses its short forms
 
 
+def bin_displaced_words(moved_mm: float, turned_deg: float) -> str:
+    """``bin DISPLACED 9.4 mm +17°``; a turn that rounds to none is ``0°`` (never
+    ``-0°``), and a bin only touched says so (any contact displaces it, by the rules)."""
+    turned = round(turned_deg)
+    angle = f"{turned:+d}°" if turned else "0°"
+    if round(moved_mm) == 0 and turned == 0:
+        return f"bin DISPLACED (touched: {value(round(moved_mm, 1))} mm, {angle})"
+    return f"bin DISPLACED {value(round(moved_mm, 1))} mm {angle}"
+
+
 def status_lines(scene: SceneConfig, frame: SceneFrame, width: int = 10**6) -> list[list[Phrase]]:
     """The words under the picture, in groups that each start a line (and wrap):
     gripper position, height and grip; object and bin; the caption.
@@ -254,7 +264,7 @@ def status_lines(scene: SceneConfig, frame: SceneFrame, width: int = 10**6) -> l
     if displaced:
         hx, hy = _bin_home(scene, frame)
         moved = math.hypot(s.bin[0] - hx, s.bin[1] - hy) * 1000
-        bin_words = f"bin DISPLACED {value(round(moved, 1))} mm {math.degrees(s.bin[2]):+.0f}°"
+        bin_words = bin_displaced_words(moved, math.degrees(s.bin[2]))
     else:
         bin_words = "bin in place"
     groups: list[list[Phrase]] = [gripper]
