@@ -148,3 +148,26 @@ def test_play_in_a_random_scene_is_scored_against_its_own_layout():
         expected = solve(PickPlaceEnv(scene), layout=k)
         assert (optimum.actions, optimum.reward) == (expected.least_actions, expected.best_return)
         assert play.result().layout == k
+
+
+@run_async
+async def test_a_persons_replay_shows_no_q_values_not_a_grid_of_zeros(tmp_path, model):
+    from uarm_tui.replay.format import load_replay
+    from uarm_tui.ui.screens.replay import ReplayScreen
+    from uarm_tui.ui.widgets.heatmap import Heatmap
+
+    async with make_app(tmp_path, model).run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        screen = await play(pilot, OPTIMAL_KEYS)
+        assert screen.saved is not None, screen.note
+    replay = load_replay(screen.saved)
+    app = UarmApp(DashboardContext(replay.scene, replay.learn, 0, replay_dir=screen.saved.parent), replay=replay)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        await pilot.press("right")
+        await pilot.pause(0.3)
+        assert isinstance(app.screen, ReplayScreen)
+        data = app.screen.heatmap_data()
+        assert data.value_range() is None and data.best is None and data.chosen == replay.steps[0].action
+        heat = app.screen.query_one(Heatmap).text
+        assert "no Q-values" in screen_text(app) and "0.00" not in heat, heat

@@ -73,6 +73,15 @@ class HeatmapData:
         vals = [c.value for c in self.cells() if c.value is not None]
         return (min(vals), max(vals)) if vals else None
 
+    def without_values(self) -> "HeatmapData":
+        """The same cells with nothing in them (a person's replay has no Q-values to show,
+        only the zeros it was recorded with), and no greedy choice to mark."""
+        def blank(c: HeatCell) -> HeatCell:
+            return dataclasses.replace(c, value=None)
+
+        panels = tuple(dataclasses.replace(p, rows=tuple(tuple(blank(c) for c in row) for row in p.rows)) for p in self.panels)
+        return dataclasses.replace(self, panels=panels, extras=tuple(blank(c) for c in self.extras), best=None)
+
 
 def greedy_index(values: Sequence[float]) -> int:
     """The test policy's choice: the first highest value (as ``np.argmax``)."""

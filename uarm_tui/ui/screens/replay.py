@@ -136,7 +136,7 @@ class ReplayScreen(Screen):
         title = "Q-values before step 1 (at the start)" if self.position == 0 else f"Q-values when choosing step {k}"
         note = "> taken  (a person chose: no Q-values)" if self.by_person else "> taken  * greedy"
         data = action_view(self.lattice, rec.q_values, title, chosen=rec.action, note=note)
-        return dataclasses.replace(data, best=None) if self.by_person else data  # no greedy choice to mark
+        return data.without_values() if self.by_person else data
 
     @property
     def _chooser(self) -> str | None:
