@@ -342,3 +342,15 @@ def test_a_bin_only_touched_says_so_and_no_turn_is_signed_minus_zero():
     turned = dataclasses.replace(s, object_status="bin_displaced", bin=(hx + 0.0001, hy, -0.2))  # 0.1 mm, -11°
     _, words = _views_and_status(draw_scene(SCENE, SceneFrame(turned), 120, 30))
     assert "bin DISPLACED 0.1 mm -11°" in words
+
+
+def test_heatmap_cursor_shows_at_most_three_decimals_as_the_other_values():
+    from uarm_tui.ui.models.heatmap_model import action_view
+    from uarm_tui.ui.widgets.heatmap import Heatmap
+
+    env = PickPlaceEnv(SCENE)
+    values = [-9.0] * env.lattice.n_actions
+    values[5] = -0.123456  # a learnt value: six decimals of noise
+    heat = Heatmap()
+    heat.show(action_view(env.lattice, values, "t"))
+    assert heat.cursor == 5 and heat.cursor_text().endswith("Q = -0.123  (greedy)"), heat.cursor_text()

@@ -114,13 +114,13 @@ class Heatmap(LinesWidget, can_focus=True):
             return None
 
     def cursor_text(self) -> str:
-        """``cursor: move (-0.30, -0.10, 0.02)  Q = -1.25  (greedy)``: the value to six
-        significant digits (the cells are rounded to fit)."""
+        """``cursor: move (-0.30, -0.10, 0.02)  Q = -1.254  (greedy)``: the value to at
+        most three decimals, as the dashboard's other values (the cells are rounded to fit)."""
         c = self.cursor_cell()
         if c is None or self.data is None:
             return "cursor: -"
         what = "max Q" if self.data.view == POSITIONS else "Q"
-        value = "not visited" if c.value is None else f"{what} = {number(c.value)}"
+        value = "not visited" if c.value is None else f"{what} = {number(round(c.value, 3))}"
         marks = [m for m, on in (("greedy", c.key == self.data.best), ("taken", c.key == self.data.chosen)) if on]
         return f"cursor: {c.label}  {value}" + (f"  ({', '.join(marks)})" if marks else "")
 
