@@ -438,12 +438,18 @@ async def test_the_distance_to_qstar_is_charted_once_qstar_is_ready_even_when_pa
         chart = screen.query_one("#distance-chart", EpisodeChart)
         assert "Q* is being computed" in chart.text
         watch.release.set()  # Q* is ready now, training stays paused
-        await wait_for(pilot, lambda: len(chart.values) > 0, what="the distance")
+        await wait_for(pilot, lambda: "one measurement" in chart.text, what="the distance")
         table = screen.session.run_.values
         env = screen.session.env
         expected = max(abs(table.values(s)[a]) for s, a in follow(env, table.greedy).pairs)
-        assert list(chart.episodes) == [23] and chart.values[-1] == pytest.approx(expected)
-        assert "no episodes yet" not in screen_text(app) and "ep 23" in chart.text
+        words = " ".join(chart.text.split())
+        assert f"{expected:.2f} at ep 23, the one measurement so far" in words, words  # one point: said, not drawn
+        assert "no episodes yet" not in screen_text(app)
+        for _ in range(7):  # to episode 30: the next measurement, and a chart of two
+            screen.session.step_episode()
+        await wait_for(pilot, lambda: len(chart.values) == 2, what="the second distance")
+        assert list(chart.episodes) == [23, 30] and chart.values[0] == pytest.approx(expected)
+        assert "ep 23" in chart.text and "ep 30" in chart.text
 
 
 def test_a_distance_of_zero_is_drawn_as_zero_not_as_full_bars():

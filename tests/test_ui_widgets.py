@@ -354,3 +354,10 @@ def test_heatmap_cursor_shows_at_most_three_decimals_as_the_other_values():
     heat = Heatmap()
     heat.show(action_view(env.lattice, values, "t"))
     assert heat.cursor == 5 and heat.cursor_text().endswith("Q = -0.123  (greedy)"), heat.cursor_text()
+
+
+def test_a_chart_of_one_episode_names_it_once_on_its_axis():
+    from uarm_tui.ui.widgets.chart import draw_chart
+
+    axis = draw_chart("reward", [7], [3.0], 40, 6)[-1].plain
+    assert axis.count("ep 7") == 1, axis

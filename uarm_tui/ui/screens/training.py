@@ -33,7 +33,7 @@ from uarm_tui.ui.messages import (
     DistanceMeasured, EpisodesFinished, FrameReady, HistoryRead, LoadFailed, QStarReady, ScreenPublisher,
     SessionFailed, TableLoaded, TableReplaced, TableSaved, TrainingStopped,
 )
-from uarm_tui.numbers import seconds
+from uarm_tui.numbers import count, seconds
 from uarm_tui.ui.models.pace import next_pace
 from uarm_tui.ui.models.past_episodes import read_history
 from uarm_tui.ui.models.rates import RateMeter
@@ -329,6 +329,10 @@ class TrainingScreen(Screen):
         first = self.history.episodes[0] if self.history.count else 0
         shown = [(k, d) for k, d in f.distances if k >= first]  # the charts' window
         empty = f.qstar_note or f"(Q* is ready: measured now, then every {DISTANCE_EVERY} episodes)"
+        if len(shown) == 1:  # a chart of one point reads as nothing: say what it is
+            (k, d), = shown
+            empty = f"{d:.2f} at ep {count(k)}, the one measurement so far (Q* was ready then; then every {DISTANCE_EVERY} episodes of training)"
+            shown = []
         self.query_one("#distance-chart", EpisodeChart).show([k for k, _ in shown], [d for _, d in shown], empty)
 
     def heatmap_data(self) -> HeatmapData:

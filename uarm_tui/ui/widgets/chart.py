@@ -103,7 +103,7 @@ def draw_chart(
         lines.append(line)
     if short:
         return lines[:height]
-    first, end = f"ep {count(episodes[0])}", f"ep {count(episodes[-1])}"
+    first, end = f"ep {count(episodes[0])}", f"ep {count(episodes[-1])}" if episodes[-1] != episodes[0] else ""
     axis = " " * (AXIS - 1) + "└" + first + " " * max(1, len(cols) - len(first) - len(end)) + end
     lines.append(Line(axis, "grey62"))
     return lines[:height]
