@@ -569,6 +569,14 @@ async def test_question_mark_lists_every_key_of_the_screen(tmp_path, model, size
         assert "^p" in listed and "^q" in listed
         text = screen_text(app)
         assert "Keys of the training screen" in text and "Start or pause training" in text and "escape or ?: close" in text
+        scroller = help_.query_one("#help-keys")
+        if size == (80, 24):  # the list is longer than the box: the hint says so, then follows the scrolling
+            assert scroller.max_scroll_y > 0 and "↓ more keys below (arrows scroll)" in text, text
+            scroller.scroll_end(animate=False)
+            await pilot.pause(0.2)
+            assert "↑ more keys above" in screen_text(app)
+        else:
+            assert scroller.max_scroll_y == 0 and "more keys" not in text
         await pilot.press("escape")
         await wait_for(pilot, lambda: app.screen is screen, what="back")
 

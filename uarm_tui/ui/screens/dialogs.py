@@ -231,7 +231,35 @@ class HelpScreen(_Dialog):
             yield Label(self.title_text, id="question")
             with VerticalScroll(id="help-keys"):
                 yield Static(grid, id="help-text")
-            yield Label("escape or ?: close", classes="hint")
+            yield Label(CLOSE_HINT, classes="hint", id="help-hint")
+
+    def on_mount(self) -> None:
+        scroller = self.query_one("#help-keys", VerticalScroll)
+        self.watch(scroller, "scroll_y", lambda _: self._hint(), init=False)
+        self.watch(scroller, "virtual_size", lambda _: self.call_after_refresh(self._hint))
+        self.call_after_refresh(self._hint)
+
+    @on(events.Resize)
+    def _resized_hint(self, event: events.Resize) -> None:
+        self.call_after_refresh(self._hint)
+
+    def _hint(self) -> None:
+        """Where the list does not fit (80x24), say that more keys lie below (or above)."""
+        self.query_one("#help-hint", Label).update(scroll_hint(self.query_one("#help-keys", VerticalScroll)))
 
     def action_close(self) -> None:
         self.dismiss(None)
+
+
+CLOSE_HINT = "escape or ?: close"
+
+
+def scroll_hint(scroller) -> str:
+    """``↓ more keys below (arrows scroll) · escape or ?: close`` while some are out of sight."""
+    y, end = round(scroller.scroll_y), round(scroller.max_scroll_y)
+    if end <= 0:
+        return CLOSE_HINT
+    where = "↓ more keys below" if y < end else "↑ more keys above"
+    if 0 < y < end:
+        where = "↑↓ more keys above and below"
+    return f"{where} (arrows scroll) · {CLOSE_HINT}"
