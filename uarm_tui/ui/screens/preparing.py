@@ -35,8 +35,8 @@ class PreparingScreen(Screen):
         self.start_when_ready = False
 
     def compose(self) -> ComposeResult:
-        torch = " and loading torch for dqn" if self.ctx.agent == "dqn" else ""
-        yield Static(f"uarm-tui · preparing scene {self.ctx.scene_label} (its layouts and moves{torch})...", id="title")
+        torch = ", and torch for dqn" if self.ctx.agent == "dqn" else ""
+        yield Static(f"uarm-tui · preparing scene {self.ctx.scene_label}: its layouts and moves{torch}...", id="title")
         yield Static(self._text(), id="preparing")
 
     def _text(self) -> str:
