@@ -147,6 +147,7 @@ class TrainingSession(Commanded):
         self._in_episode = False
         self._boundary: tuple[LearnedValues, Progress, int] | None = None
         self.publisher: Publisher | None = None
+        self._stop_words: str | None = None  # why training just paused, said after the episodes it follows
         self.files: SessionHistory | None = None
         self._install(state, source)
 
@@ -329,13 +330,22 @@ class TrainingSession(Commanded):
             self.publisher.replaced(cmd.text)
             self._publish_between(self.ready_frame(cmd.text))
 
-    def _pause_with(self, text: str, done: bool = False) -> None:
-        """Pause training and say why; ``done``: nothing more can be played (its actors stop)."""
+    def _pause_with(self, text: str, done: bool = False, now: bool = True) -> None:
+        """Pause training and say why; ``done``: nothing more can be played (its actors stop).
+        ``now`` False: the words wait for :meth:`_say_stop`, after the episodes they follow."""
         self.pause()
         if done:
             self.run_.close()
-        assert self.publisher is not None
-        self.publisher.stopped(text)
+        self._stop_words = text
+        if now:
+            self._say_stop()
+
+    def _say_stop(self) -> None:
+        """Publish why training paused, if it just did."""
+        text, self._stop_words = self._stop_words, None
+        if text is not None:
+            assert self.publisher is not None
+            self.publisher.stopped(text)
 
     def _at_limit(self) -> bool:
         if self.run_.at_limit() != MAX_EPISODES:
@@ -348,10 +358,10 @@ class TrainingSession(Commanded):
         trains on), ``max_episodes`` always."""
         if stop == STOP_RULE:
             self.rule_armed = False
-            self._pause_with(f"stopping rule met at episode {count(r.episode)}; space trains on")
+            self._pause_with(f"stopping rule met at episode {count(r.episode)}; space trains on", now=False)
             return True
         if stop == MAX_EPISODES:
-            self._pause_with(f"max_episodes ({count(self.learn.max_episodes)}) reached", done=True)
+            self._pause_with(f"max_episodes ({count(self.learn.max_episodes)}) reached", done=True, now=False)
             return True
         return False
 
@@ -387,6 +397,7 @@ class TrainingSession(Commanded):
         frame = self._between(self._after_batch(batch[-1]), full_speed=True)
         self.publisher.episodes(tuple(batch))
         self.publisher.frame(frame)
+        self._say_stop()  # after the episodes it follows
 
     def _gated_episode(self) -> None:
         """One episode whose every action is drawn and may wait for the user."""
@@ -418,6 +429,7 @@ class TrainingSession(Commanded):
         frame = self._between(SceneFrame(last, caption=_episode_caption(summary), layout=self.layout_now()))
         self.publisher.episodes((summary,))  # with its frame (see _fast_batch)
         self.publisher.frame(frame)
+        self._say_stop()
 
     def _after_batch(self, last: EpisodeSummary) -> SceneFrame:
         """The picture after a batch: where the last episode ended, or, when actors
