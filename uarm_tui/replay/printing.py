@@ -29,7 +29,7 @@ from uarm_tui.numbers import plural, signed, value, words
 from uarm_tui.replay.format import Replay
 from uarm_tui.replay.frames import snapshots
 from uarm_tui.sim.config import SceneConfig
-from uarm_tui.sim.factory import Lattice, SceneSnapshot, draw
+from uarm_tui.sim.factory import Lattice, SceneSnapshot, draw, glyphs
 from uarm_tui.sim.interface import Outcome
 
 WIDTH_WITHOUT_TERMINAL = 80  # columns when stdout is not a terminal (a pipe, a file), unless --width
@@ -195,8 +195,26 @@ def steps_block(replay: Replay, width: int) -> Group:
     return Group(body, level_note(replay, explored_column=body is table))
 
 
-def drawing(scene: SceneConfig, snap: SceneSnapshot, title: str) -> Panel:
-    return Panel(Text("\n".join(draw(scene, snap))), title=Text(title), title_align="left", expand=False)
+PANEL_EDGES = 4  # a panel's border and padding, both sides
+
+
+def drawing(scene: SceneConfig, snap: SceneSnapshot, title: str, width: int = WIDTH_WITHOUT_TERMINAL) -> Panel:
+    """The drawing in a panel; its legend (the drawing's last line) wrapped between
+    its items where it is wider than the panel, so no item is split (``·`` / ``point``)."""
+    lines = draw(scene, snap)
+    if lines and lines[-1] == glyphs.legend() and len(lines[-1]) > width - PANEL_EDGES:
+        lines = lines[:-1] + legend_lines(glyphs.legend_items(), width - PANEL_EDGES)
+    return Panel(Text("\n".join(lines)), title=Text(title), title_align="left", expand=False)
+
+
+def legend_lines(items: list[str], width: int) -> list[str]:
+    """``items`` two blanks apart, on as many lines of at most ``width`` as they need."""
+    out = [""]
+    for item in items:
+        if out[-1] and len(out[-1]) + 2 + len(item) > width:
+            out.append("")
+        out[-1] += ("  " if out[-1] else "") + item
+    return out
 
 
 def render_replay(replay: Replay, frames: bool = False, width: int = WIDTH_WITHOUT_TERMINAL) -> Group:
@@ -204,12 +222,12 @@ def render_replay(replay: Replay, frames: bool = False, width: int = WIDTH_WITHO
     parts: list[Any] = [header_panel(replay), steps_block(replay, width)]
     snaps = snapshots(replay)
     if frames:
-        parts.append(drawing(replay.scene, snaps[0], "start"))
+        parts.append(drawing(replay.scene, snaps[0], "start", width))
         for s, snap in zip(replay.steps, snaps[1:]):
-            parts.append(drawing(replay.scene, snap, f"after step {s.index}: {s.label} ({signed(s.reward)}, {words(s.rule_name)})"))
+            parts.append(drawing(replay.scene, snap, f"after step {s.index}: {s.label} ({signed(s.reward)}, {words(s.rule_name)})", width))
     else:
         last = replay.steps[-1]
-        parts.append(drawing(replay.scene, snaps[-1], f"final state, after step {last.index}: {last.label}"))
+        parts.append(drawing(replay.scene, snaps[-1], f"final state, after step {last.index}: {last.label}", width))
     return Group(*parts)
 
 
