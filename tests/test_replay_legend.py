@@ -22,3 +22,4 @@ def test_every_legend_item_is_whole_on_one_line(width):
     assert all(len(line) <= width for line in lines)
     for item in glyphs.legend_items():
         assert any(item in line for line in lines), (item, lines[-5:])
+

@@ -35,8 +35,8 @@ class ProgressBar:
     """The live status line on stderr: episodes done of those left to the cap (the
     stopping rule usually ends a run sooner) with a bar and the time left, then, as
     the width allows, the rolling success rate, the last episode, epsilon, steps per
-    second and the time taken (``uarm_tui.progress`` drops those first). A no-op when
-    disabled; an observer of the run otherwise."""
+    second and the time taken (``uarm_tui.progress`` drops those first), erased when
+    the run ends. A no-op when disabled; an observer of the run otherwise."""
 
     def __init__(self, enabled: bool, run: Any, budget: int | None, console: Any = None) -> None:
         from uarm_tui.progress import StatusLine
@@ -50,7 +50,9 @@ class ProgressBar:
         self.rate: float | None = None  # success rate of the recent episodes (set here, read by the redraw thread)
         self.last: Any = None
         self.steps0 = run.progress.steps
-        self.line = StatusLine(enabled, self.status, console=console)
+        # transient: gone once the run ends, as the solver's line; the summary below says
+        # how it ended (a bar left at 2,502/10,000 with "ETA 2.0 s" read as still running)
+        self.line = StatusLine(enabled, self.status, transient=True, console=console)
 
     def status(self) -> Any:
         """What the line shows now (``uarm_tui.progress.Status``)."""
