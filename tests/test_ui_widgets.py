@@ -246,7 +246,7 @@ def test_the_plain_drawings_draw_the_bin_walls_and_name_their_glyphs():
     assert any(glyphs.WALL in row for row in top) and any(glyphs.WALL in row for row in side)
     assert lines[-1] == PLAIN_LEGEND and f"{glyphs.WALL} bin wall" in PLAIN_LEGEND
     console = Console(width=120, record=True)
-    console.print(render_replay(load_replay(ROOT / "replays" / "default-test.jsonl")))
+    console.print(render_replay(load_replay(ROOT / "replays" / "default-test.jsonl"), width=120))  # the width it prints at
     printed = console.export_text()
     drawing = printed[printed.index("final state"):]
     assert sum(line.count(glyphs.WALL) for line in drawing.splitlines() if "y-0." in line) >= 8  # the top view's walls
