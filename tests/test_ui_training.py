@@ -438,12 +438,18 @@ async def test_the_distance_to_qstar_is_charted_once_qstar_is_ready_even_when_pa
         chart = screen.query_one("#distance-chart", EpisodeChart)
         assert "Q* is being computed" in chart.text
         watch.release.set()  # Q* is ready now, training stays paused
-        await wait_for(pilot, lambda: len(chart.values) > 0, what="the distance")
+        await wait_for(pilot, lambda: "one measurement" in chart.text, what="the distance")
         table = screen.session.run_.values
         env = screen.session.env
         expected = max(abs(table.values(s)[a]) for s, a in follow(env, table.greedy).pairs)
-        assert list(chart.episodes) == [23] and chart.values[-1] == pytest.approx(expected)
-        assert "no episodes yet" not in screen_text(app) and "ep 23" in chart.text
+        words = " ".join(chart.text.split())
+        assert f"{expected:.2f} at ep 23, the one measurement so far" in words, words  # one point: said, not drawn
+        assert "no episodes yet" not in screen_text(app)
+        for _ in range(7):  # to episode 30: the next measurement, and a chart of two
+            screen.session.step_episode()
+        await wait_for(pilot, lambda: len(chart.values) == 2, what="the second distance")
+        assert list(chart.episodes) == [23, 30] and chart.values[0] == pytest.approx(expected)
+        assert "ep 23" in chart.text and "ep 30" in chart.text
 
 
 def test_a_distance_of_zero_is_drawn_as_zero_not_as_full_bars():
@@ -563,6 +569,14 @@ async def test_question_mark_lists_every_key_of_the_screen(tmp_path, model, size
         assert "^p" in listed and "^q" in listed
         text = screen_text(app)
         assert "Keys of the training screen" in text and "Start or pause training" in text and "escape or ?: close" in text
+        scroller = help_.query_one("#help-keys")
+        if size == (80, 24):  # the list is longer than the box: the hint says so, then follows the scrolling
+            assert scroller.max_scroll_y > 0 and "↓ more keys below (arrows scroll)" in text, text
+            scroller.scroll_end(animate=False)
+            await pilot.pause(0.2)
+            assert "↑ more keys above" in screen_text(app)
+        else:
+            assert scroller.max_scroll_y == 0 and "more keys" not in text
         await pilot.press("escape")
         await wait_for(pilot, lambda: app.screen is screen, what="back")
 
@@ -596,9 +610,14 @@ async def test_a_terminal_below_80x24_says_the_size_needed(tmp_path, model, size
         assert "dashboard needs" not in screen_text(app)  # large enough now: the note goes
 
 
+def _rows_without_notices(lines: list[str]) -> list[str]:
+    """The screen's rows but those of notices (a toast's rows start with its bar)."""
+    return [line for line in lines if not line.startswith("▌")]
+
+
 @pytest.mark.parametrize("size", [(120, 40), (80, 24)])
 @run_async
-async def test_notifications_hide_neither_the_keys_nor_the_scene_status(tmp_path, model, size):
+async def test_notifications_hide_neither_the_title_nor_the_keys_nor_the_panels_borders(tmp_path, model, size):
     app = make_app(tmp_path, model)
     async with app.run_test(size=size, notifications=True) as pilot:
         await pilot.pause()
@@ -609,16 +628,33 @@ async def test_notifications_hide_neither_the_keys_nor_the_scene_status(tmp_path
         await wait_for(pilot, lambda: not screen.session.unsaved, what="the save")
         await pilot.pause(0.5)
         after = screen_text(app).splitlines()
-        top = "".join(after[:3])
-        assert "saved" in top and "dashboard-seed0-ep00001" in top  # shown, at the top
-        status = next(i for i, line in enumerate(before) if "gripper (" in line)
-        for i in range(len(before) - 3, len(before)):  # the keys
-            assert after[i] == before[i], (i, before[i], after[i])
+        assert after[0] == before[0] and "uarm-tui · training" in after[0]  # the title, whole
+        notice = [line for line in after if line.startswith("▌")]
+        assert notice and after[1] == notice[0] and "table saved: dashboard-seed0-ep00001.npz" in " ".join(notice)  # under it
+        rest = _rows_without_notices(after)
+        assert rest[-2:] == before[-2:]  # the keys
+        assert rest[1] == before[1] and rest[1].startswith("─") or rest[1].startswith("╭")  # the panels' top border, whole
         half = size[0] // 2
-        for i in (status, status + 1):  # the scene's status lines (the left column)
-            assert after[i][:half].rstrip() == before[i][:half].rstrip(), (i, before[i], after[i])
-        metrics = [i for i, line in enumerate(before) if "episode " in line and "/ 10,000" in line]
-        assert metrics and after[metrics[0]] == before[metrics[0]]  # the metrics too
+        status = [line[:half].rstrip() for line in before if "gripper (" in line or "episode 1:" in line]
+        assert len(status) == 2 and all(any(line.startswith(s) for line in after) for s in status)  # the scene's status lines
+        metrics = [line for line in before if "episode " in line and "/ 10,000" in line]
+        assert metrics and metrics[0] in after  # the metrics too
+
+
+@run_async
+async def test_a_long_notice_at_80x24_shows_every_line_of_its_advice(tmp_path, model):
+    app = make_app(tmp_path, model, LearnConfig(actors=2))
+    async with app.run_test(size=(80, 24), notifications=True) as pilot:
+        await pilot.pause()
+        before = screen_text(app).splitlines()
+        await pilot.press("m")
+        await pilot.pause(0.5)
+        after = screen_text(app).splitlines()
+        notice = " ".join(line.removeprefix("▌").strip() for line in after if line.startswith("▌"))
+        message = next(n.message for n in app._notifications)
+        assert notice == message and "--actors 1 to watch" in notice, (notice, message)  # every word, nothing cut
+        assert after[0] == before[0]  # the title is not covered
+        assert _rows_without_notices(after)[-2:] == before[-2:]
 
 
 def _big_table(tmp_path: Path, model: SceneModel, rows: int = 100_000) -> Path:

@@ -246,7 +246,7 @@ def test_the_plain_drawings_draw_the_bin_walls_and_name_their_glyphs():
     assert any(glyphs.WALL in row for row in top) and any(glyphs.WALL in row for row in side)
     assert lines[-1] == PLAIN_LEGEND and f"{glyphs.WALL} bin wall" in PLAIN_LEGEND
     console = Console(width=120, record=True)
-    console.print(render_replay(load_replay(ROOT / "replays" / "default-test.jsonl")))
+    console.print(render_replay(load_replay(ROOT / "replays" / "default-test.jsonl"), width=120))  # the width it prints at
     printed = console.export_text()
     drawing = printed[printed.index("final state"):]
     assert sum(line.count(glyphs.WALL) for line in drawing.splitlines() if "y-0." in line) >= 8  # the top view's walls
@@ -331,3 +331,33 @@ def test_the_metrics_say_what_a_new_table_and_the_speed_are_in_words():
     assert "saved" in text(table_rows=184, table_name="default.npz", progress=Progress(episodes=2502))
     speed = text(rates=(1.0, 12345.0))
     assert "1 episode/s" in speed and "12,345 steps/s" in speed
+
+
+def test_a_bin_only_touched_says_so_and_no_turn_is_signed_minus_zero():
+    s = start_snapshot(SCENE)
+    hx, hy = SCENE.bin.x, SCENE.bin.y
+    touched = dataclasses.replace(s, object_status="bin_displaced", bin=(hx + 0.0001, hy, -0.003))  # 0.1 mm, -0.17°
+    _, words = _views_and_status(draw_scene(SCENE, SceneFrame(touched), 120, 30))
+    assert "bin DISPLACED (touched: 0.1 mm, 0°)" in words and "-0°" not in words
+    turned = dataclasses.replace(s, object_status="bin_displaced", bin=(hx + 0.0001, hy, -0.2))  # 0.1 mm, -11°
+    _, words = _views_and_status(draw_scene(SCENE, SceneFrame(turned), 120, 30))
+    assert "bin DISPLACED 0.1 mm -11°" in words
+
+
+def test_heatmap_cursor_shows_at_most_three_decimals_as_the_other_values():
+    from uarm_tui.ui.models.heatmap_model import action_view
+    from uarm_tui.ui.widgets.heatmap import Heatmap
+
+    env = PickPlaceEnv(SCENE)
+    values = [-9.0] * env.lattice.n_actions
+    values[5] = -0.123456  # a learnt value: six decimals of noise
+    heat = Heatmap()
+    heat.show(action_view(env.lattice, values, "t"))
+    assert heat.cursor == 5 and heat.cursor_text().endswith("Q = -0.123  (greedy)"), heat.cursor_text()
+
+
+def test_a_chart_of_one_episode_names_it_once_on_its_axis():
+    from uarm_tui.ui.widgets.chart import draw_chart
+
+    axis = draw_chart("reward", [7], [3.0], 40, 6)[-1].plain
+    assert axis.count("ep 7") == 1, axis

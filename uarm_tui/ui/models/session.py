@@ -147,6 +147,7 @@ class TrainingSession(Commanded):
         self._in_episode = False
         self._boundary: tuple[LearnedValues, Progress, int] | None = None
         self.publisher: Publisher | None = None
+        self._stop_words: str | None = None  # why training just paused, said after the episodes it follows
         self.files: SessionHistory | None = None
         self._install(state, source)
 
@@ -329,13 +330,22 @@ class TrainingSession(Commanded):
             self.publisher.replaced(cmd.text)
             self._publish_between(self.ready_frame(cmd.text))
 
-    def _pause_with(self, text: str, done: bool = False) -> None:
-        """Pause training and say why; ``done``: nothing more can be played (its actors stop)."""
+    def _pause_with(self, text: str, done: bool = False, now: bool = True) -> None:
+        """Pause training and say why; ``done``: nothing more can be played (its actors stop).
+        ``now`` False: the words wait for :meth:`_say_stop`, after the episodes they follow."""
         self.pause()
         if done:
             self.run_.close()
-        assert self.publisher is not None
-        self.publisher.stopped(text)
+        self._stop_words = text
+        if now:
+            self._say_stop()
+
+    def _say_stop(self) -> None:
+        """Publish why training paused, if it just did."""
+        text, self._stop_words = self._stop_words, None
+        if text is not None:
+            assert self.publisher is not None
+            self.publisher.stopped(text)
 
     def _at_limit(self) -> bool:
         if self.run_.at_limit() != MAX_EPISODES:
@@ -348,10 +358,10 @@ class TrainingSession(Commanded):
         trains on), ``max_episodes`` always."""
         if stop == STOP_RULE:
             self.rule_armed = False
-            self._pause_with(f"stopping rule met at episode {count(r.episode)}; space trains on")
+            self._pause_with(f"stopping rule met at episode {count(r.episode)}; space trains on", now=False)
             return True
         if stop == MAX_EPISODES:
-            self._pause_with(f"max_episodes ({count(self.learn.max_episodes)}) reached", done=True)
+            self._pause_with(f"max_episodes ({count(self.learn.max_episodes)}) reached", done=True, now=False)
             return True
         return False
 
@@ -382,8 +392,12 @@ class TrainingSession(Commanded):
                 or time.perf_counter() >= deadline
             ):
                 break
+        # the frame is built before the batch goes out (its heatmap and map take long with
+        # dqn): the metrics' counts and the last episode then arrive together, never apart
+        frame = self._between(self._after_batch(batch[-1]), full_speed=True)
         self.publisher.episodes(tuple(batch))
-        self._publish_between(SceneFrame(self.env.snapshot(), caption=_episode_caption(batch[-1]), layout=self.layout_now()), full_speed=True)
+        self.publisher.frame(frame)
+        self._say_stop()  # after the episodes it follows
 
     def _gated_episode(self) -> None:
         """One episode whose every action is drawn and may wait for the user."""
@@ -410,10 +424,20 @@ class TrainingSession(Commanded):
         self._consume_episode_request()
         self._sample_distance(r.episode)
         summary = EpisodeSummary.of(r)
-        self.publisher.episodes((summary,))
         self._after_episode(r, stop)
         last = before[0] or start_snapshot(self.env.scene, self.layout_now())
-        self._publish_between(SceneFrame(last, caption=_episode_caption(summary), layout=self.layout_now()))
+        frame = self._between(SceneFrame(last, caption=_episode_caption(summary), layout=self.layout_now()))
+        self.publisher.episodes((summary,))  # with its frame (see _fast_batch)
+        self.publisher.frame(frame)
+        self._say_stop()
+
+    def _after_batch(self, last: EpisodeSummary) -> SceneFrame:
+        """The picture after a batch: where the last episode ended, or, when actors
+        played it in their own processes (this env never moved), the next start."""
+        caption = _episode_caption(last)
+        if last.actor is not None:
+            return self.ready_frame(f"{caption} (played by actor {last.actor}; shown: the start)")
+        return SceneFrame(self.env.snapshot(), caption=caption, layout=self.layout_now())
 
     def ready_frame(self, caption: str) -> SceneFrame:
         """The picture before any episode: in a scene with several layouts, the first
@@ -484,12 +508,16 @@ class TrainingSession(Commanded):
         self.publisher.frame(self._frame(frame, code, title, rec.action, True))
 
     def _publish_between(self, frame: SceneFrame, full_speed: bool = False) -> None:
-        """``full_speed``: between two batches, where the last heatmap may be reused
-        (at most HEAT_INTERVAL old); both it and the map are exact whenever training rests."""
         assert self.publisher is not None
+        self.publisher.frame(self._between(frame, full_speed))
+
+    def _between(self, frame: SceneFrame, full_speed: bool = False) -> LiveFrame:
+        """The frame between episodes. ``full_speed``: between two batches, where the last
+        heatmap may be reused (at most HEAT_INTERVAL old); both it and the map are exact
+        whenever training rests."""
         rests = not self._demand()
         self._refresh_map(force=rests)
-        self.publisher.frame(self.between_frame(frame, fresh=rests or not full_speed or self.animated))
+        return self.between_frame(frame, fresh=rests or not full_speed or self.animated)
 
     # --- measurements (worker only, between episodes) ----------------------------------
     def _refresh_map(self, force: bool = False) -> None:
