@@ -134,8 +134,14 @@ def add_actor_flags(p: argparse.ArgumentParser, ray: bool = True) -> None:
         help="actors never wait for each other or for a round: faster, but no two runs are the same ([learn] actor_mode = \"async\")",
     )
     g.add_argument(
-        "--actor-epsilon", choices=("shared", "ape-x"), dest="actor_epsilon",
-        help="shared: every actor explores at the schedule's epsilon (default); ape-x: actor i of N at epsilon^(1 + 7i/(N-1))",
+        "--hogwild", dest="actors_hogwild", action="store_true",
+        help="actor-learners: each process plays and learns into one shared table, no central learner "
+        "(Mnih et al. 2016; tabular learners; fastest, no two runs with --actors 2+ are the same) ([learn] actor_mode = \"hogwild\")",
+    )
+    g.add_argument(
+        "--actor-epsilon", choices=("shared", "ape-x", "a3c"), dest="actor_epsilon",
+        help="shared: every actor explores at the schedule's epsilon (default); ape-x: actor i of N at epsilon^(1 + 7i/(N-1)); "
+        "a3c: actor i's schedule ends at its own floor (epsilon times 0.1, 0.01 or 0.5)",
     )
     if ray:
         g.add_argument(
@@ -148,8 +154,12 @@ def add_actor_flags(p: argparse.ArgumentParser, ray: bool = True) -> None:
 def actor_settings(args: argparse.Namespace) -> dict[str, Any]:
     """The actor flags given (:func:`add_actor_flags`), as ``[learn]`` keys and values."""
     out = {name: getattr(args, name) for name in ACTOR_FLAGS if getattr(args, name, None) is not None}
+    if getattr(args, "actors_async", False) and getattr(args, "actors_hogwild", False):
+        raise UarmError("--async and --hogwild are two actor modes: give one")
     if getattr(args, "actors_async", False):
         out["actor_mode"] = "async"
+    if getattr(args, "actors_hogwild", False):
+        out["actor_mode"] = "hogwild"
     if getattr(args, "actor_epsilon", None) is not None:
         out["actor_epsilon"] = args.actor_epsilon
     return out

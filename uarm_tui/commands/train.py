@@ -93,6 +93,11 @@ def host_actors(run_: Any, ray: str | None) -> None:
         return
     if run_.learn.actors < 2:
         raise UarmError("--ray runs the actors on Ray: give --actors 2 or more (or [learn] actors)")
+    if run_.learn.actor_mode == "hogwild":
+        raise UarmError(
+            "--ray with --hogwild: actor-learners share one table in this machine's memory; "
+            "on Ray use the rounds or async mode (a parameter server for actor-learners is not built yet)"
+        )
     from uarm_tui.learn.actors.ray_actors import ray_pool
 
     run_.host_actors(ray_pool(ray))

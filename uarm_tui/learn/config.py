@@ -28,8 +28,12 @@ def agents_for(features: bool) -> tuple[str, ...]:
 PLANNERS = ("dyna-q", "prioritized-sweeping")  # learners with a model, for which the bonus defaults on
 PLANNER_BONUS = 1.0
 MAX_ACTORS = 64  # actor processes of one run (docs/training.md: where the learner becomes the bottleneck)
-ROUNDS, ASYNC = "rounds", "async"
-SHARED, APEX = "shared", "ape-x"
+ROUNDS, ASYNC, HOGWILD = "rounds", "async", "hogwild"
+SHARED, APEX, A3C = "shared", "ape-x", "a3c"
+# Mnih et al. 2016 (A3C, section 5.1): each actor-learner's final epsilon is one of
+# these (with these probabilities), drawn once per actor-learner
+A3C_FLOORS = ((0.1, 0.4), (0.01, 0.3), (0.5, 0.3))
+HOGWILD_AGENTS = ("qlearning", "random", "sarsa", "expected-sarsa")  # a table that is all they know
 ACTOR_DEFAULTS = {"actors": 1, "publish_every": 8, "actor_mode": ROUNDS, "actor_epsilon": SHARED}
 
 
@@ -69,12 +73,14 @@ class LearnConfig:
         8, "episodes each actor plays on one copy of the values before the learner sends it fresh ones", Range(1, 10_000)
     )
     actor_mode: str = setting(
-        ROUNDS, "rounds: byte-identical runs for a seed; async: actors never wait for each other (faster, not reproducible)",
-        Choice((ROUNDS, ASYNC)),
+        ROUNDS, "rounds: byte-identical runs for a seed; async: actors never wait for each other (not reproducible); "
+        "hogwild: actor-learners that each learn into one shared table, no central learner (fastest, not reproducible)",
+        Choice((ROUNDS, ASYNC, HOGWILD)),
     )
     actor_epsilon: str = setting(
-        SHARED, "shared: every actor explores at the schedule's epsilon; ape-x: actor i of N at epsilon^(1 + 7i/(N-1))",
-        Choice((SHARED, APEX)),
+        SHARED, "shared: every actor explores at the schedule's epsilon; ape-x: actor i of N at epsilon^(1 + 7i/(N-1)); "
+        "a3c: actor i's schedule ends at its own floor, epsilon times 0.1, 0.01 or 0.5 (drawn once, as Mnih et al. 2016)",
+        Choice((SHARED, APEX, A3C)),
     )
     network: NetworkConfig = NetworkConfig()  # [learn.network]: linear-q and dqn only
 
@@ -112,9 +118,25 @@ class LearnConfig:
         """The exploration rate of episode ``episode`` played by actor ``actor`` (of
         ``actors``): the schedule's, or under ``ape-x`` Horgan et al.'s spread of it."""
         eps = self.epsilon_for(episode)
-        if self.actor_epsilon != APEX or self.actors < 2:
+        if self.actors < 2 or self.actor_epsilon == SHARED:
             return eps
+        if self.actor_epsilon == A3C:
+            return max(eps, self.epsilon * a3c_floor(actor))
         return eps ** (1.0 + 7.0 * actor / (self.actors - 1))
+
+
+def a3c_floor(actor: int) -> float:
+    """Actor-learner ``actor``'s share of the initial epsilon that its schedule ends at:
+    drawn from :data:`A3C_FLOORS` by a generator of the actor's own (the same for every
+    run, so the set of floors of N actor-learners is known in advance)."""
+    import random
+
+    draw = random.Random(f"uarm-tui:a3c-floor:{actor}").random()
+    for floor, p in A3C_FLOORS:
+        if draw < p:
+            return floor
+        draw -= p
+    return A3C_FLOORS[-1][0]
 
 
 def learn_from_mapping(data: Mapping[str, Any], where: str | None = None) -> LearnConfig:

@@ -25,7 +25,7 @@ import random
 from typing import TYPE_CHECKING, Callable, Iterator
 
 from uarm_tui.learn.agents import make_agent
-from uarm_tui.learn.config import LearnConfig
+from uarm_tui.learn.config import HOGWILD, LearnConfig
 from uarm_tui.learn.episode import (
     Agent,
     EpisodeResult,
@@ -43,6 +43,8 @@ from uarm_tui.sim.interface import PlanningEnv
 
 if TYPE_CHECKING:
     from uarm_tui.learn.actors.driver import ActorDriver
+    from uarm_tui.learn.actors.hogwild import HogwildDriver
+    from uarm_tui.learn.actors.hogwild import HogwildDriver
 
 STOP_RULE = "stopping_rule"
 MAX_EPISODES = "max_episodes"
@@ -101,8 +103,15 @@ class Trainer:
         self._all_optimal_at: int | None = None  # the episode after which every layout was last found optimal
         self.stop_reason: str | None = state.stop_reason  # why the run stopped (a resumed table's until decided anew)
         self.stopped_by_rule = False
-        self.actors: "ActorDriver | None" = None  # parallel actors play the episodes ([learn] actors > 1)
-        if self.learn.actors > 1:
+        # parallel actors play the episodes ([learn] actors > 1), or actor-learners on one shared table (hogwild)
+        self.actors: "ActorDriver | HogwildDriver | None" = None
+        if self.learn.actor_mode == HOGWILD:
+            from uarm_tui.learn.actors.actor import check_actors
+            from uarm_tui.learn.actors.hogwild import HogwildDriver
+
+            check_actors(state.agent, self.learn)
+            self.actors = HogwildDriver(self)
+        elif self.learn.actors > 1:
             from uarm_tui.learn.actors.actor import check_actors
             from uarm_tui.learn.actors.driver import ActorDriver
 

@@ -19,7 +19,7 @@ from uarm_tui.errors import UarmError
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch, Played, Publication, Restore
 from uarm_tui.learn.agents import FunctionAgent, make_agent
 from uarm_tui.learn.agents.function_base import tried_key
-from uarm_tui.learn.config import FUNCTION_AGENTS, LearnConfig
+from uarm_tui.learn.config import FUNCTION_AGENTS, HOGWILD, HOGWILD_AGENTS, LearnConfig
 from uarm_tui.learn.episode import run_episode
 from uarm_tui.sim.factory import make_env
 from uarm_tui.sim.interface import SharingEnv
@@ -27,7 +27,13 @@ from uarm_tui.sim.interface import SharingEnv
 
 def check_actors(agent: str, learn: LearnConfig) -> None:
     """Refuse, in one line, a learner that actors cannot play for."""
-    if learn.actors > 1 and learn.bonus_for(agent) > 0:
+    if learn.actor_mode == HOGWILD and agent not in HOGWILD_AGENTS:
+        raise UarmError(
+            f'actor_mode = "hogwild" (--hogwild): {agent} keeps more than one table (a second estimate, a model '
+            f"or a network), which its actor-learners cannot share; it takes {', '.join(HOGWILD_AGENTS)}, "
+            'or use actor_mode = "rounds" or "async" with it'
+        )
+    if (learn.actors > 1 or learn.actor_mode == HOGWILD) and learn.bonus_for(agent) > 0:
         raise UarmError(
             f"--actors {learn.actors}: {agent} explores by a count-based bonus over what the learner itself tried, "
             "which actors cannot see; set [learn] exploration_bonus = 0 to use actors with it"

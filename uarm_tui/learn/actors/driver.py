@@ -69,8 +69,17 @@ class ActorStats:
     cpu_seconds: float = 0.0  # the actors' CPU time, summed (busy, less waiting for a core)
     per_actor: list[int] = dataclasses.field(default_factory=list)  # applied episodes by actor
 
+    hogwild: bool = False  # actor-learners on one shared table: no central learner to be busy
+
     def report(self, wall: float) -> dict[str, Any]:
         """For ``train --json`` and the summary: the counts, and the learner's share of the wall time."""
+        if self.hogwild:
+            return {
+                "actors": self.actors, "where": self.where, "mode": "hogwild", "played": self.played,
+                "applied": list(self.per_actor), "physics": self.physics, "restarts": self.restarts,
+                "cpu_seconds": round(self.cpu_seconds, 3),
+                "cpu_ms_per_episode": round(1000 * self.cpu_seconds / self.played, 4) if self.played else None,
+            }
         learner = max(0.0, wall - self.wait_seconds)
         return {
             "actors": self.actors, "where": self.where, "handouts": self.rounds, "played": self.played,

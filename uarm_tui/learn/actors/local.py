@@ -136,22 +136,31 @@ class LocalActors(ActorHost):
         self._procs[i], self._conns[i] = proc, parent
 
     def _await_ready(self, i: int) -> None:
-        conn = self._conns[i]
-        try:
-            if not conn.poll(READY_SECONDS) or conn.recv_bytes() != b"ready":
-                raise ActorLost(f"actor {i} did not start")
-        except (EOFError, OSError):
-            raise ActorLost(f"actor {i} died while starting (exit code {self._procs[i].exitcode})") from None
+        """Wait for actor ``i`` to start; one that dies while starting is started again
+        (counted against MAX_RESTARTS, as any loss)."""
+        while True:
+            conn = self._conns[i]
+            try:
+                if not conn.poll(READY_SECONDS) or conn.recv_bytes() != b"ready":
+                    raise ActorLost(f"actor {i} did not start")
+                return
+            except (EOFError, OSError):
+                self._count_loss(i)
+                self._respawn(i)
 
     def _restart(self, i: int) -> None:
         self._count_loss(i)
+        self._respawn(i)
+        self._await_ready(i)
+
+    def _respawn(self, i: int) -> None:
+        """End actor ``i``'s process, if it lives, and start it again from the values it would hold now."""
         old = self._procs[i]
         if old.is_alive():
             old.kill()
         old.join(5)
         self._conns[i].close()
         self._start(i, self.full(), self._restore[i])
-        self._await_ready(i)
 
     def submit(self, i: int, request: bytes) -> None:
         """Send actor ``i`` a request made by :func:`request` (pickled once for all)."""

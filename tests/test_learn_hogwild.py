@@ -1,0 +1,253 @@
+"""Actor-learners on one shared table (``--hogwild``, ``[learn] actor_mode = "hogwild"``):
+the shared table against the plain one, N = 1 as the serial run byte for byte, N = 2
+reaching the stopping rule with a table whose greedy policy is the solver's optimum,
+lost actor-learners (also while starting), Ctrl-C and resume, nothing left in
+/dev/shm, and the bad settings."""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from uarm_tui.errors import UarmError
+from uarm_tui.learn import shared_table
+from uarm_tui.learn.actors.hogwild import HogwildDriver
+from uarm_tui.learn.config import LearnConfig, a3c_floor
+from uarm_tui.learn.qtable import QTable
+from uarm_tui.learn.run import TrainingRun
+from uarm_tui.learn.run_state import RunState
+from uarm_tui.learn.shared_table import SharedQTable
+from uarm_tui.learn.solver import solve
+from uarm_tui.learn.storage import load_table
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.factory import make_env
+
+from cli_helpers import cli
+from test_learn_actors import rows, table_bytes, train
+from test_reliability_interrupts import LONG, Proc, assert_consistent
+
+pytestmark = pytest.mark.skipif(not hasattr(os, "memfd_create"), reason="memfd_create (Linux)")
+
+
+def shm_names() -> set[str]:
+    return set(os.listdir("/dev/shm")) if os.path.isdir("/dev/shm") else set()
+
+
+# --- the shared table is a QTable -----------------------------------------------------------
+OPS = st.lists(st.tuples(st.sampled_from(["row", "set", "best", "greedy", "values"]), st.integers(0, 19), st.integers(0, 3),
+                         st.floats(-50, 50, allow_nan=False)), max_size=60)
+
+
+@settings(max_examples=60, deadline=None)
+@given(OPS, st.sampled_from([0.0, 2.5]))
+def test_the_shared_table_answers_every_call_as_the_plain_table_does(ops, q_init):
+    plain = QTable(20, 4, q_init)
+    shared = SharedQTable.create(QTable(20, 4, q_init))
+    try:
+        for op, s, a, v in ops:
+            if op == "row":
+                assert shared.row(s) == plain.row(s)
+            elif op == "set":
+                shared.row(s)[a] = v
+                plain.row(s)[a] = v
+            elif op == "best":
+                assert shared.best_value(s) == plain.best_value(s)
+            elif op == "greedy":
+                assert shared.greedy(s) == plain.greedy(s)
+            else:
+                assert shared.values(s) == plain.values(s) and shared.has_values(s) == plain.has_values(s)
+        assert shared.visited() == plain.visited() and len(shared) == len(plain)
+        mine, theirs = shared.to_arrays(), plain.to_arrays()
+        assert all(mine[k].tobytes() == theirs[k].tobytes() for k in ("states", "values"))
+        assert shared.copy() == plain
+    finally:
+        shared.release()
+
+
+def test_a_write_in_one_process_is_seen_in_another():
+    table = SharedQTable.create(QTable(10, 3, 0.0))
+    pid = os.fork()
+    if pid == 0:  # the child writes through its own view of the same memory
+        table.row(7)[2] = 4.25
+        os._exit(0)
+    os.waitpid(pid, 0)
+    assert table.has_values(7) and table.values(7) == [0.0, 0.0, 4.25]
+    table.release()
+
+
+def test_a_table_over_the_size_bound_is_refused_before_anything_is_allocated(monkeypatch):
+    monkeypatch.setattr(shared_table, "MAX_SHARED_BYTES", 1000)
+    with pytest.raises(UarmError, match="over the bound"):
+        SharedQTable.create(QTable(100, 8, 0.0))
+
+
+# --- N = 1 is the serial run ------------------------------------------------------------------
+@pytest.mark.parametrize("agent", ["qlearning", "sarsa"])
+def test_one_actor_learner_on_the_shared_table_is_the_serial_run_byte_for_byte(work, agent):
+    serial = train("--seed", "2", "--agent", agent, "--no-replays", "--out-dir", "out", "--name", "serial")
+    shared = train("--seed", "2", "--agent", agent, "--hogwild", "--actors", "1", "--no-replays", "--out-dir", "out", "--name", "hw")
+    assert Path(serial["csv"]).read_bytes() == Path(shared["csv"]).read_bytes()
+    a, b = table_bytes(serial["table"]), table_bytes(shared["table"])
+    assert a["states"] == b["states"] and a["values"] == b["values"]
+    assert serial["episodes"] == shared["episodes"]
+
+
+# --- N = 2 ------------------------------------------------------------------------------------
+@pytest.mark.parametrize("epsilon", ["shared", "a3c"])
+def test_two_actor_learners_reach_the_stopping_rule_with_an_optimal_greedy_policy(work, epsilon):
+    before = shm_names()
+    out = train("--seed", "0", "--hogwild", "--actors", "2", "--actor-epsilon", epsilon, "--no-replays",
+                "--out-dir", "out", "--name", "two")
+    assert out["stop_reason"] == "stopping_rule"
+    report = out["actors"]
+    assert report["mode"] == "hogwild" and sum(report["applied"]) == out["episodes"]
+    assert min(report["applied"]) > 0  # both played
+    # the saved table's greedy policy against the solver's exact optimum, on a fresh environment
+    env = make_env(SceneConfig())
+    best = solve(env)
+    table = load_table(Path(out["table"])).values
+    obs, _ = env.reset()
+    total, n = 0.0, 0
+    for n in range(1, best.least_actions + 1):
+        obs, reward, terminated, truncated, info = env.step(table.greedy_action(obs))
+        total += reward
+        if terminated or truncated:
+            break
+    assert info["is_success"] and n == best.least_actions and total == best.best_return
+    # the CSV has every episode once, in order, each with the actor-learner that played it
+    episodes = rows(out["csv"])
+    assert [int(r[0]) for r in episodes] == list(range(1, out["episodes"] + 1))
+    assert {int(r[-1]) for r in episodes} == {0, 1}
+    assert shm_names() == before
+
+
+def test_the_a3c_floors_are_drawn_from_the_anchors_set_and_end_each_schedule():
+    learn = LearnConfig(actors=4, actor_epsilon="a3c")
+    for i in range(4):
+        assert a3c_floor(i) in (0.1, 0.01, 0.5)
+        assert learn.actor_epsilon_for(10**7, i) == pytest.approx(learn.epsilon * a3c_floor(i))
+        assert learn.actor_epsilon_for(1, i) == learn.epsilon
+    shares = [a3c_floor(i) for i in range(3000)]  # the anchor's probabilities 0.4, 0.3, 0.3
+    assert [round(shares.count(f) / 3000, 1) for f in (0.1, 0.01, 0.5)] == [0.4, 0.3, 0.3]
+
+
+# --- lost actor-learners ----------------------------------------------------------------------
+class KillingDriver(HogwildDriver):
+    """Kills child 0 once: while it starts (``starting``) or after its ``at``-th report."""
+
+    def __init__(self, trainer, starting: bool = False, at: int = 0) -> None:
+        super().__init__(trainer)
+        self.starting, self.at, self.reports, self.kills = starting, at, 0, 0
+
+    def _spawn(self, i: int) -> None:
+        super()._spawn(i)
+        if self.starting and self.kills == 0:
+            self.kills += 1
+            os.kill(self._procs[i].pid, signal.SIGKILL)
+
+    def _take(self, i: int, played) -> None:
+        super()._take(i, played)
+        self.reports += 1
+        if self.at and self.reports == self.at and self.kills == 0:
+            self.kills += 1
+            os.kill(self._procs[i].pid, signal.SIGKILL)
+
+
+@pytest.mark.parametrize("how", [{"starting": True}, {"at": 40}], ids=["while-starting", "mid-run"])
+def test_a_killed_actor_learner_is_started_again_and_every_episode_is_counted(how):
+    episodes = 400
+    learn = LearnConfig(actors=2, actor_mode="hogwild", max_episodes=episodes, min_episodes=episodes)
+    run = TrainingRun(make_env(SceneConfig()), RunState(learn, 3, "qlearning"))
+    run.trainer.actors = driver = KillingDriver(run.trainer, **how)
+    seen: list[int] = []
+    for r in run.episodes():
+        seen.append(r.episode)
+    run.close()
+    assert driver.kills == 1 and driver.stats.restarts == 1
+    assert seen == list(range(1, episodes + 1))
+    assert sum(driver.stats.per_actor) == episodes
+    assert isinstance(run.values, QTable) and not isinstance(run.values, SharedQTable) and len(run.values) > 0
+
+
+def test_a_run_dies_in_one_line_when_an_actor_learner_keeps_dying(monkeypatch):
+    from uarm_tui.learn.actors import hogwild
+
+    monkeypatch.setattr(hogwild, "MAX_RESTARTS", 2)
+
+    class AlwaysDying(HogwildDriver):
+        def _spawn(self, i: int) -> None:
+            super()._spawn(i)
+            os.kill(self._procs[i].pid, signal.SIGKILL)
+
+    learn = LearnConfig(actors=2, actor_mode="hogwild", max_episodes=50)
+    run = TrainingRun(make_env(SceneConfig()), RunState(learn, 3, "qlearning"))
+    run.trainer.actors = AlwaysDying(run.trainer)
+    with pytest.raises(UarmError, match="actor-learner 1 was lost 3 times"):
+        for _ in run.episodes():
+            pass
+    run.close()
+
+
+# --- Ctrl-C and resume --------------------------------------------------------------------------
+def test_ctrl_c_saves_consistent_files_exits_130_and_resumes(work):
+    before = shm_names()
+    out, pause = work / "out", 150
+    proc = Proc(work, "train", "--seed", "4", "--hogwild", "--actors", "2", "--no-replays", "--quiet", "--out-dir", "out",
+                "--name", "cut", "--episodes", "500", *LONG, UARM_TUI_PAUSE_AT_EPISODE=str(pause))
+    proc.wait_marker()
+    proc.signal(signal.SIGINT)
+    rc, stdout, err = proc.finish()
+    assert rc == 130, err
+    assert "Traceback" not in err
+    assert_consistent(out, "cut", pause)  # every episode counted is in the table, the CSV and the log
+    assert load_table(out / "cut.npz").manifest["stop_reason"] == "interrupted"
+    rc, _, err = cli("train", "--table", "out/cut.npz", "--force", "--hogwild", "--actors", "2", "--episodes", "100",
+                     "--no-replays", "--json", "--out-dir", "out")
+    assert rc == 0, err
+    assert_consistent(out, "cut", pause + 100)
+    assert [int(r[0]) for r in rows(out / "cut.episodes.csv")] == list(range(1, pause + 101))
+    assert shm_names() == before
+
+
+# --- bad settings -----------------------------------------------------------------------------
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--agent", "double-q", "--hogwild", "--actors", "2"], "double-q keeps more than one table"),
+        (["--agent", "dyna-q", "--hogwild"], "dyna-q keeps more than one table"),
+        (["--hogwild", "--async", "--actors", "2"], "--async and --hogwild are two actor modes"),
+        (["--hogwild", "--actors", "2", "--ray"], "--ray with --hogwild"),
+    ],
+)
+def test_bad_hogwild_settings_are_refused_in_one_line(work, args, words):
+    rc, out, err = cli("train", "--seed", "0", "--no-replays", "--out-dir", "out", *args)
+    assert rc == 2 and words in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not any(Path("out").iterdir())
+
+
+def test_a_rounds_actor_killed_while_starting_is_started_again():
+    """The issue's case for the central-learner design: ``actor 0 died while starting
+    (exit code None)`` used to end the whole run."""
+    from uarm_tui.learn.actors.local import LocalActors
+
+    class DyingOnce(LocalActors):
+        killed = 0
+
+        def _start(self, i, values, restore=None):
+            super()._start(i, values, restore)
+            if i == 0 and DyingOnce.killed == 0:
+                DyingOnce.killed += 1
+                os.kill(self._procs[i].pid, signal.SIGKILL)
+
+    learn = LearnConfig(actors=2, max_episodes=64, min_episodes=64)
+    run = TrainingRun(make_env(SceneConfig()), RunState(learn, 3, "qlearning"))
+    run.host_actors(DyingOnce)
+    summary = run.execute(64)
+    assert DyingOnce.killed == 1 and summary.episodes == 64 and summary.actor_report["restarts"] == 1

@@ -1,0 +1,351 @@
+"""Actor-learners on one shared table (``[learn] actor_mode = "hogwild"``, ``--hogwild``).
+
+Mnih et al. 2016's asynchronous one-step Q-learning: N actor-learners, each with
+its own simulator, play episodes and apply their own updates, without locks, to
+one Q-table in shared memory (:mod:`uarm_tui.learn.shared_table`). There is no
+central learner: the run's own process is actor-learner 0 (so ``--actors 1`` is
+the serial run, on the shared table), and it also hands out episode numbers,
+writes the CSV in episode order and checks the stopping rule on the shared values
+at the same episodes as a serial run. Each episode's generators are seeded from
+(run seed, episode number) as in a serial run, but which values an episode sees
+depends on timing: no two runs with N > 1 are the same.
+
+A killed actor-learner is started again and the episodes it held are played again
+from their start; nothing learnt is lost, since every update is in the shared
+table the moment it is made (a killed episode's partial updates stay, as Hogwild's
+races do). At a stop, the episodes other actor-learners are playing finish; their
+updates are in the table, their rows are not in the CSV (at most N - 1 episodes).
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import pickle
+import random
+import signal
+import time
+from typing import Any, Callable
+
+from uarm_tui.learn.actors.driver import ActorStats
+from uarm_tui.learn.actors.local import MAX_RESTARTS, READY_SECONDS, ActorLost
+from uarm_tui.learn.actors.messages import ActorSpec, Assignment
+from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, exploring_start, reset_seed, run_episode
+from uarm_tui.learn.shared_table import SharedQTable, SharedSegment, shared_bytes
+
+AHEAD = 2  # episode numbers queued at each child (one playing, one waiting): it never waits for the parent
+WINDOW_PER_ACTOR = 16  # numbers handed out beyond the next one to count, per actor-learner
+PRELOAD = ["uarm_tui.sweep.forkserver_lifeline", "uarm_tui.learn.actors.hogwild", "uarm_tui.sim.factory"]
+
+
+@dataclasses.dataclass(frozen=True)
+class Played:
+    """A child's report of one episode: its result and the rows it created (the parent's
+    record of which rows exist), with the work it took."""
+
+    result: EpisodeResult
+    created: list[int]
+    cpu: float
+    physics: int
+
+
+def play(env: Any, agent: Any, a: Assignment, actor: int, on_step: Callable[[StepRecord], None] | None = None) -> EpisodeResult:
+    """One episode of an actor-learner: acting and learning on the shared table."""
+    r = run_episode(
+        env, agent, a.episode, a.epsilon, random.Random(a.seed), record=a.record, on_step=on_step,
+        reset_seed=a.reset_seed, gripper=a.gripper,
+    )
+    if actor > 0 and r.steps is not None:  # a child's records travel built (the parent's env need not rebuild them)
+        r = dataclasses.replace(r, steps=tuple(r.steps))
+    return dataclasses.replace(r, actor=actor)
+
+
+def _physics(env: Any) -> int:
+    return int(getattr(env, "simulated_count", 0))
+
+
+def _learn(conn: Any, spec: ActorSpec, shape: tuple[int, int, float]) -> None:
+    """A child's whole life: map the shared table, then play what it is handed until told to stop."""
+    from multiprocessing.reduction import recv_handle
+
+    from uarm_tui.learn.agents import make_agent
+    from uarm_tui.sim.factory import make_env
+    from uarm_tui.sweep.lifeline import die_with_parent
+
+    die_with_parent()
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    n_states, n_actions, q_init = shape
+    segment = SharedSegment(shared_bytes(n_states, n_actions), recv_handle(conn))
+    table = SharedQTable(n_states, n_actions, q_init, segment)
+    env = make_env(spec.scene)
+    agent = make_agent(spec.agent, table, spec.learn, env, spec.seed)
+    conn.send_bytes(b"ready")
+    while True:
+        try:
+            data = conn.recv_bytes()
+        except EOFError:
+            return
+        if not data:
+            agent.flush()  # a deferred update (SARSA's after a truncation) belongs in the table
+            conn.send_bytes(pickle.dumps(Played(_stopped(), table.take_created(), 0.0, 0)))
+            return
+        a: Assignment = pickle.loads(data)
+        if table.stop_requested:  # the run has stopped: an episode queued before that is not played
+            conn.send_bytes(pickle.dumps(Played(_skipped(a.episode), table.take_created(), 0.0, 0)))
+            continue
+        cpu, physics = time.process_time(), _physics(env)
+        r = play(env, agent, a, spec.index)
+        played = Played(r, table.take_created(), time.process_time() - cpu, _physics(env) - physics)
+        conn.send_bytes(pickle.dumps(played, protocol=pickle.HIGHEST_PROTOCOL))
+
+
+def _stopped() -> EpisodeResult:
+    """The marker a child sends as it stops (its last created rows ride on it)."""
+    return EpisodeResult(0, False, 0.0, 0, 0, 0.0, 0, False)
+
+
+def _skipped(episode: int) -> EpisodeResult:
+    """The marker of an episode not played because the run had stopped (-episode)."""
+    return EpisodeResult(-episode, False, 0.0, 0, 0, 0.0, 0, False)
+
+
+class HogwildDriver:
+    """Owned by a :class:`~uarm_tui.learn.trainer.Trainer` with ``actor_mode = "hogwild"``:
+    the same calls as :class:`~uarm_tui.learn.actors.driver.ActorDriver` (``next_result``,
+    ``round_done``, ``close``, ``stats``, ``record``, ``limit``)."""
+
+    def __init__(self, trainer: Any) -> None:
+        self.trainer = trainer
+        learn = trainer.learn
+        self.n = learn.actors
+        self.limit = learn.max_episodes
+        self.record: Callable[[int], bool] | None = None
+        self.stats = ActorStats(self.n, where="actor-learners on one shared table", per_actor=[0] * self.n, hogwild=True)
+        self.pool_factory = None  # a Ray host is refused before this driver is made (check_actors)
+        self.shared: SharedQTable | None = None
+        self._procs: list[Any] = []
+        self._conns: list[Any] = []
+        self._held: list[collections.deque[int]] = []  # numbers handed to each child, oldest first
+        self._again: collections.deque[int] = collections.deque()  # numbers a lost child held: played first
+        self._next = 0  # the next number never handed out
+        self._done: dict[int, EpisodeResult] = {}
+        self._restarts = [0] * self.n
+        self._ctx: Any = None
+
+    # --- what the trainer calls ------------------------------------------------------
+    round_done = True  # every episode counted is wholly in the table: a Ctrl-C may stop at any one
+
+    def next_result(self, on_step: Callable[[StepRecord], None] | None = None) -> EpisodeResult | None:
+        """The next episode in number order, played here or by a child (None: past the limit)."""
+        if self.shared is None:
+            self._start()
+        k = self.trainer.progress.episodes + 1
+        if k > self.limit:
+            return None
+        while k not in self._done:
+            self._feed(k)
+            self._collect(0.0)
+            if k in self._done:
+                break
+            mine = self._take_number(k)
+            if mine is not None:
+                self._play_here(mine, on_step if mine == k else None)
+            else:
+                self._collect(0.5)
+        r = self._done.pop(k)
+        self.stats.per_actor[r.actor or 0] += 1
+        if on_step is not None and r.actor and r.steps is not None:
+            for s in r.steps:
+                on_step(s)
+        return r
+
+    def close(self) -> None:
+        """Stop the children (each finishes its episode), then keep the table in this process."""
+        if self.shared is None:
+            return
+        self.shared.request_stop()
+        for i, conn in enumerate(self._conns):
+            self._stop_child(i, conn)
+        self.trainer.agent.flush()
+        shared = self.shared
+        self.trainer.agent.table = shared.copy()
+        shared.release()
+        self.shared = None
+        self.stats.restarts = sum(self._restarts)
+        self._procs, self._conns, self._held = [], [], []
+        self._again.clear()
+        self._done.clear()
+
+    # --- the parent's own share ------------------------------------------------------
+    def _assignment(self, episode: int, actor: int) -> Assignment:
+        t = self.trainer
+        return Assignment(
+            episode, t.learn.actor_epsilon_for(episode, actor), episode_seed(t.seed, episode),
+            None if t.layouts == 1 else reset_seed(t.seed, episode),
+            exploring_start(t.seed, episode, t.learn.exploring_starts, t.env.start_positions),
+            bool(self.record and self.record(episode)),
+        )
+
+    def _take_number(self, k: int) -> int | None:
+        """The next number for this process to play (None: the window is full)."""
+        if self._again:
+            return self._again.popleft()
+        if self._next > min(self.limit, k + WINDOW_PER_ACTOR * self.n):
+            return None
+        self._next += 1
+        return self._next - 1
+
+    def _play_here(self, episode: int, on_step: Callable[[StepRecord], None] | None) -> None:
+        t = self.trainer
+        cpu, physics = time.process_time(), _physics(t.env)
+        r = play(t.env, t.agent, self._assignment(episode, 0), 0, on_step)
+        self.stats.cpu_seconds += time.process_time() - cpu
+        self.stats.physics += _physics(t.env) - physics
+        self.stats.played += 1
+        self._done[episode] = r if self.n > 1 else dataclasses.replace(r, actor=None)
+
+    # --- the children ----------------------------------------------------------------
+    def _start(self) -> None:
+        from uarm_tui.subprocesses import worker_context
+
+        t = self.trainer
+        self.shared = SharedQTable.create(t.agent.values)
+        t.agent.table = self.shared  # this process's learner now reads and writes the shared rows
+        self._next = t.progress.episodes + 1
+        if self.n < 2:
+            return
+        started = time.perf_counter()
+        self._ctx = worker_context(PRELOAD)
+        self._procs = [None] * (self.n - 1)
+        self._conns = [None] * (self.n - 1)
+        self._held = [collections.deque() for _ in range(self.n - 1)]
+        for i in range(len(self._conns)):
+            self._spawn(i)
+        for i in range(len(self._conns)):
+            self._await_ready(i)
+        self.stats.wait_seconds += time.perf_counter() - started
+
+    def _spec(self, i: int) -> ActorSpec:
+        t = self.trainer
+        return ActorSpec(t.env.scene, t.learn, t.agent.name, t.seed, i + 1)
+
+    def _spawn(self, i: int) -> None:
+        from multiprocessing.reduction import send_handle
+
+        shared = self.shared
+        assert shared is not None
+        parent, child = self._ctx.Pipe(duplex=True)
+        shape = (shared.n_states, shared.n_actions, shared.q_init)
+        proc = self._ctx.Process(
+            target=_learn, args=(child, self._spec(i), shape), name=f"uarm-tui actor-learner {i + 1}", daemon=True
+        )
+        proc.start()
+        child.close()
+        self._procs[i], self._conns[i] = proc, parent
+        try:
+            send_handle(parent, shared.segment.fd, proc.pid)
+        except OSError:
+            pass  # it died already: _await_ready starts it again
+
+    def _await_ready(self, i: int) -> None:
+        """Wait for child ``i`` to say it is ready; one that dies first is started again."""
+        while True:
+            conn = self._conns[i]
+            try:
+                if conn.poll(READY_SECONDS) and conn.recv_bytes() == b"ready":
+                    return
+                raise ActorLost(f"actor-learner {i + 1} did not start in {READY_SECONDS:g} s")
+            except (EOFError, OSError, ConnectionResetError):
+                self._count_loss(i)
+                self._reap(i)
+                self._spawn(i)
+
+    def _count_loss(self, i: int) -> None:
+        self._restarts[i] += 1
+        if self._restarts[i] > MAX_RESTARTS:
+            raise ActorLost(f"actor-learner {i + 1} was lost {self._restarts[i]} times")
+
+    def _reap(self, i: int) -> None:
+        proc = self._procs[i]
+        if proc is not None:
+            if proc.is_alive():
+                proc.kill()
+            proc.join(5)
+        if self._conns[i] is not None:
+            self._conns[i].close()
+
+    def _lost(self, i: int) -> None:
+        """Child ``i`` died: start it again; the numbers it held are played again first."""
+        self._count_loss(i)
+        self._again.extend(sorted(self._held[i]))
+        self._held[i].clear()
+        self._reap(i)
+        self._spawn(i)
+        self._await_ready(i)
+
+    def _feed(self, k: int) -> None:
+        """Top every child up to AHEAD numbers (within the window)."""
+        for i, conn in enumerate(self._conns):
+            while len(self._held[i]) < AHEAD:
+                number = self._take_number(k)
+                if number is None:
+                    return
+                try:
+                    conn.send_bytes(pickle.dumps(self._assignment(number, i + 1), protocol=pickle.HIGHEST_PROTOCOL))
+                except (BrokenPipeError, ConnectionResetError, OSError):
+                    self._again.appendleft(number)
+                    self._lost(i)
+                    break
+                self._held[i].append(number)
+
+    def _collect(self, timeout: float) -> None:
+        """Take in every report waiting (after at most ``timeout`` seconds)."""
+        from multiprocessing.connection import wait
+
+        busy = [c for i, c in enumerate(self._conns) if self._held[i]]
+        if not busy:
+            return
+        by_conn = {id(c): i for i, c in enumerate(self._conns)}
+        for conn in wait(busy, timeout):
+            i = by_conn[id(conn)]
+            try:
+                while conn.poll():
+                    self._take(i, pickle.loads(conn.recv_bytes()))
+            except (EOFError, ConnectionResetError, OSError):
+                self._lost(i)
+
+    def _take(self, i: int, played: Played) -> None:
+        assert self.shared is not None
+        self.shared.note_visited(played.created)
+        r = played.result
+        held = self._held[i]
+        if abs(r.episode) in held:
+            held.remove(abs(r.episode))
+        if r.episode < 0:
+            return
+        self._done[r.episode] = r
+        s = self.stats
+        s.played += 1
+        s.cpu_seconds += played.cpu
+        s.physics += played.physics
+
+    def _stop_child(self, i: int, conn: Any) -> None:
+        """Tell child ``i`` to stop after its episodes; note the rows it created meanwhile."""
+        assert self.shared is not None
+        try:
+            conn.send_bytes(b"")
+            while True:
+                if not conn.poll(30):
+                    break
+                played = pickle.loads(conn.recv_bytes())
+                self.shared.note_visited(played.created)
+                if played.result.episode == 0:
+                    break
+        except (EOFError, OSError, ConnectionResetError):
+            pass
+        proc = self._procs[i]
+        proc.join(5)
+        if proc.is_alive():
+            proc.kill()
+            proc.join(2)
+        conn.close()
