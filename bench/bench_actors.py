@@ -15,7 +15,10 @@ Nothing is pinned: the actors need both cores.
 Variants: ``serial`` (one process), ``rounds`` (``--actors 2``, byte-identical
 runs), ``rounds-overlap`` (round r + 1 handed out before round r is applied, so
 the actors never wait for the learner; only with ``--overlap``), ``async``
-(``--actors 2 --async``), ``rounds-unshared`` (the actors keep what they
+(``--actors 2 --async``), ``hogwild`` (``--actors 2 --hogwild``: actor-learners on one
+shared table, no central learner), ``hogwild-a3c`` (the same, each actor-learner's
+epsilon ending at its own floor, as Mnih et al. 2016), ``hogwild-1`` (one process on
+the shared table: what the shared table itself costs), ``rounds-unshared`` (the actors keep what they
 simulate to themselves: what sharing saves; only with ``--unshared``) and
 ``rounds-ape-x`` (actor i explores at epsilon^(1 + 7i/(N-1)); with
 ``--apex``) and ``ray`` (``--actors 2 --ray``: a new local Ray; skipped without the ``[ray]``
@@ -78,7 +81,7 @@ def train(scene: Any, learn: LearnConfig, agent: str, seed: int, variant: str) -
         run.host_actors(ray_pool("local"))
     if variant == "rounds-overlap" and run.trainer.actors is not None:
         run.trainer.actors.overlap = True
-    if variant == "rounds-unshared" and run.trainer.actors is not None:
+    if variant.endswith("-unshared") and run.trainer.actors is not None:
         run.trainer.actors.share_simulated = False
     run.optimum  # noqa: B018  (solved before the clock starts, as train does before training)
     physics_before = env.simulated_count
@@ -91,14 +94,16 @@ def train(scene: Any, learn: LearnConfig, agent: str, seed: int, variant: str) -
         run.close()
     stats = run.actor_stats
     report = None if stats is None else stats.report(wall)
+    own = getattr(run.trainer.actors, "own_cpu", None)  # hogwild: this process played too
+    children_cpu = 0.0 if stats is None else stats.cpu_seconds - (own or 0.0)
     from uarm_tui.learn.storage import table_checksum
 
     return Measured(
         variant, seed, wall, run.progress.episodes, run.progress.first_optimal, str(run.stop_reason), cpu,
-        None if report is None else report["learner_share"],
+        None if report is None else report.get("learner_share"),
         (env.simulated_count - physics_before) + (0 if stats is None else stats.physics),
         0 if stats is None else stats.duplicated, 0.0 if stats is None else stats.busy_seconds,
-        0.0 if stats is None else stats.cpu_seconds, table_checksum(run.values)[:12],
+        children_cpu, table_checksum(run.values)[:12],
     )
 
 
@@ -114,6 +119,13 @@ def variants_of(args: argparse.Namespace) -> list[tuple[str, dict[str, Any]]]:
         if args.unshared:
             out.append(("rounds-unshared" + tag, {"actors": args.actors, "publish_every": k}))
         out.append(("async" + tag, {"actors": args.actors, "publish_every": k, "actor_mode": "async"}))
+    out.append(("hogwild", {"actors": args.actors, "actor_mode": "hogwild"}))
+    out.append(("hogwild-a3c", {"actors": args.actors, "actor_mode": "hogwild", "actor_epsilon": "a3c"}))
+    if args.unshared:
+        out.append(("hogwild-unshared", {"actors": args.actors, "actor_mode": "hogwild"}))
+    out.append(("hogwild-1", {"actors": 1, "actor_mode": "hogwild"}))
+    if args.only:
+        out = [v for v in out if v[0] == "serial" or v[0].split(" ")[0] in args.only]
     if not args.no_ray:
         try:
             import ray  # noqa: F401
@@ -195,6 +207,7 @@ def main() -> int:
     p.add_argument("--unshared", action="store_true", help="also measure rounds whose actors keep what they simulate to themselves")
     p.add_argument("--apex", action="store_true", help="also measure rounds with Ape-X's spread of epsilon over the actors")
     p.add_argument("--no-ray", action="store_true")
+    p.add_argument("--only", nargs="+", metavar="VARIANT", help="measure only these variants (and serial), e.g. hogwild hogwild-a3c")
     args = p.parse_args()
     print(where("not pinned: the actors use every core"))
     if args.part in ("wide", "all"):

@@ -251,3 +251,28 @@ def test_a_rounds_actor_killed_while_starting_is_started_again():
     run.host_actors(DyingOnce)
     summary = run.execute(64)
     assert DyingOnce.killed == 1 and summary.episodes == 64 and summary.actor_report["restarts"] == 1
+
+
+def test_actor_learners_hand_each_other_what_they_simulate():
+    """What a child simulates reaches the parent's model (and, through it, the other
+    children): every entry a child reported is one the parent's model already knows."""
+    import pickle
+
+    captured: list = []
+
+    class Capturing(HogwildDriver):
+        def _take(self, i, played) -> None:
+            if played.simulated:
+                captured.extend(pickle.loads(played.simulated))
+            super()._take(i, played)
+
+    learn = LearnConfig(actors=2, actor_mode="hogwild", max_episodes=300, min_episodes=300)
+    env = make_env(SceneConfig())
+    run = TrainingRun(env, RunState(learn, 1, "qlearning"))
+    run.trainer.actors = Capturing(run.trainer)
+    for _ in run.episodes():
+        pass
+    stats = run.actor_stats
+    run.close()
+    assert captured and stats.physics > 0 and stats.duplicated < stats.physics
+    assert env.add_simulated(captured) == 0  # none of them is new to the parent

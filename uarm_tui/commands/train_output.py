@@ -139,7 +139,10 @@ def actors_line(a: dict[str, Any]) -> str:
     if a.get("mode") == "hogwild":
         restarts = f"; {plural(a['restarts'], 'actor-learner')} started again" if a["restarts"] else ""
         cpu = "" if a["cpu_ms_per_episode"] is None else f", {a['cpu_ms_per_episode']:.3f} ms of CPU per episode"
-        return f"{a['actors']} {a['where']}, {applied} episodes{cpu}; {a['physics']:,} transitions simulated{restarts}"
+        return (
+            f"{a['actors']} {a['where']}, {applied} episodes{cpu}; {a['physics']:,} transitions simulated, "
+            f"{a['duplicated_physics']:,} of them twice{restarts}"
+        )
     share = "" if a["learner_share"] is None else f"; the learner was busy {percent(a['learner_share'])} of the time"
     restarts = f"; {plural(a['restarts'], 'actor')} started again" if a["restarts"] else ""
     return (

@@ -76,8 +76,8 @@ class ActorStats:
         if self.hogwild:
             return {
                 "actors": self.actors, "where": self.where, "mode": "hogwild", "played": self.played,
-                "applied": list(self.per_actor), "physics": self.physics, "restarts": self.restarts,
-                "cpu_seconds": round(self.cpu_seconds, 3),
+                "applied": list(self.per_actor), "physics": self.physics, "duplicated_physics": self.duplicated,
+                "restarts": self.restarts, "cpu_seconds": round(self.cpu_seconds, 3),
                 "cpu_ms_per_episode": round(1000 * self.cpu_seconds / self.played, 4) if self.played else None,
             }
         learner = max(0.0, wall - self.wait_seconds)

@@ -32,6 +32,7 @@ from uarm_tui.learn.actors.local import MAX_RESTARTS, READY_SECONDS, ActorLost
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment
 from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, exploring_start, reset_seed, run_episode
 from uarm_tui.learn.shared_table import SharedQTable, SharedSegment, shared_bytes
+from uarm_tui.sim.interface import SharingEnv
 
 AHEAD = 2  # episode numbers queued at each child (one playing, one waiting): it never waits for the parent
 WINDOW_PER_ACTOR = 16  # numbers handed out beyond the next one to count, per actor-learner
@@ -47,6 +48,8 @@ class Played:
     created: list[int]
     cpu: float
     physics: int
+    simulated: bytes = b""  # the transitions it simulated meanwhile, pickled (passed on unopened)
+    duplicated: int = 0  # of those handed to it, how many it had simulated already
 
 
 def play(env: Any, agent: Any, a: Assignment, actor: int, on_step: Callable[[StepRecord], None] | None = None) -> EpisodeResult:
@@ -78,6 +81,9 @@ def _learn(conn: Any, spec: ActorSpec, shape: tuple[int, int, float]) -> None:
     segment = SharedSegment(shared_bytes(n_states, n_actions), recv_handle(conn))
     table = SharedQTable(n_states, n_actions, q_init, segment)
     env = make_env(spec.scene)
+    sharing = spec.share_simulated and isinstance(env, SharingEnv)
+    if sharing:
+        env.share_simulated()  # type: ignore[attr-defined]
     agent = make_agent(spec.agent, table, spec.learn, env, spec.seed)
     conn.send_bytes(b"ready")
     while True:
@@ -89,13 +95,19 @@ def _learn(conn: Any, spec: ActorSpec, shape: tuple[int, int, float]) -> None:
             agent.flush()  # a deferred update (SARSA's after a truncation) belongs in the table
             conn.send_bytes(pickle.dumps(Played(_stopped(), table.take_created(), 0.0, 0)))
             return
-        a: Assignment = pickle.loads(data)
+        a, known = pickle.loads(data)
+        duplicated = 0
+        for blob in known if sharing else ():
+            entries = pickle.loads(blob)
+            duplicated += len(entries) - env.add_simulated(entries)  # type: ignore[attr-defined]
         if table.stop_requested:  # the run has stopped: an episode queued before that is not played
             conn.send_bytes(pickle.dumps(Played(_skipped(a.episode), table.take_created(), 0.0, 0)))
             continue
         cpu, physics = time.process_time(), _physics(env)
         r = play(env, agent, a, spec.index)
-        played = Played(r, table.take_created(), time.process_time() - cpu, _physics(env) - physics)
+        fresh = env.take_simulated() if sharing else []  # type: ignore[attr-defined]
+        blob = pickle.dumps(fresh, protocol=pickle.HIGHEST_PROTOCOL) if fresh else b""
+        played = Played(r, table.take_created(), time.process_time() - cpu, _physics(env) - physics, blob, duplicated)
         conn.send_bytes(pickle.dumps(played, protocol=pickle.HIGHEST_PROTOCOL))
 
 
@@ -131,6 +143,9 @@ class HogwildDriver:
         self._done: dict[int, EpisodeResult] = {}
         self._restarts = [0] * self.n
         self._ctx: Any = None
+        self.share_simulated = True  # actor-learners hand each other what they simulate (bench_actors measures without)
+        self._outbox: list[list[bytes]] = []  # per child: simulated transitions it has not been sent yet
+        self.own_cpu = 0.0  # this process's CPU in the episodes it played (stats.cpu_seconds counts every process)
 
     # --- what the trainer calls ------------------------------------------------------
     round_done = True  # every episode counted is wholly in the table: a Ctrl-C may stop at any one
@@ -172,7 +187,7 @@ class HogwildDriver:
         shared.release()
         self.shared = None
         self.stats.restarts = sum(self._restarts)
-        self._procs, self._conns, self._held = [], [], []
+        self._procs, self._conns, self._held, self._outbox = [], [], [], []
         self._again.clear()
         self._done.clear()
 
@@ -199,8 +214,16 @@ class HogwildDriver:
         t = self.trainer
         cpu, physics = time.process_time(), _physics(t.env)
         r = play(t.env, t.agent, self._assignment(episode, 0), 0, on_step)
-        self.stats.cpu_seconds += time.process_time() - cpu
+        spent = time.process_time() - cpu
+        self.own_cpu += spent
+        self.stats.cpu_seconds += spent
         self.stats.physics += _physics(t.env) - physics
+        if self._outbox:
+            fresh = t.env.take_simulated()
+            if fresh:
+                blob = pickle.dumps(fresh, protocol=pickle.HIGHEST_PROTOCOL)
+                for out in self._outbox:
+                    out.append(blob)
         self.stats.played += 1
         self._done[episode] = r if self.n > 1 else dataclasses.replace(r, actor=None)
 
@@ -219,6 +242,9 @@ class HogwildDriver:
         self._procs = [None] * (self.n - 1)
         self._conns = [None] * (self.n - 1)
         self._held = [collections.deque() for _ in range(self.n - 1)]
+        if self.share_simulated and isinstance(t.env, SharingEnv):
+            t.env.share_simulated()
+            self._outbox = [[] for _ in range(self.n - 1)]
         for i in range(len(self._conns)):
             self._spawn(i)
         for i in range(len(self._conns)):
@@ -227,7 +253,7 @@ class HogwildDriver:
 
     def _spec(self, i: int) -> ActorSpec:
         t = self.trainer
-        return ActorSpec(t.env.scene, t.learn, t.agent.name, t.seed, i + 1)
+        return ActorSpec(t.env.scene, t.learn, t.agent.name, t.seed, i + 1, bool(self._outbox))
 
     def _spawn(self, i: int) -> None:
         from multiprocessing.reduction import send_handle
@@ -290,8 +316,12 @@ class HogwildDriver:
                 number = self._take_number(k)
                 if number is None:
                     return
+                known: list[bytes] = []
+                if self._outbox:
+                    known, self._outbox[i] = self._outbox[i], []
                 try:
-                    conn.send_bytes(pickle.dumps(self._assignment(number, i + 1), protocol=pickle.HIGHEST_PROTOCOL))
+                    message = (self._assignment(number, i + 1), known)
+                    conn.send_bytes(pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL))
                 except (BrokenPipeError, ConnectionResetError, OSError):
                     self._again.appendleft(number)
                     self._lost(i)
@@ -328,6 +358,13 @@ class HogwildDriver:
         s.played += 1
         s.cpu_seconds += played.cpu
         s.physics += played.physics
+        s.duplicated += played.duplicated
+        if played.simulated:
+            entries = pickle.loads(played.simulated)
+            s.duplicated += len(entries) - self.trainer.env.add_simulated(entries)
+            for j, out in enumerate(self._outbox):
+                if j != i:
+                    out.append(played.simulated)
 
     def _stop_child(self, i: int, conn: Any) -> None:
         """Tell child ``i`` to stop after its episodes; note the rows it created meanwhile."""
