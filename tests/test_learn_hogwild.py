@@ -37,7 +37,10 @@ pytestmark = pytest.mark.skipif(not hasattr(os, "memfd_create"), reason="memfd_c
 
 
 def shm_names() -> set[str]:
-    return set(os.listdir("/dev/shm")) if os.path.isdir("/dev/shm") else set()
+    """Shared-memory files (not multiprocessing's named semaphores, which any other
+    process on the machine makes and removes meanwhile; the actor-learners use none)."""
+    names = os.listdir("/dev/shm") if os.path.isdir("/dev/shm") else []
+    return {n for n in names if not n.startswith("sem.")}
 
 
 # --- the shared table is a QTable -----------------------------------------------------------
