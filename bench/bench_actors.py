@@ -47,7 +47,7 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from bench_common import where  # noqa: E402
 
-from uarm_tui.learn.config import LearnConfig, load_learn  # noqa: E402
+from uarm_tui.learn.config import HOGWILD_AGENTS, LearnConfig, load_learn  # noqa: E402
 from uarm_tui.learn.run import TrainingRun  # noqa: E402
 from uarm_tui.learn.run_state import RunState  # noqa: E402
 from uarm_tui.sim.factory import load_scene, make_env  # noqa: E402
@@ -70,6 +70,7 @@ class Measured:
     actor_busy: float
     actor_cpu: float
     checksum: str
+    own_play_cpu: float = 0.0  # hogwild: the CPU this process spent playing its own share of episodes
 
 
 def train(scene: Any, learn: LearnConfig, agent: str, seed: int, variant: str) -> Measured:
@@ -103,7 +104,7 @@ def train(scene: Any, learn: LearnConfig, agent: str, seed: int, variant: str) -
         None if report is None else report.get("learner_share"),
         (env.simulated_count - physics_before) + (0 if stats is None else stats.physics),
         0 if stats is None else stats.duplicated, 0.0 if stats is None else stats.busy_seconds,
-        children_cpu, table_checksum(run.values)[:12],
+        children_cpu, table_checksum(run.values)[:12], own or 0.0,
     )
 
 
@@ -148,6 +149,8 @@ def part(name: str, scene: Any, learn: LearnConfig, agent: str, args: argparse.N
             serial: Measured | None = None
             for variant, overrides in variants_of(args):
                 base = variant.split(" ")[0]
+                if base.startswith("hogwild") and agent not in HOGWILD_AGENTS:
+                    continue  # actor-learners share tables only (docs/training.md)
                 m = train(scene, dataclasses.replace(learn, **overrides), agent, seed, base)
                 m = dataclasses.replace(m, variant=variant)
                 serial = m if variant == "serial" else serial
@@ -159,6 +162,25 @@ def part(name: str, scene: Any, learn: LearnConfig, agent: str, args: argparse.N
                 rows.append(m)
     summarise(rows)
     return rows
+
+
+def hogwild_model(rows: list[Measured], serial_rows: list[Measured]) -> None:
+    """Actor-learners: CPU per episode against serial, and the speed-up the measured costs imply."""
+    for variant in sorted({r.variant for r in rows if r.variant.startswith("hogwild") and r.variant != "hogwild-1"}):
+        runs = [r for r in rows if r.variant == variant]
+        serial_cpu = statistics.median(s.learner_cpu / s.episodes for s in serial_rows)
+        cpu = statistics.median((r.learner_cpu + r.actor_cpu) / r.episodes for r in runs)
+        bookkeeping = statistics.median(max(0.0, r.learner_cpu - r.own_play_cpu) / r.episodes for r in runs)
+        play = statistics.median((r.own_play_cpu + r.actor_cpu) / r.episodes for r in runs)
+        more = statistics.median(r.episodes / s.episodes for r in runs for s in serial_rows if s.seed == r.seed)
+        print(
+            f"\n{variant}: CPU per episode {cpu * 1e3:.3f} ms, {cpu / serial_cpu:.2f}x serial ({serial_cpu * 1e3:.3f} ms); "
+            f"playing {play * 1e3:.3f} ms, the parent's bookkeeping {bookkeeping * 1e3:.3f} ms; episodes {more:.2f}x serial"
+        )
+        print("  on paper, one core per actor-learner, the episodes needed as measured at N = 2 (larger N unmeasured):")
+        for n in (2, 4, 16, 64):
+            rate = min(n / play, 1 / bookkeeping if bookkeeping > 0 else float("inf"))
+            print(f"  N = {n:>2}: {rate * serial_cpu / more:5.2f}x the serial run's speed to the stopping rule")
 
 
 def summarise(rows: list[Measured]) -> None:
@@ -176,6 +198,8 @@ def summarise(rows: list[Measured]) -> None:
     print("\nmedian wall time against the serial run of the same repetition:")
     for variant, ratios in by_variant.items():
         print(f"  {variant:<22} {statistics.median(ratios):.2f}x  (of {len(ratios)}: {', '.join(f'{x:.2f}' for x in ratios)})")
+    if serial_rows:
+        hogwild_model(rows, serial_rows)
     rounds = [r for r in rows if r.variant.startswith("rounds") and r.learner_share is not None]
     if rounds and serial_rows:
         learner_per_episode = statistics.median(r.learner_cpu / r.episodes for r in rounds)

@@ -223,8 +223,8 @@ def test_ctrl_c_saves_consistent_files_exits_130_and_resumes(work):
 @pytest.mark.parametrize(
     "args, words",
     [
-        (["--agent", "double-q", "--hogwild", "--actors", "2"], "double-q keeps more than one table"),
-        (["--agent", "dyna-q", "--hogwild"], "dyna-q keeps more than one table"),
+        (["--agent", "double-q", "--hogwild", "--actors", "2"], "double-q keeps more than its values"),
+        (["--agent", "dyna-q", "--hogwild"], "dyna-q keeps more than its values"),
         (["--hogwild", "--async", "--actors", "2"], "--async and --hogwild are two actor modes"),
         (["--hogwild", "--actors", "2", "--ray"], "--ray with --hogwild"),
     ],
@@ -279,3 +279,55 @@ def test_actor_learners_hand_each_other_what_they_simulate():
     run.close()
     assert captured and stats.physics > 0 and stats.duplicated < stats.physics
     assert env.add_simulated(captured) == 0  # none of them is new to the parent
+
+
+# --- DQN: actor-learners on one network's weights ---------------------------------------------
+TINY_DQN = '[scene]\nobservation = "features"\n[learn.network]\nhidden_units = 8\nlearning_starts = 16\nbatch_size = 8\n'
+
+
+def test_a_weight_written_by_one_process_is_the_weight_another_reads():
+    from uarm_tui.learn.actors.shares import NetworkShare, unbind
+    from uarm_tui.learn.agents import make_agent
+    from uarm_tui.learn.network_config import NetworkConfig
+
+    scene = SceneConfig(observation="features")
+    learn = LearnConfig(network=NetworkConfig(hidden_units=8))
+    env = make_env(scene)
+    agent = make_agent("dqn", None, learn, env, 0)
+    obs, _ = env.reset()
+    before = agent.values.action_values(obs)
+    share = NetworkShare(agent)
+    assert (agent.values.action_values(obs) == before).all()  # sharing moves the weights, it changes none
+    pid = os.fork()
+    if pid == 0:  # the child's own network on the same memory: one optimiser step of its own
+        child = NetworkShare.child_values(share.child_args(), share.segment, env, type("Spec", (), {"agent": "dqn", "learn": learn})())
+        for p in child.online.parameters():
+            p.data.add_(0.5)
+        os._exit(0)
+    os.waitpid(pid, 0)
+    after = agent.values.action_values(obs)
+    assert not np.allclose(after, before)
+    unbind(agent.values)
+    share.segment.close()
+    assert (agent.values.action_values(obs) == after).all()  # the weights outlive the segment
+
+
+def test_one_dqn_actor_learner_on_shared_weights_is_the_serial_run_byte_for_byte(work):
+    Path("tiny.toml").write_text(TINY_DQN)
+    common = ("--seed", "1", "--agent", "dqn", "--config", "tiny.toml", "--episodes", "60", "--no-replays", "--out-dir", "out")
+    serial = train(*common, "--name", "serial")
+    shared = train(*common, "--hogwild", "--actors", "1", "--name", "hw")
+    assert Path(serial["csv"]).read_bytes() == Path(shared["csv"]).read_bytes()
+    a, b = table_bytes(serial["table"]), table_bytes(shared["table"])
+    assert all(a[k] == b[k] for k in ("online", "target", "adam_exp_avg", "adam_exp_avg_sq", "counters"))
+
+
+def test_two_dqn_actor_learners_train_one_network_and_count_each_state_once(work):
+    Path("tiny.toml").write_text(TINY_DQN)
+    out = train("--seed", "1", "--agent", "dqn", "--config", "tiny.toml", "--episodes", "80", "--no-replays",
+                "--out-dir", "out", "--name", "two", "--hogwild", "--actors", "2")
+    report = out["actors"]
+    assert report["mode"] == "hogwild" and min(report["applied"]) > 0 and sum(report["applied"]) == 80
+    # the states learnt from, counted once over both processes: at most the actions taken, at least one per episode's start
+    assert 1 <= out["visited_states"] <= out["steps"]
+    assert [int(r[0]) for r in rows(out["csv"])] == list(range(1, 81))

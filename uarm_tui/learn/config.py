@@ -33,7 +33,8 @@ SHARED, APEX, A3C = "shared", "ape-x", "a3c"
 # Mnih et al. 2016 (A3C, section 5.1): each actor-learner's final epsilon is one of
 # these (with these probabilities), drawn once per actor-learner
 A3C_FLOORS = ((0.1, 0.4), (0.01, 0.3), (0.5, 0.3))
-HOGWILD_AGENTS = ("qlearning", "random", "sarsa", "expected-sarsa")  # a table that is all they know
+# learners whose values are all they share: a table that is all they know, or a network's weights
+HOGWILD_AGENTS = ("qlearning", "random", "sarsa", "expected-sarsa", "dqn")
 ACTOR_DEFAULTS = {"actors": 1, "publish_every": 8, "actor_mode": ROUNDS, "actor_epsilon": SHARED}
 
 

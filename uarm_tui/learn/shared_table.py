@@ -46,6 +46,15 @@ class SharedSegment:
         self.fd = fd
         self.map = mmap.mmap(fd, size, mmap.MAP_SHARED, mmap.PROT_READ | mmap.PROT_WRITE)
 
+    @property
+    def stop_requested(self) -> bool:
+        """Has the parent asked every actor-learner to stop (before its next episode)? The
+        segment's last CONTROL_BYTES are its control block."""
+        return bool(self.map[self.size - CONTROL_BYTES])
+
+    def request_stop(self, stop: bool = True) -> None:
+        self.map[self.size - CONTROL_BYTES] = int(stop)
+
     def close(self) -> None:
         """Unmap and close (the kernel frees the memory once no process maps it)."""
         try:
@@ -84,7 +93,6 @@ class SharedQTable(QTable):
         cells = n_states * n_actions
         self._values = buf[: cells * 8].cast("d")
         self._seen = buf[cells * 8 : cells * 8 + n_states]
-        self._control = buf[cells * 8 + n_states : cells * 8 + n_states + CONTROL_BYTES]
         self._mine: set[int] = set()  # rows this process knows to exist
         self.created: list[int] = []  # rows this process created since the last take_created()
 
@@ -159,14 +167,6 @@ class SharedQTable(QTable):
         """Rows another process created (its reports to the parent)."""
         self._mine.update(states)
 
-    @property
-    def stop_requested(self) -> bool:
-        """Has the parent asked every actor-learner to stop (before its next episode)?"""
-        return bool(self._control[0])
-
-    def request_stop(self, stop: bool = True) -> None:
-        self._control[0] = int(stop)
-
     def take_created(self) -> list[int]:
         out, self.created = self.created, []
         return out
@@ -188,7 +188,6 @@ class SharedQTable(QTable):
         """Let go of the segment (after :meth:`copy`: this table is unusable then)."""
         self._values.release()
         self._seen.release()
-        self._control.release()
         self.segment.close()
 
     def copy(self) -> QTable:

@@ -29,8 +29,8 @@ def check_actors(agent: str, learn: LearnConfig) -> None:
     """Refuse, in one line, a learner that actors cannot play for."""
     if learn.actor_mode == HOGWILD and agent not in HOGWILD_AGENTS:
         raise UarmError(
-            f'actor_mode = "hogwild" (--hogwild): {agent} keeps more than one table (a second estimate, a model '
-            f"or a network), which its actor-learners cannot share; it takes {', '.join(HOGWILD_AGENTS)}, "
+            f'actor_mode = "hogwild" (--hogwild): {agent} keeps more than its values (a second table, a model, '
+            f"or a linear function's weights outside torch), which its actor-learners cannot share; it takes {', '.join(HOGWILD_AGENTS)}, "
             'or use actor_mode = "rounds" or "async" with it'
         )
     if (learn.actors > 1 or learn.actor_mode == HOGWILD) and learn.bonus_for(agent) > 0:
@@ -38,7 +38,7 @@ def check_actors(agent: str, learn: LearnConfig) -> None:
             f"--actors {learn.actors}: {agent} explores by a count-based bonus over what the learner itself tried, "
             "which actors cannot see; set [learn] exploration_bonus = 0 to use actors with it"
         )
-    if learn.actors > 1 and agent in FUNCTION_AGENTS and learn.network.guide > 0:
+    if learn.actors > 1 and learn.actor_mode != HOGWILD and agent in FUNCTION_AGENTS and learn.network.guide > 0:
         raise UarmError(
             f"--actors {learn.actors}: {agent} explores by a guide table learnt from what the learner itself "
             "played, which actors cannot see; set [learn.network] guide = 0 to use actors with it"

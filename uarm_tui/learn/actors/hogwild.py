@@ -2,7 +2,8 @@
 
 Mnih et al. 2016's asynchronous one-step Q-learning: N actor-learners, each with
 its own simulator, play episodes and apply their own updates, without locks, to
-one Q-table in shared memory (:mod:`uarm_tui.learn.shared_table`). There is no
+one Q-table in shared memory (:mod:`uarm_tui.learn.shared_table`), or to one
+network's weights (DQN, as Hogwild!; :mod:`uarm_tui.learn.actors.shares`). There is no
 central learner: the run's own process is actor-learner 0 (so ``--actors 1`` is
 the serial run, on the shared table), and it also hands out episode numbers,
 writes the CSV in episode order and checks the stopping rule on the shared values
@@ -31,7 +32,7 @@ from uarm_tui.learn.actors.driver import ActorStats
 from uarm_tui.learn.actors.local import MAX_RESTARTS, READY_SECONDS, ActorLost
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment
 from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, exploring_start, reset_seed, run_episode
-from uarm_tui.learn.shared_table import SharedQTable, SharedSegment, shared_bytes
+from uarm_tui.learn.shared_table import SharedSegment
 from uarm_tui.sim.interface import SharingEnv
 
 AHEAD = 2  # episode numbers queued at each child (one playing, one waiting): it never waits for the parent
@@ -45,18 +46,23 @@ class Played:
     record of which rows exist), with the work it took."""
 
     result: EpisodeResult
-    created: list[int]
+    created: list  # what the share needs beyond the episode (a table: the rows created)
     cpu: float
     physics: int
     simulated: bytes = b""  # the transitions it simulated meanwhile, pickled (passed on unopened)
     duplicated: int = 0  # of those handed to it, how many it had simulated already
 
 
-def play(env: Any, agent: Any, a: Assignment, actor: int, on_step: Callable[[StepRecord], None] | None = None) -> EpisodeResult:
-    """One episode of an actor-learner: acting and learning on the shared table."""
+def play(
+    env: Any, agent: Any, a: Assignment, actor: int, on_step: Callable[[StepRecord], None] | None = None,
+    transitions: list | None = None,
+) -> EpisodeResult:
+    """One episode of an actor-learner: acting and learning on the shared values
+    (``transitions``: a list that hears every step)."""
+    heard = None if transitions is None else (lambda *t: transitions.append(t))
     r = run_episode(
         env, agent, a.episode, a.epsilon, random.Random(a.seed), record=a.record, on_step=on_step,
-        reset_seed=a.reset_seed, gripper=a.gripper,
+        reset_seed=a.reset_seed, gripper=a.gripper, on_transition=heard,
     )
     if actor > 0 and r.steps is not None:  # a child's records travel built (the parent's env need not rebuild them)
         r = dataclasses.replace(r, steps=tuple(r.steps))
@@ -67,24 +73,25 @@ def _physics(env: Any) -> int:
     return int(getattr(env, "simulated_count", 0))
 
 
-def _learn(conn: Any, spec: ActorSpec, shape: tuple[int, int, float]) -> None:
-    """A child's whole life: map the shared table, then play what it is handed until told to stop."""
+def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int) -> None:
+    """A child's whole life: map the shared values, then play what it is handed until told to stop."""
     from multiprocessing.reduction import recv_handle
 
+    from uarm_tui.learn.actors.shares import child_share
     from uarm_tui.learn.agents import make_agent
     from uarm_tui.sim.factory import make_env
     from uarm_tui.sweep.lifeline import die_with_parent
 
     die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    n_states, n_actions, q_init = shape
-    segment = SharedSegment(shared_bytes(n_states, n_actions), recv_handle(conn))
-    table = SharedQTable(n_states, n_actions, q_init, segment)
+    segment = SharedSegment(size, recv_handle(conn))
+    share = child_share(share_args[0])
     env = make_env(spec.scene)
+    values = share.child_values(share_args, segment, env, spec)
     sharing = spec.share_simulated and isinstance(env, SharingEnv)
     if sharing:
         env.share_simulated()  # type: ignore[attr-defined]
-    agent = make_agent(spec.agent, table, spec.learn, env, spec.seed)
+    agent = make_agent(spec.agent, values, spec.learn, env, spec.seed)
     conn.send_bytes(b"ready")
     while True:
         try:
@@ -93,21 +100,22 @@ def _learn(conn: Any, spec: ActorSpec, shape: tuple[int, int, float]) -> None:
             return
         if not data:
             agent.flush()  # a deferred update (SARSA's after a truncation) belongs in the table
-            conn.send_bytes(pickle.dumps(Played(_stopped(), table.take_created(), 0.0, 0)))
+            conn.send_bytes(pickle.dumps(Played(_stopped(), share.report(agent, []), 0.0, 0)))
             return
         a, known = pickle.loads(data)
         duplicated = 0
         for blob in known if sharing else ():
             entries = pickle.loads(blob)
             duplicated += len(entries) - env.add_simulated(entries)  # type: ignore[attr-defined]
-        if table.stop_requested:  # the run has stopped: an episode queued before that is not played
-            conn.send_bytes(pickle.dumps(Played(_skipped(a.episode), table.take_created(), 0.0, 0)))
+        if segment.stop_requested:  # the run has stopped: an episode queued before that is not played
+            conn.send_bytes(pickle.dumps(Played(_skipped(a.episode), share.report(agent, []), 0.0, 0)))
             continue
         cpu, physics = time.process_time(), _physics(env)
-        r = play(env, agent, a, spec.index)
+        transitions: list | None = [] if share.wants_transitions else None
+        r = play(env, agent, a, spec.index, transitions=transitions)
         fresh = env.take_simulated() if sharing else []  # type: ignore[attr-defined]
         blob = pickle.dumps(fresh, protocol=pickle.HIGHEST_PROTOCOL) if fresh else b""
-        played = Played(r, table.take_created(), time.process_time() - cpu, _physics(env) - physics, blob, duplicated)
+        played = Played(r, share.report(agent, transitions or []), time.process_time() - cpu, _physics(env) - physics, blob, duplicated)
         conn.send_bytes(pickle.dumps(played, protocol=pickle.HIGHEST_PROTOCOL))
 
 
@@ -134,7 +142,7 @@ class HogwildDriver:
         self.record: Callable[[int], bool] | None = None
         self.stats = ActorStats(self.n, where="actor-learners on one shared table", per_actor=[0] * self.n, hogwild=True)
         self.pool_factory = None  # a Ray host is refused before this driver is made (check_actors)
-        self.shared: SharedQTable | None = None
+        self.shared: Any = None  # a TableShare or a NetworkShare while the children run
         self._procs: list[Any] = []
         self._conns: list[Any] = []
         self._held: list[collections.deque[int]] = []  # numbers handed to each child, oldest first
@@ -178,13 +186,11 @@ class HogwildDriver:
         """Stop the children (each finishes its episode), then keep the table in this process."""
         if self.shared is None:
             return
-        self.shared.request_stop()
+        self.shared.segment.request_stop()
         for i, conn in enumerate(self._conns):
             self._stop_child(i, conn)
         self.trainer.agent.flush()
-        shared = self.shared
-        self.trainer.agent.table = shared.copy()
-        shared.release()
+        self.shared.release(self.trainer.agent)
         self.shared = None
         self.stats.restarts = sum(self._restarts)
         self._procs, self._conns, self._held, self._outbox = [], [], [], []
@@ -213,7 +219,10 @@ class HogwildDriver:
     def _play_here(self, episode: int, on_step: Callable[[StepRecord], None] | None) -> None:
         t = self.trainer
         cpu, physics = time.process_time(), _physics(t.env)
-        r = play(t.env, t.agent, self._assignment(episode, 0), 0, on_step)
+        transitions: list | None = [] if self.shared.wants_transitions else None
+        r = play(t.env, t.agent, self._assignment(episode, 0), 0, on_step, transitions)
+        if transitions is not None:
+            self.shared.note_own(t.agent, transitions)
         spent = time.process_time() - cpu
         self.own_cpu += spent
         self.stats.cpu_seconds += spent
@@ -229,16 +238,17 @@ class HogwildDriver:
 
     # --- the children ----------------------------------------------------------------
     def _start(self) -> None:
+        from uarm_tui.learn.actors.shares import share_of
         from uarm_tui.subprocesses import worker_context
 
         t = self.trainer
-        self.shared = SharedQTable.create(t.agent.values)
-        t.agent.table = self.shared  # this process's learner now reads and writes the shared rows
+        self.shared = share_of(t.agent)
         self._next = t.progress.episodes + 1
         if self.n < 2:
             return
         started = time.perf_counter()
-        self._ctx = worker_context(PRELOAD)
+        torch = ["uarm_tui.learn.function_values", "torch"] if self.shared.child_args()[0] == "network" else []
+        self._ctx = worker_context(PRELOAD + torch)
         self._procs = [None] * (self.n - 1)
         self._conns = [None] * (self.n - 1)
         self._held = [collections.deque() for _ in range(self.n - 1)]
@@ -261,9 +271,9 @@ class HogwildDriver:
         shared = self.shared
         assert shared is not None
         parent, child = self._ctx.Pipe(duplex=True)
-        shape = (shared.n_states, shared.n_actions, shared.q_init)
         proc = self._ctx.Process(
-            target=_learn, args=(child, self._spec(i), shape), name=f"uarm-tui actor-learner {i + 1}", daemon=True
+            target=_learn, args=(child, self._spec(i), shared.child_args(), shared.segment.size),
+            name=f"uarm-tui actor-learner {i + 1}", daemon=True,
         )
         proc.start()
         child.close()
@@ -346,7 +356,7 @@ class HogwildDriver:
 
     def _take(self, i: int, played: Played) -> None:
         assert self.shared is not None
-        self.shared.note_visited(played.created)
+        self.shared.take(self.trainer.agent, played.created)
         r = played.result
         held = self._held[i]
         if abs(r.episode) in held:
@@ -375,7 +385,7 @@ class HogwildDriver:
                 if not conn.poll(30):
                     break
                 played = pickle.loads(conn.recv_bytes())
-                self.shared.note_visited(played.created)
+                self.shared.take(self.trainer.agent, played.created)
                 if played.result.episode == 0:
                     break
         except (EOFError, OSError, ConnectionResetError):

@@ -1,0 +1,137 @@
+"""What actor-learners share, by kind of values: a Q-table, or a network's weights.
+
+Each kind says how the run's process puts its learner's values into a
+:class:`~uarm_tui.learn.shared_table.SharedSegment`, how a child builds a learner
+on that segment, what a child reports beyond its episodes (rows it created; states
+it learnt from) and how the parent takes its values back at the end.
+
+A network is shared as its online weights alone (Hogwild!, as ``pytorch/examples``
+mnist_hogwild): every actor-learner's weights are views of one float32 buffer,
+and each keeps its own Adam moments, target network, replay buffer and
+exploration memory (tried pairs, guide), as each of Mnih et al.'s actor-learners
+keeps its own gradients and target.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+from uarm_tui.learn.qtable import QTable
+from uarm_tui.learn.shared_table import CONTROL_BYTES, SharedQTable, SharedSegment
+
+
+class TableShare:
+    """A Q-table in shared memory: rows live there, the parent hears of every created row."""
+
+    wants_transitions = False  # a child's report needs no transitions
+
+    def __init__(self, agent: Any) -> None:
+        self.shared = SharedQTable.create(agent.values)
+        agent.table = self.shared  # this process's learner now reads and writes the shared rows
+        self.segment = self.shared.segment
+
+    def child_args(self) -> tuple:
+        return ("table", self.shared.n_states, self.shared.n_actions, self.shared.q_init)
+
+    @staticmethod
+    def child_values(args: tuple, segment: SharedSegment, env: Any, spec: Any) -> Any:
+        _, n_states, n_actions, q_init = args
+        return SharedQTable(n_states, n_actions, q_init, segment)
+
+    @staticmethod
+    def report(agent: Any, transitions: list) -> list:
+        """What a child sends with each episode: the rows it created."""
+        return agent.values.take_created()
+
+    def take(self, agent: Any, report: list) -> None:
+        self.shared.note_visited(report)
+
+    def note_own(self, agent: Any, transitions: list) -> None:
+        """The parent's own episode (its rows are known to it already)."""
+
+    def release(self, agent: Any) -> None:
+        agent.table = self.shared.copy()
+        self.shared.release()
+
+
+class NetworkShare:
+    """A network's online weights in shared memory; the states learnt from, counted once
+    over every actor-learner (each reports the states new to it, by their bytes)."""
+
+    wants_transitions = True
+
+    def __init__(self, agent: Any) -> None:
+        values = agent.values
+        params = list(values.online.parameters())
+        size = sum(p.numel() for p in params) * 4
+        self.segment = SharedSegment(size + CONTROL_BYTES)
+        bind(values, self.segment, copy_in=True)
+        self.layers = tuple(values.layers)
+        self.states: set[bytes] = set()
+
+    def child_args(self) -> tuple:
+        return ("network", self.layers)
+
+    @staticmethod
+    def child_values(args: tuple, segment: SharedSegment, env: Any, spec: Any) -> Any:
+        from uarm_tui.learn.agents import AGENT_CLASSES
+
+        values = AGENT_CLASSES[spec.agent].initial_values(env, spec.learn, None)
+        if tuple(values.layers) != tuple(args[1]):
+            raise RuntimeError(f"layers {values.layers} where the parent shares {args[1]}")
+        bind(values, segment, copy_in=False)
+        values.target.load_state_dict(values.online.state_dict())
+        values.child_seen = set()  # type: ignore[attr-defined]  # states this child has reported
+        return values
+
+    @staticmethod
+    def report(agent: Any, transitions: list) -> list:
+        from uarm_tui.learn.novelty import state_key
+
+        seen, new = agent.values.child_seen, []
+        for t in transitions:
+            key = state_key(t[0])
+            if key not in seen:
+                seen.add(key)
+                new.append(key)
+        return new
+
+    def take(self, agent: Any, report: list) -> None:
+        self.states.update(report)
+        agent.values.learnt_from = len(self.states)
+
+    def note_own(self, agent: Any, transitions: list) -> None:
+        from uarm_tui.learn.novelty import state_key
+
+        self.states.update(state_key(t[0]) for t in transitions)
+        agent.values.learnt_from = len(self.states)
+
+    def release(self, agent: Any) -> None:
+        unbind(agent.values)
+        self.segment.close()
+
+
+def share_of(agent: Any) -> TableShare | NetworkShare:
+    return TableShare(agent) if isinstance(agent.values, QTable) else NetworkShare(agent)
+
+
+def child_share(kind: str) -> type[TableShare] | type[NetworkShare]:
+    return TableShare if kind == "table" else NetworkShare
+
+
+def bind(values: Any, segment: SharedSegment, copy_in: bool) -> None:
+    """Make every online weight a view of ``segment`` (``copy_in``: with the values it has now)."""
+    torch = values.torch
+    offset = 0
+    for p in values.online.parameters():
+        view = torch.frombuffer(segment.map, dtype=torch.float32, count=p.numel(), offset=offset).view(p.shape)
+        if copy_in:
+            view.copy_(p.data)
+        p.data = view
+        offset += p.numel() * 4
+
+
+def unbind(values: Any) -> None:
+    """Give every online weight its own memory again (the segment can go)."""
+    for p in values.online.parameters():
+        p.data = p.data.clone()
