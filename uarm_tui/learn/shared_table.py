@@ -125,7 +125,7 @@ class SharedQTable(QTable):
 
     def _read(self, obs: int) -> list[float]:
         base = obs * self.n_actions
-        return self._values[base : base + self.n_actions].tolist()
+        return list(self._values[base : base + self.n_actions])
 
     def _exists(self, obs: int) -> bool:
         if obs in self._mine:
@@ -140,16 +140,20 @@ class SharedQTable(QTable):
         if not self._exists(obs):
             self._write_row(obs, [self.q_init] * self.n_actions)
             self.created.append(obs)
-        r = SharedRow(self._read(obs))
+        base = obs * self.n_actions
+        r = SharedRow(self._values[base : base + self.n_actions])
         r._values = self._values
-        r._base = obs * self.n_actions
+        r._base = base
         return r
 
     def values(self, obs: int) -> list[float]:
         return self._read(obs) if self._exists(obs) else [self.q_init] * self.n_actions
 
     def best_value(self, obs: int) -> float:
-        return max(self._read(obs)) if self._exists(obs) else self.q_init
+        if not self._exists(obs):
+            return self.q_init
+        base = obs * self.n_actions
+        return max(self._values[base : base + self.n_actions])
 
     def greedy(self, obs: int) -> int:
         if not self._exists(obs):

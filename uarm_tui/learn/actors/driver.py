@@ -70,13 +70,15 @@ class ActorStats:
     per_actor: list[int] = dataclasses.field(default_factory=list)  # applied episodes by actor
 
     hogwild: bool = False  # actor-learners on one shared table: no central learner to be busy
+    learner_physics: int = 0  # hogwild: what the run's own process simulated (``physics``: the other processes)
 
     def report(self, wall: float) -> dict[str, Any]:
         """For ``train --json`` and the summary: the counts, and the learner's share of the wall time."""
         if self.hogwild:
             return {
                 "actors": self.actors, "where": self.where, "mode": "hogwild", "played": self.played,
-                "applied": list(self.per_actor), "physics": self.physics, "duplicated_physics": self.duplicated,
+                "applied": list(self.per_actor), "physics": self.physics + self.learner_physics,
+                "duplicated_physics": self.duplicated,
                 "restarts": self.restarts, "cpu_seconds": round(self.cpu_seconds, 3),
                 "cpu_ms_per_episode": round(1000 * self.cpu_seconds / self.played, 4) if self.played else None,
             }

@@ -226,7 +226,7 @@ class HogwildDriver:
         spent = time.process_time() - cpu
         self.own_cpu += spent
         self.stats.cpu_seconds += spent
-        self.stats.physics += _physics(t.env) - physics
+        self.stats.learner_physics += _physics(t.env) - physics
         if self._outbox:
             fresh = t.env.take_simulated()
             if fresh:
