@@ -70,7 +70,7 @@ class Measured:
     actor_busy: float
     actor_cpu: float
     checksum: str
-    own_play_cpu: float = 0.0  # hogwild: the CPU this process spent playing its own share of episodes
+    parent_share: float = 0.0  # hogwild: the share of the episodes this process played itself
 
 
 def train(scene: Any, learn: LearnConfig, agent: str, seed: int, variant: str) -> Measured:
@@ -104,7 +104,8 @@ def train(scene: Any, learn: LearnConfig, agent: str, seed: int, variant: str) -
         None if report is None else report.get("learner_share"),
         (env.simulated_count - physics_before) + (0 if stats is None else stats.physics),
         0 if stats is None else stats.duplicated, 0.0 if stats is None else stats.busy_seconds,
-        children_cpu, table_checksum(run.values)[:12], own or 0.0,
+        children_cpu, table_checksum(run.values)[:12],
+        (stats.per_actor[0] / max(1, sum(stats.per_actor))) if own is not None else 0.0,
     )
 
 
@@ -170,8 +171,10 @@ def hogwild_model(rows: list[Measured], serial_rows: list[Measured]) -> None:
         runs = [r for r in rows if r.variant == variant]
         serial_cpu = statistics.median(s.learner_cpu / s.episodes for s in serial_rows)
         cpu = statistics.median((r.learner_cpu + r.actor_cpu) / r.episodes for r in runs)
-        bookkeeping = statistics.median(max(0.0, r.learner_cpu - r.own_play_cpu) / r.episodes for r in runs)
-        play = statistics.median((r.own_play_cpu + r.actor_cpu) / r.episodes for r in runs)
+        # a child's CPU is all playing; the run's process also keeps the books: what it spent beyond
+        # playing its share at the children's cost per episode
+        play = statistics.median(r.actor_cpu / (r.episodes * (1 - r.parent_share)) for r in runs)
+        bookkeeping = statistics.median(max(0.0, r.learner_cpu / r.episodes - r.parent_share * play) for r in runs)
         more = statistics.median(r.episodes / s.episodes for r in runs for s in serial_rows if s.seed == r.seed)
         print(
             f"\n{variant}: CPU per episode {cpu * 1e3:.3f} ms, {cpu / serial_cpu:.2f}x serial ({serial_cpu * 1e3:.3f} ms); "

@@ -47,7 +47,7 @@ class Played:
 
     result: EpisodeResult
     created: list  # what the share needs beyond the episode (a table: the rows created)
-    cpu: float
+    cpu: float  # a child's CPU seconds so far (sent with its last report: one clock read per process, not per episode)
     physics: int
     simulated: bytes = b""  # the transitions it simulated meanwhile, pickled (passed on unopened)
     duplicated: int = 0  # of those handed to it, how many it had simulated already
@@ -92,6 +92,7 @@ def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int) -> None:
     if sharing:
         env.share_simulated()  # type: ignore[attr-defined]
     agent = make_agent(spec.agent, values, spec.learn, env, spec.seed)
+    started = time.process_time()
     conn.send_bytes(b"ready")
     while True:
         try:
@@ -100,7 +101,7 @@ def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int) -> None:
             return
         if not data:
             agent.flush()  # a deferred update (SARSA's after a truncation) belongs in the table
-            conn.send_bytes(pickle.dumps(Played(_stopped(), share.report(agent, []), 0.0, 0)))
+            conn.send_bytes(pickle.dumps(Played(_stopped(), share.report(agent, []), time.process_time() - started, 0)))
             return
         a, known = pickle.loads(data)
         duplicated = 0
@@ -110,12 +111,12 @@ def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int) -> None:
         if segment.stop_requested:  # the run has stopped: an episode queued before that is not played
             conn.send_bytes(pickle.dumps(Played(_skipped(a.episode), share.report(agent, []), 0.0, 0)))
             continue
-        cpu, physics = time.process_time(), _physics(env)
+        physics = _physics(env)
         transitions: list | None = [] if share.wants_transitions else None
         r = play(env, agent, a, spec.index, transitions=transitions)
         fresh = env.take_simulated() if sharing else []  # type: ignore[attr-defined]
         blob = pickle.dumps(fresh, protocol=pickle.HIGHEST_PROTOCOL) if fresh else b""
-        played = Played(r, share.report(agent, transitions or []), time.process_time() - cpu, _physics(env) - physics, blob, duplicated)
+        played = Played(r, share.report(agent, transitions or []), 0.0, _physics(env) - physics, blob, duplicated)
         conn.send_bytes(pickle.dumps(played, protocol=pickle.HIGHEST_PROTOCOL))
 
 
@@ -153,7 +154,8 @@ class HogwildDriver:
         self._ctx: Any = None
         self.share_simulated = True  # actor-learners hand each other what they simulate (bench_actors measures without)
         self._outbox: list[list[bytes]] = []  # per child: simulated transitions it has not been sent yet
-        self.own_cpu = 0.0  # this process's CPU in the episodes it played (stats.cpu_seconds counts every process)
+        self.own_cpu = 0.0  # this process's CPU while the children ran (stats.cpu_seconds counts every process)
+        self._cpu_at_start = 0.0
 
     # --- what the trainer calls ------------------------------------------------------
     round_done = True  # every episode counted is wholly in the table: a Ctrl-C may stop at any one
@@ -193,6 +195,9 @@ class HogwildDriver:
         self.shared.release(self.trainer.agent)
         self.shared = None
         self.stats.restarts = sum(self._restarts)
+        spent = time.process_time() - self._cpu_at_start
+        self.own_cpu += spent
+        self.stats.cpu_seconds += spent
         self._procs, self._conns, self._held, self._outbox = [], [], [], []
         self._again.clear()
         self._done.clear()
@@ -218,14 +223,11 @@ class HogwildDriver:
 
     def _play_here(self, episode: int, on_step: Callable[[StepRecord], None] | None) -> None:
         t = self.trainer
-        cpu, physics = time.process_time(), _physics(t.env)
+        physics = _physics(t.env)
         transitions: list | None = [] if self.shared.wants_transitions else None
         r = play(t.env, t.agent, self._assignment(episode, 0), 0, on_step, transitions)
         if transitions is not None:
             self.shared.note_own(t.agent, transitions)
-        spent = time.process_time() - cpu
-        self.own_cpu += spent
-        self.stats.cpu_seconds += spent
         self.stats.learner_physics += _physics(t.env) - physics
         if self._outbox:
             fresh = t.env.take_simulated()
@@ -243,6 +245,7 @@ class HogwildDriver:
 
         t = self.trainer
         self.shared = share_of(t.agent)
+        self._cpu_at_start = time.process_time()
         self._next = t.progress.episodes + 1
         if self.n < 2:
             return
@@ -386,6 +389,7 @@ class HogwildDriver:
                     break
                 played = pickle.loads(conn.recv_bytes())
                 self.shared.take(self.trainer.agent, played.created)
+                self.stats.cpu_seconds += played.cpu  # a child's whole CPU rides on its last report
                 if played.result.episode == 0:
                     break
         except (EOFError, OSError, ConnectionResetError):
