@@ -47,12 +47,14 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from bench_common import where  # noqa: E402
 
+from uarm_tui.errors import UarmError  # noqa: E402
 from uarm_tui.learn.config import HOGWILD_AGENTS, LearnConfig, load_learn  # noqa: E402
 from uarm_tui.learn.run import TrainingRun  # noqa: E402
 from uarm_tui.learn.run_state import RunState  # noqa: E402
 from uarm_tui.sim.factory import load_scene, make_env  # noqa: E402
 
 WIDE = ROOT / "scenes" / "wide.toml"
+DEEP = ROOT / "scenes" / "deep.toml"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -143,7 +145,7 @@ def variants_of(args: argparse.Namespace) -> list[tuple[str, dict[str, Any]]]:
 def part(name: str, scene: Any, learn: LearnConfig, agent: str, args: argparse.Namespace) -> list[Measured]:
     print(f"\n## {name}: {agent}, {args.repeat} repeats, seeds {args.seeds}")
     print(f"{'variant':<22} {'seed':>4} {'wall s':>7} {'vs serial':>9} {'episodes':>8} {'first opt':>9} {'stop':<14} "
-          f"{'learner':>7} {'physics':>8} {'twice':>6} {'table':<12}")
+          f"{'learner':>7} {'cpu/ep ms':>9} {'physics':>8} {'twice':>6} {'table':<12}")
     rows: list[Measured] = []
     for seed in args.seeds:
         for _ in range(args.repeat):
@@ -152,14 +154,19 @@ def part(name: str, scene: Any, learn: LearnConfig, agent: str, args: argparse.N
                 base = variant.split(" ")[0]
                 if base.startswith("hogwild") and agent not in HOGWILD_AGENTS:
                     continue  # actor-learners share tables only (docs/training.md)
-                m = train(scene, dataclasses.replace(learn, **overrides), agent, seed, base)
+                try:
+                    m = train(scene, dataclasses.replace(learn, **overrides), agent, seed, base)
+                except UarmError as exc:  # e.g. rounds with a guide table (scenes/deep.toml)
+                    print(f"{variant:<22} {seed:>4} refused: {exc}", flush=True)
+                    continue
                 m = dataclasses.replace(m, variant=variant)
                 serial = m if variant == "serial" else serial
                 ratio = m.wall / serial.wall if serial else float("nan")
                 share = "-" if m.learner_share is None else f"{m.learner_share:.0%}"
+                cpu = (m.learner_cpu + m.actor_cpu) / m.episodes * 1e3  # every process's CPU per episode
                 print(f"{m.variant:<22} {seed:>4} {m.wall:>7.1f} {ratio:>8.2f}x {m.episodes:>8,} "
                       f"{m.first_optimal if m.first_optimal is not None else '-':>9} {m.stop:<14} {share:>7} "
-                      f"{m.physics:>8,} {m.duplicated:>6,} {m.checksum:<12}", flush=True)
+                      f"{cpu:>9.3f} {m.physics:>8,} {m.duplicated:>6,} {m.checksum:<12}", flush=True)
                 rows.append(m)
     summarise(rows)
     return rows
@@ -225,7 +232,8 @@ def summarise(rows: list[Measured]) -> None:
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--part", choices=("wide", "dqn", "all"), default="all")
+    p.add_argument("--part", choices=("wide", "dqn", "deep", "all"), default="all",
+                   help="deep: dqn on scenes/deep.toml (about 9 minutes a serial run; not in all)")
     p.add_argument("--seeds", type=int, nargs="+", default=[0])
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--actors", type=int, default=2)
@@ -242,6 +250,8 @@ def main() -> int:
     if args.part in ("dqn", "all"):
         scene = dataclasses.replace(load_scene(None), observation="features")
         part("default scene, feature view", scene, LearnConfig(), "dqn", args)
+    if args.part == "deep":
+        part("scenes/deep.toml", load_scene(DEEP), load_learn(DEEP), "dqn", args)
     return 0
 
 
