@@ -35,7 +35,7 @@ from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, expl
 from uarm_tui.learn.shared_table import SharedSegment
 from uarm_tui.sim.interface import SharingEnv
 
-AHEAD = 2  # episode numbers queued at each child (one playing, one waiting): it never waits for the parent
+AHEAD = 4  # episode numbers queued at each child: it never waits for the parent, even through a greedy check of every layout
 WINDOW_PER_ACTOR = 16  # numbers handed out beyond the next one to count, per actor-learner
 PRELOAD = ["uarm_tui.sweep.forkserver_lifeline", "uarm_tui.learn.actors.hogwild", "uarm_tui.sim.factory"]
 
