@@ -15,7 +15,10 @@ Nothing is pinned: the actors need both cores.
 Variants: ``serial`` (one process), ``rounds`` (``--actors 2``, byte-identical
 runs), ``rounds-overlap`` (round r + 1 handed out before round r is applied, so
 the actors never wait for the learner; only with ``--overlap``), ``async``
-(``--actors 2 --async``), ``rounds-unshared`` (the actors keep what they
+(``--actors 2 --async``), ``hogwild`` (``--actors 2 --hogwild``: actor-learners on one
+shared table, no central learner), ``hogwild-a3c`` (the same, each actor-learner's
+epsilon ending at its own floor, as Mnih et al. 2016), ``hogwild-1`` (one process on
+the shared table: what the shared table itself costs), ``rounds-unshared`` (the actors keep what they
 simulate to themselves: what sharing saves; only with ``--unshared``) and
 ``rounds-ape-x`` (actor i explores at epsilon^(1 + 7i/(N-1)); with
 ``--apex``) and ``ray`` (``--actors 2 --ray``: a new local Ray; skipped without the ``[ray]``
@@ -44,12 +47,14 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from bench_common import where  # noqa: E402
 
-from uarm_tui.learn.config import LearnConfig, load_learn  # noqa: E402
+from uarm_tui.errors import UarmError  # noqa: E402
+from uarm_tui.learn.config import HOGWILD_AGENTS, LearnConfig, load_learn  # noqa: E402
 from uarm_tui.learn.run import TrainingRun  # noqa: E402
 from uarm_tui.learn.run_state import RunState  # noqa: E402
 from uarm_tui.sim.factory import load_scene, make_env  # noqa: E402
 
 WIDE = ROOT / "scenes" / "wide.toml"
+DEEP = ROOT / "scenes" / "deep.toml"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -67,6 +72,7 @@ class Measured:
     actor_busy: float
     actor_cpu: float
     checksum: str
+    parent_share: float = 0.0  # hogwild: the share of the episodes this process played itself
 
 
 def train(scene: Any, learn: LearnConfig, agent: str, seed: int, variant: str) -> Measured:
@@ -78,7 +84,7 @@ def train(scene: Any, learn: LearnConfig, agent: str, seed: int, variant: str) -
         run.host_actors(ray_pool("local"))
     if variant == "rounds-overlap" and run.trainer.actors is not None:
         run.trainer.actors.overlap = True
-    if variant == "rounds-unshared" and run.trainer.actors is not None:
+    if variant.endswith("-unshared") and run.trainer.actors is not None:
         run.trainer.actors.share_simulated = False
     run.optimum  # noqa: B018  (solved before the clock starts, as train does before training)
     physics_before = env.simulated_count
@@ -91,14 +97,17 @@ def train(scene: Any, learn: LearnConfig, agent: str, seed: int, variant: str) -
         run.close()
     stats = run.actor_stats
     report = None if stats is None else stats.report(wall)
+    own = getattr(run.trainer.actors, "own_cpu", None)  # hogwild: this process played too
+    children_cpu = 0.0 if stats is None else stats.cpu_seconds - (own or 0.0)
     from uarm_tui.learn.storage import table_checksum
 
     return Measured(
         variant, seed, wall, run.progress.episodes, run.progress.first_optimal, str(run.stop_reason), cpu,
-        None if report is None else report["learner_share"],
+        None if report is None else report.get("learner_share"),
         (env.simulated_count - physics_before) + (0 if stats is None else stats.physics),
         0 if stats is None else stats.duplicated, 0.0 if stats is None else stats.busy_seconds,
-        0.0 if stats is None else stats.cpu_seconds, table_checksum(run.values)[:12],
+        children_cpu, table_checksum(run.values)[:12],
+        (stats.per_actor[0] / max(1, sum(stats.per_actor))) if own is not None else 0.0,
     )
 
 
@@ -114,6 +123,13 @@ def variants_of(args: argparse.Namespace) -> list[tuple[str, dict[str, Any]]]:
         if args.unshared:
             out.append(("rounds-unshared" + tag, {"actors": args.actors, "publish_every": k}))
         out.append(("async" + tag, {"actors": args.actors, "publish_every": k, "actor_mode": "async"}))
+    out.append(("hogwild", {"actors": args.actors, "actor_mode": "hogwild"}))
+    out.append(("hogwild-a3c", {"actors": args.actors, "actor_mode": "hogwild", "actor_epsilon": "a3c"}))
+    if args.unshared:
+        out.append(("hogwild-unshared", {"actors": args.actors, "actor_mode": "hogwild"}))
+    out.append(("hogwild-1", {"actors": 1, "actor_mode": "hogwild"}))
+    if args.only:
+        out = [v for v in out if v[0] == "serial" or v[0].split(" ")[0] in args.only]
     if not args.no_ray:
         try:
             import ray  # noqa: F401
@@ -129,24 +145,52 @@ def variants_of(args: argparse.Namespace) -> list[tuple[str, dict[str, Any]]]:
 def part(name: str, scene: Any, learn: LearnConfig, agent: str, args: argparse.Namespace) -> list[Measured]:
     print(f"\n## {name}: {agent}, {args.repeat} repeats, seeds {args.seeds}")
     print(f"{'variant':<22} {'seed':>4} {'wall s':>7} {'vs serial':>9} {'episodes':>8} {'first opt':>9} {'stop':<14} "
-          f"{'learner':>7} {'physics':>8} {'twice':>6} {'table':<12}")
+          f"{'learner':>7} {'cpu/ep ms':>9} {'physics':>8} {'twice':>6} {'table':<12}")
     rows: list[Measured] = []
     for seed in args.seeds:
         for _ in range(args.repeat):
             serial: Measured | None = None
             for variant, overrides in variants_of(args):
                 base = variant.split(" ")[0]
-                m = train(scene, dataclasses.replace(learn, **overrides), agent, seed, base)
+                if base.startswith("hogwild") and agent not in HOGWILD_AGENTS:
+                    continue  # actor-learners share tables only (docs/training.md)
+                try:
+                    m = train(scene, dataclasses.replace(learn, **overrides), agent, seed, base)
+                except UarmError as exc:  # e.g. rounds with a guide table (scenes/deep.toml)
+                    print(f"{variant:<22} {seed:>4} refused: {exc}", flush=True)
+                    continue
                 m = dataclasses.replace(m, variant=variant)
                 serial = m if variant == "serial" else serial
                 ratio = m.wall / serial.wall if serial else float("nan")
                 share = "-" if m.learner_share is None else f"{m.learner_share:.0%}"
+                cpu = (m.learner_cpu + m.actor_cpu) / m.episodes * 1e3  # every process's CPU per episode
                 print(f"{m.variant:<22} {seed:>4} {m.wall:>7.1f} {ratio:>8.2f}x {m.episodes:>8,} "
                       f"{m.first_optimal if m.first_optimal is not None else '-':>9} {m.stop:<14} {share:>7} "
-                      f"{m.physics:>8,} {m.duplicated:>6,} {m.checksum:<12}", flush=True)
+                      f"{cpu:>9.3f} {m.physics:>8,} {m.duplicated:>6,} {m.checksum:<12}", flush=True)
                 rows.append(m)
     summarise(rows)
     return rows
+
+
+def hogwild_model(rows: list[Measured], serial_rows: list[Measured]) -> None:
+    """Actor-learners: CPU per episode against serial, and the speed-up the measured costs imply."""
+    for variant in sorted({r.variant for r in rows if r.variant.startswith("hogwild") and r.variant != "hogwild-1"}):
+        runs = [r for r in rows if r.variant == variant]
+        serial_cpu = statistics.median(s.learner_cpu / s.episodes for s in serial_rows)
+        cpu = statistics.median((r.learner_cpu + r.actor_cpu) / r.episodes for r in runs)
+        # a child's CPU is all playing; the run's process also keeps the books: what it spent beyond
+        # playing its share at the children's cost per episode
+        play = statistics.median(r.actor_cpu / (r.episodes * (1 - r.parent_share)) for r in runs)
+        bookkeeping = statistics.median(max(0.0, r.learner_cpu / r.episodes - r.parent_share * play) for r in runs)
+        more = statistics.median(r.episodes / s.episodes for r in runs for s in serial_rows if s.seed == r.seed)
+        print(
+            f"\n{variant}: CPU per episode {cpu * 1e3:.3f} ms, {cpu / serial_cpu:.2f}x serial ({serial_cpu * 1e3:.3f} ms); "
+            f"playing {play * 1e3:.3f} ms, the parent's bookkeeping {bookkeeping * 1e3:.3f} ms; episodes {more:.2f}x serial"
+        )
+        print("  on paper, one core per actor-learner, the episodes needed as measured at N = 2 (larger N unmeasured):")
+        for n in (2, 4, 16, 64):
+            rate = min(n / play, 1 / bookkeeping if bookkeeping > 0 else float("inf"))
+            print(f"  N = {n:>2}: {rate * serial_cpu / more:5.2f}x the serial run's speed to the stopping rule")
 
 
 def summarise(rows: list[Measured]) -> None:
@@ -164,6 +208,8 @@ def summarise(rows: list[Measured]) -> None:
     print("\nmedian wall time against the serial run of the same repetition:")
     for variant, ratios in by_variant.items():
         print(f"  {variant:<22} {statistics.median(ratios):.2f}x  (of {len(ratios)}: {', '.join(f'{x:.2f}' for x in ratios)})")
+    if serial_rows:
+        hogwild_model(rows, serial_rows)
     rounds = [r for r in rows if r.variant.startswith("rounds") and r.learner_share is not None]
     if rounds and serial_rows:
         learner_per_episode = statistics.median(r.learner_cpu / r.episodes for r in rounds)
@@ -186,7 +232,8 @@ def summarise(rows: list[Measured]) -> None:
 
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    p.add_argument("--part", choices=("wide", "dqn", "all"), default="all")
+    p.add_argument("--part", choices=("wide", "dqn", "deep", "all"), default="all",
+                   help="deep: dqn on scenes/deep.toml (about 9 minutes a serial run; not in all)")
     p.add_argument("--seeds", type=int, nargs="+", default=[0])
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--actors", type=int, default=2)
@@ -195,6 +242,7 @@ def main() -> int:
     p.add_argument("--unshared", action="store_true", help="also measure rounds whose actors keep what they simulate to themselves")
     p.add_argument("--apex", action="store_true", help="also measure rounds with Ape-X's spread of epsilon over the actors")
     p.add_argument("--no-ray", action="store_true")
+    p.add_argument("--only", nargs="+", metavar="VARIANT", help="measure only these variants (and serial), e.g. hogwild hogwild-a3c")
     args = p.parse_args()
     print(where("not pinned: the actors use every core"))
     if args.part in ("wide", "all"):
@@ -202,6 +250,8 @@ def main() -> int:
     if args.part in ("dqn", "all"):
         scene = dataclasses.replace(load_scene(None), observation="features")
         part("default scene, feature view", scene, LearnConfig(), "dqn", args)
+    if args.part == "deep":
+        part("scenes/deep.toml", load_scene(DEEP), load_learn(DEEP), "dqn", args)
     return 0
 
 
