@@ -12,6 +12,12 @@
     ``uarm_tui.sim.interface`` (the words and protocols), ``uarm_tui.sim.config``
     (scene settings) and ``uarm_tui.sim.factory`` (what builds the simulator) and
     nothing else; ``learn`` never pymunk;
+  - the packages stand on floors (:data:`FLOORS`, docs/architecture.md): every import
+    between two of them goes down, none up and none sideways;
+  - ``uarm_tui/hosting`` (starting processes, lifelines, the watchdog, the Ray
+    connection) imports nothing of the project but itself, ``errors`` and ``numbers``;
+    ``uarm_tui/learn`` imports nothing from ``sweep``, ``ui`` or ``commands``;
+  - every fork server preload list names modules that exist, the lifeline first;
   - ``uarm_tui/robot`` (G-code for a real arm) imports nothing from the simulator,
     the learners, the replays or the dashboard, and ``serial`` only inside functions;
   - the CLI and the command modules import heavy libraries, the simulator and the
@@ -66,7 +72,19 @@ def test_importing_learn_loads_no_ui():
         f"importlib.import_module('uarm_tui.learn.{m}')\n" for m in _modules_of("learn")
     )
     loaded = loaded_after(code)
-    assert loaded.isdisjoint({"uarm_tui.ui", "textual"}), loaded
+    assert "uarm_tui.learn" in loaded  # the probe works
+    assert loaded.isdisjoint({"uarm_tui.ui", "textual", "uarm_tui.sweep", "uarm_tui.commands"}), loaded
+
+
+def test_importing_hosting_loads_nothing_of_the_project_above_it():
+    """Every module but the fork server's preload module (importing it ties this
+    interpreter's life to its parent's, which is all it is for)."""
+    names = [m for m in _modules_of("hosting") if m != "forkserver_lifeline"]
+    loaded = loaded_after("".join(f"import uarm_tui.hosting.{m}\n" for m in names))
+    assert "uarm_tui.hosting" in loaded  # the probe works
+    project = {n for n in loaded if n.startswith("uarm_tui.")}
+    assert project <= {"uarm_tui.hosting", "uarm_tui.errors", "uarm_tui.numbers"}, project
+    assert loaded.isdisjoint({"ray", "numpy", "torch"}), loaded  # Ray is imported only when it is asked for
 
 
 def test_the_parser_loads_nothing_heavy():
@@ -279,6 +297,115 @@ def test_no_import_circle_anywhere_in_the_package():
     graph = import_graph()
     assert "uarm_tui.sim.factory" in graph["uarm_tui.learn.run"]  # the probe sees imports
     assert cycles(graph) == []
+
+
+# The floors of the package, lowest first: a package or top-level module may import
+# only from floors below its own (and from itself). Two on one floor know nothing of
+# each other. docs/architecture.md draws the same picture.
+FLOORS = (
+    ("uarm_tui", "errors", "faults", "numbers", "paths"),  # "uarm_tui": the package's __init__ (__version__)
+    ("atomic", "bounded_read", "progress", "hosting"),
+    ("settings",),
+    ("sim", "robot"),
+    ("learn",),
+    ("replay", "sweep"),
+    ("ui",),
+    ("commands",),
+    ("cli",),
+    ("__main__",),
+)
+
+
+def package_of(module: str) -> str:
+    """``uarm_tui.learn.actors.local`` -> ``learn``; ``uarm_tui`` -> ``uarm_tui``."""
+    parts = module.split(".")
+    return parts[1] if len(parts) > 1 else parts[0]
+
+
+def upward_arrows(graph: dict[str, set[str]]) -> list[str]:
+    """Imports from one package to another that do not go to a lower floor (or touch
+    a package with no floor)."""
+    floor = {name: i for i, names in enumerate(FLOORS) for name in names}
+
+    def up(a: str, b: str) -> bool:
+        fa, fb = floor.get(package_of(a)), floor.get(package_of(b))
+        return fa is None or fb is None or fb >= fa
+
+    return sorted(f"{a} -> {b}" for a, deps in graph.items() for b in deps if package_of(a) != package_of(b) and up(a, b))
+
+
+def test_every_package_has_a_floor():
+    tops = {package_of(m) for m in import_graph()}
+    assert tops == {name for names in FLOORS for name in names}
+
+
+def test_the_floor_rule_catches_an_arrow_up_or_sideways():
+    graph = {
+        "uarm_tui.learn.actors.local": {"uarm_tui.sweep.lifeline", "uarm_tui.hosting.lifeline"},
+        "uarm_tui.sweep.executors": {"uarm_tui.replay.format", "uarm_tui.learn.run", "uarm_tui.sweep.plan"},
+        "uarm_tui.hosting.processes": {"uarm_tui.errors"},
+    }
+    assert upward_arrows(graph) == ["uarm_tui.learn.actors.local -> uarm_tui.sweep.lifeline",
+                                    "uarm_tui.sweep.executors -> uarm_tui.replay.format"]
+
+
+def test_no_import_goes_up_a_floor_or_sideways():
+    graph = import_graph()
+    assert "uarm_tui.hosting.processes" in graph["uarm_tui.sweep.executors"]  # the probe sees imports
+    assert upward_arrows(graph) == []
+
+
+def test_learn_imports_nothing_from_sweep_ui_or_commands():
+    """A run's actors start their processes through ``hosting``, not through a sweep's machinery."""
+    def bad(module, names, top):
+        return any(under(t, "uarm_tui.sweep", "uarm_tui.ui", "uarm_tui.commands", "textual") for t in targets(module, names))
+
+    assert offending(python_files("learn"), bad) == []
+
+
+def test_hosting_imports_nothing_of_the_project_but_itself_errors_and_numbers():
+    allowed = ("uarm_tui.hosting", "uarm_tui.errors", "uarm_tui.numbers")
+
+    def bad(module, names, top):
+        if module == "uarm_tui":  # from uarm_tui import x
+            return names is None or any(f"uarm_tui.{n}" not in allowed for n in names)
+        return under(module, "uarm_tui") and not under(module, *allowed)
+
+    found = [m for p in python_files("hosting") for m, *_ in imports_of(p)]
+    assert "uarm_tui.hosting.lifeline" in found  # the probe sees imports
+    assert offending(python_files("hosting"), bad) == []
+
+
+def preload_lists() -> dict[str, list[str]]:
+    """Every module-level ``...PRELOAD`` list of the package (fork server preloads), by where it is."""
+    import importlib
+
+    found = {}
+    for path in python_files():
+        if "PRELOAD = " not in path.read_text(encoding="utf-8"):
+            continue
+        module = importlib.import_module(module_name(path))
+        for name, value in vars(module).items():
+            if name.endswith("PRELOAD") and isinstance(value, list):
+                found[f"{module.__name__}.{name}"] = value
+    return found
+
+
+def test_every_preload_list_names_modules_that_exist_the_lifeline_first():
+    """A fork server skips a preload module it cannot import without a word, so a
+    stale name (a module moved) would leave it, and every worker, alive after a
+    SIGKILL of its parent: each list names importable modules, the lifeline first."""
+    import importlib.util
+
+    from uarm_tui.hosting.processes import LIFELINE
+
+    lists = preload_lists()
+    assert {"uarm_tui.sweep.executors.FORKSERVER_PRELOAD", "uarm_tui.learn.actors.local.ACTOR_PRELOAD",
+            "uarm_tui.learn.actors.hogwild.PRELOAD"} <= set(lists)
+    assert importlib.util.find_spec(LIFELINE) is not None
+    missing = {where: [m for m in names if importlib.util.find_spec(m) is None] for where, names in lists.items()}
+    assert {where: m for where, m in missing.items() if m} == {}
+    assert {where: names[0] for where, names in lists.items() if names[0] != LIFELINE} == {}
 
 
 def test_the_interface_imports_nothing_of_the_project():

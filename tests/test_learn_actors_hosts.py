@@ -21,8 +21,8 @@ import pytest
 
 from cli_helpers import cli
 from uarm_tui.commands import train as train_command
+from uarm_tui.hosting.watchdog import start_time
 from uarm_tui.learn.actors.local import LocalActors
-from uarm_tui.sweep.watchdog import start_time
 
 RUN = ("train", "--actors", "2", "--episodes", "1000", "--seed", "3", "--no-replays", "--json")  # 63 rounds of 2 x 8
 

@@ -105,7 +105,8 @@ def run(args: argparse.Namespace) -> int:
 def make_executor(args: argparse.Namespace, todo: int, actors: int = 1) -> Any:
     """``actors``: the most actor processes a run starts; by default each run then
     gets that many cores (``default_workers() // actors`` workers, at least one)."""
-    from uarm_tui.sweep.executors import PoolExecutor, RayExecutor, SerialExecutor, import_ray
+    from uarm_tui.hosting.ray_connection import import_ray
+    from uarm_tui.sweep.executors import PoolExecutor, RayExecutor, SerialExecutor
 
     if args.ray is not None:
         import_ray(args.ray or None)  # before anything else: one line if it (or its client) is not installed

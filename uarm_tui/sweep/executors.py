@@ -15,19 +15,16 @@ recorded as an error after its retries.
 from __future__ import annotations
 
 import collections
-import logging
 from typing import Any, Iterator, Protocol, Sequence
 
 from uarm_tui.errors import UarmError
-from uarm_tui.subprocesses import start_method, worker_context
+from uarm_tui.hosting.processes import LIFELINE, start_method, worker_context
+from uarm_tui.hosting.ray_connection import RayConnection
 from uarm_tui.sweep.plan import Run
 from uarm_tui.sweep.worker import Outcome, Task, execute, failure, pool_worker_init, ray_entry
 
 MAX_RETRIES = 3  # attempts after the first when a worker process is lost
-RAY_INSTALL = "pip install 'uarm-tui[ray]'"
-RAY_CLIENT_INSTALL = "pip install 'uarm-tui[ray]' (its ray[client] has the Ray Client)"
-LOCAL_RAY = "local"  # ray.init's address for a new local Ray, even where a cluster runs
-FORKSERVER_PRELOAD = ["uarm_tui.sweep.forkserver_lifeline", "uarm_tui.sweep.worker", "uarm_tui.learn.run", "uarm_tui.sim.config"]
+FORKSERVER_PRELOAD = [LIFELINE, "uarm_tui.sweep.worker", "uarm_tui.learn.run", "uarm_tui.sim.config"]
 
 
 class Stop(Protocol):
@@ -159,92 +156,37 @@ def _terminate(pool: Any) -> None:
         process.terminate()
 
 
-def import_ray(address: str | None = None) -> Any:
-    """Ray, or one line saying which extra installs what ``address`` needs."""
-    try:
-        import ray
-    except ImportError:
-        raise UarmError(f"--ray needs Ray, which is not installed here: {RAY_INSTALL}") from None
-    if address is not None and address.startswith("ray://"):
-        try:
-            import grpc  # noqa: F401  (what ray[client] adds to Ray)
-        except ImportError:
-            raise UarmError(f"--ray {address} needs the Ray Client, which is not installed here: {RAY_CLIENT_INSTALL}") from None
-    return ray
-
-
 class RayExecutor:
-    """Each run a Ray task: a new local Ray of our own (``address=None``, even where a
-    ``ray start`` cluster runs), or a cluster (``"auto"``, ``ray://HOST:PORT``).
+    """Each run a Ray task, on the Ray that :class:`~uarm_tui.hosting.ray_connection.RayConnection`
+    reaches: a new local Ray of our own (``address=None``, even where a ``ray start``
+    cluster runs), or a cluster (``"auto"``, ``ray://HOST:PORT``).
 
-    An already initialised Ray session (a test fixture, a notebook) is used as it is and
-    left running. :meth:`connect` may be called first (the command does, to say where
-    the runs go before any file is written); ``cluster`` then says which Ray it is."""
+    :meth:`connect` may be called first (the command does, to say where the runs go
+    before any file is written); ``cluster`` then says which Ray it is."""
 
     name = "ray"
 
-    def __init__(self, address: str | None, task: Task = execute, max_retries: int = MAX_RETRIES,
-                 num_cpus: int | None = None, purpose: str = "this sweep") -> None:
+    def __init__(self, address: str | None, task: Task = execute, max_retries: int = MAX_RETRIES) -> None:
         self.address = address
-        self.purpose = purpose  # what a new local Ray is started for (the summary says so)
         self.task = task
         self.max_retries = max_retries
-        self.num_cpus = num_cpus
-        self.workers = 0  # known once connected
-        self.cluster = ""
-        self._ray: Any = None
-        self._owned = False
-        self._watchdog: Any = None
+        self.connection = RayConnection(address, purpose="this sweep")
+
+    @property
+    def workers(self) -> int:
+        """The cluster's CPUs (0 until connected): at most that many runs in flight."""
+        return self.connection.workers
+
+    @property
+    def cluster(self) -> str:
+        return self.connection.cluster
 
     def connect(self) -> tuple[Any, bool]:
-        if self._ray is not None:
-            return self._ray, self._owned
-        ray = import_ray(self.address)
-        if ray.is_initialized():
-            self._ray, self._owned = ray, False
-            self._describe("the Ray session already running in this process")
-            return ray, False
-        kwargs: dict[str, Any] = {"logging_level": logging.ERROR, "log_to_driver": False}
-        if self.address is None:  # a local Ray of our own; a cluster keeps its own settings
-            kwargs["include_dashboard"] = False
-            if self.num_cpus is not None:
-                kwargs["num_cpus"] = self.num_cpus
-        try:
-            context = ray.init(address=self.address or LOCAL_RAY, **kwargs)
-        except (ConnectionError, RuntimeError, ValueError) as exc:
-            where = self.address or "local Ray"
-            raise UarmError(f"cannot start or reach Ray: {' '.join(str(exc).split())[:200]}", where) from None
-        self._ray, self._owned = ray, True
-        if self.address is None:
-            import os
-
-            from uarm_tui.sweep import watchdog
-
-            self._watchdog = watchdog.start(os.getpid())  # its processes die with the sweep, even on SIGKILL
-            self._describe(f"a new local Ray started for {self.purpose}")
-        elif self.address.startswith("ray://"):
-            self._describe(f"the Ray cluster at {self.address} (Ray Client)")
-        else:
-            info = getattr(context, "address_info", None) or {}
-            self._describe(f"the Ray cluster at {info.get('gcs_address') or info.get('address') or self.address}")
-        return ray, True
-
-    def _describe(self, where: str) -> None:
-        self.workers = max(1, int(self._ray.cluster_resources().get("CPU", 1)))
-        from uarm_tui.numbers import plural
-
-        self.cluster = f"{where}, {plural(self.workers, 'CPU')}"
+        return self.connection.connect()
 
     def close(self) -> None:
         """Shut down a Ray this executor started (a no-op otherwise, and when never connected)."""
-        if self._ray is not None and self._owned:
-            self._ray.shutdown()
-        self._ray, self._owned = None, False
-        if self._watchdog is not None:
-            from uarm_tui.sweep import watchdog
-
-            watchdog.stop(self._watchdog)
-            self._watchdog = None
+        self.connection.close()
 
     def results(self, runs: Sequence[Run], stop: Stop) -> Iterator[tuple[Run, Outcome]]:
         ray, _ = self.connect()

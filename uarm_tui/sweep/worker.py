@@ -85,7 +85,7 @@ def ignore_sigint() -> None:
 
 def pool_worker_init() -> None:
     """A pool worker: Ctrl-C left to the sweep, and it ends when its parent does (a killed sweep)."""
-    from uarm_tui.sweep.lifeline import die_with_parent
+    from uarm_tui.hosting.lifeline import die_with_parent
 
     ignore_sigint()
     die_with_parent()

@@ -8,7 +8,9 @@ one run: one table or network, one episode count, one stopping rule, one CSV.
 
 - :mod:`.messages`: what travels between them (assignments, played episodes).
 - :mod:`.actor`: one actor, independent of how it is hosted.
-- :mod:`.local`: actors as local processes; :mod:`.ray_actors`: as Ray actors.
+- :mod:`.host`: what both hosts share (request and reply bytes, :class:`~.host.ActorHost`);
+  :mod:`.local`: actors as local processes; :mod:`.ray_actors`: as Ray actors
+  (both start processes through :mod:`uarm_tui.hosting`).
 - :mod:`.driver`: the learner's side (rounds or async), used by the trainer.
 
 ``actors = 1`` is the serial run: the learner plays its own episodes, as it always has.

@@ -278,7 +278,7 @@ class ActorDriver:
                     out.append((batch.actor, batch.simulated))
 
     def _dispatch_round(self) -> None:
-        from uarm_tui.learn.actors.local import request
+        from uarm_tui.learn.actors.host import request
 
         if self.pool is None:
             self._start_pool()
@@ -319,7 +319,7 @@ class ActorDriver:
             self.pending.extend(b.played)
 
     def _async_step(self) -> None:
-        from uarm_tui.learn.actors.local import request
+        from uarm_tui.learn.actors.host import request
 
         if self.pool is None:
             self._start_pool()

@@ -29,7 +29,7 @@ import time
 from typing import Any, Callable
 
 from uarm_tui.learn.actors.driver import ActorStats
-from uarm_tui.learn.actors.local import MAX_RESTARTS, READY_SECONDS, ActorLost
+from uarm_tui.learn.actors.host import MAX_RESTARTS, READY_SECONDS, ActorLost
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment
 from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, exploring_start, reset_seed, run_episode
 from uarm_tui.learn.shared_table import SharedSegment
@@ -37,7 +37,7 @@ from uarm_tui.sim.interface import SharingEnv
 
 AHEAD = 2  # episode numbers queued at each child (one playing, one waiting): it never waits for the parent
 WINDOW_PER_ACTOR = 16  # numbers handed out beyond the next one to count, per actor-learner
-PRELOAD = ["uarm_tui.sweep.forkserver_lifeline", "uarm_tui.learn.actors.hogwild", "uarm_tui.sim.factory"]
+PRELOAD = ["uarm_tui.hosting.forkserver_lifeline", "uarm_tui.learn.actors.hogwild", "uarm_tui.sim.factory"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -80,7 +80,7 @@ def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int) -> None:
     from uarm_tui.learn.actors.shares import child_share
     from uarm_tui.learn.agents import make_agent
     from uarm_tui.sim.factory import make_env
-    from uarm_tui.sweep.lifeline import die_with_parent
+    from uarm_tui.hosting.lifeline import die_with_parent
 
     die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -241,7 +241,7 @@ class HogwildDriver:
     # --- the children ----------------------------------------------------------------
     def _start(self) -> None:
         from uarm_tui.learn.actors.shares import share_of
-        from uarm_tui.subprocesses import worker_context
+        from uarm_tui.hosting.processes import worker_context
 
         t = self.trainer
         self.shared = share_of(t.agent)

@@ -12,24 +12,20 @@ replayed request gives the same episodes.
 
 from __future__ import annotations
 
-import dataclasses
-import pickle
 import signal
 from typing import Any, Callable
 
-from uarm_tui.errors import UarmError
-from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch, Restore
-from uarm_tui.settings import one_line
+from uarm_tui.hosting.processes import LIFELINE
+from uarm_tui.learn.actors.host import READY_SECONDS, ActorHost, ActorLost, answer
+from uarm_tui.learn.actors.messages import ActorSpec, Batch, Restore
 
-ACTOR_PRELOAD = ["uarm_tui.sweep.forkserver_lifeline", "uarm_tui.learn.actors.actor", "uarm_tui.sim.factory"]
-MAX_RESTARTS = 10  # restarts of one actor in one run before the run gives up
-READY_SECONDS = 120.0  # an actor that has not started by then is not going to
+ACTOR_PRELOAD = [LIFELINE, "uarm_tui.learn.actors.actor", "uarm_tui.sim.factory"]
 
 
 def _serve(conn: Any, spec: ActorSpec, values: Any, restore: Restore | None = None) -> None:
     """A process's whole life: build the actor, then answer requests until told to stop."""
+    from uarm_tui.hosting.lifeline import die_with_parent
     from uarm_tui.learn.actors.actor import Actor
-    from uarm_tui.sweep.lifeline import die_with_parent
 
     die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
@@ -45,67 +41,6 @@ def _serve(conn: Any, spec: ActorSpec, values: Any, restore: Restore | None = No
         conn.send_bytes(answer(actor, data))
 
 
-def answer(actor: Any, data: bytes) -> bytes:
-    """An actor's reply to a request made by :func:`request`: its pickled :class:`Batch`
-    (the same for every host: a local process, a Ray actor), or :class:`ActorFailed`."""
-    published, assignments = pickle.loads(data)
-    publication = pickle.loads(published) if published else None
-    try:
-        reply: Any = actor.serve(publication, assignments)
-    except Exception as exc:  # a bug, not a loss: say it once, do not start the actor again
-        reply = ActorFailed(actor.index, f"{type(exc).__name__}: {exc}")
-    return pickle.dumps(reply, protocol=pickle.HIGHEST_PROTOCOL)
-
-
-@dataclasses.dataclass(frozen=True)
-class ActorFailed:
-    """An actor's reply when playing raised: the learner stops the run with it, in one line."""
-
-    actor: int
-    problem: str
-
-    def error(self) -> UarmError:
-        return UarmError(f"actor {self.actor} failed: {one_line(self.problem)}")
-
-
-class ActorLost(UarmError):
-    """An actor could not be started again (``MAX_RESTARTS``), or not at all: the run stops, in one line."""
-
-
-class ActorHost:
-    """What every host of actors (local processes, Ray actors) keeps per actor and does
-    the same way: each actor's request in flight (resent after a loss), its
-    :class:`Restore` (what a restart needs beyond ``full()``, taken from its replies),
-    the losses counted against :data:`MAX_RESTARTS`, and the reading of a reply."""
-
-    where = ""
-
-    def __init__(self, specs: list[ActorSpec], full: Callable[[], Any]) -> None:
-        self.specs = specs
-        self.full = full
-        self.n = len(specs)
-        self.restarts = 0
-        self._restarts = [0] * self.n
-        self._last: list[bytes | None] = [None] * self.n
-        self._restore = [Restore() for _ in range(self.n)]
-
-    def _count_loss(self, i: int) -> None:
-        """Count a loss of actor ``i``: past MAX_RESTARTS the run stops, in one line."""
-        self._restarts[i] += 1
-        self.restarts += 1
-        if self._restarts[i] > MAX_RESTARTS:
-            raise ActorLost(f"actor {i} was lost {self._restarts[i]} times")
-
-    def _reply(self, i: int, data: bytes) -> Batch:
-        """Actor ``i``'s pickled reply (our own actor's, see :func:`answer`) as a Batch."""
-        batch = pickle.loads(data)
-        self._last[i] = None
-        if isinstance(batch, ActorFailed):
-            raise batch.error()
-        self._restore[i].take(batch)
-        return batch
-
-
 class LocalActors(ActorHost):
     """N actor processes. ``submit(i, publication, assignments)`` sends a request;
     ``collect(i)`` waits for its :class:`Batch`; ``ready()`` lists actors whose
@@ -114,7 +49,7 @@ class LocalActors(ActorHost):
     where = "local processes"
 
     def __init__(self, specs: list[ActorSpec], full: Callable[[], Any]) -> None:
-        from uarm_tui.subprocesses import worker_context
+        from uarm_tui.hosting.processes import worker_context
 
         # a network's actors fork from a server that has imported torch already (2 s each otherwise)
         torch = ["uarm_tui.learn.function_values", "torch"] if specs and specs[0].agent == "dqn" else []
@@ -213,9 +148,3 @@ class LocalActors(ActorHost):
                 proc.join(2)
         for conn in self._conns:
             conn.close()
-
-
-def request(publication: bytes, assignments: list[Assignment]) -> bytes:
-    """A request: a pickled :class:`Publication` (the same bytes for every actor of a
-    round) and the actor's own assignments."""
-    return pickle.dumps((publication, assignments), protocol=pickle.HIGHEST_PROTOCOL)

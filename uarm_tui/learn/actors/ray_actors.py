@@ -4,10 +4,10 @@ running cluster (``auto``, ``HOST:PORT``) or through the Ray Client (``ray://HOS
 The pool protocol of :class:`~uarm_tui.learn.actors.local.LocalActors`, so the
 learner (this process) cannot tell them apart: each Ray actor holds one
 :class:`~uarm_tui.learn.actors.actor.Actor` and answers the same request bytes
-(:func:`~uarm_tui.learn.actors.local.answer`), so a seed gives the same table on
-Ray as on local processes. Ray is reached as sweeps reach it
-(:class:`~uarm_tui.sweep.executors.RayExecutor`: the same addresses, one-line
-errors and, for a local Ray, the watchdog).
+(:func:`~uarm_tui.learn.actors.host.answer`), so a seed gives the same table on
+Ray as on local processes. Ray is reached as sweeps reach it, through
+:class:`~uarm_tui.hosting.ray_connection.RayConnection` (the same addresses,
+one-line errors and, for a local Ray, the watchdog).
 
 Each actor asks Ray for one CPU: it plays episodes without pause, so on a
 cluster Ray spreads the actors one core each. The learner is not a Ray task and
@@ -32,7 +32,8 @@ import signal
 from typing import Any, Callable
 
 from uarm_tui.errors import UarmError
-from uarm_tui.learn.actors.local import READY_SECONDS, ActorHost, ActorLost, answer
+from uarm_tui.hosting.ray_connection import LOCAL_RAY, RayConnection, import_ray
+from uarm_tui.learn.actors.host import READY_SECONDS, ActorHost, ActorLost, answer
 from uarm_tui.learn.actors.messages import ActorSpec, Batch, Restore
 
 ACTOR_CPUS = 1  # Ray CPUs per actor (see the module's docstring)
@@ -42,8 +43,6 @@ def ray_pool(address: str) -> Callable[[list[ActorSpec], Callable[[], Any]], "Ra
     """A pool factory for :meth:`~uarm_tui.learn.run.TrainingRun.host_actors`. Ray (and,
     for ``ray://``, its client) must be importable now: refused in one line before any
     file is written. Ray itself is reached when the actors start."""
-    from uarm_tui.sweep.executors import import_ray
-
     import_ray(address)
 
     def factory(specs: list[ActorSpec], full: Callable[[], Any]) -> RayActors:
@@ -75,15 +74,13 @@ class RayActors(ActorHost):
     """N Ray actors; the learner stays in the calling process. ``address``: ``"local"``
     (a new local Ray of our own), ``"auto"``, ``HOST:PORT`` or ``ray://HOST:PORT``."""
 
-    def __init__(self, specs: list[ActorSpec], full: Callable[[], Any], address: str = "local") -> None:
-        from uarm_tui.sweep.executors import LOCAL_RAY, RayExecutor
-
+    def __init__(self, specs: list[ActorSpec], full: Callable[[], Any], address: str = LOCAL_RAY) -> None:
         super().__init__(specs, full)
         self._actors: list[Any] = [None] * self.n
         self._pids: list[int] = [0] * self.n
         self._refs: list[Any] = [None] * self.n  # each actor's reply in flight
         local = address == LOCAL_RAY
-        self._connection = RayExecutor(
+        self._connection = RayConnection(
             None if local else address, num_cpus=max(os.cpu_count() or 1, self.n) if local else None, purpose="these actors",
         )
         ray, _ = self._connection.connect()
@@ -130,7 +127,7 @@ class RayActors(ActorHost):
             pass
 
     def submit(self, i: int, request: bytes) -> None:
-        """Send actor ``i`` a request made by :func:`~uarm_tui.learn.actors.local.request`."""
+        """Send actor ``i`` a request made by :func:`~uarm_tui.learn.actors.host.request`."""
         self._last[i] = request
         self._refs[i] = self._actors[i].serve.remote(request)
 

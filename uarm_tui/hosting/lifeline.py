@@ -1,4 +1,4 @@
-"""Worker processes die with the sweep that started them.
+"""Worker processes die with the sweep (or the run) that started them.
 
 A sweep killed with SIGKILL cannot clean up; without this, its pool's idle
 workers (blocked on a queue whose other end they also hold) and the fork server

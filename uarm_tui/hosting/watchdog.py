@@ -1,9 +1,9 @@
-"""A local Ray's processes die with the sweep that started them.
+"""A local Ray's processes die with the sweep (or the run) that started them.
 
 ``PR_SET_PDEATHSIG`` (see ``lifeline``) needs a hook in each process, and Ray
 starts its own (GCS, raylet, its agents, its workers). After a ``SIGKILL`` of
 the sweep, the raylet's agents were left running. So for a local Ray of its
-own, the sweep starts this watchdog (``python -m uarm_tui.sweep.watchdog PID``,
+own, the sweep starts this watchdog (``python -m uarm_tui.hosting.watchdog PID``,
 in a session of its own so that a Ctrl-C does not reach it): it notes the
 sweep's process tree twice a second and, once the sweep is gone, kills what
 is left of that tree (each process only if its start time still matches, so a
@@ -72,7 +72,7 @@ def start(driver: int) -> object | None:
         return None
     import subprocess
 
-    return subprocess.Popen([sys.executable, "-m", "uarm_tui.sweep.watchdog", str(driver)],
+    return subprocess.Popen([sys.executable, "-m", "uarm_tui.hosting.watchdog", str(driver)],
                             start_new_session=True, stdin=subprocess.DEVNULL,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
 
