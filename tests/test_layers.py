@@ -355,6 +355,19 @@ def test_no_import_goes_up_a_floor_or_sideways():
     assert upward_arrows(graph) == []
 
 
+def test_the_architecture_map_lists_the_floors_as_the_test_does():
+    """docs/architecture.md's "Floors of the package" paragraph: the same floors, in order."""
+    import re
+
+    text = (PACKAGE.parent / "docs" / "architecture.md").read_text(encoding="utf-8")
+    paragraph = text.split("**Floors of the package.**", 1)[1].split("\n\n", 1)[0]
+    listed = " ".join(paragraph.split("(lowest first):", 1)[1].split("(`FLOORS`", 1)[0].split())
+    documented = tuple(
+        tuple("uarm_tui" if n == "__init__" else n for n in re.findall(r"`(\w+)`", floor)) for floor in listed.split(" · ")
+    )
+    assert documented == FLOORS
+
+
 def test_learn_imports_nothing_from_sweep_ui_or_commands():
     """A run's actors start their processes through ``hosting``, not through a sweep's machinery."""
     def bad(module, names, top):
