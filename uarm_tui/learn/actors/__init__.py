@@ -12,6 +12,8 @@ one run: one table or network, one episode count, one stopping rule, one CSV.
   :mod:`.local`: actors as local processes; :mod:`.ray_actors`: as Ray actors
   (both start processes through :mod:`uarm_tui.hosting`).
 - :mod:`.driver`: the learner's side (rounds or async), used by the trainer.
+- :mod:`.hogwild`: actor-learners on one shared table or network (no central
+  learner); :mod:`.shares`: what each kind of values shares.
 
 ``actors = 1`` is the serial run: the learner plays its own episodes, as it always has.
 """
