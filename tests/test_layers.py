@@ -336,7 +336,11 @@ def upward_arrows(graph: dict[str, set[str]]) -> list[str]:
 
 def test_every_package_has_a_floor():
     tops = {package_of(m) for m in import_graph()}
-    assert tops == {name for names in FLOORS for name in names}
+    floors = {name for names in FLOORS for name in names}
+    assert tops == floors, (
+        f"without a floor: {sorted(tops - floors)}; gone: {sorted(floors - tops)}: "
+        "FLOORS here and the floors paragraph of docs/architecture.md name every package and top-level module"
+    )
 
 
 def test_the_floor_rule_catches_an_arrow_up_or_sideways():
