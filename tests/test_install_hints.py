@@ -41,7 +41,7 @@ def test_no_module_spells_an_install_command_of_its_own():
 def test_each_missing_extra_is_named_with_both_installs(monkeypatch):
     from uarm_tui.learn.function_values import INSTALL_HINT as DEEP
     from uarm_tui.robot.serial_link import INSTALL_HINT as ROBOT
-    from uarm_tui.sweep.executors import RAY_CLIENT_INSTALL, RAY_INSTALL
+    from uarm_tui.hosting.ray_connection import RAY_CLIENT_INSTALL, RAY_INSTALL
     from uarm_tui.sweep.figures import PLOT_INSTALL
 
     for text, extra in ((DEEP, "deep"), (ROBOT, "robot"), (RAY_INSTALL, "ray"), (RAY_CLIENT_INSTALL, "ray"),
