@@ -91,13 +91,13 @@ def host_actors(run_: Any, ray: str | None) -> None:
     """``--ray [ADDRESS]``: the run's actors become Ray actors (refused without actors, or without Ray)."""
     if ray is None:
         return
+    if run_.learn.actor_mode == "hogwild":  # actor-learners around a parameter server (--actors 1 too)
+        from uarm_tui.learn.actors.ray_hogwild import host_on_ray
+
+        host_on_ray(run_, ray)
+        return
     if run_.learn.actors < 2:
         raise UarmError("--ray runs the actors on Ray: give --actors 2 or more (or [learn] actors)")
-    if run_.learn.actor_mode == "hogwild":
-        raise UarmError(
-            "--ray with --hogwild: actor-learners share one table in this machine's memory; "
-            "on Ray use the rounds or async mode (a parameter server for actor-learners is not built yet)"
-        )
     from uarm_tui.learn.actors.ray_actors import ray_pool
 
     run_.host_actors(ray_pool(ray))

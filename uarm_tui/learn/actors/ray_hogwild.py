@@ -1,0 +1,494 @@
+"""Actor-learners beyond one machine (``train --hogwild --actors N --ray [ADDRESS]``):
+Gorila's parameter server (Nair et al. 2015), on Ray.
+
+N Ray actors each hold a simulator, a learner and a local copy of the Q-table.
+An actor-learner plays ``[learn] publish_every`` (K) episodes at a time on its copy,
+learning as it plays (as the hogwild actor-learners do), and returns the episodes'
+results with its *push*: for each row it touched, the row now and the row as it was
+at its last pull. The parameter server adds the differences to the global table and
+answers with the rows that changed since that actor-learner's last pull (the *pull*,
+sent with its next K episodes).
+
+The parameter server is the run's own process, not a Ray actor of its own: the run's
+process must hear of every episode anyway (the CSV in episode order, the stopping
+rule), so the push rides on the episodes' reply and the pull on the next request:
+one round trip per K episodes, where a separate server costs two (actor to server,
+actor to the run) and the stopping rule would have to pull the values it checks
+after every episode. What the server does is the same either way
+(:class:`ParameterServer`); ``bench/bench_hogwild_ray.py`` measures both hops.
+
+The merge is exact for one actor-learner: a value nobody else changed since the
+pull is set to the pushed value (not added to: ``g + (new - g)`` need not be
+``new`` in floating point), so ``--actors 1`` with ``publish_every = 1`` is the
+serial run byte for byte. With N > 1, each pair gets every actor-learner's
+difference, as a Gorila server sums gradients.
+
+Episode numbers, seeds and exploration rates are handed out by the run's process
+(as :mod:`~uarm_tui.learn.actors.hogwild` does); it counts episodes in number order
+and checks the stopping rule on the server's values after each, as a serial run.
+A killed Ray actor is started again (from the server's values) and the K episodes
+it held are played again: nothing of a batch is merged before its reply, so nothing
+is half in the table. At a stop, batches still out are dropped (their actors are
+killed); batches that came back early (numbers past the stop) are in the table
+but not in the CSV, at most N - 1 batches.
+"""
+
+from __future__ import annotations
+
+import collections
+import dataclasses
+import os
+import pickle
+import random
+import signal
+import time
+from typing import Any, Callable
+
+import numpy as np
+
+from uarm_tui.errors import UarmError
+from uarm_tui.learn.actors.driver import ActorStats
+from uarm_tui.learn.actors.local import MAX_RESTARTS, READY_SECONDS, ActorLost
+from uarm_tui.learn.actors.messages import ActorSpec, Assignment
+from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, exploring_start, reset_seed, run_episode
+from uarm_tui.learn.qtable import QTable
+from uarm_tui.sim.interface import SharingEnv
+
+ACTOR_CPUS = 1  # Ray CPUs per actor-learner: it plays without pause
+WINDOW_BATCHES = 4  # numbers handed out at most this many batches per actor-learner past the next one to count
+
+
+# --- what travels -------------------------------------------------------------------------------
+@dataclasses.dataclass(frozen=True)
+class Rows:
+    """Rows of a Q-table as arrays: ``states`` (int64), ``values`` (float64, one row per
+    state) and, for a push, ``base``: the rows as last pulled (what the difference is from)."""
+
+    states: np.ndarray
+    values: np.ndarray
+    base: np.ndarray | None = None
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.states.nbytes + self.values.nbytes + (0 if self.base is None else self.base.nbytes))
+
+    def __len__(self) -> int:
+        return len(self.states)
+
+
+def rows_of(payload: dict[int, list[float]], n_actions: int, base: dict[int, list[float]] | None = None) -> Rows:
+    states = sorted(payload)
+    values = np.array([payload[s] for s in states], dtype="<f8").reshape(len(states), n_actions)
+    b = None if base is None else np.array([base[s] for s in states], dtype="<f8").reshape(len(states), n_actions)
+    return Rows(np.array(states, dtype="<i8"), values, b)
+
+
+@dataclasses.dataclass(frozen=True)
+class Reply:
+    """An actor-learner's answer to K episodes: their results in order, its push, and the
+    work it took (CPU and wall seconds, physics, simulated transitions for the others)."""
+
+    results: list[EpisodeResult]
+    push: Rows
+    cpu: float
+    busy: float
+    physics: int
+    simulated: bytes = b""
+    duplicated: int = 0
+
+
+# --- the parameter server -----------------------------------------------------------------------
+class ParameterServer:
+    """The global table, and per actor-learner the rows changed since its last pull."""
+
+    def __init__(self, table: QTable, n: int) -> None:
+        self.table = table
+        self._changed: list[set[int]] = [set() for _ in range(n)]
+
+    def merge(self, actor: int, push: Rows) -> None:
+        """Add ``push``'s differences (a value nobody changed since the pull: set exactly)."""
+        rows, q_init, n_actions = self.table.rows, self.table.q_init, self.table.n_actions
+        others = [c for j, c in enumerate(self._changed) if j != actor]
+        mine = self._changed[actor]
+        for s, new, base in zip(push.states.tolist(), push.values.tolist(), push.base.tolist()):  # type: ignore[union-attr]
+            g = rows.get(s)
+            if g is None:
+                g = rows[s] = [q_init] * n_actions
+            for a in range(n_actions):
+                if g[a] == base[a]:
+                    g[a] = new[a]
+                elif new[a] != base[a]:
+                    g[a] += new[a] - base[a]
+            for c in others:
+                c.add(s)
+            if g != new:  # someone else's difference is in it: the pusher hears of the sum
+                mine.add(s)
+
+    def pull(self, actor: int) -> Rows:
+        """The rows changed since ``actor``'s last pull (then none are)."""
+        changed = self._changed[actor]
+        payload = self.table.published(changed)
+        changed.clear()
+        return rows_of(payload, self.table.n_actions)
+
+    def restarted(self, actor: int) -> None:
+        """``actor`` starts again from the whole table: it lacks nothing."""
+        self._changed[actor].clear()
+
+
+# --- an actor-learner -----------------------------------------------------------------------------
+class TrackedQTable(QTable):
+    """A plain Q-table that notes every row handed out for writing (what a push sends)."""
+
+    def __init__(self, n_states: int, n_actions: int, q_init: float) -> None:
+        super().__init__(n_states, n_actions, q_init)
+        self.touched: set[int] = set()
+
+    def row(self, obs: int) -> list[float]:
+        self.touched.add(obs)
+        return super().row(obs)
+
+
+class RayActorLearner:
+    """One Ray actor: a simulator, a learner and its copy of the table (``base``: the
+    copy as last pulled or pushed, what the next push's differences are from)."""
+
+    def __init__(self, spec: ActorSpec, shape: tuple[int, int, float], values: dict[int, list[float]]) -> None:
+        from uarm_tui.learn.agents import make_agent
+        from uarm_tui.sim.factory import make_env
+
+        try:
+            signal.signal(signal.SIGINT, signal.SIG_IGN)  # the run's process decides what a Ctrl-C means
+        except ValueError:  # not the worker's main thread
+            pass
+        self.index = spec.index
+        self.env = make_env(spec.scene)
+        self.sharing = spec.share_simulated and isinstance(self.env, SharingEnv)
+        if self.sharing:
+            self.env.share_simulated()  # type: ignore[attr-defined]
+        self.table = TrackedQTable(*shape)
+        self.table.rows = {s: list(r) for s, r in values.items()}
+        self.base = {s: list(r) for s, r in values.items()}
+        self.agent = make_agent(spec.agent, self.table, spec.learn, self.env, spec.seed)
+
+    def pid(self) -> int:
+        return os.getpid()
+
+    def play(self, assignments: list[Assignment], pull: Rows, simulated: list[bytes]) -> Reply:
+        """Take the pull, play the episodes learning on the copy, and push what changed."""
+        started, cpu = time.perf_counter(), time.process_time()
+        rows = self.table.rows
+        for s, v in zip(pull.states.tolist(), pull.values.tolist()):
+            rows[s] = v
+            self.base[s] = list(v)
+        duplicated = 0
+        for blob in simulated if self.sharing else ():
+            entries = pickle.loads(blob)  # from the run's process, which had them from another actor-learner
+            duplicated += len(entries) - self.env.add_simulated(entries)  # type: ignore[attr-defined]
+        physics = int(getattr(self.env, "simulated_count", 0))
+        results = []
+        for a in assignments:
+            r = run_episode(
+                self.env, self.agent, a.episode, a.epsilon, random.Random(a.seed), record=a.record,
+                reset_seed=a.reset_seed, gripper=a.gripper,
+            )
+            if r.steps is not None:
+                r = dataclasses.replace(r, steps=tuple(r.steps))
+            results.append(dataclasses.replace(r, actor=self.index))
+        self.agent.flush()  # a deferred update (SARSA's) belongs in this push, as begin_episode would apply it
+        push = self._push()
+        fresh = self.env.take_simulated() if self.sharing else []  # type: ignore[attr-defined]
+        blob = pickle.dumps(fresh, protocol=pickle.HIGHEST_PROTOCOL) if fresh else b""
+        physics = int(getattr(self.env, "simulated_count", 0)) - physics
+        return Reply(results, push, time.process_time() - cpu, time.perf_counter() - started, physics, blob, duplicated)
+
+    def _push(self) -> Rows:
+        t = self.table
+        blank = [t.q_init] * t.n_actions
+        new: dict[int, list[float]] = {}
+        base: dict[int, list[float]] = {}
+        for s in t.touched:
+            row, was = t.rows[s], self.base.get(s)
+            if was is None or row != was:  # a new row is news even at q_init: the saved table lists it
+                new[s], base[s] = row, blank if was is None else was
+                self.base[s] = list(row)
+        t.touched = set()
+        return rows_of(new, t.n_actions, base)
+
+
+# --- the run's process --------------------------------------------------------------------------
+@dataclasses.dataclass
+class ServerStats(ActorStats):
+    """The actor-learners' counts, with the parameter server's message costs."""
+
+    round_trips: int = 0
+    push_bytes: int = 0
+    pull_bytes: int = 0
+    pushed_rows: int = 0
+    pulled_rows: int = 0
+    round_trip_seconds: float = 0.0  # submit to reply taken, summed (wall: includes the actors' play)
+    server_cpu: float = 0.0  # the run's process's CPU merging, pulling and handing out
+
+    def report(self, wall: float) -> dict[str, Any]:
+        out = super().report(wall)
+        n = self.round_trips or 1
+        out["parameter_server"] = {
+            "round_trips": self.round_trips, "push_bytes": self.push_bytes, "pull_bytes": self.pull_bytes,
+            "bytes_per_push": round(self.push_bytes / n, 1), "bytes_per_pull": round(self.pull_bytes / n, 1),
+            "rows_per_push": round(self.pushed_rows / n, 2), "rows_per_pull": round(self.pulled_rows / n, 2),
+            "overhead_ms_per_round_trip": round(1000 * max(0.0, self.round_trip_seconds - self.busy_seconds) / n, 3),
+            "server_cpu_ms_per_round_trip": round(1000 * self.server_cpu / n, 3),
+        }
+        return out
+
+
+def host_on_ray(run_: Any, address: str) -> None:
+    """``--hogwild --ray [ADDRESS]``: the run's actor-learners become Ray actors around a
+    parameter server in this process. Ray must be importable now (one line otherwise)."""
+    from uarm_tui.sweep.executors import import_ray
+
+    import_ray(address)
+    run_.trainer.actors = RayHogwildDriver(run_.trainer, address)
+
+
+class RayHogwildDriver:
+    """Owned by a :class:`~uarm_tui.learn.trainer.Trainer` with ``actor_mode = "hogwild"``
+    on Ray: the calls of :class:`~uarm_tui.learn.actors.hogwild.HogwildDriver`."""
+
+    round_done = True  # every episode counted is wholly in the table: a Ctrl-C may stop at any one
+    share_simulated = True  # actor-learners hand each other what they simulate, through this process
+
+    def __init__(self, trainer: Any, address: str = "local") -> None:
+        self.trainer = trainer
+        learn = trainer.learn
+        self.n = learn.actors
+        self.k = learn.publish_every
+        self.address = address
+        self.limit = learn.max_episodes
+        self.record: Callable[[int], bool] | None = None
+        self.pool_factory = None
+        self.stats = ServerStats(self.n, where="Ray actor-learners", per_actor=[0] * self.n, hogwild=True)
+        self.server: ParameterServer | None = None
+        self._ray: Any = None
+        self._connection: Any = None
+        self._remote: Any = None
+        self._actors: list[Any] = []
+        self._pids: list[int] = []
+        self._refs: list[Any] = []  # each actor-learner's reply in flight, or None
+        self._sent: list[float] = []  # when it was sent
+        self._held: list[list[int]] = []  # the numbers of its batch out
+        self._outbox: list[list[bytes]] = []
+        self._again: collections.deque[list[int]] = collections.deque()  # batches a lost actor held: handed out first
+        self._next = 0
+        self._done: dict[int, EpisodeResult] = {}
+        self._restarts = [0] * self.n
+
+    # --- what the trainer calls ------------------------------------------------------
+    def next_result(self, on_step: Callable[[StepRecord], None] | None = None) -> EpisodeResult | None:
+        """The next episode in number order (None: past the limit)."""
+        if self.server is None:
+            self._start()
+        k = self.trainer.progress.episodes + 1
+        if k > self.limit:
+            return None
+        while k not in self._done:
+            self._feed(k)
+            self._collect(k, 0.5)
+        r = self._done.pop(k)
+        self.stats.per_actor[r.actor or 0] += 1
+        if self.n == 1:
+            r = dataclasses.replace(r, actor=None)  # as a serial run logs it
+        if on_step is not None and r.steps is not None:
+            for s in r.steps:
+                on_step(s)
+        return r
+
+    def close(self) -> None:
+        """Drop the batches still out (kill their actors), shut down a Ray started here.
+        The global table is the trainer's own already."""
+        for i in range(len(self._actors)):
+            self._kill(i)
+        self._actors, self._refs = [], []
+        if self._connection is not None:
+            self._connection.close()
+            self._connection = None
+        self.stats.restarts = sum(self._restarts)
+        self._done.clear()
+        self._again.clear()
+
+    def pids(self) -> list[int]:
+        """Each actor-learner's process id (on its node), as it last started."""
+        return list(self._pids)
+
+    # --- starting ----------------------------------------------------------------------
+    def _start(self) -> None:
+        from uarm_tui.sweep.executors import LOCAL_RAY, RayExecutor
+
+        t = self.trainer
+        table = t.agent.values
+        if not isinstance(table, QTable):
+            raise UarmError(f"--hogwild --ray: {t.agent.name} keeps no Q-table")
+        self.server = ParameterServer(table, self.n)
+        self._next = t.progress.episodes + 1
+        started = time.perf_counter()
+        local = self.address == LOCAL_RAY
+        self._connection = RayExecutor(
+            None if local else self.address, num_cpus=max(os.cpu_count() or 1, self.n) if local else None,
+            purpose="these actor-learners",
+        )
+        ray, _ = self._connection.connect()
+        self._ray = ray
+        cpus = self._connection.workers
+        if cpus < self.n * ACTOR_CPUS:
+            raise UarmError(
+                f"--hogwild --actors {self.n} on Ray needs {self.n * ACTOR_CPUS} CPUs (one per actor-learner); "
+                f"{self._connection.cluster.rsplit(', ', 1)[0]} has {cpus}"
+            )
+        self.stats.where = f"Ray actor-learners around a parameter server in the run's process ({self._connection.cluster})"
+        self._remote = ray.remote(num_cpus=ACTOR_CPUS, max_restarts=0)(RayActorLearner)
+        self._actors = [None] * self.n
+        self._pids = [0] * self.n
+        self._refs = [None] * self.n
+        self._sent = [0.0] * self.n
+        self._held = [[] for _ in range(self.n)]
+        sharing = self.share_simulated and isinstance(t.env, SharingEnv)
+        self._outbox = [[] for _ in range(self.n)] if sharing else []
+        full = ray.put(table.published(None))
+        for i in range(self.n):
+            self._actors[i] = self._make(i, full)
+        self._await_ready(list(range(self.n)))
+        self.stats.wait_seconds += time.perf_counter() - started
+
+    def _make(self, i: int, full: Any) -> Any:
+        t = self.trainer
+        spec = ActorSpec(t.env.scene, t.learn, t.agent.name, t.seed, i, bool(self._outbox))
+        table = t.agent.values
+        return self._remote.remote(spec, (table.n_states, table.n_actions, table.q_init), full)
+
+    def _await_ready(self, which: list[int]) -> None:
+        ray = self._ray
+        for i in which:
+            while True:
+                try:
+                    self._pids[i] = ray.get(self._actors[i].pid.remote(), timeout=READY_SECONDS)
+                    break
+                except ray.exceptions.GetTimeoutError:
+                    raise ActorLost(f"Ray actor-learner {i} did not start in {READY_SECONDS:g} s") from None
+                except ray.exceptions.RayActorError:
+                    self._count_loss(i)
+                    self._kill(i)
+                    self._actors[i] = self._make(i, ray.put(self.trainer.agent.values.published(None)))
+
+    def _count_loss(self, i: int) -> None:
+        self._restarts[i] += 1
+        if self._restarts[i] > MAX_RESTARTS:
+            raise ActorLost(f"Ray actor-learner {i} was lost {self._restarts[i]} times")
+
+    def _kill(self, i: int) -> None:
+        try:
+            self._ray.kill(self._actors[i], no_restart=True)
+        except Exception:  # gone already, or its cluster is
+            pass
+
+    def _lost(self, i: int) -> None:
+        """Actor-learner ``i`` is gone: a new one from the server's values; its batch is played again."""
+        assert self.server is not None
+        self._count_loss(i)
+        if self._held[i]:
+            self._again.appendleft(self._held[i])
+        self._held[i], self._refs[i] = [], None
+        if self._outbox:
+            self._outbox[i] = []  # the new one's cache starts empty and fills as it plays
+        self._kill(i)
+        self.server.restarted(i)
+        self._actors[i] = self._make(i, self._ray.put(self.trainer.agent.values.published(None)))
+        self._await_ready([i])
+
+    # --- handing out and taking in ---------------------------------------------------------
+    def _assignment(self, episode: int, actor: int) -> Assignment:
+        t = self.trainer
+        return Assignment(
+            episode, t.learn.actor_epsilon_for(episode, actor), episode_seed(t.seed, episode),
+            None if t.layouts == 1 else reset_seed(t.seed, episode),
+            exploring_start(t.seed, episode, t.learn.exploring_starts, t.env.start_positions),
+            bool(self.record and self.record(episode)),
+        )
+
+    def _numbers(self, k: int) -> list[int]:
+        """The next batch to hand out (empty: at the limit, or the window is full)."""
+        if self._again:
+            return self._again.popleft()
+        hi = min(self.limit, k + WINDOW_BATCHES * self.n * self.k, self._next + self.k - 1)
+        if self._next > hi:
+            return []
+        out = list(range(self._next, hi + 1))
+        self._next = hi + 1
+        return out
+
+    def _submit(self, i: int, k: int) -> None:
+        assert self.server is not None
+        cpu = time.process_time()
+        numbers = self._numbers(k)
+        if numbers:
+            pull = self.server.pull(i)
+            known: list[bytes] = []
+            if self._outbox:
+                known, self._outbox[i] = self._outbox[i], []
+            assignments = [self._assignment(e, i) for e in numbers]
+            self._held[i] = numbers
+            self._sent[i] = time.perf_counter()
+            self._refs[i] = self._actors[i].play.remote(assignments, pull, known)
+            s = self.stats
+            s.pull_bytes += pull.nbytes
+            s.pulled_rows += len(pull)
+        self.stats.server_cpu += time.process_time() - cpu
+
+    def _feed(self, k: int) -> None:
+        for i in range(self.n):
+            if self._refs[i] is None:
+                self._submit(i, k)
+
+    def _collect(self, k: int, timeout: float) -> None:
+        """Take in every reply waiting (after at most ``timeout`` seconds); hand each its next batch."""
+        ray = self._ray
+        by_ref = {ref: i for i, ref in enumerate(self._refs) if ref is not None}
+        if not by_ref:
+            return
+        done, _ = ray.wait(list(by_ref), num_returns=1, timeout=timeout)
+        if done:
+            done, _ = ray.wait(list(by_ref), num_returns=len(by_ref), timeout=0)
+        for ref in done:
+            i = by_ref[ref]
+            try:
+                reply = ray.get(ref)
+            except ray.exceptions.RayActorError:
+                self._lost(i)
+                continue
+            self._take(i, reply)
+            self._submit(i, k)
+
+    def _take(self, i: int, reply: Reply) -> None:
+        assert self.server is not None
+        cpu = time.process_time()
+        s = self.stats
+        s.round_trips += 1
+        s.round_trip_seconds += time.perf_counter() - self._sent[i]
+        s.push_bytes += reply.push.nbytes
+        s.pushed_rows += len(reply.push)
+        self.server.merge(i, reply.push)
+        self._refs[i], self._held[i] = None, []
+        for r in reply.results:
+            self._done[r.episode] = r
+        s.played += len(reply.results)
+        s.cpu_seconds += reply.cpu
+        s.busy_seconds += reply.busy
+        s.physics += reply.physics
+        s.duplicated += reply.duplicated
+        s.rounds += 1
+        if reply.simulated and self._outbox:
+            entries = pickle.loads(reply.simulated)  # from our own actor-learner, over Ray
+            s.duplicated += len(entries) - self.trainer.env.add_simulated(entries)
+            for j, out in enumerate(self._outbox):
+                if j != i:
+                    out.append(reply.simulated)
+        s.server_cpu += time.process_time() - cpu
