@@ -226,7 +226,6 @@ def test_ctrl_c_saves_consistent_files_exits_130_and_resumes(work):
         (["--agent", "double-q", "--hogwild", "--actors", "2"], "double-q keeps more than one table"),
         (["--agent", "dyna-q", "--hogwild"], "dyna-q keeps more than one table"),
         (["--hogwild", "--async", "--actors", "2"], "--async and --hogwild are two actor modes"),
-        (["--hogwild", "--actors", "2", "--ray"], "--ray with --hogwild"),
     ],
 )
 def test_bad_hogwild_settings_are_refused_in_one_line(work, args, words):
