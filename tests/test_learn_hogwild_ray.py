@@ -208,3 +208,4 @@ def test_too_few_cpus_is_one_line(work, ray):
     rc, _, err = cli("train", "--seed", "0", "--hogwild", "--actors", "3", "--ray", "--no-replays", "--out-dir", "out")
     assert rc == 2 and "--hogwild --actors 3 on Ray needs 3 CPUs (one per actor-learner)" in err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not any(Path("out").iterdir())
