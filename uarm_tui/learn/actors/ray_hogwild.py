@@ -113,12 +113,16 @@ class ParameterServer:
         for s, new, base in zip(push.states.tolist(), push.values.tolist(), push.base.tolist()):  # type: ignore[union-attr]
             g = rows.get(s)
             if g is None:
-                g = rows[s] = [q_init] * n_actions
-            for a in range(n_actions):
-                if g[a] == base[a]:
-                    g[a] = new[a]
-                elif new[a] != base[a]:
-                    g[a] += new[a] - base[a]
+                g = [q_init] * n_actions
+            if g == base:  # nobody else changed the row (the common case): one list compare
+                g = rows[s] = new
+            else:
+                rows[s] = g
+                for a in range(n_actions):
+                    if g[a] == base[a]:
+                        g[a] = new[a]
+                    elif new[a] != base[a]:
+                        g[a] += new[a] - base[a]
             for c in others:
                 c.add(s)
             if g != new:  # someone else's difference is in it: the pusher hears of the sum
