@@ -14,6 +14,8 @@ costs, each from the run that used it:
   parameter server's merges and pulls, handing out, counting, the stopping rule's
   greedy check, the CSV and log rows), measured with ``time.process_time``;
 - ``server_ms``: the part of it spent merging pushes and making pulls, per round trip;
+- ``relay_ms``: the part spent taking in the transitions an actor-learner simulated and
+  passing them on to the others (only with ``--shared``; by default each simulates its own);
 - ``overhead_ms``: per round trip (one per K episodes), its wall time less the
   actor-learner's own wall time: Ray's messages and the wait for the run's process
   (wall: inflated when the machine is busy, so an upper bound);
@@ -24,9 +26,10 @@ costs, each from the run that used it:
 The model (printed at the end): with C cores, N = C - 1 actor-learners (the run's
 process has a core). An actor-learner makes an episode per ``actor_ms + overhead_ms / K``;
 the run's process can take an episode per ``parent_ms`` (which holds ``server_ms / K``).
-Episodes per second = min(N / (actor_ms + overhead_ms / K), 1 / parent_ms) x 1000,
-against 1000 / serial_ms for the serial run; and the bytes per second the run's
-process must take in and send out.
+Episodes per second = min(N / (actor_ms + overhead_ms / K), 1 / parent_ms(N)) x 1000,
+against 1000 / serial_ms for the serial run, where the server's share of parent_ms
+grows with N (each push is pulled by the N - 1 others: :func:`model`); and the bytes
+per second the run's process must take in and send out.
 """
 
 from __future__ import annotations
@@ -63,11 +66,14 @@ class Costs:
     actor_ms: float
     parent_ms: float
     server_ms: float
+    relay_ms: float
     overhead_ms: float
     push_bytes: float
     pull_bytes: float
     push_rows: float
     pull_rows: float
+    relay_bytes: float
+    table_rows: int  # rows in the table at the end: what a pull can hold at most
 
 
 def settings(args: argparse.Namespace, n: int, k: int) -> tuple[Any, Any]:
@@ -97,6 +103,7 @@ def measure(args: argparse.Namespace, n: int, k: int, out: Path) -> tuple[Costs,
     scene, learn = settings(args, n, k)
     run = TrainingRun(make_env(scene), RunState(learn, args.seed, "qlearning"))
     run.trainer.actors = driver = RayHogwildDriver(run.trainer, args.address)
+    driver.share_simulated = args.shared
     run.trainer.optima
     driver._start()  # Ray reached and the actor-learners started before the clock starts
     cpu = time.process_time()
@@ -106,8 +113,9 @@ def measure(args: argparse.Namespace, n: int, k: int, out: Path) -> tuple[Costs,
     trips = s.round_trips or 1
     costs = Costs(
         n, k, summary.episodes, 1000 * s.cpu_seconds / max(1, s.played), 1000 * parent / summary.episodes,
-        1000 * s.server_cpu / trips, 1000 * max(0.0, s.round_trip_seconds - s.busy_seconds) / trips,
-        s.push_bytes / trips, s.pull_bytes / trips, s.pushed_rows / trips, s.pulled_rows / trips,
+        1000 * s.server_cpu / trips, 1000 * s.relay_cpu / trips, 1000 * max(0.0, s.round_trip_seconds - s.busy_seconds) / trips,
+        s.push_bytes / trips, s.pull_bytes / trips, s.pushed_rows / trips, s.pulled_rows / trips, s.relay_bytes / trips,
+        len(run.values),
     )
     return costs, driver
 
@@ -153,14 +161,27 @@ def _push_of(table: Any, states: list[int]) -> Any:
 
 
 def model(c: Costs, serial: float, cores: int) -> dict[str, Any]:
+    """Episodes per second on ``cores`` cores from one run's costs (see the module's docstring).
+
+    The run's process's per-episode work is a fixed part (counting, the CSV, the greedy
+    check: ``parent_ms`` less ``server_ms / K``) and the server's, which grows with N:
+    a push's rows are merged once, and sent in the pulls of the N - 1 others, less what
+    they would pull anyway (``u``: the share measured at this run's N; 1 at N = 1); a
+    pull never holds more rows than the table has (``table_rows``)."""
     n = cores - 1
+    rows = max(c.push_rows, 1e-9)
+    u = min(1.0, c.pull_rows / (rows * (c.n - 1))) if c.n > 1 else 1.0
+    per_row = c.server_ms / (c.push_rows + c.pull_rows) if c.push_rows + c.pull_rows else 0.0
+    fixed = max(0.0, c.parent_ms - c.server_ms / c.k)
+    pulled = min(rows * u * (n - 1), float(c.table_rows))
+    parent = fixed + per_row * (rows + pulled) / c.k
     per_actor = c.actor_ms + c.overhead_ms / c.k
-    actors_rate = n / per_actor
-    parent_rate = 1 / c.parent_ms if c.parent_ms > 0 else float("inf")
+    actors_rate, parent_rate = n / per_actor, 1 / parent
     rate = min(actors_rate, parent_rate)
-    bytes_per_episode = (c.push_bytes + c.pull_bytes) / c.k  # pulls grow with N: measured at this N only
+    row_bytes = c.push_bytes / rows if c.push_rows else 0.0
+    bytes_per_episode = (c.push_bytes + row_bytes / 2 * pulled + c.relay_bytes) / c.k  # a pulled row has no base
     return {
-        "cores": cores, "actor_learners": n, "episodes_per_s": round(1000 * rate, 1),
+        "cores": cores, "actor_learners": n, "parent_ms_per_episode": round(parent, 4), "episodes_per_s": round(1000 * rate, 1),
         "speed_up": round(rate * serial, 2), "bound": "actor-learners" if actors_rate < parent_rate else "run's process",
         "MB_per_s_at_parent": round(1000 * rate * bytes_per_episode / 1e6, 2),
     }
@@ -175,6 +196,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--actors", type=int, nargs="+", default=[1, 2])
     p.add_argument("--publish-every", type=int, nargs="+", default=[1, 8, 64])
     p.add_argument("--reps", type=int, default=300, help="round trips timed to the Ray-actor parameter server")
+    p.add_argument("--shared", action="store_true", help="actor-learners hand each other what they simulate, through the run's process")
     p.add_argument("--json", action="store_true")
     args = p.parse_args(argv)
     import logging
@@ -200,9 +222,9 @@ def main(argv: list[str] | None = None) -> int:
                 rows.append(costs)
                 print(json.dumps(dataclasses.asdict(costs)) if args.json else
                       f"N={n} K={k}: actor {costs.actor_ms:.4f} ms/ep, parent {costs.parent_ms:.4f} ms/ep "
-                      f"(server {costs.server_ms:.3f} ms/trip), overhead {costs.overhead_ms:.2f} ms/trip, "
+                      f"(server {costs.server_ms:.3f}, relay {costs.relay_ms:.3f} ms/trip), overhead {costs.overhead_ms:.2f} ms/trip, "
                       f"push {costs.push_bytes:,.0f} B ({costs.push_rows:.1f} rows), pull {costs.pull_bytes:,.0f} B "
-                      f"({costs.pull_rows:.1f} rows)")
+                      f"({costs.pull_rows:.1f} rows), relayed transitions {costs.relay_bytes:,.0f} B; table {costs.table_rows:,} rows")
         print(f"a parameter server as a Ray actor of its own: {hop:.3f} ms per push and pull (one more hop per round trip)")
         print("model (C cores, C - 1 actor-learners; costs from the largest N measured):")
         top = max(c.n for c in rows)

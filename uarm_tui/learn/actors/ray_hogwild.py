@@ -106,27 +106,23 @@ class ParameterServer:
         self._changed: list[set[int]] = [set() for _ in range(n)]
 
     def merge(self, actor: int, push: Rows) -> None:
-        """Add ``push``'s differences (a value nobody changed since the pull: set exactly)."""
-        rows, q_init, n_actions = self.table.rows, self.table.q_init, self.table.n_actions
-        others = [c for j, c in enumerate(self._changed) if j != actor]
-        mine = self._changed[actor]
-        for s, new, base in zip(push.states.tolist(), push.values.tolist(), push.base.tolist()):  # type: ignore[union-attr]
-            g = rows.get(s)
-            if g is None:
-                g = [q_init] * n_actions
-            if g == base:  # nobody else changed the row (the common case): one list compare
-                g = rows[s] = new
-            else:
-                rows[s] = g
-                for a in range(n_actions):
-                    if g[a] == base[a]:
-                        g[a] = new[a]
-                    elif new[a] != base[a]:
-                        g[a] += new[a] - base[a]
-            for c in others:
-                c.add(s)
-            if g != new:  # someone else's difference is in it: the pusher hears of the sum
-                mine.add(s)
+        """Add ``push``'s differences (a value nobody changed since the pull: set exactly).
+        In arrays: per row, the cost of a few list-to-array copies, not of a Python loop per pair."""
+        if not len(push):
+            return
+        rows, blank = self.table.rows, [self.table.q_init] * self.table.n_actions
+        states = push.states.tolist()
+        g = np.array([rows.get(s, blank) for s in states], dtype="<f8").reshape(push.values.shape)
+        new, base = push.values, push.base
+        assert base is not None
+        merged = np.where(new == base, g, np.where(g == base, new, g + (new - base)))
+        for s, row in zip(states, merged.tolist()):
+            rows[s] = row
+        for j, c in enumerate(self._changed):
+            if j != actor:
+                c.update(states)
+        # someone else's difference is in it: the pusher hears of the sum
+        self._changed[actor].update(push.states[np.any(merged != new, axis=1)].tolist())
 
     def pull(self, actor: int) -> Rows:
         """The rows changed since ``actor``'s last pull (then none are)."""
@@ -232,6 +228,8 @@ class ServerStats(ActorStats):
     pulled_rows: int = 0
     round_trip_seconds: float = 0.0  # submit to reply taken, summed (wall: includes the actors' play)
     server_cpu: float = 0.0  # the run's process's CPU merging, pulling and handing out
+    relay_cpu: float = 0.0  # its CPU taking in simulated transitions and passing them on (share_simulated)
+    relay_bytes: int = 0  # those transitions' bytes, in and out
 
     def report(self, wall: float) -> dict[str, Any]:
         out = super().report(wall)
@@ -242,6 +240,8 @@ class ServerStats(ActorStats):
             "rows_per_push": round(self.pushed_rows / n, 2), "rows_per_pull": round(self.pulled_rows / n, 2),
             "overhead_ms_per_round_trip": round(1000 * max(0.0, self.round_trip_seconds - self.busy_seconds) / n, 3),
             "server_cpu_ms_per_round_trip": round(1000 * self.server_cpu / n, 3),
+            "relay_cpu_ms_per_round_trip": round(1000 * self.relay_cpu / n, 3),
+            "relay_bytes_per_round_trip": round(self.relay_bytes / n, 1),
         }
         return out
 
@@ -260,7 +260,9 @@ class RayHogwildDriver:
     on Ray: the calls of :class:`~uarm_tui.learn.actors.hogwild.HogwildDriver`."""
 
     round_done = True  # every episode counted is wholly in the table: a Ctrl-C may stop at any one
-    share_simulated = True  # actor-learners hand each other what they simulate, through this process
+    # actor-learners keep what they simulate: relayed through this process, the transitions cost it
+    # more than the merges do and the actors more to add than to simulate (bench_hogwild_ray.py --shared)
+    share_simulated = False
 
     def __init__(self, trainer: Any, address: str = "local") -> None:
         self.trainer = trainer
@@ -438,6 +440,7 @@ class RayHogwildDriver:
             known: list[bytes] = []
             if self._outbox:
                 known, self._outbox[i] = self._outbox[i], []
+                self.stats.relay_bytes += sum(map(len, known))
             assignments = [self._assignment(e, i) for e in numbers]
             self._held[i] = numbers
             self._sent[i] = time.perf_counter()
@@ -489,10 +492,13 @@ class RayHogwildDriver:
         s.physics += reply.physics
         s.duplicated += reply.duplicated
         s.rounds += 1
+        relay = time.process_time()
+        s.server_cpu += relay - cpu
         if reply.simulated and self._outbox:
             entries = pickle.loads(reply.simulated)  # from our own actor-learner, over Ray
             s.duplicated += len(entries) - self.trainer.env.add_simulated(entries)
             for j, out in enumerate(self._outbox):
                 if j != i:
                     out.append(reply.simulated)
-        s.server_cpu += time.process_time() - cpu
+            s.relay_cpu += time.process_time() - relay
+            s.relay_bytes += len(reply.simulated)
