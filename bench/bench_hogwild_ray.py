@@ -13,7 +13,9 @@ costs, each from the run that used it:
 - ``parent_ms``: the run's process's CPU per episode (the serial fraction: the
   parameter server's merges and pulls, handing out, counting, the stopping rule's
   greedy check, the CSV and log rows), measured with ``time.process_time``;
-- ``server_ms``: the part of it spent merging pushes and making pulls, per round trip;
+- per round trip, parts of it (the main thread's CPU, ``time.thread_time``): ``server_ms``
+  merging the push and making the pull, ``handout_ms`` the K assignments, ``message_ms``
+  Ray's sending of the request and taking in of the reply;
 - ``relay_ms``: the part spent taking in the transitions an actor-learner simulated and
   passing them on to the others (only with ``--shared``; by default each simulates its own);
 - ``overhead_ms``: per round trip (one per K episodes), its wall time less the
@@ -67,6 +69,8 @@ class Costs:
     parent_ms: float
     server_ms: float
     relay_ms: float
+    handout_ms: float
+    message_ms: float
     overhead_ms: float
     push_bytes: float
     pull_bytes: float
@@ -113,7 +117,8 @@ def measure(args: argparse.Namespace, n: int, k: int, out: Path) -> tuple[Costs,
     trips = s.round_trips or 1
     costs = Costs(
         n, k, summary.episodes, 1000 * s.cpu_seconds / max(1, s.played), 1000 * parent / summary.episodes,
-        1000 * s.server_cpu / trips, 1000 * s.relay_cpu / trips, 1000 * max(0.0, s.round_trip_seconds - s.busy_seconds) / trips,
+        1000 * s.server_cpu / trips, 1000 * s.relay_cpu / trips, 1000 * s.handout_cpu / trips,
+        1000 * s.message_cpu / trips, 1000 * max(0.0, s.round_trip_seconds - s.busy_seconds) / trips,
         s.push_bytes / trips, s.pull_bytes / trips, s.pushed_rows / trips, s.pulled_rows / trips, s.relay_bytes / trips,
         len(run.values),
     )
@@ -164,10 +169,11 @@ def model(c: Costs, serial: float, cores: int) -> dict[str, Any]:
     """Episodes per second on ``cores`` cores from one run's costs (see the module's docstring).
 
     The run's process's per-episode work is a fixed part (counting, the CSV, the greedy
-    check: ``parent_ms`` less ``server_ms / K``) and the server's, which grows with N:
-    a push's rows are merged once, and sent in the pulls of the N - 1 others, less what
-    they would pull anyway (``u``: the share measured at this run's N; 1 at N = 1); a
-    pull never holds more rows than the table has (``table_rows``)."""
+    check, the hand-out, Ray's messages: ``parent_ms`` less ``server_ms / K``) and the
+    parameter server's, which grows with N: a push's rows are merged once, and sent in
+    the pulls of the N - 1 others, less what they would pull anyway (``u``: the share
+    measured at this run's N; 1 at N = 1); a pull never holds more rows than the table
+    has (``table_rows``)."""
     n = cores - 1
     rows = max(c.push_rows, 1e-9)
     u = min(1.0, c.pull_rows / (rows * (c.n - 1))) if c.n > 1 else 1.0
@@ -222,7 +228,8 @@ def main(argv: list[str] | None = None) -> int:
                 rows.append(costs)
                 print(json.dumps(dataclasses.asdict(costs)) if args.json else
                       f"N={n} K={k}: actor {costs.actor_ms:.4f} ms/ep, parent {costs.parent_ms:.4f} ms/ep "
-                      f"(server {costs.server_ms:.3f}, relay {costs.relay_ms:.3f} ms/trip), overhead {costs.overhead_ms:.2f} ms/trip, "
+                      f"(per trip: server {costs.server_ms:.3f}, hand-out {costs.handout_ms:.3f}, Ray messages {costs.message_ms:.3f}, "
+                      f"relay {costs.relay_ms:.3f} ms), overhead {costs.overhead_ms:.2f} ms/trip, "
                       f"push {costs.push_bytes:,.0f} B ({costs.push_rows:.1f} rows), pull {costs.pull_bytes:,.0f} B "
                       f"({costs.pull_rows:.1f} rows), relayed transitions {costs.relay_bytes:,.0f} B; table {costs.table_rows:,} rows")
         print(f"a parameter server as a Ray actor of its own: {hop:.3f} ms per push and pull (one more hop per round trip)")

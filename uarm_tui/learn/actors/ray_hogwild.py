@@ -227,7 +227,10 @@ class ServerStats(ActorStats):
     pushed_rows: int = 0
     pulled_rows: int = 0
     round_trip_seconds: float = 0.0  # submit to reply taken, summed (wall: includes the actors' play)
-    server_cpu: float = 0.0  # the run's process's CPU merging, pulling and handing out
+    # the run's process's CPU (its main thread's) per part of a round trip:
+    server_cpu: float = 0.0  # the parameter server's: merging pushes, making pulls
+    handout_cpu: float = 0.0  # making the episodes' assignments
+    message_cpu: float = 0.0  # Ray's: sending a request, taking a reply in
     relay_cpu: float = 0.0  # its CPU taking in simulated transitions and passing them on (share_simulated)
     relay_bytes: int = 0  # those transitions' bytes, in and out
 
@@ -240,6 +243,8 @@ class ServerStats(ActorStats):
             "rows_per_push": round(self.pushed_rows / n, 2), "rows_per_pull": round(self.pulled_rows / n, 2),
             "overhead_ms_per_round_trip": round(1000 * max(0.0, self.round_trip_seconds - self.busy_seconds) / n, 3),
             "server_cpu_ms_per_round_trip": round(1000 * self.server_cpu / n, 3),
+            "handout_cpu_ms_per_round_trip": round(1000 * self.handout_cpu / n, 3),
+            "message_cpu_ms_per_round_trip": round(1000 * self.message_cpu / n, 3),
             "relay_cpu_ms_per_round_trip": round(1000 * self.relay_cpu / n, 3),
             "relay_bytes_per_round_trip": round(self.relay_bytes / n, 1),
         }
@@ -433,22 +438,28 @@ class RayHogwildDriver:
 
     def _submit(self, i: int, k: int) -> None:
         assert self.server is not None
-        cpu = time.process_time()
         numbers = self._numbers(k)
-        if numbers:
-            pull = self.server.pull(i)
-            known: list[bytes] = []
-            if self._outbox:
-                known, self._outbox[i] = self._outbox[i], []
-                self.stats.relay_bytes += sum(map(len, known))
-            assignments = [self._assignment(e, i) for e in numbers]
-            self._held[i] = numbers
-            self._sent[i] = time.perf_counter()
-            self._refs[i] = self._actors[i].play.remote(assignments, pull, known)
-            s = self.stats
-            s.pull_bytes += pull.nbytes
-            s.pulled_rows += len(pull)
-        self.stats.server_cpu += time.process_time() - cpu
+        if not numbers:
+            return
+        s, clock = self.stats, time.thread_time  # this thread's CPU only (Ray's own threads run beside it)
+        t0 = clock()
+        pull = self.server.pull(i)
+        t1 = clock()
+        known: list[bytes] = []
+        if self._outbox:
+            known, self._outbox[i] = self._outbox[i], []
+            s.relay_bytes += sum(map(len, known))
+        assignments = [self._assignment(e, i) for e in numbers]
+        t2 = clock()
+        self._held[i] = numbers
+        self._sent[i] = time.perf_counter()
+        self._refs[i] = self._actors[i].play.remote(assignments, pull, known)
+        t3 = clock()
+        s.server_cpu += t1 - t0
+        s.handout_cpu += t2 - t1
+        s.message_cpu += t3 - t2
+        s.pull_bytes += pull.nbytes
+        s.pulled_rows += len(pull)
 
     def _feed(self, k: int) -> None:
         for i in range(self.n):
@@ -466,23 +477,26 @@ class RayHogwildDriver:
             done, _ = ray.wait(list(by_ref), num_returns=len(by_ref), timeout=0)
         for ref in done:
             i = by_ref[ref]
+            t0 = time.thread_time()
             try:
                 reply = ray.get(ref)
             except ray.exceptions.RayActorError:
                 self._lost(i)
                 continue
+            self.stats.message_cpu += time.thread_time() - t0
             self._take(i, reply)
             self._submit(i, k)
 
     def _take(self, i: int, reply: Reply) -> None:
         assert self.server is not None
-        cpu = time.process_time()
         s = self.stats
         s.round_trips += 1
         s.round_trip_seconds += time.perf_counter() - self._sent[i]
         s.push_bytes += reply.push.nbytes
         s.pushed_rows += len(reply.push)
+        cpu = time.thread_time()
         self.server.merge(i, reply.push)
+        s.server_cpu += time.thread_time() - cpu
         self._refs[i], self._held[i] = None, []
         for r in reply.results:
             self._done[r.episode] = r
@@ -492,13 +506,12 @@ class RayHogwildDriver:
         s.physics += reply.physics
         s.duplicated += reply.duplicated
         s.rounds += 1
-        relay = time.process_time()
-        s.server_cpu += relay - cpu
+        relay = time.thread_time()
         if reply.simulated and self._outbox:
             entries = pickle.loads(reply.simulated)  # from our own actor-learner, over Ray
             s.duplicated += len(entries) - self.trainer.env.add_simulated(entries)
             for j, out in enumerate(self._outbox):
                 if j != i:
                     out.append(reply.simulated)
-            s.relay_cpu += time.process_time() - relay
+            s.relay_cpu += time.thread_time() - relay
             s.relay_bytes += len(reply.simulated)
