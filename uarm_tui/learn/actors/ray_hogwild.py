@@ -29,8 +29,15 @@ and checks the stopping rule on the server's values after each, as a serial run.
 A killed Ray actor is started again (from the server's values) and the K episodes
 it held are played again: nothing of a batch is merged before its reply, so nothing
 is half in the table. At a stop, batches still out are dropped (their actors are
-killed); batches that came back early (numbers past the stop) are in the table
-but not in the CSV, at most N - 1 batches.
+killed); the rest of the stopping episode's batch, and batches that came back
+before an earlier one (numbers past the stop), are in the table but not in the
+CSV, as the hogwild actor-learners' last episodes are: fewer than
+``WINDOW_BATCHES`` x N x K episodes, since no number further ahead is handed out.
+
+What an actor-learner simulates stays with it (``share_simulated`` False, unlike
+the local actor-learners): relayed through the run's process, the transitions
+cost that process more than the merges and the actors more to take in than to
+simulate (``bench/bench_hogwild_ray.py --shared``).
 """
 
 from __future__ import annotations
