@@ -13,7 +13,6 @@ import os
 import signal
 import sys
 import threading
-import time
 from pathlib import Path
 
 import numpy as np
@@ -173,17 +172,22 @@ def test_ctrl_c_saves_consistent_files_exits_130_and_resumes(work, ray, monkeypa
     monkeypatch.setenv("UARM_TUI_PAUSE_AT_EPISODE", str(pause))
     monkeypatch.setenv("UARM_TUI_PAUSE_MARKER", str(marker))
 
+    over = threading.Event()
+
     def press():  # Ctrl-C once the run pauses after episode ``pause`` (Python hands it to the main thread)
-        deadline = time.monotonic() + 120
-        while not marker.exists() and time.monotonic() < deadline:
-            time.sleep(0.02)
-        os.kill(os.getpid(), signal.SIGINT)
+        while not marker.exists() and not over.wait(0.02):
+            pass
+        if marker.exists() and not over.is_set():
+            os.kill(os.getpid(), signal.SIGINT)
 
     presser = threading.Thread(target=press, daemon=True)
     presser.start()
-    rc, _, err = cli("train", "--seed", "4", "--hogwild", "--actors", "2", "--ray", "--no-replays", "--quiet",
-                     "--out-dir", "out", "--name", "cut", "--episodes", "500", *LONG)
-    presser.join(5)
+    try:
+        rc, _, err = cli("train", "--seed", "4", "--hogwild", "--actors", "2", "--ray", "--no-replays", "--quiet",
+                         "--out-dir", "out", "--name", "cut", "--episodes", "500", *LONG)
+    finally:
+        over.set()  # a run that ended without pausing gets no stray Ctrl-C later
+        presser.join(5)
     assert rc == 130, err
     assert "Traceback" not in err
     out = work / "out"
@@ -205,7 +209,8 @@ def test_ray_missing_is_one_line_before_any_file(work, monkeypatch):
 
 
 def test_too_few_cpus_is_one_line(work, ray):
-    rc, _, err = cli("train", "--seed", "0", "--hogwild", "--actors", "3", "--ray", "--no-replays", "--out-dir", "out")
-    assert rc == 2 and "--hogwild --actors 3 on Ray needs 3 CPUs (one per actor-learner)" in err
+    n = int(ray.cluster_resources()["CPU"]) + 1  # one more than the Ray in use has
+    rc, _, err = cli("train", "--seed", "0", "--hogwild", "--actors", str(n), "--ray", "--no-replays", "--out-dir", "out")
+    assert rc == 2 and f"--hogwild --actors {n} on Ray needs {n} CPUs (one per actor-learner)" in err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert not any(Path("out").iterdir())
