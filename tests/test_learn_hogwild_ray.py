@@ -166,6 +166,27 @@ def test_a_killed_ray_actor_learner_is_started_again_and_its_episodes_are_played
     assert isinstance(run.values, QTable) and len(run.values) > 0
 
 
+def test_a_run_dies_in_one_line_when_a_ray_actor_learner_keeps_dying(ray, monkeypatch):
+    from uarm_tui.errors import UarmError
+    from uarm_tui.learn.actors import ray_hogwild
+
+    monkeypatch.setattr(ray_hogwild, "MAX_RESTARTS", 1)
+
+    class AlwaysKilling(RayHogwildDriver):
+        def _take(self, i, reply) -> None:
+            super()._take(i, reply)
+            if i == 0:
+                os.kill(self.pids()[0], signal.SIGKILL)
+
+    learn = LearnConfig(actors=1, actor_mode="hogwild", publish_every=2, max_episodes=50, min_episodes=50)
+    run = TrainingRun(make_env(SceneConfig()), RunState(learn, 3, "qlearning"))
+    run.trainer.actors = AlwaysKilling(run.trainer)
+    with pytest.raises(UarmError, match="Ray actor-learner 0 was lost 2 times"):
+        for _ in run.episodes():
+            pass
+    run.close()
+
+
 # --- Ctrl-C ------------------------------------------------------------------------------------------
 def test_ctrl_c_saves_consistent_files_exits_130_and_resumes(work, ray, monkeypatch):
     marker, pause = work / "marker", 120
