@@ -235,3 +235,10 @@ def test_too_few_cpus_is_one_line(work, ray):
     assert rc == 2 and f"--hogwild --actors {n} on Ray needs {n} CPUs (one per actor-learner)" in err
     assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert not any(Path("out").iterdir())
+
+
+def test_a_learner_without_a_q_table_is_refused_in_one_line_before_any_file(work):
+    rc, _, err = cli("train", "--seed", "0", "--agent", "dqn", "--hogwild", "--actors", "2", "--ray", "--no-replays",
+                     "--out-dir", "out")
+    assert rc == 2 and "dqn" in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not any(Path("out").iterdir())

@@ -264,6 +264,12 @@ def host_on_ray(run_: Any, address: str) -> None:
     from uarm_tui.sweep.executors import import_ray
 
     import_ray(address)
+    agent = run_.trainer.agent
+    if not isinstance(agent.values, QTable):
+        raise UarmError(
+            f"--hogwild --ray: {agent.name} learns a network; the parameter server on Ray holds a Q-table "
+            "(qlearning, sarsa, expected-sarsa, random): use --hogwild without --ray, or --ray without --hogwild"
+        )
     run_.trainer.actors = RayHogwildDriver(run_.trainer, address)
 
 
