@@ -55,7 +55,7 @@ import numpy as np
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.actors.driver import ActorStats
-from uarm_tui.learn.actors.local import MAX_RESTARTS, READY_SECONDS, ActorLost
+from uarm_tui.learn.actors.host import MAX_RESTARTS, READY_SECONDS, ActorLost
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment
 from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, exploring_start, reset_seed, run_episode
 from uarm_tui.learn.qtable import QTable
@@ -261,7 +261,7 @@ class ServerStats(ActorStats):
 def host_on_ray(run_: Any, address: str) -> None:
     """``--hogwild --ray [ADDRESS]``: the run's actor-learners become Ray actors around a
     parameter server in this process. Ray must be importable now (one line otherwise)."""
-    from uarm_tui.sweep.executors import import_ray
+    from uarm_tui.hosting.ray_connection import import_ray
 
     import_ray(address)
     agent = run_.trainer.agent
@@ -346,7 +346,7 @@ class RayHogwildDriver:
 
     # --- starting ----------------------------------------------------------------------
     def _start(self) -> None:
-        from uarm_tui.sweep.executors import LOCAL_RAY, RayExecutor
+        from uarm_tui.hosting.ray_connection import LOCAL_RAY, RayConnection
 
         t = self.trainer
         table = t.agent.values
@@ -356,7 +356,7 @@ class RayHogwildDriver:
         self._next = t.progress.episodes + 1
         started = time.perf_counter()
         local = self.address == LOCAL_RAY
-        self._connection = RayExecutor(
+        self._connection = RayConnection(
             None if local else self.address, num_cpus=max(os.cpu_count() or 1, self.n) if local else None,
             purpose="these actor-learners",
         )
