@@ -225,7 +225,10 @@ def test_ctrl_c_saves_consistent_files_exits_130_and_resumes(work, ray, monkeypa
 def test_ray_missing_is_one_line_before_any_file(work, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray raises ImportError
     rc, _, err = cli("train", "--seed", "0", "--hogwild", "--actors", "2", "--ray", "--no-replays", "--out-dir", "out")
-    assert rc == 2 and err == "uarm-tui: error: --ray needs Ray, which is not installed here: pip install 'uarm-tui[ray]'\n"
+    assert rc == 2 and err == (
+        "uarm-tui: error: --ray needs Ray, which is not installed here: pip install 'uarm-tui[ray]' "
+        "(in a checkout: pip install '.[ray]')\n"
+    )
     assert not any(Path("out").iterdir())
 
 
