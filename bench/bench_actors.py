@@ -17,7 +17,8 @@ runs), ``rounds-overlap`` (round r + 1 handed out before round r is applied, so
 the actors never wait for the learner; only with ``--overlap``), ``async``
 (``--actors 2 --async``), ``hogwild`` (``--actors 2 --hogwild``: actor-learners on one
 shared table, no central learner), ``hogwild-a3c`` (the same, each actor-learner's
-epsilon ending at its own floor, as Mnih et al. 2016), ``hogwild-1`` (one process on
+epsilon ending at its own floor, as Mnih et al. 2016), ``hogwild-shared`` (actor-learners
+relaying what they simulate through the run's process; with ``--unshared``), ``hogwild-1`` (one process on
 the shared table: what the shared table itself costs), ``rounds-unshared`` (the actors keep what they
 simulate to themselves: what sharing saves; only with ``--unshared``) and
 ``rounds-ape-x`` (actor i explores at epsilon^(1 + 7i/(N-1)); with
@@ -86,6 +87,8 @@ def train(scene: Any, learn: LearnConfig, agent: str, seed: int, variant: str) -
         run.trainer.actors.overlap = True
     if variant.endswith("-unshared") and run.trainer.actors is not None:
         run.trainer.actors.share_simulated = False
+    if variant == "hogwild-shared" and run.trainer.actors is not None:
+        run.trainer.actors.share_simulated = True
     run.optimum  # noqa: B018  (solved before the clock starts, as train does before training)
     physics_before = env.simulated_count
     t0, c0 = time.perf_counter(), time.process_time()
@@ -125,8 +128,8 @@ def variants_of(args: argparse.Namespace) -> list[tuple[str, dict[str, Any]]]:
         out.append(("async" + tag, {"actors": args.actors, "publish_every": k, "actor_mode": "async"}))
     out.append(("hogwild", {"actors": args.actors, "actor_mode": "hogwild"}))
     out.append(("hogwild-a3c", {"actors": args.actors, "actor_mode": "hogwild", "actor_epsilon": "a3c"}))
-    if args.unshared:
-        out.append(("hogwild-unshared", {"actors": args.actors, "actor_mode": "hogwild"}))
+    if args.unshared:  # hogwild keeps what it simulates by default: this measures relaying it
+        out.append(("hogwild-shared", {"actors": args.actors, "actor_mode": "hogwild"}))
     out.append(("hogwild-1", {"actors": 1, "actor_mode": "hogwild"}))
     if args.only:
         out = [v for v in out if v[0] == "serial" or v[0].split(" ")[0] in args.only]

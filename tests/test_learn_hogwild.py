@@ -272,6 +272,7 @@ def test_actor_learners_hand_each_other_what_they_simulate():
     env = make_env(SceneConfig())
     run = TrainingRun(env, RunState(learn, 1, "qlearning"))
     run.trainer.actors = Capturing(run.trainer)
+    run.trainer.actors.share_simulated = True  # off by default (it costs more than it saves on two cores)
     for _ in run.episodes():
         pass
     stats = run.actor_stats

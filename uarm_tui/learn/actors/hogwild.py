@@ -35,8 +35,8 @@ from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, expl
 from uarm_tui.learn.shared_table import SharedSegment
 from uarm_tui.sim.interface import SharingEnv
 
-AHEAD = 4  # episode numbers queued at each child: it never waits for the parent, even through a greedy check of every layout
-WINDOW_PER_ACTOR = 16  # numbers handed out beyond the next one to count, per actor-learner
+BATCHES_AHEAD = 2  # batches of ``publish_every`` numbers queued at each child: it never waits for the parent
+WINDOW_BATCHES = 4  # numbers handed out beyond the next one to count: this many batches per actor-learner
 PRELOAD = ["uarm_tui.hosting.forkserver_lifeline", "uarm_tui.learn.actors.hogwild", "uarm_tui.sim.factory"]
 
 
@@ -101,23 +101,28 @@ def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int) -> None:
             return
         if not data:
             agent.flush()  # a deferred update (SARSA's after a truncation) belongs in the table
-            conn.send_bytes(pickle.dumps(Played(_stopped(), share.report(agent, []), time.process_time() - started, 0)))
+            conn.send_bytes(pickle.dumps([Played(_stopped(), share.report(agent, []), time.process_time() - started, 0)]))
             return
-        a, known = pickle.loads(data)
+        batch, known = pickle.loads(data)
         duplicated = 0
         for blob in known if sharing else ():
             entries = pickle.loads(blob)
             duplicated += len(entries) - env.add_simulated(entries)  # type: ignore[attr-defined]
-        if segment.stop_requested:  # the run has stopped: an episode queued before that is not played
-            conn.send_bytes(pickle.dumps(Played(_skipped(a.episode), share.report(agent, []), 0.0, 0)))
-            continue
-        physics = _physics(env)
-        transitions: list | None = [] if share.wants_transitions else None
-        r = play(env, agent, a, spec.index, transitions=transitions)
+        reports = []
+        for a in batch:
+            if segment.stop_requested:  # the run has stopped: an episode queued before that is not played
+                reports.append(Played(_skipped(a.episode), [], 0.0, 0))
+                continue
+            physics = _physics(env)
+            transitions: list | None = [] if share.wants_transitions else None
+            r = play(env, agent, a, spec.index, transitions=transitions)
+            reports.append(Played(r, share.report(agent, transitions or []), 0.0, _physics(env) - physics, b"", duplicated))
+            duplicated = 0
         fresh = env.take_simulated() if sharing else []  # type: ignore[attr-defined]
-        blob = pickle.dumps(fresh, protocol=pickle.HIGHEST_PROTOCOL) if fresh else b""
-        played = Played(r, share.report(agent, transitions or []), 0.0, _physics(env) - physics, blob, duplicated)
-        conn.send_bytes(pickle.dumps(played, protocol=pickle.HIGHEST_PROTOCOL))
+        if fresh:  # what the batch simulated rides on its last report
+            last = reports[-1]
+            reports[-1] = dataclasses.replace(last, simulated=pickle.dumps(fresh, protocol=pickle.HIGHEST_PROTOCOL))
+        conn.send_bytes(pickle.dumps(reports, protocol=pickle.HIGHEST_PROTOCOL))
 
 
 def _stopped() -> EpisodeResult:
@@ -139,6 +144,7 @@ class HogwildDriver:
         self.trainer = trainer
         learn = trainer.learn
         self.n = learn.actors
+        self.batch = learn.publish_every  # episodes a child plays between two reports
         self.limit = learn.max_episodes
         self.record: Callable[[int], bool] | None = None
         self.stats = ActorStats(self.n, where="actor-learners on one shared table", per_actor=[0] * self.n, hogwild=True)
@@ -152,7 +158,9 @@ class HogwildDriver:
         self._done: dict[int, EpisodeResult] = {}
         self._restarts = [0] * self.n
         self._ctx: Any = None
-        self.share_simulated = True  # actor-learners hand each other what they simulate (bench_actors measures without)
+        # hand each other what they simulate, through this process: off, since taking the others' transitions in
+        # cost more CPU than simulating them again (bench_actors.py --unshared measures both: docs/training.md)
+        self.share_simulated = False
         self._outbox: list[list[bytes]] = []  # per child: simulated transitions it has not been sent yet
         self.own_cpu = 0.0  # this process's CPU while the children ran (stats.cpu_seconds counts every process)
         self._cpu_at_start = 0.0
@@ -216,7 +224,7 @@ class HogwildDriver:
         """The next number for this process to play (None: the window is full)."""
         if self._again:
             return self._again.popleft()
-        if self._next > min(self.limit, k + WINDOW_PER_ACTOR * self.n):
+        if self._next > min(self.limit, k + WINDOW_BATCHES * self.batch * self.n):
             return None
         self._next += 1
         return self._next - 1
@@ -323,23 +331,30 @@ class HogwildDriver:
         self._await_ready(i)
 
     def _feed(self, k: int) -> None:
-        """Top every child up to AHEAD numbers (within the window)."""
+        """Top every child up to BATCHES_AHEAD batches of numbers (within the window)."""
         for i, conn in enumerate(self._conns):
-            while len(self._held[i]) < AHEAD:
-                number = self._take_number(k)
-                if number is None:
+            while len(self._held[i]) < BATCHES_AHEAD * self.batch:
+                numbers = []
+                while len(numbers) < self.batch:
+                    number = self._take_number(k)
+                    if number is None:
+                        break
+                    numbers.append(number)
+                if not numbers:
                     return
                 known: list[bytes] = []
                 if self._outbox:
                     known, self._outbox[i] = self._outbox[i], []
                 try:
-                    message = (self._assignment(number, i + 1), known)
+                    message = ([self._assignment(e, i + 1) for e in numbers], known)
                     conn.send_bytes(pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL))
                 except (BrokenPipeError, ConnectionResetError, OSError):
-                    self._again.appendleft(number)
+                    self._again.extendleft(reversed(numbers))
                     self._lost(i)
                     break
-                self._held[i].append(number)
+                self._held[i].extend(numbers)
+                if len(numbers) < self.batch:
+                    return
 
     def _collect(self, timeout: float) -> None:
         """Take in every report waiting (after at most ``timeout`` seconds)."""
@@ -353,7 +368,8 @@ class HogwildDriver:
             i = by_conn[id(conn)]
             try:
                 while conn.poll():
-                    self._take(i, pickle.loads(conn.recv_bytes()))
+                    for played in pickle.loads(conn.recv_bytes()):
+                        self._take(i, played)
             except (EOFError, ConnectionResetError, OSError):
                 self._lost(i)
 
@@ -384,14 +400,14 @@ class HogwildDriver:
         assert self.shared is not None
         try:
             conn.send_bytes(b"")
-            while True:
+            stopped = False
+            while not stopped:
                 if not conn.poll(30):
                     break
-                played = pickle.loads(conn.recv_bytes())
-                self.shared.take(self.trainer.agent, played.created)
-                self.stats.cpu_seconds += played.cpu  # a child's whole CPU rides on its last report
-                if played.result.episode == 0:
-                    break
+                for played in pickle.loads(conn.recv_bytes()):
+                    self.shared.take(self.trainer.agent, played.created)
+                    self.stats.cpu_seconds += played.cpu  # a child's whole CPU rides on its last report
+                    stopped = stopped or played.result.episode == 0
         except (EOFError, OSError, ConnectionResetError):
             pass
         proc = self._procs[i]
