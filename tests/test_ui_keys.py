@@ -32,8 +32,13 @@ def footer_app(bindings) -> App:
 async def footer_line(bindings, width: int) -> tuple[str, list[tuple[str, str]]]:
     app = footer_app(bindings)
     async with app.run_test(size=(width, 3)) as pilot:
-        await pilot.pause()
-        return screen_text(app).splitlines()[-1], key_phrases(app, list(bindings))
+        line = ""
+        for _ in range(50):  # a loaded machine may need more than one pause before the footer has drawn its keys
+            await pilot.pause()
+            line = screen_text(app).splitlines()[-1]
+            if line.strip():
+                break
+        return line, key_phrases(app, list(bindings))
 
 
 @pytest.mark.parametrize("screen", SCREENS, ids=lambda s: s.__name__)
