@@ -376,9 +376,12 @@ class TrainingScreen(Screen):
         """With parallel actors the moves happen in their processes: say so, instead of watching."""
         if self.session.watchable:
             return False
+        n = self.session.learn.actors
+        where = (f"the {n} actor-learners play the episodes, all but one's in their own processes"
+                 if self.session.learn.actor_mode == "hogwild" else f"the {n} actors play the episodes in their own processes")
         self.notify(
-            f"{what}: the {self.session.learn.actors} actors play the episodes in their own processes, so there are "
-            "no moves to watch here; e runs one episode (open the dashboard with --actors 1 to watch)",
+            f"{what}: {where}, so there are no moves to watch here; e runs one episode "
+            "(open the dashboard with --actors 1 to watch)",
             severity="warning", timeout=8,
         )
         return True
