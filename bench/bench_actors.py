@@ -18,7 +18,8 @@ the actors never wait for the learner; only with ``--overlap``), ``async``
 (``--actors 2 --async``), ``hogwild`` (``--actors 2 --hogwild``: actor-learners on one
 shared table, no central learner), ``hogwild-a3c`` (the same, each actor-learner's
 epsilon ending at its own floor, as Mnih et al. 2016), ``hogwild-shared`` (actor-learners
-relaying what they simulate through the run's process; with ``--unshared``), ``hogwild-1`` (one process on
+relaying what they simulate through the run's process; with ``--unshared``), ``hogwild-shared-adam`` (dqn: one Adam state for all
+actor-learners instead of one each), ``hogwild-1`` (one process on
 the shared table: what the shared table itself costs), ``rounds-unshared`` (the actors keep what they
 simulate to themselves: what sharing saves; only with ``--unshared``) and
 ``rounds-ape-x`` (actor i explores at epsilon^(1 + 7i/(N-1)); with
@@ -89,6 +90,8 @@ def train(scene: Any, learn: LearnConfig, agent: str, seed: int, variant: str) -
         run.trainer.actors.share_simulated = False
     if variant == "hogwild-shared" and run.trainer.actors is not None:
         run.trainer.actors.share_simulated = True
+    if variant == "hogwild-shared-adam" and run.trainer.actors is not None:
+        run.trainer.actors.shared_adam = True
     run.optimum  # noqa: B018  (solved before the clock starts, as train does before training)
     physics_before = env.simulated_count
     t0, c0 = time.perf_counter(), time.process_time()
@@ -130,6 +133,7 @@ def variants_of(args: argparse.Namespace) -> list[tuple[str, dict[str, Any]]]:
     out.append(("hogwild-a3c", {"actors": args.actors, "actor_mode": "hogwild", "actor_epsilon": "a3c"}))
     if args.unshared:  # hogwild keeps what it simulates by default: this measures relaying it
         out.append(("hogwild-shared", {"actors": args.actors, "actor_mode": "hogwild"}))
+    out.append(("hogwild-shared-adam", {"actors": args.actors, "actor_mode": "hogwild"}))  # dqn only
     out.append(("hogwild-1", {"actors": 1, "actor_mode": "hogwild"}))
     if args.only:
         out = [v for v in out if v[0] == "serial" or v[0].split(" ")[0] in args.only]
@@ -156,7 +160,9 @@ def part(name: str, scene: Any, learn: LearnConfig, agent: str, args: argparse.N
             for variant, overrides in variants_of(args):
                 base = variant.split(" ")[0]
                 if base.startswith("hogwild") and agent not in HOGWILD_AGENTS:
-                    continue  # actor-learners share tables only (docs/training.md)
+                    continue  # a learner actor-learners cannot share (docs/training.md)
+                if base == "hogwild-shared-adam" and agent != "dqn":
+                    continue  # a table has no optimiser
                 try:
                     m = train(scene, dataclasses.replace(learn, **overrides), agent, seed, base)
                 except UarmError as exc:  # e.g. rounds with a guide table (scenes/deep.toml)

@@ -331,3 +331,29 @@ def test_two_dqn_actor_learners_train_one_network_and_count_each_state_once(work
     # the states learnt from, counted once over both processes: at most the actions taken, at least one per episode's start
     assert 1 <= out["visited_states"] <= out["steps"]
     assert [int(r[0]) for r in rows(out["csv"])] == list(range(1, 81))
+
+
+@pytest.mark.parametrize("actors", [1, 2])
+def test_a_shared_adam_state_keeps_one_actor_learner_the_serial_run_and_two_train_one_network(actors):
+    """The other Hogwild variant (one optimiser state for all, A3C's shared RMSProp): with one
+    actor-learner the serial run's weights and moments byte for byte; with two, one run to its budget."""
+    from uarm_tui.learn.network_config import NetworkConfig
+
+    scene = SceneConfig(observation="features")
+    net = NetworkConfig(hidden_units=8, learning_starts=16, batch_size=8)
+
+    def weights(mode: str, n: int, shared_adam: bool) -> dict:
+        learn = LearnConfig(actors=n, actor_mode=mode, max_episodes=60, min_episodes=60, network=net)
+        run = TrainingRun(make_env(scene), RunState(learn, 1, "dqn"))
+        if shared_adam:
+            run.trainer.actors.shared_adam = True
+        episodes = [r.episode for r in run.episodes()]
+        run.close()
+        assert episodes == list(range(1, 61))
+        return {k: v.tobytes() for k, v in run.values.to_arrays().items()}
+
+    shared = weights("hogwild", actors, True)
+    if actors == 1:
+        assert shared == weights("rounds", 1, False)
+    else:
+        assert int(np.frombuffer(shared["counters"], "<i8")[0]) > 0  # Adam stepped: the shared step count moved

@@ -161,6 +161,7 @@ class HogwildDriver:
         # hand each other what they simulate, through this process: off, since taking the others' transitions in
         # cost more CPU than simulating them again (bench_actors.py --unshared measures both: docs/training.md)
         self.share_simulated = False
+        self.shared_adam = False  # dqn: one Adam state for all (bench_actors measures it: hogwild-shared-adam)
         self._outbox: list[list[bytes]] = []  # per child: simulated transitions it has not been sent yet
         self.own_cpu = 0.0  # this process's CPU while the children ran (stats.cpu_seconds counts every process)
         self._cpu_at_start = 0.0
@@ -252,7 +253,7 @@ class HogwildDriver:
         from uarm_tui.hosting.processes import worker_context
 
         t = self.trainer
-        self.shared = share_of(t.agent)
+        self.shared = share_of(t.agent, self.shared_adam)
         self._cpu_at_start = time.process_time()
         self._next = t.progress.episodes + 1
         if self.n < 2:

@@ -60,17 +60,18 @@ class NetworkShare:
 
     wants_transitions = True
 
-    def __init__(self, agent: Any) -> None:
+    def __init__(self, agent: Any, shared_adam: bool = False) -> None:
         values = agent.values
         params = list(values.online.parameters())
-        size = sum(p.numel() for p in params) * 4
+        size = segment_bytes(params, shared_adam)
         self.segment = SharedSegment(size + CONTROL_BYTES)
-        bind(values, self.segment, copy_in=True)
+        bind(values, self.segment, copy_in=True, adam=shared_adam)
         self.layers = tuple(values.layers)
+        self.shared_adam = shared_adam
         self.states: set[bytes] = set()
 
     def child_args(self) -> tuple:
-        return ("network", self.layers)
+        return ("network", self.layers, self.shared_adam)
 
     @staticmethod
     def child_values(args: tuple, segment: SharedSegment, env: Any, spec: Any) -> Any:
@@ -79,7 +80,7 @@ class NetworkShare:
         values = AGENT_CLASSES[spec.agent].initial_values(env, spec.learn, None)
         if tuple(values.layers) != tuple(args[1]):
             raise RuntimeError(f"layers {values.layers} where the parent shares {args[1]}")
-        bind(values, segment, copy_in=False)
+        bind(values, segment, copy_in=False, adam=bool(args[2]))
         values.target.load_state_dict(values.online.state_dict())
         values.child_seen = set()  # type: ignore[attr-defined]  # states this child has reported
         return values
@@ -111,27 +112,54 @@ class NetworkShare:
         self.segment.close()
 
 
-def share_of(agent: Any) -> TableShare | NetworkShare:
-    return TableShare(agent) if isinstance(agent.values, QTable) else NetworkShare(agent)
+def share_of(agent: Any, shared_adam: bool = False) -> TableShare | NetworkShare:
+    """``shared_adam``: a network's Adam moments and step counts shared too (one optimiser
+    state for all, as A3C's shared RMSProp), not one Adam per actor-learner."""
+    return TableShare(agent) if isinstance(agent.values, QTable) else NetworkShare(agent, shared_adam)
 
 
 def child_share(kind: str) -> type[TableShare] | type[NetworkShare]:
     return TableShare if kind == "table" else NetworkShare
 
 
-def bind(values: Any, segment: SharedSegment, copy_in: bool) -> None:
-    """Make every online weight a view of ``segment`` (``copy_in``: with the values it has now)."""
+def segment_bytes(params: list, adam: bool) -> int:
+    """The weights (float32), and with ``adam`` both moments and one step count per parameter."""
+    weights = sum(p.numel() for p in params) * 4
+    return weights * 3 + len(params) * 4 if adam else weights
+
+
+def bind(values: Any, segment: SharedSegment, copy_in: bool, adam: bool = False) -> None:
+    """Make every online weight (``adam``: and Adam's moments and step) a view of
+    ``segment``; ``copy_in``: with the values this process has now."""
     torch = values.torch
     offset = 0
-    for p in values.online.parameters():
-        view = torch.frombuffer(segment.map, dtype=torch.float32, count=p.numel(), offset=offset).view(p.shape)
-        if copy_in:
-            view.copy_(p.data)
-        p.data = view
-        offset += p.numel() * 4
+
+    def view_of(count: int, shape: Any, source: Any) -> Any:
+        nonlocal offset
+        view = torch.frombuffer(segment.map, dtype=torch.float32, count=count, offset=offset).view(shape)
+        if copy_in and source is not None:
+            view.copy_(source)
+        offset += count * 4
+        return view
+
+    params = list(values.online.parameters())
+    for p in params:
+        p.data = view_of(p.numel(), p.shape, p.data)
+    if not adam:
+        return
+    state = values.optimizer.state
+    for p in params:
+        old = state.get(p) or {}
+        exp_avg = view_of(p.numel(), p.shape, old.get("exp_avg"))
+        exp_avg_sq = view_of(p.numel(), p.shape, old.get("exp_avg_sq"))
+        step = view_of(1, (), old.get("step"))
+        state[p] = {"step": step, "exp_avg": exp_avg, "exp_avg_sq": exp_avg_sq}
 
 
 def unbind(values: Any) -> None:
-    """Give every online weight its own memory again (the segment can go)."""
+    """Give every online weight (and Adam's state) its own memory again (the segment can go)."""
     for p in values.online.parameters():
         p.data = p.data.clone()
+        st = values.optimizer.state.get(p)
+        if st:
+            values.optimizer.state[p] = {k: v.clone() if hasattr(v, "clone") else v for k, v in st.items()}
