@@ -50,7 +50,8 @@ sys.path.insert(0, str(ROOT / "bench"))
 
 from bench_common import where  # noqa: E402
 
-from uarm_tui.learn.actors.ray_hogwild import ParameterServer, RayHogwildDriver  # noqa: E402
+from uarm_tui.learn.actors.parameter_server import ParameterServer  # noqa: E402
+from uarm_tui.learn.actors.ray_hogwild import RayHogwildDriver  # noqa: E402
 from uarm_tui.learn.config import load_learn  # noqa: E402
 from uarm_tui.learn.outputs import RunOutputs, plan_outputs  # noqa: E402
 from uarm_tui.learn.run import TrainingRun  # noqa: E402
@@ -159,7 +160,7 @@ def ps_actor_ms(driver: RayHogwildDriver, reps: int) -> float:
 
 
 def _push_of(table: Any, states: list[int]) -> Any:
-    from uarm_tui.learn.actors.ray_hogwild import rows_of
+    from uarm_tui.learn.actors.parameter_server import rows_of
 
     rows = {s: list(table.rows[s]) for s in states}
     return rows_of(rows, table.n_actions, rows)

@@ -7,7 +7,6 @@ lost actor-learners (also while starting), Ctrl-C and resume, nothing left in
 from __future__ import annotations
 
 import os
-import random
 import signal
 from pathlib import Path
 

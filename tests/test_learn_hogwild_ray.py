@@ -23,7 +23,8 @@ from hypothesis import strategies as st
 from cli_helpers import cli
 from test_learn_actors import rows, table_bytes, train
 from test_reliability_interrupts import LONG, assert_consistent
-from uarm_tui.learn.actors.ray_hogwild import ParameterServer, RayHogwildDriver, Rows, rows_of
+from uarm_tui.learn.actors.parameter_server import ParameterServer, Rows, rows_of
+from uarm_tui.learn.actors.ray_hogwild import RayHogwildDriver
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.qtable import QTable
 from uarm_tui.learn.run import TrainingRun
