@@ -69,6 +69,17 @@ def play(
     return dataclasses.replace(r, actor=actor)
 
 
+def numbered_assignment(t: Any, episode: int, actor: int, record: bool) -> Assignment:
+    """Episode ``episode`` for ``actor`` of trainer ``t``: every draw seeded from (run seed,
+    episode number), as in a serial run; the exploration rate the actor's."""
+    return Assignment(
+        episode, t.learn.actor_epsilon_for(episode, actor), episode_seed(t.seed, episode),
+        None if t.layouts == 1 else reset_seed(t.seed, episode),
+        exploring_start(t.seed, episode, t.learn.exploring_starts, t.env.start_positions),
+        record,
+    )
+
+
 def _physics(env: Any) -> int:
     return int(getattr(env, "simulated_count", 0))
 
@@ -213,13 +224,7 @@ class HogwildDriver:
 
     # --- the parent's own share ------------------------------------------------------
     def _assignment(self, episode: int, actor: int) -> Assignment:
-        t = self.trainer
-        return Assignment(
-            episode, t.learn.actor_epsilon_for(episode, actor), episode_seed(t.seed, episode),
-            None if t.layouts == 1 else reset_seed(t.seed, episode),
-            exploring_start(t.seed, episode, t.learn.exploring_starts, t.env.start_positions),
-            bool(self.record and self.record(episode)),
-        )
+        return numbered_assignment(self.trainer, episode, actor, bool(self.record and self.record(episode)))
 
     def _take_number(self, k: int) -> int | None:
         """The next number for this process to play (None: the window is full)."""

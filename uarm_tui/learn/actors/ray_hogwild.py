@@ -54,10 +54,11 @@ from typing import Any, Callable
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.actors.driver import ActorStats
+from uarm_tui.learn.actors.hogwild import numbered_assignment
 from uarm_tui.learn.actors.host import MAX_RESTARTS, READY_SECONDS, ActorLost
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment
 from uarm_tui.learn.actors.parameter_server import ParameterServer, Reply, Rows, TrackedQTable, rows_of
-from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, exploring_start, reset_seed, run_episode
+from uarm_tui.learn.episode import EpisodeResult, StepRecord, run_episode
 from uarm_tui.learn.qtable import QTable
 from uarm_tui.sim.interface import SharingEnv
 
@@ -340,13 +341,7 @@ class RayHogwildDriver:
 
     # --- handing out and taking in ---------------------------------------------------------
     def _assignment(self, episode: int, actor: int) -> Assignment:
-        t = self.trainer
-        return Assignment(
-            episode, t.learn.actor_epsilon_for(episode, actor), episode_seed(t.seed, episode),
-            None if t.layouts == 1 else reset_seed(t.seed, episode),
-            exploring_start(t.seed, episode, t.learn.exploring_starts, t.env.start_positions),
-            bool(self.record and self.record(episode)),
-        )
+        return numbered_assignment(self.trainer, episode, actor, bool(self.record and self.record(episode)))
 
     def _numbers(self, k: int) -> list[int]:
         """The next batch to hand out (empty: at the limit, or the window is full)."""
