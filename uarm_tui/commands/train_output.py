@@ -143,9 +143,11 @@ def actors_line(a: dict[str, Any]) -> str:
     if a.get("mode") == "hogwild":
         restarts = f"; {plural(a['restarts'], 'actor-learner')} started again" if a["restarts"] else ""
         cpu = "" if a["cpu_ms_per_episode"] is None else f", {a['cpu_ms_per_episode']:.3f} ms of CPU per episode"
+        where = a["where"].replace("actor-learners", "actor-learner", 1) if a["actors"] == 1 else a["where"]
         return (
-            f"{a['actors']} {a['where']}, {applied} episodes{cpu}; {a['physics']:,} transitions simulated, "
-            f"{a['duplicated_physics']:,} of them twice{restarts}"
+            f"{a['actors']} {where}, {applied} episodes{cpu}; {a['physics']:,} transitions simulated, "
+            + ("each actor-learner simulating its own" if a["duplicated_physics"] is None
+               else f"{a['duplicated_physics']:,} of them twice") + restarts
         )
     share = "" if a["learner_share"] is None else f"; the learner was busy {percent(a['learner_share'])} of the time"
     restarts = f"; {plural(a['restarts'], 'actor')} started again" if a["restarts"] else ""

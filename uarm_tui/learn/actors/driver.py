@@ -70,6 +70,7 @@ class ActorStats:
     per_actor: list[int] = dataclasses.field(default_factory=list)  # applied episodes by actor
 
     hogwild: bool = False  # actor-learners on one shared table: no central learner to be busy
+    relayed: bool = True  # hogwild: what each simulates is handed to the others (else each simulates its own)
     learner_physics: int = 0  # hogwild: what the run's own process simulated (``physics``: the other processes)
 
     def report(self, wall: float) -> dict[str, Any]:
@@ -78,7 +79,7 @@ class ActorStats:
             return {
                 "actors": self.actors, "where": self.where, "mode": "hogwild", "played": self.played,
                 "applied": list(self.per_actor), "physics": self.physics + self.learner_physics,
-                "duplicated_physics": self.duplicated,
+                "duplicated_physics": self.duplicated if self.relayed else None,
                 "restarts": self.restarts, "cpu_seconds": round(self.cpu_seconds, 3),
                 "cpu_ms_per_episode": round(1000 * self.cpu_seconds / self.played, 4) if self.played else None,
             }

@@ -269,6 +269,7 @@ class HogwildDriver:
         self._procs = [None] * (self.n - 1)
         self._conns = [None] * (self.n - 1)
         self._held = [collections.deque() for _ in range(self.n - 1)]
+        self.stats.relayed = self.share_simulated
         if self.share_simulated and isinstance(t.env, SharingEnv):
             t.env.share_simulated()
             self._outbox = [[] for _ in range(self.n - 1)]
