@@ -27,8 +27,9 @@ def screen_text(app) -> str:
     return "\n".join("".join(r).rstrip() for r in rows)
 
 
-async def wait_for(pilot, condition: Callable[[], bool], timeout: float = 20.0, what: str = "condition") -> None:
-    """Let the app run until ``condition()`` holds (never a fixed sleep that could be too short)."""
+async def wait_for(pilot, condition: Callable[[], bool], timeout: float = 60.0, what: str = "condition") -> None:
+    """Let the app run until ``condition()`` holds (never a fixed sleep that could be too short; the
+    timeout is a liveness bound only, generous for a CI machine whose other worker runs a local Ray)."""
     deadline = time.monotonic() + timeout
     while not condition():
         if time.monotonic() > deadline:
