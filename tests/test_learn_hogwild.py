@@ -102,16 +102,9 @@ def test_one_actor_learner_on_the_shared_table_is_the_serial_run_byte_for_byte(w
 
 
 # --- N = 2 ------------------------------------------------------------------------------------
-@pytest.mark.parametrize("epsilon", ["shared", "a3c"])
-def test_two_actor_learners_reach_the_stopping_rule_with_an_optimal_greedy_policy(work, epsilon):
-    before = shm_names()
-    out = train("--seed", "0", "--hogwild", "--actors", "2", "--actor-epsilon", epsilon, "--no-replays",
-                "--out-dir", "out", "--name", "two")
-    assert out["stop_reason"] == "stopping_rule"
-    report = out["actors"]
-    assert report["mode"] == "hogwild" and sum(report["applied"]) == out["episodes"]
-    assert min(report["applied"]) > 0  # both played
-    # the saved table's greedy policy against the solver's exact optimum, on a fresh environment
+def assert_an_optimal_run_of_two(out: dict) -> None:
+    """A run's saved table against the solver's exact optimum, its greedy episode played on a
+    fresh environment; and its CSV: every episode once, in order, each with its actor-learner."""
     env = make_env(SceneConfig())
     best = solve(env)
     table = load_table(Path(out["table"])).values
@@ -123,10 +116,21 @@ def test_two_actor_learners_reach_the_stopping_rule_with_an_optimal_greedy_polic
         if terminated or truncated:
             break
     assert info["is_success"] and n == best.least_actions and total == best.best_return
-    # the CSV has every episode once, in order, each with the actor-learner that played it
     episodes = rows(out["csv"])
     assert [int(r[0]) for r in episodes] == list(range(1, out["episodes"] + 1))
     assert {int(r[-1]) for r in episodes} == {0, 1}
+
+
+@pytest.mark.parametrize("epsilon", ["shared", "a3c"])
+def test_two_actor_learners_reach_the_stopping_rule_with_an_optimal_greedy_policy(work, epsilon):
+    before = shm_names()
+    out = train("--seed", "0", "--hogwild", "--actors", "2", "--actor-epsilon", epsilon, "--no-replays",
+                "--out-dir", "out", "--name", "two")
+    assert out["stop_reason"] == "stopping_rule"
+    report = out["actors"]
+    assert report["mode"] == "hogwild" and sum(report["applied"]) == out["episodes"]
+    assert min(report["applied"]) > 0  # both played
+    assert_an_optimal_run_of_two(out)
     assert shm_names() == before
 
 

@@ -15,13 +15,13 @@ import sys
 import threading
 from pathlib import Path
 
-import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cli_helpers import cli
-from test_learn_actors import rows, table_bytes, train
+from test_learn_actors import table_bytes, train
+from test_learn_hogwild import assert_an_optimal_run_of_two
 from test_reliability_interrupts import LONG, assert_consistent
 from uarm_tui.learn.actors.parameter_server import ParameterServer, Rows, rows_of
 from uarm_tui.learn.actors.ray_hogwild import RayHogwildDriver
@@ -29,7 +29,6 @@ from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.qtable import QTable
 from uarm_tui.learn.run import TrainingRun
 from uarm_tui.learn.run_state import RunState
-from uarm_tui.learn.solver import solve
 from uarm_tui.learn.storage import load_table
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.factory import make_env
@@ -120,20 +119,7 @@ def test_two_actor_learners_on_ray_reach_the_stopping_rule_with_an_optimal_greed
     assert report["mode"] == "hogwild" and sum(report["applied"]) == out["episodes"] and min(report["applied"]) > 0
     server = report["parameter_server"]
     assert server["round_trips"] > 0 and server["push_bytes"] > 0 and server["pull_bytes"] > 0
-    env = make_env(SceneConfig())
-    best = solve(env)
-    table = load_table(Path(out["table"])).values
-    obs, _ = env.reset()
-    total, n = 0.0, 0
-    for n in range(1, best.least_actions + 1):
-        obs, reward, terminated, truncated, info = env.step(table.greedy_action(obs))
-        total += reward
-        if terminated or truncated:
-            break
-    assert info["is_success"] and n == best.least_actions and total == best.best_return
-    episodes = rows(out["csv"])
-    assert [int(r[0]) for r in episodes] == list(range(1, out["episodes"] + 1))
-    assert {int(r[-1]) for r in episodes} == {0, 1}
+    assert_an_optimal_run_of_two(out)
 
 
 class KillingDriver(RayHogwildDriver):

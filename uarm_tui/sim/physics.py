@@ -117,6 +117,19 @@ def move_schedule(sz: float, tz: float, n: int, length: float, cuts: tuple[float
     return out
 
 
+def _free(owner: Any, space: str) -> None:
+    """Free a Chipmunk space and its shapes and bodies, all at once and in the thread that drops
+    ``owner`` (never by the garbage collector of another thread)."""
+    try:
+        _cp.cpSpaceFree(getattr(owner, space))
+        for shape in owner.shapes:
+            _cp.cpShapeFree(shape)
+        for body in owner.bodies:
+            _cp.cpBodyFree(body)
+    except (AttributeError, TypeError):  # pragma: no cover - interpreter shutdown
+        pass
+
+
 @dataclasses.dataclass(frozen=True)
 class MoveResult:
     """What a move did. Positions in metres; ``path`` is the gripper as the physics
@@ -210,14 +223,7 @@ class _Rig:
         handler.beginFunc = _BEGIN
 
     def __del__(self) -> None:
-        try:
-            _cp.cpSpaceFree(self.space)
-            for shape in self.shapes:
-                _cp.cpShapeFree(shape)
-            for body in self.bodies:
-                _cp.cpBodyFree(body)
-        except (AttributeError, TypeError):  # pragma: no cover - interpreter shutdown
-            pass
+        _free(self, "space")
 
     def _touch(self, arbiter: Any) -> None:
         """A standing object in a contact is knocked over; a bin in one is displaced."""
@@ -558,14 +564,7 @@ class _Probe:
         self._heights: dict[float | None, tuple[tuple[Window, Window, Window], tuple[float, ...]]] = {}
 
     def __del__(self) -> None:
-        try:
-            _cp.cpSpaceFree(self._space)
-            for shape in self.shapes:
-                _cp.cpShapeFree(shape)
-            for body in self.bodies:
-                _cp.cpBodyFree(body)
-        except (AttributeError, TypeError):  # pragma: no cover - interpreter shutdown
-            pass
+        _free(self, "_space")
 
     def place(self, object_xy: XY | None, bin_xy: XY) -> None:
         if object_xy != self.at[0] and object_xy is not None:
