@@ -229,3 +229,24 @@ def test_without_the_deep_extra_dqn_says_how_to_install_it(config, tmp_path) -> 
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert p.returncode == 2 and p.stderr.count("\n") == 1, p.stderr
     assert "pip install 'uarm-tui[deep]'" in p.stderr and "Traceback" not in p.stderr
+
+
+def test_a_dqn_manifest_records_what_its_exact_bytes_depend_on(tmp_path, monkeypatch):
+    """Issue 32: the torch build, ATen's CPU capability and the BLAS, read back from the saved
+    file and checked against torch's own report (and the pinning variables as set)."""
+    import re
+
+    import torch
+
+    monkeypatch.setenv("MKL_CBWR", "COMPATIBLE")
+    (tmp_path / "f.toml").write_text('[scene]\nobservation = "features"\n[learn.network]\nhidden_units = 4\n')
+    from cli_helpers import cli
+
+    rc, out, err = cli("train", "--agent", "dqn", "--config", str(tmp_path / "f.toml"), "--episodes", "3", "--no-replays",
+                       "--out-dir", str(tmp_path), "--name", "k", "--quiet")
+    assert rc == 0, err
+    kernels = load_table(tmp_path / "k.npz").manifest["kernels"]
+    assert kernels["torch"] == torch.__version__
+    assert kernels["aten_cpu_capability"] == torch.backends.cpu.get_cpu_capability()
+    assert kernels["blas"] == re.search(r"BLAS_INFO=([^,\s]+)", torch.__config__.show()).group(1)
+    assert kernels["MKL_CBWR"] == "COMPATIBLE" and kernels["ATEN_CPU_CAPABILITY"] is None

@@ -117,6 +117,22 @@ class LinearValues(_FunctionValues):
         return _fields(self, (N_FEATURES, self.n_actions))
 
 
+def kernels(torch: Any) -> dict[str, Any]:
+    """What a network's exact bytes depend on beyond the seed and the settings: the torch
+    build, the CPU kernels ATen dispatches to (AVX512, AVX2, default), the BLAS, and the two
+    environment variables that pin them (``ATEN_CPU_CAPABILITY``, ``MKL_CBWR``). The same
+    values give the same bytes on the same kind of CPU; another CPU may round differently."""
+    import os
+    import re
+
+    blas = re.search(r"BLAS_INFO=([^,\s]+)", torch.__config__.show())
+    return {
+        "torch": str(torch.__version__), "aten_cpu_capability": str(torch.backends.cpu.get_cpu_capability()),
+        "blas": blas.group(1) if blas else None,
+        "ATEN_CPU_CAPABILITY": os.environ.get("ATEN_CPU_CAPABILITY"), "MKL_CBWR": os.environ.get("MKL_CBWR"),
+    }
+
+
 def require_torch() -> Any:
     """Import torch (one thread, deterministic algorithms), or fail in one line saying how to install it."""
     try:
@@ -255,7 +271,7 @@ class NetworkValues(_FunctionValues):
             self.optimizer.load_state_dict(saved)
 
     def manifest_fields(self) -> dict[str, Any]:
-        return _fields(self, self.layers)
+        return {**_fields(self, self.layers), "kernels": kernels(self.torch)}
 
 
 # --- storage: validation before reading, then loading ------------------------------------
