@@ -45,3 +45,23 @@ def best_rate(work: Callable[[], int], repeat: int, clock: Callable[[], float] =
 def where(pinned: str) -> str:
     """``CPython 3.11.4, x86_64, pinned to CPU 1 of 2``: the machine line every benchmark prints first."""
     return f"{platform.python_implementation()} {platform.python_version()}, {platform.machine()}, {pinned}"
+
+
+def median_interval(values: "list[float | None]", digits: int = 0) -> str:
+    """``3,383 [2,585, 3,843] over 10 runs (10 reached)``: the median of per-seed figures
+    (``None``: never, counted as infinity) with the sweep report's 95 % percentile-bootstrap
+    interval (bootstrap generator seeded 0, so the line reproduces)."""
+    import math
+
+    import numpy as np
+
+    from uarm_tui.sweep.report import bootstrap_median
+
+    est = bootstrap_median([math.inf if v is None else float(v) for v in values], np.random.default_rng(0))
+    if est is None:
+        return "no runs"
+
+    def show(v: float) -> str:
+        return "never" if math.isinf(v) else f"{v:,.{digits}f}"
+
+    return f"{show(est.median)} [{show(est.ci_low)}, {show(est.ci_high)}] over {est.n} runs ({est.reached} reached)"

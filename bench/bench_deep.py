@@ -1,27 +1,29 @@
 """Function approximation against tables and against Stable-Baselines3's DQN, measured in one run.
 
-Run:  python bench/bench_deep.py                                   (default scene, seeds 0-4)
-      python bench/bench_deep.py --scene scenes/wide-features.toml --seeds 0-2 --budget 20000
+Run:  python bench/bench_deep.py --jobs 2                            (default scene, seeds 0-9)
+      python bench/bench_deep.py --scene scenes/wide-features.toml --budget 20000 --jobs 2
       python bench/bench_deep.py --scene scenes/deep.toml --seeds 0 --learners dqn,qlearning-ego
       python bench/bench_deep.py --split-seeds 0,3,7,11 --scene scenes/wide-features.toml --learners dqn
 
-Learners (``--learners``, comma-separated):
+Learners (``--learners``, comma-separated; default ``dqn,sb3-ours,sb3-zoo``):
 
 * ``dqn``, ``linear-q``: ours, on the scene's feature observation;
 * ``qlearning-ego``: tabular Q-learning on the same scene with the egocentric
   view (``observation = "egocentric"``; on a fixed-layout scene, the absolute view);
-* ``sb3-dqn``: Stable-Baselines3's DQN (``pip install stable-baselines3`` in the
-  benchmark's environment; never a dependency of the package) on the same
-  ``PickPlaceEnv`` and features, with our ``[learn.network]`` sizes, buffer, batch,
-  target period, learning rate, discount and epsilon, and the same episode budget.
+* ``sb3-ours``, ``sb3-zoo``: Stable-Baselines3's DQN (``pip install
+  stable-baselines3`` here only) on the same ``PickPlaceEnv``, features and
+  discount: with our ``[learn.network]`` settings and epsilon schedule, or with RL
+  Zoo's tuned small-task entry (``sb3_anchor.py`` names it and its commit). The
+  epsilon each used is read back from SB3 and printed under its row.
 
-Each runs to the stopping rule or ``--budget`` episodes. Printed per learner
-and seed: episodes to the first optimal greedy policy (on every training
-layout, checked exactly through the model as the trainer does: after every
-episode on one layout, every 100 on several), wall time, and on a scene with a
+Each runs to the stopping rule (SB3: to its first optimal greedy policy) or
+``--budget`` episodes. Printed per learner and seed: episodes to the first
+optimal greedy policy (on every training layout, walked exactly through the
+model, for SB3 with ``predict(deterministic=True)``: after every episode on one
+layout, every 100 on several, as our trainer checks), wall time, and with a
 held-out split the share of held-out layouts whose greedy episode succeeds (and
-is optimal). Then the median over seeds (a seed that never got there counts as
-never). The reference is whatever ran in this process: compare rows, not runs.
+is optimal). Then per learner the median over seeds (never counts as infinity)
+with its 95 % bootstrap interval. Compare rows of one run, not runs.
 """
 
 from __future__ import annotations
@@ -36,9 +38,9 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_common import add_cpu_flag, pin_to_one_core, where  # noqa: E402
+from bench_common import add_cpu_flag, median_interval, pin_to_one_core, where  # noqa: E402
 
-LEARNERS = ("dqn", "linear-q", "qlearning-ego", "sb3-dqn")
+LEARNERS = ("dqn", "linear-q", "qlearning-ego", "sb3-ours", "sb3-zoo")
 
 
 def load(scene_path: str | None, split_seed: int | None):
@@ -83,35 +85,43 @@ def held_out(run, env) -> tuple[int, int, int] | None:
     return sum(r.result.success for r in results), sum(r.optimal for r in results), len(held)
 
 
-def sb3(scene, learn, seed: int, budget: int) -> dict:
-    from sb3_anchor import sb3_first_optimal
+def sb3(scene, learn, config: str, seed: int, budget: int) -> dict:
+    from sb3_anchor import greedy_episode, sb3_first_optimal
 
     from uarm_tui.learn.solver import solve_layouts
+    from uarm_tui.learn.trainer import LAYOUT_CHECK_EVERY
     from uarm_tui.sim.factory import make_env
 
     env = make_env(scene)
     optima = solve_layouts(env)
     several = len(env.layouts) > 1
-    out = sb3_first_optimal(env, optima, env.training_layouts, seed, budget, learn.network, learn.discount,
-                            learn.epsilon, check_every=100 if several else 1)
+    out = sb3_first_optimal(env, optima, env.training_layouts, seed, budget, config, learn.network, learn.discount,
+                            learn.epsilon_for, check_every=LAYOUT_CHECK_EVERY if several else 1)
     held = None
     if env.held_out_layouts:
         wins = opt = 0
         for k in env.held_out_layouts:
-            code, total, n, t = env.layout_start_obs(k), 0.0, 0, None
-            for n in range(1, scene.max_actions + 1):
-                action, _ = out["model"].predict(env.observe(code), deterministic=True)
-                t = env.transition(code, int(action))
-                total += t.reward
-                if t.terminated:
-                    break
-                code = t.obs
-            success = bool(t is not None and t.terminated and t.success)
+            success, n, total = greedy_episode(out["model"], env, k, scene.max_actions)
             wins += success
             opt += success and n == optima[k].least_actions and total >= optima[k].best_return
         held = (wins, opt, len(env.held_out_layouts))
+    stop = "optimal" if out["reached"] else ("step budget" if out["episodes"] < budget else "budget")
     return {"first_optimal": out["episodes"] if out["reached"] else None, "episodes": out["episodes"],
-            "wall_s": out["wall_s"], "held_out": held, "stop": "optimal" if out["reached"] else "budget"}
+            "wall_s": out["wall_s"], "held_out": held, "stop": stop, "note": out["epsilon"].summary()}
+
+
+def measure(task: tuple) -> dict:
+    """One learner on one seed (a pool's unit of work: arguments and result are plain data)."""
+    scene_path, split, learner, seed, budget, pinned_cpu = task
+    if pinned_cpu is not None:
+        pin_to_one_core(pinned_cpu)
+    scene, learn = load(scene_path, split)
+    if learner.startswith("sb3-"):
+        try:
+            return sb3(scene, learn, learner, seed, budget)
+        except ImportError:
+            return {"missing": "not installed (pip install stable-baselines3)"}
+    return ours(scene, learn, learner, seed, budget)
 
 
 def step_cost(episodes: int, seed: int) -> str:
@@ -148,10 +158,12 @@ def median_episodes(values: list[int | None]) -> str:
 def main(argv: list[str] | None = None) -> int:
     p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     p.add_argument("--scene", help="scene file (default: the report's scene, with the feature view)")
-    p.add_argument("--seeds", default="0-4", help="seeds, a range or a list (default 0-4)")
+    p.add_argument("--seeds", default="0-9", help="seeds, a range or a list (default 0-9)")
     p.add_argument("--split-seeds", default=None, help="held-out split seeds to try (default: the file's)")
-    p.add_argument("--learners", default="dqn,linear-q,qlearning-ego,sb3-dqn")
+    p.add_argument("--learners", default="dqn,sb3-ours,sb3-zoo")
     p.add_argument("--budget", type=int, default=10_000, help="episode budget of every learner (default 10,000)")
+    p.add_argument("--jobs", type=int, default=1, help="processes running seeds side by side (episode counts only: "
+                   "wall times are then shared cores)")
     p.add_argument("--step-cost", type=int, metavar="EPISODES", help="only time DQN's cost per action over this many episodes")
     add_cpu_flag(p)
     args = p.parse_args(argv)
@@ -167,32 +179,44 @@ def main(argv: list[str] | None = None) -> int:
     if unknown:
         p.error(f"unknown learner {sorted(unknown)[0]} (known: {', '.join(LEARNERS)})")
     splits = [None] if args.split_seeds is None else [int(s) for s in args.split_seeds.split(",")]
-    print(where(pin_to_one_core(args.cpu)))
+    if args.jobs > 1:
+        pinned, cpu = "not pinned: %d processes side by side" % args.jobs, None
+    else:
+        pinned = pin_to_one_core(args.cpu)
+        cpu = None
+    print(where(pinned))
     print(f"rerun: python bench/bench_deep.py {' '.join(argv if argv is not None else sys.argv[1:])}")
-    for split in splits:
-        scene, learn = load(args.scene, split)
-        title = args.scene or "the default scene"
-        print(f"\n{title} (features){'' if split is None else f', split seed {split}'}; budget {args.budget:,} episodes")
-        print(f"{'learner':<14} {'seed':>4} {'first optimal':>14} {'episodes':>9} {'wall s':>8}  held-out")
-        for learner in learners:
-            firsts = []
-            for seed in seeds:
-                if learner == "sb3-dqn":
-                    try:
-                        r = sb3(scene, learn, seed, args.budget)
-                    except ImportError:
-                        print(f"{learner:<14} not installed (pip install stable-baselines3)")
+    pool = None
+    if args.jobs > 1:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        pool = ProcessPoolExecutor(args.jobs, mp_context=multiprocessing.get_context("spawn"))
+    try:
+        for split in splits:
+            title = args.scene or "the default scene"
+            print(f"\n{title} (features){'' if split is None else f', split seed {split}'}; budget {args.budget:,} episodes")
+            print(f"{'learner':<14} {'seed':>4} {'first optimal':>14} {'episodes':>9} {'wall s':>8}  held-out")
+            for learner in learners:
+                tasks = [(args.scene, split, learner, seed, args.budget, cpu) for seed in seeds]
+                results = pool.map(measure, tasks) if pool else map(measure, tasks)
+                firsts = []
+                for seed, r in zip(seeds, results):
+                    if "missing" in r:
+                        print(f"{learner:<14} {r['missing']}")
                         break
-                else:
-                    r = ours(scene, learn, learner, seed, args.budget)
-                firsts.append(r["first_optimal"])
-                h = r["held_out"]
-                held = "-" if h is None else f"{h[0]}/{h[2]} succeed ({100 * h[0] / h[2]:.0f} %), {h[1]} optimal"
-                print(f"{learner:<14} {seed:>4} {episodes_text(r['first_optimal']):>14} {r['episodes']:>9,} "
-                      f"{r['wall_s']:>8.1f}  {held}", flush=True)
-            if firsts:
-                reached = sum(f is not None for f in firsts)
-                print(f"{learner:<14} median {median_episodes(firsts):>9} episodes to optimal ({reached}/{len(firsts)} reached)")
+                    firsts.append(r["first_optimal"])
+                    h = r["held_out"]
+                    held = "-" if h is None else f"{h[0]}/{h[2]} succeed ({100 * h[0] / h[2]:.0f} %), {h[1]} optimal"
+                    print(f"{learner:<14} {seed:>4} {episodes_text(r['first_optimal']):>14} {r['episodes']:>9,} "
+                          f"{r['wall_s']:>8.1f}  {held}", flush=True)
+                    if r.get("note"):
+                        print(f"{'':<20}{r['note']}")
+                if firsts:
+                    print(f"{learner:<14} median episodes to optimal: {median_interval(firsts)}", flush=True)
+    finally:
+        if pool:
+            pool.shutdown()
     return 0
 
 

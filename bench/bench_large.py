@@ -4,6 +4,7 @@ layouts with the egocentric view, each beside its baselines, in the same run.
 Run:  python bench/bench_large.py                  (seeds 0 to 2)
       python bench/bench_large.py --quick          (seed 0 only)
       python bench/bench_large.py --part fine      (or --part transfer)
+      python bench/bench_large.py --part transfer --no-baselines --seeds 0 1 2 3 4 5 6 7 8 9
 
 Part "fine" (``scenes/fine.toml``: step 0.01, relative moves): training with the
 scene's learning settings until the stopping rule, on one core: episodes, wall
@@ -32,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "bench"))
 
 from bench_layouts import run  # noqa: E402
-from bench_common import add_cpu_flag, pin_to_one_core, where  # noqa: E402
+from bench_common import add_cpu_flag, median_interval, pin_to_one_core, where  # noqa: E402
 
 from uarm_tui.learn.config import load_learn  # noqa: E402
 from uarm_tui.sim.factory import load_scene  # noqa: E402
@@ -90,7 +91,7 @@ def fine(seeds: list[int], baseline_episodes: int) -> None:
         print(line("lattice actions", seed, r, None) + f"  successes: {r['trainer'].progress.successes:,}", flush=True)
 
 
-def transfer(seeds: list[int]) -> None:
+def transfer(seeds: list[int], baselines_too: bool = True) -> None:
     scene, learn = load_scene(TRANSFER), load_learn(TRANSFER)
     absolute = dataclasses.replace(scene, observation="absolute", bin_sight=0)
     baselines = {
@@ -100,14 +101,25 @@ def transfer(seeds: list[int]) -> None:
     print(f"transfer: {TRANSFER.name}, held-out share {scene.layout.held_out:g} (split seed {scene.layout.split_seed}); "
           "each baseline gets the episodes the egocentric run of its seed used")
     print(HEADER)
+    firsts, episodes, walls, succeeded = [], [], [], []
     for seed in seeds:
         r = run(scene, learn, seed)
-        print(line("relative, egocentric", seed, r, held_out(r["trainer"])), flush=True)
+        held = held_out(r["trainer"])
+        print(line("relative, egocentric", seed, r, held), flush=True)
         print(table_memory(r["trainer"]))
+        firsts.append(r["trainer"].progress.first_optimal)
+        episodes.append(r["episodes"])
+        walls.append(r["wall"])
+        succeeded.append(held[0])
         budget = dataclasses.replace(learn, max_episodes=r["episodes"])
-        for name, variant in baselines.items():
+        for name, variant in baselines.items() if baselines_too else ():
             b = run(variant, budget, seed)
             print(line(name, seed, b, held_out(b["trainer"])), flush=True)
+    print("relative, egocentric; medians over the seeds, 95 % bootstrap intervals:")
+    print(f"  held-out layouts the greedy policy succeeds on: {median_interval(succeeded)}")
+    print(f"  episodes run: {median_interval(episodes)}")
+    print(f"  episodes to the first optimal greedy policy on every training layout: {median_interval(firsts)}")
+    print(f"  wall time, s: {median_interval(walls, 1)}")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -115,6 +127,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--quick", action="store_true", help="seed 0 only")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--part", choices=("fine", "transfer", "both"), default="both")
+    p.add_argument("--no-baselines", action="store_true", help="transfer: the egocentric runs only")
     p.add_argument("--baseline-episodes", type=int, default=10_000, help="episodes given to lattice actions on the fine lattice")
     add_cpu_flag(p)
     args = p.parse_args(argv)
@@ -123,7 +136,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.part in ("fine", "both"):
         fine(seeds, args.baseline_episodes)
     if args.part in ("transfer", "both"):
-        transfer(seeds)
+        transfer(seeds, not args.no_baselines)
     return 0
 
 
