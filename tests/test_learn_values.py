@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 
 from uarm_tui.learn import values as values_module
-from uarm_tui.learn.agents import AGENT_CLASSES
+from uarm_tui.learn.agents import LEARNERS, LearnerEntry
+from uarm_tui.learn.learner import LearnerBase
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.qstar import QStar, distance, greedy_optimal
 from uarm_tui.learn.qtable import QTable
@@ -88,8 +89,8 @@ def _load(arrays: Mapping[str, np.ndarray], m: Mapping[str, Any], n_states: int,
     return v
 
 
-class FakeLearner:
-    """Epsilon-greedy Q-learning on DictValues, written against the Agent protocol only."""
+class FakeLearner(LearnerBase):
+    """Epsilon-greedy Q-learning on DictValues, written against the Learner protocol only."""
 
     name = "fake"
     choices_replayable = True
@@ -99,6 +100,7 @@ class FakeLearner:
         return DictValues(int(env.observation_space.n), int(env.action_space.n))
 
     def __init__(self, values: DictValues, config: LearnConfig) -> None:
+        super().__init__()
         self.values, self.config = values, config
 
     def begin_episode(self) -> None:
@@ -130,7 +132,7 @@ class FakeLearner:
 
 @pytest.fixture
 def fake(monkeypatch):
-    monkeypatch.setitem(AGENT_CLASSES, FakeLearner.name, FakeLearner)
+    monkeypatch.setitem(LEARNERS, FakeLearner.name, LearnerEntry(FakeLearner))  # the one registry line
     monkeypatch.setitem(values_module.KINDS, FAKE_KIND, ValuesKind({"obs": ("<i8", 1), "q": ("<f8", 2)}, _check, _load))
     import uarm_tui.commands.train as train_command
 

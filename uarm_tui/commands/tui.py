@@ -58,7 +58,9 @@ def run(args: argparse.Namespace) -> int:
     from uarm_tui.learn.actors.actor import check_actors
 
     check_actors(agent, settings.learn)  # a learner actors cannot play for: one line now
-    if agent == "dqn":
+    from uarm_tui.learn.agents import learner_entry
+
+    if learner_entry(agent).needs_torch:
         require_torch_installed()  # without the [deep] extra: one line now; imported while the first screen shows
     check_terminal()
     from uarm_tui.commands.common import read_config

@@ -6,42 +6,13 @@ import dataclasses
 import hashlib
 import random
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any, Callable, Protocol
+from typing import Any, Callable
 
+from uarm_tui.learn.learner import Learner
 from uarm_tui.sim.interface import BinPose, LayoutInfo, LearningEnv, Outcome, Place, PlanningEnv, Point, StepInfo
 
-if TYPE_CHECKING:
-    from uarm_tui.learn.values import LearnedValues
 
-
-class Agent(Protocol):
-    """What the training loop needs from a learner (see ``uarm_tui.learn.agents``).
-
-    ``values`` is what every reader outside the learner reads (the recorded
-    Q-values of a replay among them); ``greedy`` is the test policy, which must be
-    ``values.greedy_action``. ``choose(values, epsilon, rng)`` is ``act``'s choice
-    where the values are ``values``, for ``replay --verify``; it need only be right
-    when ``choices_replayable``. ``behaviour_epsilon(epsilon)`` is the share of
-    random actions ``act`` really takes in an episode scheduled at ``epsilon`` (the
-    episode CSV logs it)."""
-
-    name: str
-    values: "LearnedValues"
-    choices_replayable: bool
-
-    def begin_episode(self) -> None: ...
-
-    def flush(self) -> None: ...
-
-    def act(self, obs: Any, epsilon: float, rng: random.Random) -> tuple[int, bool]: ...
-
-    def choose(self, values: Sequence[float], epsilon: float, rng: random.Random) -> tuple[int, bool]: ...
-
-    def behaviour_epsilon(self, epsilon: float) -> float: ...
-
-    def greedy(self, obs: Any) -> int: ...
-
-    def learn(self, obs: Any, action: int, reward: float, next_obs: Any, terminated: bool) -> None: ...
+Agent = Learner  # what the loop has always called it: the one declared seam (learn/learner.py)
 
 
 @dataclasses.dataclass(frozen=True)

@@ -62,6 +62,7 @@ class _FunctionValues:
     """What both kinds share: the scene's sizes, the learnt-from count, greedy ties."""
 
     kind = ""
+    publishes_changes = False  # every publication is the whole function
 
     def __init__(self, n_states: int, n_actions: int) -> None:
         self.n_states = int(n_states)

@@ -32,7 +32,7 @@ from uarm_tui import __version__
 from uarm_tui.atomic import PreparedFile, check_regular_file, is_temporary, prepare_atomic
 from uarm_tui.errors import UarmError
 import uarm_tui.learn.qtable  # noqa: F401  (registers the Q-table's loader)
-from uarm_tui.learn.agents import AGENT_CLASSES
+from uarm_tui.learn.agents import LEARNERS
 from uarm_tui.learn.config import LearnConfig, learn_from_mapping
 from uarm_tui.learn.values import DEFAULT_KIND, KINDS, LearnedValues, ValuesKind
 from uarm_tui.settings import SEED_RANGE, check_number, one_line, show_value
@@ -353,8 +353,8 @@ def _check_manifest(path: Path, m: dict[str, Any], scene: SceneConfig | None) ->
             raise UarmError(f"manifest: {key} is missing or not a {getattr(kind, '__name__', kind)}", path)
     check_progress(path, m["progress"])
     check_number("seed", m["seed"], SEED_RANGE, True, f"{path}: manifest")
-    if m["agent"] not in AGENT_CLASSES:
-        raise UarmError(f"manifest: unknown agent {show_value(m['agent'])} (known: {', '.join(AGENT_CLASSES)})", path)
+    if m["agent"] not in LEARNERS:
+        raise UarmError(f"manifest: unknown agent {show_value(m['agent'])} (known: {', '.join(LEARNERS)})", path)
     for key, kind in (("history", list), ("optimum", dict)):
         if key in m and not isinstance(m[key], kind):
             raise UarmError(f"manifest: {key} is not a {kind.__name__}", path)

@@ -76,6 +76,11 @@ class PublishedValues(Protocol):
     copy takes it in. The payload is plain data (picklable), and a copy that takes
     every publication in order acts exactly as the learner's values would."""
 
+    # True: ``published(changed)`` sends the observations in ``changed`` alone (a
+    # table's rows), so the learner's side keeps track of what changed; False: every
+    # publication is everything (a network's weights), whatever ``changed`` says
+    publishes_changes: bool
+
     def published(self, changed: "set[Any] | None") -> Any:
         """What an actor's copy needs to catch up: the values of the observations in
         ``changed`` (a table's updated rows), or everything (``None``; a network
@@ -85,6 +90,11 @@ class PublishedValues(Protocol):
     def receive(self, payload: Any) -> None:
         """Take in a payload of :meth:`published` (from the learner's values)."""
         ...
+
+
+@runtime_checkable
+class SharedValues(LearnedValues, PublishedValues, Protocol):
+    """A learner's values: read by everyone, published to parallel actors."""
 
 
 @dataclasses.dataclass(frozen=True)

@@ -15,7 +15,7 @@ from typing import Any
 
 from uarm_tui import __version__
 from uarm_tui.errors import UarmError
-from uarm_tui.learn.agents import AGENT_CLASSES
+from uarm_tui.learn.agents import LEARNERS
 from uarm_tui.learn.config import MAX_ACTORS, LearnConfig, learn_from_mapping
 from uarm_tui.learn.episode import StepRecord
 from uarm_tui.replay.checks import MAX_COORD, Fields, line_error
@@ -84,7 +84,7 @@ def check_header(obj: dict[str, Any], path: Path) -> Context:
     except ValueError:
         f.fail(f"created must be an ISO 8601 date and time, got {created!r}")
     f.text("tag", TAGS)
-    agent = f.text("agent", [*sorted(AGENT_CLASSES), HUMAN])
+    agent = f.text("agent", [*sorted(LEARNERS), HUMAN])
     f.integer("seed", -MAX_SEED, MAX_SEED - 1)
     f.integer("episode", 0, MAX_EPISODE)
     greedy = f.boolean("greedy")

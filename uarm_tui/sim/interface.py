@@ -166,6 +166,10 @@ class Scene(Protocol):
     """What users read from ``env.scene`` (a ``sim.config.SceneConfig``)."""
 
     max_actions: int
+    bin_sight: int  # lattice steps within which the egocentric view sees the bin before the grasp (0: always)
+
+    @property
+    def features(self) -> bool: ...  # the observation is the feature vector (sim/features.py)
 
     def digest(self) -> str: ...
 

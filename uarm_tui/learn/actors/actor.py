@@ -1,11 +1,6 @@
 """One actor: its own simulator and a copy of the learner's values, playing what it is assigned.
 
-Independent of how it is hosted (a local process or a Ray actor). Acting reads
-only the copy; nothing is learnt here. A learner whose choices depend on more
-than its values (the count-based bonus of dyna-q and prioritized-sweeping) is
-refused before any actor starts (:func:`check_actors`). A function learner's
-optimism for untried pairs counts the pairs this actor tried.
-"""
+However hosted (a local process or a Ray actor); acting reads only the copy (docs/training.md)."""
 
 from __future__ import annotations
 
@@ -17,20 +12,22 @@ from typing import Any
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch, Played, Publication, Restore
-from uarm_tui.learn.agents import FunctionAgent, make_agent
+from uarm_tui.learn.agents import LEARNERS, learner_entry, make_agent
 from uarm_tui.learn.agents.function_base import tried_key
-from uarm_tui.learn.config import FUNCTION_AGENTS, HOGWILD, HOGWILD_AGENTS, LearnConfig
+from uarm_tui.learn.config import HOGWILD, LearnConfig
 from uarm_tui.learn.episode import run_episode
 from uarm_tui.sim.factory import make_env
 from uarm_tui.sim.interface import SharingEnv
 
 
 def check_actors(agent: str, learn: LearnConfig) -> None:
-    """Refuse, in one line, a learner that actors cannot play for."""
-    if learn.actor_mode == HOGWILD and agent not in HOGWILD_AGENTS:
+    """Refuse, in one line, a learner that actors cannot play for (the registry says which can go hogwild)."""
+    entry = learner_entry(agent)
+    if learn.actor_mode == HOGWILD and entry.hogwild is None:
+        takes = ", ".join(name for name, e in LEARNERS.items() if e.hogwild)
         raise UarmError(
             f'actor_mode = "hogwild" (--hogwild): {agent} keeps more than its values (a second table, a model, '
-            f"or a linear function's weights outside torch), which its actor-learners cannot share; it takes {', '.join(HOGWILD_AGENTS)}, "
+            f"or a linear function's weights outside torch), which its actor-learners cannot share; it takes {takes}, "
             'or use actor_mode = "rounds" or "async" with it'
         )
     if (learn.actors > 1 or learn.actor_mode == HOGWILD) and learn.bonus_for(agent) > 0:
@@ -38,7 +35,7 @@ def check_actors(agent: str, learn: LearnConfig) -> None:
             f"--actors {learn.actors}: {agent} explores by a count-based bonus over what the learner itself tried, "
             "which actors cannot see; set [learn] exploration_bonus = 0 to use actors with it"
         )
-    if learn.actors > 1 and learn.actor_mode != HOGWILD and agent in FUNCTION_AGENTS and learn.network.guide > 0:
+    if learn.actors > 1 and learn.actor_mode != HOGWILD and entry.features and learn.network.guide > 0:
         raise UarmError(
             f"--actors {learn.actors}: {agent} explores by a guide table learnt from what the learner itself "
             "played, which actors cannot see; set [learn.network] guide = 0 to use actors with it"
@@ -49,58 +46,59 @@ class Actor:
     def __init__(self, spec: ActorSpec, values: Any, restore: Restore | None = None) -> None:
         self.index = spec.index
         self.env = make_env(spec.scene)
-        self.sharing = spec.share_simulated and isinstance(self.env, SharingEnv)
-        if self.sharing:
-            self.env.share_simulated()  # type: ignore[attr-defined]
+        # the environment's SharingEnv side, if it has one: what it simulated is counted, and with
+        # share_simulated handed to the other actors
+        self.counter: SharingEnv | None = self.env if isinstance(self.env, SharingEnv) else None
+        self.sharer: SharingEnv | None = self.counter if spec.share_simulated else None
+        if self.sharer is not None:
+            self.sharer.share_simulated()
         self.agent = make_agent(spec.agent, None, spec.learn, self.env, spec.seed)
-        self.agent.values.receive(values)  # type: ignore[attr-defined]
-        self._marks_tried = isinstance(self.agent, FunctionAgent) and spec.learn.network.untried_first
+        self.agent.values.receive(values)
+        self._marks_tried = self.agent.marks_tried
         self._tried: set[tuple[bytes, int]] = set()  # the pairs tried so far (what Batch.tried reports the new ones of)
         if restore is not None:  # a restart: the copy as it was lost
             if restore.own is not None:
-                self.agent.values.receive(restore.own)  # type: ignore[attr-defined]
+                self.agent.values.receive(restore.own)
             if restore.tried:
-                self.agent.tried_elsewhere(restore.tried)  # type: ignore[attr-defined]
+                self.agent.tried_elsewhere(restore.tried)
                 self._tried.update(restore.tried)
         # a learner whose table is all it knows also learns on its own copy as it plays, as the serial run
         # does (the learner's rows replace these at the next publication); the others act on the copy alone
-        self._learns = bool(getattr(self.agent, "table_is_everything", False))
+        self._learns = self.agent.table_is_everything
 
     def serve(self, publication: Publication | None, assignments: list[Assignment]) -> Batch:
         """Take in the publication, then play the assignments in order."""
         started, cpu = time.perf_counter(), time.process_time()
-        env: Any = self.env
-        sharing = self.sharing
+        sharer, counter = self.sharer, self.counter
         duplicated = 0
         heard_of: list[tuple[bytes, int]] = []  # pairs others tried, new here (a restart needs them too)
         if publication is not None:
             if publication.values is not None:
-                self.agent.values.receive(publication.values)  # type: ignore[attr-defined]
+                self.agent.values.receive(publication.values)
             if self._marks_tried:
                 for source, pairs in publication.tried:
                     if source != self.index:
                         heard_of.extend(p for p in pairs if p not in self._tried)
                         self._tried.update(pairs)
-                self.agent.tried_elsewhere(heard_of)  # type: ignore[attr-defined]
-            if sharing:
+                self.agent.tried_elsewhere(heard_of)
+            if sharer is not None:
                 for source, blob in publication.simulated:
                     if source == self.index:
                         continue
                     entries = pickle.loads(blob)
-                    duplicated += len(entries) - env.add_simulated(entries)
-        counts = isinstance(env, SharingEnv)
-        physics_before = env.simulated_count if counts else 0
+                    duplicated += len(entries) - sharer.add_simulated(entries)
+        physics_before = counter.simulated_count if counter is not None else 0
         played = [self.play(a) for a in assignments]
         if self._learns:
             self.agent.flush()  # a deferred update (SARSA's after a truncation) ends with the request, in its rows
-        fresh = env.take_simulated() if sharing else []
+        fresh = sharer.take_simulated() if sharer is not None else []
         own = None
         if self._learns:  # the rows its own learning changed: the next publication replaces them all
             rows = {t[0] for p in played for t in p.transitions}
-            own = self.agent.values.published(rows) if rows else None  # type: ignore[attr-defined]
+            own = self.agent.values.published(rows) if rows else None
         return Batch(
             self.index, played, pickle.dumps(fresh, protocol=pickle.HIGHEST_PROTOCOL) if fresh else b"",
-            (env.simulated_count - physics_before) if counts else 0, time.perf_counter() - started, duplicated, own,
+            (counter.simulated_count - physics_before) if counter is not None else 0, time.perf_counter() - started, duplicated, own,
             (*heard_of, *self._newly_tried(played)) if self._marks_tried else (), time.process_time() - cpu,
         )
 
@@ -120,7 +118,7 @@ class Actor:
         agent = self.agent
         if self._marks_tried:
             def heard(obs: Any, action: int, reward: float, next_obs: Any, terminated: bool) -> None:
-                agent.note_tried(obs, action)  # type: ignore[attr-defined]
+                agent.note_tried(obs, action)
                 transitions.append((obs, action, reward, next_obs, terminated))
         else:
             def heard(obs: Any, action: int, reward: float, next_obs: Any, terminated: bool) -> None:

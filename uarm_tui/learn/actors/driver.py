@@ -1,27 +1,6 @@
 """The learner's side of parallel actors: assign episodes, publish values, apply what comes back.
 
-**Rounds** (the default, ``[learn] actor_mode = "rounds"``): a round gives each of
-the N actors ``publish_every`` (K) consecutive episode numbers, actor 0 the first
-K. Every actor plays its episodes on the same copy of the values, the one
-published when the round was handed out, and the learner applies the round's
-episodes in episode order (actor 0's, then actor 1's, ...). Each episode's
-generators are seeded from (run seed, episode number), as in a serial run, so a
-seed gives the same run whatever the timing: byte-identical tables and CSVs.
-The next round is handed out once the learner has applied this one, so every
-round starts from the learner's values exactly: a run resumed after a Ctrl-C
-(which finishes the round) continues as if it had never stopped. (``overlap``,
-off by default and measured by ``bench/bench_actors.py --overlap``, hands out round r + 1 before applying round r: the actors never
-wait for the learner, but round r + 1 plays on the values of round r - 1 and a
-resume no longer repeats the run exactly.)
-
-**Async** (``actor_mode = "async"``): an actor is handed K more episodes, with the
-values as they are then, the moment it returns its last ones; the learner applies
-episodes in the order they arrive and numbers them so. Nobody waits for the
-slowest actor, and no run repeats another.
-
-The learner's own draws in an episode (double-q's coin, dqn's minibatches) use a
-generator of their own, seeded from the episode's.
-"""
+"rounds" (byte-identical runs for a seed) and "async"; docs/training.md explains both."""
 
 from __future__ import annotations
 
@@ -35,9 +14,8 @@ from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch, Played,
 from uarm_tui.learn.agents.function_base import tried_key
 from uarm_tui.learn.config import ASYNC, LearnConfig
 from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, exploring_start, reset_seed
-from uarm_tui.learn.qtable import QTable
+from uarm_tui.learn.learner import Learner
 from uarm_tui.learn.run_state import Progress
-
 
 
 class LearnerSide(Protocol):
@@ -46,7 +24,7 @@ class LearnerSide(Protocol):
     env: Any
     learn: LearnConfig
     seed: int
-    agent: Any
+    agent: Learner
     progress: Progress
     layouts: int
 
@@ -112,14 +90,13 @@ class ActorDriver:
         self.record: Callable[[int], bool] | None = None
         self.record_all = False
         self.stats = ActorStats(self.n, per_actor=[0] * self.n)
-        values = trainer.agent.values
-        self._tabular = isinstance(values, QTable)
+        # a publication carries what changed (a table's rows), so the changed rows are tracked; else everything
+        self._tabular = trainer.agent.values.publishes_changes
         # what each copy lacks: one copy in rounds (every actor holds the same), one per actor in async
         channels = self.n if self.asynchronous else 1
         self._changed: list[set[Any]] = [set() for _ in range(channels)] if self._tabular else []
         self._outbox: list[list[Any]] = [[] for _ in range(channels)]  # simulated transitions the copy lacks
-        net = trainer.learn.network
-        self._shares_tried = not self._tabular and net.untried_first  # function learners' optimism for untried pairs
+        self._shares_tried = trainer.agent.marks_tried  # a function learner's optimism for untried pairs
         self._tried_out: list[list[Any]] = [[] for _ in range(channels)]  # (actor, pairs) the copy lacks
         self._mirror: Any = None  # rounds: the values as last published
         self._assigned = trainer.progress.episodes  # the last episode number handed out
@@ -128,8 +105,8 @@ class ActorDriver:
         self._hook: Any = None
         self._inner_hook: Any = None
         # a learner that updates only the rows of the steps it learns from: those are the changed rows
-        self._rows_are_steps = bool(getattr(trainer.agent, "table_is_everything", False))
-        self._settles = type(trainer.agent).acted is not _no_acted(trainer.agent)  # does acted() do anything?
+        self._rows_are_steps = trainer.agent.table_is_everything
+        self._settles = trainer.agent.settles_when_acted  # does acted() do anything?
 
     # --- what the trainer calls ------------------------------------------------------
     @property
@@ -234,10 +211,10 @@ class ActorDriver:
         values = self.trainer.agent.values
         if self._tabular:
             changed = self._changed[channel]
-            payload = values.published(changed) if changed else None  # type: ignore[attr-defined]
+            payload = values.published(changed) if changed else None
             changed.clear()
         else:
-            payload = values.published(None)  # type: ignore[attr-defined]
+            payload = values.published(None)
         out, self._outbox[channel] = self._outbox[channel], []
         tried, self._tried_out[channel] = self._tried_out[channel], []
         if self._mirror is not None and not self.asynchronous and payload is not None:
@@ -258,7 +235,7 @@ class ActorDriver:
         started = time.perf_counter()
         self.pool = self.pool_factory(specs, self._full)
         self.stats.wait_seconds += time.perf_counter() - started  # starting them is waiting too
-        self.stats.where = getattr(self.pool, "where", "local processes")
+        self.stats.where = self.pool.where or "local processes"
 
     def _full(self) -> Any:
         """What a (re)started actor starts from: the values it would hold now."""
@@ -347,13 +324,6 @@ class ActorDriver:
         self._take(batch)
         self.stats.rounds += 1
         self.pending.extend(batch.played)
-
-
-def _no_acted(agent: Any) -> Any:
-    """The do-nothing ``acted`` of the agent's base class."""
-    from uarm_tui.learn.agents import FunctionAgent, TabularAgent
-
-    return FunctionAgent.acted if isinstance(agent, FunctionAgent) else TabularAgent.acted
 
 
 def _seed_int(seed: str) -> int:

@@ -81,7 +81,8 @@ def numbered_assignment(t: Any, episode: int, actor: int, record: bool) -> Assig
 
 
 def _physics(env: Any) -> int:
-    return int(getattr(env, "simulated_count", 0))
+    """Transitions ``env`` simulated with physics so far (0: it does not count them)."""
+    return int(env.simulated_count) if isinstance(env, SharingEnv) else 0
 
 
 def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int) -> None:
@@ -98,10 +99,10 @@ def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int) -> None:
     segment = SharedSegment(size, recv_handle(conn))
     share = child_share(share_args[0])
     env = make_env(spec.scene)
-    values = share.child_values(share_args, segment, env, spec)
-    sharing = spec.share_simulated and isinstance(env, SharingEnv)
-    if sharing:
-        env.share_simulated()  # type: ignore[attr-defined]
+    values = share.values(share_args, segment, env, spec)
+    sharer: SharingEnv | None = env if spec.share_simulated and isinstance(env, SharingEnv) else None
+    if sharer is not None:
+        sharer.share_simulated()
     agent = make_agent(spec.agent, values, spec.learn, env, spec.seed)
     started = time.process_time()
     conn.send_bytes(b"ready")
@@ -116,9 +117,9 @@ def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int) -> None:
             return
         batch, known = pickle.loads(data)
         duplicated = 0
-        for blob in known if sharing else ():
+        for blob in known if sharer is not None else ():
             entries = pickle.loads(blob)
-            duplicated += len(entries) - env.add_simulated(entries)  # type: ignore[attr-defined]
+            duplicated += len(entries) - sharer.add_simulated(entries)
         reports = []
         for a in batch:
             if segment.stop_requested:  # the run has stopped: an episode queued before that is not played
@@ -129,7 +130,7 @@ def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int) -> None:
             r = play(env, agent, a, spec.index, transitions=transitions)
             reports.append(Played(r, share.report(agent, transitions or []), 0.0, _physics(env) - physics, b"", duplicated))
             duplicated = 0
-        fresh = env.take_simulated() if sharing else []  # type: ignore[attr-defined]
+        fresh = sharer.take_simulated() if sharer is not None else []
         if fresh:  # what the batch simulated rides on its last report
             last = reports[-1]
             reports[-1] = dataclasses.replace(last, simulated=pickle.dumps(fresh, protocol=pickle.HIGHEST_PROTOCOL))
@@ -264,7 +265,9 @@ class HogwildDriver:
         if self.n < 2:
             return
         started = time.perf_counter()
-        torch = ["uarm_tui.learn.function_values", "torch"] if self.shared.child_args()[0] == "network" else []
+        from uarm_tui.learn.agents import learner_entry
+
+        torch = ["uarm_tui.learn.function_values", "torch"] if learner_entry(t.agent.name).needs_torch else []
         self._ctx = worker_context(PRELOAD + torch)
         self._procs = [None] * (self.n - 1)
         self._conns = [None] * (self.n - 1)

@@ -52,7 +52,9 @@ class LocalActors(ActorHost):
         from uarm_tui.hosting.processes import worker_context
 
         # a network's actors fork from a server that has imported torch already (2 s each otherwise)
-        torch = ["uarm_tui.learn.function_values", "torch"] if specs and specs[0].agent == "dqn" else []
+        from uarm_tui.learn.agents import learner_entry
+
+        torch = ["uarm_tui.learn.function_values", "torch"] if specs and learner_entry(specs[0].agent).needs_torch else []
         self._ctx = worker_context(ACTOR_PRELOAD + torch)
         super().__init__(specs, full)
         self._procs: list[Any] = [None] * self.n

@@ -59,7 +59,7 @@ from uarm_tui.learn.actors.host import MAX_RESTARTS, READY_SECONDS, ActorLost
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment
 from uarm_tui.learn.actors.parameter_server import ParameterServer, Reply, Rows, TrackedQTable, rows_of
 from uarm_tui.learn.episode import EpisodeResult, StepRecord, run_episode
-from uarm_tui.learn.qtable import QTable
+from uarm_tui.learn.agents import learner_entry
 from uarm_tui.sim.interface import SharingEnv
 
 ACTOR_CPUS = 1  # Ray CPUs per actor-learner: it plays without pause
@@ -81,9 +81,10 @@ class RayActorLearner:
             pass
         self.index = spec.index
         self.env = make_env(spec.scene)
-        self.sharing = spec.share_simulated and isinstance(self.env, SharingEnv)
-        if self.sharing:
-            self.env.share_simulated()  # type: ignore[attr-defined]
+        self.counter: SharingEnv | None = self.env if isinstance(self.env, SharingEnv) else None
+        self.sharer: SharingEnv | None = self.counter if spec.share_simulated else None
+        if self.sharer is not None:
+            self.sharer.share_simulated()
         self.table = TrackedQTable(*shape)
         self.table.rows = {s: list(r) for s, r in values.items()}
         self.base = {s: list(r) for s, r in values.items()}
@@ -100,10 +101,11 @@ class RayActorLearner:
             rows[s] = v
             self.base[s] = list(v)
         duplicated = 0
-        for blob in simulated if self.sharing else ():
+        sharer, counter = self.sharer, self.counter
+        for blob in simulated if sharer is not None else ():
             entries = pickle.loads(blob)  # from the run's process, which had them from another actor-learner
-            duplicated += len(entries) - self.env.add_simulated(entries)  # type: ignore[attr-defined]
-        physics = int(getattr(self.env, "simulated_count", 0))
+            duplicated += len(entries) - sharer.add_simulated(entries)
+        physics = counter.simulated_count if counter is not None else 0
         results = []
         for a in assignments:
             r = run_episode(
@@ -115,9 +117,9 @@ class RayActorLearner:
             results.append(dataclasses.replace(r, actor=self.index))
         self.agent.flush()  # a deferred update (SARSA's) belongs in this push, as begin_episode would apply it
         push = self._push()
-        fresh = self.env.take_simulated() if self.sharing else []  # type: ignore[attr-defined]
+        fresh = sharer.take_simulated() if sharer is not None else []
         blob = pickle.dumps(fresh, protocol=pickle.HIGHEST_PROTOCOL) if fresh else b""
-        physics = int(getattr(self.env, "simulated_count", 0)) - physics
+        physics = (counter.simulated_count if counter is not None else 0) - physics
         return Reply(results, push, time.process_time() - cpu, time.perf_counter() - started, physics, blob, duplicated)
 
     def _push(self) -> Rows:
@@ -176,7 +178,7 @@ def host_on_ray(run_: Any, address: str) -> None:
 
     import_ray(address)
     agent = run_.trainer.agent
-    if not isinstance(agent.values, QTable):
+    if learner_entry(agent.name).hogwild != "table":
         raise UarmError(
             f"--hogwild --ray: {agent.name} learns a network; the parameter server on Ray holds a Q-table "
             "(qlearning, sarsa, expected-sarsa, random): use --hogwild without --ray, or --ray without --hogwild"
@@ -261,7 +263,7 @@ class RayHogwildDriver:
 
         t = self.trainer
         table = t.agent.values
-        if not isinstance(table, QTable):
+        if learner_entry(t.agent.name).hogwild != "table":
             raise UarmError(f"--hogwild --ray: {t.agent.name} keeps no Q-table")
         self.server = ParameterServer(table, self.n)
         self._next = t.progress.episodes + 1

@@ -1,22 +1,11 @@
-"""What actor-learners share, by kind of values: a Q-table, or a network's weights.
+"""What actor-learners share, by kind of values: a Q-table's rows, or a network's online weights.
 
-Each kind says how the run's process puts its learner's values into a
-:class:`~uarm_tui.learn.shared_table.SharedSegment`, how a child builds a learner
-on that segment, what a child reports beyond its episodes (rows it created; states
-it learnt from) and how the parent takes its values back at the end.
-
-A network is shared as its online weights alone (Hogwild!, as ``pytorch/examples``
-mnist_hogwild): every actor-learner's weights are views of one float32 buffer,
-and each keeps its own Adam moments, target network, replay buffer and
-exploration memory (tried pairs, guide), as each of Mnih et al.'s actor-learners
-keeps its own gradients and target.
-"""
+How each kind is put in shared memory, built on in a child, reported and taken back (docs/training.md)."""
 
 from __future__ import annotations
 
 from typing import Any
 
-from uarm_tui.learn.qtable import QTable
 from uarm_tui.learn.shared_table import CONTROL_BYTES, SharedQTable, SharedSegment
 
 
@@ -37,11 +26,6 @@ class TableShare:
     def child_values(args: tuple, segment: SharedSegment, env: Any, spec: Any) -> Any:
         _, n_states, n_actions, q_init = args
         return SharedQTable(n_states, n_actions, q_init, segment)
-
-    @staticmethod
-    def report(agent: Any, transitions: list) -> list:
-        """What a child sends with each episode: the rows it created."""
-        return agent.values.take_created()
 
     def take(self, agent: Any, report: list) -> None:
         self.shared.note_visited(report)
@@ -75,27 +59,14 @@ class NetworkShare:
 
     @staticmethod
     def child_values(args: tuple, segment: SharedSegment, env: Any, spec: Any) -> Any:
-        from uarm_tui.learn.agents import AGENT_CLASSES
+        from uarm_tui.learn.agents import learner_entry
 
-        values = AGENT_CLASSES[spec.agent].initial_values(env, spec.learn, None)
+        values = learner_entry(spec.agent).cls.initial_values(env, spec.learn, None)
         if tuple(values.layers) != tuple(args[1]):
             raise RuntimeError(f"layers {values.layers} where the parent shares {args[1]}")
         bind(values, segment, copy_in=False, adam=bool(args[2]))
         values.target.load_state_dict(values.online.state_dict())
-        values.child_seen = set()  # type: ignore[attr-defined]  # states this child has reported
         return values
-
-    @staticmethod
-    def report(agent: Any, transitions: list) -> list:
-        from uarm_tui.learn.novelty import state_key
-
-        seen, new = agent.values.child_seen, []
-        for t in transitions:
-            key = state_key(t[0])
-            if key not in seen:
-                seen.add(key)
-                new.append(key)
-        return new
 
     def take(self, agent: Any, report: list) -> None:
         self.states.update(report)
@@ -112,14 +83,56 @@ class NetworkShare:
         self.segment.close()
 
 
+class TableChild:
+    """A child's side of a shared table: what it sends with each episode is the rows it created."""
+
+    wants_transitions = TableShare.wants_transitions
+
+    def values(self, args: tuple, segment: SharedSegment, env: Any, spec: Any) -> Any:
+        return TableShare.child_values(args, segment, env, spec)
+
+    def report(self, agent: Any, transitions: list) -> list:
+        return agent.values.take_created()
+
+
+class NetworkChild:
+    """A child's side of shared weights: it reports the states it learnt from that are new to it."""
+
+    wants_transitions = NetworkShare.wants_transitions
+
+    def __init__(self) -> None:
+        self.seen: set[bytes] = set()  # states this child has reported
+
+    def values(self, args: tuple, segment: SharedSegment, env: Any, spec: Any) -> Any:
+        return NetworkShare.child_values(args, segment, env, spec)
+
+    def report(self, agent: Any, transitions: list) -> list:
+        from uarm_tui.learn.novelty import state_key
+
+        new = []
+        for t in transitions:
+            key = state_key(t[0])
+            if key not in self.seen:
+                self.seen.add(key)
+                new.append(key)
+        return new
+
+
 def share_of(agent: Any, shared_adam: bool = False) -> TableShare | NetworkShare:
-    """``shared_adam``: a network's Adam moments and step counts shared too (one optimiser
-    state for all, as A3C's shared RMSProp), not one Adam per actor-learner."""
-    return TableShare(agent) if isinstance(agent.values, QTable) else NetworkShare(agent, shared_adam)
+    """How the registry says ``agent``'s actor-learners share its values. ``shared_adam``: a
+    network's Adam moments and step counts shared too (one optimiser state for all, as
+    A3C's shared RMSProp), not one Adam per actor-learner."""
+    from uarm_tui.learn.agents import learner_entry
+
+    how = learner_entry(agent.name).hogwild
+    if how is None:
+        raise ValueError(f"{agent.name}'s actor-learners cannot share its values")
+    return TableShare(agent) if how == "table" else NetworkShare(agent, shared_adam)
 
 
-def child_share(kind: str) -> type[TableShare] | type[NetworkShare]:
-    return TableShare if kind == "table" else NetworkShare
+def child_share(kind: str) -> TableChild | NetworkChild:
+    """A child's side of ``kind`` (the parent's ``child_args()[0]``)."""
+    return TableChild() if kind == "table" else NetworkChild()
 
 
 def segment_bytes(params: list, adam: bool) -> int:

@@ -6,6 +6,7 @@ and its docstring states its update rule; docs/learners.md compares them.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 from uarm_tui.learn.agents.base import TabularAgent, UpdateHook
@@ -17,26 +18,50 @@ from uarm_tui.learn.agents.planning import DynaQAgent, PlanningAgent, Prioritize
 from uarm_tui.learn.agents.qlearning import QLearningAgent, RandomAgent
 from uarm_tui.learn.agents.sarsa import ExpectedSarsaAgent, SarsaAgent
 from uarm_tui.errors import UarmError
-from uarm_tui.learn.config import AGENTS, LearnConfig
-from uarm_tui.learn.episode import Agent
+from uarm_tui.learn.config import AGENTS, FUNCTION_AGENTS, HOGWILD_AGENTS, LearnConfig
+from uarm_tui.learn.learner import Learner
 from uarm_tui.learn.values import LearnedValues
 
-AGENT_CLASSES: dict[str, Any] = {  # name -> class: initial_values(env, config, seed), cls(values, config)
-    cls.name: cls
-    for cls in (
-        QLearningAgent, RandomAgent, SarsaAgent, ExpectedSarsaAgent, DoubleQAgent, DynaQAgent, PrioritizedSweepingAgent,
-        LinearQAgent, DQNAgent,
-    )
-}
-assert tuple(AGENT_CLASSES) == AGENTS, "config.AGENTS lists the learners in this order"
+@dataclasses.dataclass(frozen=True)
+class LearnerEntry:
+    """One learner, by name: its class and what the rest of the project may ask of it
+    without looking at the name (docs/architecture.md, "The learner seam")."""
+
+    cls: Any  # initial_values(env, config, seed), cls(values, config)
+    needs_torch: bool = False  # its values are a torch network: a worker imports torch first
+    hogwild: str | None = None  # how actor-learners share its values ("table", "network"), None: they cannot
+    features: bool = False  # reads the feature observation (a float vector), not a table's integer views
 
 
-def make_agent(name: str, values: LearnedValues | None, config: LearnConfig, env: Any = None, seed: int = 0) -> Agent:
+LEARNERS: dict[str, LearnerEntry] = {e.cls.name: e for e in (
+    LearnerEntry(QLearningAgent, hogwild="table"),
+    LearnerEntry(RandomAgent, hogwild="table"),
+    LearnerEntry(SarsaAgent, hogwild="table"),
+    LearnerEntry(ExpectedSarsaAgent, hogwild="table"),
+    LearnerEntry(DoubleQAgent),
+    LearnerEntry(DynaQAgent),
+    LearnerEntry(PrioritizedSweepingAgent),
+    LearnerEntry(LinearQAgent, features=True),
+    LearnerEntry(DQNAgent, needs_torch=True, hogwild="network", features=True),
+)}
+AGENT_CLASSES: dict[str, Any] = {name: e.cls for name, e in LEARNERS.items()}
+assert tuple(LEARNERS) == AGENTS, "config.AGENTS lists the learners in this order"
+assert tuple(n for n, e in LEARNERS.items() if e.features) == FUNCTION_AGENTS
+assert tuple(n for n, e in LEARNERS.items() if e.hogwild) == HOGWILD_AGENTS
+
+
+def learner_entry(name: str) -> LearnerEntry:
+    """The registry's entry for ``name`` (a ``KeyError`` for a name it does not list)."""
+    return LEARNERS[name]
+
+
+def make_agent(name: str, values: LearnedValues | None, config: LearnConfig, env: Any = None, seed: int = 0) -> Learner:
     """The learner ``name`` on ``values`` (``None``: the fresh values its class makes
     for ``env``, a network's initialised from ``seed``). A learner that cannot read
     ``env``'s observation is refused in one line."""
-    cls = AGENT_CLASSES[name]
-    if env is not None and getattr(env.scene, "features", False) and not issubclass(cls, FunctionAgent):
+    entry = LEARNERS[name]
+    cls = entry.cls
+    if env is not None and env.scene.features and not entry.features:
         raise UarmError(
             f'--agent {name} learns a table and cannot read observation = "features" (a float vector); {TABULAR_HINT}'
         )
@@ -46,6 +71,6 @@ def make_agent(name: str, values: LearnedValues | None, config: LearnConfig, env
 
 
 __all__ = [
-    "AGENT_CLASSES", "DQNAgent", "DoubleQAgent", "DynaQAgent", "FunctionAgent", "LinearQAgent", "ExpectedSarsaAgent", "PlanningAgent", "PrioritizedSweepingAgent",
+    "AGENT_CLASSES", "LEARNERS", "LearnerEntry", "learner_entry", "DQNAgent", "DoubleQAgent", "DynaQAgent", "FunctionAgent", "LinearQAgent", "ExpectedSarsaAgent", "PlanningAgent", "PrioritizedSweepingAgent",
     "QLearningAgent", "RandomAgent", "SarsaAgent", "TabularAgent", "UpdateHook", "make_agent",
 ]

@@ -1,32 +1,22 @@
 """What every tabular learner shares: the table the test policy reads, exploration and the update hook.
 
-An agent chooses actions and learns from transitions; it never sees the
-simulator, only observations and rewards. The training loop calls
-``begin_episode()``, then per step ``act(obs, epsilon, rng)`` and
-``learn(obs, action, reward, next_obs, terminated)``; the test policy is
-``greedy(obs)``. ``table`` is the one Q-table that ``greedy`` reads and that is
-saved; every reader outside the learner sees it as ``values``
-(:class:`~uarm_tui.learn.values.LearnedValues`). Anything else a learner keeps
-(a second estimate, a model, exploration values) lives in memory only.
-
-A learner keeps its :class:`LearnConfig` as ``config``, where the rest of the
-project says ``learn``: ``learn`` is the learner's update method.
-"""
+Anything else a learner keeps (a second estimate, a model) lives in memory only (docs/learners.md)."""
 
 from __future__ import annotations
 
 import random
 from collections.abc import Sequence
-from typing import Any, Callable, Optional
+from typing import Any
 
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.exploration import CountBonus
+from uarm_tui.learn.learner import LearnerBase, UpdateHook
 from uarm_tui.learn.qtable import QTable
 
-UpdateHook = Callable[[int, int, float, float, float, int, bool], None]
+__all__ = ["TabularAgent", "UpdateHook"]
 
 
-class TabularAgent:
+class TabularAgent(LearnerBase):
     """Epsilon-greedy on ``table`` with random ties, or the count-based bonus
     (``exploration_bonus``, :class:`~uarm_tui.learn.exploration.CountBonus`).
 
@@ -46,45 +36,25 @@ class TabularAgent:
     def __init__(self, table: QTable, config: LearnConfig) -> None:
         if not isinstance(table, QTable):
             raise TypeError(f"the {self.name} learner keeps a Q-table, not {type(table).__name__}")
+        super().__init__()
         table.q_init = config.q_init  # rows not yet visited start at this run's (possibly new) initial value
         self.table = table
         self.config = config
         self.n_actions = table.n_actions
-        # called as (obs, action, old, new, reward, next_obs, terminated) after every
-        # update of ``table`` (planning updates too), e.g. for the debug log
-        self.update_hook: Optional[UpdateHook] = None
+        # ``update_hook`` (LearnerBase) hears every update of ``table``, planning updates too (the debug log)
         weight = 0.0 if self.always_explores else config.bonus_for(self.name)
         self.explorer: CountBonus | None = CountBonus(self.n_actions, weight) if weight > 0 else None
         # Whether act() is a function of (Q-row, epsilon, generator) alone (``choose``), so
         # a replay that records those can re-derive every choice: not under the bonus,
         # whose choices also depend on what was tried (and, for planners, exploration values).
         self.choices_replayable = self.explorer is None
-        self.epsilon = 0.0  # of the episode being played (on-policy targets need it)
-        self._rng = random.Random(f"uarm-tui:{self.name}")  # until act() hands over the episode's
 
     @property
     def values(self) -> QTable:
         """What every reader outside the learner reads (the table, as LearnedValues)."""
         return self.table
 
-    # --- the training loop's calls -----------------------------------------------------
-    def begin_episode(self) -> None:
-        """Called before every episode: finishes anything the last one left open."""
-        self.flush()
-
-    def flush(self) -> None:
-        """Apply any deferred update (only on-policy learners defer); call before saving."""
-
-    def take_episode(self, epsilon: float, rng: random.Random) -> None:
-        """The next ``learn`` calls belong to an episode an actor played at
-        ``epsilon`` (parallel actors); ``rng`` is for the learner's own draws."""
-        self.epsilon = epsilon
-        self._rng = rng
-
-    def acted(self, obs: int, action: int) -> None:
-        """An actor took ``action`` in ``obs`` (called before that step's ``learn``):
-        what ``act`` would have settled; only on-policy learners defer anything."""
-
+    # --- the training loop's calls (begin_episode, flush, take_episode, acted: LearnerBase) ---
     def act(self, obs: int, epsilon: float, rng: random.Random) -> tuple[int, bool]:
         """``(action, explored)``; explored: not the action the test policy takes
         (``greedy``), so an episode without exploration is the test episode and the

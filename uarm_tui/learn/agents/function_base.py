@@ -31,19 +31,22 @@ from __future__ import annotations
 
 import math
 import random
-from typing import Any, Callable, Optional, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import LearnConfig
+from uarm_tui.learn.learner import LearnerBase
 from uarm_tui.learn.network_config import STATE
 from uarm_tui.learn.novelty import novelty_key, state_key
 
 TABULAR_HINT = "learners that accept it: linear-q, dqn"
 
 
-class FunctionAgent:
+class FunctionAgent(LearnerBase):
+    """Epsilon-greedy over computed values, optimistic for untried pairs, with an optional guide table."""
+
     name = ""
     values_class: Any = None
 
@@ -54,11 +57,10 @@ class FunctionAgent:
     def __init__(self, values: Any, config: LearnConfig) -> None:
         if not isinstance(values, self.values_class):
             raise TypeError(f"the {self.name} learner keeps {self.values_class.__name__}, not {type(values).__name__}")
+        super().__init__()  # update_hook: the tables' debug log; nothing calls it per pair here
         self.values = values
         self.config = config
         self.n_actions = values.n_actions
-        self.epsilon = 0.0
-        self.update_hook: Optional[Callable[..., None]] = None  # the tables' debug log; nothing per pair here
         # act() is a function of (values, epsilon, generator) only without the untried-first optimism and the guide
         self.choices_replayable = not config.network.untried_first and config.network.guide == 0
         self._key = novelty_key(config.network.novelty)
@@ -69,7 +71,6 @@ class FunctionAgent:
         self._guide = np.zeros((0, self.n_actions)) if config.network.guide > 0 else None  # per state id (see guide)
         self._episodes = 0  # episodes begun (which ones the guide plays)
         self._guided = False  # does the guide choose this episode's actions?
-        self._rng = random.Random(f"uarm-tui:{self.name}")  # until act() hands over the episode's
 
     # --- the training loop's calls -----------------------------------------------------
     def begin_episode(self) -> None:
@@ -79,17 +80,10 @@ class FunctionAgent:
         self._guided = share > 0 and math.floor((n + 1) * share) > math.floor(n * share)
         self._episodes += 1
 
-    def flush(self) -> None:
-        """Nothing is deferred: every update is applied when it is made."""
-
-    def take_episode(self, epsilon: float, rng: random.Random) -> None:
-        """The next ``learn`` calls belong to an episode an actor played at
-        ``epsilon`` (parallel actors); ``rng`` draws the learner's minibatches."""
-        self.epsilon = epsilon
-        self._rng = rng
-
-    def acted(self, obs: Any, action: int) -> None:
-        """An actor took ``action`` in ``obs``: nothing is deferred here."""
+    @property
+    def marks_tried(self) -> bool:
+        """The untried-first optimism keeps which pairs were tried (actors share them)."""
+        return self.config.network.untried_first
 
     def act(self, obs: Any, epsilon: float, rng: random.Random) -> tuple[int, bool]:
         """A random action with probability epsilon, else the best of
@@ -158,7 +152,7 @@ class FunctionAgent:
                     self._guide = np.concatenate([self._guide, np.full((more, self.n_actions), self.config.q_init)])
         return k
 
-    def tried_elsewhere(self, pairs: "list[tuple[bytes, int]]") -> None:
+    def tried_elsewhere(self, pairs: "Sequence[tuple[bytes, int]]") -> None:
         """Mark pairs another actor tried (``(observation bytes, action)``, see
         :func:`tried_key`), so that parallel actors do not each try every new pair."""
         for key, action in pairs:
@@ -172,13 +166,17 @@ class FunctionAgent:
     def note_transition(self, obs: Any, action: int, reward: float, next_obs: Any, terminated: bool) -> None:
         """Mark the pair tried and, with ``guide``, update the guide table: one
         Q-learning step over the novelty keys, as the egocentric table takes it."""
-        k = self.note_tried(obs, action)
+        k = self._mark_tried(obs, action)
         if self._guide is not None:
             nxt = self.state_id(next_obs)  # first: it may grow the array
             target = reward if terminated else reward + self.config.discount * float(self._guide[nxt].max())
             self._guide[k, action] += self.config.learn_rate * (target - self._guide[k, action])
 
-    def note_tried(self, obs: Any, action: int) -> int:
+    def note_tried(self, obs: Any, action: int) -> None:
+        """Mark ``action`` tried in ``obs`` (an actor acting on its copy)."""
+        self._mark_tried(obs, action)
+
+    def _mark_tried(self, obs: Any, action: int) -> int:
         """Mark ``action`` tried in ``obs``; returns the state's id."""
         k = self.state_id(obs)
         if self._learnt is None:
@@ -201,7 +199,7 @@ def tried_key(obs: Any) -> bytes:
 
 def require_features(name: str, env: Any) -> None:
     """A function learner needs the feature observation: refuse anything else in one line."""
-    if not getattr(env.scene, "features", False):
+    if not env.scene.features:
         raise UarmError(
             f'--agent {name} learns from the feature observation: set [scene] observation = "features" '
             f"in the --config file (the tabular learners read the other views)"

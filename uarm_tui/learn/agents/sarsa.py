@@ -21,6 +21,7 @@ class SarsaAgent(TabularAgent):
 
     name = "sarsa"
     table_is_everything = True  # parallel actors may learn on their copies as they play
+    settles_when_acted = True  # the update waiting for a' is made in acted()
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)

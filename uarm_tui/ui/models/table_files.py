@@ -31,7 +31,9 @@ if TYPE_CHECKING:
 
 def table_stem(seed: int, agent: str, episodes: int) -> str:
     """``dashboard-seed0-ep02502``: who made it, from which seed, after how many episodes."""
-    who = "dashboard" if agent == "qlearning" else f"dashboard-{agent}"
+    from uarm_tui.learn.config import default_agent
+
+    who = "dashboard" if agent == default_agent(False) else f"dashboard-{agent}"  # the report's learner: no suffix
     return f"{who}-seed{seed}-ep{episodes:05d}"
 
 

@@ -35,7 +35,7 @@ class PreparingScreen(Screen):
         self.start_when_ready = False
 
     def compose(self) -> ComposeResult:
-        torch = ", and torch for dqn" if self.ctx.agent == "dqn" else ""
+        torch = f", and torch for {self.ctx.agent}" if _needs_torch(self.ctx.agent) else ""
         yield Static(f"uarm-tui · preparing scene {self.ctx.scene_label}: its layouts and moves{torch}...", id="title")
         yield Static(self._text(), id="preparing")
 
@@ -59,7 +59,7 @@ class PreparingScreen(Screen):
         from uarm_tui.sim.factory import scene_model
 
         model = scene_model(self.ctx.scene)
-        if self.ctx.agent == "dqn":  # its network's library: imported here, not on the event loop
+        if _needs_torch(self.ctx.agent):  # its network's library: imported here, not on the event loop
             from uarm_tui.learn.function_values import require_torch
 
             require_torch()
@@ -77,3 +77,10 @@ class PreparingScreen(Screen):
             return
         screen.start_running = self.start_when_ready  # a space pressed here: it runs once mounted
         self.app.switch_screen(screen)
+
+
+def _needs_torch(agent: str) -> bool:
+    """Does the registry say ``agent``'s values are a torch network?"""
+    from uarm_tui.learn.agents import learner_entry
+
+    return learner_entry(agent).needs_torch
