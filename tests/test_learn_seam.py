@@ -5,16 +5,19 @@ from __future__ import annotations
 
 import inspect
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.actors.actor import check_actors
-from uarm_tui.learn.agents import LEARNERS, make_agent
+from uarm_tui.learn.agents import LEARNERS, make_agent, storage_kinds
 from uarm_tui.learn.config import HOGWILD, LearnConfig
 from uarm_tui.learn.learner import Learner, LearnerBase
 from uarm_tui.learn.network_config import NetworkConfig
+from uarm_tui.learn.storage import make_manifest, save_table
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.factory import make_env
 
@@ -93,3 +96,33 @@ def test_hogwild_is_refused_exactly_where_the_registry_says(name):
             check_actors(name, learn)
     else:
         check_actors(name, learn)
+
+
+@pytest.mark.parametrize("name", list(LEARNERS))
+def test_every_registered_learner_names_the_storage_kind_of_its_values(name):
+    storage = LEARNERS[name].storage
+    assert storage.name == _learner(name).values.kind
+    assert storage_kinds()[storage.name] is storage
+
+
+def test_a_table_of_every_storage_kind_loads_in_a_process_that_imports_storage_alone(tmp_path):
+    """Registration is the registry's explicit table, not a side effect of what else was imported."""
+    progress = {"episodes": 0, "successes": 0, "steps": 0, "first_success": None, "first_optimal": None}
+    saved = {}
+    for name, entry in LEARNERS.items():
+        if entry.storage.name in saved:
+            continue
+        learner = _learner(name)
+        scene = SceneConfig(observation="features" if entry.features else "absolute")
+        learn = LearnConfig(network=NetworkConfig(hidden_units=8))
+        path = tmp_path / f"{name}.npz"
+        save_table(path, learner.values, make_manifest(scene, learn, 0, name, progress, None))
+        saved[entry.storage.name] = path
+    script = (
+        "import sys\nfrom uarm_tui.learn.storage import load_table\n"
+        "for p in sys.argv[1:]:\n    print(load_table(p).values.kind)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", script, *map(str, saved.values())], capture_output=True, text=True, check=True
+    ).stdout.split()
+    assert out == list(saved)

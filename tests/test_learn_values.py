@@ -18,7 +18,6 @@ from typing import Any
 import numpy as np
 import pytest
 
-from uarm_tui.learn import values as values_module
 from uarm_tui.learn.agents import LEARNERS, LearnerEntry
 from uarm_tui.learn.learner import LearnerBase
 from uarm_tui.learn.config import LearnConfig
@@ -132,8 +131,8 @@ class FakeLearner(LearnerBase):
 
 @pytest.fixture
 def fake(monkeypatch):
-    monkeypatch.setitem(LEARNERS, FakeLearner.name, LearnerEntry(FakeLearner))  # the one registry line
-    monkeypatch.setitem(values_module.KINDS, FAKE_KIND, ValuesKind({"obs": ("<i8", 1), "q": ("<f8", 2)}, _check, _load))
+    storage = ValuesKind(FAKE_KIND, {"obs": ("<i8", 1), "q": ("<f8", 2)}, _check, _load)
+    monkeypatch.setitem(LEARNERS, FakeLearner.name, LearnerEntry(FakeLearner, storage))  # the one registry line
     import uarm_tui.commands.train as train_command
 
     monkeypatch.setattr(train_command, "AGENTS", (*train_command.AGENTS, FakeLearner.name))  # --agent's choices

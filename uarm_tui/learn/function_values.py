@@ -28,7 +28,7 @@ import numpy as np
 
 from uarm_tui.errors import UarmError, install_hint
 from uarm_tui.learn.network_config import MAX_PARAMETERS, NetworkConfig
-from uarm_tui.learn.values import ValuesKind, register_kind
+from uarm_tui.learn.values import ValuesKind
 from uarm_tui.sim.interface import FEATURE_NAMES
 
 N_FEATURES = len(FEATURE_NAMES)
@@ -337,8 +337,9 @@ def _load_dqn(arrays: Mapping[str, np.ndarray], manifest: Mapping[str, Any], n_s
     return values
 
 
-register_kind(LINEAR, ValuesKind({"weights": ("<f8", 2), "bias": ("<f8", 1)}, _check_linear, _load_linear))
-register_kind(DQN, ValuesKind(
+LINEAR_STORAGE = ValuesKind(LINEAR, {"weights": ("<f8", 2), "bias": ("<f8", 1)}, _check_linear, _load_linear)
+DQN_STORAGE = ValuesKind(
+    DQN,
     {"online": ("<f4", 1), "target": ("<f4", 1), "adam_exp_avg": ("<f4", 1), "adam_exp_avg_sq": ("<f4", 1), "counters": ("<i8", 1)},
     _check_dqn, _load_dqn,
-))
+)

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from uarm_tui.learn.values import ValuesKind, register_kind
+from uarm_tui.learn.values import ValuesKind
 
 KIND = "qtable"
 
@@ -124,4 +124,4 @@ def _load(arrays: Mapping[str, np.ndarray], manifest: Mapping[str, Any], n_state
     return QTable.from_arrays(n_states, n_actions, float(manifest["q_init"]), states, values)
 
 
-register_kind(KIND, ValuesKind({"states": ("<i8", 1), "values": ("<f8", 2)}, _check, _load))
+STORAGE = ValuesKind(KIND, {"states": ("<i8", 1), "values": ("<f8", 2)}, _check, _load)  # listed by the registry

@@ -31,10 +31,9 @@ from numpy.lib import format as npy_format
 from uarm_tui import __version__
 from uarm_tui.atomic import PreparedFile, check_regular_file, is_temporary, prepare_atomic
 from uarm_tui.errors import UarmError
-import uarm_tui.learn.qtable  # noqa: F401  (registers the Q-table's loader)
-from uarm_tui.learn.agents import LEARNERS
+from uarm_tui.learn.agents import LEARNERS, storage_kinds
 from uarm_tui.learn.config import LearnConfig, learn_from_mapping
-from uarm_tui.learn.values import DEFAULT_KIND, KINDS, LearnedValues, ValuesKind
+from uarm_tui.learn.values import DEFAULT_KIND, LearnedValues, ValuesKind
 from uarm_tui.settings import SEED_RANGE, check_number, one_line, show_value
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.factory import scene_from_mapping, space_sizes
@@ -113,9 +112,10 @@ def table_checksum(values: LearnedValues) -> str:
 
 
 def _kind(kind: object, path: Path | None) -> ValuesKind:
-    spec = KINDS.get(kind) if isinstance(kind, str) else None
+    kinds = storage_kinds()
+    spec = kinds.get(kind) if isinstance(kind, str) else None
     if spec is None:
-        raise UarmError(f"manifest: unknown values_kind {show_value(kind)} (known: {', '.join(sorted(KINDS))})", path)
+        raise UarmError(f"manifest: unknown values_kind {show_value(kind)} (known: {', '.join(sorted(kinds))})", path)
     return spec
 
 

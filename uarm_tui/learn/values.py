@@ -99,24 +99,19 @@ class SharedValues(LearnedValues, PublishedValues, Protocol):
 
 @dataclasses.dataclass(frozen=True)
 class ValuesKind:
-    """How storage validates and rebuilds one kind of values.
+    """How storage validates and rebuilds one kind of values (the registry lists each
+    learner's, ``learn/agents/__init__.py``: nothing registers itself on import).
 
-    ``members``: array name -> (dtype, number of dimensions), checked from the
+    ``name``: the ``kind`` of the values it loads (a manifest's ``values_kind``). ``members``: array name -> (dtype, number of dimensions), checked from the
     ``.npy`` headers before anything is read. ``check(manifest, shapes, n_states,
     n_actions)``: the shapes (still unread) against the manifest and the scene,
     returning the problem in a few words, or None. ``load(arrays, manifest,
     n_states, n_actions)``: the values; raises ``ValueError(problem)`` for content
     it refuses (storage names the file)."""
 
+    name: str
     members: Mapping[str, tuple[str, int]]
     check: Callable[[Mapping[str, Any], Mapping[str, tuple[int, ...]], int, int], "str | None"]
     load: Callable[[Mapping[str, np.ndarray], Mapping[str, Any], int, int], LearnedValues]
 
-
-KINDS: dict[str, ValuesKind] = {}
-
-
-def register_kind(kind: str, spec: ValuesKind) -> None:
-    """Make ``kind`` loadable (call where the values class is defined)."""
-    KINDS[kind] = spec
 

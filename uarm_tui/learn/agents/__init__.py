@@ -19,8 +19,10 @@ from uarm_tui.learn.agents.qlearning import QLearningAgent, RandomAgent
 from uarm_tui.learn.agents.sarsa import ExpectedSarsaAgent, SarsaAgent
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import AGENTS, FUNCTION_AGENTS, HOGWILD_AGENTS, LearnConfig
+from uarm_tui.learn.function_values import DQN_STORAGE, LINEAR_STORAGE
 from uarm_tui.learn.learner import Learner
-from uarm_tui.learn.values import LearnedValues
+from uarm_tui.learn.qtable import STORAGE as TABLE
+from uarm_tui.learn.values import LearnedValues, ValuesKind
 
 @dataclasses.dataclass(frozen=True)
 class LearnerEntry:
@@ -28,6 +30,7 @@ class LearnerEntry:
     without looking at the name (docs/architecture.md, "The learner seam")."""
 
     cls: Any  # initial_values(env, config, seed), cls(values, config)
+    storage: ValuesKind = TABLE  # how its table files are checked and loaded (its values' ``kind``)
     needs_torch: bool = False  # its values are a torch network: a worker imports torch first
     hogwild: str | None = None  # how actor-learners share its values ("table", "network"), None: they cannot
     features: bool = False  # reads the feature observation (a float vector), not a table's integer views
@@ -41,13 +44,19 @@ LEARNERS: dict[str, LearnerEntry] = {e.cls.name: e for e in (
     LearnerEntry(DoubleQAgent),
     LearnerEntry(DynaQAgent),
     LearnerEntry(PrioritizedSweepingAgent),
-    LearnerEntry(LinearQAgent, features=True),
-    LearnerEntry(DQNAgent, needs_torch=True, hogwild="network", features=True),
+    LearnerEntry(LinearQAgent, LINEAR_STORAGE, features=True),
+    LearnerEntry(DQNAgent, DQN_STORAGE, needs_torch=True, hogwild="network", features=True),
 )}
 AGENT_CLASSES: dict[str, Any] = {name: e.cls for name, e in LEARNERS.items()}
 assert tuple(LEARNERS) == AGENTS, "config.AGENTS lists the learners in this order"
 assert tuple(n for n, e in LEARNERS.items() if e.features) == FUNCTION_AGENTS
 assert tuple(n for n, e in LEARNERS.items() if e.hogwild) == HOGWILD_AGENTS
+
+
+def storage_kinds() -> dict[str, ValuesKind]:
+    """Every kind of values a table file may hold, by name: the registered learners' (read
+    at each call, so a learner registered later is loadable at once)."""
+    return {e.storage.name: e.storage for e in LEARNERS.values()}
 
 
 def learner_entry(name: str) -> LearnerEntry:
@@ -71,6 +80,6 @@ def make_agent(name: str, values: LearnedValues | None, config: LearnConfig, env
 
 
 __all__ = [
-    "AGENT_CLASSES", "LEARNERS", "LearnerEntry", "learner_entry", "DQNAgent", "DoubleQAgent", "DynaQAgent", "FunctionAgent", "LinearQAgent", "ExpectedSarsaAgent", "PlanningAgent", "PrioritizedSweepingAgent",
+    "AGENT_CLASSES", "LEARNERS", "LearnerEntry", "learner_entry", "storage_kinds", "DQNAgent", "DoubleQAgent", "DynaQAgent", "FunctionAgent", "LinearQAgent", "ExpectedSarsaAgent", "PlanningAgent", "PrioritizedSweepingAgent",
     "QLearningAgent", "RandomAgent", "SarsaAgent", "TabularAgent", "UpdateHook", "make_agent",
 ]
