@@ -13,7 +13,7 @@ from typing import Any
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch, Played, Publication, Restore
 from uarm_tui.learn.agents import LEARNERS, learner_entry, make_agent
-from uarm_tui.learn.agents.function_base import tried_key
+from uarm_tui.learn.tried_pairs import tried_key
 from uarm_tui.learn.config import HOGWILD, LearnConfig
 from uarm_tui.learn.episode import run_episode
 from uarm_tui.sim.factory import make_env

@@ -11,7 +11,7 @@ import time
 from typing import Any, Callable, Protocol
 
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch, Played, Publication
-from uarm_tui.learn.agents.function_base import tried_key
+from uarm_tui.learn.tried_pairs import tried_key
 from uarm_tui.learn.config import ASYNC, LearnConfig
 from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, exploring_start, reset_seed
 from uarm_tui.learn.learner import Learner
