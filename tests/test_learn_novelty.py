@@ -1,7 +1,8 @@
 """The function learners' exploration aids (``[learn.network] novelty`` and
 ``guide``): the egocentric novelty key is checked against the simulator's own
-egocentric view (``bin_sight = 3``) over states reached by a breadth-first search,
-and the guide table's step against a hand computation."""
+egocentric view, built on its own, over states reached by a breadth-first search
+(and another ``bin_sight`` against the positions), and the guide table's step
+against a hand computation."""
 
 from __future__ import annotations
 
@@ -17,8 +18,8 @@ from uarm_tui.learn.actors.actor import check_actors
 from uarm_tui.learn.agents.linear_q import LinearQAgent
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.function_values import N_FEATURES, LinearValues
-from uarm_tui.learn.network_config import NetworkConfig
-from uarm_tui.learn.novelty import egocentric_key, state_key
+from uarm_tui.learn.network_config import EGOCENTRIC, NetworkConfig
+from uarm_tui.learn.novelty import novelty_key, state_key
 from uarm_tui.sim.config import LayoutSpec, SceneConfig
 from uarm_tui.sim.factory import make_env
 
@@ -43,19 +44,60 @@ def reachable(env, limit: int) -> list:
     return out
 
 
-def test_the_egocentric_key_sorts_states_as_the_egocentric_view_with_bin_sight_3_does():
-    scene = dataclasses.replace(SceneConfig(), actions="relative", observation="features", layout=RANDOM)
-    features = make_env(scene)
-    view = make_env(dataclasses.replace(scene, observation="egocentric", bin_sight=3)).view
+def _features_scene(bin_sight: int) -> SceneConfig:
+    return dataclasses.replace(SceneConfig(), actions="relative", observation="features", layout=RANDOM, bin_sight=bin_sight)
+
+
+def test_a_feature_vector_names_its_state_and_the_simulator_inverts_it():
+    env = make_env(_features_scene(0))
+    states = reachable(env, 3000)
+    assert all(env.features.state_of(env.features.features(s)) == s for s in states)
+
+
+def test_the_egocentric_key_sorts_states_as_the_egocentric_view_of_the_same_bin_sight_does():
+    features = make_env(_features_scene(3))
+    view = make_env(dataclasses.replace(_features_scene(3), observation="egocentric")).view  # built on its own
+    key = novelty_key(EGOCENTRIC, features)
     states = reachable(features, 4000)
     key_to_view: dict[bytes, tuple] = {}
     view_to_key: dict[tuple, bytes] = {}
     for s in states:
-        key, digits = egocentric_key(features.features.features(s)), view.digits(s)
-        assert key_to_view.setdefault(key, digits) == digits  # the key never joins what the view tells apart
-        if not s.terminal:  # the view folds terminal states further (every digit but the place is 0)
-            assert view_to_key.setdefault(digits, key) == key  # nor splits what the view joins
+        k, digits = key(features.features.features(s)), view.digits(s)
+        assert key_to_view.setdefault(k, digits) == digits  # the key never joins what the view tells apart
+        assert view_to_key.setdefault(digits, k) == k  # nor splits what the view joins
     assert len(states) == 4000 and len(key_to_view) < 0.8 * len(states)  # layouts do share keys
+
+
+def _bin_out_of_sight(env, s, sight: int) -> bool:
+    """From the positions themselves: the bin's centre more than ``sight`` steps from the gripper along x or y."""
+    gx, gy, _ = env.lattice.cell_point(s.gripper)
+    bx, by = env.model.bins[s.bin]
+    return max(abs(bx - gx), abs(by - gy)) > sight * env.scene.step + 1e-9
+
+
+def test_another_bin_sight_gives_other_keys_exactly_where_the_bin_is_out_of_sight():
+    near, always = make_env(_features_scene(3)), make_env(_features_scene(0))
+    k3, k0 = novelty_key(EGOCENTRIC, near), novelty_key(EGOCENTRIC, always)
+    states = [s for s in reachable(always, 4000) if not s.terminal]
+    by3: dict[bytes, list] = {}
+    for s in states:
+        by3.setdefault(k3(always.features.features(s)), []).append(s)
+    joined = 0
+    for group in by3.values():
+        seen_always = {k0(always.features.features(s)) for s in group}
+        if len(seen_always) > 1:  # bin_sight 3 joins what always seeing the bin tells apart ...
+            joined += 1
+            assert all(not s.holding and _bin_out_of_sight(always, s, 3) for s in group)  # ... only out of sight
+    assert joined > 0
+    for s in states:  # and within sight (or holding), the two sights agree on where the bin is
+        if s.holding or not _bin_out_of_sight(always, s, 3):
+            assert near.seen_from_gripper(near.features.features(s)) == always.seen_from_gripper(always.features.features(s))
+
+
+def test_the_egocentric_key_needs_the_environment():
+    agent = LinearQAgent(LinearValues(100, 3, 0.0), LearnConfig(network=NetworkConfig(novelty=EGOCENTRIC)))
+    with pytest.raises(RuntimeError, match="make_agent"):
+        agent.state_id(vec(0.5))
 
 
 def test_the_state_key_is_the_exact_state():
@@ -107,10 +149,17 @@ def test_actors_refuse_the_guide_in_one_line():
 
 
 def test_learnt_from_counts_exact_states_whatever_the_novelty_key():
-    cfg = LearnConfig(network=NetworkConfig(novelty="egocentric"))
-    agent = LinearQAgent(LinearValues(100, 3, 0.0), cfg)
-    a, b = vec(0.5), vec(0.25)  # two states (gripper_x differs), one egocentric key (neither on a face)
-    assert egocentric_key(a) == egocentric_key(b) and state_key(a) != state_key(b)
+    from uarm_tui.learn.agents import make_agent
+
+    env = make_env(_features_scene(3))
+    agent = make_agent("linear-q", None, LearnConfig(network=NetworkConfig(novelty="egocentric")), env)
+    key, first = novelty_key(EGOCENTRIC, env), {}
+    for s in reachable(env, 2000):
+        x = env.features.features(s)
+        if not s.terminal and first.setdefault(key(x), x) is not x:
+            a, b = first[key(x)], x  # two states, one egocentric key
+            break
+    assert key(a) == key(b) and state_key(a) != state_key(b)
     for obs in (a, b, a):
         agent.learn(obs, 0, -1.0, a, terminated=False)
     assert len(agent.values) == 2

@@ -53,6 +53,11 @@ class Learner(Protocol):
         ...
 
     # --- the training loop's calls ---------------------------------------------------------
+    def attach_env(self, env: Any) -> None:
+        """The environment it will learn in (``make_agent`` calls it; a greedy player may
+        never hear of one): what it may read of it beyond observations, once, at the start."""
+        ...
+
     def begin_episode(self) -> None: ...
 
     def flush(self) -> None: ...
@@ -98,6 +103,9 @@ class LearnerBase:
         self.update_hook: Optional[UpdateHook] = None
         self.epsilon = 0.0  # of the episode being played (on-policy targets need it)
         self._rng = random.Random(f"uarm-tui:{self.name}")  # until act() hands over the episode's
+
+    def attach_env(self, env: Any) -> None:
+        """Nothing to read of the environment beyond its observations."""
 
     def begin_episode(self) -> None:
         """Called before every episode: finishes anything the last one left open."""

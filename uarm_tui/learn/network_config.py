@@ -40,7 +40,8 @@ class NetworkConfig:
     )
     novelty: str = setting(
         STATE, "what the untried-pairs optimism counts as one state: 'state', the exact state; 'egocentric', what the "
-        "gripper sees (the object's offset, the bin's within 3 steps until the grasp, height, faces, grip, place), "
+        "gripper sees (the simulator's egocentric view: the object's offset, the bin's within [scene] bin_sight steps until "
+        "the grasp, height, faces, grip, place), "
         "so a pair tried in one layout is tried in every layout that looks the same from the gripper",
         Choice((STATE, EGOCENTRIC)),
     )

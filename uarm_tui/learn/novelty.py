@@ -1,17 +1,6 @@
 """What the untried-pairs optimism counts as one state (``[learn.network] novelty``).
 
-The function learners value a pair never tried "in its state" at ``q_init``
-(:mod:`uarm_tui.learn.agents.function_base`). With ``"state"`` that state is the
-exact one (the feature vector's bytes): on a scene of many layouts every layout
-is explored afresh, as an absolute table explores it. With ``"egocentric"`` it is
-what the gripper sees, the digits of the egocentric view read off the feature
-vector: the object's offset, the bin's offset (before the grasp only within
-:data:`SIGHT` steps, as ``bin_sight = 3``), the height, which faces of the active
-space the gripper is on, the grip and the object's place. A pair tried in one
-layout is then tried in every layout that looks the same from the gripper, and
-exploration covers what the egocentric table covers. Only exploration reads
-this key: the network still learns from, and acts on, every feature.
-"""
+``"state"``: the exact state; ``"egocentric"``: what the gripper sees, as the simulator's own view says (docs/learners.md)."""
 
 from __future__ import annotations
 
@@ -20,18 +9,7 @@ from typing import Any, Callable
 import numpy as np
 
 from uarm_tui.learn.network_config import EGOCENTRIC, STATE
-from uarm_tui.sim.interface import FEATURE_NAMES, TERMINAL_PLACES
-
-SIGHT = 3  # lattice steps within which a bin is seen before the grasp
-_AT = {name: i for i, name in enumerate(FEATURE_NAMES)}
-_SEEN = np.array([_AT[n] for n in (
-    "gripper_z", "engaged", "standing", "held", *(str(p) for p in TERMINAL_PLACES),
-    "grasped_before", "grasp_level", "object_dx", "object_dy", "object_dz",
-)])
-_BIN = np.array([_AT["bin_dx"], _AT["bin_dy"]])
-_X, _Y, _STANDING = _AT["gripper_x"], _AT["gripper_y"], _AT["standing"]
-_FAR = SIGHT / (1.0 + SIGHT) + 1e-6  # an offset d is scaled as d / (1 + |d|)
-_OUT_OF_SIGHT = np.array([2.0, 2.0], dtype=np.float32)  # outside every scaled offset's range
+from uarm_tui.sim.interface import LearningEnv
 
 
 def state_key(obs: Any) -> bytes:
@@ -39,16 +17,29 @@ def state_key(obs: Any) -> bytes:
     return np.asarray(obs, dtype=np.float32).tobytes()
 
 
-def egocentric_key(obs: Any) -> bytes:
-    """What the gripper sees of the state ``obs`` names, as bytes."""
-    x = np.asarray(obs, dtype=np.float32)
-    bin_offset = x[_BIN]
-    if x[_STANDING] == 1.0 and np.abs(bin_offset).max() > _FAR:
-        bin_offset = _OUT_OF_SIGHT
-    faces = np.array([x[_X] == -1.0, x[_X] == 1.0, x[_Y] == -1.0, x[_Y] == 1.0], dtype=np.float32)
-    return np.concatenate([x[_SEEN], bin_offset, faces]).tobytes()
+def egocentric_key(env: LearningEnv) -> Callable[[Any], bytes]:
+    """What the gripper sees of the state ``obs`` names, as bytes: ``env.seen_from_gripper``
+    (the egocentric view's digits, the scene's ``bin_sight``), remembered per state."""
+    known: dict[bytes, bytes] = {}  # bounded by the states seen
+
+    def key(obs: Any) -> bytes:
+        exact = state_key(obs)
+        k = known.get(exact)
+        if k is None:
+            k = known[exact] = np.array(env.seen_from_gripper(obs), dtype=np.int64).tobytes()
+        return k
+
+    return key
 
 
-def novelty_key(kind: str) -> Callable[[Any], bytes]:
-    """The key function for ``[learn.network] novelty = kind``."""
-    return {STATE: state_key, EGOCENTRIC: egocentric_key}[kind]
+def _needs_env(obs: Any) -> bytes:
+    raise RuntimeError('novelty = "egocentric" reads the environment: build the learner with make_agent(..., env)')
+
+
+def novelty_key(kind: str, env: LearningEnv | None) -> Callable[[Any], bytes]:
+    """The key function for ``[learn.network] novelty = kind`` in ``env`` (None: not known yet)."""
+    if kind == STATE:
+        return state_key
+    if kind == EGOCENTRIC:
+        return _needs_env if env is None else egocentric_key(env)
+    raise ValueError(f"unknown novelty {kind!r}")

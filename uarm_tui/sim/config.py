@@ -116,7 +116,7 @@ class SceneConfig:
     start: tuple[float, float, float] = setting((-0.30, -0.10, 0.14), "gripper start position (m), on the lattice")
     max_actions: int = setting(100, "actions before an episode is truncated", Range(1, 100_000))
     actions: str = setting("lattice", '"lattice" (move to any interior point, the report\'s) or "relative" (one step along an axis)', ACTION_SET)
-    bin_sight: int = setting(0, "egocentric: before the grasp, see the bin only within this many steps (0: always)", Range(0, 1000))
+    bin_sight: int = setting(0, "egocentric (and the features' egocentric novelty): before the grasp, see the bin only within this many steps (0: always)", Range(0, 1000))
     observation: str = setting(
         "absolute",
         '"absolute" (where everything is), "egocentric" (offsets from the gripper) or "features" '
@@ -278,8 +278,11 @@ def least_bin_sight(s: SceneConfig) -> int:
 
 
 def check_view(s: SceneConfig) -> None:
-    if s.bin_sight and not s.egocentric:
-        raise ValueError(f"scene.bin_sight = {s.bin_sight} needs scene.observation = \"egocentric\"")
+    if s.bin_sight and not (s.egocentric or s.features):
+        raise ValueError(
+            f"scene.bin_sight = {s.bin_sight} needs scene.observation = \"egocentric\" "
+            "(or \"features\", where what the gripper sees keys the function learners' egocentric novelty)"
+        )
     least = least_bin_sight(s)
     if 0 < s.bin_sight < least:
         raise ValueError(

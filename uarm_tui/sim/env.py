@@ -156,6 +156,22 @@ class PickPlaceEnv(gym.Env):
             return int(obs)
         return self._codes[np.asarray(obs, dtype=np.float32).tobytes()]
 
+    @cached_property
+    def _gripper_view(self) -> EgocentricView:
+        """The egocentric view of this scene (its ``bin_sight``), whatever the observation."""
+        return self.view if self.view is not None else EgocentricView(self.lattice, self.model.bins)
+
+    def seen_from_gripper(self, obs: Any) -> tuple[int, ...]:
+        """What the gripper sees in the state ``obs`` names: the digits of the egocentric
+        view (``sim/egocentric.py``, the scene's ``bin_sight``), for any observation."""
+        if self.features is not None:
+            state = self.features.state_of(np.asarray(obs, dtype=np.float32))
+        elif self.view is not None:
+            return self.view.split(int(obs))
+        else:
+            state = self.decode(int(obs))
+        return self._gripper_view.digits(state)
+
     def action_label(self, action: int) -> str:
         """E.g. ``move (-0.24, -0.08, 0.06)`` or ``engage`` (precomputed: replays ask per step)."""
         return self.lattice.labels[int(action)]

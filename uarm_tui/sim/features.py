@@ -54,6 +54,11 @@ def _scaled_index(i: float, n: int) -> float:
     return 0.0 if n <= 1 else 2.0 * i / (n - 1) - 1.0
 
 
+def _unscaled_index(v: float, n: int) -> int:
+    """The index ``i`` whose :func:`_scaled_index` is ``v`` (float32 rounding undone)."""
+    return 0 if n <= 1 else int(round((v + 1.0) * (n - 1) / 2.0))
+
+
 def _scaled_offset(d: float, n: int) -> float:
     """``d`` lattice steps as ``d / (1 + |d|)``: in (-1, 1), one step is half the
     range and far offsets saturate, so what matters for a grasp (0 against 1 step)
@@ -80,6 +85,25 @@ class FeatureView:
         (x0, _), (y0, _), _ = lat.scene.ranges()
         step = lat.scene.step
         return tuple(((bx - x0) / step, (by - y0) / step) for bx, by in self.bins)
+
+    def state_of(self, x: np.ndarray) -> ArmState:
+        """The state whose feature vector ``x`` is (the vector names its state exactly)."""
+        lat = self.lattice
+        nx, ny, nz = lat.shape
+        ix, iy, iz = (_unscaled_index(float(x[i]), n) for i, n in enumerate((nx, ny, nz)))
+        place = PLACES[int(np.argmax(x[4:4 + len(PLACES)]))]
+        scaled_bin = (float(x[14]), float(x[15]))
+        bins = [(_scaled_index(bx, nx), _scaled_index(by, ny)) for bx, by in self._bin_indices]
+        b = min(range(len(bins)), key=lambda k: abs(bins[k][0] - scaled_bin[0]) + abs(bins[k][1] - scaled_bin[1]))
+        engaged = bool(x[3] == 1.0)
+        cell = lat.cell(ix, iy, iz)
+        if place in TERMINAL_PLACES:
+            return ArmState(cell, engaged, place, 0, False, b)
+        if place == Place.HELD:
+            slot = int(round(float(x[11]) * self.grasp_levels))
+        else:
+            slot = lat.xy_cell(_unscaled_index(float(x[12]), nx), _unscaled_index(float(x[13]), ny))
+        return ArmState(cell, engaged, place, slot, bool(x[10] == 1.0), b)
 
     def features(self, s: ArmState) -> np.ndarray:
         out = np.zeros(N_FEATURES, dtype=np.float32)

@@ -219,6 +219,10 @@ class LearningEnv(Protocol):
     # observation itself when it is one, else the state code whose feature vector it is
     def obs_index(self, obs: Any) -> int: ...
 
+    # what the gripper sees in the state an observation names: the egocentric view's
+    # digits (with the scene's bin_sight), whatever the observation (exploration keys)
+    def seen_from_gripper(self, obs: Any) -> tuple[int, ...]: ...
+
 
 class PlanningEnv(LearningEnv, Protocol):
     """Also the exact model, for the solver and for measurement (never for learners

@@ -76,7 +76,10 @@ def make_agent(name: str, values: LearnedValues | None, config: LearnConfig, env
         )
     if values is None:
         values = cls.initial_values(env, config, seed)
-    return cls(values, config)
+    learner = cls(values, config)
+    if env is not None:
+        learner.attach_env(env)
+    return learner
 
 
 __all__ = [

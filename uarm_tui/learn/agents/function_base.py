@@ -42,10 +42,15 @@ class FunctionAgent(LearnerBase):
         # act() is a function of (values, epsilon, generator) only without the untried-first optimism and the guide
         self.choices_replayable = not config.network.untried_first and config.network.guide == 0
         # the states learnt from are counted exactly (``len(values)``), whatever the novelty keys
-        self.tried = TriedPairs(self.n_actions, novelty_key(config.network.novelty), config.network.novelty != STATE)
+        self.tried = TriedPairs(self.n_actions, novelty_key(config.network.novelty, None), config.network.novelty != STATE)
         self._guide = np.zeros((0, self.n_actions)) if config.network.guide > 0 else None  # per state id (see guide)
         self._episodes = 0  # episodes begun (which ones the guide plays)
         self._guided = False  # does the guide choose this episode's actions?
+
+    def attach_env(self, env: Any) -> None:
+        """The novelty keys read what the gripper sees in ``env`` (before anything is tried)."""
+        novelty = self.config.network.novelty
+        self.tried = TriedPairs(self.n_actions, novelty_key(novelty, env), novelty != STATE)
 
     # --- the training loop's calls -----------------------------------------------------
     def begin_episode(self) -> None:
