@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from uarm_tui.learn import values as values_module
-from uarm_tui.learn.agents import AGENT_CLASSES
+from uarm_tui.learn.agents import LEARNERS, LearnerEntry
+from uarm_tui.learn.learner import LearnerBase
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.qstar import QStar, distance, greedy_optimal
 from uarm_tui.learn.qtable import QTable
@@ -88,8 +88,8 @@ def _load(arrays: Mapping[str, np.ndarray], m: Mapping[str, Any], n_states: int,
     return v
 
 
-class FakeLearner:
-    """Epsilon-greedy Q-learning on DictValues, written against the Agent protocol only."""
+class FakeLearner(LearnerBase):
+    """Epsilon-greedy Q-learning on DictValues, written against the Learner protocol only."""
 
     name = "fake"
     choices_replayable = True
@@ -99,6 +99,7 @@ class FakeLearner:
         return DictValues(int(env.observation_space.n), int(env.action_space.n))
 
     def __init__(self, values: DictValues, config: LearnConfig) -> None:
+        super().__init__()
         self.values, self.config = values, config
 
     def begin_episode(self) -> None:
@@ -130,8 +131,8 @@ class FakeLearner:
 
 @pytest.fixture
 def fake(monkeypatch):
-    monkeypatch.setitem(AGENT_CLASSES, FakeLearner.name, FakeLearner)
-    monkeypatch.setitem(values_module.KINDS, FAKE_KIND, ValuesKind({"obs": ("<i8", 1), "q": ("<f8", 2)}, _check, _load))
+    storage = ValuesKind(FAKE_KIND, {"obs": ("<i8", 1), "q": ("<f8", 2)}, _check, _load)
+    monkeypatch.setitem(LEARNERS, FakeLearner.name, LearnerEntry(FakeLearner, storage))  # the one registry line
     import uarm_tui.commands.train as train_command
 
     monkeypatch.setattr(train_command, "AGENTS", (*train_command.AGENTS, FakeLearner.name))  # --agent's choices

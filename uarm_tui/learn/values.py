@@ -76,6 +76,11 @@ class PublishedValues(Protocol):
     copy takes it in. The payload is plain data (picklable), and a copy that takes
     every publication in order acts exactly as the learner's values would."""
 
+    # True: ``published(changed)`` sends the observations in ``changed`` alone (a
+    # table's rows), so the learner's side keeps track of what changed; False: every
+    # publication is everything (a network's weights), whatever ``changed`` says
+    publishes_changes: bool
+
     def published(self, changed: "set[Any] | None") -> Any:
         """What an actor's copy needs to catch up: the values of the observations in
         ``changed`` (a table's updated rows), or everything (``None``; a network
@@ -87,26 +92,26 @@ class PublishedValues(Protocol):
         ...
 
 
+@runtime_checkable
+class SharedValues(LearnedValues, PublishedValues, Protocol):
+    """A learner's values: read by everyone, published to parallel actors."""
+
+
 @dataclasses.dataclass(frozen=True)
 class ValuesKind:
-    """How storage validates and rebuilds one kind of values.
+    """How storage validates and rebuilds one kind of values (the registry lists each
+    learner's, ``learn/agents/__init__.py``: nothing registers itself on import).
 
-    ``members``: array name -> (dtype, number of dimensions), checked from the
+    ``name``: the ``kind`` of the values it loads (a manifest's ``values_kind``). ``members``: array name -> (dtype, number of dimensions), checked from the
     ``.npy`` headers before anything is read. ``check(manifest, shapes, n_states,
     n_actions)``: the shapes (still unread) against the manifest and the scene,
     returning the problem in a few words, or None. ``load(arrays, manifest,
     n_states, n_actions)``: the values; raises ``ValueError(problem)`` for content
     it refuses (storage names the file)."""
 
+    name: str
     members: Mapping[str, tuple[str, int]]
     check: Callable[[Mapping[str, Any], Mapping[str, tuple[int, ...]], int, int], "str | None"]
     load: Callable[[Mapping[str, np.ndarray], Mapping[str, Any], int, int], LearnedValues]
 
-
-KINDS: dict[str, ValuesKind] = {}
-
-
-def register_kind(kind: str, spec: ValuesKind) -> None:
-    """Make ``kind`` loadable (call where the values class is defined)."""
-    KINDS[kind] = spec
 
