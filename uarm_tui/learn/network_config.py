@@ -32,6 +32,10 @@ class NetworkConfig:
     prioritized: bool = setting(True, "prioritized replay: draw transitions in proportion to |TD error|^priority_alpha (dqn)")
     priority_alpha: float = setting(0.6, "how strongly priorities skew the draw (0: uniform) (dqn)", Range(0.0, 1.0))
     priority_beta: float = setting(0.4, "importance-sampling correction of prioritized draws (1: full) (dqn)", Range(0.0, 1.0))
+    n_step: int = setting(
+        1, "rewards each replayed transition sums before its target bootstraps: n-step returns, as Rainbow's, "
+        "without importance correction (1: one-step targets) (dqn)", Range(1, 10),
+    )
     double: bool = setting(True, "Double-DQN target: the online network picks the next action, the target values it")
     max_grad_norm: float = setting(10.0, "gradients are clipped to this norm (dqn)", Range(0.0, 1e6, lo_open=True))
     untried_first: bool = setting(

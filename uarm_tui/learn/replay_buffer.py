@@ -26,12 +26,13 @@ def _columns(n_features: int) -> dict[str, tuple[np.dtype, int]]:
 
 
 PRIORITY_DTYPE = np.dtype(np.float64)
+BOOTSTRAP_DTYPE = np.dtype(np.float32)  # n-step returns: each transition's discount ** steps
 
 
-def transition_bytes(n_features: int, prioritized: bool) -> int:
+def transition_bytes(n_features: int, prioritized: bool, n_step: bool = False) -> int:
     """Bytes one transition takes, from the arrays' dtypes (docs/learners.md quotes it)."""
     plain = sum(dtype.itemsize * width for dtype, width in _columns(n_features).values())
-    return plain + (PRIORITY_DTYPE.itemsize if prioritized else 0)
+    return plain + (PRIORITY_DTYPE.itemsize if prioritized else 0) + (BOOTSTRAP_DTYPE.itemsize if n_step else 0)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -46,6 +47,7 @@ class Minibatch:
     done: np.ndarray
     next_id: np.ndarray
     weights: np.ndarray
+    bootstrap: np.ndarray | None = None  # n-step: discount ** steps per transition (None: one-step)
 
 
 class ReplayBuffer:
@@ -53,28 +55,35 @@ class ReplayBuffer:
 
     prioritized = False
 
-    def __init__(self, capacity: int, n_features: int) -> None:
+    def __init__(self, capacity: int, n_features: int, n_step: bool = False) -> None:
         if capacity < 1 or n_features < 1:
             raise ValueError(f"a replay buffer needs a capacity and features (got {capacity}, {n_features})")
-        size = capacity * transition_bytes(n_features, self.prioritized)
+        size = capacity * transition_bytes(n_features, self.prioritized, n_step)
         if size > MAX_REPLAY_BYTES:
             raise ValueError(f"a replay buffer of {capacity} transitions takes {size} bytes, more than {MAX_REPLAY_BYTES}")
         self.capacity = capacity
         self.n_features = n_features
         self._arrays = {name: np.zeros((capacity, width) if width > 1 else capacity, dtype=dtype)
                         for name, (dtype, width) in _columns(n_features).items()}
+        self.bootstrap = np.zeros(capacity, dtype=BOOTSTRAP_DTYPE) if n_step else None
         self.stored = 0  # transitions ever added (the buffer holds the last ``capacity``)
 
     @property
     def nbytes(self) -> int:
-        return sum(a.nbytes for a in self._arrays.values())
+        return sum(a.nbytes for a in self._arrays.values()) + (0 if self.bootstrap is None else self.bootstrap.nbytes)
 
     def __len__(self) -> int:
         return min(self.stored, self.capacity)
 
-    def add(self, obs: np.ndarray, action: int, reward: float, next_obs: np.ndarray, done: bool, next_id: int) -> int:
-        """Store one transition over the oldest; returns its slot."""
+    def add(self, obs: np.ndarray, action: int, reward: float, next_obs: np.ndarray, done: bool, next_id: int,
+            bootstrap: float | None = None) -> int:
+        """Store one transition over the oldest; returns its slot. ``bootstrap``: an n-step
+        buffer's ``discount ** steps`` for it."""
         i = self.stored % self.capacity
+        if self.bootstrap is not None:
+            if bootstrap is None:
+                raise ValueError("an n-step buffer needs each transition's bootstrap factor")
+            self.bootstrap[i] = bootstrap
         a = self._arrays
         a["obs"][i] = obs
         a["next_obs"][i] = next_obs
@@ -97,7 +106,7 @@ class ReplayBuffer:
     def _batch(self, idx: np.ndarray, weights: np.ndarray) -> Minibatch:
         a = self._arrays
         return Minibatch(idx, a["obs"][idx], a["next_obs"][idx], a["action"][idx], a["reward"][idx], a["done"][idx],
-                         a["next_id"][idx], weights)
+                         a["next_id"][idx], weights, None if self.bootstrap is None else self.bootstrap[idx])
 
 
 class PrioritizedReplayBuffer(ReplayBuffer):
@@ -108,8 +117,8 @@ class PrioritizedReplayBuffer(ReplayBuffer):
 
     prioritized = True
 
-    def __init__(self, capacity: int, n_features: int, alpha: float, beta: float) -> None:
-        super().__init__(capacity, n_features)
+    def __init__(self, capacity: int, n_features: int, alpha: float, beta: float, n_step: bool = False) -> None:
+        super().__init__(capacity, n_features, n_step)
         self.alpha, self.beta = alpha, beta
         self.priority = np.zeros(capacity, dtype=PRIORITY_DTYPE)
 
@@ -117,10 +126,11 @@ class PrioritizedReplayBuffer(ReplayBuffer):
     def nbytes(self) -> int:
         return super().nbytes + self.priority.nbytes
 
-    def add(self, obs: np.ndarray, action: int, reward: float, next_obs: np.ndarray, done: bool, next_id: int) -> int:
+    def add(self, obs: np.ndarray, action: int, reward: float, next_obs: np.ndarray, done: bool, next_id: int,
+            bootstrap: float | None = None) -> int:
         held = len(self)  # before the add: a full ring's slot about to be overwritten still counts
         top = self.priority[:held].max(initial=1.0)
-        i = super().add(obs, action, reward, next_obs, done, next_id)
+        i = super().add(obs, action, reward, next_obs, done, next_id, bootstrap)
         self.priority[i] = top
         return i
 

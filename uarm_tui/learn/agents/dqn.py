@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 from uarm_tui.learn.agents.function_base import FunctionAgent, n_states_of, require_features
+from uarm_tui.learn.n_step import NStepReturns, NStepTransition
 from uarm_tui.learn.function_values import N_FEATURES, NetworkValues, as_features
 from uarm_tui.learn.replay_buffer import PrioritizedReplayBuffer, ReplayBuffer
 
@@ -47,19 +48,38 @@ class DQNAgent(FunctionAgent):
             )
         self.torch = values.torch
         net = config.network
+        multi = net.n_step > 1
         self.buffer: ReplayBuffer = (
-            PrioritizedReplayBuffer(net.replay_size, N_FEATURES, net.priority_alpha, net.priority_beta)
-            if net.prioritized else ReplayBuffer(net.replay_size, N_FEATURES)
+            PrioritizedReplayBuffer(net.replay_size, N_FEATURES, net.priority_alpha, net.priority_beta, multi)
+            if net.prioritized else ReplayBuffer(net.replay_size, N_FEATURES, multi)
         )
+        self._n_step = NStepReturns(net.n_step, config.discount) if multi else None
+        self._last_next: Any = None  # the last step's next state: a truncated episode's rest bootstraps there
+
+    def begin_episode(self) -> None:
+        """With n-step returns, a truncated episode's last transitions are stored now."""
+        if self._n_step is not None and self._n_step.pending:
+            self._store(self._n_step.end_episode(self._last_next))
+        super().begin_episode()
 
     def learn(self, obs: Any, action: int, reward: float, next_obs: Any, terminated: bool) -> None:
         self.note_transition(obs, action, reward, next_obs, terminated)
         net = self.config.network
-        x, x_next = as_features(obs, N_FEATURES), as_features(next_obs, N_FEATURES)
-        self.buffer.add(x, action, reward, x_next, terminated, self.state_id(next_obs))
+        if self._n_step is None:
+            x, x_next = as_features(obs, N_FEATURES), as_features(next_obs, N_FEATURES)
+            self.buffer.add(x, action, reward, x_next, terminated, self.state_id(next_obs))
+        else:
+            self._last_next = next_obs
+            self._store(self._n_step.add(obs, action, reward, next_obs, terminated))
         self.values.env_steps += 1
         if self.buffer.stored >= max(net.learning_starts, 1) and self.values.env_steps % net.train_every == 0:
             self.train_step()
+
+    def _store(self, transitions: "list[NStepTransition]") -> None:
+        gamma = self.config.discount
+        for t in transitions:
+            self.buffer.add(as_features(t.obs, N_FEATURES), t.action, t.reward, as_features(t.next_obs, N_FEATURES),
+                            t.terminated, self.state_id(t.next_obs), gamma**t.steps)
 
     def train_step(self) -> float:
         """One gradient step on a minibatch drawn by the episode's generator; the loss."""
@@ -80,7 +100,8 @@ class DQNAgent(FunctionAgent):
                 next_value = target_next.gather(1, online_next.argmax(dim=1, keepdim=True)).squeeze(1)
             else:
                 next_value = target_next.max(dim=1).values
-            target = reward + self.config.discount * (1.0 - done) * next_value
+            bootstrap = self.config.discount if batch.bootstrap is None else torch.from_numpy(batch.bootstrap)
+            target = reward + bootstrap * (1.0 - done) * next_value
         value = v.online(obs).gather(1, action.unsqueeze(1)).squeeze(1)
         losses = torch.nn.functional.smooth_l1_loss(value, target, reduction="none")
         loss = (losses * torch.from_numpy(batch.weights)).mean()
