@@ -1,22 +1,6 @@
 """Values that are a function of the features, not a table: linear-q's and dqn's.
 
-Both implement :class:`~uarm_tui.learn.values.LearnedValues`, so every reader
-(the heatmap, the Q* distance, replays, greedy checks, ``test``, storage, the
-race) reads them as it reads a table. They are saved in the same ``NAME.npz``
-format as a table, with their own ``values_kind``:
-
-* ``linear``: ``weights`` (actions x features, float64) and ``bias`` (actions);
-* ``dqn``: ``online`` and ``target`` (every parameter of the online and the
-  target network, flattened in ``state_dict`` order, float32), Adam's moments
-  ``adam_exp_avg`` and ``adam_exp_avg_sq`` (the same layout) and ``counters``
-  (Adam's steps, gradient steps, environment steps). The manifest's ``layers``
-  (e.g. ``[23, 64, 64, 62]``) gives the shapes; every length is checked against
-  it from the ``.npy`` headers before anything is read or any network built.
-  Nothing is pickled: ``torch.save`` is never used.
-
-A function has values everywhere, so ``has_values`` is always true; ``len``
-counts the distinct states it has learnt from (what a table calls visited rows).
-"""
+Why it is built so: docs/architecture.md, "Module notes", ``learn/function_values.py``."""
 
 from __future__ import annotations
 

@@ -1,12 +1,6 @@
 """A sparse Q-table: rows exist only for states that were actually visited.
 
-The report's dense table (every state x every action) took 290 MB; visited
-states of the default scene number in the low thousands. Rows are plain Python
-lists because the learning loop touches one value at a time, where lists beat
-numpy scalars several times over; :meth:`to_arrays` gives numpy for saving.
-Readers see it as :class:`~uarm_tui.learn.values.LearnedValues` (kind
-``"qtable"``); the learners use the row methods.
-"""
+Why it is built so: docs/architecture.md, "Module notes", ``learn/qtable.py``."""
 
 from __future__ import annotations
 

@@ -1,16 +1,6 @@
 """Table files: one ``NAME.npz`` holding a learner's values and a JSON manifest.
 
-The values are any :class:`~uarm_tui.learn.values.LearnedValues`; their arrays
-and the manifest's ``values_kind`` (absent for a Q-table, kind ``"qtable"``, so
-those files are what they always were) choose the loader.
-
-Saving is atomic (the previous file stays intact until the new one is
-complete) and loading never unpickles: the archive is opened as a plain zip,
-every member's ``.npy`` header is checked (dtype, shape, no object arrays,
-sizes bounded by the file and by the scene's states x actions) *before* any
-array is read, then the manifest, the checksum and the scene are verified.
-A file that fails any check is refused with one line naming it and the problem.
-"""
+Why it is built so: docs/architecture.md, "Module notes", ``learn/storage.py``."""
 
 from __future__ import annotations
 

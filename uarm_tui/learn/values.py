@@ -1,21 +1,6 @@
 """A learner's values, seen through one protocol, whatever holds them.
 
-Everything that reads what a learner has learnt (the heatmap, the distance to
-Q*, the Q-values a replay records and ``replay --verify`` re-reads, the greedy
-checks, ``test``, storage, the race, the pick-from map) goes through
-:class:`LearnedValues`, so a learner whose values are not a table (a network)
-plugs into every one of them without a special case. A Q-table
-(:class:`~uarm_tui.learn.qtable.QTable`, kind ``"qtable"``) is the first kind.
-
-An observation is whatever the environment hands the learner: an ``int`` for
-the tabular scenes, a float vector for a learner that approximates.
-
-Saving: ``to_arrays()`` gives the arrays a table file stores and
-``manifest_fields()`` the facts beside them; a :class:`ValuesKind` registered
-under the values' ``kind`` validates and rebuilds them, so storage dispatches a
-loader by the kind its manifest names (absent: ``"qtable"``, which keeps every
-table file written before kinds existed, and the shipped one, byte-identical).
-"""
+Why it is built so: docs/architecture.md, "Module notes", ``learn/values.py``."""
 
 from __future__ import annotations
 

@@ -1,12 +1,6 @@
 """The scene: active space, lattice, start pose, object, bin and physics settings.
 
-Defaults are the seed report's ``config.py`` (distances in metres, lattice step
-0.02). Everything is a frozen dataclass that checks its own fields on
-construction, alone and together (impossible geometry is refused with the
-field's name). What needs the simulator's geometry built (how many layouts the
-settings make, how many observations) is checked by ``sim.factory.check_scene``,
-which the loaders of user files (``sim.factory.load_scene``) call.
-"""
+Why it is built so: docs/architecture.md, "Module notes", ``sim/config.py``."""
 
 from __future__ import annotations
 

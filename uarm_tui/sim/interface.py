@@ -1,19 +1,6 @@
 """The simulator's contract with its users: the words and shapes that cross the seam.
 
-The bottom floor of ``sim``: it imports nothing of the project, so every other
-module can import it (and it is cheap to import anywhere). It holds the
-vocabulary: where the object is (:class:`Place`), how an episode ended
-(:class:`Outcome`), the reward table (:data:`RULES`), the relative moves
-(:data:`RELATIVE_MOVES`), what ``info`` holds (:class:`StepInfo`) and the format
-limits that loading a replay checks (:data:`MAX_PATH_POINTS`); and the protocols:
-what a learner (:class:`LearningEnv`), a planner (:class:`PlanningEnv`) and a
-fast planner (:class:`FastPlanningEnv`, optional) need from an environment.
-
-``learn``, ``replay`` and ``ui`` import from the simulator only this module,
-``sim.config`` (the scene's settings) and ``sim.factory`` (what builds an
-environment, a model or a lattice from a scene); ``tests/test_layers.py``
-enforces it.
-"""
+Why it is built so: docs/architecture.md, "Module notes", ``sim/interface.py``."""
 
 from __future__ import annotations
 

@@ -1,22 +1,6 @@
 """Actor-learners on one shared table (``[learn] actor_mode = "hogwild"``, ``--hogwild``).
 
-Mnih et al. 2016's asynchronous one-step Q-learning: N actor-learners, each with
-its own simulator, play episodes and apply their own updates, without locks, to
-one Q-table in shared memory (:mod:`uarm_tui.learn.shared_table`), or to one
-network's weights (DQN, as Hogwild!; :mod:`uarm_tui.learn.actors.shares`). There is no
-central learner: the run's own process is actor-learner 0 (so ``--actors 1`` is
-the serial run, on the shared table), and it also hands out episode numbers,
-writes the CSV in episode order and checks the stopping rule on the shared values
-at the same episodes as a serial run. Each episode's generators are seeded from
-(run seed, episode number) as in a serial run, but which values an episode sees
-depends on timing: no two runs with N > 1 are the same.
-
-A killed actor-learner is started again and the episodes it held are played again
-from their start; nothing learnt is lost, since every update is in the shared
-table the moment it is made (a killed episode's partial updates stay, as Hogwild's
-races do). At a stop, the episodes other actor-learners are playing finish; their
-updates are in the table, their rows are not in the CSV (at most N - 1 episodes).
-"""
+Why it is built so: docs/architecture.md, "Module notes", ``learn/actors/hogwild.py``."""
 
 from __future__ import annotations
 

@@ -1,14 +1,6 @@
 """Actors as local processes, one pipe each; a lost process is started again.
 
-Each process ignores SIGINT (the learner decides what a Ctrl-C means: finish the
-round, save, exit) and dies with the learner (``PR_SET_PDEATHSIG``). The
-learner pickles a publication once for every actor. A process that dies (killed,
-out of memory) is started again from the values the learner last published
-(:class:`~uarm_tui.learn.actors.driver.ActorDriver` keeps that copy) and what
-its own copy held beyond them (:class:`~uarm_tui.learn.actors.messages.Restore`),
-and given its request again: nothing the learner has applied is lost, and in rounds the
-replayed request gives the same episodes.
-"""
+Why it is built so: docs/architecture.md, "Module notes", ``learn/actors/local.py``."""
 
 from __future__ import annotations
 

@@ -1,44 +1,6 @@
-"""Actor-learners beyond one machine (``train --hogwild --actors N --ray [ADDRESS]``):
-Gorila's parameter server (Nair et al. 2015), on Ray.
+"""Actor-learners beyond one machine (``train --hogwild --actors N --ray [ADDRESS]``): Gorila's parameter server, on Ray.
 
-N Ray actors each hold a simulator, a learner and a local copy of the Q-table.
-An actor-learner plays ``[learn] publish_every`` (K) episodes at a time on its copy,
-learning as it plays (as the hogwild actor-learners do), and returns the episodes'
-results with its *push*: for each row it touched, the row now and the row as it was
-at its last pull. The parameter server adds the differences to the global table and
-answers with the rows that changed since that actor-learner's last pull (the *pull*,
-sent with its next K episodes).
-
-The parameter server is the run's own process, not a Ray actor of its own: the run's
-process must hear of every episode anyway (the CSV in episode order, the stopping
-rule), so the push rides on the episodes' reply and the pull on the next request:
-one round trip per K episodes, where a separate server costs two (actor to server,
-actor to the run) and the stopping rule would have to pull the values it checks
-after every episode. What the server does is the same either way
-(:class:`ParameterServer`); ``bench/bench_hogwild_ray.py`` measures both hops.
-
-The merge is exact for one actor-learner: a value nobody else changed since the
-pull is set to the pushed value (not added to: ``g + (new - g)`` need not be
-``new`` in floating point), so ``--actors 1`` with ``publish_every = 1`` is the
-serial run byte for byte. With N > 1, each pair gets every actor-learner's
-difference, as a Gorila server sums gradients.
-
-Episode numbers, seeds and exploration rates are handed out by the run's process
-(as :mod:`~uarm_tui.learn.actors.hogwild` does); it counts episodes in number order
-and checks the stopping rule on the server's values after each, as a serial run.
-A killed Ray actor is started again (from the server's values) and the K episodes
-it held are played again: nothing of a batch is merged before its reply, so nothing
-is half in the table. At a stop, batches still out are dropped (their actors are
-killed); the rest of the stopping episode's batch, and batches that came back
-before an earlier one (numbers past the stop), are in the table but not in the
-CSV, as the hogwild actor-learners' last episodes are: fewer than
-``WINDOW_BATCHES`` x N x K episodes, since no number further ahead is handed out.
-
-What an actor-learner simulates stays with it (``share_simulated`` False, unlike
-the local actor-learners): relayed through the run's process, the transitions
-cost that process more than the merges and the actors more to take in than to
-simulate (``bench/bench_hogwild_ray.py --shared``).
-"""
+Why it is built so: docs/architecture.md, "Module notes", ``learn/actors/ray_hogwild.py``."""
 
 from __future__ import annotations
 
