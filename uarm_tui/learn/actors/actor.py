@@ -1,6 +1,6 @@
 """One actor: its own simulator and a copy of the learner's values, playing what it is assigned.
 
-However hosted (a local process or a Ray actor); acting reads only the copy (docs/training.md)."""
+However hosted (a local process or a Ray actor); acting reads only the copy (docs/architecture.md, "Module notes")."""
 
 from __future__ import annotations
 

@@ -1,6 +1,6 @@
 """The learner's side of parallel actors: assign episodes, publish values, apply what comes back.
 
-"rounds" (byte-identical runs for a seed) and "async"; docs/training.md explains both."""
+"rounds" (byte-identical runs for a seed) and "async"; why: docs/architecture.md, "Module notes"."""
 
 from __future__ import annotations
 

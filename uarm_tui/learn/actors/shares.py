@@ -1,6 +1,6 @@
 """What actor-learners share, by kind of values: a Q-table's rows, or a network's online weights.
 
-How each kind is put in shared memory, built on in a child, reported and taken back (docs/training.md)."""
+How each kind is put in shared memory, built on in a child, reported and taken back (docs/architecture.md, "Module notes")."""
 
 from __future__ import annotations
 

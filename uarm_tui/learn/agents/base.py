@@ -1,6 +1,6 @@
 """What every tabular learner shares: the table the test policy reads, exploration and the update hook.
 
-Anything else a learner keeps (a second estimate, a model) lives in memory only (docs/learners.md)."""
+Anything else a learner keeps (a second estimate, a model) lives in memory only (docs/architecture.md, "Module notes")."""
 
 from __future__ import annotations
 

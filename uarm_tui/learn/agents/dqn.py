@@ -1,6 +1,6 @@
 """DQN (Mnih et al. 2015) with a Double-DQN target (van Hasselt et al. 2016), on PyTorch's CPU build.
 
-In the shape of CleanRL's ``dqn.py``; determinism and memory (208 bytes a transition, 216 prioritized): docs/learners.md."""
+In CleanRL's shape; determinism, memory (208 bytes a transition, 216 prioritized): docs/architecture.md, "Module notes"."""
 
 from __future__ import annotations
 

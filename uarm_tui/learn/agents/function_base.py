@@ -1,6 +1,6 @@
 """What the function-approximation learners share: epsilon-greedy over computed values.
 
-With the optimism for untried pairs (learn/tried_pairs.py) and an optional guide table; why: docs/learners.md."""
+With the optimism for untried pairs (learn/tried_pairs.py) and a guide table; why: docs/architecture.md, "Module notes"."""
 
 from __future__ import annotations
 
