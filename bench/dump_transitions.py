@@ -34,7 +34,8 @@ from collections import deque
 from pathlib import Path
 from typing import Any, Iterator, Sequence
 
-from uarm_tui.sim.config import SceneConfig, load_scene
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.factory import load_scene
 from uarm_tui.sim.env import PickPlaceEnv
 
 ROOT = Path(__file__).resolve().parent.parent
