@@ -85,7 +85,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser = OneLineParser(
         prog="uarm-tui",
         description="A simulated uArm learns to pick up a cylinder and drop it into a bin, "
-        "by tabular Q-learning. With no command, opens the dashboard.",
+        "by reinforcement learning: a Q-table (Q-learning, SARSA, Dyna-Q, ...) or a linear or deep Q-network "
+        "(--agent). With no command, opens the dashboard.",
     )
     parser.add_argument("--version", action="version", version=f"uarm-tui {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=OneLineParser)

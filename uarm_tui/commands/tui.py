@@ -16,7 +16,7 @@ from uarm_tui.commands.common import add_actor_flags, add_config, add_seed
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "tui",
-        help="the dashboard: watch the arm learn, read its Q-table, step through replays (default command)",
+        help="the dashboard: watch the arm learn, read its learned values, step through replays (default command)",
         description="Open the dashboard on the default scene with an empty table, or on the scene of --config "
         "and the table of --table (training continues it). Keys are listed in the footer and in the "
         "command palette (ctrl+p).",

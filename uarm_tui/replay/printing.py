@@ -98,7 +98,7 @@ def header_panel(replay: Replay) -> Panel:
         ("tag", h["tag"]),
         ("agent", f"{h['agent']}, seed {h['seed']}"),
         ("episode", episode),
-        ("table", h["table_checksum"] or "none recorded"),
+        ("values", f"sha256 {h['table_checksum']}" if h["table_checksum"] else "none recorded"),  # a table's or a network's
         ("recorded", f"{h['created']} by uarm-tui {h['package_version']} (replay format {h['version']})"),
     ]
     for key, shown in rows:
