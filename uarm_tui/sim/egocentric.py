@@ -1,48 +1,6 @@
-"""The egocentric observation: what the gripper sees relative to itself.
+"""The egocentric observation: what the gripper sees relative to itself, as one integer.
 
-With ``[scene] observation = "egocentric"`` an agent is not told where anything
-is, only where it is *from the gripper*, in lattice steps: the offset to the
-standing object and the offset to the bin. The rest of the observation is what
-the physics still depends on: the gripper's height level (the floor and the top
-plane are absolute), whether it is on a face of the active space (which
-relative moves are blocked), the grip, and the object's place (standing, and
-whether it was grasped before; held, at which grasp level; or a terminal outcome).
-
-So a layout shifted by whole lattice steps looks the same wherever the arm is
-relative to it, and what is learned in one layout applies in another: the
-point of relative moves with this view.
-
-Where it is Markov, and where not, with relative moves (``tests/test_sim_egocentric.py``
-checks both ways): two states with the same observation give every action the
-same reward and the same termination, always. Their next observations agree in
-every digit but two:
-
-* the face flags of the axis just moved along: they say only whether the
-  gripper is on a face *now*, so a step along x can bring one of two look-alike
-  states onto a face and not the other (how far the faces are is exactly what
-  an egocentric view leaves out);
-* the terminal place of a move that knocks the standing object over: -10 and
-  the end either way, but "outside the active space" when the knocked object
-  lands beyond an edge and "toppled" otherwise.
-
-With the report's lattice moves (absolute targets) the view is not Markov at
-all: one action is a different move from each of two look-alike states. The
-combination runs (and passes ``check_env``) but is only a baseline.
-
-``[scene] bin_sight = N`` (N > 0) adds a third exception, for transfer: before the grasp the
-bin is seen only within N lattice steps of the gripper (one "out of sight" code
-beyond). The bin only matters before the grasp when the gripper could touch it,
-so states that differ only in where a far bin is share their values, and a
-layout whose object-to-bin displacement never occurred in training still looks
-familiar until the grasp. The price: when the bin comes into sight, *which*
-offset it appears at is not determined by the observation (the next observation
-is not Markov there). Reward and termination stay Markov: N is refused below
-the reach of one move (a far bin cannot be touched by the next move), and while
-the object is held the bin is always seen exactly.
-
-Encoding: one integer, a mixed-radix number of these digits (terminal outcomes
-set every digit but the place to 0).
-"""
+Where it is Markov and where not, and ``bin_sight``: docs/simulator.md, "observation = egocentric"."""
 
 from __future__ import annotations
 

@@ -1,38 +1,6 @@
 """The feature observation: a fixed-length float vector for learners that generalise.
 
-With ``[scene] observation = "features"`` an agent sees a ``Box`` of
-:data:`FEATURE_NAMES` floats instead of one integer. The vector is a function of
-the full discrete state (:class:`ArmState`), so the environment stays exactly as
-Markov as with the absolute view: two states with the same vector are the same
-state. Every component lies in [-1, 1]:
-
-====  ==========================  ==================================================
- #    name                         value
-====  ==========================  ==================================================
-0-2   gripper_x, _y, _z            the gripper's lattice indices, scaled to [-1, 1]
-3     engaged                      1 closed, 0 open
-4-9   standing, held, in_bin,      one-hot: where the object is
-      toppled, outside,
-      bin_displaced
-10    grasped_before               1 once the object was grasped this episode
-11    grasp_level                  the held object's grasp level / the highest one
-12-13 object_x, _y                 the standing object's xy (a held one: the
-                                   gripper's), scaled to [-1, 1]; 0 when terminal
-14-15 bin_x, _y                    the bin's centre, scaled to [-1, 1]
-16-18 object_dx, _dy, _dz          object minus gripper in lattice steps ``d``,
-                                   as ``d / (1 + |d|)`` (z: from the tip to the
-                                   object's base); 0 when held or terminal
-19-20 bin_dx, _dy                  bin centre minus gripper, scaled the same way
-21-22 bin_from_object_dx, _dy      bin centre minus object, scaled the same way
-====  ==========================  ==================================================
-
-Scaling: an index ``i`` of ``n`` points maps to ``2 i / (n - 1) - 1``; a
-difference of ``d`` steps maps to ``d / (1 + |d|)`` (one step is a large
-difference, far is saturated: a grasp needs 0 against 1, never 7 against 8); a
-bin centre (which may sit between lattice points) is scaled like an index. A terminal state keeps its
-one-hot place, the gripper, the grip and the bin (what its state code holds), so
-the vector names its state exactly, terminal states included.
-"""
+Its 23 components and their scaling: docs/simulator.md, "The feature observation"."""
 
 from __future__ import annotations
 

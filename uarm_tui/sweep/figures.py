@@ -1,29 +1,6 @@
-"""``compare``'s figure: the learners' curves on one episode axis, the headline figure
-(median episodes to the first optimal greedy policy, with its 95 % CI), and per
-learner its success per episode, reward and actions.
+"""``compare``'s figure: the learners' curves on one episode axis and the headline figure.
 
-Runs stop at different episodes (the stopping rule stops a solved run early).
-Averaging only the runs still going would make a learner look worse exactly when
-its solved runs stop, so every mean is over *all* the learner's seeds, a stopped
-run carrying its last (smoothed) value forward; the titles say so. Rates are
-clipped to [0, 1] (a normal band can leave that range). Every episode axis spans
-the same range, the longest run's. The dense layers (the per-seed strips and the
-bands and their mean lines) are rasterised, so ``compare.svg`` stays small (tens
-of points per seed would otherwise be megabytes of paths); text and axes stay vector.
-
-Layout: top row, the return and the success rate per episode (mean over seeds
-with a 95 % band, mean ± 1.96 standard errors, rolling mean over ``WINDOW``
-episodes) and the headline panel (median and 95 % bootstrap CI per learner, how
-many seeds reached the optimum; a median that is never is drawn at the axis's
-right end, marked "never"). Then one row per learner: success per episode (one
-strip per seed: green a success with no exploratory action, sky blue a success
-with some, red a failure, light grey after the run stopped), reward and actions
-per episode (rolling mean over ``DETAIL_WINDOW``).
-
-matplotlib is an optional extra (``uarm-tui[plot]``), imported only here and
-only when a figure is drawn; the object-oriented API is used (no pyplot, no
-global state, no display needed).
-"""
+What each panel shows, and why a stopped run carries its last value: docs/sweeps.md, "compare.png"."""
 
 from __future__ import annotations
 
