@@ -100,12 +100,12 @@ def _feed_type(text: str) -> float:
 
 
 def run(args: argparse.Namespace) -> int:
-    from uarm_tui.errors import UarmError
-    from uarm_tui.robot.config import load_robot
     from uarm_tui.commands.robot_checks import lift_notes, plan_lifts_for, refuse_lift_out_of_reach, refuse_unreachable
     from uarm_tui.commands.robot_episode import episode_of
     from uarm_tui.commands.robot_listing import print_listing
     from uarm_tui.commands.robot_send import send
+    from uarm_tui.errors import UarmError
+    from uarm_tui.robot.config import load_robot
     from uarm_tui.robot.gcode import UNSPLIT_WARNING, build_program
 
     if args.replay is not None and args.table is not None:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from typing import Any
 
+
 def plan_lifts_for(episode: Any, cfg: Any) -> Any:
     """The lifts the carried moves need to clear the bin's walls by ``[robot] clearance`` (none if they all do);
     a one-line refusal when lifting is off or cannot help."""

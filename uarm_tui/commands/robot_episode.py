@@ -7,6 +7,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
+
 @dataclasses.dataclass(frozen=True)
 class Episode:
     """The step records to run, where the gripper starts, and what to call them."""

@@ -8,6 +8,7 @@ from typing import Any
 from uarm_tui.commands.robot_episode import Episode
 from uarm_tui.width import columns, say
 
+
 def _point(p: Any, digits: int) -> str:
     return "(" + ", ".join(f"{v:.{digits}f}" for v in p) + ")"
 

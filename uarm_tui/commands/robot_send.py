@@ -9,6 +9,7 @@ from typing import Any
 from uarm_tui.commands.robot_checks import refuse_unreachable
 from uarm_tui.width import say
 
+
 def send(program: Any, args: argparse.Namespace, cfg: Any) -> int:
     """Open the port, wait for the arm's banner, check its firmware and work mode, query its pose, send
     the program with a safe approach from that pose; Ctrl-C sends the stop command."""
