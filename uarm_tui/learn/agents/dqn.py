@@ -6,6 +6,8 @@ from __future__ import annotations
 
 from typing import Any
 
+import numpy as np
+
 from uarm_tui.learn.agents.function_base import FunctionAgent, n_states_of, require_features
 from uarm_tui.learn.n_step import NStepReturns, NStepTransition
 from uarm_tui.learn.function_values import N_FEATURES, NetworkValues, as_features
@@ -62,15 +64,26 @@ class DQNAgent(FunctionAgent):
             self._store(self._n_step.end_episode(self._last_next))
         super().begin_episode()
 
+    def act(self, obs: Any, epsilon: float, rng: Any) -> tuple[int, bool]:
+        """With n-step returns, an action other than the test policy's ends the pending
+        returns here (Watkins's cut): they bootstrap from this state, so what exploring
+        costs later is never charged to the greedy actions before it."""
+        action, explored = super().act(obs, epsilon, rng)
+        if explored and self._n_step is not None and self._n_step.pending:
+            self._store(self._n_step.end_episode(self._last_next))
+        return action, explored
+
     def learn(self, obs: Any, action: int, reward: float, next_obs: Any, terminated: bool) -> None:
         self.note_transition(obs, action, reward, next_obs, terminated)
         net = self.config.network
         if self._n_step is None:
             x, x_next = as_features(obs, N_FEATURES), as_features(next_obs, N_FEATURES)
             self.buffer.add(x, action, reward, x_next, terminated, self.state_id(next_obs))
-        else:
-            self._last_next = next_obs
-            self._store(self._n_step.add(obs, action, reward, next_obs, terminated))
+        else:  # copied now: the env may reuse an observation's array for the next one
+            x = np.array(as_features(obs, N_FEATURES), dtype=np.float32)
+            arrival = (np.array(as_features(next_obs, N_FEATURES), dtype=np.float32), self.state_id(next_obs))
+            self._last_next = arrival
+            self._store(self._n_step.add(x, action, reward, arrival, terminated))
         self.values.env_steps += 1
         if self.buffer.stored >= max(net.learning_starts, 1) and self.values.env_steps % net.train_every == 0:
             self.train_step()
@@ -78,8 +91,8 @@ class DQNAgent(FunctionAgent):
     def _store(self, transitions: "list[NStepTransition]") -> None:
         gamma = self.config.discount
         for t in transitions:
-            self.buffer.add(as_features(t.obs, N_FEATURES), t.action, t.reward, as_features(t.next_obs, N_FEATURES),
-                            t.terminated, self.state_id(t.next_obs), gamma**t.steps)
+            x_next, next_id = t.next_obs
+            self.buffer.add(t.obs, t.action, t.reward, x_next, t.terminated, next_id, gamma**t.steps)
 
     def train_step(self) -> float:
         """One gradient step on a minibatch drawn by the episode's generator; the loss."""
