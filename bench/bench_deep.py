@@ -145,6 +145,30 @@ def step_cost(episodes: int, seed: int) -> str:
     return f"dqn step cost: {run.progress.steps:,} actions in {cpu:.2f} s of CPU, {1000 * cpu / run.progress.steps:.2f} ms an action (weights {digest})"
 
 
+def kernels_cost(episodes: int, repeat: int, cpu: int | None) -> int:
+    """The step cost with native and with portable kernels, in alternating fresh processes
+    (the variables must be set before torch loads); the ratio of the medians."""
+    import os
+    import re
+    import subprocess
+
+    from uarm_tui.learn.network_config import PORTABLE_ENVIRONMENT
+
+    print(where(pin_to_one_core(cpu)))
+    clean = {k: v for k, v in os.environ.items() if k not in PORTABLE_ENVIRONMENT}
+    costs: dict[str, list[float]] = {"native": [], "portable": []}
+    for _ in range(repeat):
+        for name, extra in (("native", {}), ("portable", PORTABLE_ENVIRONMENT)):
+            line = subprocess.run([sys.executable, __file__, "--step-cost", str(episodes)] + ([] if cpu is None else ["--cpu", str(cpu)]),
+                                  capture_output=True, text=True, env={**clean, **extra}, check=True).stdout.splitlines()[-1]
+            costs[name].append(float(re.search(r"([0-9.]+) ms an action", line).group(1)))
+            print(f"{name:>9}: {line}", flush=True)
+    native, portable = statistics.median(costs["native"]), statistics.median(costs["portable"])
+    print(f"portable kernels: {portable:.3f} ms an action against native {native:.3f} (medians of {repeat}): "
+          f"{portable / native:.2f}x")
+    return 0
+
+
 def episodes_text(k: int | None) -> str:
     return "never" if k is None else f"{k:,}"
 
@@ -165,12 +189,17 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--jobs", type=int, default=1, help="processes running seeds side by side (episode counts only: "
                    "wall times are then shared cores)")
     p.add_argument("--step-cost", type=int, metavar="EPISODES", help="only time DQN's cost per action over this many episodes")
+    p.add_argument("--kernels-cost", type=int, metavar="EPISODES", help="only compare that cost with native and with "
+                   "portable kernels ([learn.network] kernels), alternating fresh processes, --repeat pairs")
+    p.add_argument("--repeat", type=int, default=5, help="pairs for --kernels-cost (default 5)")
     add_cpu_flag(p)
     args = p.parse_args(argv)
     if args.step_cost:
         print(where(pin_to_one_core(args.cpu)))
         print(step_cost(args.step_cost, 0))
         return 0
+    if args.kernels_cost:
+        return kernels_cost(args.kernels_cost, args.repeat, args.cpu)
     from uarm_tui.sweep.plan import parse_seeds
 
     seeds = parse_seeds(args.seeds, None, name="--seeds")

@@ -118,8 +118,32 @@ def kernels(torch: Any) -> dict[str, Any]:
     }
 
 
-def require_torch() -> Any:
-    """Import torch (one thread, deterministic algorithms), or fail in one line saying how to install it."""
+def choose_kernels(kernels: str) -> None:
+    """With ``portable`` kernels, set ATen's and MKL's variables before torch loads; a
+    process that loaded torch with other kernels is refused in one line."""
+    import os
+    import sys
+
+    from uarm_tui.learn.network_config import PORTABLE, PORTABLE_ENVIRONMENT
+
+    if kernels != PORTABLE:
+        return
+    if "torch" not in sys.modules:
+        os.environ.update(PORTABLE_ENVIRONMENT)
+        return
+    import torch
+
+    if str(torch.backends.cpu.get_cpu_capability()) != "DEFAULT" or os.environ.get("MKL_CBWR") != "COMPATIBLE":
+        raise UarmError(
+            'learn.network.kernels = "portable" must be chosen before torch loads, and this process loaded it with '
+            f"{torch.backends.cpu.get_cpu_capability()} kernels: start it with ATEN_CPU_CAPABILITY=default MKL_CBWR=COMPATIBLE"
+        )
+
+
+def require_torch(kernels: str = "native") -> Any:
+    """Import torch (one thread, deterministic algorithms; ``kernels``: [learn.network]'s), or
+    fail in one line saying how to install it."""
+    choose_kernels(kernels)
     try:
         import torch
     except ImportError:
@@ -176,7 +200,7 @@ class NetworkValues(_FunctionValues):
         count = parameter_count(self.layers)
         if count > MAX_PARAMETERS:
             raise UarmError(f"learn.network: {count:,} parameters; at most {MAX_PARAMETERS:,} are supported")
-        torch = self.torch = require_torch()
+        torch = self.torch = require_torch(network.kernels)
         generator = None if seed is None else torch.Generator().manual_seed(int(seed))
         self.online = mlp(torch, self.layers, generator)
         self.target = mlp(torch, self.layers, None)

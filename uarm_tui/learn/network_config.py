@@ -13,7 +13,9 @@ from typing import Any
 from uarm_tui.settings import Choice, Range, setting, to_mapping, validate_ranges
 
 MAX_PARAMETERS = 2_000_000  # a network larger than this is refused before it is built
-STATE, EGOCENTRIC = "state", "egocentric"  # what counts as the same state for the untried-pairs optimism
+STATE, EGOCENTRIC = "state", "egocentric"
+NATIVE, PORTABLE = "native", "portable"  # [learn.network] kernels
+PORTABLE_ENVIRONMENT = {"ATEN_CPU_CAPABILITY": "default", "MKL_CBWR": "COMPATIBLE"}  # what counts as the same state for the untried-pairs optimism
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,6 +56,12 @@ class NetworkConfig:
         "(q_init for new rows, [learn] learn_rate and discount) learnt from every transition; the other episodes "
         "act on the network, whose errors only its own actions expose (0: no guide)",
         Range(0.0, 1.0),
+    )
+    kernels: str = setting(
+        NATIVE, "the CPU kernels dqn computes with: 'native', the fastest this CPU has (a seed's exact bytes then "
+        "repeat on the same kind of CPU only); 'portable', ATen's default kernels and MKL's conditional numerical "
+        "reproducibility (ATEN_CPU_CAPABILITY=default, MKL_CBWR=COMPATIBLE), chosen before torch loads",
+        Choice((NATIVE, PORTABLE)),
     )
     linear_rate: float = setting(0.1, "linear-q's normalised step size (divided by |features|^2 + 1)", Range(0.0, 1.0, lo_open=True))
 

@@ -62,7 +62,7 @@ class PreparingScreen(Screen):
         if _needs_torch(self.ctx.agent):  # its network's library: imported here, not on the event loop
             from uarm_tui.learn.function_values import require_torch
 
-            require_torch()
+            require_torch(self.ctx.learn.network.kernels)
         self.post_message(ScenePrepared(dataclasses.replace(self.ctx, model=model)))
 
     @on(ScenePrepared)
