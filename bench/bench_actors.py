@@ -84,14 +84,14 @@ def train(scene: Any, learn: LearnConfig, agent: str, seed: int, variant: str) -
         from uarm_tui.learn.actors.ray_actors import ray_pool
 
         run.host_actors(ray_pool("local"))
-    if variant == "rounds-overlap" and run.trainer.actors is not None:
-        run.trainer.actors.overlap = True
-    if variant.endswith("-unshared") and run.trainer.actors is not None:
-        run.trainer.actors.share_simulated = False
-    if variant == "hogwild-shared" and run.trainer.actors is not None:
-        run.trainer.actors.share_simulated = True
-    if variant == "hogwild-shared-adam" and run.trainer.actors is not None:
-        run.trainer.actors.shared_adam = True
+    if variant == "rounds-overlap" and run.actors is not None:
+        run.actors.overlap = True
+    if variant.endswith("-unshared") and run.actors is not None:
+        run.actors.share_simulated = False
+    if variant == "hogwild-shared" and run.actors is not None:
+        run.actors.share_simulated = True
+    if variant == "hogwild-shared-adam" and run.actors is not None:
+        run.actors.shared_adam = True
     run.optimum  # noqa: B018  (solved before the clock starts, as train does before training)
     physics_before = env.simulated_count
     t0, c0 = time.perf_counter(), time.process_time()
@@ -103,7 +103,7 @@ def train(scene: Any, learn: LearnConfig, agent: str, seed: int, variant: str) -
         run.close()
     stats = run.actor_stats
     report = None if stats is None else stats.report(wall)
-    own = getattr(run.trainer.actors, "own_cpu", None)  # hogwild: this process played too
+    own = getattr(run.actors, "own_cpu", None)  # hogwild: this process played too
     children_cpu = 0.0 if stats is None else stats.cpu_seconds - (own or 0.0)
     from uarm_tui.learn.storage import table_checksum
 

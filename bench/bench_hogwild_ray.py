@@ -98,7 +98,7 @@ def serial_ms(args: argparse.Namespace, out: Path) -> float:
     scene, learn = settings(args, 1, 1)
     learn = dataclasses.replace(learn, actor_mode="rounds")
     run = TrainingRun(make_env(scene), RunState(learn, args.seed, "qlearning"))
-    run.trainer.optima  # solved before the clock starts
+    run.optima  # solved before the clock starts
     cpu = time.process_time()
     summary = run.execute(args.episodes, outputs=with_files(run, out, "serial", learn))
     return 1000 * (time.process_time() - cpu) / summary.episodes
@@ -107,9 +107,9 @@ def serial_ms(args: argparse.Namespace, out: Path) -> float:
 def measure(args: argparse.Namespace, n: int, k: int, out: Path) -> tuple[Costs, Any]:
     scene, learn = settings(args, n, k)
     run = TrainingRun(make_env(scene), RunState(learn, args.seed, "qlearning"))
-    run.trainer.actors = driver = RayHogwildDriver(run.trainer, args.address)
+    run.actors = driver = RayHogwildDriver(run, args.address)
     driver.share_simulated = args.shared
-    run.trainer.optima
+    run.optima
     driver._start()  # Ray reached and the actor-learners started before the clock starts
     cpu = time.process_time()
     summary = run.execute(args.episodes, outputs=with_files(run, out, f"n{n}k{k}", learn))
@@ -132,7 +132,7 @@ def ps_actor_ms(driver: RayHogwildDriver, reps: int) -> float:
 
     from uarm_tui.learn.qtable import QTable
 
-    table = driver.trainer.agent.values
+    table = driver.trainer.learner.values
     server = ParameterServer(table, driver.n)
     states = sorted(table.rows)[: max(1, int(driver.stats.pushed_rows / max(1, driver.stats.round_trips)))]
     push = _push_of(table, states)

@@ -13,7 +13,7 @@ from __future__ import annotations
 import time
 
 from uarm_tui.learn.config import LearnConfig
-from uarm_tui.learn.trainer import Trainer
+from uarm_tui.learn.run import TrainingRun
 from uarm_tui.sim.factory import scene_from_mapping
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.learn.run_state import RunState
@@ -29,7 +29,7 @@ def main() -> None:
     for eps, decay, rate in SETTINGS:
         for seed in range(3):
             t0 = time.perf_counter()
-            t = Trainer(env, RunState(LearnConfig(epsilon=eps, epsilon_decay=decay, learn_rate=rate, max_episodes=CAP, min_episodes=0), seed))
+            t = TrainingRun(env, RunState(LearnConfig(epsilon=eps, epsilon_decay=decay, learn_rate=rate, max_episodes=CAP, min_episodes=0), seed))
             for _ in t.episodes():
                 pass
             done = f"{t.progress.episodes:,}" if t.stopped_by_rule else "never"

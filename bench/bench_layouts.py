@@ -37,7 +37,7 @@ from bench_common import add_cpu_flag, pin_to_one_core, where  # noqa: E402
 
 from uarm_tui.learn.config import LearnConfig, load_learn  # noqa: E402
 from uarm_tui.learn.solver import solve_layouts  # noqa: E402
-from uarm_tui.learn.trainer import Trainer  # noqa: E402
+from uarm_tui.learn.run import TrainingRun  # noqa: E402
 from uarm_tui.sim.config import SceneConfig  # noqa: E402
 from uarm_tui.sim.factory import load_scene
 from uarm_tui.sim.env import PickPlaceEnv  # noqa: E402
@@ -62,7 +62,7 @@ class PhysicsClock:
         world.move = timed  # type: ignore[method-assign]
 
 
-def table_bytes(trainer: Trainer) -> int:
+def table_bytes(trainer: TrainingRun) -> int:
     """The bytes of the table file ``train`` writes (uncompressed ``.npz``: loading
     refuses compressed members), but for its few-hundred-byte manifest."""
     states, values = trainer.values.to_arrays().values()
@@ -79,7 +79,7 @@ def run(scene: SceneConfig, learn: LearnConfig, seed: int, agent: str = "qlearni
     t1 = time.perf_counter()
     optima = solve_layouts(env)
     t_solve = time.perf_counter() - t1
-    trainer = Trainer(env, RunState(learn, seed, agent), optima=optima)
+    trainer = TrainingRun(env, RunState(learn, seed, agent), optima=optima)
     t2 = time.perf_counter()
     results = list(trainer.episodes())
     t_train = time.perf_counter() - t2

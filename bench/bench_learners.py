@@ -62,12 +62,12 @@ def episodes_text(x: float) -> str:
 def run(agent: str, seeds: range, env, config, optimum, optima, qstar) -> dict:
     from uarm_tui.learn.qstar import distance
     from uarm_tui.learn.run_state import RunState
-    from uarm_tui.learn.trainer import Trainer
+    from uarm_tui.learn.run import TrainingRun
 
     first, stops, walls, cpus, dists, reached = [], [], [], [], [], 0
     for seed in seeds:
         w0, c0 = time.perf_counter(), time.process_time()
-        trainer = Trainer(env, RunState(config, seed, agent), optimum=optimum, optima=optima)
+        trainer = TrainingRun(env, RunState(config, seed, agent), optimum=optimum, optima=optima)
         for _ in trainer.episodes():
             pass
         walls.append(time.perf_counter() - w0)
@@ -114,10 +114,10 @@ def main() -> int:
               f"{len(qstar.index):,} reachable states in {time.perf_counter() - t0:.1f} s (cold physics, paid once here)")
     else:
         from uarm_tui.learn.run_state import RunState
-        from uarm_tui.learn.trainer import Trainer
+        from uarm_tui.learn.run import TrainingRun
 
         optimum, qstar = None, None
-        optima = Trainer(env, RunState(config, 0)).optima  # solved once here, handed to every run
+        optima = TrainingRun(env, RunState(config, 0)).optima  # solved once here, handed to every run
         print(f"{name}: {len(env.layouts)} layouts solved in {time.perf_counter() - t0:.1f} s; no Q* (one start state only)")
     print(f"{len(seeds)} seeds, {'default settings per learner' if args.config is None else 'its [learn] settings'}, serial, one process\n")
 

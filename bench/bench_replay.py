@@ -39,7 +39,7 @@ from typing import Callable
 
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.solver import solve
-from uarm_tui.learn.trainer import Trainer
+from uarm_tui.learn.run import TrainingRun
 from uarm_tui.replay.recorder import ReplayRecorder
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.model import SceneModel
@@ -49,7 +49,7 @@ FLOOR = 0.10
 
 
 def train_plain(env: PickPlaceEnv, optimum) -> dict:
-    trainer = Trainer(env, RunState(LearnConfig(), 0), optimum=optimum)
+    trainer = TrainingRun(env, RunState(LearnConfig(), 0), optimum=optimum)
     for _ in trainer.episodes():
         pass
     trainer.test_episode()
@@ -59,7 +59,7 @@ def train_plain(env: PickPlaceEnv, optimum) -> dict:
 def train_kept(env: PickPlaceEnv, optimum, directory: Path, every: int | None) -> dict:
     """The breakdown: step records kept exactly as with a recorder, but nothing saved."""
     learn = LearnConfig()
-    trainer = Trainer(env, RunState(learn, 0), optimum=optimum)
+    trainer = TrainingRun(env, RunState(learn, 0), optimum=optimum)
     rec = ReplayRecorder(directory, scene=env.scene, learn=learn, seed=0, agent="qlearning", every=every)
     for _ in trainer.episodes(record=lambda k: rec.wants(k, trainer.progress.first_success is not None)):
         pass
@@ -69,7 +69,7 @@ def train_kept(env: PickPlaceEnv, optimum, directory: Path, every: int | None) -
 
 def train_recorded(env: PickPlaceEnv, optimum, directory: Path, every: int | None) -> dict:
     learn = LearnConfig()
-    trainer = Trainer(env, RunState(learn, 0), optimum=optimum)
+    trainer = TrainingRun(env, RunState(learn, 0), optimum=optimum)
     rec = ReplayRecorder(directory, scene=env.scene, learn=learn, seed=0, agent="qlearning", every=every)
     kept = 0
 

@@ -44,7 +44,7 @@ import pymunk
 from bench_common import best_rate as common_best_rate, pin_to_one_core  # one pinning rule for every benchmark
 
 from uarm_tui.learn.config import LearnConfig
-from uarm_tui.learn.trainer import Trainer
+from uarm_tui.learn.run import TrainingRun
 from uarm_tui.sim import PickPlaceEnv
 from uarm_tui.learn.run_state import RunState
 from uarm_tui.sim.physics import World
@@ -140,7 +140,7 @@ class _LoggingEnv(PickPlaceEnv):
 def training_stream(seed: int, max_episodes: int | None) -> tuple[list[int], int]:
     env = _LoggingEnv()
     config = LearnConfig() if max_episodes is None else LearnConfig(max_episodes=max_episodes, min_episodes=0)
-    trainer = Trainer(env, RunState(config, seed))
+    trainer = TrainingRun(env, RunState(config, seed))
     episodes = sum(1 for _ in trainer.episodes())
     log = env.log
     first = log.index(RESET)

@@ -87,9 +87,9 @@ def main(argv: list[str] | None = None) -> int:
                 del snapshots[:-2]
 
     # the table's size at a checkpoint (train_episode finishes an episode just before it is recorded)
-    import uarm_tui.learn.trainer as trainer_mod
+    import uarm_tui.learn.run as trainer_mod
 
-    original_run_one = trainer_mod.Trainer.train_episode
+    original_run_one = trainer_mod.TrainingRun.train_episode
 
     def run_one(self, *a, **k):
         r = original_run_one(self, *a, **k)
@@ -100,7 +100,7 @@ def main(argv: list[str] | None = None) -> int:
     pending_states: dict[int, int] = {}
     snapshots: list = []
     records_mod.RunFiles.episode = episode
-    trainer_mod.Trainer.train_episode = run_one
+    trainer_mod.TrainingRun.train_episode = run_one
     print(f"soak: uarm-tui train, seed {args.seed}, {args.episodes:,} episodes (stopping rule held off), "
           f"outputs in {out}, tracemalloc {'on' if traced else 'off'}")
     print(f"{'episode':>8} {'states':>7} {'heap now':>13} {'heap peak':>13} {'RSS now':>13} {'RSS peak':>13} {'CSV+log on disk':>16} {'time':>8}")
@@ -114,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
         ])
     finally:
         records_mod.RunFiles.episode = original
-        trainer_mod.Trainer.train_episode = original_run_one
+        trainer_mod.TrainingRun.train_episode = original_run_one
         if traced:
             tracemalloc.stop()
     assert rc == 0, rc

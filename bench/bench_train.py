@@ -7,7 +7,7 @@ Run:  python bench/bench_train.py            (about two minutes)
 (a) Default training, seeds 0-4, each in a fresh process pinned to one core (so
     the transition cache starts empty, as for a user), timed after the imports
     (interpreter start excluded):
-      core    - PickPlaceEnv + Trainer + exact optimum (solve) + episodes to the stopping rule;
+      core    - PickPlaceEnv + TrainingRun + exact optimum (solve) + episodes to the stopping rule;
       command - the whole ``uarm-tui train --seed N`` in-process (main([...])): the core plus
                 CSV, log, replays and the table file, the summary and the greedy test.
     Best of ``--repeat`` processes. Also printed: episodes and steps needed,
@@ -58,11 +58,11 @@ SEEDS = range(5)
 def child_core(seed: int) -> dict:
     from uarm_tui.learn.config import LearnConfig
     from uarm_tui.learn.run_state import RunState
-    from uarm_tui.learn.trainer import Trainer
+    from uarm_tui.learn.run import TrainingRun
     from uarm_tui.sim.env import PickPlaceEnv
 
     t0 = time.perf_counter()
-    trainer = Trainer(PickPlaceEnv(), RunState(LearnConfig(), seed))
+    trainer = TrainingRun(PickPlaceEnv(), RunState(LearnConfig(), seed))
     least = trainer.optimum.least_actions
     t1 = time.perf_counter()
     for _ in trainer.episodes():
@@ -81,7 +81,7 @@ def child_command(seed: int) -> dict:
     import io
 
     from uarm_tui.cli import main
-    from uarm_tui.learn import storage, trainer  # noqa: F401  (imports are not what we time)
+    from uarm_tui.learn import run, storage  # noqa: F401  (imports are not what we time)
     from uarm_tui.replay import recorder  # noqa: F401
 
     with tempfile.TemporaryDirectory() as d:

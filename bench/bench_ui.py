@@ -7,7 +7,7 @@ Speed: the same training (seed 0, default settings except that the stopping
 rule may not fire before ``--episodes`` (cold) or ``--warm-episodes`` (warm),
 which is also the maximum, so every run trains exactly that many episodes) runs
 
-* headless: ``Trainer.episodes()`` in a plain loop;
+* headless: ``TrainingRun.episodes()`` in a plain loop;
 * dashboard: the training screen under ``App.run_test()`` (120x40 headless
   terminal, everything drawn as for a user), started with the space key's
   action, timed until the worker reports the end.
@@ -38,7 +38,7 @@ import time
 
 
 from uarm_tui.learn.config import LearnConfig
-from uarm_tui.learn.trainer import Trainer
+from uarm_tui.learn.run import TrainingRun
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.model import SceneModel
@@ -58,7 +58,7 @@ def fixed_run(episodes: int) -> LearnConfig:
 
 def headless(config: LearnConfig, model: SceneModel | None) -> float:
     env = PickPlaceEnv(SceneConfig(), model=model)
-    trainer = Trainer(env, RunState(config, 0))
+    trainer = TrainingRun(env, RunState(config, 0))
     t0 = time.perf_counter()
     n = sum(1 for _ in trainer.episodes())
     dt = time.perf_counter() - t0

@@ -188,9 +188,9 @@ def test_ctrl_c_resume_matches_uninterrupted(tmp_path, capsys, monkeypatch):
     """A run stopped by Ctrl-C resumes to the same table as a run never stopped."""
     monkeypatch.chdir(tmp_path)
     calls = {"n": 0}
-    import uarm_tui.learn.trainer as trainer_mod
+    import uarm_tui.learn.run as trainer_mod
 
-    original = trainer_mod.Trainer.train_episode
+    original = trainer_mod.TrainingRun.train_episode
 
     def run_one(self, *a, **k):
         calls["n"] += 1
@@ -198,10 +198,10 @@ def test_ctrl_c_resume_matches_uninterrupted(tmp_path, capsys, monkeypatch):
             os.kill(os.getpid(), signal.SIGINT)  # handled between episodes by train's latch
         return original(self, *a, **k)
 
-    monkeypatch.setattr(trainer_mod.Trainer, "train_episode", run_one)
+    monkeypatch.setattr(trainer_mod.TrainingRun, "train_episode", run_one)
     rc, out, _ = run_cli(capsys, "train", "--seed", "4", "--episodes", "600", "--no-replays", "--json", "--name", "cut")
     assert rc == 130 and json.loads(out)["total_episodes"] == 250
-    monkeypatch.setattr(trainer_mod.Trainer, "train_episode", original)
+    monkeypatch.setattr(trainer_mod.TrainingRun, "train_episode", original)
     rc, out, _ = run_cli(capsys, "train", "--table", "saved_tables/cut.npz", "--episodes", "350", "--no-replays", "--json", "--name", "cut2")
     run_cli(capsys, "train", "--seed", "4", "--episodes", "600", "--no-replays", "--json", "--name", "whole")
     assert load_table("saved_tables/cut2.npz").values == load_table("saved_tables/whole.npz").values

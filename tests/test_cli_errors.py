@@ -18,7 +18,7 @@ from cli_helpers import run_cli
 from uarm_tui.cli import main
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.storage import make_manifest, save_table
-from uarm_tui.learn.trainer import Trainer
+from uarm_tui.learn.run import TrainingRun
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.learn.run_state import RunState
@@ -34,7 +34,7 @@ def tables(tmp_path_factory):
     d = tmp_path_factory.mktemp("tables")
     out = {}
     for name, scene in (("good", SceneConfig()), ("other", dataclasses.replace(SceneConfig(), max_actions=50))):
-        t = Trainer(PickPlaceEnv(scene), RunState(LearnConfig(), 0))
+        t = TrainingRun(PickPlaceEnv(scene), RunState(LearnConfig(), 0))
         for _ in t.episodes(budget=20):
             pass
         manifest = make_manifest(scene, t.learn, 0, "qlearning", dataclasses.asdict(t.progress), t.stop_reason)

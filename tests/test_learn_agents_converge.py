@@ -18,7 +18,7 @@ from __future__ import annotations
 import pytest
 
 from uarm_tui.learn.config import TABULAR_AGENTS, LearnConfig
-from uarm_tui.learn.trainer import Trainer
+from uarm_tui.learn.run import TrainingRun
 from uarm_tui.learn.run_state import RunState
 
 SEEDS = range(5)
@@ -46,7 +46,7 @@ def optimum(env):
 @pytest.mark.parametrize("agent", [a for a in TABULAR_AGENTS if a != "random"])
 def test_learner_converges_to_the_optimum(env, optimum, agent: str) -> None:
     for seed in SEEDS:
-        trainer = Trainer(env, RunState(LearnConfig() if agent == "qlearning" else FAST, seed, agent), optimum=optimum)
+        trainer = TrainingRun(env, RunState(LearnConfig() if agent == "qlearning" else FAST, seed, agent), optimum=optimum)
         reached = False
         for _ in trainer.episodes():
             reached = reached or trainer.progress.first_optimal is not None
@@ -57,6 +57,6 @@ def test_learner_converges_to_the_optimum(env, optimum, agent: str) -> None:
 
 
 def test_random_agent_never_gets_there(env, optimum) -> None:
-    trainer = Trainer(env, RunState(LearnConfig(max_episodes=2_000), 0, "random"), optimum=optimum)
+    trainer = TrainingRun(env, RunState(LearnConfig(max_episodes=2_000), 0, "random"), optimum=optimum)
     successes = sum(r.success for r in trainer.episodes())
     assert successes == 0 and trainer.stop_reason == "max_episodes"

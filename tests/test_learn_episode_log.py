@@ -11,7 +11,8 @@ from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.episode import EpisodeResult
 from uarm_tui.learn.episode_log import CSV_HEADER, RunFiles, copy_csv_rows, csv_path, csv_row, log_path, trace_updates
-from uarm_tui.learn.trainer import Progress, Trainer
+from uarm_tui.learn.run_state import Progress
+from uarm_tui.learn.run import TrainingRun
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.learn.run_state import RunState
 
@@ -101,9 +102,9 @@ def test_debug_level_logs_every_q_update_and_info_does_not(tmp_path):
     for level in (logging.INFO, logging.DEBUG):
         name = logging.getLevelName(level).lower()
         rec = RunFiles(tmp_path / f"{name}.episodes.csv", tmp_path / f"{name}.log", level)
-        trainer = Trainer(PickPlaceEnv(), RunState(LearnConfig(), 1))
+        trainer = TrainingRun(PickPlaceEnv(), RunState(LearnConfig(), 1))
         if rec.log.debug:
-            trace_updates(trainer.agent, rec.logger)
+            trace_updates(trainer.learner, rec.logger)
         for r in trainer.episodes(budget=20):
             rec.episode(r, trainer.progress)
         rec.commit()
@@ -116,9 +117,9 @@ def test_debug_level_logs_every_q_update_and_info_does_not(tmp_path):
 
 
 def test_traced_updates_change_nothing():
-    plain = Trainer(PickPlaceEnv(), RunState(LearnConfig(), 2))
-    traced = Trainer(PickPlaceEnv(), RunState(LearnConfig(), 2))
-    trace_updates(traced.agent, logging.Logger("quiet", logging.CRITICAL))
+    plain = TrainingRun(PickPlaceEnv(), RunState(LearnConfig(), 2))
+    traced = TrainingRun(PickPlaceEnv(), RunState(LearnConfig(), 2))
+    trace_updates(traced.learner, logging.Logger("quiet", logging.CRITICAL))
     a = [r for r in plain.episodes(budget=30)]
     b = [r for r in traced.episodes(budget=30)]
     assert a == b and plain.values == traced.values

@@ -171,7 +171,7 @@ def test_a_killed_actor_learner_is_started_again_and_every_episode_is_counted(ho
     episodes = 400
     learn = LearnConfig(actors=2, actor_mode="hogwild", max_episodes=episodes, min_episodes=episodes)
     run = TrainingRun(make_env(SceneConfig()), RunState(learn, 3, "qlearning"))
-    run.trainer.actors = driver = KillingDriver(run.trainer, **how)
+    run.actors = driver = KillingDriver(run, **how)
     seen: list[int] = []
     for r in run.episodes():
         seen.append(r.episode)
@@ -194,7 +194,7 @@ def test_a_run_dies_in_one_line_when_an_actor_learner_keeps_dying(monkeypatch):
 
     learn = LearnConfig(actors=2, actor_mode="hogwild", max_episodes=50)
     run = TrainingRun(make_env(SceneConfig()), RunState(learn, 3, "qlearning"))
-    run.trainer.actors = AlwaysDying(run.trainer)
+    run.actors = AlwaysDying(run)
     with pytest.raises(UarmError, match="actor-learner 1 was lost 3 times"):
         for _ in run.episodes():
             pass
@@ -274,8 +274,8 @@ def test_actor_learners_hand_each_other_what_they_simulate():
     learn = LearnConfig(actors=2, actor_mode="hogwild", max_episodes=300, min_episodes=300)
     env = make_env(SceneConfig())
     run = TrainingRun(env, RunState(learn, 1, "qlearning"))
-    run.trainer.actors = Capturing(run.trainer)
-    run.trainer.actors.share_simulated = True  # off by default (it costs more than it saves on two cores)
+    run.actors = Capturing(run)
+    run.actors.share_simulated = True  # off by default (it costs more than it saves on two cores)
     for _ in run.episodes():
         pass
     stats = run.actor_stats
@@ -349,7 +349,7 @@ def test_a_shared_adam_state_keeps_one_actor_learner_the_serial_run_and_two_trai
         learn = LearnConfig(actors=n, actor_mode=mode, max_episodes=60, min_episodes=60, network=net)
         run = TrainingRun(make_env(scene), RunState(learn, 1, "dqn"))
         if shared_adam:
-            run.trainer.actors.shared_adam = True
+            run.actors.shared_adam = True
         episodes = [r.episode for r in run.episodes()]
         run.close()
         assert episodes == list(range(1, 61))

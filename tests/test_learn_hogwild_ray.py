@@ -142,7 +142,7 @@ def test_a_killed_ray_actor_learner_is_started_again_and_its_episodes_are_played
     episodes = 160
     learn = LearnConfig(actors=2, actor_mode="hogwild", publish_every=4, max_episodes=episodes, min_episodes=episodes)
     run = TrainingRun(make_env(SceneConfig()), RunState(learn, 3, "qlearning"))
-    run.trainer.actors = driver = KillingDriver(run.trainer, at=5)
+    run.actors = driver = KillingDriver(run, at=5)
     seen = [r.episode for r in run.episodes()]
     pids = driver.pids()
     stats = run.actor_stats
@@ -167,7 +167,7 @@ def test_a_run_dies_in_one_line_when_a_ray_actor_learner_keeps_dying(ray, monkey
 
     learn = LearnConfig(actors=1, actor_mode="hogwild", publish_every=2, max_episodes=50, min_episodes=50)
     run = TrainingRun(make_env(SceneConfig()), RunState(learn, 3, "qlearning"))
-    run.trainer.actors = AlwaysKilling(run.trainer)
+    run.actors = AlwaysKilling(run)
     with pytest.raises(UarmError, match="Ray actor-learner 0 was lost 2 times"):
         for _ in run.episodes():
             pass

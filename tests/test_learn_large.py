@@ -14,7 +14,7 @@ from cli_helpers import run_cli
 
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.episode import exploring_start
-from uarm_tui.learn.trainer import Trainer
+from uarm_tui.learn.run import TrainingRun
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.factory import load_scene, scene_from_mapping
 from uarm_tui.sim.env import PickPlaceEnv
@@ -79,11 +79,11 @@ def test_training_with_exploring_starts_is_reproducible_and_tests_from_the_scene
     learn = LearnConfig(exploring_starts=1.0, max_episodes=150, min_episodes=0)
     tables = []
     for _ in range(2):
-        trainer = Trainer(PickPlaceEnv(RELATIVE), RunState(learn, 1))
+        trainer = TrainingRun(PickPlaceEnv(RELATIVE), RunState(learn, 1))
         list(trainer.episodes())
         tables.append(trainer.values)
     assert tables[0] == tables[1]
-    other = Trainer(PickPlaceEnv(RELATIVE), RunState(dataclasses.replace(learn, exploring_starts=0.0), 1))
+    other = TrainingRun(PickPlaceEnv(RELATIVE), RunState(dataclasses.replace(learn, exploring_starts=0.0), 1))
     list(other.episodes())
     assert other.values != tables[0]
     test = trainer.test_episode(record=True)
@@ -95,7 +95,7 @@ def test_relative_moves_learn_the_report_scene_to_the_stopping_rule(default_opti
     settings reaches the report's stopping rule, and its greedy episode is the
     solver's optimum for these actions."""
     env = PickPlaceEnv(RELATIVE)
-    trainer = Trainer(env, RunState(LearnConfig(), 0))
+    trainer = TrainingRun(env, RunState(LearnConfig(), 0))
     list(trainer.episodes())
     assert trainer.stopped_by_rule
     test = trainer.test_episode()

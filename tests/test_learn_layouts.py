@@ -13,7 +13,8 @@ from cli_helpers import run_cli
 
 from uarm_tui.cli import main
 from uarm_tui.learn.config import LearnConfig
-from uarm_tui.learn.trainer import LAYOUT_CHECK_EVERY, Trainer
+from uarm_tui.learn.stopping import LAYOUT_CHECK_EVERY
+from uarm_tui.learn.run import TrainingRun
 from uarm_tui.replay.format import load_replay
 from uarm_tui.replay.verify import verify_replay
 from uarm_tui.sim.factory import scene_from_mapping
@@ -95,7 +96,7 @@ def test_episodes_draw_their_layout_from_the_run_seed():
     scene = scene_from_mapping({"layout": {"object": "random"}})
 
     def layouts(seed):
-        t = Trainer(PickPlaceEnv(scene), RunState(LearnConfig(), seed))
+        t = TrainingRun(PickPlaceEnv(scene), RunState(LearnConfig(), seed))
         return [t.train_episode().layout for _ in range(40)]
 
     first = layouts(0)

@@ -9,7 +9,7 @@ from uarm_tui.learn.episode import EpisodeResult
 from uarm_tui.learn.optimum_log import OPTIMUM_HEADER, OptimumLog, optimum_path
 from uarm_tui.learn.qstar import QStar
 from uarm_tui.learn.qtable import QTable
-from uarm_tui.learn.trainer import Progress
+from uarm_tui.learn.run_state import Progress
 from learn_fakes import FakeRun
 
 LEARN = LearnConfig()

@@ -13,7 +13,7 @@ from uarm_tui.learn.episode import EpisodeResult
 from uarm_tui.learn.outputs import RunOutputs, leftovers, plan_outputs
 from uarm_tui.learn.qtable import QTable
 from uarm_tui.learn.storage import load_table, make_manifest
-from uarm_tui.learn.trainer import Progress
+from uarm_tui.learn.run_state import Progress
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.factory import space_sizes
 from learn_fakes import FakeRun

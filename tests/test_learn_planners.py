@@ -11,15 +11,15 @@ import pytest
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.episode_log import csv_row
 from uarm_tui.learn.run_state import RunState
-from uarm_tui.learn.trainer import Trainer
+from uarm_tui.learn.run import TrainingRun
 from uarm_tui.sim.env import PickPlaceEnv
 
 LEARNERS_DOC = Path(__file__).parents[1] / "docs" / "learners.md"
 EXPLORATION_SRC = Path(__file__).parents[1] / "uarm_tui" / "learn" / "exploration.py"
 
 
-def _episodes(agent: str, n: int, **learn: object) -> tuple[list, Trainer]:
-    t = Trainer(PickPlaceEnv(), RunState(LearnConfig(**learn), 0, agent))  # type: ignore[arg-type]
+def _episodes(agent: str, n: int, **learn: object) -> tuple[list, TrainingRun]:
+    t = TrainingRun(PickPlaceEnv(), RunState(LearnConfig(**learn), 0, agent))  # type: ignore[arg-type]
     return [t.train_episode() for _ in range(n)], t
 
 
@@ -47,7 +47,7 @@ def test_the_planners_optimism_is_a_flag_whatever_the_weight(agent) -> None:
     high, t_high = _episodes(agent, 60, exploration_bonus=8.0)
     assert [csv_row(r) for r in low] == [csv_row(r) for r in high]
     assert t_low.values == t_high.values
-    assert t_low.agent.plus == t_high.agent.plus
+    assert t_low.learner.plus == t_high.learner.plus
     off, _ = _episodes(agent, 60, exploration_bonus=0.0)
     assert [csv_row(r) for r in off] != [csv_row(r) for r in low]  # 0 does switch it off
 

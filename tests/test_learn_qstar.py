@@ -8,7 +8,7 @@ from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.qstar import QStar, distance, follow, greedy_optimal
 from uarm_tui.learn.qtable import QTable
 from uarm_tui.learn.solver import solve
-from uarm_tui.learn.trainer import Trainer
+from uarm_tui.learn.run import TrainingRun
 from uarm_tui.learn.run_state import RunState
 
 DISCOUNT = LearnConfig().discount
@@ -69,7 +69,7 @@ def test_an_empty_table_is_far_and_not_optimal(env, qstar) -> None:
 
 
 def test_greedy_optimal_agrees_with_the_trainer_on_a_trained_table(env) -> None:
-    trainer = Trainer(env, RunState(LearnConfig(), 0))
+    trainer = TrainingRun(env, RunState(LearnConfig(), 0))
     empty = distance(QTable(env.observation_space.n, env.action_space.n), env, DISCOUNT)
     for r in trainer.episodes(budget=1600):
         if r.episode % 200 == 0 or r.episode > 1450:

@@ -1,5 +1,5 @@
 """One home for a run's state (RunState, TrainingRun) and one stop decision
-(Trainer.after_episode), checked on the source itself and on behaviour."""
+(TrainingRun.after_episode), checked on the source itself and on behaviour."""
 
 from __future__ import annotations
 
@@ -11,7 +11,7 @@ import pytest
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.run import TrainingRun
 from uarm_tui.learn.run_state import Progress, RunState
-from uarm_tui.learn.trainer import BUDGET, INTERRUPTED, MAX_EPISODES, STOP_RULE, Trainer
+from uarm_tui.learn.stopping import BUDGET, INTERRUPTED, MAX_EPISODES, STOP_RULE
 from uarm_tui.sim.env import PickPlaceEnv
 
 PACKAGE = Path(__file__).parents[1] / "uarm_tui"
@@ -54,8 +54,8 @@ def test_stop_reason_is_set_in_one_place() -> None:
         return any(isinstance(t, ast.Attribute) and t.attr == "stop_reason" for t in targets)
 
     assert _where(_modules("."), sets_stop_reason) == [
-        "learn/trainer.py:Trainer.__init__",  # a resumed table's, until an episode decides anew
-        "learn/trainer.py:Trainer._decided",  # only after_episode calls it
+        "learn/run.py:TrainingRun.__init__",  # a resumed table's, until an episode decides anew
+        "learn/run.py:TrainingRun._decided",  # only after_episode calls it
     ]
 
 
@@ -65,28 +65,39 @@ def test_max_episodes_is_compared_in_one_place() -> None:
             isinstance(n, ast.Attribute) and n.attr == "max_episodes" for n in ast.walk(node)
         )
 
-    assert _where(_modules("learn", "ui"), compares_max_episodes) == ["learn/trainer.py:Trainer.after_episode"]
+    assert _where(_modules("learn", "ui"), compares_max_episodes) == ["learn/run.py:TrainingRun.after_episode"]
 
 
-def test_nothing_outside_learn_reaches_into_the_trainer_or_its_optima() -> None:
-    outside = [p for p in _modules(".") if "learn" not in p.relative_to(PACKAGE).parts]
-    assert _where(outside, lambda n: isinstance(n, ast.Attribute) and n.attr == "trainer") == []
+def test_nothing_outside_the_run_reaches_into_its_optima() -> None:
     private = lambda n: isinstance(n, ast.Attribute) and n.attr in ("_optima", "_optimum")  # noqa: E731
-    assert [w for w in _where(_modules("."), private) if not w.startswith("learn/trainer.py:")] == []
+    assert [w for w in _where(_modules("."), private) if not w.startswith("learn/run.py:")] == []
 
 
-def test_one_state_type_for_the_trainer_the_run_and_the_session() -> None:
+def test_one_run_object_with_one_name_for_the_learners_name_and_one_for_the_learner() -> None:
+    """A run is one object (no trainer behind it to forward to): ``learner_name`` is
+    the name, ``learner`` the object; ``agent`` names neither, on the run or its state."""
+    run = TrainingRun(PickPlaceEnv(), RunState(LearnConfig(), 0, "sarsa"))
+    assert run.learner_name == "sarsa" and isinstance(run.learner_name, str)
+    assert run.learner.name == "sarsa" and run.values is run.learner.values
+    assert not hasattr(run, "trainer") and not hasattr(run, "agent")
+    assert not hasattr(RunState(LearnConfig(), 0), "agent")
+    assert not (PACKAGE / "learn" / "trainer.py").exists()
+    uses = lambda n: isinstance(n, ast.Attribute) and n.attr == "trainer" and isinstance(n.value, ast.Name) and n.value.id in ("run", "run_")  # noqa: E731
+    assert _where(_modules("."), uses) == []
+
+
+def test_one_state_type_for_the_run_and_the_session() -> None:
     import inspect
 
     from uarm_tui.ui.models.session import TrainingSession
 
-    for cls in (Trainer, TrainingRun, TrainingSession):
+    for cls in (TrainingRun, TrainingSession):
         params = inspect.signature(cls.__init__).parameters
         assert "state" in params and not {"table", "progress", "seed", "agent", "history", "stop_reason"} & set(params), cls
 
 
-def _trainer(**learn) -> Trainer:
-    return Trainer(PickPlaceEnv(), RunState(LearnConfig(**learn), 0))
+def _trainer(**learn) -> TrainingRun:
+    return TrainingRun(PickPlaceEnv(), RunState(LearnConfig(**learn), 0))
 
 
 def test_the_one_decision_covers_every_stop_in_its_order() -> None:

@@ -16,7 +16,7 @@ from uarm_tui.atomic import is_temporary
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.storage import FORMAT, FORMAT_VERSION, load_table, make_manifest, save_table, table_checksum
-from uarm_tui.learn.trainer import Trainer
+from uarm_tui.learn.run import TrainingRun
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.learn.run_state import RunState
@@ -27,13 +27,13 @@ REPO = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="module")
 def trained():
     env = PickPlaceEnv()
-    trainer = Trainer(env, RunState(LearnConfig(), 3))
+    trainer = TrainingRun(env, RunState(LearnConfig(), 3))
     for _ in trainer.episodes(budget=60):
         pass
     return trainer
 
 
-def _manifest(trainer: Trainer) -> dict:
+def _manifest(trainer: TrainingRun) -> dict:
     return make_manifest(
         trainer.env.scene, trainer.learn, trainer.seed, "qlearning", dataclasses.asdict(trainer.progress), trainer.stop_reason
     )

@@ -107,9 +107,9 @@ def test_first_optimal_is_the_first_episode_after_which_the_greedy_policy_is_opt
     """Checked after every episode, failed ones included: an independent full greedy
     episode after each training episode finds the same first one."""
     from uarm_tui.learn.config import LearnConfig
-    from uarm_tui.learn.trainer import Trainer
+    from uarm_tui.learn.run import TrainingRun
 
-    trainer = Trainer(PickPlaceEnv(), RunState(LearnConfig(), 0), optimum=optimum)
+    trainer = TrainingRun(PickPlaceEnv(), RunState(LearnConfig(), 0), optimum=optimum)
     seen = None
     for r in trainer.episodes(budget=1_700):
         g = trainer.test_episode()
@@ -132,10 +132,10 @@ def test_the_greedy_check_leaves_the_training_episode_where_it_ended(optimum):
     environment (and the dashboard's picture of it) still shows the episode just
     played, not the greedy rollout."""
     from uarm_tui.learn.config import LearnConfig
-    from uarm_tui.learn.trainer import Trainer
+    from uarm_tui.learn.run import TrainingRun
 
     env = PickPlaceEnv()
-    trainer = Trainer(env, RunState(LearnConfig(), 0), optimum=optimum)
+    trainer = TrainingRun(env, RunState(LearnConfig(), 0), optimum=optimum)
     for _ in range(30):
         r = trainer.train_episode(record=True)
         assert env.codec.encode(env.state) == r.steps[-1].next_obs

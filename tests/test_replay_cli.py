@@ -14,7 +14,7 @@ import pytest
 from uarm_tui.cli import main
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.episode import StepRecord
-from uarm_tui.learn.trainer import Trainer
+from uarm_tui.learn.run import TrainingRun
 from uarm_tui.replay.frames import step_snapshot
 from uarm_tui.replay.recorder import ReplayRecorder
 from uarm_tui.sim.config import SceneConfig
@@ -27,7 +27,7 @@ from uarm_tui.learn.run_state import RunState
 def train_with_replays(directory: Path, agent: str = "qlearning", budget: int | None = None, every: int | None = None) -> list[Path]:
     env = PickPlaceEnv()
     learn = LearnConfig()
-    trainer = Trainer(env, RunState(learn, 0, agent))
+    trainer = TrainingRun(env, RunState(learn, 0, agent))
     rec = ReplayRecorder(directory, scene=env.scene, learn=learn, seed=0, agent=agent, every=every)
     for r in trainer.episodes(budget, record=lambda k: rec.wants(k, trainer.progress.first_success is not None)):
         rec.after_episode(trainer, r)
@@ -268,7 +268,7 @@ def test_scene_of_another_size_replays_too(capsys, tmp_path: Path) -> None:
     scene = SceneConfig(x_range=(-0.34, -0.20), max_actions=30)
     env = PickPlaceEnv(scene)
     learn = LearnConfig(min_episodes=0, max_episodes=300)
-    trainer = Trainer(env, RunState(learn, 3))
+    trainer = TrainingRun(env, RunState(learn, 3))
     rec = ReplayRecorder(tmp_path, scene=scene, learn=learn, seed=3, agent="qlearning", every=50)
     for r in trainer.episodes(120, record=lambda k: rec.wants(k, trainer.progress.first_success is not None)):
         rec.after_episode(trainer, r)
@@ -318,7 +318,7 @@ def test_a_fine_lattice_replay_fits_80_columns(capsys, tmp_path: Path) -> None:
     scene = build_scene(types.SimpleNamespace(config=config), read_config(config)[0])
     env = PickPlaceEnv(scene)
     learn = LearnConfig(min_episodes=0, max_episodes=5)
-    trainer = Trainer(env, RunState(learn, 0))
+    trainer = TrainingRun(env, RunState(learn, 0))
     rec = ReplayRecorder(tmp_path, scene=scene, learn=learn, seed=0, agent="qlearning")
     rec.save(trainer.test_episode(record=True), "test", episode=0)
     code, out, _ = run(capsys, str(rec.saved[0]), "--print")

@@ -11,7 +11,7 @@ import uarm_tui.sim.factory as factory
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.run_state import RunState
-from uarm_tui.learn.trainer import Trainer
+from uarm_tui.learn.run import TrainingRun
 from uarm_tui.replay.format import load_replay, make_header, save_replay
 from uarm_tui.replay.frames import replay_layout, snapshots
 from uarm_tui.replay.verify import verify_replay
@@ -28,7 +28,7 @@ def env():
 
 
 def saved(tmp_path, env, k: int, name: str = "r.jsonl"):
-    trainer = Trainer(env, RunState(LEARN, 0))
+    trainer = TrainingRun(env, RunState(LEARN, 0))
     r = trainer.test_episode(record=True, layout=k)
     header = make_header(r, scene=RANDOM, learn=LEARN, seed=0, agent="qlearning", tag="test", episode=0)
     return save_replay(tmp_path / name, header, list(r.steps)), header
@@ -77,7 +77,7 @@ def test_a_replay_from_before_layout_at_still_loads_and_draws_the_same(tmp_path,
 
 
 def test_a_fixed_scene_replay_has_no_layout_fields(tmp_path):
-    trainer = Trainer(PickPlaceEnv(), RunState(LEARN, 0))
+    trainer = TrainingRun(PickPlaceEnv(), RunState(LEARN, 0))
     r = trainer.test_episode(record=True)
     header = make_header(r, scene=SceneConfig(), learn=LEARN, seed=0, agent="qlearning", tag="test", episode=0)
     assert "layout" not in header and "layout_at" not in header

@@ -9,7 +9,7 @@ import pytest
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import LearnConfig
-from uarm_tui.learn.trainer import Trainer
+from uarm_tui.learn.run import TrainingRun
 from uarm_tui.replay.format import load_replay
 from uarm_tui.replay.recorder import ReplayRecorder, replay_name
 from uarm_tui.sim.env import PickPlaceEnv
@@ -51,7 +51,7 @@ def test_unwritable_directory_is_refused_up_front(tmp_path: Path) -> None:
 def run(tmp_path_factory: pytest.TempPathFactory):
     """The default training run recorded as ``train`` records it, and how many episodes kept records."""
     env = PickPlaceEnv()
-    trainer = Trainer(env, RunState(LearnConfig(), 0))
+    trainer = TrainingRun(env, RunState(LearnConfig(), 0))
     rec = recorder(tmp_path_factory.mktemp("run"), every=1000, checksum=lambda: "ab" * 32)
     kept = []
 

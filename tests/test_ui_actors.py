@@ -59,7 +59,7 @@ def alive(pid: int) -> bool:
 
 
 def actor_pids(screen: TrainingScreen) -> list[int]:
-    driver = screen.session.run_.trainer.actors
+    driver = screen.session.run_.actors
     assert driver is not None and driver.pool is not None, "the actors have not started"
     return list(driver.pool.pids())
 
@@ -166,7 +166,7 @@ async def test_watching_moves_and_a_learner_actors_cannot_play_for_are_refused(t
 
 def test_the_race_trains_its_lanes_serially(model):
     race = RaceSession(lambda: PickPlaceEnv(model=model), ACTORS, 0, ("qlearning", "sarsa"))
-    assert all(lane.run.trainer.actors is None for lane in race.lanes)
+    assert all(lane.run.actors is None for lane in race.lanes)
     assert race.learn.actors == 1 and race.learn.publish_every == ACTORS.publish_every
 
 

@@ -103,8 +103,8 @@ async def test_a_played_episode_to_a_failure(tmp_path, model):
 async def test_the_arm_is_the_current_greedy_policy(tmp_path, model):
     """With a table trained to the stopping rule, the arm's episode is the optimum."""
     from uarm_tui.learn.storage import load_table
-    from uarm_tui.learn.trainer import Trainer
-    trainer = Trainer(PickPlaceEnv(model=model), RunState(LearnConfig(), 0))
+    from uarm_tui.learn.run import TrainingRun
+    trainer = TrainingRun(PickPlaceEnv(model=model), RunState(LearnConfig(), 0))
     for _ in trainer.episodes():
         pass
     path = save_trained(tmp_path, trainer)

@@ -10,7 +10,6 @@ import pytest
 
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.run import TrainingRun
-from uarm_tui.learn.trainer import Trainer
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.factory import load_scene, scene_from_mapping, scene_model
 from uarm_tui.sim.env import PickPlaceEnv
@@ -59,7 +58,7 @@ async def test_the_pick_from_map_is_the_headless_greedy_policy_on_every_layout(t
         picks = screen.query_one(PickMapView).picks
         text = screen_text(app)
         frame = screen.frame
-    headless = Trainer(PickPlaceEnv(RANDOM, model=model), RunState(LEARN, 0))
+    headless = TrainingRun(PickPlaceEnv(RANDOM, model=model), RunState(LEARN, 0))
     for _ in range(n):
         headless.train_episode()
     expected = [(r.optimum.object, r.optimum.bin, r.result.success, r.optimal) for r in headless.test_layouts()]
@@ -206,7 +205,7 @@ async def test_a_replay_of_a_random_scene_starts_at_its_layout_and_steps_to_the_
     from uarm_tui.replay.verify import verify_replay
     from uarm_tui.ui.screens.replay import ReplayScreen
 
-    trainer = Trainer(PickPlaceEnv(RANDOM, model=model), RunState(LEARN, 0))
+    trainer = TrainingRun(PickPlaceEnv(RANDOM, model=model), RunState(LEARN, 0))
     for _ in range(30):
         trainer.train_episode()
     k = len(model.layouts) - 1  # not the first: its object is not the scene's own
@@ -236,7 +235,7 @@ def test_the_pick_from_map_numbers_layouts_from_0_as_test_layouts_does(model):
     from uarm_tui.ui.models.pickmap_model import pick_map
     from uarm_tui.ui.widgets.pickmap import draw_pickmap
 
-    trainer = Trainer(PickPlaceEnv(RANDOM, model=model), RunState(LEARN, 0))  # untrained: every layout fails
+    trainer = TrainingRun(PickPlaceEnv(RANDOM, model=model), RunState(LEARN, 0))  # untrained: every layout fails
     picks = pick_map(trainer)
     text = "\n".join(line.plain for line in draw_pickmap(RANDOM, picks, 200, 60))
     first = trainer.test_layouts()[0]

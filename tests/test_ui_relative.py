@@ -236,14 +236,14 @@ def test_the_pick_from_map_counts_held_out_layouts_apart():
     import dataclasses as dc
 
     from uarm_tui.learn.config import LearnConfig
-    from uarm_tui.learn.trainer import Trainer
+    from uarm_tui.learn.run import TrainingRun
     from uarm_tui.sim.config import LayoutSpec, SceneConfig
     from uarm_tui.sim.env import PickPlaceEnv
     from uarm_tui.ui.models.pickmap_model import pick_map
     from uarm_tui.ui.widgets.pickmap import summary
 
     scene = dc.replace(SceneConfig(), actions="relative", layout=LayoutSpec(object="random", held_out=0.25))
-    trainer = Trainer(PickPlaceEnv(scene), RunState(LearnConfig(max_episodes=50, min_episodes=0), 0))
+    trainer = TrainingRun(PickPlaceEnv(scene), RunState(LearnConfig(max_episodes=50, min_episodes=0), 0))
     list(trainer.episodes())
     picks = pick_map(trainer)
     held = trainer.env.held_out_layouts

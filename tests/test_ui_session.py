@@ -14,14 +14,14 @@ from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.qtable import QTable
 from uarm_tui.learn.storage import load_table
-from uarm_tui.learn.trainer import Progress, Trainer
+from uarm_tui.learn.run_state import Progress
+from uarm_tui.learn.run import TrainingRun
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.model import SceneModel
 from uarm_tui.ui.models.heatmap_model import POSITIONS, action_view, greedy_index, position_view
 from uarm_tui.ui.models.history import CLEAN_SUCCESS, EXPLORED_SUCCESS, FAILURE, EpisodeHistory, EpisodeSummary
 from uarm_tui.ui.models.session import TrainingSession
-from uarm_tui.learn.run import TrainingRun
 from uarm_tui.learn.session_history import SessionHistory
 from uarm_tui.ui.models.table_files import save_new_table, table_files, table_stem
 from uarm_tui.learn.run_state import RunState
@@ -113,7 +113,7 @@ def test_full_speed_training_publishes_every_episode_once_and_matches_headless(r
     episodes = [e.episode for e in rec.summaries]
     assert episodes == list(range(1, 301))  # none dropped, none twice, in order
     # the dashboard trains exactly as the headless trainer does (same seed, same table)
-    headless = Trainer(PickPlaceEnv(model=model), RunState(config, 0))
+    headless = TrainingRun(PickPlaceEnv(model=model), RunState(config, 0))
     results = list(headless.episodes())
     assert [(r.reward, r.actions, r.explorations) for r in results] == [(e.reward, e.actions, e.explorations) for e in rec.summaries]
     assert s.run_.values == headless.values

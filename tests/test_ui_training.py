@@ -59,10 +59,10 @@ async def test_training_moves_the_episode_count_and_the_charts(tmp_path, model):
         assert len(reward.values) == 400 and reward.episodes[-1] == 400
         assert "ep 400" in reward.text and "episode   400 / 400" in screen.query_one(MetricsPanel).text
         # the charts show what the same training gives headless (seed 0, same settings)
-        from uarm_tui.learn.trainer import Trainer
+        from uarm_tui.learn.run import TrainingRun
         from uarm_tui.sim.env import PickPlaceEnv
 
-        headless = list(Trainer(PickPlaceEnv(model=model), RunState(LearnConfig(min_episodes=400, max_episodes=400), 0)).episodes())
+        headless = list(TrainingRun(PickPlaceEnv(model=model), RunState(LearnConfig(min_episodes=400, max_episodes=400), 0)).episodes())
         assert list(reward.values) == [r.reward for r in headless]
         assert list(screen.query_one("#actions-chart", EpisodeChart).values) == [r.actions for r in headless]
         last100 = sum(r.success for r in headless[-100:]) / 100
@@ -294,12 +294,12 @@ async def test_a_table_saved_by_save_first_is_in_the_list_that_opens_next(tmp_pa
 def _trained_table_with_csv(tmp_path: Path, model: SceneModel, episodes: int, name: str = "run") -> tuple[Path, list]:
     """A table trained headless, saved with its episode CSV as ``train`` leaves them."""
     from uarm_tui.learn.episode_log import CSV_HEADER, csv_row
-    from uarm_tui.learn.trainer import Trainer
+    from uarm_tui.learn.run import TrainingRun
     from uarm_tui.sim.env import PickPlaceEnv
     from uarm_tui.atomic import ensure_dir
 
     learn = LearnConfig(min_episodes=10**6, max_episodes=10**6)
-    trainer = Trainer(PickPlaceEnv(model=model), RunState(learn, 0))
+    trainer = TrainingRun(PickPlaceEnv(model=model), RunState(learn, 0))
     results = [trainer.train_episode() for _ in range(episodes)]
     saved = save_trained(ensure_dir(tmp_path / "tables"), trainer, results)
     path = saved.with_name(f"{name}.npz")
@@ -474,14 +474,14 @@ OTHER_SCENE_TOML = '[scene.layout]\nobject = "random"\n'  # a small scene of its
 def _table_of_other_scene(tmp_path: Path, episodes: int = 5) -> tuple[Path, SceneConfig]:
     """``tmp_path/scenes/other.toml`` and a table of its scene in ``tmp_path/tables``."""
     from uarm_tui.atomic import ensure_dir
-    from uarm_tui.learn.trainer import Trainer
+    from uarm_tui.learn.run import TrainingRun
     from uarm_tui.sim.env import PickPlaceEnv
     from uarm_tui.sim.factory import load_scene, scene_model
 
     scene_file = ensure_dir(tmp_path / "scenes") / "other.toml"
     scene_file.write_text(OTHER_SCENE_TOML)
     scene = load_scene(scene_file)
-    trainer = Trainer(PickPlaceEnv(model=scene_model(scene)), RunState(LearnConfig(min_episodes=10**6, max_episodes=10**6), 0))
+    trainer = TrainingRun(PickPlaceEnv(model=scene_model(scene)), RunState(LearnConfig(min_episodes=10**6, max_episodes=10**6), 0))
     for _ in range(episodes):
         trainer.train_episode()
     return save_trained(ensure_dir(tmp_path / "tables"), trainer), scene
@@ -664,7 +664,7 @@ def _big_table(tmp_path: Path, model: SceneModel, rows: int = 100_000) -> Path:
     from uarm_tui.atomic import ensure_dir
     from uarm_tui.learn.run import TrainingRun
     from uarm_tui.learn.session_history import SessionHistory
-    from uarm_tui.learn.trainer import Progress
+    from uarm_tui.learn.run_state import Progress
     from uarm_tui.sim.env import PickPlaceEnv
     from uarm_tui.ui.models.table_files import save_new_table
 

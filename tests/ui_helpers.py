@@ -50,7 +50,7 @@ def run_async(test):
 
 
 def save_trained(directory, trainer, csv_results=None):
-    """Save a headless Trainer's table as the dashboard would (new name, the run's
+    """Save a headless run's table as the dashboard would (new name, the run's
     manifest, CSV and log); ``csv_results`` fill the CSV (default: none)."""
     from uarm_tui.learn.run import TrainingRun
     from uarm_tui.learn.run_state import RunState
@@ -58,7 +58,7 @@ def save_trained(directory, trainer, csv_results=None):
     from uarm_tui.ui.models.table_files import save_new_table
 
     run = TrainingRun(trainer.env, RunState(
-        trainer.learn, trainer.seed, trainer.agent.name, values=trainer.values, progress=trainer.progress,
+        trainer.learn, trainer.seed, trainer.learner.name, values=trainer.values, progress=trainer.progress,
         stop_reason=trainer.stop_reason,
     ))
     files = SessionHistory()

@@ -164,14 +164,14 @@ def resolve(args: argparse.Namespace) -> TrainPlan:
     if loaded is not None:
         if loaded.progress["episodes"] >= learn.max_episodes:
             raise UarmError(f"already trained {loaded.progress['episodes']:,} episodes, the maximum (raise --max-episodes or pass --episodes N)", args.table)
-        state = RunState.resume(loaded, learn, seed=settings.seed, agent=args.agent)
+        state = RunState.resume(loaded, learn, seed=settings.seed, learner_name=args.agent)
     else:
         state = RunState(learn, settings.seed, args.agent or default_agent(settings.scene.features))
     run_ = TrainingRun(env, state)
     host_actors(run_, getattr(args, "ray", None))
     if args.name is not None:
         check_name(args.name)
-    name = args.name or default_name(run_.agent, run_.seed, args.table, scene_name(settings.scene, args.config))
+    name = args.name or default_name(run_.learner_name, run_.seed, args.table, scene_name(settings.scene, args.config))
     out_dir = args.out_dir if args.out_dir is not None else (args.table.parent if args.table is not None else TABLE_DIR)
     paths = plan_outputs(out_dir, name, chosen=args.name is not None, force=args.force)
     if paths.passed_over is not None and not (args.quiet or args.json):
@@ -205,7 +205,7 @@ def execute(args: argparse.Namespace, plan: TrainPlan, started: float) -> TrainO
         from uarm_tui.replay.recorder import ReplayRecorder
 
         recorder = ReplayRecorder(
-            ensure_dir(args.replays_dir), scene=scene, learn=learn, seed=run_.seed, agent=run_.agent, every=plan.every, name=plan.name,
+            ensure_dir(args.replays_dir), scene=scene, learn=learn, seed=run_.seed, agent=run_.learner_name, every=plan.every, name=plan.name,
             checksum=lambda: table_checksum(run_.values),
         )
     level = getattr(logging, args.log_level.upper())
@@ -228,7 +228,7 @@ def execute(args: argparse.Namespace, plan: TrainPlan, started: float) -> TrainO
                 warn(f"uarm-tui: warning: {paths.csv}: previous CSV not found; the new one starts at episode {run_.start_episode + 1:,}")
             if outputs.files.log.debug:
                 trace_updates(run_.learner, log)
-            log.info("uarm-tui %s train: seed %d, agent %s, scene %s", __version__, run_.seed, run_.agent, scene.digest())
+            log.info("uarm-tui %s train: seed %d, agent %s, scene %s", __version__, run_.seed, run_.learner_name, scene.digest())
             log.info("learn settings: %s", learn.to_dict())
             if learn.actors > 1:
                 log.info(
@@ -240,7 +240,7 @@ def execute(args: argparse.Namespace, plan: TrainPlan, started: float) -> TrainO
             if loaded is not None:
                 log.info("resumed %s at episode %d", args.table, run_.start_episode)
                 if run_.learn.network != learn.network:
-                    log.info("a resumed %s explores by epsilon alone: which pairs were tried is not saved", run_.agent)
+                    log.info("a resumed %s explores by epsilon alone: which pairs were tried is not saved", run_.learner_name)
             show_bar = not (args.quiet or args.json) and sys.stderr.isatty()
             wants = None if recorder is None else (lambda k: recorder.wants(k, run_.progress.first_success is not None))
             with ProgressBar(show_bar, run_, plan.budget) as bar:

@@ -32,7 +32,7 @@ from uarm_tui.learn.config import MAX_ACTORS
 
 if TYPE_CHECKING:
     from uarm_tui.learn.episode import Agent, EpisodeResult
-    from uarm_tui.learn.trainer import Progress
+    from uarm_tui.learn.run_state import Progress
 
 CSV_COLUMNS = ("episode", "success", "reward", "actions", "explorations", "epsilon", "rule")
 CSV_HEADER = ",".join(CSV_COLUMNS) + "\n"

@@ -30,7 +30,7 @@ from uarm_tui.errors import UarmError
 from uarm_tui.learn.episode_log import RunFiles, csv_path, log_path
 from uarm_tui.learn.optimum_log import OptimumLog, optimum_path
 from uarm_tui.learn.storage import SUFFIX, load_manifest, prepare_table
-from uarm_tui.learn.trainer import INTERRUPTED  # a manifest's stop_reason after Ctrl-C
+from uarm_tui.learn.stopping import INTERRUPTED  # a manifest's stop_reason after Ctrl-C
 from uarm_tui.locks import FileLock, holder_text, lock_path, read_holder
 
 if TYPE_CHECKING:

@@ -1,6 +1,6 @@
-"""Where a training run starts: the one type the trainer, the run and the dashboard take.
+"""Where a training run starts: the one type the run and the dashboard take.
 
-A new run is ``RunState(learn, seed, agent)``; a resumed one also carries what
+A new run is ``RunState(learn, seed, learner_name)``; a resumed one also carries what
 its table file saved: the values, the progress, the history of the runs that
 trained it and why the last one stopped (:meth:`RunState.resume`).
 """
@@ -33,11 +33,11 @@ class RunState:
     """A run's settings and, when it continues a table, that table's state.
 
     ``values`` None: fresh values (the learner's class makes them). ``progress``
-    is copied by the trainer, never changed here."""
+    is copied by the run, never changed here."""
 
     learn: LearnConfig
     seed: int
-    agent: str = "qlearning"
+    learner_name: str = "qlearning"
     values: "LearnedValues | None" = None
     progress: Progress | None = None
     history: tuple[dict[str, Any], ...] = ()
@@ -45,15 +45,16 @@ class RunState:
 
     @classmethod
     def resume(
-        cls, loaded: "LoadedTable", learn: LearnConfig | None = None, seed: int | None = None, agent: str | None = None
+        cls, loaded: "LoadedTable", learn: LearnConfig | None = None, seed: int | None = None,
+        learner_name: str | None = None,
     ) -> "RunState":
         """Continue a saved table: its values, progress, history and stop, with
-        ``learn`` (default the table's), ``seed`` and ``agent`` (default the table's)."""
+        ``learn`` (default the table's), ``seed`` and ``learner_name`` (default the table's)."""
         learn = loaded.learn if learn is None else learn
         if loaded.agent in FUNCTION_AGENTS and loaded.progress["episodes"] > 0:  # an exploration memory was lost
             learn = without_lost_memory(learn)
         return cls(
-            learn, loaded.seed if seed is None else seed, agent or loaded.agent, loaded.values, Progress(**loaded.progress),
+            learn, loaded.seed if seed is None else seed, learner_name or loaded.agent, loaded.values, Progress(**loaded.progress),
             tuple(loaded.manifest.get("history", [])), loaded.manifest.get("stop_reason"),
         )
 

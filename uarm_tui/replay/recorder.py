@@ -4,7 +4,7 @@ Keeping step records costs time, so a training run keeps them only for the
 episodes that may be saved: every episode until the first success has been
 seen (any of them may be it), and every ``every``-th episode. The greedy test
 episodes (first optimal, final test) are replayed separately, with
-``Trainer.test_episode(record=True)``.
+``TrainingRun.test_episode(record=True)``.
 
 File names say what they hold: ``seed0-ep01366-first-success.jsonl`` (with the
 agent first when it is not Q-learning: ``random-seed0-ep00012-every.jsonl``); a

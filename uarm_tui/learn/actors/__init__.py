@@ -11,7 +11,7 @@ one run: one table or network, one episode count, one stopping rule, one CSV.
 - :mod:`.host`: what both hosts share (request and reply bytes, :class:`~.host.ActorHost`);
   :mod:`.local`: actors as local processes; :mod:`.ray_actors`: as Ray actors
   (both start processes through :mod:`uarm_tui.hosting`).
-- :mod:`.driver`: the learner's side (rounds or async), used by the trainer.
+- :mod:`.driver`: the learner's side (rounds or async), used by the training run.
 - :mod:`.hogwild`: actor-learners on one shared table or network (no central
   learner); :mod:`.shares`: what each kind of values shares.
 

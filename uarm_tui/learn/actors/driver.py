@@ -41,12 +41,12 @@ from uarm_tui.learn.run_state import Progress
 
 
 class LearnerSide(Protocol):
-    """What the driver reads of the trainer that owns it (a Protocol: the trainer imports the driver)."""
+    """What the driver reads of the run that owns it (a Protocol: the run imports the driver)."""
 
     env: Any
     learn: LearnConfig
     seed: int
-    agent: Any
+    learner: Any
     progress: Progress
     layouts: int
 
@@ -94,7 +94,7 @@ class ActorStats:
 
 
 class ActorDriver:
-    """Owned by a :class:`~uarm_tui.learn.trainer.Trainer` whose ``learn.actors`` > 1.
+    """Owned by a :class:`~uarm_tui.learn.run.TrainingRun` whose ``learn.actors`` > 1.
     Actors start on first need and stop with :meth:`close`."""
 
     def __init__(self, trainer: LearnerSide, pool_factory: Callable[..., Any] | None = None) -> None:
@@ -112,7 +112,7 @@ class ActorDriver:
         self.record: Callable[[int], bool] | None = None
         self.record_all = False
         self.stats = ActorStats(self.n, per_actor=[0] * self.n)
-        values = trainer.agent.values
+        values = trainer.learner.values
         self._tabular = isinstance(values, QTable)
         # what each copy lacks: one copy in rounds (every actor holds the same), one per actor in async
         channels = self.n if self.asynchronous else 1
@@ -128,8 +128,8 @@ class ActorDriver:
         self._hook: Any = None
         self._inner_hook: Any = None
         # a learner that updates only the rows of the steps it learns from: those are the changed rows
-        self._rows_are_steps = bool(getattr(trainer.agent, "table_is_everything", False))
-        self._settles = type(trainer.agent).acted is not _no_acted(trainer.agent)  # does acted() do anything?
+        self._rows_are_steps = bool(getattr(trainer.learner, "table_is_everything", False))
+        self._settles = type(trainer.learner).acted is not _no_acted(trainer.learner)  # does acted() do anything?
 
     # --- what the trainer calls ------------------------------------------------------
     @property
@@ -167,7 +167,7 @@ class ActorDriver:
     def _watch_updates(self) -> None:
         """Note which rows the learner changes (what the next publication sends),
         keeping any other hook (the debug log) in the chain."""
-        agent = self.trainer.agent
+        agent = self.trainer.learner
         if not self._tabular or self._rows_are_steps or agent.update_hook is self._hook and self._hook is not None:
             return
         self._inner_hook = agent.update_hook
@@ -189,7 +189,7 @@ class ActorDriver:
         if r.episode != k or numbered:  # async: numbered in the order applied; rng only when not the episode's own
             r = dataclasses.replace(r, episode=k, rng=None if numbered else r.rng)
         self._watch_updates()
-        agent = trainer.agent
+        agent = trainer.learner
         agent.begin_episode()
         agent.take_episode(played.assignment.epsilon, random.Random(played.assignment.seed + ":learner"))
         learn = agent.learn
@@ -231,7 +231,7 @@ class ActorDriver:
         """The next publication for a copy, pickled (once for every actor of a round)."""
         import pickle
 
-        values = self.trainer.agent.values
+        values = self.trainer.learner.values
         if self._tabular:
             changed = self._changed[channel]
             payload = values.published(changed) if changed else None  # type: ignore[attr-defined]
@@ -246,8 +246,8 @@ class ActorDriver:
 
     def _start_pool(self) -> None:
         t = self.trainer
-        specs = [ActorSpec(t.env.scene, t.learn, t.agent.name, t.seed, i, self.share_simulated) for i in range(self.n)]
-        values = t.agent.values
+        specs = [ActorSpec(t.env.scene, t.learn, t.learner.name, t.seed, i, self.share_simulated) for i in range(self.n)]
+        values = t.learner.values
         self._mirror = values.copy()
         for c in self._changed:
             c.clear()
@@ -262,7 +262,7 @@ class ActorDriver:
 
     def _full(self) -> Any:
         """What a (re)started actor starts from: the values it would hold now."""
-        source = self.trainer.agent.values if self.asynchronous or self._mirror is None else self._mirror
+        source = self.trainer.learner.values if self.asynchronous or self._mirror is None else self._mirror
         return source.published(None)
 
     def _take(self, batch: Batch) -> None:

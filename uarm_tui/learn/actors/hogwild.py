@@ -147,7 +147,7 @@ def _skipped(episode: int) -> EpisodeResult:
 
 
 class HogwildDriver:
-    """Owned by a :class:`~uarm_tui.learn.trainer.Trainer` with ``actor_mode = "hogwild"``:
+    """Owned by a :class:`~uarm_tui.learn.run.TrainingRun` with ``actor_mode = "hogwild"``:
     the same calls as :class:`~uarm_tui.learn.actors.driver.ActorDriver` (``next_result``,
     ``round_done``, ``close``, ``stats``, ``record``, ``limit``)."""
 
@@ -211,8 +211,8 @@ class HogwildDriver:
         self.shared.segment.request_stop()
         for i, conn in enumerate(self._conns):
             self._stop_child(i, conn)
-        self.trainer.agent.flush()
-        self.shared.release(self.trainer.agent)
+        self.trainer.learner.flush()
+        self.shared.release(self.trainer.learner)
         self.shared = None
         self.stats.restarts = sum(self._restarts)
         spent = time.process_time() - self._cpu_at_start
@@ -239,9 +239,9 @@ class HogwildDriver:
         t = self.trainer
         physics = _physics(t.env)
         transitions: list | None = [] if self.shared.wants_transitions else None
-        r = play(t.env, t.agent, self._assignment(episode, 0), 0, on_step, transitions)
+        r = play(t.env, t.learner, self._assignment(episode, 0), 0, on_step, transitions)
         if transitions is not None:
-            self.shared.note_own(t.agent, transitions)
+            self.shared.note_own(t.learner, transitions)
         self.stats.learner_physics += _physics(t.env) - physics
         if self._outbox:
             fresh = t.env.take_simulated()
@@ -258,7 +258,7 @@ class HogwildDriver:
         from uarm_tui.hosting.processes import worker_context
 
         t = self.trainer
-        self.shared = share_of(t.agent, self.shared_adam)
+        self.shared = share_of(t.learner, self.shared_adam)
         self._cpu_at_start = time.process_time()
         self._next = t.progress.episodes + 1
         if self.n < 2:
@@ -281,7 +281,7 @@ class HogwildDriver:
 
     def _spec(self, i: int) -> ActorSpec:
         t = self.trainer
-        return ActorSpec(t.env.scene, t.learn, t.agent.name, t.seed, i + 1, bool(self._outbox))
+        return ActorSpec(t.env.scene, t.learn, t.learner.name, t.seed, i + 1, bool(self._outbox))
 
     def _spawn(self, i: int) -> None:
         from multiprocessing.reduction import send_handle
@@ -382,7 +382,7 @@ class HogwildDriver:
 
     def _take(self, i: int, played: Played) -> None:
         assert self.shared is not None
-        self.shared.take(self.trainer.agent, played.created)
+        self.shared.take(self.trainer.learner, played.created)
         r = played.result
         held = self._held[i]
         if abs(r.episode) in held:
@@ -412,7 +412,7 @@ class HogwildDriver:
                 if not conn.poll(30):
                     break
                 for played in pickle.loads(conn.recv_bytes()):
-                    self.shared.take(self.trainer.agent, played.created)
+                    self.shared.take(self.trainer.learner, played.created)
                     self.stats.cpu_seconds += played.cpu  # a child's whole CPU rides on its last report
                     stopped = stopped or played.result.episode == 0
         except (EOFError, OSError, ConnectionResetError):

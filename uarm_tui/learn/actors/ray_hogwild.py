@@ -175,17 +175,17 @@ def host_on_ray(run_: Any, address: str) -> None:
     from uarm_tui.hosting.ray_connection import import_ray
 
     import_ray(address)
-    agent = run_.trainer.agent
+    agent = run_.learner
     if not isinstance(agent.values, QTable):
         raise UarmError(
             f"--hogwild --ray: {agent.name} learns a network; the parameter server on Ray holds a Q-table "
             "(qlearning, sarsa, expected-sarsa, random): use --hogwild without --ray, or --ray without --hogwild"
         )
-    run_.trainer.actors = RayHogwildDriver(run_.trainer, address)
+    run_.actors = RayHogwildDriver(run_, address)
 
 
 class RayHogwildDriver:
-    """Owned by a :class:`~uarm_tui.learn.trainer.Trainer` with ``actor_mode = "hogwild"``
+    """Owned by a :class:`~uarm_tui.learn.run.TrainingRun` with ``actor_mode = "hogwild"``
     on Ray: the calls of :class:`~uarm_tui.learn.actors.hogwild.HogwildDriver`."""
 
     round_done = True  # every episode counted is wholly in the table: a Ctrl-C may stop at any one
@@ -260,9 +260,9 @@ class RayHogwildDriver:
         from uarm_tui.hosting.ray_connection import LOCAL_RAY, RayConnection
 
         t = self.trainer
-        table = t.agent.values
+        table = t.learner.values
         if not isinstance(table, QTable):
-            raise UarmError(f"--hogwild --ray: {t.agent.name} keeps no Q-table")
+            raise UarmError(f"--hogwild --ray: {t.learner.name} keeps no Q-table")
         self.server = ParameterServer(table, self.n)
         self._next = t.progress.episodes + 1
         started = time.perf_counter()
@@ -296,8 +296,8 @@ class RayHogwildDriver:
 
     def _make(self, i: int, full: Any) -> Any:
         t = self.trainer
-        spec = ActorSpec(t.env.scene, t.learn, t.agent.name, t.seed, i, bool(self._outbox))
-        table = t.agent.values
+        spec = ActorSpec(t.env.scene, t.learn, t.learner.name, t.seed, i, bool(self._outbox))
+        table = t.learner.values
         return self._remote.remote(spec, (table.n_states, table.n_actions, table.q_init), full)
 
     def _await_ready(self, which: list[int]) -> None:
@@ -312,7 +312,7 @@ class RayHogwildDriver:
                 except ray.exceptions.RayActorError:
                     self._count_loss(i)
                     self._kill(i)
-                    self._actors[i] = self._make(i, ray.put(self.trainer.agent.values.published(None)))
+                    self._actors[i] = self._make(i, ray.put(self.trainer.learner.values.published(None)))
 
     def _count_loss(self, i: int) -> None:
         self._restarts[i] += 1
@@ -336,7 +336,7 @@ class RayHogwildDriver:
             self._outbox[i] = []  # the new one's cache starts empty and fills as it plays
         self._kill(i)
         self.server.restarted(i)
-        self._actors[i] = self._make(i, self._ray.put(self.trainer.agent.values.published(None)))
+        self._actors[i] = self._make(i, self._ray.put(self.trainer.learner.values.published(None)))
         self._await_ready([i])
 
     # --- handing out and taking in ---------------------------------------------------------

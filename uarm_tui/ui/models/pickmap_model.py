@@ -1,5 +1,5 @@
 """The pick-from map's numbers: the greedy policy tried on every start layout of
-the scene (``Trainer.test_layouts``), frozen for the screen.
+the scene (``TrainingRun.test_layouts``), frozen for the screen.
 
 Built on the training worker between episodes, like the heatmap's numbers, so
 the screen never reads the live table. No textual import.

@@ -42,7 +42,7 @@ from uarm_tui.errors import UarmError
 from uarm_tui.learn.run import TrainingRun
 from uarm_tui.learn.run_state import Progress, RunState
 from uarm_tui.learn.session_history import SessionHistory
-from uarm_tui.learn.trainer import MAX_EPISODES, STOP_RULE
+from uarm_tui.learn.stopping import MAX_EPISODES, STOP_RULE
 from uarm_tui.learn.values import LearnedValues
 from uarm_tui.sim.interface import Outcome
 from uarm_tui.ui.models.frames import SceneFrame, caption_of, move_frames, snapshot_of, start_snapshot
@@ -159,7 +159,7 @@ class TrainingSession(Commanded):
         run = TrainingRun(self.env, state, optima=optima)
         if old is not None:
             old.close()  # its actor processes, if any
-        self.learn, self.seed, self.agent_name = state.learn, state.seed, state.agent
+        self.learn, self.seed, self.learner_name = state.learn, state.seed, state.learner_name
         self.run_ = run
         if self.files is not None:
             self.files.close()
@@ -323,7 +323,7 @@ class TrainingSession(Commanded):
             self.publisher.saved(path)
         else:
             try:
-                self._install(cmd.state or RunState(self.learn, self.seed, self.agent_name), cmd.source)
+                self._install(cmd.state or RunState(self.learn, self.seed, self.learner_name), cmd.source)
             except UarmError as exc:  # e.g. a learner that actors cannot play for: the run so far stays
                 self.publisher.failed(str(exc))
                 return

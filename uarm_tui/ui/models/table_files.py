@@ -26,7 +26,7 @@ if TYPE_CHECKING:
     from uarm_tui.learn.values import LearnedValues
     from uarm_tui.learn.run import TrainingRun
     from uarm_tui.learn.session_history import SessionHistory
-    from uarm_tui.learn.trainer import Progress
+    from uarm_tui.learn.run_state import Progress
 
 
 def table_stem(seed: int, agent: str, episodes: int) -> str:
@@ -48,7 +48,7 @@ def save_new_table(
     d = ensure_dir(directory)
     table = run.values if table is None else table
     progress = run.progress if progress is None else progress
-    stem = table_stem(run.seed, run.agent, progress.episodes)
+    stem = table_stem(run.seed, run.learner_name, progress.episodes)
     return files.save_new(d, stem, table, run.manifest(progress=progress, saved_by="dashboard"), progress.episodes)
 
 

@@ -147,7 +147,7 @@ class TrainingScreen(Screen):
     def _title(self) -> str:
         c = self.ctx
         actors = f" · {self.session.learn.actors} actors" if self.session.learn.actors > 1 else ""
-        return f"uarm-tui · training · scene {c.scene_label} · seed {self.session.seed} · {self.session.agent_name}{actors}"
+        return f"uarm-tui · training · scene {c.scene_label} · seed {self.session.seed} · {self.session.learner_name}{actors}"
 
     def on_mount(self) -> None:
         getattr(self.app, "sessions", []).append(self.session)
@@ -422,7 +422,7 @@ class TrainingScreen(Screen):
         """Pick a learner; a new one starts from an empty table (after asking about unsaved
         learning). One that reads another view of the scene (dqn on the default scene)
         opens a dashboard on that view, as ``uarm-tui --agent dqn`` does."""
-        current = self.session.agent_name
+        current = self.session.learner_name
 
         def chosen(name: str | None) -> None:
             if name is None or name == current:
@@ -615,7 +615,7 @@ class TrainingScreen(Screen):
         self.session.pause()
         self._update_metrics()
         s = self.session
-        self.app.push_screen(play_screen(self.ctx.scene, s.learn, s.seed, s.agent_name, self.ctx.replay_dir, self.frame.progress.episodes, s, self.ctx.scene_label))
+        self.app.push_screen(play_screen(self.ctx.scene, s.learn, s.seed, s.learner_name, self.ctx.replay_dir, self.frame.progress.episodes, s, self.ctx.scene_label))
 
     def action_quit(self) -> None:
         def leave() -> None:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from uarm_tui.learn.trainer import Progress
+from uarm_tui.learn.run_state import Progress
 from uarm_tui.ui.models.history import EpisodeHistory
 from uarm_tui.sim.interface import Outcome
 from uarm_tui.numbers import count, per_second, plural, signed
