@@ -159,7 +159,7 @@ async def test_watching_moves_and_a_learner_actors_cannot_play_for_are_refused(t
         await pilot.press(*["down"] * TABULAR_AGENTS.index("dyna-q"), "enter")  # the list starts at qlearning
         await pilot.pause()
         assert "cannot switch to dyna-q" in notes(app) and "count-based bonus" in notes(app), notes(app)
-        assert screen.session.agent_name == "qlearning" and screen.session.progress.episodes == 1
+        assert screen.session.learner_name == "qlearning" and screen.session.progress.episodes == 1
         await pilot.press("q")
         await pilot.press("d")
 

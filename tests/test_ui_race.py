@@ -101,12 +101,12 @@ async def test_switching_the_learner_asks_then_starts_an_empty_table(tmp_path):
         await pilot.pause()
         assert "unsaved learning" in screen_text(app)
         await pilot.press("d")  # switch anyway
-        await wait_for(pilot, lambda: screen.session.agent_name == "sarsa", what="the switch")
+        await wait_for(pilot, lambda: screen.session.learner_name == "sarsa", what="the switch")
         await wait_for(pilot, lambda: screen.frame.progress.episodes == 0, what="the empty table's frame")
         assert "sarsa" in screen.query_one("#title").render().plain
         assert screen.history.count == 0
         await train(pilot, 5)
-        assert screen.session.agent_name == "sarsa"
+        assert screen.session.learner_name == "sarsa"
 
 
 @run_async

@@ -66,14 +66,14 @@ async def test_the_learner_picker_offers_every_learner_and_switches_the_view_as_
         await pilot.press(*["down"] * AGENTS.index("linear-q"), "enter")
         await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen) and app.screen is not first, what="the features dashboard")
         second = app.screen
-        assert second.ctx.scene == FEATURES and second.session.agent_name == "linear-q"
+        assert second.ctx.scene == FEATURES and second.session.learner_name == "linear-q"
         assert "scene default (features)" in screen_text(app).splitlines()[0] and "linear-q" in screen_text(app).splitlines()[0]
         await pilot.press("n")
         await wait_for(pilot, lambda: isinstance(app.screen, LearnerPicker), what="the picker")
         assert "qlearning  (reads the absolute view)" in screen_text(app)
         await pilot.press(*["up"] * AGENTS.index("linear-q"), "enter")  # from linear-q up to qlearning
         await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen) and app.screen is not second, what="back to the tables")
-        assert app.screen.ctx.scene == SCENE and app.screen.session.agent_name == "qlearning"
+        assert app.screen.ctx.scene == SCENE and app.screen.session.learner_name == "qlearning"
         assert "scene default ·" in screen_text(app).splitlines()[0]
 
 
