@@ -1,11 +1,6 @@
-"""Flags and settings shared by ``train``, ``test`` and ``solve``.
+"""Flags and settings shared by ``train``, ``test``, ``solve``, ``compare`` and ``tui``.
 
-Settings come, lowest priority first, from: the defaults, the table being
-resumed or tested (its manifest), the ``--config`` TOML file, and the flags.
-Every value is validated by the same code as the config file
-(:func:`uarm_tui.settings.check_number` with the field's own range), so a flag
-and a TOML key give the same one-line message. Kept free of heavy imports:
-``register`` runs for ``uarm-tui --help``.
+Each flag is checked by the config file's own code; no heavy imports (docs/architecture.md, "Settings of a run").
 """
 
 from __future__ import annotations
@@ -235,47 +230,6 @@ def build_learn(
             where,
         )
     return build(LearnConfig, values, str(args.config) if args.config else None, prefix="learn.")
-
-
-@dataclasses.dataclass(frozen=True)
-class RunSettings:
-    """What a run that may continue a saved table starts from."""
-
-    scene: Any
-    learn: LearnConfig
-    seed: int
-    loaded: Any  # a storage.LoadedTable, or None for a new table
-
-
-def resolve_run(args: argparse.Namespace) -> RunSettings:
-    """Defaults < the table's manifest (``--table``) < ``--config`` < flags; a table
-    made for another scene than the one asked for is refused."""
-    from uarm_tui.learn.storage import load_table
-
-    file_scene, file_learn = read_config(args.config)
-    loaded = load_table(args.table) if args.table is not None else None
-    scene = build_scene(args, file_scene, loaded.scene if loaded else None)
-    scene = with_learner_view(scene, getattr(args, "agent", None), "observation" in file_scene or loaded is not None)
-    if loaded is not None:
-        from uarm_tui.commands.scene_names import require_table_scene
-
-        require_table_scene(loaded, scene, args.config, "drop the [scene]/--max-actions overrides or train a new table")
-    done = int(loaded.progress["episodes"]) if loaded else 0
-    budget = resolve_episodes(args) if getattr(args, "episodes", None) is not None else 0
-    learn = build_learn(args, file_learn, loaded.learn if loaded else None, at_least=done + (budget or 0))
-    return RunSettings(scene, learn, resolve_seed(args, loaded.seed if loaded else 0), loaded)
-
-
-def with_learner_view(scene: SceneConfig, agent: str | None, chosen: bool) -> SceneConfig:
-    """``--agent linear-q``/``dqn`` on a scene whose ``observation`` nobody chose (no
-    ``[scene] observation`` in the file, no table) gets the feature view those
-    learners read, so ``train --agent dqn`` works on the default scene; a view
-    chosen explicitly is kept (and a learner that cannot read it is refused later)."""
-    from uarm_tui.learn.config import FUNCTION_AGENTS
-
-    if agent in FUNCTION_AGENTS and not chosen and not scene.features:
-        return dataclasses.replace(scene, observation="features")
-    return scene
 
 
 def resolve_seed(args: argparse.Namespace, default: int = 0) -> int:

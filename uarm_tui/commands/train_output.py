@@ -213,3 +213,17 @@ def print_summary(result: dict, test: Any, replays_dir: Path | None, *, quiet: b
         t.add_row(label, value)
     console.print(t)
     console.print(episode_line(test))
+
+
+def report(args: Any, paths: Any, outcome: Any) -> int:
+    """``train``'s summary (table, JSON or one line) of its ``outcome`` (a
+    ``commands.train.TrainOutcome``) and the exit status (130 after Ctrl-C)."""
+    from uarm_tui.commands.common import print_json
+
+    recorder = outcome.recorder
+    result = result_json(outcome.summary, paths, [] if recorder is None else recorder.saved)
+    if args.json:
+        print_json(result)
+    else:
+        print_summary(result, outcome.summary.test, args.replays_dir if recorder is not None else None, quiet=args.quiet)
+    return 130 if outcome.interrupted else 0

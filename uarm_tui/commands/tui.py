@@ -39,17 +39,17 @@ RAY_REFUSED = (
 
 
 def run(args: argparse.Namespace) -> int:
-    from uarm_tui.commands.common import resolve_run
-
-    from uarm_tui.learn.config import agents_for, default_agent
+    from uarm_tui.commands.run_settings import load_resumed, resolve_settings
+    from uarm_tui.learn.config import agents_for
 
     if getattr(args, "ray", None) is not None:
         from uarm_tui.errors import UarmError
 
         raise UarmError(RAY_REFUSED)
-    settings = resolve_run(args)
+    settings = resolve_settings(args)
+    loaded = load_resumed(settings)  # the table once its settings are known: bad bytes are refused before anything else
     features = settings.scene.features
-    agent = getattr(args, "agent", None) or (settings.loaded.agent if settings.loaded else default_agent(features))
+    agent = settings.learner_name
     if agent not in agents_for(features):  # refused here, in one line, not inside the dashboard
         from uarm_tui.learn.agents import make_agent
         from uarm_tui.sim.factory import make_env
@@ -61,15 +61,12 @@ def run(args: argparse.Namespace) -> int:
     if agent == "dqn":
         require_torch_installed()  # without the [deep] extra: one line now; imported while the first screen shows
     check_terminal()
-    from uarm_tui.commands.common import read_config
-
-    view_chosen = settings.loaded is not None or "observation" in read_config(args.config)[0]
 
     from uarm_tui.ui.app import run_dashboard
 
     return run_dashboard(
-        settings.scene, settings.learn, args.table, settings.seed, loaded=settings.loaded, agent=agent, config=args.config,
-        view_chosen=view_chosen,
+        settings.scene, settings.learn, args.table, settings.seed, loaded=loaded, agent=agent, config=args.config,
+        view_chosen=settings.view_chosen,
     )
 
 
