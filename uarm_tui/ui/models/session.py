@@ -1,33 +1,5 @@
 """The training session: a :class:`~uarm_tui.learn.run.TrainingRun` (the same run object
-``train`` uses) driven by a worker thread, commanded from the UI thread.
-
-Why a separate thread that *posts* results: training is CPU-bound Python, so it
-must not run on Textual's event loop, and Textual objects are not thread-safe.
-The worker therefore only publishes immutable data (episode summaries, frames
-with the heatmap's numbers already laid out, one call per event) through a
-:class:`Publisher`; the UI only sets flags and queues
-commands. The lock is held for flag changes only (never for an episode or a
-file write), so a key handler never waits on training.
-
-* Full speed: episodes run back to back; their summaries are batched and
-  published at most ``frame_hz`` times a second (every episode is in exactly one
-  batch, none is dropped), each batch followed by one frame.
-* Stepping and animated mode: each action passes through a gate that draws it
-  (along its recorded path when animated) and then waits until it may go on.
-* Table commands (save, reset, load) run on the worker at a safe point, so the
-  table is never read while it is being written. A save in the middle of an
-  episode writes the table as it was when the episode began, whose progress
-  counter matches it, so a resumed run replays that episode exactly. Each save
-  also writes the table's episode CSV and run log (``SessionHistory``), as
-  ``train`` does, with the run's own manifest.
-* Parallel actors (``[learn] actors`` > 1, ``uarm-tui --actors N``): the run's
-  actor processes play the episodes and ``run_one`` applies them one by one, so
-  the live metrics follow the learner's order; each frame carries how many each
-  actor contributed. Their episodes are played in other processes, so there are
-  no moves to watch: animated mode and single actions are refused (``watchable``).
-  The processes start with the first episode, stay (idle) while training is
-  paused, and stop at ``max_episodes``, when the run is replaced (reset, load,
-  another learner) and when the worker ends (quitting).
+``train`` uses) driven by a worker thread, commanded from the UI thread (docs/dashboard.md, "The session").
 """
 
 from __future__ import annotations
@@ -36,7 +8,7 @@ import dataclasses
 import time
 from collections import deque
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Protocol
+from typing import TYPE_CHECKING, Any, Callable
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.run import TrainingRun
@@ -44,87 +16,27 @@ from uarm_tui.learn.run_state import Progress, RunState
 from uarm_tui.learn.session_history import SessionHistory
 from uarm_tui.learn.stopping import MAX_EPISODES, STOP_RULE
 from uarm_tui.learn.values import LearnedValues
-from uarm_tui.sim.interface import Outcome
+from uarm_tui.numbers import count
+from uarm_tui.ui.models.commanded import Commanded
 from uarm_tui.ui.models.frames import SceneFrame, caption_of, move_frames, snapshot_of, start_snapshot
 from uarm_tui.ui.models.heatmap_model import HeatViews, heat_views
-from uarm_tui.ui.models.pickmap_model import PickMap, pick_map
 from uarm_tui.ui.models.history import EpisodeSummary
-from uarm_tui.ui.models.commanded import Commanded
-from uarm_tui.numbers import count, plural, signed
+from uarm_tui.ui.models.live_frame import LiveFrame, after_batch, episode_caption, layout_now, ready_frame, start_of
 from uarm_tui.ui.models.pace import DEFAULT_PACE
+from uarm_tui.ui.models.session_measures import DISTANCE_EVERY, DISTANCE_KEPT, MAP_INTERVAL, Measures  # noqa: F401  (their old home: the race and tests read them here)
+from uarm_tui.ui.models.session_commands import KEEPS_THE_EPISODE, Aborted, Ask, Command, Publisher, Replace, Save
 from uarm_tui.ui.models.table_files import save_new_table
 
 if TYPE_CHECKING:
     from uarm_tui.sim.factory import PickPlaceEnv
 
 FRAMES_PER_MOVE = 8
-MAP_INTERVAL = 0.5  # s: the pick-from map (every layout tried greedily) at most this often
 HEAT_INTERVAL = 0.2  # s: at full speed, the heatmap's numbers at most this often (the screen draws them every 0.3 s)
-DISTANCE_EVERY = 10  # episodes between measurements of the distance to Q*
-DISTANCE_KEPT = 50  # measurements kept: the charts' last 500 episodes
 
 
-@dataclasses.dataclass(frozen=True)
-class LiveFrame:
-    """Everything the training screen draws about "now": immutable, built on the worker."""
+class TrainingSession(Measures, Commanded):
+    """A run trained on a worker thread; the UI thread only sets flags and queues commands."""
 
-    scene: SceneFrame
-    heat: HeatViews  # both heatmap views of the values at this moment
-    table_rows: int  # visited states (len of the values)
-    q_obs: int  # the observation whose Q-values the heatmap shows
-    chosen: int | None
-    progress: Progress
-    epsilon: float
-    in_episode: bool
-    picks: PickMap | None = None  # the greedy policy on every layout, as last measured
-    distances: tuple[tuple[int, float], ...] = ()  # (episode, max |Q - Q*| on the greedy path)
-    qstar_note: str = ""  # why there are no distances (Q* computing, too large, off)
-    actors: tuple[int, ...] = ()  # parallel actors: the episodes each has contributed to this run (empty: serial)
-
-
-class Publisher(Protocol):
-    """What the worker tells the screen: one method per event."""
-
-    def episodes(self, batch: tuple[EpisodeSummary, ...]) -> None: ...
-    def frame(self, frame: LiveFrame) -> None: ...
-    def saved(self, path: Path) -> None: ...
-    def failed(self, text: str) -> None: ...
-    def stopped(self, text: str) -> None: ...
-    def replaced(self, text: str) -> None: ...
-
-
-class _Aborted(Exception):
-    """Unwinds an episode that a reset, a load or quitting makes pointless."""
-
-
-@dataclasses.dataclass(frozen=True)
-class _Save:
-    directory: Path
-
-
-@dataclasses.dataclass(frozen=True)
-class _Ask:
-    """Run ``question(run)`` on the worker at a safe point; ``answer`` gets the
-    result there (it must hand it to the UI thread itself, and the result must be
-    the caller's own: a copy, never the live values)."""
-
-    question: Callable[[TrainingRun], Any]
-    answer: Callable[[Any], None]
-
-
-@dataclasses.dataclass(frozen=True)
-class _Replace:
-    """Switch to another run state; ``source`` is its table file (its CSV and log come along)."""
-
-    state: RunState | None  # None: empty values, the settings, seed and agent of now
-    text: str
-    source: Path | None = None
-
-
-_Command = _Save | _Ask | _Replace
-
-
-class TrainingSession(Commanded):
     def __init__(
         self,
         env: "PickPlaceEnv",
@@ -142,7 +54,7 @@ class TrainingSession(Commanded):
         self.pace = DEFAULT_PACE
         self._want_episodes = 0
         self._want_actions = 0
-        self._commands: deque[_Command] = deque()
+        self._commands: deque[Command] = deque()
         self._closing = False
         self._in_episode = False
         self._boundary: tuple[LearnedValues, Progress, int] | None = None
@@ -170,14 +82,7 @@ class TrainingSession(Commanded):
         if not self.watchable:  # actors play the episodes: nothing to watch move by move
             self._set(animated=False, _want_actions=0)
         self.rule_armed = state.stop_reason != STOP_RULE  # once met, the stopping rule no longer pauses
-        self.qstar = None
-        if self.measure_qstar:
-            from uarm_tui.ui.models.qstar_watch import QStarWatch
-
-            self.qstar = QStarWatch.of(self.env.scene, self.learn.discount, self.env.codec.n)
-        self._distances: deque[tuple[int, float]] = deque(maxlen=DISTANCE_KEPT)
-        self._picks: PickMap | None = None
-        self._picks_at = 0.0
+        self._start_measures()
         self._heat: tuple[HeatViews, int] | None = None  # the last frame's heatmap, and its observation
         self._heat_at = 0.0
         self.generation = 0  # learning updates (actions) applied since install
@@ -235,21 +140,21 @@ class TrainingSession(Commanded):
     def save(self, directory: Path) -> None:
         """Queue a save (table, CSV, log) to a new name in ``directory``; the
         publisher reports ``saved(path)`` or ``failed(text)``."""
-        self._queue(_Save(directory))
+        self._queue(Save(directory))
 
     def replace(self, text: str, state: RunState | None = None, source: Path | None = None) -> None:
         """Queue a switch to another run state (``None``: empty values, the same
         settings, seed and agent); a loaded table's (``RunState.resume``) brings its
         own settings, seed, agent, run history and (from ``source``, its file) episode
         CSV and log, so training continues it exactly."""
-        self._queue(_Replace(state, text, source))
+        self._queue(Replace(state, text, source))
 
     def ask(self, question: Callable[[TrainingRun], Any], answer: Callable[[Any], None]) -> None:
         """Queue a question about the run (``question(run)``, run on the worker
         between actions; it must not change anything); ``answer`` receives the result."""
-        self._queue(_Ask(question, answer))
+        self._queue(Ask(question, answer))
 
-    def _queue(self, cmd: _Command) -> None:
+    def _queue(self, cmd: Command) -> None:
         with self._cond:
             self._commands.append(cmd)
             self._cond.notify_all()
@@ -272,7 +177,7 @@ class TrainingSession(Commanded):
             self.run_.close()  # the actor processes, if any, end with the worker
 
     def _serve(self) -> None:
-        self._publish_between(self.ready_frame("ready"))
+        self._publish_between(ready_frame(self.env, "ready"))
         while True:
             with self._cond:
                 while not (self._closing or self._commands or self._demand()):
@@ -281,7 +186,7 @@ class TrainingSession(Commanded):
                 closing = self._closing
             if closing:  # a save queued with the quit still happens (and a question is answered)
                 for cmd in commands:
-                    if isinstance(cmd, (_Save, _Ask)):
+                    if isinstance(cmd, KEEPS_THE_EPISODE):
                         self._execute(cmd)
                 return
             if commands:
@@ -295,22 +200,22 @@ class TrainingSession(Commanded):
                     self._gated_episode()
                 else:
                     self._fast_batch()
-            except _Aborted:
+            except Aborted:
                 pass
 
     def _demand(self) -> bool:
         return self.running or self._want_episodes > 0 or self._want_actions > 0
 
-    def _take_commands(self) -> list[_Command]:
+    def _take_commands(self) -> list[Command]:
         out = list(self._commands)
         self._commands.clear()
         return out
 
-    def _execute(self, cmd: _Command) -> None:
+    def _execute(self, cmd: Command) -> None:
         assert self.publisher is not None
-        if isinstance(cmd, _Ask):
+        if isinstance(cmd, Ask):
             cmd.answer(cmd.question(self.run_))
-        elif isinstance(cmd, _Save):
+        elif isinstance(cmd, Save):
             if self._boundary is None:
                 self.run_.flush()  # between episodes: a deferred last update belongs in the table
             values, progress, gen = self._boundary or (self.run_.values, dataclasses.replace(self.progress), self.generation)
@@ -328,7 +233,7 @@ class TrainingSession(Commanded):
                 self.publisher.failed(str(exc))
                 return
             self.publisher.replaced(cmd.text)
-            self._publish_between(self.ready_frame(cmd.text))
+            self._publish_between(ready_frame(self.env, cmd.text))
 
     def _pause_with(self, text: str, done: bool = False, now: bool = True) -> None:
         """Pause training and say why; ``done``: nothing more can be played (its actors stop).
@@ -394,7 +299,7 @@ class TrainingSession(Commanded):
                 break
         # the frame is built before the batch goes out (its heatmap and map take long with
         # dqn): the metrics' counts and the last episode then arrive together, never apart
-        frame = self._between(self._after_batch(batch[-1]), full_speed=True)
+        frame = self._between(after_batch(self.env, batch[-1]), full_speed=True)
         self.publisher.episodes(tuple(batch))
         self.publisher.frame(frame)
         self._say_stop()  # after the episodes it follows
@@ -411,7 +316,7 @@ class TrainingSession(Commanded):
         def on_step(rec: Any) -> None:
             self.generation += 1
             if before[0] is None:  # the env has drawn this episode's layout by now
-                before[0] = start_snapshot(self.env.scene, self.layout_now())
+                before[0] = start_snapshot(self.env.scene, layout_now(self.env))
             self._draw_step(before[0], rec, k)
             before[0] = snapshot_of(rec)
             self._gate()
@@ -425,35 +330,15 @@ class TrainingSession(Commanded):
         self._sample_distance(r.episode)
         summary = EpisodeSummary.of(r)
         self._after_episode(r, stop)
-        last = before[0] or start_snapshot(self.env.scene, self.layout_now())
-        frame = self._between(SceneFrame(last, caption=_episode_caption(summary), layout=self.layout_now()))
+        last = before[0] or start_snapshot(self.env.scene, layout_now(self.env))
+        frame = self._between(SceneFrame(last, caption=episode_caption(summary), layout=layout_now(self.env)))
         self.publisher.episodes((summary,))  # with its frame (see _fast_batch)
         self.publisher.frame(frame)
         self._say_stop()
 
-    def _after_batch(self, last: EpisodeSummary) -> SceneFrame:
-        """The picture after a batch: where the last episode ended, or, when actors
-        played it in their own processes (this env never moved), the next start."""
-        caption = _episode_caption(last)
-        if last.actor is not None:
-            return self.ready_frame(f"{caption} (played by actor {last.actor}; shown: the start)")
-        return SceneFrame(self.env.snapshot(), caption=caption, layout=self.layout_now())
-
-    def ready_frame(self, caption: str) -> SceneFrame:
-        """The picture before any episode: in a scene with several layouts, the first
-        one's (layout 0, whose start the heatmap shows too), not the scene file's base."""
-        layout = dict(self.env.layouts[0]) if len(self.env.layouts) > 1 else None
-        return SceneFrame(start_snapshot(self.env.scene, layout), caption=caption, layout=layout)
-
-    def layout_now(self) -> dict[str, Any] | None:
-        """The current episode's start layout, in a scene with several (else ``None``)."""
-        if len(self.env.layouts) < 2:
-            return None
-        return dict(self.env.layouts[self.env.layout])
-
     def _draw_step(self, before: Any, rec: Any, episode: int) -> None:
         caption = f"episode {count(episode)}, " + caption_of(rec)
-        layout = self.layout_now()
+        layout = layout_now(self.env)
         frames = [dataclasses.replace(f, layout=layout) for f in move_frames(before, rec, FRAMES_PER_MOVE if self.animated else 1, caption)]
         if self.animated:
             pause = self.pace / len(frames) if rec.path else self.pace / 2
@@ -482,7 +367,7 @@ class TrainingSession(Commanded):
             with self._cond:
                 while not (self._closing or self._commands or self._demand()):
                     self._cond.wait()
-                saves = [c for c in self._commands if isinstance(c, (_Save, _Ask))]  # these keep the episode
+                saves = [c for c in self._commands if isinstance(c, KEEPS_THE_EPISODE)]  # these keep the episode
                 for c in saves:
                     self._commands.remove(c)
                 abort = self._closing or bool(self._commands)
@@ -490,7 +375,7 @@ class TrainingSession(Commanded):
             for cmd in saves:  # before any abort: the boundary table is still at hand
                 self._execute(cmd)
             if abort:
-                raise _Aborted
+                raise Aborted
             if go and not saves:
                 return
 
@@ -502,7 +387,7 @@ class TrainingSession(Commanded):
         assert self.publisher is not None
         state = self.env.state  # on the worker, between this step and the next: the state after ``rec``
         if state.terminal:
-            code, title = self._start_of(self.layout_now()), "start (episode over)"
+            code, title = start_of(self.env, layout_now(self.env)), "start (episode over)"
         else:
             code, title = self.env.encode(state), f"after step {rec.index}"
         self.publisher.frame(self._frame(frame, code, title, rec.action, True))
@@ -519,40 +404,6 @@ class TrainingSession(Commanded):
         self._refresh_map(force=rests)
         return self.between_frame(frame, fresh=rests or not full_speed or self.animated)
 
-    # --- measurements (worker only, between episodes) ----------------------------------
-    def _refresh_map(self, force: bool = False) -> None:
-        """The pick-from map, at most every MAP_INTERVAL seconds (and at once after a switch)."""
-        now = time.perf_counter()
-        if force or self._picks is None or now - self._picks_at >= MAP_INTERVAL:
-            self._picks = pick_map(self.run_)
-            self._picks_at = now
-
-    def _sample_distance(self, episode: int, now: bool = False) -> None:
-        """Every DISTANCE_EVERY episodes (``now``: at once, e.g. when Q* has just become ready)."""
-        if self.qstar is None or not self.qstar.ready or (episode % DISTANCE_EVERY and not now):
-            return
-        if self._distances and self._distances[-1][0] == episode:
-            return  # measured already
-        from uarm_tui.learn.qstar import distance
-
-        self._distances.append((episode, distance(self.run_.values, self.env, self.learn.discount, self.qstar.qstar)))
-
-    def measure_distance(self, answer: Callable[[tuple[tuple[int, float], ...]], None]) -> None:
-        """Measure the distance to Q* at the next safe point, whatever the episode count
-        (Q* just became ready: a paused run charts it without training on);
-        ``answer`` gets every sample so far, on the worker."""
-
-        def measure(run: TrainingRun) -> tuple[tuple[int, float], ...]:
-            self._sample_distance(run.progress.episodes, now=True)
-            return tuple(self._distances)
-
-        self.ask(measure, answer)
-
-    def qstar_note(self) -> str:
-        if self.qstar is None:
-            return "distance to Q* not measured here"
-        return "" if self.qstar.ready else self.qstar.note
-
     def between_frame(self, frame: SceneFrame, fresh: bool = True) -> LiveFrame:
         """The frame between episodes (the start state the next one faces). Only
         from the worker, or before it started: it reads the table. ``fresh`` False:
@@ -560,19 +411,13 @@ class TrainingSession(Commanded):
         if frame.layout is None:
             return self._frame(frame, self.env.start_obs, "next episode's start", None, False, fresh)
         k = frame.layout["index"]  # random layouts: the next one is drawn at reset, so the last episode's
-        return self._frame(frame, self._start_of(frame.layout), f"layout {k}'s start", None, False, fresh)
-
-    def _start_of(self, layout: dict[str, Any] | None) -> int:
-        """The start state code of ``layout`` (the scene's start when there is one
-        layout); the values are read at ``env.observe`` of it."""
-        return self.env.start_obs if layout is None else self.env.layout_start_obs(layout["index"])
+        return self._frame(frame, start_of(self.env, frame.layout), f"layout {k}'s start", None, False, fresh)
 
     def _frame(self, scene: SceneFrame, code: int, title: str, chosen: int | None, in_episode: bool, fresh: bool = True) -> LiveFrame:
         """``code`` is a state code; the heatmap reads the values at ``env.observe(code)``."""
         p = self.progress
         eps = self.run_.next_epsilon()  # the running (or next) episode's
         values = self.run_.values
-        env = self.env
         heat, q_obs = self._heat_of(code, title, fresh)
         return LiveFrame(
             scene, heat, len(values), q_obs, chosen, dataclasses.replace(p), eps, in_episode,
@@ -589,6 +434,3 @@ class TrainingSession(Commanded):
             self._heat_at = now
         return self._heat
 
-
-def _episode_caption(s: EpisodeSummary) -> str:
-    return f"episode {count(s.episode)}: {Outcome.of(s.success, s.truncated)}, reward {signed(s.reward)} in {plural(s.actions, 'action')}"

@@ -1,63 +1,47 @@
 """The training screen: controls, live metrics and charts, the scene, the Q-table heatmap.
 
-Training runs in a thread worker (:class:`~uarm_tui.ui.models.session.TrainingSession`)
-that posts messages here; so do the other workers (loading a table, reading its
-history, Q*): every one is ``@work`` and reports with a message of
-``uarm_tui.ui.messages``, handled by ``@on``. Handlers only store what arrived; a
-timer redraws the charts, metrics and heatmap at most ``UI_HZ`` times a second,
-so however fast episodes finish, the event loop stays free for keys.
+Its parts: ``training_panels`` (drawing), ``training_tables``, ``training_learners``, ``training_qstar`` (docs/dashboard.md).
 """
 
 from __future__ import annotations
 
-import dataclasses
 from pathlib import Path
 
-from textual import on, work
+from textual import events, on, work
 from textual.app import ComposeResult
 from textual.binding import Binding
-from textual import events
 from textual.containers import Grid
-from textual.screen import Screen
 from textual.widgets import Footer, Static
 from textual.worker import Worker, WorkerState
 
-from uarm_tui.errors import UarmError
-from uarm_tui.learn.config import agents_for
 from uarm_tui.learn.run_state import RunState
 from uarm_tui.sim.factory import PickPlaceEnv
+from uarm_tui.ui.messages import HistoryRead, ScreenPublisher, SessionFailed, TableReplaced, TrainingStopped
 from uarm_tui.ui.models.context import DashboardContext
-from uarm_tui.ui.models.heatmap_model import ACTIONS, POSITIONS, HeatmapData
+from uarm_tui.ui.models.heatmap_model import ACTIONS, POSITIONS
 from uarm_tui.ui.models.history import EpisodeHistory
-from uarm_tui.ui.messages import (
-    DistanceMeasured, EpisodesFinished, FrameReady, HistoryRead, LoadFailed, QStarReady, ScreenPublisher,
-    SessionFailed, TableLoaded, TableReplaced, TableSaved, TrainingStopped,
-)
-from uarm_tui.numbers import count, seconds
+from uarm_tui.ui.models.live_frame import LiveFrame, ready_frame
 from uarm_tui.ui.models.pace import next_pace
 from uarm_tui.ui.models.past_episodes import read_history
 from uarm_tui.ui.models.rates import RateMeter
-from uarm_tui.ui.screens.dialogs import CANCEL, HELP, SAVE, Choice, ConfirmDiscard, FilePicker, LearnerPicker, RacePicker
+from uarm_tui.ui.models.session import TrainingSession
+from uarm_tui.ui.screens.dialogs import HELP
 from uarm_tui.ui.screens.pages import Page, Pages
 from uarm_tui.ui.screens.sizing import adapt
-from uarm_tui.ui.models.session import DISTANCE_EVERY, LiveFrame, TrainingSession
-from uarm_tui.ui.models.table_files import describe_table, list_tables
+from uarm_tui.ui.screens.training_learners import TrainingLearners
+from uarm_tui.ui.screens.training_panels import CHART_WINDOW, LOADING_HISTORY, ROLLING, UI_HZ, TrainingPanels
+from uarm_tui.ui.screens.training_qstar import TrainingQStar
+from uarm_tui.ui.screens.training_tables import NEW_TABLE, TrainingTables
 from uarm_tui.ui.widgets.chart import EpisodeChart
-from uarm_tui.ui.widgets.heatmap import Heatmap, show_line
+from uarm_tui.ui.widgets.heatmap import Heatmap
 from uarm_tui.ui.widgets.keybar import KeyBar
-from uarm_tui.ui.widgets.metrics import MetricsPanel, MetricsState
+from uarm_tui.ui.widgets.metrics import MetricsPanel
 from uarm_tui.ui.widgets.panel import Panel
 from uarm_tui.ui.widgets.pickmap import PickMapView
 from uarm_tui.ui.widgets.scene_view import SceneView
 from uarm_tui.ui.widgets.strip import EpisodeStrip
 
-UI_HZ = 10  # metrics and the scene, at most
 PANELS = ("scene-panel", "metrics-panel", "heat-panel", "charts-panel")
-HEAVY_EVERY = 3  # charts and heatmap every 3rd tick while training at full speed
-CHART_WINDOW = 500  # episodes kept for the charts (bounded memory)
-ROLLING = 100  # episodes in the rolling success rate
-NEW_TABLE = "new"  # the table's name until it is saved
-LOADING_HISTORY = "loading history..."  # while an opened table's episode CSV is read
 SCENE_ROWS = 16  # the scene row at least: a drawing, its status and its legend
 # small terminals: one page of panels at a time (tab turns the page)
 TRAINING_PAGES = (
@@ -68,7 +52,9 @@ TRAINING_PAGES = (
 PANEL_TITLES = {"scene-panel": "Scene (2D plus height)", "metrics-panel": "Learning", "charts-panel": f"Last {CHART_WINDOW} episodes"}
 
 
-class TrainingScreen(Screen):
+class TrainingScreen(TrainingPanels, TrainingTables, TrainingLearners, TrainingQStar):
+    """Training, driven by keys; its workers report by messages, handled by ``@on``."""
+
     BINDINGS = [
         Binding("space", "toggle", "run", tooltip="start or pause training"),
         Binding("e", "episode", "episode", tooltip="run one episode"),
@@ -105,7 +91,7 @@ class TrainingScreen(Screen):
         self.history = EpisodeHistory(CHART_WINDOW, ROLLING)
         self.rates = RateMeter()
         # built here, before the worker starts (later frames come from the worker)
-        self.frame: LiveFrame = self.session.between_frame(self.session.ready_frame("ready"))
+        self.frame: LiveFrame = self.session.between_frame(ready_frame(self.env, "ready"))
         self.view = ACTIONS
         self.show_map = False  # the heat panel shows the pick-from map instead of the heatmap
         self.table_name = loaded.path.name if loaded else NEW_TABLE
@@ -179,61 +165,7 @@ class TrainingScreen(Screen):
         """The training session's loop, until it is closed; it reports by messages."""
         self.session.run(ScreenPublisher(self))
 
-    def _watch_qstar(self) -> None:
-        """Chart the distance to Q* as soon as it is known (now, if it is already)."""
-        watch = self.session.qstar
-        if watch is None:
-            return
-        if watch.ready:
-            self._qstar_ready()
-        elif watch.attempted:
-            self._compute_qstar(watch)
-
-    @work(thread=True, group="qstar")
-    def _compute_qstar(self, watch) -> None:
-        watch.compute()
-        self.post_message(QStarReady())
-
-    @on(QStarReady)
-    def _qstar_ready(self, message: QStarReady | None = None) -> None:
-        """Measure at once, so a paused run (or one that stopped meanwhile) charts it too."""
-        self.session.measure_distance(lambda distances: self.post_message(DistanceMeasured(distances)))
-        self._charts_dirty = True
-
-    @on(DistanceMeasured)
-    def _distance_measured(self, message: DistanceMeasured) -> None:
-        if len(message.distances) > len(self.frame.distances) or not self.frame.distances:
-            self.frame = dataclasses.replace(self.frame, distances=message.distances, qstar_note=self.session.qstar_note())
-        self._charts_dirty = True
-        self._redraw(force=True)
-
     # --- messages from the training worker -----------------------------------------------
-    @on(EpisodesFinished)
-    def _episodes_finished(self, message: EpisodesFinished) -> None:
-        self.history.extend(message.batch)
-        self.rates.add(self.history.count, self.history.steps)
-        self._charts_dirty = True
-        self._heat_dirty = True
-
-    @on(FrameReady)
-    def _frame_ready(self, message: FrameReady) -> None:
-        self.frame = message.frame
-        self._heat_dirty = True
-        if self._full_speed():
-            self._scene_dirty = True  # drawn by the next tick
-        else:
-            self.query_one(SceneView).show(message.frame.scene)  # animation and steps: at once
-            if message.frame.in_episode or not self.session.running:
-                self._redraw(force=True)
-
-    @on(TableSaved)
-    def _saved(self, message: TableSaved) -> None:
-        self.table_name = message.path.name
-        self.notify(f"{message.path.name} in {message.path.parent}/", title="table saved")  # the name first: it fits
-        then, self._after_save = self._after_save, None
-        if then is not None:
-            then()
-        self._update_metrics()
 
     @on(SessionFailed)
     def _failed(self, message: SessionFailed) -> None:
@@ -269,87 +201,7 @@ class TrainingScreen(Screen):
             if self.quitting:
                 self.app.exit()
 
-    @on(Heatmap.CursorMoved)
-    def _cursor_moved(self, message: Heatmap.CursorMoved) -> None:
-        self.query_one("#cursor", Static).update(message.heatmap.cursor_text())
-
     # --- drawing -------------------------------------------------------------------------
-    def _full_speed(self) -> bool:
-        return self.session.running and not self.session.animated
-
-    def _redraw(self, force: bool = False) -> None:
-        """Redraw what changed; while training at full speed, the costly panels only
-        every ``HEAVY_EVERY`` ticks, which leaves the worker most of the CPU."""
-        self._ticks += 1
-        heavy = force or not self._full_speed() or self._ticks % HEAVY_EVERY == 0
-        if self._scene_dirty and self.frame is not None:
-            self._scene_dirty = False
-            self.query_one(SceneView).show(self.frame.scene)
-        if self._charts_dirty and heavy:
-            self._charts_dirty = False
-            h = self.history
-            empty = f"({LOADING_HISTORY})" if self.loading_history else None
-            self.query_one("#reward-chart", EpisodeChart).show(h.episodes, h.rewards, empty)
-            self.query_one("#actions-chart", EpisodeChart).show(h.episodes, h.actions, empty)
-            self.query_one("#success-chart", EpisodeChart).show(h.episodes, h.success_rate, empty)
-            self._update_distance()
-            self.query_one(EpisodeStrip).show(h.outcomes)
-            self._update_metrics()
-        elif self.session.running or force:  # forced: a new frame's counts, even with the charts drawn already
-            self._update_metrics()
-        if self._heat_dirty and heavy:
-            self._heat_dirty = False
-            self._update_heatmap()
-
-    def _update_metrics(self) -> None:
-        s = self.session
-        p = self.frame.progress
-        running = s.running
-        mode = "running" if running else "paused"
-        pace = f"animated, {seconds(s.pace)} per move" if s.animated else "full speed"
-        self.query_one(MetricsPanel).show(
-            MetricsState(
-                progress=p,
-                epsilon=s.learn.epsilon_for(p.episodes + 1),
-                max_episodes=s.learn.max_episodes,
-                table_rows=self.frame.table_rows,
-                mode=mode,
-                pace=pace,
-                rates=self.rates.rates() if running else None,
-                table_name=self.table_name,
-                unsaved=s.unsaved,
-                stop_note=self.note,
-                actors=self.frame.actors,
-            ),
-            self.history,
-        )
-
-    def _update_distance(self) -> None:
-        f = self.frame
-        first = self.history.episodes[0] if self.history.count else 0
-        shown = [(k, d) for k, d in f.distances if k >= first]  # the charts' window
-        empty = f.qstar_note or f"(Q* is ready: measured now, then every {DISTANCE_EVERY} episodes)"
-        if len(shown) == 1:  # a chart of one point reads as nothing: say what it is
-            (k, d), = shown
-            empty = f"{d:.2f} at ep {count(k)}, the one measurement so far (Q* was ready then; then every {DISTANCE_EVERY} episodes of training)"
-            shown = []
-        self.query_one("#distance-chart", EpisodeChart).show([k for k, _ in shown], [d for _, d in shown], empty)
-
-    def heatmap_data(self) -> HeatmapData:
-        """What the heatmap shows now (tests read it too): the view chosen, of the
-        newest frame's table snapshot."""
-        return self.frame.heat.of(self.view)
-
-    def _update_heatmap(self) -> None:
-        if self.show_map:
-            self.pages.title("heat-panel", "Pick-from map")
-            self.query_one(PickMapView).show(self.frame.picks)
-            return
-        heat = self.query_one(Heatmap)
-        data = self.heatmap_data()
-        self.pages.title("heat-panel", data.title)
-        heat.show(data)
-        show_line(self.query_one("#cursor", Static), heat.cursor_text())
 
     # --- actions -------------------------------------------------------------------------
     def action_toggle(self) -> None:
@@ -417,170 +269,6 @@ class TrainingScreen(Screen):
         self.query_one(PickMapView).display = self.show_map
         self.pages.show("heat")
         self._update_heatmap()
-
-    def action_learner(self) -> None:
-        """Pick a learner; a new one starts from an empty table (after asking about unsaved
-        learning). One that reads another view of the scene (dqn on the default scene)
-        opens a dashboard on that view, as ``uarm-tui --agent dqn`` does."""
-        current = self.session.learner_name
-
-        def chosen(name: str | None) -> None:
-            if name is None or name == current:
-                return
-            from uarm_tui.learn.actors.actor import check_actors
-
-            try:
-                check_actors(name, self.session.learn)  # with actors: a learner they can play for
-                scene = self.ctx.scene_for(name)
-                if scene is not self.ctx.scene:
-                    from uarm_tui.sim.factory import check_scene
-
-                    check_scene(scene)
-            except (UarmError, ValueError) as exc:
-                self.notify(str(exc), title=f"cannot switch to {name}", severity="error", timeout=10)
-                return
-
-            def switch() -> None:
-                self.session.pause()
-                self.table_name = NEW_TABLE
-                self._incoming_history = None
-                if scene is not self.ctx.scene:
-                    self._open_scene(dataclasses.replace(
-                        self.ctx, scene=scene, learn=self.session.learn, seed=self.session.seed, agent=name, loaded=None, model=None,
-                    ))
-                    return
-                self.session.replace(f"learner {name}: an empty table", RunState(self.session.learn, self.session.seed, name))
-
-            self._after_confirm(f"The table has unsaved learning. Switch to {name} (an empty table)?", switch, "Switch anyway")
-
-        learners = self.ctx.learners()
-        views = {name: f"reads the {self.ctx.scene_for(name).observation} view" for name in learners if self.ctx.scene_for(name) is not self.ctx.scene}
-        self.app.push_screen(LearnerPicker(current, learners, views), chosen)
-
-    def action_race(self) -> None:
-        from uarm_tui.ui.screens.preparing import PreparingScreen
-        from uarm_tui.ui.screens.race import RaceScreen
-
-        def chosen(names: list[str] | None) -> None:
-            if not names:
-                return
-            config, seed = self.session.learn, self.session.seed
-
-            def race(ctx: DashboardContext) -> RaceScreen:  # its own model, built by the preparing screen's worker
-                return RaceScreen(self.ctx, config, seed, tuple(names), model=ctx.model)
-
-            self.app.push_screen(PreparingScreen(dataclasses.replace(self.ctx, model=None), race, "cannot race"))
-
-        self.session.pause()
-        self._update_metrics()
-        self.app.push_screen(RacePicker(agents_for(self.ctx.scene.features)), chosen)
-
-    def action_save(self) -> None:
-        self.session.save(self.ctx.table_dir)
-
-    def _after_confirm(self, question: str, then, discard_label: str = "Discard") -> None:
-        """Run ``then()`` now, or after asking when the table has unsaved learning."""
-        if not self.session.unsaved:
-            then()
-            return
-
-        def answered(choice: str | None) -> None:
-            if choice in (None, CANCEL):
-                return
-            if choice == SAVE:
-                self._after_save = then  # only once the save succeeded
-                self.action_save()
-            else:
-                then()
-
-        self.app.push_screen(ConfirmDiscard(question, discard_label), answered)
-
-    def action_reset(self) -> None:
-        def reset() -> None:
-            self.session.pause()
-            self.table_name = NEW_TABLE
-            self._incoming_history = None
-            self.session.replace("reset to an empty table")
-
-        self._after_confirm("The table has unsaved learning. Reset to an empty table?", reset, "Reset anyway")
-
-    def action_load(self) -> None:
-        self._after_confirm("The table has unsaved learning. Load another table?", self._pick_table, "Load anyway")
-
-    def _pick_table(self) -> None:
-        """The list is read now, after any "Save first", so the table just saved is in it.
-        Every table is listed with its scene's name; one of another scene opens with
-        its own scene (after asking)."""
-        listed = {e.path: e for e in list_tables(self.ctx.table_dir, self.ctx.scene, self.ctx.config)}
-        entries = [(e.path, e.about if e.same_scene or e.scene is None else f"{e.about} · opens with scene {e.scene_name}") for e in listed.values()]
-
-        def chosen(path: Path | None) -> None:
-            entry = listed.get(path) if path is not None else None
-            if entry is None:
-                return
-            if entry.same_scene or entry.scene is None:  # an unreadable one: load says why
-                self._load_table(entry.path)
-                return
-            question = (
-                f"{entry.path.name} was made for scene {entry.scene_name}, not for this one ({self.ctx.scene_label}). "
-                f"Open it with scene {entry.scene_name}? (The dashboard switches to that scene.)"
-            )
-            self.app.push_screen(
-                Choice(question, f"Open with scene {entry.scene_name} (o)"),
-                lambda yes: yes and self._load_table(entry.path, own_scene=True),
-            )
-
-        self.app.push_screen(
-            FilePicker(f"Load a table from {self.ctx.table_dir}/", entries, f"no tables in {self.ctx.table_dir}/ yet (s saves one)"),
-            chosen,
-        )
-
-    @work(thread=True, exclusive=True, group="load")
-    def _load_table(self, path: Path, own_scene: bool = False) -> None:
-        """Reading and validating a table takes a moment: off the event loop.
-        ``own_scene``: it may be of another scene (it then opens with that scene)."""
-        from uarm_tui.learn.storage import load_table
-
-        try:
-            loaded = load_table(path, None if own_scene else self.ctx.scene)
-        except UarmError as exc:
-            self.post_message(LoadFailed(str(exc)))
-            return
-        if loaded.scene.digest() != self.ctx.scene.digest():
-            self.post_message(TableLoaded(loaded, None, ""))  # the new dashboard reads its history
-            return
-        history, about = read_history(loaded.path, loaded.progress["episodes"], CHART_WINDOW, ROLLING)
-        self.post_message(TableLoaded(loaded, history, about))
-
-    @on(LoadFailed)
-    def _load_failed(self, message: LoadFailed) -> None:
-        self.notify(message.text, title="cannot load", severity="error", timeout=8)
-
-    @on(TableLoaded)
-    def _table_loaded(self, message: TableLoaded) -> None:
-        loaded, history, about = message.loaded, message.history, message.about
-        self.session.pause()
-        if loaded.scene.digest() != self.ctx.scene.digest():
-            self._open_with_its_scene(loaded)
-            return
-        self.table_name = loaded.path.name
-        self._incoming_history = history  # shown when the session reports the switch
-        text = f"loaded {loaded.path} ({describe_table(loaded.manifest)})" + (f"; {about}" if about else "")
-        self.session.replace(text, RunState.resume(loaded), source=loaded.path)
-
-    def _open_with_its_scene(self, loaded) -> None:
-        """A dashboard on the table's own scene, whose view the table fixes."""
-        self._open_scene(dataclasses.replace(
-            self.ctx, scene=loaded.scene, learn=loaded.learn, seed=loaded.seed, agent=loaded.agent,
-            loaded=loaded, model=None, config=None, view_chosen=True,
-        ))
-
-    def _open_scene(self, ctx: DashboardContext) -> None:
-        """A dashboard on ``ctx`` (another scene, or this one in another view), its model built first; this one closed."""
-        from uarm_tui.ui.screens.preparing import PreparingScreen
-
-        self.session.close()
-        self.app.switch_screen(PreparingScreen(ctx, TrainingScreen))
 
     @work(thread=True, group="history")
     def _read_history(self, path: Path, episodes: int, replacements: int) -> None:
