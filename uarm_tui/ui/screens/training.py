@@ -18,7 +18,7 @@ from uarm_tui.learn.run_state import RunState
 from uarm_tui.sim.factory import PickPlaceEnv
 from uarm_tui.ui.messages import HistoryRead, ScreenPublisher, SessionFailed, TableReplaced, TrainingStopped
 from uarm_tui.ui.models.context import DashboardContext
-from uarm_tui.ui.models.heatmap_model import ACTIONS, POSITIONS
+from uarm_tui.ui.models.heatmap_model import ACTIONS
 from uarm_tui.ui.models.history import EpisodeHistory
 from uarm_tui.ui.models.live_frame import LiveFrame, ready_frame
 from uarm_tui.ui.models.pace import next_pace
@@ -41,7 +41,6 @@ from uarm_tui.ui.widgets.pickmap import PickMapView
 from uarm_tui.ui.widgets.scene_view import SceneView
 from uarm_tui.ui.widgets.strip import EpisodeStrip
 
-PANELS = ("scene-panel", "metrics-panel", "heat-panel", "charts-panel")
 SCENE_ROWS = 16  # the scene row at least: a drawing, its status and its legend
 # small terminals: one page of panels at a time (tab turns the page)
 TRAINING_PAGES = (
@@ -201,8 +200,6 @@ class TrainingScreen(TrainingPanels, TrainingTables, TrainingLearners, TrainingQ
             if self.quitting:
                 self.app.exit()
 
-    # --- drawing -------------------------------------------------------------------------
-
     # --- actions -------------------------------------------------------------------------
     def action_toggle(self) -> None:
         if self.session.toggle():
@@ -241,34 +238,6 @@ class TrainingScreen(TrainingPanels, TrainingTables, TrainingLearners, TrainingQ
     def action_pace(self, direction: int) -> None:
         self.session.set_pace(next_pace(self.session.pace, direction))
         self._update_metrics()
-
-    def action_zoom(self) -> None:
-        """Maximise the panels in turn, then back to all four."""
-        current = self.maximized.id if self.maximized is not None else None
-        nxt = PANELS[0] if current not in PANELS else (PANELS[PANELS.index(current) + 1] if current != PANELS[-1] else None)
-        if nxt is None:
-            self.minimize()
-        else:
-            self.pages.show_panel(nxt)
-            self.maximize(self.query_one(f"#{nxt}"), container=False)
-        self._redraw(force=True)
-
-    def action_view(self) -> None:
-        self.view = POSITIONS if self.view == ACTIONS else ACTIONS
-        self.pages.show("heat")
-        self._update_heatmap()
-
-    def action_page(self) -> None:
-        self.pages.turn()
-
-    def action_pickmap(self) -> None:
-        """The heat panel: the Q-table heatmap, or the pick-from map."""
-        self.show_map = not self.show_map
-        self.query_one(Heatmap).display = not self.show_map
-        self.query_one("#cursor").display = not self.show_map
-        self.query_one(PickMapView).display = self.show_map
-        self.pages.show("heat")
-        self._update_heatmap()
 
     @work(thread=True, group="history")
     def _read_history(self, path: Path, episodes: int, replacements: int) -> None:

@@ -11,7 +11,7 @@ from textual.widgets import Static
 
 from uarm_tui.numbers import count, seconds
 from uarm_tui.ui.messages import EpisodesFinished, FrameReady
-from uarm_tui.ui.models.heatmap_model import HeatmapData
+from uarm_tui.ui.models.heatmap_model import ACTIONS, POSITIONS, HeatmapData
 from uarm_tui.ui.models.session_measures import DISTANCE_EVERY
 from uarm_tui.ui.widgets.chart import EpisodeChart
 from uarm_tui.ui.widgets.heatmap import Heatmap, show_line
@@ -32,6 +32,7 @@ HEAVY_EVERY = 3  # charts and heatmap every 3rd tick while training at full spee
 CHART_WINDOW = 500  # episodes kept for the charts (bounded memory)
 ROLLING = 100  # episodes in the rolling success rate
 LOADING_HISTORY = "loading history..."  # while an opened table's episode CSV is read
+PANELS = ("scene-panel", "metrics-panel", "heat-panel", "charts-panel")
 
 
 class TrainingPanels(Screen):
@@ -150,3 +151,32 @@ class TrainingPanels(Screen):
         self.pages.title("heat-panel", data.title)
         heat.show(data)
         show_line(self.query_one("#cursor", Static), heat.cursor_text())
+
+    # --- which panels show ---------------------------------------------------------------
+    def action_zoom(self) -> None:
+        """Maximise the panels in turn, then back to all four."""
+        current = self.maximized.id if self.maximized is not None else None
+        nxt = PANELS[0] if current not in PANELS else (PANELS[PANELS.index(current) + 1] if current != PANELS[-1] else None)
+        if nxt is None:
+            self.minimize()
+        else:
+            self.pages.show_panel(nxt)
+            self.maximize(self.query_one(f"#{nxt}"), container=False)
+        self._redraw(force=True)
+
+    def action_view(self) -> None:
+        self.view = POSITIONS if self.view == ACTIONS else ACTIONS
+        self.pages.show("heat")
+        self._update_heatmap()
+
+    def action_page(self) -> None:
+        self.pages.turn()
+
+    def action_pickmap(self) -> None:
+        """The heat panel: the Q-table heatmap, or the pick-from map."""
+        self.show_map = not self.show_map
+        self.query_one(Heatmap).display = not self.show_map
+        self.query_one("#cursor").display = not self.show_map
+        self.query_one(PickMapView).display = self.show_map
+        self.pages.show("heat")
+        self._update_heatmap()
