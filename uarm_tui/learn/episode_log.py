@@ -1,20 +1,5 @@
-"""What a training run leaves besides its table: the episode CSV and the run log.
-
-Both are *streamed* while the run goes, to a temporary file next to the final
-one (``.NAME.tmp-XXXX``, :class:`uarm_tui.atomic.StreamingFile`), and moved into
-place with ``os.replace`` only when the table is saved: CSV, log, then table,
-in one short step. So the CSV is never held in memory, an interrupted or
-failed run never leaves half a file under the real name, and the committed CSV
-and log describe the committed table; a crash inside that step can only leave
-a CSV *ahead* of its table, which a resume trims. The table's manifest holds
-the CSV's digest, so a resume also checks that the rows it copies are the
-ones the table was trained with. On resume, the previous run's rows (up to the
-table's episode count) and log are copied first, so the new files continue the
-old ones.
-
-The log is the report's ``log.txt``: a readable account of the run at INFO,
-plus every Q update at DEBUG (off by default: the report's log grew to
-megabytes).
+"""What a training run leaves besides its table: the episode CSV and the run log,
+streamed while it runs and committed with the table (docs/architecture.md, "A run's files").
 """
 
 from __future__ import annotations

@@ -1,18 +1,5 @@
-"""Where a training run's files go, and committing them together.
-
-A run writes ``NAME.npz`` (the table), ``NAME.episodes.csv`` and ``NAME.log``.
-They are checked before any training (a directory, a device, a dangling link
-is refused; an existing file needs ``--force``, or, when the name was not
-chosen by the user, the next free name ``NAME-2``, ``NAME-3``, ... is taken),
-streamed to temporary files while training, and committed at the end: every
-file complete and fsynced first, then three renames (CSV, log, table), so a
-crash can only leave a CSV ahead of its table, which a resume trims.
-
-The name is locked (``.NAME.lock``, :mod:`uarm_tui.locks`) from the moment it is
-chosen, before its files are looked at, until the run is over: a second run of
-that name is refused (or, with a default name, moves on), and a dashboard save
-passes it by. So the temporary files of a name whose lock one holds are truly
-leftovers of a dead run, never a live run's streams.
+"""Where a training run's files go, and committing them together, under a locked name
+(docs/architecture.md, "A run's files").
 """
 
 from __future__ import annotations

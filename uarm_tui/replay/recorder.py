@@ -1,18 +1,5 @@
-"""Choosing which training episodes become replays, and saving them under telling names.
-
-Keeping step records costs time, so a training run keeps them only for the
-episodes that may be saved: every episode until the first success has been
-seen (any of them may be it), and every ``every``-th episode. The greedy test
-episodes (first optimal, final test) are replayed separately, with
-``TrainingRun.test_episode(record=True)``.
-
-File names say what they hold: ``seed0-ep01366-first-success.jsonl`` (with the
-agent first when it is not Q-learning: ``random-seed0-ep00012-every.jsonl``); a
-recorder given the run's ``name`` (``train`` gives it its output stem: ``fine-seed0``,
-``transfer``) starts them with it instead: ``transfer-ep01366-first-success.jsonl``. An
-existing replay is never replaced: a second run into the same directory gets
-``seed0-ep01366-first-success-2.jsonl`` (then ``-3``, ...). A path chosen by the
-user (``test --record PATH``) that already exists is refused instead.
+"""Choosing which training episodes become replays, and saving them under telling names
+(docs/architecture.md, "A run's files").
 """
 
 from __future__ import annotations

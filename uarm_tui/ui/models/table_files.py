@@ -1,12 +1,5 @@
-"""The dashboard's table files: listing them, and saving under a name no other table has.
-
-A dashboard save never replaces an existing file: the table, its episode CSV
-and its log are written completely under temporary names (``.NAME.npz.tmp-XXXX``,
-skipped by every listing), then hard-linked to the first free ``NAME``,
-``NAME-2``, ... (see :class:`~uarm_tui.learn.session_history.SessionHistory`);
-a link fails if the name was taken meanwhile, even by another process. While
-it saves it holds the name's lock, as ``train`` does for its whole run, so a
-name a run is writing is passed by (``learn.outputs.lock_name``).
+"""The dashboard's table files: listing them, and saving under a name no other table has
+(docs/architecture.md, "A run's files").
 """
 
 from __future__ import annotations
