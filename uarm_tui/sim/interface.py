@@ -166,6 +166,10 @@ class Scene(Protocol):
     """What users read from ``env.scene`` (a ``sim.config.SceneConfig``)."""
 
     max_actions: int
+    bin_sight: int  # lattice steps within which the egocentric view sees the bin before the grasp (0: always)
+
+    @property
+    def features(self) -> bool: ...  # the observation is the feature vector (sim/features.py)
 
     def digest(self) -> str: ...
 
@@ -214,6 +218,10 @@ class LearningEnv(Protocol):
     # the integer that records (replays, step records) keep for an observation: the
     # observation itself when it is one, else the state code whose feature vector it is
     def obs_index(self, obs: Any) -> int: ...
+
+    # what the gripper sees in the state an observation names: the egocentric view's
+    # digits (with the scene's bin_sight), whatever the observation (exploration keys)
+    def seen_from_gripper(self, obs: Any) -> tuple[int, ...]: ...
 
 
 class PlanningEnv(LearningEnv, Protocol):
