@@ -89,7 +89,7 @@ def sb3(scene, learn, config: str, seed: int, budget: int) -> dict:
     from sb3_anchor import greedy_episode, sb3_first_optimal
 
     from uarm_tui.learn.solver import solve_layouts
-    from uarm_tui.learn.trainer import LAYOUT_CHECK_EVERY
+    from uarm_tui.learn.stopping import LAYOUT_CHECK_EVERY
     from uarm_tui.sim.factory import make_env
 
     env = make_env(scene)

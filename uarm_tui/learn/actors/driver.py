@@ -19,12 +19,12 @@ from uarm_tui.learn.run_state import Progress
 
 
 class LearnerSide(Protocol):
-    """What the driver reads of the trainer that owns it (a Protocol: the trainer imports the driver)."""
+    """What the driver reads of the run that owns it (a Protocol: the run imports the driver)."""
 
     env: Any
     learn: LearnConfig
     seed: int
-    agent: Learner
+    learner: Learner
     progress: Progress
     layouts: int
 
@@ -72,7 +72,7 @@ class ActorStats:
 
 
 class ActorDriver:
-    """Owned by a :class:`~uarm_tui.learn.trainer.Trainer` whose ``learn.actors`` > 1.
+    """Owned by a :class:`~uarm_tui.learn.run.TrainingRun` whose ``learn.actors`` > 1.
     Actors start on first need and stop with :meth:`close`."""
 
     def __init__(self, trainer: LearnerSide, pool_factory: Callable[..., Any] | None = None) -> None:
@@ -91,12 +91,12 @@ class ActorDriver:
         self.record_all = False
         self.stats = ActorStats(self.n, per_actor=[0] * self.n)
         # a publication carries what changed (a table's rows), so the changed rows are tracked; else everything
-        self._tabular = trainer.agent.values.publishes_changes
+        self._tabular = trainer.learner.values.publishes_changes
         # what each copy lacks: one copy in rounds (every actor holds the same), one per actor in async
         channels = self.n if self.asynchronous else 1
         self._changed: list[set[Any]] = [set() for _ in range(channels)] if self._tabular else []
         self._outbox: list[list[Any]] = [[] for _ in range(channels)]  # simulated transitions the copy lacks
-        self._shares_tried = trainer.agent.marks_tried  # a function learner's optimism for untried pairs
+        self._shares_tried = trainer.learner.marks_tried  # a function learner's optimism for untried pairs
         self._tried_out: list[list[Any]] = [[] for _ in range(channels)]  # (actor, pairs) the copy lacks
         self._mirror: Any = None  # rounds: the values as last published
         self._assigned = trainer.progress.episodes  # the last episode number handed out
@@ -105,8 +105,8 @@ class ActorDriver:
         self._hook: Any = None
         self._inner_hook: Any = None
         # a learner that updates only the rows of the steps it learns from: those are the changed rows
-        self._rows_are_steps = trainer.agent.table_is_everything
-        self._settles = trainer.agent.settles_when_acted  # does acted() do anything?
+        self._rows_are_steps = trainer.learner.table_is_everything
+        self._settles = trainer.learner.settles_when_acted  # does acted() do anything?
 
     # --- what the trainer calls ------------------------------------------------------
     @property
@@ -144,7 +144,7 @@ class ActorDriver:
     def _watch_updates(self) -> None:
         """Note which rows the learner changes (what the next publication sends),
         keeping any other hook (the debug log) in the chain."""
-        agent = self.trainer.agent
+        agent = self.trainer.learner
         if not self._tabular or self._rows_are_steps or agent.update_hook is self._hook and self._hook is not None:
             return
         self._inner_hook = agent.update_hook
@@ -166,7 +166,7 @@ class ActorDriver:
         if r.episode != k or numbered:  # async: numbered in the order applied; rng only when not the episode's own
             r = dataclasses.replace(r, episode=k, rng=None if numbered else r.rng)
         self._watch_updates()
-        agent = trainer.agent
+        agent = trainer.learner
         agent.begin_episode()
         agent.take_episode(played.assignment.epsilon, random.Random(played.assignment.seed + ":learner"))
         learn = agent.learn
@@ -208,7 +208,7 @@ class ActorDriver:
         """The next publication for a copy, pickled (once for every actor of a round)."""
         import pickle
 
-        values = self.trainer.agent.values
+        values = self.trainer.learner.values
         if self._tabular:
             changed = self._changed[channel]
             payload = values.published(changed) if changed else None
@@ -223,8 +223,8 @@ class ActorDriver:
 
     def _start_pool(self) -> None:
         t = self.trainer
-        specs = [ActorSpec(t.env.scene, t.learn, t.agent.name, t.seed, i, self.share_simulated) for i in range(self.n)]
-        values = t.agent.values
+        specs = [ActorSpec(t.env.scene, t.learn, t.learner.name, t.seed, i, self.share_simulated) for i in range(self.n)]
+        values = t.learner.values
         self._mirror = values.copy()
         for c in self._changed:
             c.clear()
@@ -239,7 +239,7 @@ class ActorDriver:
 
     def _full(self) -> Any:
         """What a (re)started actor starts from: the values it would hold now."""
-        source = self.trainer.agent.values if self.asynchronous or self._mirror is None else self._mirror
+        source = self.trainer.learner.values if self.asynchronous or self._mirror is None else self._mirror
         return source.published(None)
 
     def _take(self, batch: Batch) -> None:
