@@ -137,7 +137,7 @@ async def test_the_first_screen_of_dqn_imports_torch_off_the_event_loop(tmp_path
 
     threads = []
     real = function_values.require_torch
-    monkeypatch.setattr(function_values, "require_torch", lambda: (threads.append(threading.current_thread()), real())[1])
+    monkeypatch.setattr(function_values, "require_torch", lambda *a: (threads.append(threading.current_thread()), real(*a))[1])
     app = app_on(tmp_path, FEATURES, "dqn")
     async with app.run_test(size=(80, 24)) as pilot:
         await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen), timeout=60, what="the training screen")
