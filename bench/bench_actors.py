@@ -50,7 +50,8 @@ sys.path.insert(0, str(ROOT / "bench"))
 from bench_common import where  # noqa: E402
 
 from uarm_tui.errors import UarmError  # noqa: E402
-from uarm_tui.learn.config import HOGWILD_AGENTS, LearnConfig, load_learn  # noqa: E402
+from uarm_tui.learn.agents import hogwild_learners  # noqa: E402
+from uarm_tui.learn.config import LearnConfig, load_learn  # noqa: E402
 from uarm_tui.learn.run import TrainingRun  # noqa: E402
 from uarm_tui.learn.run_state import RunState  # noqa: E402
 from uarm_tui.sim.factory import load_scene, make_env  # noqa: E402
@@ -159,7 +160,7 @@ def part(name: str, scene: Any, learn: LearnConfig, agent: str, args: argparse.N
             serial: Measured | None = None
             for variant, overrides in variants_of(args):
                 base = variant.split(" ")[0]
-                if base.startswith("hogwild") and agent not in HOGWILD_AGENTS:
+                if base.startswith("hogwild") and agent not in hogwild_learners():
                     continue  # a learner actor-learners cannot share (docs/training.md)
                 if base == "hogwild-shared-adam" and agent != "dqn":
                     continue  # a table has no optimiser

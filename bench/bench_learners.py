@@ -88,7 +88,10 @@ def main() -> int:
     ap.add_argument("--config", default=None, help="a TOML file: its [scene] and [learn] replace the defaults")
     args = ap.parse_args()
 
-    from uarm_tui.learn.config import AGENTS, load_learn
+    from uarm_tui.learn.agents import learner_names
+    from uarm_tui.learn.config import load_learn
+
+    AGENTS = learner_names()
     from uarm_tui.learn.qstar import QStar
     from uarm_tui.learn.solver import solve
     from uarm_tui.sim.factory import load_scene

@@ -12,8 +12,8 @@ import random
 import pytest
 
 from uarm_tui.errors import UarmError
-from uarm_tui.learn.agents import AGENT_CLASSES, QLearningAgent, RandomAgent, make_agent
-from uarm_tui.learn.config import AGENTS, TABULAR_AGENTS, LearnConfig, learn_from_mapping
+from uarm_tui.learn.agents import LEARNERS, QLearningAgent, RandomAgent, make_agent, tabular_learners
+from uarm_tui.learn.config import LearnConfig, learn_from_mapping
 from uarm_tui.learn.exploration import CountBonus
 from uarm_tui.learn.model import LearnedModel
 from uarm_tui.learn.qtable import QTable
@@ -43,8 +43,7 @@ def agent_with(name: str, rows: dict[int, list[float]], config: LearnConfig = PL
 
 
 def test_every_configured_agent_can_be_made_and_states_its_rule() -> None:
-    assert tuple(AGENT_CLASSES) == AGENTS
-    for name in TABULAR_AGENTS:  # the function learners: test_learn_function_agents.py
+    for name in tabular_learners():  # the function learners: test_learn_function_agents.py
         agent = make_agent(name, QTable(10, 4), LearnConfig())
         assert agent.name == name
         doc = type(agent).__doc__ or ""
@@ -217,10 +216,10 @@ def test_new_settings_are_validated(key: str, value: object) -> None:
 
 def test_bonus_defaults_per_learner() -> None:
     c = LearnConfig()
-    assert c.bonus_for("qlearning") == 0.0 and c.bonus_for("sarsa") == 0.0
-    assert c.bonus_for("dyna-q") > 0 and c.bonus_for("prioritized-sweeping") > 0
-    assert LearnConfig(exploration_bonus=0.0).bonus_for("dyna-q") == 0.0
-    assert LearnConfig(exploration_bonus=3.0).bonus_for("qlearning") == 3.0
+    bonus = {name: c.bonus_for(entry.cls.default_bonus) for name, entry in LEARNERS.items()}
+    assert {n for n, b in bonus.items() if b > 0} == {"dyna-q", "prioritized-sweeping"}  # the planners alone
+    assert LearnConfig(exploration_bonus=0.0).bonus_for(LEARNERS["dyna-q"].cls.default_bonus) == 0.0
+    assert LearnConfig(exploration_bonus=3.0).bonus_for(LEARNERS["qlearning"].cls.default_bonus) == 3.0
 
 
 def test_every_new_setting_has_a_train_flag() -> None:

@@ -17,7 +17,8 @@ from __future__ import annotations
 
 import pytest
 
-from uarm_tui.learn.config import TABULAR_AGENTS, LearnConfig
+from uarm_tui.learn.agents import tabular_learners
+from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.trainer import Trainer
 from uarm_tui.learn.run_state import RunState
 
@@ -43,7 +44,7 @@ def optimum(env):
     return solve(env)
 
 
-@pytest.mark.parametrize("agent", [a for a in TABULAR_AGENTS if a != "random"])
+@pytest.mark.parametrize("agent", [a for a in tabular_learners() if a != "random"])
 def test_learner_converges_to_the_optimum(env, optimum, agent: str) -> None:
     for seed in SEEDS:
         trainer = Trainer(env, RunState(LearnConfig() if agent == "qlearning" else FAST, seed, agent), optimum=optimum)

@@ -126,3 +126,19 @@ def test_a_table_of_every_storage_kind_loads_in_a_process_that_imports_storage_a
         [sys.executable, "-c", script, *map(str, saved.values())], capture_output=True, text=True, check=True
     ).stdout.split()
     assert out == list(saved)
+
+
+@pytest.mark.parametrize("name", list(LEARNERS))
+def test_every_registry_line_names_its_class_by_the_class_s_own_name(name):
+    assert LEARNERS[name].name == name == LEARNERS[name].cls.name
+
+
+def test_the_registry_reads_the_names_without_loading_any_learner():
+    """The CLI's parser and the settings ask for names: that must not import numpy or a learner."""
+    script = (
+        "import sys\nfrom uarm_tui.learn.agents import learner_names, learners_for, default_learner\n"
+        "learner_names(), learners_for(True), default_learner(False)\n"
+        "print(sorted(m for m in sys.modules if m == 'numpy' or m.startswith('uarm_tui.learn.agents.')))"
+    )
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]", out

@@ -132,10 +132,7 @@ class FakeLearner(LearnerBase):
 @pytest.fixture
 def fake(monkeypatch):
     storage = ValuesKind(FAKE_KIND, {"obs": ("<i8", 1), "q": ("<f8", 2)}, _check, _load)
-    monkeypatch.setitem(LEARNERS, FakeLearner.name, LearnerEntry(FakeLearner, storage))  # the one registry line
-    import uarm_tui.commands.train as train_command
-
-    monkeypatch.setattr(train_command, "AGENTS", (*train_command.AGENTS, FakeLearner.name))  # --agent's choices
+    monkeypatch.setitem(LEARNERS, FakeLearner.name, LearnerEntry(FakeLearner.name, FakeLearner, storage))  # the one registry line
     return FakeLearner
 
 

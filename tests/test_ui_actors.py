@@ -141,7 +141,7 @@ def notes(app: UarmApp) -> str:
 
 @run_async
 async def test_watching_moves_and_a_learner_actors_cannot_play_for_are_refused(tmp_path, model):
-    from uarm_tui.learn.config import TABULAR_AGENTS
+    from uarm_tui.learn.agents import tabular_learners
 
     app = make_app(tmp_path, model, ACTORS)
     async with app.run_test(size=SIZE) as pilot:
@@ -156,7 +156,7 @@ async def test_watching_moves_and_a_learner_actors_cannot_play_for_are_refused(t
         await wait_for(pilot, lambda: screen.history.count == 1, what="one episode")
         await pilot.press("n")
         await pilot.pause()
-        await pilot.press(*["down"] * TABULAR_AGENTS.index("dyna-q"), "enter")  # the list starts at qlearning
+        await pilot.press(*["down"] * tabular_learners().index("dyna-q"), "enter")  # the list starts at qlearning
         await pilot.pause()
         assert "cannot switch to dyna-q" in notes(app) and "count-based bonus" in notes(app), notes(app)
         assert screen.session.agent_name == "qlearning" and screen.session.progress.episodes == 1

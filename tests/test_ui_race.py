@@ -96,9 +96,9 @@ async def test_switching_the_learner_asks_then_starts_an_empty_table(tmp_path):
         await train(pilot, 20)
         await pilot.press("n")
         await pilot.pause()
-        from uarm_tui.learn.config import AGENTS
+        from uarm_tui.learn.agents import learner_names
 
-        await pilot.press(*["down"] * AGENTS.index("sarsa"), "enter")  # the list starts at the current one, qlearning
+        await pilot.press(*["down"] * learner_names().index("sarsa"), "enter")  # the list starts at the current one, qlearning
         await pilot.pause()
         assert "unsaved learning" in screen_text(app)
         await pilot.press("d")  # switch anyway
@@ -150,9 +150,9 @@ async def test_the_race_picker_wants_two_to_four_learners(tmp_path):
         await pilot.pause()
         await pilot.press("c")
         await wait_for(pilot, lambda: isinstance(app.screen, RacePicker), what="the picker")
-        from uarm_tui.learn.config import AGENTS
+        from uarm_tui.learn.agents import learner_names
 
-        gap = AGENTS.index("sarsa") - AGENTS.index("qlearning")
+        gap = learner_names().index("sarsa") - learner_names().index("qlearning")
         await pilot.press("space", *["down"] * gap, "space")  # untick qlearning and sarsa: dyna-q alone
         await pilot.press("enter")
         await pilot.pause()
@@ -253,13 +253,13 @@ async def test_the_race_picker_says_ticked_and_unticked_in_marks_not_colour(tmp_
         await pilot.pause()
         await pilot.press("c")
         await wait_for(pilot, lambda: isinstance(app.screen, RacePicker), what="the picker")
-        from uarm_tui.learn.config import FUNCTION_AGENTS, TABULAR_AGENTS
+        from uarm_tui.learn.agents import function_learners, tabular_learners
 
         text = screen_text(app)
-        for name in TABULAR_AGENTS:  # the learners that read the default scene's view, and only those
+        for name in tabular_learners():  # the learners that read the default scene's view, and only those
             mark = "[x]" if name in ("qlearning", "sarsa", "dyna-q") else "[ ]"
             assert f"{mark} {name}" in text, (name, text)
-        assert not any(f"] {name}" in text for name in FUNCTION_AGENTS)
+        assert not any(f"] {name}" in text for name in function_learners())
         assert "▐X▌" not in text and "space: tick [x] / untick [ ]   enter: start   esc: cancel" in text
         await pilot.press("space")  # untick the first, qlearning
         await pilot.pause()

@@ -9,7 +9,8 @@ import sys
 import threading
 from pathlib import Path
 
-from uarm_tui.learn.config import AGENTS, FUNCTION_AGENTS, TABULAR_AGENTS, LearnConfig
+from uarm_tui.learn.agents import function_learners, learner_names, tabular_learners
+from uarm_tui.learn.config import LearnConfig
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.ui.app import UarmApp
 from uarm_tui.ui.models.context import DashboardContext
@@ -60,10 +61,10 @@ async def test_the_learner_picker_offers_every_learner_and_switches_the_view_as_
         first = app.screen
         await pilot.press("n")
         await wait_for(pilot, lambda: isinstance(app.screen, LearnerPicker), what="the picker")
-        assert app.screen.agents == AGENTS
+        assert app.screen.agents == learner_names()
         text = screen_text(app)
-        assert all(name in text for name in AGENTS) and "dqn  (reads the features view)" in text, text
-        await pilot.press(*["down"] * AGENTS.index("linear-q"), "enter")
+        assert all(name in text for name in learner_names()) and "dqn  (reads the features view)" in text, text
+        await pilot.press(*["down"] * learner_names().index("linear-q"), "enter")
         await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen) and app.screen is not first, what="the features dashboard")
         second = app.screen
         assert second.ctx.scene == FEATURES and second.session.agent_name == "linear-q"
@@ -71,7 +72,7 @@ async def test_the_learner_picker_offers_every_learner_and_switches_the_view_as_
         await pilot.press("n")
         await wait_for(pilot, lambda: isinstance(app.screen, LearnerPicker), what="the picker")
         assert "qlearning  (reads the absolute view)" in screen_text(app)
-        await pilot.press(*["up"] * AGENTS.index("linear-q"), "enter")  # from linear-q up to qlearning
+        await pilot.press(*["up"] * learner_names().index("linear-q"), "enter")  # from linear-q up to qlearning
         await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen) and app.screen is not second, what="back to the tables")
         assert app.screen.ctx.scene == SCENE and app.screen.session.agent_name == "qlearning"
         assert "scene default ·" in screen_text(app).splitlines()[0]
@@ -84,7 +85,7 @@ async def test_a_view_set_in_the_file_offers_only_its_learners(tmp_path):
         await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen), what="the training screen")
         await pilot.press("n")
         await wait_for(pilot, lambda: isinstance(app.screen, LearnerPicker), what="the picker")
-        assert app.screen.agents == TABULAR_AGENTS and not any(name in screen_text(app) for name in FUNCTION_AGENTS)
+        assert app.screen.agents == tabular_learners() and not any(name in screen_text(app) for name in function_learners())
 
 
 @run_async

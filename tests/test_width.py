@@ -224,7 +224,7 @@ def test_train_summary_at_80_columns_breaks_a_long_path_after_a_slash(tmp_path):
 def test_every_help_at_80_columns_fits_and_breaks_no_name_at_a_hyphen(tmp_path):
     """argparse's own folding breaks at hyphens (``prioritized-`` / ``sweeping``); ours only at spaces."""
     from uarm_tui.cli import COMMANDS
-    from uarm_tui.learn.config import AGENTS
+    from uarm_tui.learn.agents import learner_names
 
     code = ("import contextlib, io, sys\nfrom uarm_tui.cli import main\n"
             "for c in [[], *[[x] for x in sys.argv[1:]]]:\n"
@@ -235,4 +235,4 @@ def test_every_help_at_80_columns_fits_and_breaks_no_name_at_a_hyphen(tmp_path):
     assert_fits(p.stdout)
     for line in p.stdout.splitlines():
         assert not re.search(r"\w-$", line), line  # a word cut at its hyphen
-    assert "prioritized-sweeping" in p.stdout and all(a in p.stdout for a in AGENTS)
+    assert "prioritized-sweeping" in p.stdout and all(a in p.stdout for a in learner_names())

@@ -271,9 +271,9 @@ def with_learner_view(scene: SceneConfig, agent: str | None, chosen: bool) -> Sc
     ``[scene] observation`` in the file, no table) gets the feature view those
     learners read, so ``train --agent dqn`` works on the default scene; a view
     chosen explicitly is kept (and a learner that cannot read it is refused later)."""
-    from uarm_tui.learn.config import FUNCTION_AGENTS
+    from uarm_tui.learn.agents import function_learners
 
-    if agent in FUNCTION_AGENTS and not chosen and not scene.features:
+    if agent in function_learners() and not chosen and not scene.features:
         return dataclasses.replace(scene, observation="features")
     return scene
 

@@ -29,7 +29,7 @@ FIGURES = ("first_optimal", "rule_episodes", "wall_time")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    from uarm_tui.learn.config import FUNCTION_AGENTS, TABULAR_AGENTS
+    from uarm_tui.learn.agents import function_learners, tabular_learners
 
     p = sub.add_parser(
         "compare",
@@ -41,7 +41,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("--agents", metavar="A,B,...",
                    help=f"comma-separated agents (default: every one that reads the scene's observation: "
-                   f"{', '.join(TABULAR_AGENTS)}, or with observation = \"features\" {', '.join(FUNCTION_AGENTS)})")
+                   f"{', '.join(tabular_learners())}, or with observation = \"features\" {', '.join(function_learners())})")
     p.add_argument("--seeds", default=DEFAULT_SEEDS, metavar="SEEDS", help=f"seeds: a range such as 0-29, or a list 0,3,7 (default {DEFAULT_SEEDS})")
     add_config(p)
     add_episodes(p, "episode budget per run (default: until the stopping rule or max_episodes)")
@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
 
     from uarm_tui.commands.common import build_learn, build_scene, read_config, resolve_episodes
     from uarm_tui.commands.sweep import close_executor, most_actors, print_people_json, start_executor
-    from uarm_tui.learn.config import AGENTS, agents_for
+    from uarm_tui.learn.agents import learner_names, learners_for
     from uarm_tui.sweep.engine import SweepLatch, run_sweep, stdout_to_stderr
     from uarm_tui.sweep.figures import PLOT_INSTALL, have_matplotlib
     from uarm_tui.sweep.plan import parse_agents, parse_seeds, preset, with_outputs
@@ -72,7 +72,7 @@ def run(args: argparse.Namespace) -> int:
 
     file_scene, file_learn = read_config(args.config)
     scene = build_scene(args, file_scene)
-    agents = parse_agents(args.agents, AGENTS, None, name="--agents") if args.agents is not None else agents_for(scene.features)
+    agents = parse_agents(args.agents, learner_names(), None, name="--agents") if args.agents is not None else learners_for(scene.features)
     seeds = parse_seeds(args.seeds, None, name="--seeds")
     learn = build_learn(args, file_learn)
     plan = preset(agents, seeds, scene, learn, resolve_episodes(args))

@@ -48,7 +48,7 @@ def _greedy_episode(table: Path | None) -> Episode:
     path = table if table is not None else default_table()
     loaded = load_table(path)
     env = PickPlaceEnv(loaded.scene)
-    agent = make_agent("qlearning", loaded.values, loaded.learn)
+    agent = make_agent(loaded.agent, loaded.values, loaded.learn)
     r = run_episode(env, agent, 0, 0.0, random.Random(0), learn=False, greedy=True, record=True)
     summary = f"greedy episode: {r.actions} actions, {_outcome(r.success, r.truncated)}, return {r.reward:+g}"
     return Episode(r.steps, loaded.scene.start, loaded.scene, Path(path), summary, bool(r.success))

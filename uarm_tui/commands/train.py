@@ -27,7 +27,7 @@ from uarm_tui.commands.common import (
     number_type,
 )
 from uarm_tui.errors import UarmError
-from uarm_tui.learn.config import AGENTS
+from uarm_tui.learn.agents import DEFAULT_FEATURE_LEARNER, DEFAULT_LEARNER, default_learner, learner_names
 from uarm_tui.paths import REPLAY_DIR, TABLE_DIR
 from uarm_tui.settings import Range
 
@@ -49,7 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_config(p)
     p.add_argument("--table", type=Path, metavar="PATH", help="resume this table: the episode count and epsilon schedule continue")
     add_episodes(p, "episodes to run in this invocation (default: until a stop); raises --max-episodes to fit them")
-    p.add_argument("--agent", choices=AGENTS, metavar="AGENT", help=f"the learner, one of {', '.join(AGENTS)} (default qlearning, dqn with [scene] observation = \"features\", or the resumed table's); random is the report's benchmark")
+    p.add_argument("--agent", choices=learner_names(), metavar="AGENT", help=f"the learner, one of {', '.join(learner_names())} (default {DEFAULT_LEARNER}, {DEFAULT_FEATURE_LEARNER} with [scene] observation = \"features\", or the resumed table's); random is the report's benchmark")
     p.add_argument(
         "--out-dir", type=Path, metavar="DIR",
         help=f"where the table, CSV and log go (default {TABLE_DIR}/, or the folder of the --table it resumes)",
@@ -152,7 +152,6 @@ def resolve(args: argparse.Namespace) -> TrainPlan:
     from uarm_tui.commands.train_output import warn
     from uarm_tui.learn.outputs import plan_outputs
     from uarm_tui.learn.run import TrainingRun
-    from uarm_tui.learn.config import default_agent
     from uarm_tui.learn.run_state import RunState
     from uarm_tui.sim.factory import make_env
 
@@ -166,7 +165,7 @@ def resolve(args: argparse.Namespace) -> TrainPlan:
             raise UarmError(f"already trained {loaded.progress['episodes']:,} episodes, the maximum (raise --max-episodes or pass --episodes N)", args.table)
         state = RunState.resume(loaded, learn, seed=settings.seed, agent=args.agent)
     else:
-        state = RunState(learn, settings.seed, args.agent or default_agent(settings.scene.features))
+        state = RunState(learn, settings.seed, args.agent or default_learner(settings.scene.features))
     run_ = TrainingRun(env, state)
     host_actors(run_, getattr(args, "ray", None))
     if args.name is not None:

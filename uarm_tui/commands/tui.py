@@ -24,9 +24,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_config(p)
     p.add_argument("--table", type=Path, metavar="PATH", help="a saved table (.npz) to show and continue training")
     add_seed(p, "run seed for a new table (default 0, or the table's)")
-    from uarm_tui.learn.config import AGENTS  # a tuple of names: light
+    from uarm_tui.learn.agents import DEFAULT_FEATURE_LEARNER, DEFAULT_LEARNER, learner_names  # light: names only
 
-    p.add_argument("--agent", choices=AGENTS, metavar="AGENT", help=f"the learner of a new table, one of {', '.join(AGENTS)} (default qlearning, dqn with [scene] observation = \"features\"; a loaded table keeps its own); n switches it in the dashboard")
+    p.add_argument("--agent", choices=learner_names(), metavar="AGENT", help=f"the learner of a new table, one of {', '.join(learner_names())} (default {DEFAULT_LEARNER}, {DEFAULT_FEATURE_LEARNER} with [scene] observation = \"features\"; a loaded table keeps its own); n switches it in the dashboard")
     add_actor_flags(p, ray=False)
     p.add_argument("--ray", nargs="?", const="local", metavar="ADDRESS", help="refused here, with the reason: the dashboard's actors are local processes (train --actors N --ray runs them on Ray)")
     p.set_defaults(run=run)
@@ -41,7 +41,7 @@ RAY_REFUSED = (
 def run(args: argparse.Namespace) -> int:
     from uarm_tui.commands.common import resolve_run
 
-    from uarm_tui.learn.config import agents_for, default_agent
+    from uarm_tui.learn.agents import default_learner, learners_for
 
     if getattr(args, "ray", None) is not None:
         from uarm_tui.errors import UarmError
@@ -49,8 +49,8 @@ def run(args: argparse.Namespace) -> int:
         raise UarmError(RAY_REFUSED)
     settings = resolve_run(args)
     features = settings.scene.features
-    agent = getattr(args, "agent", None) or (settings.loaded.agent if settings.loaded else default_agent(features))
-    if agent not in agents_for(features):  # refused here, in one line, not inside the dashboard
+    agent = getattr(args, "agent", None) or (settings.loaded.agent if settings.loaded else default_learner(features))
+    if agent not in learners_for(features):  # refused here, in one line, not inside the dashboard
         from uarm_tui.learn.agents import make_agent
         from uarm_tui.sim.factory import make_env
 

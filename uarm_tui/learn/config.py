@@ -10,31 +10,13 @@ from uarm_tui.learn.network_config import NetworkConfig
 from uarm_tui.settings import Choice, Range, build, config_table, register_table, setting, to_mapping, validate_ranges
 
 UNIT = Range(0.0, 1.0)
-TABULAR_AGENTS = ("qlearning", "random", "sarsa", "expected-sarsa", "double-q", "dyna-q", "prioritized-sweeping")
-FUNCTION_AGENTS = ("linear-q", "dqn")  # learners over the feature observation (no table)
-AGENTS = TABULAR_AGENTS + FUNCTION_AGENTS
-
-
-def default_agent(features: bool) -> str:
-    """The learner of a new run when none is named: the report's Q-learning, or DQN
-    on the feature observation (which no table can read)."""
-    return "dqn" if features else "qlearning"
-
-
-def agents_for(features: bool) -> tuple[str, ...]:
-    """The learners that read a scene's observation: the function learners the
-    feature vector, the tabular ones every other view."""
-    return FUNCTION_AGENTS if features else TABULAR_AGENTS
-PLANNERS = ("dyna-q", "prioritized-sweeping")  # learners with a model, for which the bonus defaults on
-PLANNER_BONUS = 1.0
+PLANNER_BONUS = 1.0  # the planners' exploration bonus when none is set (their class's ``default_bonus``)
 MAX_ACTORS = 64  # actor processes of one run (docs/training.md: where the learner becomes the bottleneck)
 ROUNDS, ASYNC, HOGWILD = "rounds", "async", "hogwild"
 SHARED, APEX, A3C = "shared", "ape-x", "a3c"
 # Mnih et al. 2016 (A3C, section 5.1): each actor-learner's final epsilon is one of
 # these (with these probabilities), drawn once per actor-learner
 A3C_FLOORS = ((0.1, 0.4), (0.01, 0.3), (0.5, 0.3))
-# learners whose values are all they share: a table that is all they know, or a network's weights
-HOGWILD_AGENTS = ("qlearning", "random", "sarsa", "expected-sarsa", "dqn")
 ACTOR_DEFAULTS = {"actors": 1, "publish_every": 8, "actor_mode": ROUNDS, "actor_epsilon": SHARED}
 
 
@@ -58,7 +40,7 @@ class LearnConfig:
     exploration_bonus: float | None = setting(
         None,
         "weight of the count-based exploration bonus that replaces epsilon-greedy; 0 turns it off "
-        f"(default 0, {PLANNER_BONUS:g} for {' and '.join(PLANNERS)}, for which any weight above 0 only switches on "
+        f"(default 0, {PLANNER_BONUS:g} for the planners, for which any weight above 0 only switches on "
         "their optimism for untried pairs)",
         Range(0.0, 1e6),
     )
@@ -92,11 +74,9 @@ class LearnConfig:
     def decay(self) -> float:
         return self.epsilon * 1e-4 if self.epsilon_decay is None else self.epsilon_decay
 
-    def bonus_for(self, agent: str) -> float:
-        """The exploration bonus ``agent`` uses: the setting, or its learner's default."""
-        if self.exploration_bonus is not None:
-            return self.exploration_bonus
-        return PLANNER_BONUS if agent in PLANNERS else 0.0
+    def bonus_for(self, default: float) -> float:
+        """The exploration bonus a learner uses: the setting, or ``default``, its class's ``default_bonus``."""
+        return default if self.exploration_bonus is None else self.exploration_bonus
 
     def epsilon_for(self, episode: int) -> float:
         """Exploration rate of episode ``episode`` (1-based)."""

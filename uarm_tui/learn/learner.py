@@ -95,6 +95,7 @@ class LearnerBase:
     """The defaults of :class:`Learner` for a learner that has nothing to do there."""
 
     name = ""
+    default_bonus = 0.0  # the exploration bonus when [learn] exploration_bonus is unset (the planners': 1)
     table_is_everything = False
     settles_when_acted = False
     marks_tried = False

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 from uarm_tui.atomic import TMP_MARK, check_writable_target, ensure_dir, is_temporary
 from uarm_tui.errors import UarmError
+from uarm_tui.learn.agents import DEFAULT_LEARNER
 from uarm_tui.learn.episode_log import RunFiles, csv_path, log_path
 from uarm_tui.learn.optimum_log import OptimumLog, optimum_path
 from uarm_tui.learn.storage import SUFFIX, load_manifest, prepare_table
@@ -47,7 +48,7 @@ def run_name(agent: str, seed: int, scene: str | None = None) -> str:
     """A new run's default file stem: ``seed0``; ``sarsa-seed0`` for another learner;
     ``fine-seed0`` (the scene file's stem first) for a scene other than the default,
     so its tables and replays never sit among the default scene's under look-alike names."""
-    who = "" if agent == "qlearning" else f"{agent}-"
+    who = "" if agent == DEFAULT_LEARNER else f"{agent}-"
     return f"{scene + '-' if scene else ''}{who}seed{seed}"
 
 

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any, Callable, Iterator, Protocol
 
 from uarm_tui import __version__
 from uarm_tui.faults import pause_after_episode, pause_episode
+from uarm_tui.learn.agents import DEFAULT_LEARNER
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.episode import Agent, EpisodeResult, StepRecord
 from uarm_tui.learn.run_state import Progress, RunState
@@ -343,7 +344,7 @@ def run_headless(
     scene: "SceneConfig",
     learn: LearnConfig,
     seed: int,
-    agent: str = "qlearning",
+    agent: str = DEFAULT_LEARNER,
     *,
     budget: int | None = None,
     keep_curves: bool = False,

@@ -10,7 +10,8 @@ from __future__ import annotations
 import dataclasses
 from typing import TYPE_CHECKING, Any
 
-from uarm_tui.learn.config import FUNCTION_AGENTS, LearnConfig
+from uarm_tui.learn.agents import DEFAULT_LEARNER, function_learners
+from uarm_tui.learn.config import LearnConfig
 
 if TYPE_CHECKING:
     from uarm_tui.learn.storage import LoadedTable
@@ -37,7 +38,7 @@ class RunState:
 
     learn: LearnConfig
     seed: int
-    agent: str = "qlearning"
+    agent: str = DEFAULT_LEARNER
     values: "LearnedValues | None" = None
     progress: Progress | None = None
     history: tuple[dict[str, Any], ...] = ()
@@ -50,7 +51,7 @@ class RunState:
         """Continue a saved table: its values, progress, history and stop, with
         ``learn`` (default the table's), ``seed`` and ``agent`` (default the table's)."""
         learn = loaded.learn if learn is None else learn
-        if loaded.agent in FUNCTION_AGENTS and loaded.progress["episodes"] > 0:  # an exploration memory was lost
+        if loaded.agent in function_learners() and loaded.progress["episodes"] > 0:  # an exploration memory was lost
             learn = without_lost_memory(learn)
         return cls(
             learn, loaded.seed if seed is None else seed, agent or loaded.agent, loaded.values, Progress(**loaded.progress),

@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any, Callable
 
 from uarm_tui.atomic import ensure_dir
 from uarm_tui.errors import UarmError
+from uarm_tui.learn.agents import DEFAULT_LEARNER
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.episode import EpisodeResult
 from uarm_tui.replay.format import SUFFIX, TAGS, ReplayExistsError, make_header, save_replay
@@ -34,11 +35,11 @@ if TYPE_CHECKING:
 MAX_NAME_ATTEMPTS = 10_000
 
 
-def replay_stem(seed: int, episode: int, tag: str, agent: str = "qlearning", name: str | None = None) -> str:
+def replay_stem(seed: int, episode: int, tag: str, agent: str = DEFAULT_LEARNER, name: str | None = None) -> str:
     """``seed0-ep01234-first-success``, or ``sarsa-seed0-...`` for another agent, or
     ``NAME-ep01234-...`` for a run named NAME. Episode numbers past 99,999 get more
     digits; listings sort them numerically."""
-    who = "" if agent == "qlearning" else f"{agent}-"
+    who = "" if agent == DEFAULT_LEARNER else f"{agent}-"
     return f"{name or f'{who}seed{seed}'}-ep{episode:05d}-{tag}"
 
 
@@ -47,7 +48,7 @@ def numbered(stem: str, copy: int) -> str:
     return f"{stem}{'' if copy == 1 else f'-{copy}'}{SUFFIX}"
 
 
-def replay_name(seed: int, episode: int, tag: str, copy: int = 1, agent: str = "qlearning") -> str:
+def replay_name(seed: int, episode: int, tag: str, copy: int = 1, agent: str = DEFAULT_LEARNER) -> str:
     return numbered(replay_stem(seed, episode, tag, agent), copy)
 
 

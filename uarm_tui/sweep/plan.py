@@ -183,10 +183,11 @@ def expand(
 ) -> Plan:
     """The grid of a parsed sweep file: scenes x learning settings x agents x seeds,
     seeds innermost; every combination validated as a whole."""
-    from uarm_tui.learn.config import AGENTS, learn_from_mapping
+    from uarm_tui.learn.agents import DEFAULT_LEARNER, learner_names
+    from uarm_tui.learn.config import learn_from_mapping
     from uarm_tui.sim.factory import load_scene, scene_from_mapping
 
-    known = tuple(known_agents or AGENTS)
+    known = tuple(known_agents or learner_names())
     unknown = sorted(set(data) - set(TABLES), key=str)
     if unknown:
         raise UarmError(f"unknown table [{show_key(unknown[0])}] (known tables: {', '.join(f'[{t}]' for t in TABLES)})", where)
@@ -194,7 +195,7 @@ def expand(
     bad = sorted(set(sweep) - set(SWEEP_KEYS), key=str)
     if bad:
         raise UarmError(f"unknown key sweep.{show_key(bad[0])} (known keys: {', '.join(SWEEP_KEYS)})", where)
-    agents = parse_agents(sweep.get("agents", ["qlearning"]), known, where)
+    agents = parse_agents(sweep.get("agents", [DEFAULT_LEARNER]), known, where)
     seeds = parse_seeds(sweep.get("seeds", [0]), where)
     budget = None
     if "episodes" in sweep:

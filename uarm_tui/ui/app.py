@@ -19,6 +19,7 @@ from textual import on, work
 from textual.app import App, SystemCommand
 from textual.screen import Screen
 
+from uarm_tui.learn.agents import DEFAULT_LEARNER
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.errors import UarmError
@@ -188,7 +189,7 @@ def screen_keys(app: App, screen: Screen) -> list[tuple[str, str]]:
 
 
 def run_dashboard(
-    scene: SceneConfig, learn: LearnConfig, table_path: Path | None, seed: int, *, loaded=None, agent: str = "qlearning",
+    scene: SceneConfig, learn: LearnConfig, table_path: Path | None, seed: int, *, loaded=None, agent: str = DEFAULT_LEARNER,
     config: Path | None = None, view_chosen: bool = False,
 ) -> int:
     """Open the training screen. ``table_path`` is loaded (and validated) here unless

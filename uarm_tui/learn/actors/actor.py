@@ -12,7 +12,7 @@ from typing import Any
 
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch, Played, Publication, Restore
-from uarm_tui.learn.agents import LEARNERS, learner_entry, make_agent
+from uarm_tui.learn.agents import hogwild_learners, learner_entry, make_agent
 from uarm_tui.learn.tried_pairs import tried_key
 from uarm_tui.learn.config import HOGWILD, LearnConfig
 from uarm_tui.learn.episode import run_episode
@@ -24,13 +24,13 @@ def check_actors(agent: str, learn: LearnConfig) -> None:
     """Refuse, in one line, a learner that actors cannot play for (the registry says which can go hogwild)."""
     entry = learner_entry(agent)
     if learn.actor_mode == HOGWILD and entry.hogwild is None:
-        takes = ", ".join(name for name, e in LEARNERS.items() if e.hogwild)
+        takes = ", ".join(hogwild_learners())
         raise UarmError(
             f'actor_mode = "hogwild" (--hogwild): {agent} keeps more than its values (a second table, a model, '
             f"or a linear function's weights outside torch), which its actor-learners cannot share; it takes {takes}, "
             'or use actor_mode = "rounds" or "async" with it'
         )
-    if (learn.actors > 1 or learn.actor_mode == HOGWILD) and learn.bonus_for(agent) > 0:
+    if (learn.actors > 1 or learn.actor_mode == HOGWILD) and learn.bonus_for(entry.cls.default_bonus) > 0:
         raise UarmError(
             f"--actors {learn.actors}: {agent} explores by a count-based bonus over what the learner itself tried, "
             "which actors cannot see; set [learn] exploration_bonus = 0 to use actors with it"

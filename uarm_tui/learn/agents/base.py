@@ -42,7 +42,7 @@ class TabularAgent(LearnerBase):
         self.config = config
         self.n_actions = table.n_actions
         # ``update_hook`` (LearnerBase) hears every update of ``table``, planning updates too (the debug log)
-        weight = 0.0 if self.always_explores else config.bonus_for(self.name)
+        weight = 0.0 if self.always_explores else config.bonus_for(self.default_bonus)
         self.explorer: CountBonus | None = CountBonus(self.n_actions, weight) if weight > 0 else None
         # Whether act() is a function of (Q-row, epsilon, generator) alone (``choose``), so
         # a replay that records those can re-derive every choice: not under the bonus,

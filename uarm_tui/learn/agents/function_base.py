@@ -17,9 +17,7 @@ from uarm_tui.learn.network_config import STATE
 from uarm_tui.learn.novelty import novelty_key
 from uarm_tui.learn.tried_pairs import TriedPairs, tried_key
 
-__all__ = ["FunctionAgent", "TABULAR_HINT", "n_states_of", "require_features", "tried_key"]
-
-TABULAR_HINT = "learners that accept it: linear-q, dqn"
+__all__ = ["FunctionAgent", "n_states_of", "require_features", "tried_key"]
 
 
 class FunctionAgent(LearnerBase):

@@ -26,6 +26,7 @@ from __future__ import annotations
 import heapq
 
 from uarm_tui.learn.agents.base import TabularAgent
+from uarm_tui.learn.config import PLANNER_BONUS
 from uarm_tui.learn.model import LearnedModel
 from uarm_tui.learn.qtable import QTable
 
@@ -34,6 +35,8 @@ UNTRIED_OPTIMISM = 1.0  # how much an untried pair is worth above q_init in E (a
 
 class PlanningAgent(TabularAgent):
     """Shared by the two planners: the model, the backup and the exploration values."""
+
+    default_bonus = PLANNER_BONUS  # the count-based bonus is on unless [learn] exploration_bonus says otherwise
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)

@@ -7,6 +7,7 @@ import functools
 from pathlib import Path
 from typing import Any
 
+from uarm_tui.learn.agents import DEFAULT_LEARNER
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.paths import REPLAY_DIR, TABLE_DIR
@@ -17,7 +18,7 @@ class DashboardContext:
     scene: SceneConfig
     learn: LearnConfig
     seed: int
-    agent: str = "qlearning"
+    agent: str = DEFAULT_LEARNER
     loaded: Any = None  # a storage.LoadedTable to continue, or None for an empty table
     table_dir: Path = TABLE_DIR
     replay_dir: Path = REPLAY_DIR
@@ -30,16 +31,16 @@ class DashboardContext:
         """The learners the picker offers: every one when nobody chose the scene's view
         (``uarm-tui --agent dqn`` reads the default scene's features, so the dashboard
         switches views as the command line does), else those of the chosen view."""
-        from uarm_tui.learn.config import AGENTS, agents_for
+        from uarm_tui.learn.agents import learner_names, learners_for
 
-        return agents_for(self.scene.features) if self.view_chosen else AGENTS
+        return learners_for(self.scene.features) if self.view_chosen else learner_names()
 
     def scene_for(self, agent: str) -> SceneConfig:
         """The scene ``agent`` trains on: this one, or this one read with the view it
         needs (features for the function learners, the absolute view for the tables)."""
-        from uarm_tui.learn.config import FUNCTION_AGENTS
+        from uarm_tui.learn.agents import learner_entry
 
-        wants_features = agent in FUNCTION_AGENTS
+        wants_features = learner_entry(agent).features
         if wants_features == self.scene.features or self.view_chosen:
             return self.scene
         return dataclasses.replace(self.scene, observation="features" if wants_features else "absolute")

@@ -24,9 +24,9 @@ if TYPE_CHECKING:
 
 def table_stem(seed: int, agent: str, episodes: int) -> str:
     """``dashboard-seed0-ep02502``: who made it, from which seed, after how many episodes."""
-    from uarm_tui.learn.config import default_agent
+    from uarm_tui.learn.agents import DEFAULT_LEARNER
 
-    who = "dashboard" if agent == default_agent(False) else f"dashboard-{agent}"  # the report's learner: no suffix
+    who = "dashboard" if agent == DEFAULT_LEARNER else f"dashboard-{agent}"  # the report's learner: no suffix
     return f"{who}-seed{seed}-ep{episodes:05d}"
 
 

@@ -18,6 +18,8 @@ from textual.screen import ModalScreen
 from textual.widgets import Button, Label, OptionList, Static
 from textual.widgets.option_list import Option
 
+from uarm_tui.learn.agents import raced_learners
+
 SAVE, DISCARD, CANCEL = "save", "discard", "cancel"
 HELP = Binding("question_mark", "app.help", "keys", tooltip="every key of this screen, with what it does")
 NARROW_BELOW = 80  # columns: the buttons stack below this
@@ -152,7 +154,6 @@ class LearnerPicker(_Dialog):
         self.dismiss(None)
 
 
-RACE_DEFAULT = ("qlearning", "sarsa", "dyna-q", "linear-q", "dqn")  # ticked at first, of those the scene allows
 RACE_SIZES = (2, 4)  # at least, at most
 
 
@@ -172,7 +173,8 @@ class RacePicker(_Dialog):
     def __init__(self, agents: tuple[str, ...]) -> None:
         super().__init__()
         self.names = tuple(agents)
-        self.ticked = {name: name in RACE_DEFAULT for name in self.names}
+        raced = raced_learners()  # ticked at first, of those the scene allows
+        self.ticked = {name: name in raced for name in self.names}
 
     def compose(self) -> ComposeResult:
         lo, hi = RACE_SIZES

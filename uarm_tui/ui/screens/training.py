@@ -23,7 +23,7 @@ from textual.widgets import Footer, Static
 from textual.worker import Worker, WorkerState
 
 from uarm_tui.errors import UarmError
-from uarm_tui.learn.config import agents_for
+from uarm_tui.learn.agents import learners_for
 from uarm_tui.learn.run_state import RunState
 from uarm_tui.sim.factory import PickPlaceEnv
 from uarm_tui.ui.models.context import DashboardContext
@@ -473,7 +473,7 @@ class TrainingScreen(Screen):
 
         self.session.pause()
         self._update_metrics()
-        self.app.push_screen(RacePicker(agents_for(self.ctx.scene.features)), chosen)
+        self.app.push_screen(RacePicker(learners_for(self.ctx.scene.features)), chosen)
 
     def action_save(self) -> None:
         self.session.save(self.ctx.table_dir)
