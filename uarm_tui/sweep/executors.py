@@ -68,8 +68,11 @@ class PoolExecutor:
     def _pool(self) -> Any:
         from concurrent.futures import ProcessPoolExecutor
 
+        from uarm_tui.learn.agents import LEARNERS
+
         ctx = worker_context(FORKSERVER_PRELOAD)
-        return ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=pool_worker_init)
+        return ProcessPoolExecutor(max_workers=self.workers, mp_context=ctx, initializer=pool_worker_init,
+                                   initargs=(tuple(LEARNERS.values()),))  # one registered at run time too
 
     def results(self, runs: Sequence[Run], stop: Stop) -> Iterator[tuple[Run, Outcome]]:
         """A dead worker breaks the whole pool and loses every run in flight, so the

@@ -83,12 +83,16 @@ def ignore_sigint() -> None:
         signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def pool_worker_init() -> None:
-    """A pool worker: Ctrl-C left to the sweep, and it ends when its parent does (a killed sweep)."""
+def pool_worker_init(learners: tuple[Any, ...] = ()) -> None:
+    """A pool worker: Ctrl-C left to the sweep, and it ends when its parent does (a killed sweep);
+    ``learners``, the parent's registry entries, are registered (a learner added at run time too)."""
     from uarm_tui.hosting.lifeline import die_with_parent
+    from uarm_tui.learn.agents import register_learner
 
     ignore_sigint()
     die_with_parent()
+    for entry in learners:
+        register_learner(entry)
 
 
 def ray_entry(task: Task, run: Run) -> Outcome:

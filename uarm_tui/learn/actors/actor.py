@@ -44,6 +44,7 @@ def check_actors(agent: str, learn: LearnConfig) -> None:
 
 class Actor:
     def __init__(self, spec: ActorSpec, values: Any, restore: Restore | None = None) -> None:
+        spec.register_learner()
         self.index = spec.index
         self.env = make_env(spec.scene)
         # the environment's SharingEnv side, if it has one: what it simulated is counted, and with

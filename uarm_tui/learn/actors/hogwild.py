@@ -80,6 +80,7 @@ def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int) -> None:
 
     die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    spec.register_learner()
     segment = SharedSegment(size, recv_handle(conn))
     share = child_share(share_args[0])
     env = make_env(spec.scene)

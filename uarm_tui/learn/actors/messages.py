@@ -12,7 +12,9 @@ from uarm_tui.learn.episode import EpisodeResult
 @dataclasses.dataclass(frozen=True)
 class ActorSpec:
     """What an actor needs to start: the scene, the settings, the learner's name,
-    the run seed and its own index."""
+    the run seed and its own index. ``learner`` is the learner's registry entry, filled
+    in here: an actor's process registers it, so a learner registered at run time (the
+    tests' toy) is known there too."""
 
     scene: Any  # a SceneConfig
     learn: LearnConfig
@@ -20,6 +22,19 @@ class ActorSpec:
     seed: int
     index: int
     share_simulated: bool = True  # hand what it simulates to the others (bench_actors measures without)
+    learner: Any = None  # the registry's LearnerEntry for ``agent``
+
+    def __post_init__(self) -> None:
+        if self.learner is None:
+            from uarm_tui.learn.agents import learner_entry
+
+            object.__setattr__(self, "learner", learner_entry(self.agent))
+
+    def register_learner(self) -> None:
+        """Make this process's registry know the learner (a no-op where it already does)."""
+        from uarm_tui.learn.agents import register_learner
+
+        register_learner(self.learner)
 
 
 @dataclasses.dataclass(frozen=True)

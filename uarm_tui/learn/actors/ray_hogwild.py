@@ -41,6 +41,7 @@ class RayActorLearner:
             signal.signal(signal.SIGINT, signal.SIG_IGN)  # the run's process decides what a Ctrl-C means
         except ValueError:  # not the worker's main thread
             pass
+        spec.register_learner()
         self.index = spec.index
         self.env = make_env(spec.scene)
         self.counter: SharingEnv | None = self.env if isinstance(self.env, SharingEnv) else None

@@ -67,8 +67,9 @@ LEARNERS: dict[str, LearnerEntry] = {e.name: e for e in (
 
 
 def register_learner(entry: LearnerEntry) -> None:
-    """Add a learner at run time (the toy learner of the tests; nothing in the product calls
-    it). Registering the same entry again does nothing; another under a known name is refused."""
+    """Add a learner at run time (the tests' toy learner; in the product only an actor's
+    process calls it, with the entry its ``ActorSpec`` carries). Registering the same
+    entry again does nothing; another under a known name is refused."""
     known = LEARNERS.get(entry.name)
     if known is not None and known != entry:
         raise UarmError(f"a learner named {entry.name} is already registered")
