@@ -18,6 +18,7 @@ import numpy as np
 import pytest
 
 from uarm_tui.learn.config import LearnConfig
+from uarm_tui.learn.function_values import N_FEATURES
 from uarm_tui.learn.network_config import NetworkConfig
 from uarm_tui.learn.qstar import QStar, distance
 from uarm_tui.learn.run import TrainingRun
@@ -170,8 +171,8 @@ def _nan(arrays, manifest) -> None:
     "change, message",
     [
         (lambda a, m: a.update(online=a["online"][:-1]), "online has shape"),
-        (lambda a, m: m.update(layers=[23, 9999999, 62]), "layers must be"),
-        (lambda a, m: m.update(layers=[23, 7, 62]), "online has shape"),
+        (lambda a, m: m.update(layers=[N_FEATURES, 9999999, 62]), "layers must be"),
+        (lambda a, m: m.update(layers=[N_FEATURES, 7, 62]), "online has shape"),
         (lambda a, m: m.update(features=["gripper_x"]), "feature layout"),
         (lambda a, m: a.pop("target"), "missing target.npy"),
         (_nan, "NaN"),

@@ -96,3 +96,50 @@ def test_the_vector_follows_a_grasp_and_a_carry():
     x, r, *_ = env.step(env.lattice.engage)
     assert r == 5.0 and x[names.index("held")] == 1.0 and x[names.index("grasped_before")] == 1.0
     assert x[names.index("grasp_level")] == 1.0 and x[names.index("object_dx")] == 0.0
+
+
+def _documented_features() -> list[tuple[str, str]]:
+    """docs/simulator.md's table of components as (index range, full name) per name:
+    ``_y`` after ``gripper_x`` is ``gripper_y`` (the last ``_part`` replaced)."""
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parent.parent / "docs" / "simulator.md").read_text(encoding="utf-8")
+    section = text.split("### The feature observation", 1)[1].split("\n\n", 3)[2]
+    out, last = [], ""
+    for first, second, names in re.findall(r"^\| (\d+)(?:-(\d+))? \| ([^|]+) \|", section, flags=re.M):
+        for name in re.findall(r"`(\w+)`", names):
+            last = last.rsplit("_", 1)[0] + name if name.startswith("_") else name
+            out.append((f"{first}-{second}" if second else first, last))
+    return out
+
+
+def test_docs_list_the_features_as_feature_names_says():
+    """A new observation field is FEATURE_NAMES, features.py, this table and this file
+    (docs/architecture.md, "Adding an observation field"): the table cannot drift."""
+    import re
+    from pathlib import Path
+
+    documented = _documented_features()
+    assert [name for _, name in documented] == list(FEATURE_NAMES)
+    for i, (span, name) in enumerate(documented):
+        lo, _, hi = span.partition("-")
+        assert int(lo) <= i <= int(hi or lo), (span, name, i)
+    text = (Path(__file__).resolve().parent.parent / "docs" / "simulator.md").read_text(encoding="utf-8")
+    assert re.findall(r"Box\(-1, 1, \((\d+),\)", text) == [str(N_FEATURES)]
+
+
+def test_features_py_places_every_component_by_its_name():
+    """No component at a literal index (``out[10]``, ``x[4:10]``): the order is FEATURE_NAMES' alone."""
+    import ast
+
+    import uarm_tui.sim.features as features
+
+    tree = ast.parse(open(features.__file__, encoding="utf-8").read())
+    literal = [
+        node.lineno
+        for node in ast.walk(tree)
+        if isinstance(node, ast.Subscript) and isinstance(node.value, ast.Name) and node.value.id in ("out", "x")
+        and any(isinstance(n, ast.Constant) and isinstance(n.value, int) for n in ast.walk(node.slice))
+    ]
+    assert not literal, f"sim/features.py indexes the vector by number at lines {literal}"

@@ -16,6 +16,20 @@ from uarm_tui.sim.state import ArmState
 
 PLACES: tuple[Place, ...] = (Place.STANDING, Place.HELD, *TERMINAL_PLACES)  # the one-hot's order
 N_FEATURES = len(FEATURE_NAMES)
+AT = {name: i for i, name in enumerate(FEATURE_NAMES)}  # each component's index: FEATURE_NAMES alone decides
+
+
+def _span(first: str, last: str) -> slice:
+    """The components from ``first`` to ``last``, both included."""
+    return slice(AT[first], AT[last] + 1)
+
+
+GRIPPER = _span("gripper_x", "engaged")  # x, y, z, engaged
+ONE_HOT = _span(str(PLACES[0]), str(PLACES[-1]))
+OBJECT_AND_BIN = _span("object_x", "bin_y")
+BIN = _span("bin_x", "bin_y")
+OBJECT_OFFSET = _span("object_dx", "object_dz")
+BIN_OFFSETS = _span("bin_dx", "bin_from_object_dy")
 
 
 def _scaled_index(i: float, n: int) -> float:
@@ -58,31 +72,31 @@ class FeatureView:
         """The state whose feature vector ``x`` is (the vector names its state exactly)."""
         lat = self.lattice
         nx, ny, nz = lat.shape
-        ix, iy, iz = (_unscaled_index(float(x[i]), n) for i, n in enumerate((nx, ny, nz)))
-        place = PLACES[int(np.argmax(x[4:4 + len(PLACES)]))]
-        scaled_bin = (float(x[14]), float(x[15]))
+        ix, iy, iz = (_unscaled_index(float(x[AT[k]]), n) for k, n in zip(("gripper_x", "gripper_y", "gripper_z"), (nx, ny, nz)))
+        place = PLACES[int(np.argmax(x[ONE_HOT]))]
+        scaled_bin = (float(x[AT["bin_x"]]), float(x[AT["bin_y"]]))
         bins = [(_scaled_index(bx, nx), _scaled_index(by, ny)) for bx, by in self._bin_indices]
         b = min(range(len(bins)), key=lambda k: abs(bins[k][0] - scaled_bin[0]) + abs(bins[k][1] - scaled_bin[1]))
-        engaged = bool(x[3] == 1.0)
+        engaged = bool(x[AT["engaged"]] == 1.0)
         cell = lat.cell(ix, iy, iz)
         if place in TERMINAL_PLACES:
             return ArmState(cell, engaged, place, 0, False, b)
         if place == Place.HELD:
-            slot = int(round(float(x[11]) * self.grasp_levels))
+            slot = int(round(float(x[AT["grasp_level"]]) * self.grasp_levels))
         else:
-            slot = lat.xy_cell(_unscaled_index(float(x[12]), nx), _unscaled_index(float(x[13]), ny))
-        return ArmState(cell, engaged, place, slot, bool(x[10] == 1.0), b)
+            slot = lat.xy_cell(_unscaled_index(float(x[AT["object_x"]]), nx), _unscaled_index(float(x[AT["object_y"]]), ny))
+        return ArmState(cell, engaged, place, slot, bool(x[AT["grasped_before"]] == 1.0), b)
 
     def features(self, s: ArmState) -> np.ndarray:
         out = np.zeros(N_FEATURES, dtype=np.float32)
-        out[4 + PLACES.index(s.place)] = 1.0
+        out[ONE_HOT.start + PLACES.index(s.place)] = 1.0
         lat = self.lattice
         nx, ny, nz = lat.shape
         ix, iy, iz = lat.cell_indices(s.gripper)
         bx, by = self._bin_indices[s.bin]
         if s.terminal:
-            out[0:4] = (_scaled_index(ix, nx), _scaled_index(iy, ny), _scaled_index(iz, nz), float(s.engaged))
-            out[14:16] = (_scaled_index(bx, nx), _scaled_index(by, ny))
+            out[GRIPPER] = (_scaled_index(ix, nx), _scaled_index(iy, ny), _scaled_index(iz, nz), float(s.engaged))
+            out[BIN] = (_scaled_index(bx, nx), _scaled_index(by, ny))
             return out
         if s.place == Place.STANDING:
             ox, oy = lat.xy_indices(s.slot)
@@ -90,12 +104,12 @@ class FeatureView:
         else:  # held: it hangs where the gripper is
             ox, oy = ix, iy
             odx = ody = odz = 0
-        out[0:4] = (_scaled_index(ix, nx), _scaled_index(iy, ny), _scaled_index(iz, nz), float(s.engaged))
-        out[10] = float(s.grasped)
-        out[11] = s.slot / self.grasp_levels if s.place == Place.HELD and self.grasp_levels else 0.0
-        out[12:16] = (_scaled_index(ox, nx), _scaled_index(oy, ny), _scaled_index(bx, nx), _scaled_index(by, ny))
-        out[16:19] = (_scaled_offset(odx, nx), _scaled_offset(ody, ny), _scaled_offset(odz, nz))
-        out[19:23] = (
+        out[GRIPPER] = (_scaled_index(ix, nx), _scaled_index(iy, ny), _scaled_index(iz, nz), float(s.engaged))
+        out[AT["grasped_before"]] = float(s.grasped)
+        out[AT["grasp_level"]] = s.slot / self.grasp_levels if s.place == Place.HELD and self.grasp_levels else 0.0
+        out[OBJECT_AND_BIN] = (_scaled_index(ox, nx), _scaled_index(oy, ny), _scaled_index(bx, nx), _scaled_index(by, ny))
+        out[OBJECT_OFFSET] = (_scaled_offset(odx, nx), _scaled_offset(ody, ny), _scaled_offset(odz, nz))
+        out[BIN_OFFSETS] = (
             _scaled_offset(bx - ix, nx), _scaled_offset(by - iy, ny),
             _scaled_offset(bx - ox, nx), _scaled_offset(by - oy, ny),
         )
