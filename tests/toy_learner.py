@@ -68,4 +68,4 @@ class MonteCarloToy(LearnerBase):
                 self.update_hook(obs, action, old, new, reward, next_obs, terminated)
 
 
-ENTRY = LearnerEntry(MonteCarloToy.name, MonteCarloToy, hogwild=None)  # its one registry line
+ENTRY = LearnerEntry(MonteCarloToy.name, MonteCarloToy)  # its one registry line (a Q-table: the default storage)

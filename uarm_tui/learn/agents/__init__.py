@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 from uarm_tui.errors import UarmError
 
 if TYPE_CHECKING:
+    from uarm_tui.learn.config import LearnConfig
     from uarm_tui.learn.learner import Learner
     from uarm_tui.learn.values import LearnedValues, ValuesKind
 
@@ -122,10 +123,10 @@ def learner_entry(name: str) -> LearnerEntry:
     return LEARNERS[name]
 
 
-def make_agent(name: str, values: "LearnedValues | None", config: Any, env: Any = None, seed: int = 0) -> "Learner":
+def make_agent(name: str, values: "LearnedValues | None", config: "LearnConfig", env: Any = None, seed: int = 0) -> "Learner":
     """The learner ``name`` on ``values`` (``None``: the fresh values its class makes for
-    ``env``, a network's initialised from ``seed``) with its ``LearnConfig``. A learner
-    that cannot read ``env``'s observation is refused in one line."""
+    ``env``, a network's initialised from ``seed``). A learner that cannot read ``env``'s
+    observation is refused in one line."""
     entry = LEARNERS[name]
     cls = entry.cls
     if env is not None and env.scene.features and not entry.features:
