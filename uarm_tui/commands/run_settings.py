@@ -67,7 +67,7 @@ def read_header(path: Path) -> TableHeader:
 def resolve_settings(args: argparse.Namespace) -> RunSettings:
     """Defaults < the table's manifest (``--table``) < ``--config`` < flags, in one
     pass; a table made for another scene than the one asked for is refused."""
-    from uarm_tui.learn.config import default_agent
+    from uarm_tui.learn.agents import default_learner
 
     file_scene, file_learn = read_config(args.config)
     table = read_header(args.table) if args.table is not None else None
@@ -82,7 +82,7 @@ def resolve_settings(args: argparse.Namespace) -> RunSettings:
     done = table.episodes if table else 0
     learn = build_learn(args, file_learn, table.learn if table else None, at_least=done + (budget or 0))
     seed = resolve_seed(args, table.seed if table else 0)
-    learner_name = getattr(args, "agent", None) or (table.learner_name if table else default_agent(scene.features))
+    learner_name = getattr(args, "agent", None) or (table.learner_name if table else default_learner(scene.features))
     return RunSettings(scene, learn, seed, learner_name, budget, table, view_chosen)
 
 
@@ -102,8 +102,8 @@ def load_resumed(settings: RunSettings) -> "LoadedTable | None":
 def with_learner_view(scene: SceneConfig, agent: str | None, chosen: bool) -> SceneConfig:
     """``--agent linear-q``/``dqn`` on a scene whose ``observation`` nobody chose gets
     the feature view those learners read; a view chosen explicitly is kept."""
-    from uarm_tui.learn.config import FUNCTION_AGENTS
+    from uarm_tui.learn.agents import function_learners
 
-    if agent in FUNCTION_AGENTS and not chosen and not scene.features:
+    if agent in function_learners() and not chosen and not scene.features:
         return dataclasses.replace(scene, observation="features")
     return scene

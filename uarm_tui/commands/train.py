@@ -23,7 +23,7 @@ from uarm_tui.commands.common import (
 )
 from uarm_tui.commands.train_ray import host_actors  # light; here so a test can replace train.host_actors
 from uarm_tui.errors import UarmError
-from uarm_tui.learn.config import AGENTS
+from uarm_tui.learn.agents import DEFAULT_FEATURE_LEARNER, DEFAULT_LEARNER, learner_names
 from uarm_tui.paths import REPLAY_DIR, TABLE_DIR
 from uarm_tui.settings import Range
 
@@ -44,7 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     add_config(p)
     p.add_argument("--table", type=Path, metavar="PATH", help="resume this table: the episode count and epsilon schedule continue")
     add_episodes(p, "episodes to run in this invocation (default: until a stop); raises --max-episodes to fit them")
-    p.add_argument("--agent", choices=AGENTS, metavar="AGENT", help=f"the learner, one of {', '.join(AGENTS)} (default qlearning, dqn with [scene] observation = \"features\", or the resumed table's); random is the report's benchmark")
+    p.add_argument("--agent", choices=learner_names(), metavar="AGENT", help=f"the learner, one of {', '.join(learner_names())} (default {DEFAULT_LEARNER}, {DEFAULT_FEATURE_LEARNER} with [scene] observation = \"features\", or the resumed table's); random is the report's benchmark")
     p.add_argument(
         "--out-dir", type=Path, metavar="DIR",
         help=f"where the table, CSV and log go (default {TABLE_DIR}/, or the folder of the --table it resumes)",

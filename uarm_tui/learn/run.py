@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING, Any, Callable, Iterator, Protocol
 
 from uarm_tui import __version__
 from uarm_tui.faults import pause_after_episode, pause_episode
-from uarm_tui.learn.agents import make_agent
+from uarm_tui.learn.agents import DEFAULT_LEARNER, make_agent
 from uarm_tui.learn.config import HOGWILD, LearnConfig
 from uarm_tui.learn.episode import (
     Agent,
@@ -399,7 +399,7 @@ def run_headless(
     scene: "SceneConfig",
     learn: LearnConfig,
     seed: int,
-    learner_name: str = "qlearning",
+    learner_name: str = DEFAULT_LEARNER,
     *,
     budget: int | None = None,
     keep_curves: bool = False,

@@ -9,7 +9,7 @@ from typing import TYPE_CHECKING
 from textual.screen import Screen
 
 from uarm_tui.errors import UarmError
-from uarm_tui.learn.config import agents_for
+from uarm_tui.learn.agents import learners_for
 from uarm_tui.learn.run_state import RunState
 from uarm_tui.ui.models.context import DashboardContext
 from uarm_tui.ui.screens.dialogs import LearnerPicker, RacePicker
@@ -80,4 +80,4 @@ class TrainingLearners(Screen):
 
         self.session.pause()
         self._update_metrics()
-        self.app.push_screen(RacePicker(agents_for(self.ctx.scene.features)), chosen)
+        self.app.push_screen(RacePicker(learners_for(self.ctx.scene.features)), chosen)
