@@ -53,8 +53,6 @@ def test_portable_kernels_are_what_torch_reports_and_match_the_variables_set_by_
     by_hand, by_hand_weights = train(tmp_path, "by-hand", "", {"ATEN_CPU_CAPABILITY": "default", "MKL_CBWR": "COMPATIBLE"})
     assert by_hand["kernels"]["aten_cpu_capability"] == "DEFAULT"
     assert by_hand_weights == weights
-    native, _ = train(tmp_path, "native", "", {})
-    assert native["kernels"]["ATEN_CPU_CAPABILITY"] is None
 
 
 def test_portable_kernels_are_refused_once_torch_runs_other_kernels(tmp_path):

@@ -23,10 +23,10 @@ class NetworkConfig:
     """DQN's multilayer perceptron, replay buffer and target network (defaults in
     docs/learners.md), and linear-q's step size."""
 
-    hidden_units: int = setting(64, "units in each hidden layer of the MLP", Range(1, 1024))
+    hidden_units: int = setting(256, "units in each hidden layer of the MLP", Range(1, 1024))
     hidden_layers: int = setting(2, "hidden layers of the MLP", Range(1, 4))
-    learn_rate: float = setting(1e-3, "Adam's step size (dqn)", Range(0.0, 1.0, lo_open=True))
-    batch_size: int = setting(64, "transitions per gradient step (dqn)", Range(1, 4096))
+    learn_rate: float = setting(6.3e-4, "Adam's step size (dqn)", Range(0.0, 1.0, lo_open=True))
+    batch_size: int = setting(128, "transitions per gradient step (dqn)", Range(1, 4096))
     replay_size: int = setting(20_000, "transitions the replay buffer keeps, oldest dropped first (dqn)", Range(1, 1_000_000))
     learning_starts: int = setting(500, "transitions collected before the first gradient step (dqn)", Range(0, 1_000_000))
     train_every: int = setting(1, "environment steps per gradient step (dqn)", Range(1, 1000))
