@@ -18,7 +18,6 @@ from uarm_tui.learn.run_state import RunState
 from uarm_tui.sim.factory import PickPlaceEnv
 from uarm_tui.ui.messages import HistoryRead, ScreenPublisher, SessionFailed, TableReplaced, TrainingStopped
 from uarm_tui.ui.models.context import DashboardContext
-from uarm_tui.ui.models.heatmap_model import ACTIONS
 from uarm_tui.ui.models.history import EpisodeHistory
 from uarm_tui.ui.models.live_frame import LiveFrame, ready_frame
 from uarm_tui.ui.models.pace import next_pace
@@ -29,17 +28,12 @@ from uarm_tui.ui.screens.dialogs import HELP
 from uarm_tui.ui.screens.pages import Page, Pages
 from uarm_tui.ui.screens.sizing import adapt
 from uarm_tui.ui.screens.training_learners import TrainingLearners
-from uarm_tui.ui.screens.training_panels import CHART_WINDOW, LOADING_HISTORY, ROLLING, UI_HZ, TrainingPanels
+from uarm_tui.ui.screens.training_panels import CHART_WINDOW, ROLLING, UI_HZ, TrainingPanels
 from uarm_tui.ui.screens.training_qstar import TrainingQStar
 from uarm_tui.ui.screens.training_tables import NEW_TABLE, TrainingTables
-from uarm_tui.ui.widgets.chart import EpisodeChart
 from uarm_tui.ui.widgets.heatmap import Heatmap
 from uarm_tui.ui.widgets.keybar import KeyBar
-from uarm_tui.ui.widgets.metrics import MetricsPanel
-from uarm_tui.ui.widgets.panel import Panel
-from uarm_tui.ui.widgets.pickmap import PickMapView
-from uarm_tui.ui.widgets.scene_view import SceneView
-from uarm_tui.ui.widgets.strip import EpisodeStrip
+from uarm_tui.ui.widgets.live_panels import ChartsPanel
 
 SCENE_ROWS = 16  # the scene row at least: a drawing, its status and its legend
 # small terminals: one page of panels at a time (tab turns the page)
@@ -91,19 +85,12 @@ class TrainingScreen(TrainingPanels, TrainingTables, TrainingLearners, TrainingQ
         self.rates = RateMeter()
         # built here, before the worker starts (later frames come from the worker)
         self.frame: LiveFrame = self.session.between_frame(ready_frame(self.env, "ready"))
-        self.view = ACTIONS
-        self.show_map = False  # the heat panel shows the pick-from map instead of the heatmap
         self.table_name = loaded.path.name if loaded else NEW_TABLE
         self._incoming_history: EpisodeHistory | None = None  # a loaded table's, shown once the switch is done
         self._replacements = 0  # table switches so far: a history read for an older table is dropped
         self.note = ""
         self.quitting = False
-        self._charts_dirty = True
-        self._heat_dirty = True
-        self._scene_dirty = False
-        self._ticks = 0
         self._after_save = None  # what "save first" continues with, once the save succeeded
-        self.loading_history = False  # the opened table's CSV is being read
         self.worker: Worker | None = None
         self.pages = Pages(self, TRAINING_PAGES, PANEL_TITLES)
         self.start_running = False  # a space pressed while the scene was prepared: run once mounted
@@ -112,20 +99,7 @@ class TrainingScreen(TrainingPanels, TrainingTables, TrainingLearners, TrainingQ
     def compose(self) -> ComposeResult:
         yield Static(self._title(), id="title")
         with Grid(id="training"):
-            with Panel(id="scene-panel", classes="panel", title="Scene (2D plus height)"):
-                yield SceneView(self.ctx.scene, self.frame.scene, id="scene")
-            with Panel(id="metrics-panel", classes="panel", title="Learning"):
-                yield MetricsPanel(id="metrics")
-                yield EpisodeStrip(id="strip")
-            with Panel(id="heat-panel", classes="panel", title="Q-table"):
-                yield Heatmap(id="heatmap", titled=False)
-                yield Static("cursor: -", id="cursor")
-                yield PickMapView(self.ctx.scene, id="pickmap")
-            with Panel(id="charts-panel", classes="panel", title=f"Last {CHART_WINDOW} episodes"):
-                yield EpisodeChart("reward per episode", id="reward-chart")
-                yield EpisodeChart("actions per episode", lo=0, id="actions-chart")
-                yield EpisodeChart(f"success rate (last {ROLLING})", lo=0, hi=1, id="success-chart")
-                yield EpisodeChart(distance_title(self.env), lo=0, id="distance-chart")
+            yield from self.build_panels(self.ctx.scene, distance_title(self.env), {**PANEL_TITLES, "heat-panel": "Q-table"})
         yield KeyBar(type(self).BINDINGS, id="keybar")
         yield Footer()
 
@@ -144,8 +118,7 @@ class TrainingScreen(TrainingPanels, TrainingTables, TrainingLearners, TrainingQ
         self._update_metrics()
         self._update_heatmap()
         if self.ctx.loaded is not None and self.ctx.loaded.progress["episodes"]:
-            self.loading_history = True  # drawn first; the charts fill in once the CSV is read
-            self.query_one("#charts-panel", Panel).border_subtitle = LOADING_HISTORY
+            self.panel(ChartsPanel).set_reading(True)  # drawn first; the charts fill in once the CSV is read
             self._read_history(self.ctx.loaded.path, self.ctx.loaded.progress["episodes"], 0)
         self._watch_qstar()
 
@@ -190,7 +163,6 @@ class TrainingScreen(TrainingPanels, TrainingTables, TrainingLearners, TrainingQ
         self.note = ""
         self.notify(message.text)
         self.query_one("#title", Static).update(self._title())
-        self._charts_dirty = True
         self._update_metrics()
         self._watch_qstar()  # a loaded table may bring another discount: its own Q*
 
@@ -248,9 +220,7 @@ class TrainingScreen(TrainingPanels, TrainingTables, TrainingLearners, TrainingQ
 
     @on(HistoryRead)
     def _history_read(self, message: HistoryRead) -> None:
-        self.loading_history = False
-        self.query_one("#charts-panel", Panel).border_subtitle = ""
-        self._charts_dirty = True
+        self.panel(ChartsPanel).set_reading(False)
         if message.table_switches != self._replacements or self.history.count:
             self._redraw(force=True)
             return  # another table meanwhile, or training already went on: that one's charts stay

@@ -20,8 +20,7 @@ class TrainingQStar(Screen):
     """Charts the distance to Q* as soon as Q* is known."""
 
     session: "TrainingSession"
-    frame: "LiveFrame"
-    _charts_dirty: bool
+    frame: "LiveFrame"  # TrainingPanels': setting it hands it to the panels
 
     _redraw: Callable[..., None]  # TrainingPanels'
 
@@ -44,11 +43,9 @@ class TrainingQStar(Screen):
     def _qstar_ready(self, message: QStarReady | None = None) -> None:
         """Measure at once, so a paused run (or one that stopped meanwhile) charts it too."""
         self.session.measure_distance(lambda distances: self.post_message(DistanceMeasured(distances)))
-        self._charts_dirty = True
 
     @on(DistanceMeasured)
     def _distance_measured(self, message: DistanceMeasured) -> None:
         if len(message.distances) > len(self.frame.distances) or not self.frame.distances:
             self.frame = dataclasses.replace(self.frame, distances=message.distances, qstar_note=self.session.qstar_note())
-        self._charts_dirty = True
-        self._redraw(force=True)
+        self._redraw(force=True)  # the charts panel is stale if the distances changed
