@@ -1,6 +1,6 @@
 """The training screen: controls, live metrics and charts, the scene, the Q-table heatmap.
 
-Its parts: ``training_panels`` (drawing), ``training_tables``, ``training_learners``, ``training_qstar`` (docs/dashboard.md).
+Its parts: ``training_panels`` (hands frames to the panels of ``widgets/live_panels``), ``training_tables``, ``training_learners``, ``training_qstar`` (docs/dashboard.md).
 """
 
 from __future__ import annotations
