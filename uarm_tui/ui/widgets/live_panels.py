@@ -22,6 +22,7 @@ from uarm_tui.ui.widgets.strip import EpisodeStrip
 
 if TYPE_CHECKING:
     from uarm_tui.sim.config import SceneConfig
+    from uarm_tui.ui.models.history import EpisodeHistory
     from uarm_tui.ui.models.live_frame import LiveFrame
     from uarm_tui.ui.models.rates import RateMeter
     from uarm_tui.ui.models.session import TrainingSession
@@ -57,7 +58,7 @@ class LearningPanel(LivePanel):
     """The numbers, redrawn on every tick they changed (every tick while training runs: the
     speed ages), and the strip of recent episodes, at the heavy panels' rate."""
 
-    def __init__(self, session: "TrainingSession", rates: "RateMeter", labels: Callable[[], tuple[str, str]], frame: "LiveFrame", history, **kwargs) -> None:
+    def __init__(self, session: "TrainingSession", rates: "RateMeter", labels: Callable[[], tuple[str, str]], frame: "LiveFrame", history: "EpisodeHistory", **kwargs) -> None:
         """``labels``: the table's name and the stop note, which the screen keeps."""
         super().__init__(session, frame, history, **kwargs)
         self.session, self.rates, self.labels = session, rates, labels
@@ -67,7 +68,7 @@ class LearningPanel(LivePanel):
         yield MetricsPanel(id="metrics")
         yield EpisodeStrip(id="strip")
 
-    def take_history(self, history) -> None:
+    def take_history(self, history: "EpisodeHistory") -> None:
         super().take_history(history)
         self.strip_stale = True
 
@@ -156,7 +157,7 @@ class ChartsPanel(LivePanel):
 
     HEAVY = True
 
-    def __init__(self, distance_title: str, pace: Pace, frame: "LiveFrame", history, **kwargs) -> None:
+    def __init__(self, distance_title: str, pace: Pace, frame: "LiveFrame", history: "EpisodeHistory", **kwargs) -> None:
         super().__init__(pace, frame, history, **kwargs)
         self.distance_title = distance_title
         self.reading_history = False  # an opened table's episode CSV is being read
