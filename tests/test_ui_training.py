@@ -107,7 +107,7 @@ async def test_heatmap_reflects_a_known_table(tmp_path, model):
     row[lat.move_action(5, 2, 6)] = -9.75
     elsewhere = lat.cell(3, 2, 4)
     table.row(codec.encode(codec.decode(env.start_obs)._replace(gripper=elsewhere)))[7] = 8.125
-    loaded = LoadedTable(table, {"progress": {"episodes": 3, "successes": 0, "steps": 9, "first_success": None, "first_optimal": None}, "stop_reason": None, "agent": "qlearning", "seed": 0}, tmp_path / "hand.npz", SCENE, LearnConfig())
+    loaded = LoadedTable(manifest={"progress": {"episodes": 3, "successes": 0, "steps": 9, "first_success": None, "first_optimal": None}, "stop_reason": None, "agent": "qlearning", "seed": 0}, path=tmp_path / "hand.npz", scene=SCENE, learn=LearnConfig(), values=table)
     app = make_app(tmp_path, model, loaded=loaded)
     async with app.run_test(size=SIZE) as pilot:
         await pilot.pause()

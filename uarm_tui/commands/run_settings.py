@@ -15,31 +15,9 @@ from uarm_tui.errors import UarmError
 from uarm_tui.learn.config import LearnConfig
 
 if TYPE_CHECKING:
-    from uarm_tui.learn.storage import LoadedTable
+    from uarm_tui.learn.storage import LoadedTable, TableHeader
 
 SceneConfig = Any  # sim.config.SceneConfig: not imported, even for type checkers (``uarm-tui --help`` stays light)
-
-
-@dataclasses.dataclass(frozen=True)
-class TableHeader:
-    """What a table file says of itself (its manifest, checked), read without its arrays."""
-
-    path: Path
-    manifest: dict[str, Any]
-    scene: SceneConfig
-    learn: LearnConfig
-
-    @property
-    def seed(self) -> int:
-        return int(self.manifest["seed"])
-
-    @property
-    def learner_name(self) -> str:
-        return str(self.manifest["agent"])
-
-    @property
-    def episodes(self) -> int:
-        return int(self.manifest["progress"]["episodes"])
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,10 +36,10 @@ class RunSettings:
 def read_header(path: Path) -> TableHeader:
     """A table's manifest, its scene and its learning settings, each checked; no array is read."""
     from uarm_tui.learn.config import learn_from_mapping
-    from uarm_tui.learn.storage import load_manifest
+    from uarm_tui.learn.storage import TableHeader, load_manifest
 
     manifest, scene = load_manifest(path)
-    return TableHeader(Path(path), manifest, scene, learn_from_mapping(manifest["learn"], f"{path}: manifest"))
+    return TableHeader(manifest=manifest, path=Path(path), scene=scene, learn=learn_from_mapping(manifest["learn"], f"{path}: manifest"))
 
 
 def resolve_settings(args: argparse.Namespace) -> RunSettings:

@@ -56,10 +56,9 @@ SHA256_HEX = frozenset("0123456789abcdef")
 
 
 @dataclasses.dataclass(frozen=True)
-class LoadedTable:
-    """A validated table file: the learnt values, its manifest, and the configs it was made with."""
+class TableHeader:
+    """What a table file says of itself (its manifest, checked) and the configs it was made with."""
 
-    values: LearnedValues
     manifest: dict[str, Any]
     path: Path
     scene: SceneConfig
@@ -70,8 +69,23 @@ class LoadedTable:
         return int(self.manifest["seed"])
 
     @property
-    def agent(self) -> str:
+    def learner_name(self) -> str:
         return str(self.manifest["agent"])
+
+    @property
+    def episodes(self) -> int:
+        return int(self.manifest["progress"]["episodes"])
+
+
+@dataclasses.dataclass(frozen=True)
+class LoadedTable(TableHeader):
+    """A validated table file: its header and the learnt values."""
+
+    values: LearnedValues
+
+    @property
+    def agent(self) -> str:
+        return self.learner_name
 
     @property
     def progress(self) -> dict[str, Any]:
@@ -203,7 +217,7 @@ def load_table(path: Path | str, scene: SceneConfig | None = None) -> LoadedTabl
         values = kind.load(arrays, dict(manifest, q_init=float(q_init)), n_states, n_actions)
     except ValueError as exc:
         raise UarmError(one_line(exc), path) from None
-    return LoadedTable(values, manifest, path, made_for, learn)
+    return LoadedTable(manifest=manifest, path=path, scene=made_for, learn=learn, values=values)
 
 
 def load_manifest(path: Path | str) -> tuple[dict[str, Any], SceneConfig]:
