@@ -8,14 +8,13 @@ from pathlib import Path
 
 PACKAGE = Path(__file__).resolve().parents[1] / "uarm_tui"
 LIMIT = 450
-PENDING = {"ui/screens/training.py", "ui/models/session.py"}  # issue 30: being split on branch runobj
 SPLIT = {  # the rooms split out of physics.py, heatmap.py and robot.py, and their bound
     **{f"sim/{m}.py": 400 for m in ("physics", "rig", "probe", "bodies", "moves")},
     **{f"ui/widgets/{m}.py": 300 for m in ("heatmap", "heat_grid", "heat_compass", "heat_style")},
     **{f"commands/{m}.py": 300 for m in ("robot", "robot_checks", "robot_episode", "robot_listing", "robot_send")},
 }
 # where a module docstring keeps to a summary (other areas are tidied on their own branches)
-DOCSTRING_AREAS = ("sim", "replay", "robot", "sweep", "hosting", "ui/widgets")
+DOCSTRING_AREAS = ("sim", "replay", "robot", "sweep", "hosting", "ui", "learn", "commands")
 DOCSTRING_LINES = 24
 
 
@@ -28,7 +27,7 @@ def _name(path: Path) -> str:
 
 
 def test_no_product_file_is_over_450_lines():
-    big = {_name(p): _lines(p) for p in PACKAGE.rglob("*.py") if _lines(p) > LIMIT and _name(p) not in PENDING}
+    big = {_name(p): _lines(p) for p in PACKAGE.rglob("*.py") if _lines(p) > LIMIT}
     assert big == {}
 
 

@@ -1,28 +1,7 @@
 """Actors as Ray actors (``train --actors N --ray [ADDRESS]``): on a new local Ray, a
 running cluster (``auto``, ``HOST:PORT``) or through the Ray Client (``ray://HOST:PORT``).
 
-The pool protocol of :class:`~uarm_tui.learn.actors.local.LocalActors`, so the
-learner (this process) cannot tell them apart: each Ray actor holds one
-:class:`~uarm_tui.learn.actors.actor.Actor` and answers the same request bytes
-(:func:`~uarm_tui.learn.actors.host.answer`), so a seed gives the same table on
-Ray as on local processes. Ray is reached as sweeps reach it, through
-:class:`~uarm_tui.hosting.ray_connection.RayConnection` (the same addresses,
-one-line errors and, for a local Ray, the watchdog).
-
-Each actor asks Ray for one CPU: it plays episodes without pause, so on a
-cluster Ray spreads the actors one core each. The learner is not a Ray task and
-takes none of Ray's CPUs, so on a 2-core machine 2 actors fill a local Ray of 2
-CPUs and the learner runs beside them, as with local processes (a local Ray is
-given at least N CPUs, so N actors always fit; a cluster with fewer than N CPUs
-is refused in one line rather than left waiting).
-
-A lost actor (its process killed, its node gone: ``RayActorError``) is started
-again here, not by Ray (``max_restarts=0``): Ray would rebuild it from the
-values it was first given, while it must start from the values the learner
-last published (``full()``) and what its copy held beyond them
-(:class:`~uarm_tui.learn.actors.messages.Restore`), and be given its request
-again, as a lost local process is. Nothing the learner has applied is lost, and in rounds the
-replayed request gives the same episodes.
+Why it is built so: docs/architecture.md, "Module notes", ``learn/actors/ray_actors.py``.
 """
 
 from __future__ import annotations
