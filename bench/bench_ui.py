@@ -2,6 +2,7 @@
 
 Run:  python bench/bench_ui.py                 (about a minute)
       python bench/bench_ui.py --repeat 2 --episodes 3000 --warm-episodes 5000   (quicker, noisier)
+      python bench/bench_ui.py --agent dqn        (dqn on the default scene's features; a minute or two)
 
 Speed: the same training (seed 0, default settings except that the stopping
 rule may not fire before ``--episodes`` (cold) or ``--warm-episodes`` (warm),
@@ -24,6 +25,14 @@ Key latency: with training running at full speed (long enough not to end),
 intervals, through the terminal driver as real input (and ``pilot.press``) is;
 for each we time from sending the key to (a) its handler running and (b) the
 heatmap having been redrawn with the new view. The floor is 0.1 s.
+
+``--agent dqn`` (issue 32): the same comparison for the network learner, on the
+default scene read as features (``uarm-tui --agent dqn``'s scene), seed 0,
+``--episodes`` episodes (default 800: about 2,000 actions, the network learning
+from episode ~300 on, a run of a few seconds), cold and warm as above (warm
+with the same episode count). Its speed is quoted in actions (steps) per second,
+as the issue does; the ratio is the same in episodes, both sides playing the same
+episodes. Its floor is the table learners' measured ratio, 0.7.
 """
 
 from __future__ import annotations
@@ -33,9 +42,8 @@ import asyncio
 import random
 import statistics
 import sys
+import dataclasses
 import time
-
-
 
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.run import TrainingRun
@@ -49,25 +57,38 @@ from key_latency import KeyProbe
 
 SIZE = (120, 40)
 SPEED_FLOOR = 0.5
+DQN_FLOOR = 0.7  # issue 32: the table learners' ratio
 LATENCY_FLOOR = 0.1
+DQN_EPISODES = 800
+
+
+def scene_for(agent: str) -> SceneConfig:
+    """The default scene, read as features for the network learner (as ``uarm-tui --agent dqn``)."""
+    scene = SceneConfig()
+    return dataclasses.replace(scene, observation="features") if agent == "dqn" else scene
 
 
 def fixed_run(episodes: int) -> LearnConfig:
     return LearnConfig(min_episodes=episodes, max_episodes=episodes)
 
 
-def headless(config: LearnConfig, model: SceneModel | None) -> float:
-    env = PickPlaceEnv(SceneConfig(), model=model)
-    trainer = TrainingRun(env, RunState(config, 0))
+def headless(config: LearnConfig, model: SceneModel | None, agent: str = "qlearning") -> tuple[float, int]:
+    """Episodes per second of a plain loop over the run's episodes, and its actions."""
+    env = PickPlaceEnv(scene_for(agent), model=model)
+    trainer = TrainingRun(env, RunState(config, 0, agent))
     t0 = time.perf_counter()
-    n = sum(1 for _ in trainer.episodes())
+    n = steps = 0
+    for r in trainer.episodes():
+        n += 1
+        steps += r.actions
     dt = time.perf_counter() - t0
+    trainer.close()
     assert n == config.max_episodes, n
-    return n / dt
+    return n / dt, steps
 
 
-async def _dashboard(config: LearnConfig, model: SceneModel | None) -> float:
-    app = UarmApp(DashboardContext(SceneConfig(), config, 0, model=model))
+async def _dashboard(config: LearnConfig, model: SceneModel | None, agent: str) -> tuple[float, int]:
+    app = UarmApp(DashboardContext(scene_for(agent), config, 0, agent=agent, model=model))
     async with app.run_test(size=SIZE) as pilot:
         await pilot.pause()
         screen = app.screen
@@ -79,18 +100,19 @@ async def _dashboard(config: LearnConfig, model: SceneModel | None) -> float:
         dt = time.perf_counter() - t0
         await pilot.pause(0.2)
         assert screen.history.count == config.max_episodes, (screen.history.count, config.max_episodes)
+        steps = screen.history.steps
         session.close()
-    return config.max_episodes / dt
+    return config.max_episodes / dt, steps
 
 
-def dashboard(config: LearnConfig, model: SceneModel | None) -> float:
-    return asyncio.run(_dashboard(config, model))
+def dashboard(config: LearnConfig, model: SceneModel | None, agent: str = "qlearning") -> tuple[float, int]:
+    return asyncio.run(_dashboard(config, model, agent))
 
 
-async def _latency(presses: int, seed: int) -> tuple[list[float], list[float], int]:
+async def _latency(presses: int, seed: int, agent: str, model: SceneModel | None) -> tuple[list[float], list[float], int]:
     """Seconds from key to handler, and from key to redrawn heatmap, while training runs."""
     config = LearnConfig(min_episodes=10**7, max_episodes=10**7)
-    app = UarmApp(DashboardContext(SceneConfig(), config, 0))
+    app = UarmApp(DashboardContext(scene_for(agent), config, 0, agent=agent, model=model))
     rng = random.Random(seed)
     handled: list[float] = []
     drawn: list[float] = []
@@ -118,41 +140,57 @@ def summary(xs: list[float]) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--episodes", type=int, default=5000, help="episodes per training run (default 5000)")
-    ap.add_argument("--warm-episodes", type=int, default=20000, help="episodes per warm training run (default 20000)")
+    ap.add_argument("--agent", choices=("qlearning", "dqn"), default="qlearning", help="the learner (default qlearning; dqn: the default scene's features)")
+    ap.add_argument("--episodes", type=int, default=None, help=f"episodes per training run (default 5000; dqn {DQN_EPISODES})")
+    ap.add_argument("--warm-episodes", type=int, default=None, help=f"episodes per warm training run (default 20000; dqn {DQN_EPISODES})")
     ap.add_argument("--repeat", type=int, default=3, help="runs of each variant (default 3)")
     ap.add_argument("--presses", type=int, default=40, help="key presses for the latency test (default 40)")
     args = ap.parse_args(argv)
+    agent = args.agent
+    dqn = agent == "dqn"
+    cold_n = args.episodes or (DQN_EPISODES if dqn else 5000)
+    warm_n = args.warm_episodes or (DQN_EPISODES if dqn else 20000)
+    floor = DQN_FLOOR if dqn else SPEED_FLOOR
 
     print(
-        f"training speed: {args.episodes} episodes cold, {args.warm_episodes} warm, seed 0, "
+        f"training speed: {agent}, {cold_n} episodes cold, {warm_n} warm, seed 0, "
         f"terminal {SIZE[0]}x{SIZE[1]}, {args.repeat} runs each"
     )
     ratios = {}
+    model = None
     for setting in ("cold", "warm"):
-        config = fixed_run(args.episodes if setting == "cold" else args.warm_episodes)
+        config = fixed_run(cold_n if setting == "cold" else warm_n)
         model = None
         if setting == "warm":
-            model = SceneModel(SceneConfig())
-            headless(config, model)  # fill the cache
-        h, d = [], []
+            model = SceneModel(scene_for(agent))
+            headless(config, model, agent)  # fill the cache
+        h, d, steps = [], [], set()
         for _ in range(args.repeat):
-            h.append(headless(config, model))
-            d.append(dashboard(config, model))
+            rate, n = headless(config, model, agent)
+            h.append(rate)
+            steps.add(n)
+            rate, n = dashboard(config, model, agent)
+            d.append(rate)
+            steps.add(n)
+        assert len(steps) == 1, f"headless and dashboard runs played different episodes: {sorted(steps)} actions"
         ratio = statistics.median(d) / statistics.median(h)
         ratios[setting] = ratio
-        print(
+        line = (
             f"  {setting}: headless {statistics.median(h):8,.0f} episodes/s (best {max(h):,.0f})   "
             f"dashboard {statistics.median(d):8,.0f} episodes/s (best {max(d):,.0f})   ratio {ratio:.2f}"
         )
-    handled, drawn, episodes = asyncio.run(_latency(args.presses, 1))
+        if dqn:
+            per = steps.pop() / config.max_episodes
+            line += f"\n         in actions: headless {statistics.median(h) * per:6,.0f} steps/s, dashboard {statistics.median(d) * per:6,.0f} steps/s"
+        print(line)
+    handled, drawn, episodes = asyncio.run(_latency(args.presses, 1, agent, model if dqn else None))
     print(f"key latency while training at full speed ({args.presses} presses of 'v', {episodes:,} episodes meanwhile):")
     print(f"  key -> handler:          {summary(handled)}")
     print(f"  key -> heatmap redrawn:  {summary(drawn)}")
     worst_ratio = min(ratios.values())
-    ok_speed = worst_ratio >= SPEED_FLOOR
+    ok_speed = worst_ratio >= floor
     ok_latency = statistics.median(drawn) <= LATENCY_FLOOR and max(handled) <= LATENCY_FLOOR
-    print(f"speed ratio (worst setting) {worst_ratio:.2f} (floor {SPEED_FLOOR}): {'ok' if ok_speed else 'BELOW FLOOR'}")
+    print(f"speed ratio (worst setting) {worst_ratio:.2f} (floor {floor}): {'ok' if ok_speed else 'BELOW FLOOR'}")
     print(f"latency (median redraw {statistics.median(drawn) * 1000:.0f} ms, worst handler {max(handled) * 1000:.0f} ms; floor {LATENCY_FLOOR * 1000:.0f} ms): {'ok' if ok_latency else 'ABOVE FLOOR'}")
     return 0
 

@@ -20,6 +20,7 @@ import dataclasses
 from typing import Any, Callable, Collection, Sequence
 
 from uarm_tui.learn.values import LearnedValues
+from uarm_tui.ui.models.many_values import best_values
 from uarm_tui.sim.factory import ArmState, Lattice, StateCodec
 from uarm_tui.sim.interface import RELATIVE_MOVES, Place
 
@@ -142,7 +143,7 @@ def _same(code: int) -> int:
 
 def position_view(
     lattice: Lattice, codec: StateCodec, values: LearnedValues, state: ArmState, title: str,
-    observe: Callable[[int], Any] = _same,
+    observe: Callable[[int], Any] = _same, own: Sequence[float] | None = None,
 ) -> HeatmapData:
     """``max_a Q`` with the gripper at every cell, everything else as in ``state``:
     the value at a cell is the best of ``values.action_values(observe(code))`` of
@@ -150,18 +151,27 @@ def position_view(
     observation; the identity for absolute observations).
 
     Cells with nothing learnt (``has_values`` false: a table's unvisited row, at
-    ``q_init`` only because nothing was learnt there) show no value."""
+    ``q_init`` only because nothing was learnt there) show no value. The cells are
+    read in one call where the values batch (a network: one forward pass,
+    :mod:`~uarm_tui.ui.models.many_values`); ``own``: the values of ``state`` itself
+    already read one state at a time (the action view's), used at the gripper's own
+    cell, so ``@`` shows exactly the best of the action view."""
     nx, ny, nz = lattice.shape
+    cells = [lattice.cell(ix, iy, iz) for iz in range(nz) for iy in reversed(range(ny)) for ix in range(nx)]  # drawing order
+    others = [c for c in cells if own is None or c != state.gripper]
+    read = iter(best_values(values, [observe(codec.encode(state._replace(gripper=c))) for c in others]))
+    own_best = None if own is None else (float(max(own)) if values.has_values(observe(codec.encode(state))) else None)
     best_key, best_val = None, None
     panels = []
+    at = 0
     for iz in range(nz):
         rows = []
         for iy in reversed(range(ny)):
             row = []
             for ix in range(nx):
-                cell = lattice.cell(ix, iy, iz)
-                obs = observe(codec.encode(state._replace(gripper=cell)))
-                value = float(values.action_values(obs).max()) if values.has_values(obs) else None
+                cell = cells[at]
+                at += 1
+                value = own_best if own is not None and cell == state.gripper else next(read)
                 if value is not None and (best_val is None or value > best_val):
                     best_key, best_val = cell, value
                 row.append(HeatCell(cell, _cell_label(lattice, cell), value))
@@ -217,6 +227,7 @@ def heat_views(
     seen = situation if view is None else f"{situation} · sees: {view.describe(obs)}"
     note = seen if values.has_values(obs) else f"{seen} (not visited yet)"
     blocked = lattice.blocked_moves(state.gripper)
-    actions = action_view(lattice, values.action_values(obs).tolist(), f"Q of each action · {title}", note=note, blocked=blocked)
-    positions = position_view(lattice, codec, values, state, "best Q at each gripper position (@ gripper, * best)", observe)
+    here = values.action_values(obs).tolist()  # one state, read as the learner reads it (its greedy mark is the test policy's)
+    actions = action_view(lattice, here, f"Q of each action · {title}", note=note, blocked=blocked)
+    positions = position_view(lattice, codec, values, state, "best Q at each gripper position (@ gripper, * best)", observe, here)
     return HeatViews(actions, dataclasses.replace(positions, note=situation))
