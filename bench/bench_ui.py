@@ -33,6 +33,11 @@ from episode ~300 on, a run of a few seconds), cold and warm as above (warm
 with the same episode count). Its speed is quoted in actions (steps) per second,
 as the issue does; the ratio is the same in episodes, both sides playing the same
 episodes. Its floor is the table learners' measured ratio, 0.7.
+
+``--qstar``: the dashboard computes Q* beside training and charts the distance
+to it, as ``uarm-tui tui`` does (the default leaves it out, as the tests do): each
+dashboard run starts with Q* unknown (the process's caches emptied), as a user's
+first run, so Q*'s computation overlaps its training.
 """
 
 from __future__ import annotations
@@ -87,8 +92,19 @@ def headless(config: LearnConfig, model: SceneModel | None, agent: str = "qlearn
     return n / dt, steps
 
 
-async def _dashboard(config: LearnConfig, model: SceneModel | None, agent: str) -> tuple[float, int]:
-    app = UarmApp(DashboardContext(scene_for(agent), config, 0, agent=agent, model=model))
+def forget_qstar() -> None:
+    """Empty the process's Q* caches: the next dashboard computes Q* anew, as a user's first does."""
+    from uarm_tui.learn import qstar
+    from uarm_tui.ui.models import qstar_watch
+
+    qstar._CACHE.clear()
+    qstar_watch._WATCHES.clear()
+
+
+async def _dashboard(config: LearnConfig, model: SceneModel | None, agent: str, measure_qstar: bool) -> tuple[float, int]:
+    if measure_qstar:
+        forget_qstar()
+    app = UarmApp(DashboardContext(scene_for(agent), config, 0, agent=agent, model=model, measure_qstar=measure_qstar))
     async with app.run_test(size=SIZE) as pilot:
         await pilot.pause()
         screen = app.screen
@@ -105,8 +121,8 @@ async def _dashboard(config: LearnConfig, model: SceneModel | None, agent: str) 
     return config.max_episodes / dt, steps
 
 
-def dashboard(config: LearnConfig, model: SceneModel | None, agent: str = "qlearning") -> tuple[float, int]:
-    return asyncio.run(_dashboard(config, model, agent))
+def dashboard(config: LearnConfig, model: SceneModel | None, agent: str = "qlearning", measure_qstar: bool = False) -> tuple[float, int]:
+    return asyncio.run(_dashboard(config, model, agent, measure_qstar))
 
 
 async def _latency(presses: int, seed: int, agent: str, model: SceneModel | None) -> tuple[list[float], list[float], int]:
@@ -145,6 +161,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--warm-episodes", type=int, default=None, help=f"episodes per warm training run (default 20000; dqn {DQN_EPISODES})")
     ap.add_argument("--repeat", type=int, default=3, help="runs of each variant (default 3)")
     ap.add_argument("--presses", type=int, default=40, help="key presses for the latency test (default 40)")
+    ap.add_argument("--qstar", action="store_true", help="the dashboard computes Q* beside training, as uarm-tui tui does")
     args = ap.parse_args(argv)
     agent = args.agent
     dqn = agent == "dqn"
@@ -154,7 +171,7 @@ def main(argv: list[str] | None = None) -> int:
 
     print(
         f"training speed: {agent}, {cold_n} episodes cold, {warm_n} warm, seed 0, "
-        f"terminal {SIZE[0]}x{SIZE[1]}, {args.repeat} runs each"
+        f"terminal {SIZE[0]}x{SIZE[1]}, {args.repeat} runs each{', Q* computed beside the dashboard' if args.qstar else ''}"
     )
     ratios = {}
     model = None
@@ -169,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
             rate, n = headless(config, model, agent)
             h.append(rate)
             steps.add(n)
-            rate, n = dashboard(config, model, agent)
+            rate, n = dashboard(config, model, agent, args.qstar)
             d.append(rate)
             steps.add(n)
         assert len(steps) == 1, f"headless and dashboard runs played different episodes: {sorted(steps)} actions"

@@ -166,7 +166,7 @@ def test_a_scene_too_large_for_qstar_says_so(tmp_path):
 
     wide = load_scene(ROOT / "scenes" / "wide.toml")
     n = PickPlaceEnv(wide).codec.n  # Q* is over states (the egocentric view has more observations)
-    watch = QStarWatch.of(wide, 0.8, n)
+    watch = QStarWatch.of(wide, 0.8, n, 62)
     assert n > STATE_LIMIT and not watch.ready
     assert watch.note == f"Q* not computed: up to {n:,} states here (the limit is {STATE_LIMIT:,})"
 

@@ -48,9 +48,12 @@ class UarmApp(App):
             start_resource_tracker()  # before Textual captures stderr: parallel actors need it
 
     def close_sessions(self) -> None:
-        """Stop every training worker: the interpreter waits for worker threads at exit."""
+        """Stop every training worker and Q* computation: the interpreter waits for worker threads at exit."""
+        from uarm_tui.ui.models.qstar_watch import stop_all
+
         for session in self.sessions:
             session.close()
+        stop_all()
 
     def on_mount(self) -> None:
         self._switch_interval = sys.getswitchinterval()

@@ -33,7 +33,7 @@ class Measures:
         if self.measure_qstar:
             from uarm_tui.ui.models.qstar_watch import QStarWatch
 
-            self.qstar = QStarWatch.of(self.env.scene, self.learn.discount, self.env.codec.n)
+            self.qstar = QStarWatch.of(self.env.scene, self.learn.discount, self.env.codec.n, self.env.action_space.n)
         self._distances: deque[tuple[int, float]] = deque(maxlen=DISTANCE_KEPT)
         self._picks: PickMap | None = None
         self._picks_at = 0.0

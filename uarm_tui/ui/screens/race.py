@@ -103,7 +103,7 @@ class RaceScreen(Screen):
         if ctx.measure_qstar:
             from uarm_tui.ui.models.qstar_watch import QStarWatch
 
-            qstar = QStarWatch.of(ctx.scene, config.discount, model.codec.n)
+            qstar = QStarWatch.of(ctx.scene, config.discount, model.codec.n, model.n_actions)
         self.qstar = qstar
         self.session = RaceSession(lambda: PickPlaceEnv(model=model), config, seed, names, qstar=qstar)
         self.histories = [EpisodeHistory(CHART_WINDOW, ROLLING) for _ in names]
