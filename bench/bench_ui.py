@@ -2,7 +2,7 @@
 
 Run:  python bench/bench_ui.py                 (about a minute)
       python bench/bench_ui.py --repeat 2 --episodes 3000 --warm-episodes 5000   (quicker, noisier)
-      python bench/bench_ui.py --agent dqn        (dqn on the default scene's features; a minute or two)
+      python bench/bench_ui.py --agent dqn [--qstar]   (dqn on the default scene's features; about two minutes)
 
 Speed: the same training (seed 0, default settings except that the stopping
 rule may not fire before ``--episodes`` (cold) or ``--warm-episodes`` (warm),
@@ -28,9 +28,9 @@ heatmap having been redrawn with the new view. The floor is 0.1 s.
 
 ``--agent dqn`` (issue 32): the same comparison for the network learner, on the
 default scene read as features (``uarm-tui --agent dqn``'s scene), seed 0,
-``--episodes`` episodes (default 800: about 2,000 actions, the network learning
-from episode ~300 on, a run of a few seconds), cold and warm as above (warm
-with the same episode count). Its speed is quoted in actions (steps) per second,
+``--episodes`` episodes (default 1,500: 5,192 actions and 4,693 gradient steps,
+the network learning from episode ~250 on; a run of about five seconds), cold and
+warm as above (warm with the same episode count). Its speed is quoted in actions (steps) per second,
 as the issue does; the ratio is the same in episodes, both sides playing the same
 episodes. Its floor is the table learners' measured ratio, 0.7.
 
@@ -64,7 +64,7 @@ SIZE = (120, 40)
 SPEED_FLOOR = 0.5
 DQN_FLOOR = 0.7  # issue 32: the table learners' ratio
 LATENCY_FLOOR = 0.1
-DQN_EPISODES = 800
+DQN_EPISODES = 1500
 
 
 def scene_for(agent: str) -> SceneConfig:
@@ -115,6 +115,10 @@ async def _dashboard(config: LearnConfig, model: SceneModel | None, agent: str, 
             await asyncio.sleep(0.002)
         dt = time.perf_counter() - t0
         await pilot.pause(0.2)
+        for _ in range(200):  # a loaded machine: the last batch may take a while to be handled
+            if screen.history.count >= config.max_episodes:
+                break
+            await pilot.pause(0.05)
         assert screen.history.count == config.max_episodes, (screen.history.count, config.max_episodes)
         steps = screen.history.steps
         session.close()
