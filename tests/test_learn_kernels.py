@@ -55,18 +55,18 @@ def test_portable_kernels_are_what_torch_reports_and_match_the_variables_set_by_
     assert by_hand_weights == weights
 
 
-def test_portable_kernels_are_refused_once_torch_runs_other_kernels(tmp_path):
+def test_portable_kernels_are_refused_once_torch_runs_other_kernels():
     code = (
         "import torch\n"
         "from uarm_tui.errors import UarmError\n"
         "from uarm_tui.learn.function_values import require_torch\n"
+        "print(torch.backends.cpu.get_cpu_capability())\n"
         "try:\n    require_torch('portable')\nexcept UarmError as e:\n    print(e)\n"
-        "else:\n    print('accepted', torch.backends.cpu.get_cpu_capability())\n"
+        "else:\n    print('accepted')\n"
     )
     clean = {k: v for k, v in os.environ.items() if k not in ("ATEN_CPU_CAPABILITY", "MKL_CBWR")}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=clean, timeout=120)
-    capability = subprocess.run([sys.executable, "-c", "import torch; print(torch.backends.cpu.get_cpu_capability())"],
-                                capture_output=True, text=True, env=clean, timeout=120).stdout.strip()
+    capability, _, answer = out.stdout.partition("\n")
     if capability == "DEFAULT":
         pytest.skip("this CPU's native kernels are ATen's default ones")
-    assert "must be chosen before torch loads" in out.stdout and "ATEN_CPU_CAPABILITY=default" in out.stdout
+    assert "must be chosen before torch loads" in answer and "ATEN_CPU_CAPABILITY=default" in answer, out.stdout + out.stderr
