@@ -6,7 +6,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
 
 from uarm_tui.learn.agents.function_base import FunctionAgent, n_states_of, require_features
 from uarm_tui.learn.n_step import NStepReturns, NStepTransition
@@ -50,17 +49,17 @@ class DQNAgent(FunctionAgent):
             )
         self.torch = values.torch
         net = config.network
-        multi = net.n_step > 1
+        multi = net.n_step > 1  # only then does the buffer keep each transition's discount ** steps
         self.buffer: ReplayBuffer = (
             PrioritizedReplayBuffer(net.replay_size, N_FEATURES, net.priority_alpha, net.priority_beta, multi)
             if net.prioritized else ReplayBuffer(net.replay_size, N_FEATURES, multi)
         )
-        self._n_step = NStepReturns(net.n_step, config.discount) if multi else None
-        self._last_next: Any = None  # the last step's next state: a truncated episode's rest bootstraps there
+        self._n_step = NStepReturns(net.n_step, config.discount)  # n = 1: each step stored as it comes
+        self._last_next: Any = None  # the last step's arrival: a truncated episode's rest bootstraps there
 
     def begin_episode(self) -> None:
         """With n-step returns, a truncated episode's last transitions are stored now."""
-        if self._n_step is not None and self._n_step.pending:
+        if self._n_step.pending:
             self._store(self._n_step.end_episode(self._last_next))
         super().begin_episode()
 
@@ -69,21 +68,16 @@ class DQNAgent(FunctionAgent):
         returns here (Watkins's cut): they bootstrap from this state, so what exploring
         costs later is never charged to the greedy actions before it."""
         action, explored = super().act(obs, epsilon, rng)
-        if explored and self._n_step is not None and self._n_step.pending:
+        if explored and self._n_step.pending:
             self._store(self._n_step.end_episode(self._last_next))
         return action, explored
 
     def learn(self, obs: Any, action: int, reward: float, next_obs: Any, terminated: bool) -> None:
         self.note_transition(obs, action, reward, next_obs, terminated)
         net = self.config.network
-        if self._n_step is None:
-            x, x_next = as_features(obs, N_FEATURES), as_features(next_obs, N_FEATURES)
-            self.buffer.add(x, action, reward, x_next, terminated, self.state_id(next_obs))
-        else:  # copied now: the env may reuse an observation's array for the next one
-            x = np.array(as_features(obs, N_FEATURES), dtype=np.float32)
-            arrival = (np.array(as_features(next_obs, N_FEATURES), dtype=np.float32), self.state_id(next_obs))
-            self._last_next = arrival
-            self._store(self._n_step.add(x, action, reward, arrival, terminated))
+        arrival = (as_features(next_obs, N_FEATURES), self.state_id(next_obs))
+        self._last_next = arrival
+        self._store(self._n_step.add(as_features(obs, N_FEATURES), action, reward, arrival, terminated))
         self.values.env_steps += 1
         if self.buffer.stored >= max(net.learning_starts, 1) and self.values.env_steps % net.train_every == 0:
             self.train_step()
