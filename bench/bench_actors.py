@@ -17,11 +17,14 @@ runs), ``rounds-overlap`` (round r + 1 handed out before round r is applied, so
 the actors never wait for the learner; only with ``--overlap``), ``async``
 (``--actors 2 --async``), ``hogwild`` (``--actors 2 --hogwild``: actor-learners on one
 shared table, no central learner), ``hogwild-a3c`` (the same, each actor-learner's
-epsilon ending at its own floor, as Mnih et al. 2016), ``hogwild-shared`` (actor-learners
-relaying what they simulate through the run's process; with ``--unshared``), ``hogwild-shared-adam`` (dqn: one Adam state for all
+epsilon ending at its own floor, as Mnih et al. 2016), ``hogwild-own-cache`` (each actor-learner
+simulating all it needs itself, not reading the others' from the shared transition table; with ``--unshared``),
+``hogwild-shared-adam`` (dqn: one Adam state for all
 actor-learners instead of one each), ``hogwild-1`` (one process on
 the shared table: what the shared table itself costs), ``rounds-unshared`` (the actors keep what they
-simulate to themselves: what sharing saves; only with ``--unshared``) and
+simulate to themselves: what sharing saves; only with ``--unshared``), ``rounds-pickled`` (they hand
+each other what they simulate as pickles through the learner, as on Ray, not through the shared table;
+only with ``--unshared``) and
 ``rounds-ape-x`` (actor i explores at epsilon^(1 + 7i/(N-1)); with
 ``--apex``) and ``ray`` (``--actors 2 --ray``: a new local Ray; skipped without the ``[ray]``
 extra; its start-up is counted).
@@ -87,10 +90,10 @@ def train(scene: Any, learn: LearnConfig, agent: str, seed: int, variant: str) -
         run.host_actors(ray_pool("local"))
     if variant == "rounds-overlap" and run.actors is not None:
         run.actors.overlap = True
-    if variant.endswith("-unshared") and run.actors is not None:
+    if (variant.endswith("-unshared") or variant == "hogwild-own-cache") and run.actors is not None:
         run.actors.share_simulated = False
-    if variant == "hogwild-shared" and run.actors is not None:
-        run.actors.share_simulated = True
+    if variant == "rounds-pickled" and run.actors is not None:
+        run.actors.share_in_place = False
     if variant == "hogwild-shared-adam" and run.actors is not None:
         run.actors.shared_adam = True
     run.optimum  # noqa: B018  (solved before the clock starts, as train does before training)
@@ -129,11 +132,12 @@ def variants_of(args: argparse.Namespace) -> list[tuple[str, dict[str, Any]]]:
             out.append(("rounds-ape-x" + tag, {"actors": args.actors, "publish_every": k, "actor_epsilon": "ape-x"}))
         if args.unshared:
             out.append(("rounds-unshared" + tag, {"actors": args.actors, "publish_every": k}))
+            out.append(("rounds-pickled" + tag, {"actors": args.actors, "publish_every": k}))
         out.append(("async" + tag, {"actors": args.actors, "publish_every": k, "actor_mode": "async"}))
     out.append(("hogwild", {"actors": args.actors, "actor_mode": "hogwild"}))
     out.append(("hogwild-a3c", {"actors": args.actors, "actor_mode": "hogwild", "actor_epsilon": "a3c"}))
-    if args.unshared:  # hogwild keeps what it simulates by default: this measures relaying it
-        out.append(("hogwild-shared", {"actors": args.actors, "actor_mode": "hogwild"}))
+    if args.unshared:  # hogwild reads the others' transitions from a shared table: this measures without
+        out.append(("hogwild-own-cache", {"actors": args.actors, "actor_mode": "hogwild"}))
     out.append(("hogwild-shared-adam", {"actors": args.actors, "actor_mode": "hogwild"}))  # dqn only
     out.append(("hogwild-1", {"actors": 1, "actor_mode": "hogwild"}))
     if args.only:

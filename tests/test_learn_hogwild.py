@@ -258,30 +258,42 @@ def test_a_rounds_actor_killed_while_starting_is_started_again():
     assert DyingOnce.killed == 1 and summary.episodes == 64 and summary.actor_report["restarts"] == 1
 
 
-def test_actor_learners_hand_each_other_what_they_simulate():
-    """What a child simulates reaches the parent's model (and, through it, the other
-    children): every entry a child reported is one the parent's model already knows."""
-    import pickle
+def test_actor_learners_read_what_the_others_simulated_from_one_shared_table():
+    """What the child simulated is in the shared transition table, and a model reading it
+    there gets what a model that shares nothing simulates, without physics."""
+    import numpy as np
 
-    captured: list = []
+    from uarm_tui.sim.env import PickPlaceEnv
+    from uarm_tui.sim.shared_transitions import ARENA_BYTES
 
-    class Capturing(HogwildDriver):
-        def _take(self, i, played) -> None:
-            if played.simulated:
-                captured.extend(pickle.loads(played.simulated))
-            super()._take(i, played)
+    checked: dict = {}
+
+    class Inspecting(HogwildDriver):
+        def close(self) -> None:
+            if self._transitions is not None:
+                reader, plain = make_env(SceneConfig()), PickPlaceEnv(SceneConfig(), cache=False)
+                n = reader.action_space.n
+                n_pairs = reader.model.codec.n * n
+                index = np.frombuffer(self._transitions.map, dtype="<i8", count=n_pairs)
+                childs = np.flatnonzero((index - 1 >= 8 * n_pairs + ARENA_BYTES) & (index > 0))
+                reader.share_through(memoryview(self._transitions.map), 0, 2)
+                for pair in childs[:400].tolist():
+                    code, a = divmod(pair, n)
+                    assert reader.transition(code, a) == plain.transition(code, a)
+                checked.update(child=len(childs), simulated=reader.simulated_count)
+                reader.unshare()
+                del index
+            super().close()
 
     learn = LearnConfig(actors=2, actor_mode="hogwild", max_episodes=300, min_episodes=300)
-    env = make_env(SceneConfig())
-    run = TrainingRun(env, RunState(learn, 1, "qlearning"))
-    run.actors = Capturing(run)
-    run.actors.share_simulated = True  # off by default (it costs more than it saves on two cores)
+    run = TrainingRun(make_env(SceneConfig()), RunState(learn, 1, "qlearning"))
+    run.actors = Inspecting(run)
     for _ in run.episodes():
         pass
     stats = run.actor_stats
     run.close()
-    assert captured and stats.physics > 0 and stats.duplicated < stats.physics
-    assert env.add_simulated(captured) == 0  # none of them is new to the parent
+    assert checked["child"] > 0 and checked["simulated"] == 0
+    assert stats.physics > 0 and stats.duplicated < stats.physics
 
 
 # --- DQN: actor-learners on one network's weights ---------------------------------------------

@@ -15,15 +15,16 @@ import sys
 import threading
 from pathlib import Path
 
+import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from cli_helpers import cli
-from test_learn_actors import table_bytes, train
-from test_learn_hogwild import assert_an_optimal_run_of_two
+from test_learn_actors import rows, table_bytes, train
+from test_learn_hogwild import TINY_DQN, assert_an_optimal_run_of_two
 from test_reliability_interrupts import LONG, assert_consistent
-from uarm_tui.learn.actors.parameter_server import ParameterServer, Rows, rows_of
+from uarm_tui.learn.actors.parameter_server import NetworkServer, ParameterServer, Rows, Weights, rows_of
 from uarm_tui.learn.actors.ray_hogwild import RayHogwildDriver
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.qtable import QTable
@@ -227,8 +228,69 @@ def test_too_few_cpus_is_one_line(work, ray):
     assert not any(Path("out").iterdir())
 
 
-def test_a_learner_without_a_q_table_is_refused_in_one_line_before_any_file(work):
-    rc, _, err = cli("train", "--seed", "0", "--agent", "dqn", "--hogwild", "--actors", "2", "--ray", "--no-replays",
+def test_a_learner_whose_values_cannot_be_shared_is_refused_in_one_line_before_any_file(work):
+    rc, _, err = cli("train", "--seed", "0", "--agent", "linear-q", "--hogwild", "--actors", "2", "--ray", "--no-replays",
                      "--out-dir", "out")
-    assert rc == 2 and "dqn" in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert rc == 2 and "linear-q" in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
     assert not any(Path("out").iterdir())
+
+
+# --- dqn: the server holds the network's online weights ---------------------------------------------
+class FlatValues:
+    """What NetworkServer reads and writes of a network's values: its flat weights."""
+
+    def __init__(self, weights) -> None:
+        self.weights, self.learnt_from = np.array(weights, dtype="<f4"), 0
+
+    def published(self, changed=None):
+        return self.weights.copy()
+
+    def receive(self, payload) -> None:
+        self.weights = np.array(payload, dtype="<f4")
+
+
+def test_one_dqn_actor_learner_s_pushes_leave_the_server_with_its_weights_exactly():
+    rng = np.random.default_rng(0)
+    start = rng.normal(size=50).astype("<f4")
+    server, copy = NetworkServer(FlatValues(start), 1), start.copy()
+    for _ in range(20):
+        new = (copy + rng.normal(scale=1e-3, size=50).astype("<f4")).astype("<f4")  # sums inexact in float32
+        server.merge(0, Weights(new, copy))
+        copy = new
+        assert server.table.weights.tobytes() == copy.tobytes() and len(server.pull(0)) == 0
+
+
+def test_two_dqn_actor_learners_differences_are_summed_and_each_pulls_every_weight():
+    """Against sums done by hand, in float32."""
+    f = np.float32
+    server = NetworkServer(FlatValues([1.0, 2.0, 3.0]), 2)
+    server.merge(0, Weights(np.array([1.5, 2.0, 3.0], "<f4"), np.array([1.0, 2.0, 3.0], "<f4")))
+    server.merge(1, Weights(np.array([0.5, 2.0, 2.0], "<f4"), np.array([1.0, 2.0, 3.0], "<f4")))
+    assert server.table.weights.tolist() == [f(1.5) + (f(0.5) - f(1.0)), 2.0, 2.0]
+    assert server.pull(0).values.tolist() == server.pull(1).values.tolist() == server.table.weights.tolist()
+    assert len(server.pull(0)) == len(server.pull(1)) == 0  # nothing changed since
+    server.note_learnt([b"a", b"b"])
+    server.note_learnt([b"b", b"c"])
+    assert server.table.learnt_from == 3  # each state once, whichever actor-learner reported it
+
+
+def test_one_dqn_actor_learner_over_ray_is_the_serial_run(work, ray):
+    """The CSV and the online weights byte for byte (the optimiser's state is the actor-learner's own)."""
+    Path("tiny.toml").write_text(TINY_DQN)
+    flags = ("--seed", "1", "--agent", "dqn", "--config", "tiny.toml", "--episodes", "60", "--no-replays", "--out-dir", "out")
+    serial = train(*flags, "--name", "serial")
+    remote = train(*flags, "--hogwild", "--actors", "1", "--publish-every", "1", "--ray", "--name", "ray")
+    assert remote["actors"]["where"].startswith("Ray actor-learners")
+    assert Path(serial["csv"]).read_bytes() == Path(remote["csv"]).read_bytes()
+    assert table_bytes(serial["table"])["online"] == table_bytes(remote["table"])["online"]
+
+
+def test_two_dqn_actor_learners_on_ray_train_one_network(work, ray):
+    Path("tiny.toml").write_text(TINY_DQN)
+    out = train("--seed", "1", "--agent", "dqn", "--config", "tiny.toml", "--episodes", "80", "--no-replays",
+                "--out-dir", "out", "--name", "two", "--hogwild", "--actors", "2", "--ray", "--publish-every", "4")
+    report = out["actors"]
+    assert report["mode"] == "hogwild" and min(report["applied"]) > 0 and sum(report["applied"]) == 80
+    assert report["parameter_server"]["pull_bytes"] > 0  # each heard of the other's steps
+    assert 1 <= out["visited_states"] <= out["steps"]  # the states learnt from, counted once over both
+    assert [int(r[0]) for r in rows(out["csv"])] == list(range(1, 81))

@@ -33,15 +33,15 @@ class SharedSegment:
     """An anonymous shared-memory file and its mapping; passed to another process
     as its file descriptor (``multiprocessing.reduction.send_handle``)."""
 
-    def __init__(self, size: int, fd: int | None = None) -> None:
+    def __init__(self, size: int, fd: int | None = None, what: str = "Q-table") -> None:
         if size > MAX_SHARED_BYTES:
             raise UarmError(
-                f"a shared Q-table of {size / 2**30:,.1f} GiB (virtual) is over the bound of "
+                f"a shared {what} of {size / 2**30:,.1f} GiB (virtual) is over the bound of "
                 f"{MAX_SHARED_BYTES / 2**30:,.0f} GiB: use fewer states (a coarser scene) or actor_mode = \"rounds\""
             )
         self.size = size
         if fd is None:
-            fd = os.memfd_create("uarm-tui-qtable", os.MFD_CLOEXEC)
+            fd = os.memfd_create(f"uarm-tui-{what.replace(' ', '-')}", os.MFD_CLOEXEC)
             os.ftruncate(fd, size)
         self.fd = fd
         self.map = mmap.mmap(fd, size, mmap.MAP_SHARED, mmap.PROT_READ | mmap.PROT_WRITE)

@@ -272,6 +272,15 @@ class PickPlaceEnv(gym.Env):
     def simulated_count(self) -> int:
         return self.model.simulated
 
+    def shared_table_bytes(self, writers: int) -> int:
+        return self.model.shared_table_bytes(writers)
+
+    def share_through(self, buffer: memoryview, writer: int, writers: int) -> Any:
+        return self.model.share_through(buffer, writer, writers)
+
+    def unshare(self) -> None:
+        self.model.unshare()
+
     def plan_transition(self, obs: int, action: int) -> Transition | None:
         """``transition``, or ``None`` when the action ends in a contact (always a
         failure), without resolving it: faster for planners that only need to know

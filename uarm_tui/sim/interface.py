@@ -266,3 +266,14 @@ class SharingEnv(PlanningEnv, Protocol):
     # transitions simulated with physics in this process so far
     @property
     def simulated_count(self) -> int: ...
+
+    # the size in bytes of a transition table shared in place by ``writers`` processes
+    def shared_table_bytes(self, writers: int) -> int: ...
+
+    # from now on, read what the others simulated from ``buffer`` (a shared mapping of
+    # that size, e.g. a memfd) and write there, as ``writer``, what is simulated here;
+    # returns the table, whose counters (stored, taken, duplicated, full) say what it did
+    def share_through(self, buffer: memoryview, writer: int, writers: int) -> Any: ...
+
+    # stop reading and writing the shared table (the caller unmaps it)
+    def unshare(self) -> None: ...

@@ -4,90 +4,30 @@ This is the whole MDP, deterministic and Markov: the outcome depends only on the
 state and the action. :class:`SceneModel` optionally memoises transitions in an
 exact cache keyed on the full physical state (:class:`~uarm_tui.sim.state.ArmState`).
 
-Each :class:`Transition` also carries its encoded next state and the environment's
-``info`` for it, built once when the transition is simulated, so that a cached
-``PickPlaceEnv.step`` is a dictionary lookup plus a small copy.
+Each :class:`~uarm_tui.sim.transition.Transition` also carries its encoded next
+state and the environment's ``info`` for it (``sim/transition.py``).
 """
 
 from __future__ import annotations
 
-import dataclasses
 import threading
 from functools import cached_property
-from typing import NamedTuple
 
 from uarm_tui.sim.config import SceneConfig
-from uarm_tui.sim.interface import RULE_BY_NUMBER, BinPose, Place, StepInfo
+from uarm_tui.sim.interface import BinPose, Place, StepInfo
 from uarm_tui.sim.lattice import Lattice, Point
 from uarm_tui.sim.layouts import XY, Layout, LayoutSet, drop_points, enumerate_layouts, fits_in_opening, touches_bin
+from uarm_tui.sim.model_sharing import TransitionSharing
 from uarm_tui.sim.physics import MoveResult, World
 from uarm_tui.sim.relative import relative_lower_bound
 from uarm_tui.sim.rules import Facts, Rule, decide
 from uarm_tui.sim.state import ArmState, StateCodec
+from uarm_tui.sim.transition import Prediction, Transition, step_info
+
+__all__ = ["SceneModel", "Transition", "Prediction", "step_info"]
 
 
-@dataclasses.dataclass(frozen=True)
-class Transition:
-    """One action's outcome. Positions in metres; ``object`` is the object's base
-    centre (where it landed, for terminal outcomes); ``bin`` is (x, y, angle).
-
-    ``obs`` is ``state`` encoded; ``info`` is the environment's ``info`` for this
-    step (see :func:`step_info`) but for ``layout``, which the environment adds
-    (the same transition serves every layout with this bin). Both are functions
-    of the other fields, so ``info`` is left out of comparisons and hashing;
-    treat it as read-only."""
-
-    state: ArmState
-    reward: float
-    rule: Rule
-    path: tuple[Point, ...]
-    object: Point | None
-    bin: BinPose
-    obs: int = -1
-    info: StepInfo = dataclasses.field(default_factory=dict, compare=False, repr=False)  # type: ignore[assignment]
-
-    @property
-    def terminated(self) -> bool:
-        return self.rule.ends
-
-    @property
-    def success(self) -> bool:
-        return self.rule.success
-
-
-def step_info(
-    codec: StateCodec,
-    state: ArmState,
-    rule: Rule | None,
-    path: tuple[Point, ...],
-    obj: Point | None,
-    bin_pose: BinPose,
-) -> StepInfo:
-    """The ``info`` of a step that ended in ``state`` (``rule=None`` after a reset),
-    all of :class:`StepInfo` but ``layout``, which the environment adds.
-    Every value is immutable (tuples), so copies of it can share them."""
-    return {  # type: ignore[typeddict-item]
-        "state": codec.describe(state),
-        "gripper": codec.lattice.cell_point(state.gripper),
-        "object": obj,
-        "bin": bin_pose,
-        "rule": 0 if rule is None else rule.number,
-        "rule_name": "reset" if rule is None else rule.name,
-        "path": path,
-        "is_success": False if rule is None else rule.success,
-    }
-
-
-class Prediction(NamedTuple):
-    """``SceneModel.predict`` for a move: its outcome if it makes no contact."""
-
-    reward: float
-    obs: int
-    terminated: bool = False
-    success: bool = False
-
-
-class SceneModel:
+class SceneModel(TransitionSharing):
     """Simulates one scene. ``cache=True`` memoises every transition exactly.
 
     ``layouts`` are the scene's start layouts and the bin positions they use
@@ -153,47 +93,6 @@ class SceneModel:
     @property
     def cache_size(self) -> int:
         return len(self._cache)
-
-    # --- sharing what was simulated (parallel actors) ---------------------------------
-    def note_fresh(self) -> None:
-        """From now on, keep every transition simulated here for :meth:`take_fresh`:
-        parallel actors hand theirs to the others, so no transition is simulated
-        twice in two processes (the cache is exact, so sharing never changes a result)."""
-        if self._fresh is None:
-            self._fresh = []
-
-    def take_fresh(self) -> list[tuple]:
-        """The transitions simulated here since the last call, oldest first, each
-        as plain data ``(state, action, next state, rule number, path, object, bin)``
-        (the rest is rebuilt from those: a tenth of the pickle)."""
-        out = self._fresh or []
-        if self._fresh is not None:
-            self._fresh = []
-        return [(key[0], key[1], t.state, t.rule.number, t.path, t.object, t.bin) for key, t in out]
-
-    def add_known(self, entries: "list[tuple]") -> int:
-        """Take transitions another process simulated (``take_fresh``'s entries),
-        to be rebuilt when first needed; returns how many were new here."""
-        if not self.cache_enabled:
-            return 0
-        cache, known, added = self._cache, self._known, 0
-        for entry in entries:
-            key = (entry[0], entry[1])
-            if key not in cache and key not in known:
-                known[key] = entry
-                added += 1
-        return added
-
-    def _take_known(self, key: tuple[ArmState, int]) -> Transition | None:
-        """The transition of ``key`` if another process simulated it, now cached here."""
-        entry = self._known.pop(key, None)
-        if entry is None:
-            return None
-        _, _, nxt, rule_number, path, obj, bin_pose = entry
-        rule = RULE_BY_NUMBER[rule_number]
-        info = step_info(self.codec, nxt, rule, path, obj, bin_pose)
-        t = self._cache[key] = Transition(nxt, rule.reward, rule, path, obj, bin_pose, self.codec.encode(nxt), info)
-        return t
 
     # --- geometry of a state -------------------------------------------------------
     def bin_xy(self, s: ArmState) -> XY:
@@ -270,11 +169,17 @@ class SceneModel:
                 if hit is not None:
                     return hit
         self._check(s, action)
+        if self._shared is not None:
+            hit = self._take_shared(s, action)
+            if hit is not None:
+                return hit
         t = self._simulate(s, action)
         if self.cache_enabled:
             self._cache[(s, action)] = t
             if self._fresh is not None:
                 self._fresh.append(((s, action), t))
+        if self._shared is not None:
+            self._give_shared(s, action, t)
         return t
 
     def plan_step(self, s: ArmState, action: int) -> Transition | None:

@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 from uarm_tui.sim.bodies import BodyPlan
@@ -80,6 +81,10 @@ class World:
         rig.forget_contacts(dt)
         return rig.first
 
+    def free_path(self, start: Point, target: Point) -> tuple[Point, ...]:
+        """The recorded path of a contact-free move from ``start`` to ``target``."""
+        return _free_path(start, target, self.scene.physics.substep)
+
     def move(
         self,
         start: Point,
@@ -106,8 +111,7 @@ class World:
         surround = _surrounds(start, target, engaged, object_xy)
 
         def free() -> MoveResult:
-            path = straight_path(start, target, keep, n)
-            return MoveResult(tuple(path), False, False, object_xy, (bin_xy[0], bin_xy[1], 0.0))
+            return MoveResult(self.free_path(start, target), False, False, object_xy, (bin_xy[0], bin_xy[1], 0.0))
 
         def stepped() -> float | None:
             """The stepped detection's first contact (``None``: contact-free)."""
@@ -160,6 +164,13 @@ class World:
         if full.object is not None:
             obj = full.object_xy()
         return MoveResult(tuple(path), full.knocked, full.bin_hit, obj, full.bin_pose())
+
+
+@functools.lru_cache(maxsize=2**16)
+def _free_path(start: Point, target: Point, substep: float) -> tuple[Point, ...]:
+    """A contact-free move's path: the same few lattice moves recur all run, so each is computed once."""
+    n = max(1, math.ceil(math.dist(start, target) / substep - 1e-9))
+    return tuple(straight_path(start, target, thinned(n), n))
 
 
 def _surrounds(start: Point, target: Point, engaged: bool, object_xy: tuple[float, float] | None) -> bool:

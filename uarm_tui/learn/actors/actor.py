@@ -43,14 +43,18 @@ def check_actors(agent: str, learn: LearnConfig) -> None:
 
 
 class Actor:
-    def __init__(self, spec: ActorSpec, values: Any, restore: Restore | None = None) -> None:
+    def __init__(self, spec: ActorSpec, values: Any, restore: Restore | None = None, table: memoryview | None = None) -> None:
         spec.register_learner()
         self.index = spec.index
         self.env = make_env(spec.scene)
-        # the environment's SharingEnv side, if it has one: what it simulated is counted, and with
-        # share_simulated handed to the other actors
+        # the environment's SharingEnv side, if it has one: what it simulated is counted, and either read
+        # and written in place in a shared transition table (``table``: one machine; the learner's env is
+        # the last writer) or, with share_simulated, handed to the other actors as pickles
         self.counter: SharingEnv | None = self.env if isinstance(self.env, SharingEnv) else None
         self.sharer: SharingEnv | None = self.counter if spec.share_simulated else None
+        self.table: Any = None
+        if table is not None and self.counter is not None:
+            self.table = self.counter.share_through(table, spec.index, spec.learn.actors + 1)
         if self.sharer is not None:
             self.sharer.share_simulated()
         self.agent = make_agent(spec.agent, None, spec.learn, self.env, spec.seed)
@@ -89,7 +93,10 @@ class Actor:
                     entries = pickle.loads(blob)
                     duplicated += len(entries) - sharer.add_simulated(entries)
         physics_before = counter.simulated_count if counter is not None else 0
+        twice = self.table.duplicated if self.table is not None else 0
         played = [self.play(a) for a in assignments]
+        if self.table is not None:
+            duplicated += self.table.duplicated - twice
         if self._learns:
             self.agent.flush()  # a deferred update (SARSA's after a truncation) ends with the request, in its rows
         fresh = sharer.take_simulated() if sharer is not None else []

@@ -16,6 +16,7 @@ from uarm_tui.learn.config import ASYNC, LearnConfig
 from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, exploring_start, reset_seed
 from uarm_tui.learn.learner import Learner
 from uarm_tui.learn.run_state import Progress
+from uarm_tui.sim.interface import SharingEnv
 
 
 class LearnerSide(Protocol):
@@ -83,8 +84,10 @@ class ActorDriver:
         self.asynchronous = learn.actor_mode == ASYNC
         self.overlap = False  # rounds: hand out round r + 1 before applying round r (bench_actors measures both)
         self.share_simulated = True  # actors hand each other what they simulate (bench_actors measures without)
+        self.share_in_place = True  # on one machine, through one shared transition table (else as pickles: rounds-pickled)
         self.pool_factory = pool_factory
         self.pool: Any = None
+        self._table: Any = None  # the learner env's view of a local pool's shared transition table
         self.pending: collections.deque[Played] = collections.deque()
         self.limit = learn.max_episodes  # the last episode number that may be applied
         self.record: Callable[[int], bool] | None = None
@@ -134,6 +137,10 @@ class ActorDriver:
     def close(self) -> None:
         if self.pool is not None:
             self.stats.restarts = self.pool.restarts
+            if self._table is not None:
+                self.stats.duplicated += self._table.duplicated
+                self.trainer.env.unshare()
+                self._table = None
             self.pool.close()
             self.pool = None
         self.pending.clear()
@@ -223,7 +230,8 @@ class ActorDriver:
 
     def _start_pool(self) -> None:
         t = self.trainer
-        specs = [ActorSpec(t.env.scene, t.learn, t.learner.name, t.seed, i, self.share_simulated) for i in range(self.n)]
+        table_bytes = t.env.shared_table_bytes(self.n + 1) if self.share_in_place and isinstance(t.env, SharingEnv) else 0
+        specs = [ActorSpec(t.env.scene, t.learn, t.learner.name, t.seed, i, self.share_simulated, table_bytes) for i in range(self.n)]
         values = t.learner.values
         self._mirror = values.copy()
         for c in self._changed:
@@ -234,6 +242,8 @@ class ActorDriver:
             self.pool_factory = LocalActors
         started = time.perf_counter()
         self.pool = self.pool_factory(specs, self._full)
+        if self.pool.table is not None and isinstance(t.env, SharingEnv):  # the learner's greedy checks read it too
+            self._table = t.env.share_through(memoryview(self.pool.table.map), self.n, self.n + 1)
         self.stats.wait_seconds += time.perf_counter() - started  # starting them is waiting too
         self.stats.where = self.pool.where or "local processes"
 

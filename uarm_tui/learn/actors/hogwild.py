@@ -33,8 +33,7 @@ class Played:
     created: list  # what the share needs beyond the episode (a table: the rows created)
     cpu: float  # a child's CPU seconds so far (sent with its last report: one clock read per process, not per episode)
     physics: int
-    simulated: bytes = b""  # the transitions it simulated meanwhile, pickled (passed on unopened)
-    duplicated: int = 0  # of those handed to it, how many it had simulated already
+    duplicated: int = 0  # transitions it simulated that another process had put in the shared table meanwhile
 
 
 def play(
@@ -69,8 +68,9 @@ def _physics(env: Any) -> int:
     return int(env.simulated_count) if isinstance(env, SharingEnv) else 0
 
 
-def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int) -> None:
-    """A child's whole life: map the shared values, then play what it is handed until told to stop."""
+def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int, table_size: int) -> None:
+    """A child's whole life: map the shared values (and the shared transition table, when
+    ``table_size``), then play what it is handed until told to stop."""
     from multiprocessing.reduction import recv_handle
 
     from uarm_tui.learn.actors.shares import child_share
@@ -84,10 +84,11 @@ def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int) -> None:
     segment = SharedSegment(size, recv_handle(conn))
     share = child_share(share_args[0])
     env = make_env(spec.scene)
+    table = None
+    if table_size and isinstance(env, SharingEnv):
+        transitions_segment = SharedSegment(table_size, recv_handle(conn), "transition table")
+        table = env.share_through(memoryview(transitions_segment.map), spec.index, spec.learn.actors)
     values = share.values(share_args, segment, env, spec)
-    sharer: SharingEnv | None = env if spec.share_simulated and isinstance(env, SharingEnv) else None
-    if sharer is not None:
-        sharer.share_simulated()
     agent = make_agent(spec.agent, values, spec.learn, env, spec.seed)
     started = time.process_time()
     conn.send_bytes(b"ready")
@@ -100,25 +101,18 @@ def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int) -> None:
             agent.flush()  # a deferred update (SARSA's after a truncation) belongs in the table
             conn.send_bytes(pickle.dumps([Played(_stopped(), share.report(agent, []), time.process_time() - started, 0)]))
             return
-        batch, known = pickle.loads(data)
-        duplicated = 0
-        for blob in known if sharer is not None else ():
-            entries = pickle.loads(blob)
-            duplicated += len(entries) - sharer.add_simulated(entries)
+        batch = pickle.loads(data)
         reports = []
         for a in batch:
             if segment.stop_requested:  # the run has stopped: an episode queued before that is not played
                 reports.append(Played(_skipped(a.episode), [], 0.0, 0))
                 continue
             physics = _physics(env)
+            twice = table.duplicated if table is not None else 0
             transitions: list | None = [] if share.wants_transitions else None
             r = play(env, agent, a, spec.index, transitions=transitions)
-            reports.append(Played(r, share.report(agent, transitions or []), 0.0, _physics(env) - physics, b"", duplicated))
-            duplicated = 0
-        fresh = sharer.take_simulated() if sharer is not None else []
-        if fresh:  # what the batch simulated rides on its last report
-            last = reports[-1]
-            reports[-1] = dataclasses.replace(last, simulated=pickle.dumps(fresh, protocol=pickle.HIGHEST_PROTOCOL))
+            twice = (table.duplicated if table is not None else 0) - twice
+            reports.append(Played(r, share.report(agent, transitions or []), 0.0, _physics(env) - physics, twice))
         conn.send_bytes(pickle.dumps(reports, protocol=pickle.HIGHEST_PROTOCOL))
 
 
@@ -155,11 +149,12 @@ class HogwildDriver:
         self._done: dict[int, EpisodeResult] = {}
         self._restarts = [0] * self.n
         self._ctx: Any = None
-        # hand each other what they simulate, through this process: off, since taking the others' transitions in
-        # cost more CPU than simulating them again (bench_actors.py --unshared measures both: docs/training.md)
-        self.share_simulated = False
+        # read what the others simulated from one transition table in shared memory, in place
+        # (sim/shared_transitions.py; bench_actors.py measures without: hogwild-own-cache)
+        self.share_simulated = True
         self.shared_adam = False  # dqn: one Adam state for all (bench_actors measures it: hogwild-shared-adam)
-        self._outbox: list[list[bytes]] = []  # per child: simulated transitions it has not been sent yet
+        self._transitions: Any = None  # the shared transition table's segment while the children run
+        self._table: Any = None  # this process's view of it
         self.own_cpu = 0.0  # this process's CPU while the children ran (stats.cpu_seconds counts every process)
         self._cpu_at_start = 0.0
 
@@ -200,11 +195,16 @@ class HogwildDriver:
         self.trainer.learner.flush()
         self.shared.release(self.trainer.learner)
         self.shared = None
+        if self._transitions is not None:
+            self.stats.duplicated += self._table.duplicated
+            self.trainer.env.unshare()
+            self._transitions.close()
+            self._transitions = self._table = None
         self.stats.restarts = sum(self._restarts)
         spent = time.process_time() - self._cpu_at_start
         self.own_cpu += spent
         self.stats.cpu_seconds += spent
-        self._procs, self._conns, self._held, self._outbox = [], [], [], []
+        self._procs, self._conns, self._held = [], [], []
         self._again.clear()
         self._done.clear()
 
@@ -229,12 +229,6 @@ class HogwildDriver:
         if transitions is not None:
             self.shared.note_own(t.learner, transitions)
         self.stats.learner_physics += _physics(t.env) - physics
-        if self._outbox:
-            fresh = t.env.take_simulated()
-            if fresh:
-                blob = pickle.dumps(fresh, protocol=pickle.HIGHEST_PROTOCOL)
-                for out in self._outbox:
-                    out.append(blob)
         self.stats.played += 1
         self._done[episode] = r if self.n > 1 else dataclasses.replace(r, actor=None)
 
@@ -257,10 +251,10 @@ class HogwildDriver:
         self._procs = [None] * (self.n - 1)
         self._conns = [None] * (self.n - 1)
         self._held = [collections.deque() for _ in range(self.n - 1)]
-        self.stats.relayed = self.share_simulated
-        if self.share_simulated and isinstance(t.env, SharingEnv):
-            t.env.share_simulated()
-            self._outbox = [[] for _ in range(self.n - 1)]
+        self.stats.relayed = self.share_simulated and isinstance(t.env, SharingEnv)
+        if self.stats.relayed:
+            self._transitions = SharedSegment(t.env.shared_table_bytes(self.n), what="transition table")
+            self._table = t.env.share_through(memoryview(self._transitions.map), 0, self.n)
         for i in range(len(self._conns)):
             self._spawn(i)
         for i in range(len(self._conns)):
@@ -269,7 +263,7 @@ class HogwildDriver:
 
     def _spec(self, i: int) -> ActorSpec:
         t = self.trainer
-        return ActorSpec(t.env.scene, t.learn, t.learner.name, t.seed, i + 1, bool(self._outbox))
+        return ActorSpec(t.env.scene, t.learn, t.learner.name, t.seed, i + 1, self._transitions is not None)
 
     def _spawn(self, i: int) -> None:
         from multiprocessing.reduction import send_handle
@@ -278,14 +272,17 @@ class HogwildDriver:
         assert shared is not None
         parent, child = self._ctx.Pipe(duplex=True)
         proc = self._ctx.Process(
-            target=_learn, args=(child, self._spec(i), shared.child_args(), shared.segment.size),
-            name=f"uarm-tui actor-learner {i + 1}", daemon=True,
+            target=_learn, name=f"uarm-tui actor-learner {i + 1}", daemon=True,
+            args=(child, self._spec(i), shared.child_args(), shared.segment.size,
+                  0 if self._transitions is None else self._transitions.size),
         )
         proc.start()
         child.close()
         self._procs[i], self._conns[i] = proc, parent
         try:
             send_handle(parent, shared.segment.fd, proc.pid)
+            if self._transitions is not None:
+                send_handle(parent, self._transitions.fd, proc.pid)
         except OSError:
             pass  # it died already: _await_ready starts it again
 
@@ -337,11 +334,8 @@ class HogwildDriver:
                     numbers.append(number)
                 if not numbers:
                     return
-                known: list[bytes] = []
-                if self._outbox:
-                    known, self._outbox[i] = self._outbox[i], []
                 try:
-                    message = ([self._assignment(e, i + 1) for e in numbers], known)
+                    message = [self._assignment(e, i + 1) for e in numbers]
                     conn.send_bytes(pickle.dumps(message, protocol=pickle.HIGHEST_PROTOCOL))
                 except (BrokenPipeError, ConnectionResetError, OSError):
                     self._again.extendleft(reversed(numbers))
@@ -383,12 +377,6 @@ class HogwildDriver:
         s.cpu_seconds += played.cpu
         s.physics += played.physics
         s.duplicated += played.duplicated
-        if played.simulated:
-            entries = pickle.loads(played.simulated)
-            s.duplicated += len(entries) - self.trainer.env.add_simulated(entries)
-            for j, out in enumerate(self._outbox):
-                if j != i:
-                    out.append(played.simulated)
 
     def _stop_child(self, i: int, conn: Any) -> None:
         """Tell child ``i`` to stop after its episodes; note the rows it created meanwhile."""

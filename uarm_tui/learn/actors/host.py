@@ -52,6 +52,7 @@ class ActorHost:
     the losses counted against :data:`MAX_RESTARTS`, and the reading of a reply."""
 
     where = ""
+    table: Any = None  # a local host's shared transition table (a SharedSegment), which the learner's env reads too
 
     def __init__(self, specs: list[ActorSpec], full: Callable[[], Any]) -> None:
         self.specs = specs

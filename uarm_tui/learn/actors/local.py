@@ -4,6 +4,7 @@ Why it is built so: docs/architecture.md, "Module notes", ``learn/actors/local.p
 
 from __future__ import annotations
 
+import dataclasses
 import signal
 from typing import Any, Callable
 
@@ -16,12 +17,16 @@ ACTOR_PRELOAD = [LIFELINE, "uarm_tui.learn.actors.actor", "uarm_tui.sim.factory"
 
 def _serve(conn: Any, spec: ActorSpec, values: Any, restore: Restore | None = None) -> None:
     """A process's whole life: build the actor, then answer requests until told to stop."""
+    from multiprocessing.reduction import recv_handle
+
     from uarm_tui.hosting.lifeline import die_with_parent
     from uarm_tui.learn.actors.actor import Actor
+    from uarm_tui.learn.shared_table import SharedSegment
 
     die_with_parent()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    actor = Actor(spec, values, restore)
+    table = SharedSegment(spec.table_bytes, recv_handle(conn), "transition table") if spec.table_bytes else None
+    actor = Actor(spec, values, restore, None if table is None else memoryview(table.map))
     conn.send_bytes(b"ready")
     while True:
         try:
@@ -48,6 +53,14 @@ class LocalActors(ActorHost):
 
         torch = ["uarm_tui.learn.function_values", "torch"] if specs and learner_entry(specs[0].agent).needs_torch else []
         self._ctx = worker_context(ACTOR_PRELOAD + torch)
+        if specs and specs[0].share_simulated and specs[0].table_bytes:
+            from uarm_tui.learn.shared_table import SharedSegment
+
+            # on one machine the actors read each other's transitions in place: no pickles
+            self.table = SharedSegment(specs[0].table_bytes, what="transition table")
+            specs = [dataclasses.replace(s, share_simulated=False) for s in specs]
+        else:
+            specs = [dataclasses.replace(s, table_bytes=0) for s in specs]
         super().__init__(specs, full)
         self._procs: list[Any] = [None] * self.n
         self._conns: list[Any] = [None] * self.n
@@ -63,6 +76,13 @@ class LocalActors(ActorHost):
         proc.start()
         child.close()
         self._procs[i], self._conns[i] = proc, parent
+        if self.table is not None:
+            from multiprocessing.reduction import send_handle
+
+            try:
+                send_handle(parent, self.table.fd, proc.pid)
+            except OSError:
+                pass  # it died already: _await_ready starts it again
 
     def _await_ready(self, i: int) -> None:
         """Wait for actor ``i`` to start; one that dies while starting is started again
@@ -142,3 +162,6 @@ class LocalActors(ActorHost):
                 proc.join(2)
         for conn in self._conns:
             conn.close()
+        if self.table is not None:
+            self.table.close()
+            self.table = None

@@ -22,6 +22,8 @@ class ActorSpec:
     seed: int
     index: int
     share_simulated: bool = True  # hand what it simulates to the others (bench_actors measures without)
+    # on one machine: the size of the shared transition table they are handed in place of pickles (0: none)
+    table_bytes: int = 0
     learner: Any = None  # the registry's LearnerEntry for ``agent``
 
     def __post_init__(self) -> None:

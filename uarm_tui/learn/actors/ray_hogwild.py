@@ -19,7 +19,7 @@ from uarm_tui.learn.actors.driver import ActorStats
 from uarm_tui.learn.actors.hogwild import numbered_assignment
 from uarm_tui.learn.actors.host import MAX_RESTARTS, READY_SECONDS, ActorLost
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment
-from uarm_tui.learn.actors.parameter_server import ParameterServer, Reply, Rows, TrackedQTable, rows_of
+from uarm_tui.learn.actors.parameter_server import NetworkServer, ParameterServer, Reply
 from uarm_tui.learn.episode import EpisodeResult, StepRecord, run_episode
 from uarm_tui.learn.agents import learner_entry
 from uarm_tui.sim.interface import SharingEnv
@@ -30,10 +30,11 @@ WINDOW_BATCHES = 4  # numbers handed out at most this many batches per actor-lea
 
 # --- an actor-learner -----------------------------------------------------------------------------
 class RayActorLearner:
-    """One Ray actor: a simulator, a learner and its copy of the table (``base``: the
-    copy as last pulled or pushed, what the next push's differences are from)."""
+    """One Ray actor: a simulator, a learner and its copy of the values (``learn/actors/ray_values.py``:
+    a table's rows or a network's weights, with them as last pulled, what a push's differences are from)."""
 
-    def __init__(self, spec: ActorSpec, shape: tuple[int, int, float], values: dict[int, list[float]]) -> None:
+    def __init__(self, spec: ActorSpec, shape: tuple[int, int, float] | None, values: Any) -> None:
+        from uarm_tui.learn.actors.ray_values import copy_of
         from uarm_tui.learn.agents import make_agent
         from uarm_tui.sim.factory import make_env
 
@@ -48,55 +49,39 @@ class RayActorLearner:
         self.sharer: SharingEnv | None = self.counter if spec.share_simulated else None
         if self.sharer is not None:
             self.sharer.share_simulated()
-        self.table = TrackedQTable(*shape)
-        self.table.rows = {s: list(r) for s, r in values.items()}
-        self.base = {s: list(r) for s, r in values.items()}
-        self.agent = make_agent(spec.agent, self.table, spec.learn, self.env, spec.seed)
+        self.copy = copy_of(spec, self.env, shape, values)
+        self.agent = make_agent(spec.agent, self.copy.values, spec.learn, self.env, spec.seed)
 
     def pid(self) -> int:
         return os.getpid()
 
-    def play(self, assignments: list[Assignment], pull: Rows, simulated: list[bytes]) -> Reply:
+    def play(self, assignments: list[Assignment], pull: Any, simulated: list[bytes]) -> Reply:
         """Take the pull, play the episodes learning on the copy, and push what changed."""
         started, cpu = time.perf_counter(), time.process_time()
-        rows = self.table.rows
-        for s, v in zip(pull.states.tolist(), pull.values.tolist()):
-            rows[s] = v
-            self.base[s] = list(v)
+        self.copy.take(pull)
         duplicated = 0
         sharer, counter = self.sharer, self.counter
         for blob in simulated if sharer is not None else ():
             entries = pickle.loads(blob)  # from the run's process, which had them from another actor-learner
             duplicated += len(entries) - sharer.add_simulated(entries)
         physics = counter.simulated_count if counter is not None else 0
-        results = []
+        results, learnt = [], []
         for a in assignments:
+            heard: list = []
             r = run_episode(
                 self.env, self.agent, a.episode, a.epsilon, random.Random(a.seed), record=a.record,
-                reset_seed=a.reset_seed, gripper=a.gripper,
+                reset_seed=a.reset_seed, gripper=a.gripper, on_transition=lambda *t: heard.append(t),
             )
+            learnt.extend(self.copy.learnt_from(heard))
             if r.steps is not None:
                 r = dataclasses.replace(r, steps=tuple(r.steps))
             results.append(dataclasses.replace(r, actor=self.index))
         self.agent.flush()  # a deferred update (SARSA's) belongs in this push, as begin_episode would apply it
-        push = self._push()
+        push = self.copy.push()
         fresh = sharer.take_simulated() if sharer is not None else []
         blob = pickle.dumps(fresh, protocol=pickle.HIGHEST_PROTOCOL) if fresh else b""
         physics = (counter.simulated_count if counter is not None else 0) - physics
-        return Reply(results, push, time.process_time() - cpu, time.perf_counter() - started, physics, blob, duplicated)
-
-    def _push(self) -> Rows:
-        t = self.table
-        blank = [t.q_init] * t.n_actions
-        new: dict[int, list[float]] = {}
-        base: dict[int, list[float]] = {}
-        for s in t.touched:
-            row, was = t.rows[s], self.base.get(s)
-            if was is None or row != was:  # a new row is news even at q_init: the saved table lists it
-                new[s], base[s] = row, blank if was is None else was
-                self.base[s] = list(row)
-        t.touched = set()
-        return rows_of(new, t.n_actions, base)
+        return Reply(results, push, time.process_time() - cpu, time.perf_counter() - started, physics, blob, duplicated, learnt)
 
 
 # --- the run's process --------------------------------------------------------------------------
@@ -140,12 +125,6 @@ def host_on_ray(run_: Any, address: str) -> None:
     from uarm_tui.hosting.ray_connection import import_ray
 
     import_ray(address)
-    agent = run_.learner
-    if learner_entry(agent.name).hogwild != "table":
-        raise UarmError(
-            f"--hogwild --ray: {agent.name} learns a network; the parameter server on Ray holds a Q-table "
-            "(qlearning, sarsa, expected-sarsa, random): use --hogwild without --ray, or --ray without --hogwild"
-        )
     run_.actors = RayHogwildDriver(run_, address)
 
 
@@ -168,7 +147,7 @@ class RayHogwildDriver:
         self.record: Callable[[int], bool] | None = None
         self.pool_factory = None
         self.stats = ServerStats(self.n, where="Ray actor-learners", per_actor=[0] * self.n, hogwild=True)
-        self.server: ParameterServer | None = None
+        self.server: ParameterServer | NetworkServer | None = None
         self._ray: Any = None
         self._connection: Any = None
         self._remote: Any = None
@@ -226,9 +205,10 @@ class RayHogwildDriver:
 
         t = self.trainer
         table = t.learner.values
-        if learner_entry(t.learner.name).hogwild != "table":
-            raise UarmError(f"--hogwild --ray: {t.learner.name} keeps no Q-table")
-        self.server = ParameterServer(table, self.n)
+        kind = learner_entry(t.learner.name).hogwild
+        if kind not in ("table", "network"):
+            raise UarmError(f"--hogwild --ray: {t.learner.name}'s actor-learners cannot share its values")
+        self.server = ParameterServer(table, self.n) if kind == "table" else NetworkServer(table, self.n)
         self._next = t.progress.episodes + 1
         started = time.perf_counter()
         local = self.address == LOCAL_RAY
@@ -263,7 +243,8 @@ class RayHogwildDriver:
         t = self.trainer
         spec = ActorSpec(t.env.scene, t.learn, t.learner.name, t.seed, i, bool(self._outbox))
         table = t.learner.values
-        return self._remote.remote(spec, (table.n_states, table.n_actions, table.q_init), full)
+        shape = (table.n_states, table.n_actions, table.q_init) if isinstance(self.server, ParameterServer) else None
+        return self._remote.remote(spec, shape, full)
 
     def _await_ready(self, which: list[int]) -> None:
         ray = self._ray
@@ -379,6 +360,8 @@ class RayHogwildDriver:
         s.pushed_rows += len(reply.push)
         cpu = time.thread_time()
         self.server.merge(i, reply.push)
+        if reply.learnt_from:
+            self.server.note_learnt(reply.learnt_from)
         s.server_cpu += time.thread_time() - cpu
         self._refs[i], self._held[i] = None, []
         for r in reply.results:

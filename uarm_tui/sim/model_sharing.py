@@ -1,0 +1,119 @@
+"""How a :class:`~uarm_tui.sim.model.SceneModel` hands what it simulated to other
+processes' models of the same scene, so that no transition is simulated twice:
+as plain data through a pipe (:meth:`take_fresh`, :meth:`add_known`: Ray, and the
+deterministic actors), or in place through a shared table on one machine
+(:meth:`share_through`, ``sim/shared_transitions.py``). The cache is exact, so
+sharing never changes an outcome, only how fast it comes."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from uarm_tui.sim.interface import RULE_BY_NUMBER
+from uarm_tui.sim.shared_transitions import PATH_NONE, PATH_STORED, PATH_STRAIGHT, SharedRecord, SharedTransitions, table_bytes
+from uarm_tui.sim.state import ArmState
+from uarm_tui.sim.transition import Transition, step_info
+
+
+class TransitionSharing:
+    """The sharing half of :class:`~uarm_tui.sim.model.SceneModel` (a mixin: it reads
+    the model's cache, codec, lattice and world)."""
+
+    _shared: SharedTransitions | None = None
+    # the model's, read here
+    codec: Any
+    lattice: Any
+    world: Any
+    n_actions: int
+    cache_enabled: bool
+    _cache: dict
+    _known: dict
+    _fresh: list | None
+
+    # --- handed over as data (through the parent, or over Ray) -----------------------
+    def note_fresh(self) -> None:
+        """From now on, keep every transition simulated here for :meth:`take_fresh`:
+        parallel actors hand theirs to the others, so no transition is simulated
+        twice in two processes (the cache is exact, so sharing never changes a result)."""
+        if self._fresh is None:
+            self._fresh = []
+
+    def take_fresh(self) -> list[tuple]:
+        """The transitions simulated here since the last call, oldest first, each
+        as plain data ``(state, action, next state, rule number, path, object, bin)``
+        (the rest is rebuilt from those: a tenth of the pickle)."""
+        out = self._fresh or []
+        if self._fresh is not None:
+            self._fresh = []
+        return [(key[0], key[1], t.state, t.rule.number, t.path, t.object, t.bin) for key, t in out]
+
+    def add_known(self, entries: "list[tuple]") -> int:
+        """Take transitions another process simulated (``take_fresh``'s entries),
+        to be rebuilt when first needed; returns how many were new here."""
+        if not self.cache_enabled:
+            return 0
+        cache, known, added = self._cache, self._known, 0
+        for entry in entries:
+            key = (entry[0], entry[1])
+            if key not in cache and key not in known:
+                known[key] = entry
+                added += 1
+        return added
+
+    def _take_known(self, key: tuple[ArmState, int]) -> Transition | None:
+        """The transition of ``key`` if another process simulated it, now cached here."""
+        entry = self._known.pop(key, None)
+        if entry is None:
+            return None
+        _, _, nxt, rule_number, path, obj, bin_pose = entry
+        rule = RULE_BY_NUMBER[rule_number]
+        info = step_info(self.codec, nxt, rule, path, obj, bin_pose)
+        t = self._cache[key] = Transition(nxt, rule.reward, rule, path, obj, bin_pose, self.codec.encode(nxt), info)
+        return t
+
+    # --- in place, through a shared table (actor-learners on one machine) -------------
+    def shared_table_bytes(self, writers: int) -> int:
+        """The size of a shared transition table of this scene for ``writers`` processes."""
+        return table_bytes(self.codec.n * self.n_actions, writers)
+
+    def share_through(self, buffer: memoryview, writer: int, writers: int) -> SharedTransitions:
+        """From now on, read transitions other processes simulated from ``buffer`` (a
+        shared mapping of :meth:`shared_table_bytes`), and write there, as writer
+        ``writer``, those simulated here."""
+        self._shared = SharedTransitions(buffer, self.codec.n * self.n_actions, writer, writers)
+        return self._shared
+
+    def unshare(self) -> None:
+        """Stop using the shared table (what was read from it stays cached here)."""
+        if self._shared is not None:
+            self._shared.release()
+            self._shared = None
+
+    def _take_shared(self, s: ArmState, action: int) -> Transition | None:
+        """The transition of ``(s, action)`` if another process simulated it, now cached here."""
+        assert self._shared is not None
+        rec = self._shared.get(self.codec.encode(s) * self.n_actions + action)
+        if rec is None:
+            return None
+        rule = RULE_BY_NUMBER[rec.rule]
+        nxt = self.codec.decode(rec.next_code)
+        path = rec.path
+        if rec.path_kind == PATH_STRAIGHT:
+            lat = self.lattice
+            path = self.world.free_path(lat.cell_point(s.gripper), lat.cell_point(lat.move_target(s.gripper, action)))
+        info = step_info(self.codec, nxt, rule, path, rec.object, rec.bin)
+        t = Transition(nxt, rule.reward, rule, path, rec.object, rec.bin, rec.next_code, info)
+        if self.cache_enabled:
+            self._cache[(s, action)] = t
+        return t
+
+    def _give_shared(self, s: ArmState, action: int, t: Transition) -> None:
+        """Write a transition simulated here to the shared table."""
+        assert self._shared is not None
+        kind = PATH_NONE
+        if t.path:
+            lat = self.lattice
+            straight = lat.is_move(action) and t.path == self.world.free_path(
+                lat.cell_point(s.gripper), lat.cell_point(lat.move_target(s.gripper, action)))
+            kind = PATH_STRAIGHT if straight else PATH_STORED
+        self._shared.put(self.codec.encode(s) * self.n_actions + action, SharedRecord(t.obs, t.rule.number, kind, t.path, t.object, t.bin))
