@@ -5,6 +5,7 @@ Run:  ray start --head --num-cpus 3 --port 6391 --include-dashboard false   (PYT
       python bench/bench_hogwild_ray.py --address 127.0.0.1:6391
       python bench/bench_hogwild_ray.py                       (a new local Ray instead)
       python bench/bench_hogwild_ray.py --scene scenes/wide.toml --episodes 3000 --publish-every 8 64
+      python bench/bench_hogwild_ray.py --agent dqn --scene scenes/wide-features.toml --episodes 300 --publish-every 8
 
 On a shared machine wall-time ratios say little, so it reports CPU and message
 costs, each from the run that used it:
@@ -24,6 +25,10 @@ costs, each from the run that used it:
 - bytes and rows per push and per pull;
 - ``ps_actor_ms``: the round trip of one push and pull to a parameter server that
   is a Ray actor of its own (the design not chosen), wall, best of a few hundred.
+
+For ``dqn`` a push is every online weight (with the weights as last pulled) and a
+pull every weight, whatever N is, so the server's work per episode does not grow
+with N and the model's run's-process cost is ``parent_ms`` as measured.
 
 The model (printed at the end): with C cores, N = C - 1 actor-learners (the run's
 process has a core). An actor-learner makes an episode per ``actor_ms + overhead_ms / K``;
@@ -79,6 +84,7 @@ class Costs:
     pull_rows: float
     relay_bytes: float
     table_rows: int  # rows in the table at the end: what a pull can hold at most
+    network: bool = False  # dqn: every push and pull is the whole network
 
 
 def settings(args: argparse.Namespace, n: int, k: int) -> tuple[Any, Any]:
@@ -97,7 +103,7 @@ def serial_ms(args: argparse.Namespace, out: Path) -> float:
     """The serial run's CPU per episode (what an episode costs one process, files included)."""
     scene, learn = settings(args, 1, 1)
     learn = dataclasses.replace(learn, actor_mode="rounds")
-    run = TrainingRun(make_env(scene), RunState(learn, args.seed, "qlearning"))
+    run = TrainingRun(make_env(scene), RunState(learn, args.seed, args.agent))
     run.optima  # solved before the clock starts
     cpu = time.process_time()
     summary = run.execute(args.episodes, outputs=with_files(run, out, "serial", learn))
@@ -106,7 +112,7 @@ def serial_ms(args: argparse.Namespace, out: Path) -> float:
 
 def measure(args: argparse.Namespace, n: int, k: int, out: Path) -> tuple[Costs, Any]:
     scene, learn = settings(args, n, k)
-    run = TrainingRun(make_env(scene), RunState(learn, args.seed, "qlearning"))
+    run = TrainingRun(make_env(scene), RunState(learn, args.seed, args.agent))
     run.actors = driver = RayHogwildDriver(run, args.address)
     driver.share_simulated = args.shared
     run.optima
@@ -121,7 +127,7 @@ def measure(args: argparse.Namespace, n: int, k: int, out: Path) -> tuple[Costs,
         1000 * s.server_cpu / trips, 1000 * s.relay_cpu / trips, 1000 * s.handout_cpu / trips,
         1000 * s.message_cpu / trips, 1000 * max(0.0, s.round_trip_seconds - s.busy_seconds) / trips,
         s.push_bytes / trips, s.pull_bytes / trips, s.pushed_rows / trips, s.pulled_rows / trips, s.relay_bytes / trips,
-        len(run.values),
+        len(run.values), args.agent == "dqn",
     )
     return costs, driver
 
@@ -176,6 +182,15 @@ def model(c: Costs, serial: float, cores: int) -> dict[str, Any]:
     measured at this run's N; 1 at N = 1); a pull never holds more rows than the table
     has (``table_rows``)."""
     n = cores - 1
+    if c.network:
+        per_actor = c.actor_ms + c.overhead_ms / c.k
+        rate = min(n / per_actor, 1 / c.parent_ms)
+        return {
+            "cores": cores, "actor_learners": n, "parent_ms_per_episode": round(c.parent_ms, 4),
+            "episodes_per_s": round(1000 * rate, 1), "speed_up": round(rate * serial, 2),
+            "bound": "actor-learners" if n / per_actor < 1 / c.parent_ms else "run's process",
+            "MB_per_s_at_parent": round(1000 * rate * (c.push_bytes + c.pull_bytes) / c.k / 1e6, 2),
+        }
     rows = max(c.push_rows, 1e-9)
     u = min(1.0, c.pull_rows / (rows * (c.n - 1))) if c.n > 1 else 1.0
     per_row = c.server_ms / (c.push_rows + c.pull_rows) if c.push_rows + c.pull_rows else 0.0
@@ -200,6 +215,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--scene", default=None, help="a scene file (default: the default scene)")
     p.add_argument("--episodes", type=int, default=2000)
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--agent", default="qlearning", help="a learner whose actor-learners share their values (qlearning, dqn, ...)")
     p.add_argument("--actors", type=int, nargs="+", default=[1, 2])
     p.add_argument("--publish-every", type=int, nargs="+", default=[1, 8, 64])
     p.add_argument("--reps", type=int, default=300, help="round trips timed to the Ray-actor parameter server")
@@ -224,7 +240,7 @@ def main(argv: list[str] | None = None) -> int:
         for n in args.actors:
             for k in args.publish_every:
                 costs, driver = measure(args, n, k, out)  # its run closed it (Ray left running)
-                if hop is None or n == max(args.actors):
+                if args.agent != "dqn" and (hop is None or n == max(args.actors)):
                     hop = ps_actor_ms(driver, args.reps)
                 rows.append(costs)
                 print(json.dumps(dataclasses.asdict(costs)) if args.json else
@@ -233,7 +249,8 @@ def main(argv: list[str] | None = None) -> int:
                       f"relay {costs.relay_ms:.3f} ms), overhead {costs.overhead_ms:.2f} ms/trip, "
                       f"push {costs.push_bytes:,.0f} B ({costs.push_rows:.1f} rows), pull {costs.pull_bytes:,.0f} B "
                       f"({costs.pull_rows:.1f} rows), relayed transitions {costs.relay_bytes:,.0f} B; table {costs.table_rows:,} rows")
-        print(f"a parameter server as a Ray actor of its own: {hop:.3f} ms per push and pull (one more hop per round trip)")
+        if hop is not None:
+            print(f"a parameter server as a Ray actor of its own: {hop:.3f} ms per push and pull (one more hop per round trip)")
         print("model (C cores, C - 1 actor-learners; costs from the largest N measured):")
         top = max(c.n for c in rows)
         for c in (c for c in rows if c.n == top):

@@ -71,7 +71,7 @@ def test_a_torn_record_is_simulated_again_not_read(pairs):
     code, a = pairs[0]
     truth = writer.transition(code, a)
     arena = 8 * reader.model.codec.n * reader.action_space.n
-    raw[arena + 8 + 30] ^= 0xFF  # one byte of the first record's body changes (a write not yet all there)
+    raw[arena + 8 + 40] ^= 0xFF  # one byte of the first record's body changes (a write not yet all there)
     assert same(reader.transition(code, a), truth) and reader.simulated_count == 1
 
 
@@ -102,3 +102,27 @@ def test_a_buffer_too_small_or_a_bad_writer_is_refused():
         SharedTransitions(memoryview(bytearray(100)), 10, 0, 1)
     with pytest.raises(ValueError, match="outside"):
         SharedTransitions(memoryview(bytearray(table_bytes(1, 2, 64))), 1, 2, 2, 64)
+
+
+def test_a_record_of_another_pair_is_not_read_as_this_one():
+    buffer = memoryview(bytearray(table_bytes(4, 1, 4096)))
+    table = SharedTransitions(buffer, 4, 0, 1, 4096)
+    table.put(1, SharedRecord(7, 1, 0, (), None, (0.0, 0.0, 0.0)))
+    index = buffer[: 8 * 4].cast("q")
+    index[2] = index[1]  # slot 2 pointing at pair 1's record (a bug, or a stray write)
+    assert table.get(1) is not None and table.get(2) is None
+
+
+def test_past_its_limit_a_model_keeps_the_rest_as_records_and_gives_the_same_transitions(pairs):
+    """A small dictionary: every transition met again is the one a model that keeps
+    everything simulates, rebuilt from its record, with no physics."""
+    small = PickPlaceEnv(RANDOM)
+    small.model.cache_limit = 500
+    plain = PickPlaceEnv(RANDOM, cache=False)
+    for code, a in pairs:
+        small.transition(code, a)
+    simulated = small.simulated_count
+    assert small.model.evicted > 0 and small.model.cache_size <= 501
+    for code, a in pairs:
+        assert same(small.transition(code, a), plain.transition(code, a)), (small.decode(code), a)
+    assert small.simulated_count == simulated  # all from the records

@@ -27,6 +27,11 @@ from uarm_tui.sim.transition import Prediction, Transition, step_info
 __all__ = ["SceneModel", "Transition", "Prediction", "step_info"]
 
 
+# transitions a model keeps as objects (about 1.7 kB each with their info); past it the oldest half
+# live on as records of about 70 bytes (sim/shared_transitions.py), rebuilt in microseconds when met again
+CACHE_LIMIT = 200_000
+
+
 class SceneModel(TransitionSharing):
     """Simulates one scene. ``cache=True`` memoises every transition exactly.
 
@@ -36,7 +41,8 @@ class SceneModel(TransitionSharing):
     them (``sim.witness.start_layouts``: only those whose episode can succeed,
     which ``sim.factory.scene_model`` and ``PickPlaceEnv`` do)."""
 
-    def __init__(self, scene: SceneConfig | None = None, cache: bool = True, layouts: LayoutSet | None = None) -> None:
+    def __init__(self, scene: SceneConfig | None = None, cache: bool = True, layouts: LayoutSet | None = None,
+                 cache_limit: int = CACHE_LIMIT) -> None:
         self.scene = scene or SceneConfig()
         if layouts is None:
             if self.scene.layout.random:
@@ -52,6 +58,7 @@ class SceneModel(TransitionSharing):
         self._world_lock = threading.Lock()
         self.cache_enabled = cache
         self._cache: dict[tuple[ArmState, int], Transition] = {}
+        self.cache_limit = cache_limit  # transitions kept as objects; the rest as compact records (model_sharing.py)
         self._failures: set[tuple[ArmState, int]] = set()  # plan_step's unresolved contacts
         self._drops: dict[int, tuple[tuple[int, int], ...]] = {}
         self._fresh: list[tuple[tuple[ArmState, int], Transition]] | None = None  # see note_fresh
@@ -169,16 +176,16 @@ class SceneModel(TransitionSharing):
                 if hit is not None:
                     return hit
         self._check(s, action)
-        if self._shared is not None:
+        if self._records is not None:
             hit = self._take_shared(s, action)
             if hit is not None:
                 return hit
         t = self._simulate(s, action)
         if self.cache_enabled:
-            self._cache[(s, action)] = t
+            self._remember((s, action), t)
             if self._fresh is not None:
                 self._fresh.append(((s, action), t))
-        if self._shared is not None:
+        if self._records is not None:
             self._give_shared(s, action, t)
         return t
 
@@ -205,7 +212,7 @@ class SceneModel(TransitionSharing):
             return None
         t = self._moved(s, action, res)
         if self.cache_enabled:
-            self._cache[(s, action)] = t
+            self._remember((s, action), t)
             if self._fresh is not None:
                 self._fresh.append(((s, action), t))
         return t

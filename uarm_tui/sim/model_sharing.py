@@ -7,6 +7,8 @@ sharing never changes an outcome, only how fast it comes."""
 
 from __future__ import annotations
 
+import itertools
+import mmap
 from typing import Any
 
 from uarm_tui.sim.interface import RULE_BY_NUMBER
@@ -20,6 +22,10 @@ class TransitionSharing:
     the model's cache, codec, lattice and world)."""
 
     _shared: SharedTransitions | None = None
+    _store: SharedTransitions | None = None  # this model's own compact records, once the dictionary filled
+    _store_map: Any = None
+    evicted = 0  # transitions dropped from the dictionary (still in the compact store)
+    cache_limit: int
     # the model's, read here
     codec: Any
     lattice: Any
@@ -89,10 +95,36 @@ class TransitionSharing:
             self._shared.release()
             self._shared = None
 
+    # --- remembering: a bounded dictionary over a compact store -------------------------
+    @property
+    def _records(self) -> SharedTransitions | None:
+        """Where transitions are kept as compact records: the shared table, else this
+        model's own store (made when the dictionary first fills), else nowhere yet."""
+        return self._shared if self._shared is not None else self._store
+
+    def _remember(self, key: tuple[ArmState, int], t: Transition) -> None:
+        """Cache ``t``; past ``cache_limit`` transitions, the oldest half leave the
+        dictionary (each is still in the compact store, a few microseconds to rebuild)."""
+        cache = self._cache
+        cache[key] = t
+        if len(cache) <= self.cache_limit:
+            return
+        if self._records is None:
+            n_pairs = self.codec.n * self.n_actions
+            self._store_map = mmap.mmap(-1, table_bytes(n_pairs, 1))  # anonymous: pages filled on first touch
+            self._store = SharedTransitions(memoryview(self._store_map), n_pairs, 0, 1)
+            for (s, a), kept in cache.items():
+                self._give_shared(s, a, kept)
+        drop = list(itertools.islice(cache, len(cache) // 2))
+        for old in drop:
+            cache.pop(old, None)
+        self.evicted += len(drop)
+
     def _take_shared(self, s: ArmState, action: int) -> Transition | None:
-        """The transition of ``(s, action)`` if another process simulated it, now cached here."""
-        assert self._shared is not None
-        rec = self._shared.get(self.codec.encode(s) * self.n_actions + action)
+        """The transition of ``(s, action)`` if this or another process simulated it, now cached here."""
+        store = self._records
+        assert store is not None
+        rec = store.get(self.codec.encode(s) * self.n_actions + action)
         if rec is None:
             return None
         rule = RULE_BY_NUMBER[rec.rule]
@@ -104,16 +136,17 @@ class TransitionSharing:
         info = step_info(self.codec, nxt, rule, path, rec.object, rec.bin)
         t = Transition(nxt, rule.reward, rule, path, rec.object, rec.bin, rec.next_code, info)
         if self.cache_enabled:
-            self._cache[(s, action)] = t
+            self._remember((s, action), t)
         return t
 
     def _give_shared(self, s: ArmState, action: int, t: Transition) -> None:
-        """Write a transition simulated here to the shared table."""
-        assert self._shared is not None
+        """Write a transition simulated here to the shared table (or this model's store)."""
+        store = self._records
+        assert store is not None
         kind = PATH_NONE
         if t.path:
             lat = self.lattice
             straight = lat.is_move(action) and t.path == self.world.free_path(
                 lat.cell_point(s.gripper), lat.cell_point(lat.move_target(s.gripper, action)))
             kind = PATH_STRAIGHT if straight else PATH_STORED
-        self._shared.put(self.codec.encode(s) * self.n_actions + action, SharedRecord(t.obs, t.rule.number, kind, t.path, t.object, t.bin))
+        store.put(self.codec.encode(s) * self.n_actions + action, SharedRecord(t.obs, t.rule.number, kind, t.path, t.object, t.bin))

@@ -6,22 +6,25 @@ anonymous ``memfd``) holds a dense index, one int64 per (full state code, action
 then one append-only arena per writing process. An index slot is 0 (not known) or
 1 + the byte offset of a record; only arena ``w``'s process writes arena ``w``, so
 records never race, and two processes that set one slot set it to two records of
-the same exact transition. A record carries a CRC-32 of its body: a reader that
-sees a slot before the record's bytes (any CPU's store order) finds the check
-wrong and simulates instead, so a read is either the exact transition or nothing.
+the same exact transition. A record names its pair and carries a CRC-32 of the
+rest: a reader that sees a slot before the record's bytes (any CPU's store order)
+finds the check wrong and simulates instead, so a read is either the exact
+transition or nothing. One process's model also keeps the transitions past its
+dictionary's limit in such a table of its own (``SceneModel.cache_limit``).
 Only touched pages of a ``memfd`` are resident (the wide scene: a 26 MB index).
 """
 
 from __future__ import annotations
 
 import struct
+import threading
 import zlib
 from typing import NamedTuple
 
 from uarm_tui.sim.interface import MAX_PATH_POINTS, BinPose, Point
 
-# crc32, body length, next state code, rule number, path kind, path points, has object
-_HEAD = struct.Struct("<IIqBBBB4x")
+# crc32, body length, the pair it is of, next state code, rule number, path kind, path points, has object
+_HEAD = struct.Struct("<IIqqBBBB4x")
 _BIN = struct.Struct("<3d")
 _POINT = struct.Struct("<3d")
 _CURSOR = struct.Struct("<q")
@@ -67,6 +70,7 @@ class SharedTransitions:
         self._cursor = max(_CURSOR.unpack_from(buffer, start)[0], start + _CURSOR.size)  # a restarted writer appends
         self.stored = self.taken = self.duplicated = 0
         self.full = False
+        self._lock = threading.Lock()
 
     def get(self, pair: int) -> SharedRecord | None:
         """The record of ``pair`` (state code * n_actions + action), if a whole one is there."""
@@ -74,9 +78,9 @@ class SharedTransitions:
         if at < 0:
             return None
         buf = self._buf
-        crc, length, code, rule, kind, n_points, has_object = _HEAD.unpack_from(buf, at)
+        crc, length, of, code, rule, kind, n_points, has_object = _HEAD.unpack_from(buf, at)
         body = at + _HEAD.size
-        if length > MAX_RECORD or n_points > MAX_PATH_POINTS or zlib.crc32(buf[at + 4 : body + length]) != crc:
+        if of != pair or length > MAX_RECORD or n_points > MAX_PATH_POINTS or zlib.crc32(buf[at + 4 : body + length]) != crc:
             return None  # not all there yet (or never will be): the caller simulates
         bin_pose = _BIN.unpack_from(buf, body)
         body += _BIN.size
@@ -99,16 +103,17 @@ class SharedTransitions:
         parts.extend(_POINT.pack(*p) for p in stored_path)
         body = b"".join(parts)
         size = _HEAD.size + len(body)
-        at = self._cursor
-        if at + size > self._arena_end:
-            self.full = True
-            return
-        head = _HEAD.pack(0, len(body), record.next_code, record.rule, record.path_kind, len(stored_path),
+        with self._lock:  # threads of one process (the dashboard's) share an arena's cursor
+            at = self._cursor
+            if at + size > self._arena_end:
+                self.full = True
+                return
+            self._cursor = at + (size + 7) // 8 * 8
+            _CURSOR.pack_into(self._buf, self._arena_start, self._cursor)
+        head = _HEAD.pack(0, len(body), pair, record.next_code, record.rule, record.path_kind, len(stored_path),
                           int(record.object is not None))
         checked = head[4:] + body  # the check covers every field after itself, and the body
         self._buf[at : at + size] = _HEAD.pack(zlib.crc32(checked), *_HEAD.unpack(head)[1:]) + body
-        self._cursor = at + (size + 7) // 8 * 8
-        _CURSOR.pack_into(self._buf, self._arena_start, self._cursor)
         if self._index[pair]:
             self.duplicated += 1
         self._index[pair] = at + 1
