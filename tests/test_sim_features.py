@@ -19,12 +19,18 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from uarm_tui.sim.config import LayoutSpec, SceneConfig
+from uarm_tui.sim.config import BinSpec, LayoutSpec, SceneConfig
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.sim.features import FEATURE_NAMES, N_FEATURES
 
 FEATURES = dataclasses.replace(SceneConfig(), observation="features")
-RANDOM = dataclasses.replace(FEATURES, actions="relative", layout=LayoutSpec(object="random", bin="random"))
+# Random layouts in a space one column narrower, with a bin 1 cm narrower to fit it: 6 layouts
+# (the object at 3 xy, the bin at 2 x), all four endings reachable, 10k states rather than the
+# full-size scene's 28k (12 layouts), the same claims over layouts that move both bodies.
+RANDOM = dataclasses.replace(
+    FEATURES, actions="relative", layout=LayoutSpec(object="random", bin="random"),
+    x_range=(-0.32, -0.22), bin=BinSpec(x=-0.245, half_width=0.02),
+)
 
 
 def reachable_codes(env: PickPlaceEnv, limit: int = 200_000) -> set[int]:
@@ -57,6 +63,8 @@ def test_every_reachable_state_has_its_own_vector_in_bounds(scene):
     clashes = [cs for cs in vectors.values() if len(cs) > 1]
     assert not clashes, [[env.decode(c) for c in cs] for cs in clashes[:3]]
     assert len(codes) > 100 and any(env.decode(c).terminal for c in codes)
+    if env.scene.layout.random:  # layouts that move the object and the bin both
+        assert len({lay["object"] for lay in env.layouts}) > 1 and len({lay["bin"] for lay in env.layouts}) > 1
     for code in codes:  # a record's index of a vector is its state code
         assert env.obs_index(env.observe(code).copy()) == code
 
