@@ -57,6 +57,29 @@ def refused(args: list[str], *words: str) -> str:
     return lines[0]
 
 
+@pytest.fixture(scope="module", autouse=True)
+def shared_model():
+    """Every in-process ``train`` of the default scene here steps one shared model (the
+    dashboard's and the sweeps' way, ``PickPlaceEnv(model=...)``): each state-action pair
+    is simulated once for the file rather than once a run. What these tests check is
+    where the writes fail, not the physics, and a model gives the same outcomes shared
+    or not; other scenes get their own model, as before."""
+    from uarm_tui.sim import factory
+    from uarm_tui.sim.config import SceneConfig
+    from uarm_tui.sim.env import PickPlaceEnv
+
+    model = factory.scene_model(SceneConfig())
+    fresh = factory.make_env
+
+    def make_env(scene=None):
+        return PickPlaceEnv(model=model) if scene is None or scene == model.scene else fresh(scene)
+
+    patch = pytest.MonkeyPatch()
+    patch.setattr(factory, "make_env", make_env)
+    yield model
+    patch.undo()
+
+
 @pytest.fixture(scope="module")
 def finished_run(tmp_path_factory):
     d = tmp_path_factory.mktemp("finished")
