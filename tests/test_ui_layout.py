@@ -114,11 +114,17 @@ def replay_app():
     return replay, UarmApp(DashboardContext(replay.scene, replay.learn, 0, replay_dir=SHIPPED.parent), replay=replay)
 
 
-def random_scene_app(tmp_path: Path) -> UarmApp:
+@pytest.fixture(scope="module")
+def random_model() -> SceneModel:
+    """The random-layout scene's model, shared as ``model`` is: the tests that train
+    on it simulate each pair once (the screens drawn are what is checked, not the physics)."""
     from uarm_tui.sim.factory import scene_from_mapping, scene_model
 
-    scene = scene_from_mapping({"layout": {"object": "random"}})
-    return dashboard(tmp_path, scene, scene_model(scene))
+    return scene_model(scene_from_mapping({"layout": {"object": "random"}}))
+
+
+def random_scene_app(tmp_path: Path, model: SceneModel) -> UarmApp:
+    return dashboard(tmp_path, model.scene, model)
 
 
 async def train(pilot, episodes: int) -> None:
@@ -175,13 +181,37 @@ async def test_the_play_screen_shows_all_its_text(tmp_path, model, size):
             assert word in text, word
 
 
+async def check_every_position(pilot, app) -> None:
+    """The pick-from map with every kind of mark drawn shows every position, its axes and legend
+    (one app session serves this and the race: both train the same random scene first)."""
+    scene = app.ctx.scene
+    screen = app.screen
+    measured = screen.frame.picks
+    assert measured is not None and len(measured.marks) == 4
+    # every kind of mark to show: layout 1 optimal, 2 succeeding, the others failing
+    marks = tuple(dataclasses.replace(m, success=i < 2, optimal=i == 0) for i, m in enumerate(measured.marks))
+    picks = dataclasses.replace(measured, marks=marks)
+    screen.frame = dataclasses.replace(screen.frame, picks=picks)
+    screen._update_heatmap()
+    await pilot.pause(0.2)
+    assert cut_off(app) == []
+    text = panel_text(app, "heat-panel")
+    (x0, x1), (y0, y1), _ = scene.ranges()
+    for word in ("object positions", "bin positions", "layouts: greedy succeeds", "✓ optimal", "✕ fails",
+                 *(_axis(y0 + j * scene.step) for j in range(scene.counts()[1])), _axis(x0), _axis(x1)):
+        assert word in text, f"{word!r} missing from\n{text}"
+    legend = next(line for line in text.splitlines() if "✓ optimal" in line)
+    drawn = text.replace(legend, "")
+    assert {mark: drawn.count(mark) for mark in expected_marks(picks)} == expected_marks(picks)
+
+
 @pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
 @run_async
-async def test_the_pick_from_map_and_the_race_show_all_their_text(tmp_path, size):
+async def test_the_pick_from_map_shows_every_position_and_it_and_the_race_all_their_text(tmp_path, random_model, size):
     from uarm_tui.ui.screens.dialogs import RacePicker
     from uarm_tui.ui.screens.race import RaceScreen
 
-    app = random_scene_app(tmp_path)
+    app = random_scene_app(tmp_path, random_model)
     async with app.run_test(size=size) as pilot:
         await pilot.pause()
         await train(pilot, 200)
@@ -190,6 +220,7 @@ async def test_the_pick_from_map_and_the_race_show_all_their_text(tmp_path, size
         async for _ in pages(pilot):
             assert cut_off(app) == []
         assert "pick-from map: not measured yet" not in screen_text(app)
+        await check_every_position(pilot, app)
         await pilot.press("c")
         await wait_for(pilot, lambda: isinstance(app.screen, RacePicker), what="the picker")
         await pilot.press("enter")
@@ -320,36 +351,6 @@ def expected_marks(picks) -> dict[str, int]:
             mark = "✓" if all(m.optimal for m in marks) else "+" if all(ok) else "✕" if not any(ok) else "!"
             out[mark] += 1
     return out
-
-
-@pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
-@run_async
-async def test_the_pick_from_map_shows_every_position(tmp_path, size):
-    app = random_scene_app(tmp_path)
-    scene = app.ctx.scene
-    async with app.run_test(size=size) as pilot:
-        await pilot.pause()
-        screen = app.screen
-        await train(pilot, 50)
-        await pilot.press("f")
-        await pilot.pause(0.2)
-        measured = screen.frame.picks
-        assert measured is not None and len(measured.marks) == 4
-        # every kind of mark to show: layout 1 optimal, 2 succeeding, the others failing
-        marks = tuple(dataclasses.replace(m, success=i < 2, optimal=i == 0) for i, m in enumerate(measured.marks))
-        picks = dataclasses.replace(measured, marks=marks)
-        screen.frame = dataclasses.replace(screen.frame, picks=picks)
-        screen._update_heatmap()
-        await pilot.pause(0.2)
-        assert cut_off(app) == []
-        text = panel_text(app, "heat-panel")
-        (x0, x1), (y0, y1), _ = scene.ranges()
-        for word in ("object positions", "bin positions", "layouts: greedy succeeds", "✓ optimal", "✕ fails",
-                     *(_axis(y0 + j * scene.step) for j in range(scene.counts()[1])), _axis(x0), _axis(x1)):
-            assert word in text, f"{word!r} missing from\n{text}"
-        legend = next(line for line in text.splitlines() if "✓ optimal" in line)
-        drawn = text.replace(legend, "")
-        assert {mark: drawn.count(mark) for mark in expected_marks(picks)} == expected_marks(picks)
 
 
 @pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
