@@ -112,7 +112,8 @@ def race_app(tmp_path: Path, rounds: int) -> tuple[UarmApp, object]:
     app = trained_app(tmp_path)
 
     async def run_before(pilot) -> None:
-        race = RaceScreen(pilot.app.ctx, pilot.app.ctx.learn, 0, ("qlearning", "sarsa", "dyna-q"), start=False)
+        # the race's own model is the shared one (the screen takes one): same pictures, its physics once
+        race = RaceScreen(pilot.app.ctx, pilot.app.ctx.learn, 0, ("qlearning", "sarsa", "dyna-q"), start=False, model=MODEL)
         await pilot.app.push_screen(race)
         race.session.step_rounds(rounds)
         await wait_for(pilot, lambda: all(u is not None and u.progress.episodes == rounds for u in race.latest) and not race.session.busy, what="the rounds")
