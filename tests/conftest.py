@@ -12,7 +12,9 @@ from uarm_tui.sim.env import PickPlaceEnv
 # Test files that explore the default scene's whole reachable graph (36,518 state-action
 # pairs, about 7 s of physics): one worker runs them all, so `default_env` simulates each
 # pair once per run rather than once per worker.
-DEFAULT_GRAPH_FILES = ("test_learn_qstar.py", "test_learn_optimum_log.py", "test_learn_solver.py")
+DEFAULT_GRAPH_FILES = (
+    "test_learn_qstar.py", "test_learn_optimum_log.py", "test_learn_solver.py", "test_learn_planners.py", "test_learn_values.py",
+)
 
 
 def pytest_configure(config: pytest.Config) -> None:

@@ -64,10 +64,9 @@ def test_planning_steps_0_makes_dyna_q_and_prioritized_sweeping_the_same_learner
     assert "--planning-steps 0" in text and "the same\nlearner" in text
 
 
-def _grasp_predecessors() -> tuple[int, int, list[tuple[int, int]]]:
+def _grasp_predecessors(env: PickPlaceEnv) -> tuple[int, int, list[tuple[int, int]]]:
     """Through the exact model: the pairs that grasp the untouched object, and the
-    pairs leading to the state where that grasp happens."""
-    env = PickPlaceEnv()
+    pairs leading to the state where that grasp happens (``env``: the default scene)."""
     n = int(env.action_space.n)
     seen, todo, into = {env.start_obs}, [env.start_obs], {}
     grasps = []
@@ -90,9 +89,11 @@ def _grasp_predecessors() -> tuple[int, int, list[tuple[int, int]]]:
     return grasp_state, action, sorted(into[grasp_state])
 
 
-def test_the_grasp_state_has_the_predecessors_the_docs_say() -> None:
-    env = PickPlaceEnv()
-    grasp_state, action, preds = _grasp_predecessors()
+def test_the_grasp_state_has_the_predecessors_the_docs_say(default_env) -> None:
+    # the session's default scene (conftest.py): its whole graph is simulated once for the
+    # files that walk it, this one among them
+    env = default_env
+    grasp_state, action, preds = _grasp_predecessors(env)
     assert env.action_label(action) == "engage"
     assert (env.start_obs, 0) in preds
     assert len(preds) == 8 and {a for _, a in preds} == {0, env.lattice.disengage}

@@ -29,7 +29,6 @@ from uarm_tui.learn.storage import load_table
 from uarm_tui.learn.values import LearnedValues, ValuesKind
 from uarm_tui.replay.format import load_replay
 from uarm_tui.replay.verify import verify_replay
-from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.ui.models.heatmap_model import heat_views
 from uarm_tui.ui.models.pickmap_model import pick_map
 
@@ -186,8 +185,8 @@ def test_verify_catches_a_recorded_choice_the_fake_would_not_make(fake, capsys, 
     assert not v.ok and v.difference.field == "action"
 
 
-def test_heatmap_qstar_and_pick_map_read_a_learner_that_is_not_a_table(fake) -> None:
-    env = PickPlaceEnv()
+def test_heatmap_qstar_and_pick_map_read_a_learner_that_is_not_a_table(fake, default_env) -> None:
+    env = default_env  # the session's default scene (conftest.py): Q* below walks its whole graph, simulated once a run
     run = TrainingRun(env, RunState(LearnConfig(max_episodes=30, min_episodes=0), 0, "fake"))
     for _ in range(30):
         run.run_one()
