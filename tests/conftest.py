@@ -71,3 +71,32 @@ def default_env() -> PickPlaceEnv:
 def default_optimum(default_env) -> Optimum:
     """The exact optimum of the default scene (solved once per test session)."""
     return solve(default_env)
+
+
+@pytest.fixture(scope="module")
+def shared_models():
+    """Opt-in (``pytestmark = pytest.mark.usefixtures("shared_models")``): every environment
+    ``sim.factory.make_env`` builds in this module's process (in-process ``train`` runs, their
+    Q* measures) steps one model per scene, as the dashboard's and the sweeps' environments
+    do (``PickPlaceEnv(model=...)``), so each state-action pair is simulated once for the
+    module rather than once a run. Only for tests about files, output and learners, never
+    physics counts: a model's outcomes are the same whether it is shared or not."""
+    from uarm_tui.sim import factory
+    from uarm_tui.sim.config import SceneConfig
+    from uarm_tui.sim.env import PickPlaceEnv
+
+    models: dict[str, object] = {}
+    fresh_env = factory.make_env
+
+    def make_env(scene: SceneConfig | None = None):
+        scene = scene or SceneConfig()
+        model = models.get(scene.digest())
+        if model is None:
+            model = models[scene.digest()] = fresh_env(scene).model
+        return PickPlaceEnv(model=model)
+
+    patch = pytest.MonkeyPatch()
+    patch.setattr(factory, "make_env", make_env)
+    yield models
+    patch.undo()
+

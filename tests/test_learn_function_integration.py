@@ -33,6 +33,8 @@ from uarm_tui.ui.models.pickmap_model import pick_map
 from cli_helpers import run_cli
 
 pytest.importorskip("torch")
+# the in-process runs share one model per scene (conftest.py): both learners' Q* measures walk one graph
+pytestmark = pytest.mark.usefixtures("shared_models")
 
 CONFIG = """[scene]
 observation = "features"

@@ -31,6 +31,9 @@ from uarm_tui.replay.format import load_replay
 from cli_helpers import cli
 
 TRAIN = ["train", "--out-dir", "out", "--replays-dir", "replays", "--json"]
+# the in-process runs share one model per scene (conftest.py): what is checked is where the
+# writes fail, not the physics
+pytestmark = pytest.mark.usefixtures("shared_models")
 
 
 
@@ -55,29 +58,6 @@ def refused(args: list[str], *words: str) -> str:
     for w in words:
         assert w in lines[0], lines[0]
     return lines[0]
-
-
-@pytest.fixture(scope="module", autouse=True)
-def shared_model():
-    """Every in-process ``train`` of the default scene here steps one shared model (the
-    dashboard's and the sweeps' way, ``PickPlaceEnv(model=...)``): each state-action pair
-    is simulated once for the file rather than once a run. What these tests check is
-    where the writes fail, not the physics, and a model gives the same outcomes shared
-    or not; other scenes get their own model, as before."""
-    from uarm_tui.sim import factory
-    from uarm_tui.sim.config import SceneConfig
-    from uarm_tui.sim.env import PickPlaceEnv
-
-    model = factory.scene_model(SceneConfig())
-    fresh = factory.make_env
-
-    def make_env(scene=None):
-        return PickPlaceEnv(model=model) if scene is None or scene == model.scene else fresh(scene)
-
-    patch = pytest.MonkeyPatch()
-    patch.setattr(factory, "make_env", make_env)
-    yield model
-    patch.undo()
 
 
 @pytest.fixture(scope="module")
