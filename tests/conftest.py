@@ -31,14 +31,35 @@ def pytest_xdist_auto_num_workers(config: pytest.Config) -> int | None:
     return 0 if config.getoption("capture") == "no" else None
 
 
+# The groups that take longest (summed seconds of a whole run, heaviest first), handed out
+# first (`--no-loadscope-reorder`, pyproject.toml): the longest-first order keeps a long file
+# from starting last on one worker while the other has nothing left. Measured with
+# `--durations=0`; a file not listed simply comes after these, in collection order.
+HEAVY_FIRST = (
+    "test_ui_training.py", "test_learn_actors.py", "test_sweep_executors.py", "test_ui_layout.py",
+    "test_learn_actors_hosts.py", "test_learn_hogwild_ray.py", "test_learn_hogwild.py", "default-graph",
+    "test_reliability_interrupts.py", "test_learn_actors_faults.py", "test_ui_snapshots.py", "test_ui_race.py",
+    "test_learn_agents_converge.py", "test_reliability_fuzz.py", "test_learn_function_integration.py",
+    "test_ui_play.py", "test_ui_startup.py", "test_sim_features.py",
+)
+
+
+def _group(item: pytest.Item) -> str:
+    marker = item.get_closest_marker("xdist_group")
+    return str(marker.args[0] if marker.args else marker.kwargs.get("name", "")) if marker else ""
+
+
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """Under `--dist loadgroup` a worker takes a whole group: each file is one (its module
     fixtures are built once), except the files that share the default scene's graph,
-    which are one group together. An explicit `xdist_group` mark wins."""
+    which are one group together. An explicit `xdist_group` mark wins. The heaviest groups
+    come first (HEAVY_FIRST); the order within each stays as collected."""
     for item in items:
         if item.get_closest_marker("xdist_group") is None:
             name = "default-graph" if item.path.name in DEFAULT_GRAPH_FILES else item.path.name
             item.add_marker(pytest.mark.xdist_group(name))
+    rank = {name: i for i, name in enumerate(HEAVY_FIRST)}
+    items.sort(key=lambda item: rank.get(_group(item), len(HEAVY_FIRST)))  # stable: files keep their order
 
 
 @pytest.fixture(autouse=True)
