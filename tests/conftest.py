@@ -12,7 +12,9 @@ from uarm_tui.sim.env import PickPlaceEnv
 # Test files that explore the default scene's whole reachable graph (36,518 state-action
 # pairs, about 7 s of physics): one worker runs them all, so `default_env` simulates each
 # pair once per run rather than once per worker.
-DEFAULT_GRAPH_FILES = ("test_learn_qstar.py", "test_learn_optimum_log.py", "test_learn_solver.py")
+DEFAULT_GRAPH_FILES = (
+    "test_learn_qstar.py", "test_learn_optimum_log.py", "test_learn_solver.py", "test_learn_planners.py", "test_learn_values.py",
+)
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -29,14 +31,35 @@ def pytest_xdist_auto_num_workers(config: pytest.Config) -> int | None:
     return 0 if config.getoption("capture") == "no" else None
 
 
+# The groups that take longest (summed seconds of a whole run, heaviest first), handed out
+# first (`--no-loadscope-reorder`, pyproject.toml): the longest-first order keeps a long file
+# from starting last on one worker while the other has nothing left. Measured with
+# `--durations=0`; a file not listed simply comes after these, in collection order.
+HEAVY_FIRST = (
+    "test_ui_training.py", "test_learn_actors.py", "test_sweep_executors.py", "test_ui_layout.py",
+    "test_learn_actors_hosts.py", "test_learn_hogwild_ray.py", "test_learn_hogwild.py", "default-graph",
+    "test_reliability_interrupts.py", "test_learn_actors_faults.py", "test_ui_snapshots.py", "test_ui_race.py",
+    "test_learn_agents_converge.py", "test_reliability_fuzz.py", "test_learn_function_integration.py",
+    "test_ui_play.py", "test_ui_startup.py", "test_sim_features.py",
+)
+
+
+def _group(item: pytest.Item) -> str:
+    marker = item.get_closest_marker("xdist_group")
+    return str(marker.args[0] if marker.args else marker.kwargs.get("name", "")) if marker else ""
+
+
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """Under `--dist loadgroup` a worker takes a whole group: each file is one (its module
     fixtures are built once), except the files that share the default scene's graph,
-    which are one group together. An explicit `xdist_group` mark wins."""
+    which are one group together. An explicit `xdist_group` mark wins. The heaviest groups
+    come first (HEAVY_FIRST); the order within each stays as collected."""
     for item in items:
         if item.get_closest_marker("xdist_group") is None:
             name = "default-graph" if item.path.name in DEFAULT_GRAPH_FILES else item.path.name
             item.add_marker(pytest.mark.xdist_group(name))
+    rank = {name: i for i, name in enumerate(HEAVY_FIRST)}
+    items.sort(key=lambda item: rank.get(_group(item), len(HEAVY_FIRST)))  # stable: files keep their order
 
 
 @pytest.fixture(autouse=True)
@@ -69,3 +92,32 @@ def default_env() -> PickPlaceEnv:
 def default_optimum(default_env) -> Optimum:
     """The exact optimum of the default scene (solved once per test session)."""
     return solve(default_env)
+
+
+@pytest.fixture(scope="module")
+def shared_models():
+    """Opt-in (``pytestmark = pytest.mark.usefixtures("shared_models")``): every environment
+    ``sim.factory.make_env`` builds in this module's process (in-process ``train`` runs, their
+    Q* measures) steps one model per scene, as the dashboard's and the sweeps' environments
+    do (``PickPlaceEnv(model=...)``), so each state-action pair is simulated once for the
+    module rather than once a run. Only for tests about files, output and learners, never
+    physics counts: a model's outcomes are the same whether it is shared or not."""
+    from uarm_tui.sim import factory
+    from uarm_tui.sim.config import SceneConfig
+    from uarm_tui.sim.env import PickPlaceEnv
+
+    models: dict[str, object] = {}
+    fresh_env = factory.make_env
+
+    def make_env(scene: SceneConfig | None = None):
+        scene = scene or SceneConfig()
+        model = models.get(scene.digest())
+        if model is None:
+            model = models[scene.digest()] = fresh_env(scene).model
+        return PickPlaceEnv(model=model)
+
+    patch = pytest.MonkeyPatch()
+    patch.setattr(factory, "make_env", make_env)
+    yield models
+    patch.undo()
+

@@ -31,6 +31,9 @@ from uarm_tui.replay.format import load_replay
 from cli_helpers import cli
 
 TRAIN = ["train", "--out-dir", "out", "--replays-dir", "replays", "--json"]
+# the in-process runs share one model per scene (conftest.py): what is checked is where the
+# writes fail, not the physics
+pytestmark = pytest.mark.usefixtures("shared_models")
 
 
 
