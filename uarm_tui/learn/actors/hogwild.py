@@ -63,9 +63,15 @@ def numbered_assignment(t: Any, episode: int, actor: int, record: bool) -> Assig
     )
 
 
+_COUNTS: dict[type, bool] = {}  # per env type: does it count its physics (a Protocol isinstance costs ~35 us)
+
+
 def _physics(env: Any) -> int:
     """Transitions ``env`` simulated with physics so far (0: it does not count them)."""
-    return int(env.simulated_count) if isinstance(env, SharingEnv) else 0
+    counts = _COUNTS.get(type(env))
+    if counts is None:
+        counts = _COUNTS[type(env)] = isinstance(env, SharingEnv)
+    return int(env.simulated_count) if counts else 0
 
 
 def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int, table_size: int) -> None:
