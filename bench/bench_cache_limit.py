@@ -62,7 +62,7 @@ def main() -> int:
     p.add_argument("--agent", default="qlearning")
     p.add_argument("--seeds", type=int, nargs="+", default=[0, 1, 2])
     p.add_argument("--episodes", type=int, default=0, help="a fixed budget (0: to the stopping rule)")
-    p.add_argument("--limits", type=int, nargs="+", default=[200_000, 100_000])
+    p.add_argument("--limits", type=int, nargs="+", default=[400_000, 200_000])
     add_cpu_flag(p)
     args = p.parse_args()
     print(where(pin_to_one_core(args.cpu) + "; each run a fresh process"))

@@ -27,9 +27,10 @@ from uarm_tui.sim.transition import Prediction, Transition, step_info
 __all__ = ["SceneModel", "Transition", "Prediction", "step_info"]
 
 
-# transitions a model keeps as objects (about 1.7 kB each with their info); past it the oldest half
+# transitions a model keeps as objects (about 1.7 kB each with their info: the wide scene meets 280,000,
+# so it never reaches this; a deep dqn run met 355,000 in 6,000 episodes); past it the oldest half
 # live on as records of about 70 bytes (sim/shared_transitions.py), rebuilt in microseconds when met again
-CACHE_LIMIT = 200_000
+CACHE_LIMIT = 400_000
 
 
 class SceneModel(TransitionSharing):
