@@ -178,7 +178,7 @@ class SceneModel(TransitionSharing):
                     return hit
         self._check(s, action)
         if self._records is not None:
-            hit = self._take_shared(s, action)
+            hit = self._take_record(s, action)
             if hit is not None:
                 return hit
         t = self._simulate(s, action)
@@ -187,7 +187,7 @@ class SceneModel(TransitionSharing):
             if self._fresh is not None:
                 self._fresh.append(((s, action), t))
         if self._records is not None:
-            self._give_shared(s, action, t)
+            self._give_record(s, action, t)
         return t
 
     def plan_step(self, s: ArmState, action: int) -> Transition | None:

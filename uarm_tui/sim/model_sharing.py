@@ -72,9 +72,16 @@ class TransitionSharing:
         if entry is None:
             return None
         _, _, nxt, rule_number, path, obj, bin_pose = entry
+        return self._rebuilt(key, nxt, rule_number, path, obj, bin_pose, self.codec.encode(nxt))
+
+    def _rebuilt(self, key: tuple[ArmState, int], nxt: ArmState, rule_number: int, path: Any, obj: Any,
+                 bin_pose: Any, code: int) -> Transition:
+        """A transition rebuilt from its plain data (another process's entry, or a record), now cached here."""
         rule = RULE_BY_NUMBER[rule_number]
         info = step_info(self.codec, nxt, rule, path, obj, bin_pose)
-        t = self._cache[key] = Transition(nxt, rule.reward, rule, path, obj, bin_pose, self.codec.encode(nxt), info)
+        t = Transition(nxt, rule.reward, rule, path, obj, bin_pose, code, info)
+        if self.cache_enabled:
+            self._remember(key, t)
         return t
 
     # --- in place, through a shared table (actor-learners on one machine) -------------
@@ -114,32 +121,26 @@ class TransitionSharing:
             self._store_map = mmap.mmap(-1, table_bytes(n_pairs, 1))  # anonymous: pages filled on first touch
             self._store = SharedTransitions(memoryview(self._store_map), n_pairs, 0, 1)
             for (s, a), kept in cache.items():
-                self._give_shared(s, a, kept)
+                self._give_record(s, a, kept)
         drop = list(itertools.islice(cache, len(cache) // 2))
         for old in drop:
             cache.pop(old, None)
         self.evicted += len(drop)
 
-    def _take_shared(self, s: ArmState, action: int) -> Transition | None:
+    def _take_record(self, s: ArmState, action: int) -> Transition | None:
         """The transition of ``(s, action)`` if this or another process simulated it, now cached here."""
         store = self._records
         assert store is not None
         rec = store.get(self.codec.encode(s) * self.n_actions + action)
         if rec is None:
             return None
-        rule = RULE_BY_NUMBER[rec.rule]
-        nxt = self.codec.decode(rec.next_code)
         path = rec.path
         if rec.path_kind == PATH_STRAIGHT:
             lat = self.lattice
             path = self.world.free_path(lat.cell_point(s.gripper), lat.cell_point(lat.move_target(s.gripper, action)))
-        info = step_info(self.codec, nxt, rule, path, rec.object, rec.bin)
-        t = Transition(nxt, rule.reward, rule, path, rec.object, rec.bin, rec.next_code, info)
-        if self.cache_enabled:
-            self._remember((s, action), t)
-        return t
+        return self._rebuilt((s, action), self.codec.decode(rec.next_code), rec.rule, path, rec.object, rec.bin, rec.next_code)
 
-    def _give_shared(self, s: ArmState, action: int, t: Transition) -> None:
+    def _give_record(self, s: ArmState, action: int, t: Transition) -> None:
         """Write a transition simulated here to the shared table (or this model's store)."""
         store = self._records
         assert store is not None
