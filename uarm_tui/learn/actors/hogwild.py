@@ -63,20 +63,15 @@ def numbered_assignment(t: Any, episode: int, actor: int, record: bool) -> Assig
     )
 
 
-_COUNTS: dict[type, bool] = {}  # per env type: does it count its physics (a Protocol isinstance costs ~35 us)
+def _physics(counter: SharingEnv | None) -> int:
+    """Transitions simulated with physics so far by the env ``counter`` (None: an env
+    that does not count them; asked once, since a Protocol isinstance costs ~35 us)."""
+    return int(counter.simulated_count) if counter is not None else 0
 
 
-def _physics(env: Any) -> int:
-    """Transitions ``env`` simulated with physics so far (0: it does not count them)."""
-    counts = _COUNTS.get(type(env))
-    if counts is None:
-        counts = _COUNTS[type(env)] = isinstance(env, SharingEnv)
-    return int(env.simulated_count) if counts else 0
-
-
-def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int, table_size: int) -> None:
+def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int) -> None:
     """A child's whole life: map the shared values (and the shared transition table, when
-    ``table_size``), then play what it is handed until told to stop."""
+    ``spec.table_bytes``), then play what it is handed until told to stop."""
     from multiprocessing.reduction import recv_handle
 
     from uarm_tui.learn.actors.shares import child_share
@@ -90,10 +85,11 @@ def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int, table_size:
     segment = SharedSegment(size, recv_handle(conn))
     share = child_share(share_args[0])
     env = make_env(spec.scene)
+    counter: SharingEnv | None = env if isinstance(env, SharingEnv) else None
     table = None
-    if table_size and isinstance(env, SharingEnv):
-        transitions_segment = SharedSegment(table_size, recv_handle(conn), "transition table")
-        table = env.share_through(memoryview(transitions_segment.map), spec.index, spec.learn.actors)
+    if spec.table_bytes and counter is not None:
+        transitions_segment = SharedSegment(spec.table_bytes, recv_handle(conn), "transition table")
+        table = counter.share_through(memoryview(transitions_segment.map), spec.index, spec.learn.actors)
     values = share.values(share_args, segment, env, spec)
     agent = make_agent(spec.agent, values, spec.learn, env, spec.seed)
     started = time.process_time()
@@ -113,12 +109,12 @@ def _learn(conn: Any, spec: ActorSpec, share_args: tuple, size: int, table_size:
             if segment.stop_requested:  # the run has stopped: an episode queued before that is not played
                 reports.append(Played(_skipped(a.episode), [], 0.0, 0))
                 continue
-            physics = _physics(env)
+            physics = _physics(counter)
             twice = table.duplicated if table is not None else 0
             transitions: list | None = [] if share.wants_transitions else None
             r = play(env, agent, a, spec.index, transitions=transitions)
             twice = (table.duplicated if table is not None else 0) - twice
-            reports.append(Played(r, share.report(agent, transitions or []), 0.0, _physics(env) - physics, twice))
+            reports.append(Played(r, share.report(agent, transitions or []), 0.0, _physics(counter) - physics, twice))
         conn.send_bytes(pickle.dumps(reports, protocol=pickle.HIGHEST_PROTOCOL))
 
 
@@ -161,6 +157,7 @@ class HogwildDriver:
         self.shared_adam = False  # dqn: one Adam state for all (bench_actors measures it: hogwild-shared-adam)
         self._transitions: Any = None  # the shared transition table's segment while the children run
         self._table: Any = None  # this process's view of it
+        self._counter: SharingEnv | None = None  # the run's env, if it counts its physics (asked once)
         self.own_cpu = 0.0  # this process's CPU while the children ran (stats.cpu_seconds counts every process)
         self._cpu_at_start = 0.0
 
@@ -229,12 +226,12 @@ class HogwildDriver:
 
     def _play_here(self, episode: int, on_step: Callable[[StepRecord], None] | None) -> None:
         t = self.trainer
-        physics = _physics(t.env)
+        physics = _physics(self._counter)
         transitions: list | None = [] if self.shared.wants_transitions else None
         r = play(t.env, t.learner, self._assignment(episode, 0), 0, on_step, transitions)
         if transitions is not None:
             self.shared.note_own(t.learner, transitions)
-        self.stats.learner_physics += _physics(t.env) - physics
+        self.stats.learner_physics += _physics(self._counter) - physics
         self.stats.played += 1
         self._done[episode] = r if self.n > 1 else dataclasses.replace(r, actor=None)
 
@@ -245,6 +242,7 @@ class HogwildDriver:
 
         t = self.trainer
         self.shared = share_of(t.learner, self.shared_adam)
+        self._counter = t.env if isinstance(t.env, SharingEnv) else None
         self._cpu_at_start = time.process_time()
         self._next = t.progress.episodes + 1
         if self.n < 2:
@@ -257,10 +255,10 @@ class HogwildDriver:
         self._procs = [None] * (self.n - 1)
         self._conns = [None] * (self.n - 1)
         self._held = [collections.deque() for _ in range(self.n - 1)]
-        self.stats.relayed = self.share_simulated and isinstance(t.env, SharingEnv)
-        if self.stats.relayed:
-            self._transitions = SharedSegment(t.env.shared_table_bytes(self.n), what="transition table")
-            self._table = t.env.share_through(memoryview(self._transitions.map), 0, self.n)
+        self.stats.relayed = self.share_simulated and self._counter is not None
+        if self._counter is not None and self.share_simulated:
+            self._transitions = SharedSegment(self._counter.shared_table_bytes(self.n), what="transition table")
+            self._table = self._counter.share_through(memoryview(self._transitions.map), 0, self.n)
         for i in range(len(self._conns)):
             self._spawn(i)
         for i in range(len(self._conns)):
@@ -269,7 +267,8 @@ class HogwildDriver:
 
     def _spec(self, i: int) -> ActorSpec:
         t = self.trainer
-        return ActorSpec(t.env.scene, t.learn, t.learner.name, t.seed, i + 1, self._transitions is not None)
+        table_bytes = 0 if self._transitions is None else self._transitions.size
+        return ActorSpec(t.env.scene, t.learn, t.learner.name, t.seed, i + 1, False, table_bytes)
 
     def _spawn(self, i: int) -> None:
         from multiprocessing.reduction import send_handle
@@ -279,8 +278,7 @@ class HogwildDriver:
         parent, child = self._ctx.Pipe(duplex=True)
         proc = self._ctx.Process(
             target=_learn, name=f"uarm-tui actor-learner {i + 1}", daemon=True,
-            args=(child, self._spec(i), shared.child_args(), shared.segment.size,
-                  0 if self._transitions is None else self._transitions.size),
+            args=(child, self._spec(i), shared.child_args(), shared.segment.size),
         )
         proc.start()
         child.close()
