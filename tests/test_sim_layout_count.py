@@ -12,7 +12,7 @@ import pytest
 
 from cli_helpers import cli
 from uarm_tui.errors import UarmError
-from uarm_tui.sim import factory, layouts
+from uarm_tui.sim import layouts, uniform
 from uarm_tui.sim.config import MAX_LAYOUTS, BinSpec, LayoutSpec, ObjectSpec, SceneConfig
 from uarm_tui.sim.factory import load_scene, scene_from_mapping
 from uarm_tui.sim.layouts import count_layouts
@@ -96,7 +96,7 @@ def no_enumeration(monkeypatch):
     def refuse(*a, **k):
         raise AssertionError("the layouts were enumerated")
 
-    for module in (factory, layouts):
+    for module in (uniform, layouts):  # sim.factory reaches them through sim.uniform
         monkeypatch.setattr(module, "enumerate_layouts", refuse)
     for name in ("object_positions", "bin_positions", "drop_points"):
         monkeypatch.setattr(layouts, name, refuse)

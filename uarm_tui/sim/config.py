@@ -28,7 +28,7 @@ MAX_OBSERVATIONS = 2_000_000_000  # fits a 32-bit index (checked by sim.factory.
 MAX_LAYOUTS = 400  # each is solved exactly before training (checked by sim.factory.check_scene)
 MIN_SUBSTEP = 0.0005  # m: a move of the whole space stays a few thousand physics steps
 MISSABLE_DEPTH = 1e-4  # m: the deepest overlap a contact can have and still fall between two physics steps
-LAYOUT_MODE = Choice(("fixed", "random"))
+LAYOUT_MODE = Choice(("fixed", "random", "uniform"))
 ACTION_SET = Choice(("lattice", "relative"))
 OBSERVATION = Choice(("absolute", "egocentric", "features"))
 
@@ -39,6 +39,12 @@ class GripperSpec:
 
     radius: float = setting(0.008, "finger footprint radius, m", BODY_SIZE)
     height: float = setting(0.02, "finger length above the tip, m", LENGTH)
+    capture: float = setting(
+        0.0,
+        "how far off-centre, m, a standing object may be for the open fingers coming straight down to close "
+        "around it, centring it (0: exactly centred, as on the lattice; uniform objects need at least step / sqrt 2)",
+        Range(0.0, 0.05),
+    )
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,20 +87,40 @@ class LayoutSpec:
     """Where the object and the bin stand at the start of each episode: where the
     config puts them ("fixed"), or drawn from every valid place ("random")."""
 
-    object: str = setting("fixed", '"fixed" or "random": any lattice xy the gripper reaches straight down', LAYOUT_MODE)
-    bin: str = setting("fixed", '"fixed" or "random": any whole number of steps from scene.bin, inside the space', LAYOUT_MODE)
+    object: str = setting(
+        "fixed",
+        '"fixed", "random" (any lattice xy the gripper reaches straight down) or "uniform" (anywhere in a '
+        "continuous range, a new draw every training episode: sim/uniform.py)",
+        LAYOUT_MODE,
+    )
+    bin: str = setting(
+        "fixed",
+        '"fixed", "random" (any whole number of steps from scene.bin, inside the space) or "uniform" (anywhere inside the space)',
+        LAYOUT_MODE,
+    )
     held_out: float = setting(0.0, "share of the layouts kept out of training, for test --layouts held-out", Range(0.0, 0.9))
-    split_seed: int = setting(0, "seed of the held-out split (which layouts are held out)", Range(0, 2**32 - 1))
+    split_seed: int = setting(0, "seed of the held-out split (which layouts are held out); uniform: of the check sample", Range(0, 2**32 - 1))
+    checks: int = setting(
+        60, "uniform layouts: how many sampled layouts the greedy checks and the stopping rule use", Range(1, MAX_LAYOUTS)
+    )
 
     @property
     def random(self) -> bool:
-        return self.object == "random" or self.bin == "random"
+        """Several start layouts (lattice or continuous)."""
+        return self.object != "fixed" or self.bin != "fixed"
+
+    @property
+    def uniform(self) -> bool:
+        """Continuous positions: a new layout every training episode."""
+        return self.object == "uniform" or self.bin == "uniform"
 
     def to_dict(self) -> dict[str, Any]:
         """Plain data; the split keys only when there is a split (digests made
         before the split existed stay what they were)."""
         out = to_mapping(self)
-        if self.held_out == 0.0:
+        if not self.uniform:
+            del out["checks"]
+        if self.held_out == 0.0 and not self.uniform:
             del out["held_out"], out["split_seed"]
         return out
 
@@ -153,6 +179,8 @@ class SceneConfig:
         for key, default in (("actions", "lattice"), ("observation", "absolute"), ("bin_sight", 0)):
             if out[key] == default:
                 del out[key]
+        if out["gripper"]["capture"] == 0.0:  # digests made before the setting stay what they were
+            del out["gripper"]["capture"]
         return out
 
     @property
@@ -248,6 +276,11 @@ def check_geometry(s: SceneConfig) -> None:
             f"scene.bin at ({b.x:g}, {b.y:g}) overlaps scene.object at ({o.x:g}, {o.y:g}) "
             "(leave room for the gripper between them)"
         )
+    if s.gripper.capture >= s.gripper.radius + o.radius - EPS:
+        raise ValueError(
+            f"scene.gripper.capture = {s.gripper.capture:g} must be less than the fingers' and the object's radii together "
+            f"({s.gripper.radius + o.radius:g}): fingers that close around an object touch it on the way down beside it"
+        )
     thinnest = min(b.wall, o.radius, s.gripper.radius)
     if s.physics.substep > thinnest:
         raise ValueError(
@@ -296,9 +329,33 @@ def longest_substep(s: SceneConfig) -> float:
 
 
 def check_layout_modes(s: SceneConfig) -> None:
-    if s.layout.held_out and not s.layout.random:
+    lay = s.layout
+    if lay.held_out and not lay.random:
         raise ValueError(
-            f"scene.layout.held_out = {s.layout.held_out:g} needs random layouts (scene.layout.object or bin = \"random\")"
+            f"scene.layout.held_out = {lay.held_out:g} needs random layouts (scene.layout.object or bin = \"random\")"
+        )
+    if not lay.uniform:
+        return
+    if "random" in (lay.object, lay.bin):
+        raise ValueError(
+            f"scene.layout mixes \"random\" and \"uniform\" (object = {lay.object}, bin = {lay.bin}); "
+            "use \"uniform\" or \"fixed\" for the other"
+        )
+    if lay.held_out:
+        raise ValueError(
+            f"scene.layout.held_out = {lay.held_out:g}: uniform layouts draw a new layout every training episode, so "
+            "none repeats; test --layouts N measures the policy on N unseen ones"
+        )
+    if not s.features:
+        raise ValueError(
+            f"scene.layout.{'object' if lay.object == 'uniform' else 'bin'} = \"uniform\" puts it anywhere in a "
+            'continuous range, which no table can hold: use scene.observation = "features" (linear-q, dqn)'
+        )
+    least = s.step / math.sqrt(2)
+    if lay.object == "uniform" and s.gripper.capture < least - EPS:
+        raise ValueError(
+            f"scene.gripper.capture = {s.gripper.capture:g} is less than half a lattice diagonal ({least:.4g} m with "
+            f"scene.step = {s.step:g}): an object between lattice points could not be grasped"
         )
 
 

@@ -19,6 +19,9 @@ class EgocentricView:
 
     lattice: Lattice
     bins: tuple[XY, ...]
+    # a uniform bin's range of centres ((x min, x max), (y min, y max)): the digits then round
+    # its offset to whole steps, over ranges that every layout of the scene shares
+    bin_box: tuple[tuple[float, float], tuple[float, float]] | None = None
 
     @cached_property
     def grasp_levels(self) -> int:
@@ -33,6 +36,8 @@ class EgocentricView:
         """Every bin position is a whole number of steps from the configured one,
         so its offset from any lattice xy has the same fractional part in steps."""
         lat = self.lattice
+        if self.bin_box is not None:
+            return (0.0, 0.0)
         bx, by = self.bins[0]
         return tuple(_frac((v - lat.scene.ranges()[a][0]) / lat.scene.step) for a, v in enumerate((bx, by)))  # type: ignore[return-value]
 
@@ -61,6 +66,12 @@ class EgocentricView:
     @cached_property
     def _bin_ranges(self) -> tuple[tuple[int, int], tuple[int, int]]:
         nx, ny, _ = self.lattice.shape
+        if self.bin_box is not None:
+            lat, step = self.lattice, self.lattice.scene.step
+            (x0, x1), (y0, y1) = self.bin_box
+            xs = [int(round((b - lat.coord(ix, 0)) / step)) for b in (x0, x1) for ix in range(nx)]
+            ys = [int(round((b - lat.coord(iy, 1)) / step)) for b in (y0, y1) for iy in range(ny)]
+            return (min(xs), max(xs)), (min(ys), max(ys))
         xs = [self.bin_offset(k, ix, 0)[0] for k in range(len(self.bins)) for ix in range(nx)]
         ys = [self.bin_offset(k, 0, iy)[1] for k in range(len(self.bins)) for iy in range(ny)]
         return (min(xs), max(xs)), (min(ys), max(ys))

@@ -19,6 +19,8 @@ from uarm_tui.sim.model import SceneModel, Transition
 from uarm_tui.sim.render import SceneSnapshot, draw
 from uarm_tui.sim.rules import RULES
 from uarm_tui.sim.state import ArmState
+from uarm_tui.sim.uniform import uniform_bin_box
+from uarm_tui.sim.uniform_episode import DrawnEpisode
 from uarm_tui.sim.witness import start_layouts
 
 
@@ -99,7 +101,7 @@ class PickPlaceEnv(gym.Env):
         self.codec = self.model.codec
         self.render_mode = render_mode
         self.view = EgocentricView(self.lattice, self.model.bins) if self.scene.egocentric else None
-        self.features = FeatureView(self.lattice, self.model.bins) if self.scene.features else None
+        self.features = FeatureView(self.lattice, self.model.bins, self.model.start_objects) if self.scene.features else None
         if self.features is not None:
             self.observation_space: spaces.Space = spaces.Box(-1.0, 1.0, (N_FEATURES,), dtype=np.float32)
         else:
@@ -119,6 +121,8 @@ class PickPlaceEnv(gym.Env):
         self._memo: dict[int, ArmState] = {}
         self._codes: dict[bytes, int] = {}  # feature vector bytes -> state code (obs_index)
         self._bounds: dict[int, int] = {}
+        # where the current episode plays: the model, or (a uniform scene's training episode) a drawn layout's
+        self._drawn: DrawnEpisode | None = None
 
     # --- encode / decode -----------------------------------------------------------
     def encode(self, state: ArmState) -> int:
@@ -151,20 +155,31 @@ class PickPlaceEnv(gym.Env):
 
     def obs_index(self, obs: Any) -> int:
         """The integer a record keeps for ``obs``: ``obs`` itself when it is one; for a
-        feature vector (which is a one-to-one function of the state) its state code."""
+        feature vector (which is a one-to-one function of the state) its state code
+        (in a drawn layout's episode: the code in that layout's own model)."""
         if self.features is None:
             return int(obs)
-        return self._codes[np.asarray(obs, dtype=np.float32).tobytes()]
+        key = np.asarray(obs, dtype=np.float32).tobytes()
+        if self._drawn is not None and key in self._drawn.codes:
+            return self._drawn.codes[key]
+        return self._codes[key]
 
     @cached_property
     def _gripper_view(self) -> EgocentricView:
         """The egocentric view of this scene (its ``bin_sight``), whatever the observation."""
-        return self.view if self.view is not None else EgocentricView(self.lattice, self.model.bins)
+        if self.view is not None:
+            return self.view
+        return EgocentricView(self.lattice, self.model.bins, uniform_bin_box(self.scene))
 
     def seen_from_gripper(self, obs: Any) -> tuple[int, ...]:
         """What the gripper sees in the state ``obs`` names: the digits of the egocentric
         view (``sim/egocentric.py``, the scene's ``bin_sight``), for any observation."""
-        if self.features is not None:
+        if self.features is not None and self.scene.layout.uniform:  # continuous positions: by the code
+            key = np.asarray(obs, dtype=np.float32).tobytes()
+            if self._drawn is not None and key in self._drawn.codes:
+                return self._drawn.seen_from_gripper(key)
+            state = self.decode(self._codes[key])
+        elif self.features is not None:
             state = self.features.state_of(np.asarray(obs, dtype=np.float32))
         elif self.view is not None:
             return self.view.split(int(obs))
@@ -179,6 +194,9 @@ class PickPlaceEnv(gym.Env):
     # --- the Gymnasium API -----------------------------------------------------------
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[int, StepInfo]:
         super().reset(seed=seed)  # seeds self.np_random
+        self._drawn = None
+        if self.scene.layout.uniform and not (options and "layout" in options):
+            return self._reset_drawn(options)
         self.layout = k = self._choose_layout(options) if options or self._several else 0
         if options and "gripper" in options:
             start = self._start_at(k, options["gripper"])
@@ -191,6 +209,16 @@ class PickPlaceEnv(gym.Env):
         self.steps = 0
         self.last = None
         return self._own(obs), self._copy_info(info)
+
+    def _reset_drawn(self, options: dict[str, Any] | None) -> tuple[Any, StepInfo]:
+        """A uniform scene's episode in a new layout: ``options["object"]`` and
+        ``options["bin"]`` (m), or drawn with ``self.np_random``."""
+        drawn = self._drawn = DrawnEpisode.start(self.model, self.np_random, options, self.gripper_start_cell)
+        self.layout = -1
+        self.state = drawn.state
+        self.steps = 0
+        self.last = None
+        return self._own(drawn.observe(self.codec.encode(drawn.state))), self._copy_info(drawn.info)
 
     def _choose_layout(self, options: dict[str, Any] | None) -> int:
         n = len(self.layouts)
@@ -216,13 +244,16 @@ class PickPlaceEnv(gym.Env):
         edge = 0 if lat.relative else 1
         return tuple((ix, iy, iz) for ix in range(edge, nx - edge) for iy in range(edge, ny - edge))
 
+    def gripper_start_cell(self, gripper: Any) -> int:
+        """The cell of ``reset(options={"gripper": ...})``'s lattice point, checked."""
+        where = tuple(gripper) if isinstance(gripper, (tuple, list)) else None
+        if where not in self.start_positions:
+            raise ValueError(f"options['gripper'] must be one of the start positions (env.start_positions), got {gripper!r}")
+        return self.lattice.cell(*where)
+
     def _start_at(self, layout: int, gripper: Any) -> tuple[ArmState, int, StepInfo]:
         """Layout ``layout``'s start with the gripper at lattice point ``gripper``."""
-        allowed = self.start_positions
-        where = tuple(gripper) if isinstance(gripper, (tuple, list)) else None
-        if where not in allowed:
-            raise ValueError(f"options['gripper'] must be one of the start positions (env.start_positions), got {gripper!r}")
-        state = self.model.start_state_of(layout)._replace(gripper=self.lattice.cell(*where))
+        state = self.model.start_state_of(layout)._replace(gripper=self.gripper_start_cell(gripper))
         return state, self.observe(self.codec.encode(state)), self.model.reset_info(state)
 
     def layout_start_obs(self, layout: int) -> int:
@@ -230,13 +261,15 @@ class PickPlaceEnv(gym.Env):
         return self.codec.encode(self.model.start_state_of(layout))
 
     def step(self, action: int) -> tuple[int, float, bool, bool, StepInfo]:
-        t = self.model.step(self.state, int(action))
+        drawn = self._drawn
+        t = (self.model if drawn is None else drawn.model).step(self.state, int(action))
         self.state = t.state
         self.steps += 1
         self.last = t
         ends = t.rule.ends
         truncated = not ends and self.steps >= self._max_actions
-        return self._own(self.observe(t.obs)), t.reward, ends, truncated, self._copy_info(t.info)
+        obs = self.observe(t.obs) if drawn is None else drawn.observe(t.obs)
+        return self._own(obs), t.reward, ends, truncated, self._copy_info(t.info)
 
     def _own(self, obs: Any) -> Any:
         """What ``reset`` and ``step`` hand out: a feature vector is the caller's own
@@ -248,7 +281,7 @@ class PickPlaceEnv(gym.Env):
         tuples; only the nested dicts need copying), with the episode's layout."""
         out = info.copy()
         out["state"] = info["state"].copy()
-        out["layout"] = self.layouts[self.layout].copy()
+        out["layout"] = (self.layouts[self.layout] if self._drawn is None else self._drawn.layout).copy()
         return out
 
     def transition(self, obs: int, action: int) -> Transition:
@@ -310,8 +343,9 @@ class PickPlaceEnv(gym.Env):
         """Positions of everything now, for drawings."""
         t = self.last
         s = self.state
-        obj = t.object if t is not None else self.model.object_position(s)
-        bin_pose = t.bin if t is not None else self.model.bin_pose(s)
+        model = self.model if self._drawn is None else self._drawn.model
+        obj = t.object if t is not None else model.object_position(s)
+        bin_pose = t.bin if t is not None else model.bin_pose(s)
         return SceneSnapshot(self.lattice.cell_point(s.gripper), s.engaged, s.holding, obj, s.place, bin_pose)
 
     def render(self) -> str | None:

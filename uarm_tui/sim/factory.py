@@ -33,7 +33,8 @@ from uarm_tui.sim.config import MAX_LAYOUTS, MAX_OBSERVATIONS, SceneConfig
 from uarm_tui.sim.egocentric import EgocentricView
 from uarm_tui.sim.interface import LayoutInfo, PlanningEnv
 from uarm_tui.sim.lattice import Lattice
-from uarm_tui.sim.layouts import LayoutSet, count_layouts, enumerate_layouts, observation_count
+from uarm_tui.sim.layouts import LayoutSet, observation_count
+from uarm_tui.sim.uniform import candidate_count, candidate_layouts
 from uarm_tui.sim import glyphs
 from uarm_tui.sim.render import SceneSnapshot, ViewGrid, draw, gripper_char, paint_side, paint_top, span
 from uarm_tui.sim.state import ArmState, StateCodec
@@ -55,7 +56,7 @@ def check_scene(scene: SceneConfig) -> LayoutSet:
     no valid start layout, more layouts than can be solved, or more observations
     than a table can index. The layouts are counted before any is built (a scene
     can make millions). Returns the candidate layouts."""
-    count = count_layouts(scene)
+    count = candidate_count(scene)
     if not count:
         raise ValueError(
             f"scene.layout (object = {scene.layout.object}, bin = {scene.layout.bin}) has no valid layout: no object "
@@ -66,7 +67,7 @@ def check_scene(scene: SceneConfig) -> LayoutSet:
             f"scene.layout makes {count:,} layouts; at most {MAX_LAYOUTS:,} are supported "
             "(each is solved exactly: a larger step or a smaller space)"
         )
-    layouts = enumerate_layouts(scene)
+    layouts = candidate_layouts(scene)
     n = observation_count(scene, len(layouts.bins))
     if scene.egocentric:
         n = max(n, EgocentricView(Lattice(scene), layouts.bins).n)
@@ -127,14 +128,14 @@ def space_sizes(scene: SceneConfig) -> tuple[int, int]:
     alone: no physics is built (table files are checked against these)."""
     codec = state_codec(scene)
     if scene.egocentric:
-        return EgocentricView(codec.lattice, enumerate_layouts(scene).bins).n, codec.lattice.n_actions
+        return EgocentricView(codec.lattice, candidate_layouts(scene).bins).n, codec.lattice.n_actions
     return codec.n, codec.lattice.n_actions
 
 
 def state_codec(scene: SceneConfig) -> StateCodec:
     """The scene's ``StateCodec`` (as the model builds it: one bin slot per bin
     position its layouts use), from pure geometry."""
-    return StateCodec(Lattice(scene), len(enumerate_layouts(scene).bins))
+    return StateCodec(Lattice(scene), len(candidate_layouts(scene).bins))
 
 
 def __getattr__(name: str) -> Any:

@@ -55,6 +55,9 @@ class FeatureView:
 
     lattice: Lattice
     bins: tuple[XY, ...]
+    # a uniform object's start centre by bin slot (``SceneModel.standing_xy``): until its first
+    # grasp the object's features are its continuous position, not a lattice xy
+    objects: dict[int, XY] | None = None
 
     @cached_property
     def grasp_levels(self) -> int:
@@ -63,10 +66,13 @@ class FeatureView:
     @cached_property
     def _bin_indices(self) -> tuple[tuple[float, float], ...]:
         """Each bin centre in (fractional) lattice indices."""
-        lat = self.lattice
-        (x0, _), (y0, _), _ = lat.scene.ranges()
-        step = lat.scene.step
-        return tuple(((bx - x0) / step, (by - y0) / step) for bx, by in self.bins)
+        return tuple(self._indices(b) for b in self.bins)
+
+    def _indices(self, p: XY) -> tuple[float, float]:
+        """A point in (fractional) lattice indices."""
+        (x0, _), (y0, _), _ = self.lattice.scene.ranges()
+        step = self.lattice.scene.step
+        return ((p[0] - x0) / step, (p[1] - y0) / step)
 
     def state_of(self, x: np.ndarray) -> ArmState:
         """The state whose feature vector ``x`` is (the vector names its state exactly)."""
@@ -99,7 +105,10 @@ class FeatureView:
             out[BIN] = (_scaled_index(bx, nx), _scaled_index(by, ny))
             return out
         if s.place == Place.STANDING:
-            ox, oy = lat.xy_indices(s.slot)
+            if self.objects is not None and not s.grasped:
+                ox, oy = self._indices(self.objects[s.bin])  # type: ignore[assignment]
+            else:
+                ox, oy = lat.xy_indices(s.slot)
             odx, ody, odz = ox - ix, oy - iy, -iz
         else:  # held: it hangs where the gripper is
             ox, oy = ix, iy

@@ -186,7 +186,8 @@ def count_layouts(scene: SceneConfig) -> int:
 
 def enumerate_layouts(scene: SceneConfig) -> LayoutSet:
     """Every valid (object, bin) pair, in a stable order. With both parts fixed,
-    just the configured pair (``check_geometry`` has validated it)."""
+    just the configured pair (``check_geometry`` has validated it). Lattice
+    layouts only: ``sim.uniform.candidate_layouts`` serves every scene."""
     objects, bins = object_positions(scene), bin_positions(scene)
     if not scene.layout.random:
         return LayoutSet(tuple(bins), (Layout(0, objects[0], bins[0], 0),))

@@ -10,6 +10,7 @@ state and the environment's ``info`` for it (``sim/transition.py``).
 
 from __future__ import annotations
 
+import math
 import threading
 from functools import cached_property
 
@@ -23,6 +24,7 @@ from uarm_tui.sim.relative import relative_lower_bound
 from uarm_tui.sim.rules import Facts, Rule, decide
 from uarm_tui.sim.state import ArmState, StateCodec
 from uarm_tui.sim.transition import Prediction, Transition, step_info
+from uarm_tui.sim.uniform import grasp_points
 
 __all__ = ["SceneModel", "Transition", "Prediction", "step_info"]
 
@@ -43,20 +45,25 @@ class SceneModel(TransitionSharing):
     which ``sim.factory.scene_model`` and ``PickPlaceEnv`` do)."""
 
     def __init__(self, scene: SceneConfig | None = None, cache: bool = True, layouts: LayoutSet | None = None,
-                 cache_limit: int = CACHE_LIMIT) -> None:
+                 cache_limit: int = CACHE_LIMIT, base: SceneModel | None = None) -> None:
         self.scene = scene or SceneConfig()
         if layouts is None:
             if self.scene.layout.random:
                 raise ValueError("a random scene's model needs its layouts: use sim.factory.scene_model(scene)")
             layouts = enumerate_layouts(self.scene)
-        self.lattice = Lattice(self.scene)
+        self.lattice = Lattice(self.scene) if base is None else base.lattice
         self.bins: tuple[XY, ...] = layouts.bins
         self.layouts: tuple[Layout, ...] = layouts.layouts
+        # a uniform object stands off the lattice until its first grasp: where, by bin slot (each
+        # continuous layout has its own); afterwards, as on the lattice, wherever it was released
+        self.start_objects: dict[int, XY] | None = (
+            {lay.bin_slot: lay.object for lay in self.layouts} if self.scene.layout.object == "uniform" else None
+        )
         self.codec = StateCodec(self.lattice, len(self.bins))
-        self.world = World(self.scene)
+        self.world = World(self.scene) if base is None else base.world
         # a model shared between threads (the dashboard's race lanes and its Q* worker)
         # simulates one move at a time: Chipmunk calls release the GIL
-        self._world_lock = threading.Lock()
+        self._world_lock = threading.Lock() if base is None else base._world_lock
         self.cache_enabled = cache
         self._cache: dict[tuple[ArmState, int], Transition] = {}
         self.cache_limit = cache_limit  # transitions kept as objects; the rest as compact records (model_sharing.py)
@@ -66,6 +73,11 @@ class SceneModel(TransitionSharing):
         self._known: dict[tuple[ArmState, int], tuple] = {}  # add_known's entries, not yet needed here
         self.simulated = 0
         self.n_actions = self.lattice.n_actions
+
+    def sibling(self, layouts: LayoutSet, cache: bool = True) -> SceneModel:
+        """A model of the same scene with other start layouts (a uniform scene's drawn
+        ones), sharing this one's lattice and physics: cheap to build per episode."""
+        return SceneModel(self.scene, cache=cache, layouts=layouts, cache_limit=self.cache_limit, base=self)
 
     def start_state_of(self, layout: int) -> ArmState:
         """The start of an episode in ``layouts[layout]``: the gripper at the scene's
@@ -127,21 +139,43 @@ class SceneModel(TransitionSharing):
     def object_position(self, s: ArmState) -> Point | None:
         """Where the object's base centre is in a non-terminal state."""
         if s.place == Place.STANDING:
-            x, y = self.lattice.xy_point(s.slot)
+            x, y = self.standing_xy(s)
             return (x, y, 0.0)
         if s.place == Place.HELD:
             x, y, z = self.lattice.cell_point(s.gripper)
             return (x, y, round(z - self.hang(s), 10))
         return None
 
+    def standing_xy(self, s: ArmState) -> XY:
+        """Where a standing object's centre is: its lattice xy, or (a uniform object
+        not yet grasped) where its layout put it."""
+        if self.start_objects is not None and not s.grasped:
+            return self.start_objects[s.bin]
+        return self.lattice.xy_point(s.slot)
+
+    def over_object(self, s: ArmState) -> bool:
+        """Is the gripper's xy one from which the open fingers, coming straight down,
+        close around the standing object (its own xy, or within ``gripper.capture``)?"""
+        x, y, _ = self.lattice.cell_point(s.gripper)
+        ox, oy = self.standing_xy(s)
+        capture = self.scene.gripper.capture
+        if capture:
+            return math.hypot(x - ox, y - oy) <= capture + 1e-9
+        return abs(x - ox) < 1e-9 and abs(y - oy) < 1e-9
+
+    def grasp_xy(self, s: ArmState) -> tuple[tuple[int, int], ...]:
+        """The lattice xy indices over which the standing object can be grasped."""
+        if self.start_objects is None or s.grasped:
+            return (self.lattice.xy_indices(s.slot),)
+        lat = self.lattice
+        return tuple((lat.index_of(x, 0), lat.index_of(y, 1)) for x, y in grasp_points(self.scene, self.standing_xy(s)))
+
     def can_grasp(self, s: ArmState) -> bool:
         """Open gripper around a standing object, tip between its base and its top."""
         if s.engaged or s.place != Place.STANDING:
             return False
-        x, y, z = self.lattice.cell_point(s.gripper)
-        ox, oy = self.lattice.xy_point(s.slot)
-        same_xy = abs(x - ox) < 1e-9 and abs(y - oy) < 1e-9
-        return same_xy and 1e-9 < z < self.scene.object.height - 1e-9
+        z = self.lattice.cell_point(s.gripper)[2]
+        return self.over_object(s) and 1e-9 < z < self.scene.object.height - 1e-9
 
     def lower_bound(self, s: ArmState) -> int:
         """A number of actions no successful continuation from ``s`` can beat.
@@ -162,8 +196,7 @@ class SceneModel(TransitionSharing):
         if self.can_grasp(s._replace(engaged=False)):
             moves = 0
         else:
-            ox, oy = self.lattice.xy_point(s.slot)
-            moves = 1 if abs(x - ox) < 1e-9 and abs(y - oy) < 1e-9 else 2
+            moves = 1 if self.over_object(s) else 2
         return moves + (1 if s.engaged else 0) + 3  # engage, move over the opening, release
 
     # --- the transition function ---------------------------------------------------

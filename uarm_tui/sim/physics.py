@@ -58,7 +58,7 @@ class World:
         contacts the stepped detection sees; the tests check both against
         independent geometry). The arguments are ``move``'s."""
         bin_xy = (self.scene.bin.x, self.scene.bin.y) if bin_xy is None else bin_xy
-        return self._swept(start, target, hang, object_xy, bin_xy, _surrounds(start, target, engaged, object_xy)) is not None
+        return self._swept(start, target, hang, object_xy, bin_xy, _surrounds(start, target, engaged, object_xy, self.scene.gripper.capture)) is not None
 
     def _swept(self, start: Point, target: Point, hang: float | None, object_xy: XY | None, bin_xy: XY,
                surround: bool) -> float | None:
@@ -108,7 +108,7 @@ class World:
         n = max(1, math.ceil(length / self.scene.physics.substep - 1e-9))
         dt = self.scene.physics.substep / self.scene.physics.speed
         keep = thinned(n)
-        surround = _surrounds(start, target, engaged, object_xy)
+        surround = _surrounds(start, target, engaged, object_xy, self.scene.gripper.capture)
 
         def free() -> MoveResult:
             return MoveResult(self.free_path(start, target), False, False, object_xy, (bin_xy[0], bin_xy[1], 0.0))
@@ -173,13 +173,11 @@ def _free_path(start: Point, target: Point, substep: float) -> tuple[Point, ...]
     return tuple(straight_path(start, target, thinned(n), n))
 
 
-def _surrounds(start: Point, target: Point, engaged: bool, object_xy: tuple[float, float] | None) -> bool:
-    """An open gripper moving vertically at the object's xy surrounds it."""
-    return (
-        not engaged
-        and object_xy is not None
-        and abs(start[0] - target[0]) < H_EPS
-        and abs(start[1] - target[1]) < H_EPS
-        and abs(start[0] - object_xy[0]) < H_EPS
-        and abs(start[1] - object_xy[1]) < H_EPS
-    )
+def _surrounds(start: Point, target: Point, engaged: bool, object_xy: tuple[float, float] | None, capture: float = 0.0) -> bool:
+    """An open gripper moving vertically at the object's xy surrounds it (within
+    ``capture`` of it: the fingers' opening, ``scene.gripper.capture``)."""
+    if engaged or object_xy is None or abs(start[0] - target[0]) >= H_EPS or abs(start[1] - target[1]) >= H_EPS:
+        return False
+    if capture:
+        return math.hypot(start[0] - object_xy[0], start[1] - object_xy[1]) <= capture + H_EPS
+    return abs(start[0] - object_xy[0]) < H_EPS and abs(start[1] - object_xy[1]) < H_EPS

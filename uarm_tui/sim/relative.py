@@ -3,7 +3,7 @@
 With lattice moves any point is one action away, so ``SceneModel.lower_bound``
 counts whole moves. With relative moves a plan is as long as the distance it
 covers, so the bound counts lattice steps (a Manhattan distance): to the object's
-column and down to a grasp level, the engage (after a disengage, if closed), the
+column (or one within the fingers' capture) and down to a grasp level, the engage (after a disengage, if closed), the
 lift that brings the object's base up to the rim, the steps to the nearest drop
 point and the release. Each part is a step no successful plan can skip, and no
 action lowers the bound by more than its own cost, so A* with it stays exact.
@@ -26,6 +26,8 @@ class SceneModel(Protocol):
 
     def drop_xy(self, slot: int) -> tuple[tuple[int, int], ...]: ...
 
+    def grasp_xy(self, s: ArmState) -> tuple[tuple[int, int], ...]: ...
+
 
 def _to_drop(model: SceneModel, slot: int, ix: int, iy: int) -> int:
     drops = model.drop_xy(slot)
@@ -45,7 +47,7 @@ def relative_lower_bound(model: SceneModel, s: ArmState) -> int:
             return 1
         return over + max(0, rim + s.slot - iz) + 1
     top_grasp = scene.levels(scene.object.height, "object.height") - 1
-    ox, oy = lat.xy_indices(s.slot)
-    reach = abs(ix - ox) + abs(iy - oy) + max(0, iz - top_grasp)
+    # to a grasping xy (the object's own, or one within the fingers' capture), then on to a drop point
+    via = min(abs(ix - ox) + abs(iy - oy) + _to_drop(model, s.bin, ox, oy) for ox, oy in model.grasp_xy(s))
     grip = 2 if s.engaged else 1
-    return reach + grip + rim + _to_drop(model, s.bin, ox, oy) + 1
+    return via + max(0, iz - top_grasp) + grip + rim + 1

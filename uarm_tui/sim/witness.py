@@ -18,7 +18,8 @@ from typing import Iterator
 
 from uarm_tui.errors import UarmError
 from uarm_tui.sim.config import SceneConfig
-from uarm_tui.sim.layouts import Layout, LayoutSet, enumerate_layouts
+from uarm_tui.sim.layouts import Layout, LayoutSet
+from uarm_tui.sim.uniform import candidate_layouts
 from uarm_tui.sim.model import SceneModel
 from uarm_tui.sim.state import ArmState
 
@@ -28,7 +29,7 @@ def start_layouts(scene: SceneConfig) -> LayoutSet:
     every candidate whose episode can succeed, re-indexed from 0 in order, with
     the bin positions of all candidates (so the state codes do not depend on which
     were kept). A random scene where none can succeed is an error."""
-    candidates = enumerate_layouts(scene)
+    candidates = candidate_layouts(scene)
     if not scene.layout.random:
         return candidates
     kept = solvable_layouts(SceneModel(scene, layouts=candidates))
