@@ -73,7 +73,13 @@ class PickPlaceEnv(gym.Env):
     With ``[scene.layout]`` random, each ``reset`` draws a start layout uniformly
     from ``layouts`` with ``self.np_random``; ``reset(options={"layout": k})``
     picks layout ``k``. With the default fixed layout there is one, and ``reset``
-    draws nothing.
+    draws nothing. With ``"uniform"`` layouts ``layouts`` is the check sample
+    (``scene.layout.checks`` layouts drawn with ``split_seed``, each with state
+    codes of its own); ``reset()`` draws a new continuous layout every episode
+    (``info["layout"]["index"]`` is -1), ``reset(options={"object": (x, y),
+    "bin": (x, y)})`` plays that one (checked: ``sim.uniform.valid_layout``), and
+    ``options["object_seen"]`` tells the observation another object position than
+    the physics uses (position noise).
 
     ## Arguments
     ``scene``: a :class:`SceneConfig` (default: the report's scene);

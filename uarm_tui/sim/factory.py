@@ -46,7 +46,7 @@ if TYPE_CHECKING:
 __all__ = [
     "ArmState", "Lattice", "PickPlaceEnv", "SceneModel", "SceneSnapshot", "StateCodec", "ViewGrid", "check_scene", "draw",
     "glyphs", "gripper_char", "load_scene", "make_env", "paint_side", "paint_top", "scene_from_mapping", "scene_model",
-    "space_sizes", "span", "start_layouts", "state_codec",
+    "sampled_env", "space_sizes", "span", "start_layouts", "state_codec",
 ]  # fmt: skip
 
 
@@ -112,6 +112,25 @@ def scene_model(scene: SceneConfig | None = None, cache: bool = True) -> "SceneM
     scene = scene or SceneConfig()
     check_scene(scene)
     return SceneModel(scene, cache=cache, layouts=start_layouts(scene))
+
+
+MAX_SAMPLED_LAYOUTS = 10_000  # test --layouts N on a uniform scene: each is solved exactly
+
+
+def sampled_env(scene: SceneConfig, n: int, seed: int) -> PlanningEnv:
+    """An environment of the uniform ``scene`` whose layouts are ``n`` others drawn
+    with ``seed`` (each with its own state codes): the scene, and so the digest a
+    table was trained for, is unchanged. Loads Pymunk."""
+    from uarm_tui.sim.env import PickPlaceEnv
+    from uarm_tui.sim.model import SceneModel
+    from uarm_tui.sim.uniform import sample_layouts
+
+    check_scene(scene)
+    if not scene.layout.uniform:
+        raise ValueError("sampled layouts need a uniform scene ([scene.layout] object or bin = \"uniform\")")
+    if not 1 <= n <= MAX_SAMPLED_LAYOUTS:
+        raise ValueError(f"the number of sampled layouts must be in [1, {MAX_SAMPLED_LAYOUTS:,}], got {n:,}")
+    return PickPlaceEnv(model=SceneModel(scene, layouts=sample_layouts(scene, n, seed)))
 
 
 def start_layouts(scene: SceneConfig) -> tuple[LayoutInfo, ...]:

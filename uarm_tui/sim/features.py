@@ -72,7 +72,7 @@ class FeatureView:
         """A point in (fractional) lattice indices."""
         (x0, _), (y0, _), _ = self.lattice.scene.ranges()
         step = self.lattice.scene.step
-        return ((p[0] - x0) / step, (p[1] - y0) / step)
+        return (round((p[0] - x0) / step, 9), round((p[1] - y0) / step, 9))  # no float dust on lattice points
 
     def state_of(self, x: np.ndarray) -> ArmState:
         """The state whose feature vector ``x`` is (the vector names its state exactly)."""

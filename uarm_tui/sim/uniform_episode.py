@@ -46,7 +46,12 @@ class DrawnEpisode:
         state = model.start_state_of(0)
         if options and "gripper" in options:
             state = state._replace(gripper=gripper_cell(options["gripper"]))
-        features = FeatureView(model.lattice, model.bins, model.start_objects)
+        seen = model.start_objects
+        if options and "object_seen" in options:  # position noise: the policy is told another place
+            if seen is None:
+                raise ValueError("options['object_seen'] needs scene.layout.object = \"uniform\"")
+            seen = {0: _point(options["object_seen"], "object_seen")}
+        features = FeatureView(model.lattice, model.bins, seen)
         return cls(model, features, state, model.reset_info(state))
 
     @property
