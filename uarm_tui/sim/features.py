@@ -66,13 +66,17 @@ class FeatureView:
     @cached_property
     def _bin_indices(self) -> tuple[tuple[float, float], ...]:
         """Each bin centre in (fractional) lattice indices."""
-        return tuple(self._indices(b) for b in self.bins)
-
-    def _indices(self, p: XY) -> tuple[float, float]:
-        """A point in (fractional) lattice indices."""
         (x0, _), (y0, _), _ = self.lattice.scene.ranges()
         step = self.lattice.scene.step
-        return (round((p[0] - x0) / step, 9), round((p[1] - y0) / step, 9))  # no float dust on lattice points
+        return tuple(((bx - x0) / step, (by - y0) / step) for bx, by in self.bins)
+
+    def _indices(self, p: XY) -> tuple[float, float]:
+        """A uniform object's centre in (fractional) lattice indices, rounded: no
+        float dust on a lattice point (the bins keep their unrounded indices, which
+        the lattice scenes' recorded runs were made with)."""
+        (x0, _), (y0, _), _ = self.lattice.scene.ranges()
+        step = self.lattice.scene.step
+        return (round((p[0] - x0) / step, 9), round((p[1] - y0) / step, 9))
 
     def state_of(self, x: np.ndarray) -> ArmState:
         """The state whose feature vector ``x`` is (the vector names its state exactly)."""
