@@ -58,7 +58,10 @@ class World:
         contacts the stepped detection sees; the tests check both against
         independent geometry). The arguments are ``move``'s."""
         bin_xy = (self.scene.bin.x, self.scene.bin.y) if bin_xy is None else bin_xy
-        return self._swept(start, target, hang, object_xy, bin_xy, _surrounds(start, target, engaged, object_xy, self.scene.gripper.capture)) is not None
+        surround = _surrounds(start, target, engaged, object_xy, self.scene.gripper.capture)
+        if not surround and _starts_in_object(self.scene, start, object_xy):
+            return True
+        return self._swept(start, target, hang, object_xy, bin_xy, surround) is not None
 
     def _swept(self, start: Point, target: Point, hang: float | None, object_xy: XY | None, bin_xy: XY,
                surround: bool) -> float | None:
@@ -109,13 +112,18 @@ class World:
         dt = self.scene.physics.substep / self.scene.physics.speed
         keep = thinned(n)
         surround = _surrounds(start, target, engaged, object_xy, self.scene.gripper.capture)
+        # fingers that came down around an off-centre object (within capture) and leave
+        # it other than straight up or down touch it from the start, though a move
+        # straight away from it may clear it within the first substep
+        inside = not surround and _starts_in_object(self.scene, start, object_xy)
 
         def free() -> MoveResult:
             return MoveResult(self.free_path(start, target), False, False, object_xy, (bin_xy[0], bin_xy[1], 0.0))
 
         def stepped() -> float | None:
             """The stepped detection's first contact (``None``: contact-free)."""
-            return self._stepped_first(start, target, holding, hang, surround, object_xy, bin_xy, keep, n, dt)
+            first = self._stepped_first(start, target, holding, hang, surround, object_xy, bin_xy, keep, n, dt)
+            return 0.0 if first is None and inside else first
 
         detected: float | None = None
         known = self.detect == "stepped"  # whether ``detected`` is the stepped detection's
@@ -127,6 +135,8 @@ class World:
             # no contact, no physics. A contact is confirmed below by the
             # resolving runs, or by the stepped detection where they cannot tell.
             bound = self._swept(start, target, hang, object_xy, bin_xy, surround)
+            if bound is None and inside:
+                bound = 0.0
             if bound is not None and not resolve:
                 bound = detected = stepped()
                 known = True
@@ -158,6 +168,8 @@ class World:
             if detected is not None and full.first <= detected + 1 / n + 1e-12:
                 break
         if full.first is None:
+            if inside:  # the stepping cleared the object before its first contact: knocked where it stood
+                return MoveResult(tuple(path), True, False, object_xy, (bin_xy[0], bin_xy[1], 0.0))
             return free()
         full.settle(dt)
         obj = full.floor_xy
@@ -181,3 +193,11 @@ def _surrounds(start: Point, target: Point, engaged: bool, object_xy: tuple[floa
     if capture:
         return math.hypot(start[0] - object_xy[0], start[1] - object_xy[1]) <= capture + H_EPS
     return abs(start[0] - object_xy[0]) < H_EPS and abs(start[1] - object_xy[1]) < H_EPS
+
+
+def _starts_in_object(scene: SceneConfig, start: Point, object_xy: XY | None) -> bool:
+    """Whether the fingers at ``start`` already overlap the standing object (in the
+    plane and in height): only after coming down around it within ``capture``."""
+    if object_xy is None or not H_EPS - scene.gripper.height < start[2] < scene.object.height - H_EPS:
+        return False
+    return math.hypot(start[0] - object_xy[0], start[1] - object_xy[1]) < scene.gripper.radius + scene.object.radius - H_EPS
