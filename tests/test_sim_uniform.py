@@ -1,0 +1,420 @@
+"""Issue 33's continuous layouts, each against a reference written here.
+
+* The draw: seeded, inside ranges worked out by hand from the scene's numbers,
+  every drawn pair one an episode can succeed in (geometry here; and for a
+  sample, a plain breadth-first search finds the success); refusals of a bad
+  ``reset(options=...)`` naming the problem.
+* Markov over sampled continuous states: every step of random episodes in drawn
+  layouts recomputed from its state alone, in a fresh model with the cache off,
+  and the same (layout, state, action) reached by other paths giving the same
+  outcome; the check sample's transitions equal a drawn episode's of the same
+  layout.
+* The solver's optimum on sampled layouts against a plain breadth-first search
+  over ``env.plan_transition`` (no heuristic, no code of the solver's).
+* The refusals: a table learner, and the config checks of uniform scenes, each
+  one line naming the key, exit status 2.
+
+The physics of the grasp window and the missed-contact check are in
+``test_sim_uniform_physics.py``.
+"""
+
+from __future__ import annotations
+
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from cli_helpers import cli
+from test_sim_properties import bits, transition_bits
+
+from uarm_tui.learn.solver import solve_layouts
+from uarm_tui.sim.config import SceneConfig
+from uarm_tui.sim.env import PickPlaceEnv
+from uarm_tui.sim.factory import sampled_env, scene_from_mapping
+from uarm_tui.sim.features import FeatureView
+from uarm_tui.sim.interface import FEATURE_NAMES
+from uarm_tui.sim.model import SceneModel
+from uarm_tui.sim.uniform import draw_layout, one_layout, sample_layouts, uniform_ranges
+
+ROOT = Path(__file__).parents[1]
+TABLE = tomllib.loads((ROOT / "scenes" / "anywhere.toml").read_text())["scene"]
+ANY = scene_from_mapping(TABLE)
+# lattice moves on a smaller space (fewer actions: the search below stays quick)
+LATTICE = scene_from_mapping({**TABLE, "actions": "lattice", "x_range": [-0.34, -0.20], "z_range": [0.0, 0.12], "bin": {"x": -0.23, "y": -0.10},
+                              "start": [-0.30, -0.10, 0.12]})
+SCENES = {"anywhere": ANY, "lattice moves": LATTICE}
+EPS = 1e-9
+
+
+# --- the scene's numbers, by hand ------------------------------------------------------
+def lattice_xs(lo: float, hi: float, step: float) -> list[float]:
+    return [lo + k * step for k in range(int(round((hi - lo) / step)) + 1)]
+
+
+def reachable_xy(scene: SceneConfig) -> list[tuple[float, float]]:
+    """Lattice xy the gripper stands over: all with relative moves, the interior with lattice moves."""
+    xs, ys = lattice_xs(*scene.x_range, scene.step), lattice_xs(*scene.y_range, scene.step)
+    if not scene.relative:
+        xs, ys = xs[1:-1], ys[1:-1]
+    return [(x, y) for x in xs for y in ys]
+
+
+def hand_ranges(scene: SceneConfig):
+    """The object: centre within the lattice box the gripper reaches, footprint inside
+    the space; the bin: wholly inside the space."""
+    (x0, x1), (y0, y1) = scene.x_range, scene.y_range
+    r, b = scene.object.radius, scene.bin
+    pts = reachable_xy(scene)
+    lx0, lx1 = min(p[0] for p in pts), max(p[0] for p in pts)
+    ly0, ly1 = min(p[1] for p in pts), max(p[1] for p in pts)
+    obj = ((max(lx0, x0 + r), min(lx1, x1 - r)), (max(ly0, y0 + r), min(ly1, y1 - r)))
+    bins = ((x0 + b.half_width, x1 - b.half_width), (y0 + b.half_depth, y1 - b.half_depth))
+    return obj, bins
+
+
+def outline_distance(scene: SceneConfig, p, bin_xy) -> float:
+    b = scene.bin
+    return math.hypot(max(abs(p[0] - bin_xy[0]) - b.half_width, 0.0), max(abs(p[1] - bin_xy[1]) - b.half_depth, 0.0))
+
+
+def inside(box, p) -> bool:
+    (x0, x1), (y0, y1) = box
+    return x0 - EPS <= p[0] <= x1 + EPS and y0 - EPS <= p[1] <= y1 + EPS
+
+
+def can_succeed_by_geometry(scene: SceneConfig, obj, bin_xy) -> bool:
+    """What a successful episode needs, in plane geometry: the object stands clear
+    of the bin; some lattice xy within capture of it (where the fingers come down
+    around it) has the fingers and the object centred there clear of the bin's
+    outline; some lattice xy holds the object wholly inside the opening."""
+    g, o, b = scene.gripper, scene.object, scene.bin
+    if outline_distance(scene, obj, bin_xy) <= o.radius:
+        return False
+    pts = reachable_xy(scene)
+    grasps = [p for p in pts if math.dist(p, obj) <= g.capture + EPS]
+    if not any(outline_distance(scene, p, bin_xy) > max(g.radius, o.radius) for p in grasps):
+        return False
+    ix, iy = b.half_width - b.wall - o.radius, b.half_depth - b.wall - o.radius
+    return any(abs(p[0] - bin_xy[0]) < ix and abs(p[1] - bin_xy[1]) < iy for p in pts)
+
+
+# --- 1. the draw ----------------------------------------------------------------------------
+@pytest.mark.parametrize("name", sorted(SCENES))
+def test_the_ranges_are_the_scenes_geometry(name):
+    scene = SCENES[name]
+    for got, want in zip(uniform_ranges(scene), hand_ranges(scene)):
+        assert np.allclose(got, want, atol=1e-12, rtol=0), (got, want)
+    if name == "anywhere":  # the numbers, once, by hand: space x -0.34..-0.18, y -0.14..-0.06
+        assert np.allclose(uniform_ranges(scene), (((-0.333, -0.187), (-0.133, -0.067)), ((-0.315, -0.205), (-0.115, -0.085))))
+
+
+@pytest.mark.parametrize("name", sorted(SCENES))
+def test_draws_are_seeded_inside_their_ranges_and_can_succeed(name):
+    scene = SCENES[name]
+    a = sample_layouts.__wrapped__(scene, 300, 4)
+    again = sample_layouts.__wrapped__(scene, 300, 4)  # not the cached one
+    other = sample_layouts.__wrapped__(scene, 300, 5)
+    assert a == again
+    pairs = [(lay.object, lay.bin) for lay in a.layouts]
+    assert len(set(pairs)) == 300 and not set(pairs) & {(lay.object, lay.bin) for lay in other.layouts}
+    assert [lay.bin_slot for lay in a.layouts] == list(range(300)) and a.bins == tuple(b for _, b in pairs)
+    obj_box, bin_box = hand_ranges(scene)
+    for o, b in pairs:
+        assert inside(obj_box, o) and inside(bin_box, b), (o, b)
+        assert can_succeed_by_geometry(scene, o, b), (o, b)
+        assert all(round(v, 6) == v for v in (*o, *b))  # a micrometre
+    # the draws spread over the whole range: every quarter of each range is met
+    for box, points in ((obj_box, [o for o, _ in pairs]), (bin_box, [b for _, b in pairs])):
+        for axis in (0, 1):
+            lo, hi = box[axis]
+            quarters = {min(3, int(4 * (p[axis] - lo) / (hi - lo))) for p in points}
+            assert quarters == {0, 1, 2, 3}
+
+
+def test_a_draw_is_the_generators_own():
+    """``draw_layout`` takes its randomness from the generator it is handed."""
+    first = [draw_layout(ANY, np.random.default_rng(9)) for _ in range(3)]
+    assert first[0] == first[1] == first[2]
+    assert draw_layout(ANY, np.random.default_rng(10)) != first[0]
+
+
+def test_reset_draws_a_new_layout_per_seed_and_the_same_for_the_same_seed():
+    env, other = PickPlaceEnv(ANY), PickPlaceEnv(ANY)
+    seen = []
+    for seed in range(20):
+        _, info = env.reset(seed=seed)
+        lay = info["layout"]
+        assert lay["index"] == -1
+        assert info["object"][:2] == lay["object"] and info["bin"][:2] == lay["bin"]
+        assert can_succeed_by_geometry(ANY, lay["object"], lay["bin"])
+        seen.append((lay["object"], lay["bin"]))
+        other.reset()  # another history before the same seed
+        assert other.reset(seed=seed)[1]["layout"] == lay
+    assert len(set(seen)) == 20
+    env.reset(seed=3)
+    after = [env.reset()[1]["layout"]["object"] for _ in range(5)]  # the next episodes draw on
+    assert len(set(after)) == 5 and seen[3][0] not in after
+    assert seen[3][0] not in {lay["object"] for lay in env.layouts}  # not the check sample's
+
+
+def test_reset_plays_the_given_layout():
+    env = PickPlaceEnv(ANY)
+    _, info = env.reset(options={"object": (-0.2713, -0.0912), "bin": (-0.205, -0.1)})
+    assert info["layout"] == {"index": -1, "object": (-0.2713, -0.0912), "bin": (-0.205, -0.1)}
+    assert info["object"] == (-0.2713, -0.0912, 0.0)
+
+
+@pytest.mark.parametrize(
+    "options, words",
+    [
+        ({"object": (-0.36, -0.10), "bin": (-0.21, -0.10)}, "outside its range"),
+        ({"object": (-0.30, -0.10), "bin": (-0.19, -0.10)}, "the bin at (-0.19, -0.1) is outside its range"),
+        ({"object": (-0.25, -0.10), "bin": (-0.21, -0.10)}, "too close"),
+        ({"object": (-0.30,), "bin": (-0.21, -0.10)}, "must be an (x, y) pair"),
+        ({"object": (-0.30, "left"), "bin": (-0.21, -0.10)}, "must be an (x, y) pair"),
+        ({"object": (-0.30, float("nan")), "bin": (-0.21, -0.10)}, "finite"),
+        ({"object_seen": (-0.30, -0.10, 0.0)}, "options['object_seen'] must be an (x, y) pair"),
+    ],
+)
+def test_an_invalid_reset_layout_is_refused_naming_the_problem(options, words):
+    env = PickPlaceEnv(ANY)
+    with pytest.raises(ValueError) as err:
+        env.reset(options=options)
+    assert words in str(err.value) and "\n" not in str(err.value)
+
+
+def test_object_seen_changes_what_is_observed_not_the_physics():
+    env = PickPlaceEnv(ANY)
+    layout = {"object": (-0.2713, -0.0912), "bin": (-0.205, -0.1)}
+    told, _ = env.reset(options=layout)
+    noisy, info = env.reset(options={**layout, "object_seen": (-0.2683, -0.0912)})
+    assert info["object"] == (-0.2713, -0.0912, 0.0)
+    changed = [FEATURE_NAMES[i] for i in np.flatnonzero(told != noisy)]
+    assert changed and all(name.startswith(("object", "bin_from_object")) for name in changed), changed
+
+
+# --- 2. Markov over sampled continuous states --------------------------------------------
+N_ACTIONS = PickPlaceEnv(ANY).lattice.n_actions
+TOKENS = st.one_of(
+    st.integers(0, N_ACTIONS - 1),
+    st.sampled_from(["grasp", "grasp beside", "press", "carry", "carry high"]),
+)
+SEQUENCES = st.lists(TOKENS, min_size=1, max_size=8)
+MARKOV = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+def steer(env: PickPlaceEnv, token: Any) -> list[int]:
+    """A token's actions from the gripper's state now: an action itself; "grasp"
+    over the lattice xy nearest the object, down to the grasp level and engage
+    ("beside": one step off it; "press": engage first, then down); "carry" up and
+    over the bin's centre, release."""
+    if isinstance(token, int):
+        return [token]
+    lat, scene, s = env.lattice, env.scene, env.state
+    ix, iy, iz = lat.cell_indices(s.gripper)
+    top = lat.index_of(scene.start[2], 2)
+    if token.startswith(("grasp", "press")):
+        ox, oy, _ = env.snapshot().object or (scene.start[0], scene.start[1], 0.0)
+        tx, ty, tz = lat.index_of(ox, 0), lat.index_of(oy, 1), 1
+        tx += 1 if token == "grasp beside" and tx + 1 < lat.shape[0] else 0
+    else:
+        bx, by, _ = env.snapshot().bin
+        tx, ty, tz = lat.index_of(bx, 0), lat.index_of(by, 1), top if token == "carry high" else top - 1
+    out = [lat.relative_action(2, 1)] * (top - iz)
+    out += [lat.relative_action(0, 1 if tx > ix else -1)] * abs(tx - ix)
+    out += [lat.relative_action(1, 1 if ty > iy else -1)] * abs(ty - iy)
+    if token == "press":
+        out.append(lat.engage)
+    out += [lat.relative_action(2, -1)] * (top - tz)
+    if token == "press":
+        return out
+    return out + [lat.engage if token.startswith("grasp") else lat.disengage]
+
+
+def play(env: PickPlaceEnv, seed: int, tokens: list[Any]) -> list[tuple]:
+    """Play the tokens from a reset with ``seed``, resetting (a new draw) at every
+    episode's end; per step: (layout, state before, action, result, transition)."""
+    lay = env.reset(seed=seed)[1]["layout"]
+    out = []
+    for token in tokens:
+        for a in steer(env, token):
+            before = env.state
+            result = env.step(a)
+            out.append(((lay["object"], lay["bin"]), before, a, result, env.last))
+            if result[2] or result[3]:
+                lay = env.reset()[1]["layout"]
+                break
+    return out
+
+
+CACHED = PickPlaceEnv(ANY)
+OTHER = SceneModel(ANY, cache=False, layouts=one_layout((-0.30, -0.10), (-0.21, -0.10)))  # physics of its own
+
+
+@MARKOV
+@given(st.integers(0, 2**16), SEQUENCES)
+def test_markov_over_drawn_continuous_layouts(seed, tokens):
+    """Each step recomputed from (layout, state) alone in a model with the cache
+    off that shares nothing with the run's (its own physics world); the same (layout, state, action)
+    met again (another path, another episode) gives the same outcome; the
+    observation is the feature vector of the next state in that layout."""
+    env = PickPlaceEnv(ANY, cache=False)
+    seen: dict[tuple, Any] = {}
+    steps = play(env, seed, tokens)
+    for layout, state, a, (obs, reward, ended, truncated, info), t in steps:
+        expected = transition_bits(t)
+        fresh = OTHER.sibling(one_layout(*layout), cache=False)
+        assert transition_bits(fresh.step(state, a)) == expected
+        assert seen.setdefault((layout, state, a), expected) == expected
+        features = FeatureView(fresh.lattice, fresh.bins, {0: layout[0]}).features(t.state)
+        assert obs.tobytes() == features.tobytes()
+        assert (reward, ended, info["rule_name"]) == (t.reward, t.rule.ends, t.rule.name)
+    # with the cache on and shared across examples, the same trajectory bit for bit
+    again = play(CACHED, seed, tokens)
+    assert [bits((lay, tuple(s), a, r[1:4])) + (r[0].tobytes(),) for lay, s, a, r, _ in again] == [
+        bits((lay, tuple(s), a, r[1:4])) + (r[0].tobytes(),) for lay, s, a, r, _ in steps]
+    assert [transition_bits(t) for *_, t in again] == [transition_bits(t) for *_, t in steps]
+
+
+def test_the_markov_sequences_reach_grasps_releases_and_failures():
+    """The steering above is not idle: over a few seeds it grasps, drops into the
+    bin, misses it and knocks the object over."""
+    env = PickPlaceEnv(ANY)
+    rules = set()
+    for seed in range(6):
+        for tokens in (["grasp", "carry high"], ["grasp", "carry"], ["grasp beside"], ["press"], ["grasp", 0, "carry high"]):
+            rules |= {t.rule.name for *_, t in play(env, seed, tokens)}
+    assert {"first_grasp", "in_bin", "toppled", "default"} <= rules
+
+
+def test_the_check_samples_transitions_are_a_drawn_episodes():
+    """The check sample's model (every layout a bin slot of its own) and a drawn
+    one-layout model of the same layout agree step by step on reward, rule, next
+    state (but for the bin slot) and the feature vector."""
+    sample = PickPlaceEnv(ANY)
+    drawn = PickPlaceEnv(ANY, cache=False)
+    for k in (0, 7, 31):
+        lay = sample.layouts[k]
+        sample.reset(options={"layout": k})
+        drawn.reset(options={"object": lay["object"], "bin": lay["bin"]})
+        for token in ["grasp", "carry high"]:
+            for a in steer(drawn, token):
+                code = sample.encode(sample.state)
+                t1, r1 = sample.transition(code, a), sample.step(a)
+                r2 = drawn.step(a)
+                t2 = drawn.last
+                assert (t1.reward, t1.rule, t1.path, t1.object, t1.bin) == (t2.reward, t2.rule, t2.path, t2.object, t2.bin)
+                assert t1.state._replace(bin=0) == t2.state and t1.state.bin == k
+                assert r1[0].tobytes() == r2[0].tobytes() and r1[1:4] == r2[1:4]
+        assert r2[4]["rule_name"] == "in_bin"
+
+
+# --- 3. the solver against a plain breadth-first search -----------------------------------
+def breadth_first(env, start: int, limit: int) -> tuple[int, float]:
+    """The fewest actions to success from ``start`` and the best return among
+    successes that short: layer by layer over ``plan_transition`` (``None``: the
+    action ends in a contact, which ends the episode in failure)."""
+    layer, met = {start: 0.0}, {start}
+    for depth in range(1, limit + 1):
+        nxt: dict[int, float] = {}
+        best = None
+        for obs, ret in layer.items():
+            for a in range(int(env.action_space.n)):
+                t = env.plan_transition(obs, a)
+                if t is None:
+                    continue
+                if t.success:
+                    best = ret + t.reward if best is None else max(best, ret + t.reward)
+                elif not t.terminated:
+                    o = env.encode(t.state)
+                    if o not in met or o in nxt:  # a state met in an earlier layer is no shorter here
+                        met.add(o)
+                        nxt[o] = max(nxt.get(o, -math.inf), ret + t.reward)
+        if best is not None:
+            return depth, best
+        layer = nxt
+    raise AssertionError(f"no success within {limit} actions")
+
+
+@pytest.mark.parametrize("name, n, seed", [("anywhere", 3, 21), ("lattice moves", 1, 22)])
+def test_the_solvers_optimum_on_sampled_layouts_is_the_breadth_first_searchs(name, n, seed):
+    """Every sampled layout's least actions equal the search's; the best return too
+    (the report's table: one +10 success, at most one +5 first grasp, every other
+    action at most -1, so a success in n actions returns at most 17 - n, which the
+    search's shortest reaches: nothing longer can do better). The solver's plan,
+    played in a drawn episode of that layout, succeeds in that many actions."""
+    scene = SCENES[name]
+    env = sampled_env(scene, n, seed)
+    optima = solve_layouts(env)
+    assert [o.index for o in optima] == list(range(n))
+    for k, opt in enumerate(optima):
+        lay = env.layouts[k]
+        assert (opt.object, opt.bin) == (lay["object"], lay["bin"])
+        depth, best = breadth_first(env, env.layout_start_obs(k), scene.max_actions)
+        assert best == 17 - depth, (k, depth, best)
+        assert (opt.least_actions, opt.best_return) == (depth, best), k
+        play_env = PickPlaceEnv(scene)
+        play_env.reset(options={"object": lay["object"], "bin": lay["bin"]})
+        total, ended = 0.0, False
+        for i, a in enumerate(opt.optimum.actions):
+            assert not ended
+            _, reward, ended, _, info = play_env.step(a)
+            total += reward
+        assert info["is_success"] and total == opt.optimum.shortest_return == best
+
+
+# --- 4. the refusals ------------------------------------------------------------------------
+def _write(tmp_path: Path, name: str, text: str) -> Path:
+    path = tmp_path / f"{name}.toml"
+    path.write_text(text)
+    return path
+
+
+ANYWHERE = (ROOT / "scenes" / "anywhere.toml").read_text()
+
+
+@pytest.mark.parametrize("agent", ["qlearning", "dyna-q"])
+def test_a_table_learner_refuses_a_uniform_scene_in_one_line(tmp_path, agent):
+    rc, out, err = cli("train", "--agent", agent, "--config", str(ROOT / "scenes" / "anywhere.toml"),
+                       "--out-dir", str(tmp_path))
+    assert rc == 2 and out == ""
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert f"--agent {agent}" in err and 'observation = "features"' in err and "linear-q, dqn" in err
+    assert not any(tmp_path.iterdir())  # refused before anything is written
+
+
+@pytest.mark.parametrize(
+    "edit, words",
+    [
+        (("capture = 0.0145", "capture = 0.014"), ("scene.gripper.capture = 0.014", "half a lattice diagonal")),
+        (("capture = 0.0145", "capture = 0.015"), ("scene.gripper.capture = 0.015", "radii together")),
+        (('bin = "uniform"', 'bin = "random"'), ("scene.layout", 'mixes "random" and "uniform"')),
+        (("checks = 60", "checks = 60\nheld_out = 0.2"), ("scene.layout.held_out = 0.2",)),
+        (('observation = "features"', 'observation = "egocentric"'), ('scene.layout.object = "uniform"', 'observation = "features"')),
+        (('observation = "features"\nbin_sight = 3', 'observation = "absolute"'), ('scene.layout.object = "uniform"', 'observation = "features"')),
+    ],
+    ids=["capture below step/sqrt2", "capture at finger+object", "mixed", "held_out", "egocentric", "absolute"],
+)
+def test_a_bad_uniform_scene_is_refused_in_one_line_naming_the_key(tmp_path, edit, words):
+    assert edit[0] in ANYWHERE
+    path = _write(tmp_path, "bad", ANYWHERE.replace(*edit))
+    rc, out, err = cli("train", "--config", str(path), "--out-dir", str(tmp_path / "runs"))
+    assert rc == 2 and out == "", err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert f"{path}:" in err or "bad.toml:" in err
+    for w in words:
+        assert w in err, err
+    assert not (tmp_path / "runs").exists() or not any((tmp_path / "runs").iterdir())
+
+
+def test_a_uniform_bin_alone_also_needs_features(tmp_path):
+    text = ANYWHERE.replace('object = "uniform"', 'object = "fixed"').replace('observation = "features"\nbin_sight = 3',
+                                                                             'observation = "egocentric"\nbin_sight = 3')
+    rc, _, err = cli("train", "--config", str(_write(tmp_path, "bin", text)), "--out-dir", str(tmp_path / "runs"))
+    assert rc == 2 and err.count("\n") == 1 and 'scene.layout.bin = "uniform"' in err
