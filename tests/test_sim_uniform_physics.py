@@ -93,8 +93,9 @@ def grasp_height(scene: SceneConfig) -> int:
 
 
 # --- 1. the grasp window ------------------------------------------------------------------
-DISTANCE = st.one_of(  # each window, and its edges, as often as the others
-    st.floats(0.0, 0.0145), st.floats(0.0145, 0.015), st.floats(0.015, 0.022),
+EDGES = [0.0145 - 3e-6, 0.0145 + 3e-6, 0.015 - 3e-6, 0.015 + 3e-6]  # a few micrometres either side of each edge
+DISTANCE = st.one_of(  # each window as often as the others, and its edges
+    st.floats(0.0, 0.0145), st.floats(0.0145, 0.015), st.floats(0.015, 0.022), st.sampled_from(EDGES),
 )
 
 
