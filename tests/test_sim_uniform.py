@@ -418,3 +418,34 @@ def test_a_uniform_bin_alone_also_needs_features(tmp_path):
                                                                              'observation = "egocentric"\nbin_sight = 3')
     rc, _, err = cli("train", "--config", str(_write(tmp_path, "bin", text)), "--out-dir", str(tmp_path / "runs"))
     assert rc == 2 and err.count("\n") == 1 and 'scene.layout.bin = "uniform"' in err
+
+
+# --- 5. the solver's bound where the capture reaches a neighbouring lattice xy ------------
+FINE = scene_from_mapping({**TABLE, "step": 0.01, "bin_sight": 6, "gripper": {"capture": 0.012},
+                           "layout": {**TABLE["layout"], "checks": 1}})
+
+
+def test_the_bound_stays_consistent_when_the_capture_reaches_a_neighbour():
+    """Found here (fixed in ``SceneModel.grasp_xy``): with ``capture >= step`` (1.2 cm
+    on a 1 cm lattice) an object released on the lattice can be grasped again from a
+    neighbouring xy, as ``can_grasp`` and the physics agree, but the relative moves'
+    lower bound counted the way to the object's own xy: from beside it, on the bin's
+    side, the bound said 17 actions where 15 do. A* needs the bound consistent: no
+    action lowers it by more than its cost of one."""
+    from uarm_tui.sim.interface import Place
+    from uarm_tui.sim.state import ArmState
+
+    model = SceneModel(FINE, cache=False, layouts=one_layout((-0.24, -0.09), (-0.310493, -0.114504)))
+    lat = model.lattice
+    own, beside = (-0.24, -0.11), (-0.25, -0.11)  # the bin is to the left (-x)
+    assert math.dist(own, beside) <= FINE.gripper.capture
+    for engaged in (False, True):
+        s = ArmState(lat.cell_of_point((*beside, 0.01)), engaged, Place.STANDING, lat.xy_of_point(*own), True, 0)
+        if not engaged:
+            assert model.can_grasp(s)
+        for a in range(lat.n_actions):
+            t = model.step(s, a)
+            if t.success:
+                assert model.lower_bound(s) <= 1
+            elif not t.terminated:
+                assert model.lower_bound(s) <= 1 + model.lower_bound(t.state), (engaged, lat.label(a))

@@ -164,8 +164,10 @@ class SceneModel(TransitionSharing):
         return abs(x - ox) < 1e-9 and abs(y - oy) < 1e-9
 
     def grasp_xy(self, s: ArmState) -> tuple[tuple[int, int], ...]:
-        """The lattice xy indices over which the standing object can be grasped."""
-        if self.start_objects is None or s.grasped:
+        """The lattice xy indices over which the standing object can be grasped: its
+        own, and every other within ``capture`` (``over_object``'s rule; on the
+        lattice that reaches a neighbour only when ``capture >= step``)."""
+        if self.scene.gripper.capture == 0.0:
             return (self.lattice.xy_indices(s.slot),)
         lat = self.lattice
         return tuple((lat.index_of(x, 0), lat.index_of(y, 1)) for x, y in grasp_points(self.scene, self.standing_xy(s)))
