@@ -449,3 +449,23 @@ def test_the_bound_stays_consistent_when_the_capture_reaches_a_neighbour():
                 assert model.lower_bound(s) <= 1
             elif not t.terminated:
                 assert model.lower_bound(s) <= 1 + model.lower_bound(t.state), (engaged, lat.label(a))
+
+
+@pytest.mark.parametrize("part, at", [("object", (-0.25, -0.10)), ("bin", (-0.25, -0.10))])
+def test_reset_with_one_part_given_draws_the_other_to_fit_it(part, at):
+    """Found here (fixed in ``uniform_episode.py``): with both parts uniform, a reset
+    given only the object drew a whole layout and swapped the object in, so for
+    37 of 50 seeds the drawn bin was too close to it and the reset was refused
+    with an error about a bin the caller never gave."""
+    env = PickPlaceEnv(ANY)
+    other = "bin" if part == "object" else "object"
+    drawn = set()
+    for seed in range(50):
+        _, info = env.reset(seed=seed, options={part: at})
+        lay = info["layout"]
+        assert lay[part] == at and can_succeed_by_geometry(ANY, lay["object"], lay["bin"])
+        assert lay == env.reset(seed=seed, options={part: at})[1]["layout"]
+        drawn.add(lay[other])
+    assert len(drawn) == 50
+    with pytest.raises(ValueError, match="outside its range"):
+        env.reset(options={part: (-0.50, -0.10)})

@@ -100,16 +100,21 @@ def valid_layout(scene: SceneConfig, obj: XY, bin_xy: XY) -> str | None:
     return None
 
 
-def draw_layout(scene: SceneConfig, rng: Any) -> tuple[XY, XY]:
+def draw_layout(scene: SceneConfig, rng: Any, obj: XY | None = None, bin_xy: XY | None = None) -> tuple[XY, XY]:
     """A valid ``(object, bin)`` pair drawn uniformly from the ranges by ``rng`` (a
-    numpy ``Generator``), by rejection."""
+    numpy ``Generator``), by rejection; a part given (``obj``, ``bin_xy``) is held
+    and only the other drawn, to fit it."""
     (ox, oy), (bx, by) = uniform_ranges(scene)
+    why = None
     for _ in range(MAX_DRAWS):
         u = rng.random(4)
-        obj = (round(ox[0] + (ox[1] - ox[0]) * float(u[0]), DIGITS), round(oy[0] + (oy[1] - oy[0]) * float(u[1]), DIGITS))
-        bin_xy = (round(bx[0] + (bx[1] - bx[0]) * float(u[2]), DIGITS), round(by[0] + (by[1] - by[0]) * float(u[3]), DIGITS))
-        if valid_layout(scene, obj, bin_xy) is None:
-            return obj, bin_xy
+        o = obj or (round(ox[0] + (ox[1] - ox[0]) * float(u[0]), DIGITS), round(oy[0] + (oy[1] - oy[0]) * float(u[1]), DIGITS))
+        b = bin_xy or (round(bx[0] + (bx[1] - bx[0]) * float(u[2]), DIGITS), round(by[0] + (by[1] - by[0]) * float(u[3]), DIGITS))
+        why = valid_layout(scene, o, b)
+        if why is None:
+            return o, b
+    if obj is not None or bin_xy is not None:
+        raise ValueError(f"no {'bin' if obj is not None else 'object'} position fits it in {MAX_DRAWS:,} draws: {why}")
     raise ValueError(
         f"scene.layout: no valid uniform layout in {MAX_DRAWS:,} draws (the bin leaves no room for the object: "
         "a larger active space or a smaller bin)"

@@ -90,21 +90,27 @@ def _point(value: Any, name: str) -> XY:
 
 def _given_or_drawn(scene: SceneConfig, rng: Any, options: dict[str, Any]) -> tuple[XY, XY]:
     """``options["object"]``/``options["bin"]`` where given (a fixed part is where
-    the scene puts it), the rest drawn with ``rng``."""
-    drawn = draw_layout(scene, rng)
+    the scene puts it), the rest drawn with ``rng`` to fit them."""
     if "object" not in options and "bin" not in options:
-        return drawn
+        return draw_layout(scene, rng)
     fixed = {"object": (scene.object.x, scene.object.y), "bin": (scene.bin.x, scene.bin.y)}
-    parts = []
-    for i, name in enumerate(("object", "bin")):
+    parts: list[XY | None] = []
+    for name in ("object", "bin"):
         mode = getattr(scene.layout, name)
         if name in options:
             if mode != "uniform":
                 raise ValueError(f"options[{name!r}]: scene.layout.{name} is {mode!r}, not \"uniform\"")
             parts.append(_point(options[name], name))
         else:
-            parts.append(drawn[i] if mode == "uniform" else fixed[name])
-    why = valid_layout(scene, parts[0], parts[1])
+            parts.append(None if mode == "uniform" else fixed[name])
+    obj, bin_xy = parts
+    if obj is None or bin_xy is None:  # one part given, the other uniform: drawn to fit it
+        given = "object" if obj is not None else "bin"
+        try:
+            return draw_layout(scene, rng, obj, bin_xy)
+        except ValueError as exc:
+            raise ValueError(f"options[{given!r}]: {exc}") from None
+    why = valid_layout(scene, obj, bin_xy)
     if why is not None:
         raise ValueError(f"options['object'], options['bin']: {why}")
-    return parts[0], parts[1]
+    return obj, bin_xy
