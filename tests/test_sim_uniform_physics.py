@@ -24,6 +24,7 @@ from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
 from test_sim_physics import BAND, CLEAR, _overlap_interval, _segment_distance, walls
+from test_sim_properties import SEQUENCES, run, transition_bits
 
 from uarm_tui.sim.config import MISSABLE_DEPTH, SceneConfig
 from uarm_tui.sim.env import PickPlaceEnv
@@ -406,3 +407,30 @@ def test_the_default_scene_digest_is_the_shipped_tables():
             manifest = json.loads(arrays["manifest"].tobytes().decode())
         assert manifest["scene_digest"] == SceneConfig().digest()
         assert manifest["scene"] == SceneConfig().to_dict()
+
+
+CAPTURED = scene_from_mapping({"gripper": {"capture": 0.01}})
+
+
+@settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(SEQUENCES)
+def test_a_capture_below_the_step_leaves_a_lattice_scenes_transitions_as_they_were(actions):
+    """On the lattice an object stands on a lattice xy, so a capture under one step
+    (1 cm here, the default scene's step is 2 cm) admits only the object's own xy:
+    every transition of random action sequences equals the default scene's, bit for bit."""
+    plain = run(PickPlaceEnv(cache=False), actions)
+    wide = run(PickPlaceEnv(CAPTURED, cache=False), actions)
+    assert [transition_bits(t) for *_, t in plain] == [transition_bits(t) for *_, t in wide]
+
+
+def test_a_capture_below_the_step_grasps_and_bounds_every_lattice_state_as_before():
+    plain, captured = SceneModel(cache=False), SceneModel(CAPTURED, cache=False)
+    lat = plain.lattice
+    for cell in range(lat.n_cells):
+        for slot in range(lat.n_xy):
+            for engaged in (False, True):
+                for grasped in (False, True):
+                    s = ArmState(cell, engaged, Place.STANDING, slot, grasped, 0)
+                    assert captured.can_grasp(s) == plain.can_grasp(s) and captured.over_object(s) == plain.over_object(s)
+                    assert captured.grasp_xy(s) == plain.grasp_xy(s)
+                    assert captured.lower_bound(s) == plain.lower_bound(s), s

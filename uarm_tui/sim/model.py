@@ -167,10 +167,14 @@ class SceneModel(TransitionSharing):
         """The lattice xy indices over which the standing object can be grasped: its
         own, and every other within ``capture`` (``over_object``'s rule; on the
         lattice that reaches a neighbour only when ``capture >= step``)."""
+        own = self.lattice.xy_indices(s.slot)
         if self.scene.gripper.capture == 0.0:
-            return (self.lattice.xy_indices(s.slot),)
+            return (own,)
         lat = self.lattice
-        return tuple((lat.index_of(x, 0), lat.index_of(y, 1)) for x, y in grasp_points(self.scene, self.standing_xy(s)))
+        near = tuple((lat.index_of(x, 0), lat.index_of(y, 1)) for x, y in grasp_points(self.scene, self.standing_xy(s)))
+        if self.start_objects is None or s.grasped:  # on the lattice: its own xy first, as without a capture
+            return (own, *(p for p in near if p != own))
+        return near
 
     def can_grasp(self, s: ArmState) -> bool:
         """Open gripper around a standing object, tip between its base and its top."""
