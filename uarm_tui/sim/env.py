@@ -24,6 +24,9 @@ from uarm_tui.sim.uniform_episode import DrawnEpisode
 from uarm_tui.sim.witness import start_layouts
 
 
+BIN_VIEWS = 4096  # a uniform scene's egocentric views kept, one per bin centre met (a few episodes' worth)
+
+
 class PickPlaceEnv(gym.Env):
     """A uArm with a gripper picks up a cylinder and drops it into a bin.
 
@@ -129,6 +132,7 @@ class PickPlaceEnv(gym.Env):
         self._bounds: dict[int, int] = {}
         # where the current episode plays: the model, or (a uniform scene's training episode) a drawn layout's
         self._drawn: DrawnEpisode | None = None
+        self._bin_views: dict[tuple[float, float], EgocentricView] = {}  # a uniform scene's, by bin centre
 
     # --- encode / decode -----------------------------------------------------------
     def encode(self, state: ArmState) -> int:
@@ -180,18 +184,28 @@ class PickPlaceEnv(gym.Env):
     def seen_from_gripper(self, obs: Any) -> tuple[int, ...]:
         """What the gripper sees in the state ``obs`` names: the digits of the egocentric
         view (``sim/egocentric.py``, the scene's ``bin_sight``), for any observation."""
-        if self.features is not None and self.scene.layout.uniform:  # continuous positions: by the code
-            key = np.asarray(obs, dtype=np.float32).tobytes()
-            if self._drawn is not None and key in self._drawn.codes:
-                return self._drawn.seen_from_gripper(key)
-            state = self.decode(self._codes[key])
-        elif self.features is not None:
+        if self.features is not None and self.scene.layout.uniform:
+            return self._seen_in_uniform(np.asarray(obs, dtype=np.float32))
+        if self.features is not None:
             state = self.features.state_of(np.asarray(obs, dtype=np.float32))
         elif self.view is not None:
             return self.view.split(int(obs))
         else:
             state = self.decode(int(obs))
         return self._gripper_view.digits(state)
+
+    def _seen_in_uniform(self, x: np.ndarray) -> tuple[int, ...]:
+        """``seen_from_gripper`` of a uniform scene's vector, from the vector alone (as
+        for every feature vector: any process's, any layout's): the lattice state
+        ``state_of`` names, seen with the bin where the vector puts it."""
+        state = self.features.state_of(x)  # type: ignore[union-attr]
+        bin_xy = self.features.positions(x)[1]  # type: ignore[union-attr]
+        view = self._bin_views.get(bin_xy)
+        if view is None:
+            if len(self._bin_views) >= BIN_VIEWS:
+                self._bin_views.clear()
+            view = self._bin_views[bin_xy] = EgocentricView(self.lattice, (bin_xy,), uniform_bin_box(self.scene))
+        return view.digits(state._replace(bin=0))
 
     def action_label(self, action: int) -> str:
         """E.g. ``move (-0.24, -0.08, 0.06)`` or ``engage`` (precomputed: replays ask per step)."""

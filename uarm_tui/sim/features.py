@@ -97,6 +97,20 @@ class FeatureView:
             slot = lat.xy_cell(_unscaled_index(float(x[AT["object_x"]]), nx), _unscaled_index(float(x[AT["object_y"]]), ny))
         return ArmState(cell, engaged, place, slot, bool(x[AT["grasped_before"]] == 1.0), b)
 
+    def positions(self, x: np.ndarray) -> tuple[XY, XY]:
+        """The object's and the bin's centres (m) a vector names: what a uniform
+        scene's vector carries beyond ``state_of`` (the object's is meaningful
+        while it stands, not yet grasped)."""
+        lat = self.lattice
+        nx, ny, _ = lat.shape
+        (x0, _), (y0, _), _ = lat.scene.ranges()
+        step = lat.scene.step
+
+        def back(name: str, lo: float, n: int) -> float:
+            return lo + (float(x[AT[name]]) + 1.0) * (n - 1) / 2.0 * step
+
+        return (back("object_x", x0, nx), back("object_y", y0, ny)), (back("bin_x", x0, nx), back("bin_y", y0, ny))
+
     def features(self, s: ArmState) -> np.ndarray:
         out = np.zeros(N_FEATURES, dtype=np.float32)
         out[ONE_HOT.start + PLACES.index(s.place)] = 1.0

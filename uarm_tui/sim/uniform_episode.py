@@ -13,18 +13,16 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from functools import cached_property
 from typing import Any, Callable
 
 import numpy as np
 
 from uarm_tui.sim.config import SceneConfig
-from uarm_tui.sim.egocentric import EgocentricView
 from uarm_tui.sim.features import FeatureView
 from uarm_tui.sim.interface import XY, LayoutInfo, StepInfo
 from uarm_tui.sim.model import SceneModel
 from uarm_tui.sim.state import ArmState
-from uarm_tui.sim.uniform import draw_layout, one_layout, uniform_bin_box, valid_layout
+from uarm_tui.sim.uniform import draw_layout, one_layout, valid_layout
 
 
 @dataclasses.dataclass
@@ -66,14 +64,6 @@ class DrawnEpisode:
             obs.flags.writeable = False
             self.codes[obs.tobytes()] = code
         return obs
-
-    @cached_property
-    def _view(self) -> EgocentricView:
-        return EgocentricView(self.model.lattice, self.model.bins, uniform_bin_box(self.model.scene))
-
-    def seen_from_gripper(self, key: bytes) -> tuple[int, ...]:
-        """The egocentric digits of the state whose feature bytes are ``key``."""
-        return self._view.digits(self.model.codec.decode(self.codes[key]))
 
 
 def _point(value: Any, name: str) -> XY:
