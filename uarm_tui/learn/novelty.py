@@ -12,6 +12,9 @@ from uarm_tui.learn.network_config import EGOCENTRIC, STATE
 from uarm_tui.sim.interface import LearningEnv
 
 
+KNOWN_KEYS = 1 << 18  # states whose key is remembered (about 90 MB at most)
+
+
 def state_key(obs: Any) -> bytes:
     """The exact state: the vector's float32 bytes (equal bytes, the same state)."""
     return np.asarray(obs, dtype=np.float32).tobytes()
@@ -20,12 +23,14 @@ def state_key(obs: Any) -> bytes:
 def egocentric_key(env: LearningEnv) -> Callable[[Any], bytes]:
     """What the gripper sees of the state ``obs`` names, as bytes: ``env.seen_from_gripper``
     (the egocentric view's digits, the scene's ``bin_sight``), remembered per state."""
-    known: dict[bytes, bytes] = {}  # bounded by the states seen
+    known: dict[bytes, bytes] = {}  # a memo: bounded (a continuous scene's states never repeat)
 
     def key(obs: Any) -> bytes:
         exact = state_key(obs)
         k = known.get(exact)
         if k is None:
+            if len(known) >= KNOWN_KEYS:
+                known.clear()  # the keys are a function of the state: forgetting costs only time
             k = known[exact] = np.array(env.seen_from_gripper(obs), dtype=np.int64).tobytes()
         return k
 

@@ -188,6 +188,12 @@ class SceneConfig:
         return self.actions == "relative"
 
     @property
+    def continuous(self) -> bool:
+        """Positions drawn from a continuous range (uniform layouts): no exact state
+        repeats between training episodes."""
+        return self.layout.uniform
+
+    @property
     def egocentric(self) -> bool:
         return self.observation == "egocentric"
 

@@ -158,6 +158,9 @@ class Scene(Protocol):
     @property
     def features(self) -> bool: ...  # the observation is the feature vector (sim/features.py)
 
+    @property
+    def continuous(self) -> bool: ...  # uniform layouts: no exact state repeats between episodes
+
     def digest(self) -> str: ...
 
 

@@ -34,7 +34,7 @@ class DQNAgent(FunctionAgent):
 
     @classmethod
     def initial_values(cls, env: Any, config, seed: int = 0) -> NetworkValues:
-        require_features(cls.name, env)
+        require_features(cls.name, env, config)
         return NetworkValues(n_states_of(env), int(env.action_space.n), config.network, seed)
 
     def __init__(self, values: NetworkValues, config) -> None:

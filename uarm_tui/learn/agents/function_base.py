@@ -48,7 +48,10 @@ class FunctionAgent(LearnerBase):
     def attach_env(self, env: Any) -> None:
         """The novelty keys read what the gripper sees in ``env`` (before anything is tried)."""
         novelty = self.config.network.novelty
-        self.tried = TriedPairs(self.n_actions, novelty_key(novelty, env), novelty != STATE)
+        # exact states are counted by their bytes where they repeat; a continuous scene's never do
+        # (that set would grow by every state met): there the count is of the novelty keys first tried
+        exact = novelty != STATE and not env.scene.continuous
+        self.tried = TriedPairs(self.n_actions, novelty_key(novelty, env), exact)
 
     # --- the training loop's calls -----------------------------------------------------
     def begin_episode(self) -> None:
@@ -153,12 +156,20 @@ class FunctionAgent(LearnerBase):
         return k
 
 
-def require_features(name: str, env: Any) -> None:
-    """A function learner needs the feature observation: refuse anything else in one line."""
+def require_features(name: str, env: Any, config: Any = None) -> None:
+    """A function learner needs the feature observation: refuse anything else in one
+    line; and on a continuous scene, optimism keyed on exact states (none repeats
+    across episodes, so every pair would stay untried and the memory grow per state)."""
     if not env.scene.features:
         raise UarmError(
             f'--agent {name} learns from the feature observation: set [scene] observation = "features" '
             f"in the --config file (the tabular learners read the other views)"
+        )
+    net = getattr(config, "network", None)
+    if net is not None and env.scene.continuous and net.untried_first and net.novelty == STATE:
+        raise UarmError(
+            f'--agent {name}: [learn.network] novelty = "state" on a scene with uniform layouts, where no exact '
+            'state repeats between episodes: use novelty = "egocentric" (or untried_first = false)'
         )
 
 

@@ -30,7 +30,7 @@ class LinearQAgent(FunctionAgent):
 
     @classmethod
     def initial_values(cls, env: Any, config, seed: int = 0) -> LinearValues:
-        require_features(cls.name, env)
+        require_features(cls.name, env, config)
         return LinearValues(n_states_of(env), int(env.action_space.n), config.q_init)
 
     def learn(self, obs: Any, action: int, reward: float, next_obs: Any, terminated: bool) -> None:
