@@ -19,6 +19,7 @@ from pathlib import Path
 from typing import Any
 
 from uarm_tui.commands.common import number_type
+from uarm_tui.commands.robot_layout import mm_pair
 from uarm_tui.robot.config import FEED_RANGE
 from uarm_tui.robot.serial_link import BAUD_RATES  # light: pyserial itself is imported only to send
 from uarm_tui.robot.written import mm
@@ -49,6 +50,13 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="run this table's greedy episode instead of a replay (default, when no REPLAY is given: "
         "saved_tables/default.npz if present, else the packaged default table)",
     )
+    p.add_argument(
+        "--object", type=mm_pair, metavar="X,Y",
+        help="with --bin: run the table's greedy episode with the object standing here, mm in the arm's base frame "
+        "as measured on the table (+X ahead of the arm, +Y to its left); refused in one line unless the table's scene "
+        "can hold the layout and the episode succeeds (docs/robot.md, \"A layout you measured\")",
+    )
+    p.add_argument("--bin", type=mm_pair, metavar="X,Y", help="with --object: the bin's centre, mm in the arm's base frame")
     p.add_argument(
         "--config", type=Path, metavar="FILE.toml",
         help="settings file; its [robot] table places the arm in the scene (base_x, base_y, rotation, tool_offset, "
@@ -102,6 +110,7 @@ def _feed_type(text: str) -> float:
 def run(args: argparse.Namespace) -> int:
     from uarm_tui.commands.robot_checks import lift_notes, plan_lifts_for, refuse_lift_out_of_reach, refuse_unreachable
     from uarm_tui.commands.robot_episode import episode_of
+    from uarm_tui.commands.robot_layout import measured_of
     from uarm_tui.commands.robot_listing import print_listing
     from uarm_tui.commands.robot_send import send
     from uarm_tui.errors import UarmError
@@ -113,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
     cfg = load_robot(args.config)
     if args.feed is not None:
         cfg = dataclasses.replace(cfg, feed_rate=args.feed)
-    episode = episode_of(args)
+    episode = episode_of(args, measured_of(args, cfg))
     program = build_program(episode.steps, episode.start, cfg)
     refuse_unreachable(program.lines, cfg, "refused, nothing sent", episode.source)
     plan = plan_lifts_for(episode, cfg)

@@ -20,7 +20,8 @@ class Episode:
     success: bool
 
 
-def episode_of(args: argparse.Namespace) -> Episode:
+def episode_of(args: argparse.Namespace, measured: Any = None) -> Episode:
+    """The replay's episode, or the table's greedy one (in the ``measured`` layout, if given)."""
     if args.replay is not None:
         from uarm_tui.replay.format import load_replay
 
@@ -32,14 +33,17 @@ def episode_of(args: argparse.Namespace) -> Episode:
             f"(agent {h['agent']}, seed {h['seed']}, episode {h['episode']:,})"
         )
         return Episode(replay.steps, replay.scene.start, replay.scene, Path(args.replay), summary, bool(o["success"]))
-    return _greedy_episode(args.table)
+    return _greedy_episode(args.table, measured)
 
 
-def _greedy_episode(table: Path | None) -> Episode:
-    """The table's greedy episode, run in a fresh simulator of the table's scene (as ``test`` does)."""
+def _greedy_episode(table: Path | None, measured: Any = None) -> Episode:
+    """The table's greedy episode, run in a fresh simulator of the table's scene (as ``test`` does); in the
+    ``measured`` layout (``robot_layout``) it must succeed, or nothing is sent."""
     import random
 
     from uarm_tui.commands.common import default_table
+    from uarm_tui.commands.robot_layout import MeasuredEnv, place
+    from uarm_tui.errors import UarmError
     from uarm_tui.learn.agents import make_agent
     from uarm_tui.learn.episode import run_episode
     from uarm_tui.learn.storage import load_table
@@ -47,10 +51,21 @@ def _greedy_episode(table: Path | None) -> Episode:
 
     path = table if table is not None else default_table()
     loaded = load_table(path)
-    env = PickPlaceEnv(loaded.scene)
+    env: Any = PickPlaceEnv(loaded.scene)
     agent = make_agent(loaded.agent, loaded.values, loaded.learn)
-    r = run_episode(env, agent, 0, 0.0, random.Random(0), learn=False, greedy=True, record=True)
-    summary = f"greedy episode: {r.actions} actions, {_outcome(r.success, r.truncated)}, return {r.reward:+g}"
+    layout, where = None, ""
+    if measured is not None:
+        placed = place(loaded.scene, env.layouts, measured, Path(path))
+        env, layout = MeasuredEnv(env, placed.options), placed.layout
+        where = f" in the measured layout ({measured.describe()}{'; ' + placed.note if placed.note else ''})"
+    r = run_episode(env, agent, 0, 0.0, random.Random(0), learn=False, greedy=True, record=True, layout=layout)
+    outcome = _outcome(r.success, r.truncated)
+    if measured is not None and not r.success:
+        raise UarmError(
+            f"refused, nothing sent: the greedy episode{where} does not succeed: {outcome} after {r.actions} "
+            f"actions (return {r.reward:+g}); the arm would repeat it", path,
+        )
+    summary = f"greedy episode{where}: {r.actions} actions, {outcome}, return {r.reward:+g}"
     return Episode(r.steps, loaded.scene.start, loaded.scene, Path(path), summary, bool(r.success))
 
 

@@ -37,3 +37,12 @@ def to_scene(p: ArmPoint, cfg: RobotConfig) -> tuple[float, float, float]:
     c, s = math.cos(turn), math.sin(turn)
     ax, ay = p.x / 1000.0, p.y / 1000.0
     return (cfg.base_x + c * ax - s * ay, cfg.base_y + s * ax + c * ay, (p.z - cfg.tool_offset) / 1000.0)
+
+
+def scene_xy(x_mm: float, y_mm: float, cfg: RobotConfig) -> tuple[float, float]:
+    """Where a point measured on the table in the arm's base frame (mm) is in the scene (m), seen from
+    above: the inverse of :func:`to_arm`'s x and y (``robot --object X,Y``, ``--bin X,Y``)."""
+    turn = math.radians(cfg.rotation)
+    c, s = math.cos(turn), math.sin(turn)
+    ax, ay = x_mm / 1000.0, y_mm / 1000.0
+    return (cfg.base_x + c * ax - s * ay, cfg.base_y + s * ax + c * ay)
