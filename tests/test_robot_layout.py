@@ -96,20 +96,28 @@ class PlanAgent:
         return np.zeros(self.n)
 
     def greedy(self, obs) -> int:
-        key = np.asarray(obs, dtype=np.float32).tobytes()
-        assert key in self.plan, "an observation outside the planned layout's episode"
-        return self.plan[key]
+        assert key(obs) in self.plan, "an observation outside the planned layout's episode"
+        return self.plan[key(obs)]
 
 
-def planned(table: Path, seed: int, k: int) -> tuple[dict, dict[bytes, int], int]:
-    """Layout ``k`` of layouts drawn with ``seed`` for the table's scene, and its solver's plan by observation."""
-    env = sampled_env(load_table(table).scene, k + 1, seed)
+def key(obs) -> object:
+    """An observation as a dict key: a code, or a feature vector's float32 bytes."""
+    return int(obs) if np.ndim(obs) == 0 else np.asarray(obs, dtype=np.float32).tobytes()
+
+
+def plan_of(env, k: int) -> tuple[dict, dict, int]:
+    """Layout ``k`` of ``env``, and the exact solver's plan for it by observation."""
     code = env.layout_start_obs(k)
     plan = {}
     for action in solve(env, layout=k).actions:
-        plan[np.asarray(env.observe(code), dtype=np.float32).tobytes()] = action
+        plan[key(env.observe(code))] = action
         code = env.transition(code, action).obs
     return env.layouts[k], plan, env.action_space.n
+
+
+def planned(table: Path, seed: int, k: int) -> tuple[dict, dict, int]:
+    """Layout ``k`` of layouts drawn with ``seed`` for the table's (uniform) scene, and its plan."""
+    return plan_of(sampled_env(load_table(table).scene, k + 1, seed), k)
 
 
 @pytest.fixture()
@@ -156,6 +164,9 @@ def test_the_fingers_close_on_the_lattice_within_capture_of_the_measured_object(
     for v, origin in ((sx, x0), (sy, y0)):
         cells = (v - origin) / scene.step
         assert abs(cells - round(cells)) < 1e-3, (v, cells)  # a lattice xy (to the G0 line's 0.01 mm)
+    # the nearest lattice xy, worked out from the object's scene position: here the only one within capture
+    nearest = [o + round((v - o) / scene.step) * scene.step for v, o in zip(plan_agent["object"], (x0, y0))]
+    assert (sx, sy) == pytest.approx(nearest, abs=1e-5)
     bx, by = (float(v) for v in bin_arg.split(","))
     ox, oy, _ = opens[-1]
     b = scene.bin
@@ -188,6 +199,15 @@ def test_a_failing_greedy_episode_is_refused_and_nothing_is_sent(anywhere_table)
     assert line.startswith(f"uarm-tui: error: {anywhere_table}: refused, nothing sent: the greedy episode in the measured")
     assert "does not succeed: truncated after 30 actions (return -30); the arm would repeat it" in line
     assert fw.received == [] and fw.replies == []  # the port was never opened (no banner)
+
+
+def test_a_uniform_table_without_a_measured_layout_is_refused(anywhere_table):
+    """Its greedy episode would start in a layout drawn at random, which nobody laid out on the table."""
+    line = one_error_line(*cli("robot", "--table", str(anywhere_table), "--gcode"))
+    assert line == (
+        f"uarm-tui: error: {anywhere_table}: this table's scene draws a new layout every episode ([scene.layout] "
+        "uniform): give --object X,Y and --bin X,Y, where they stand (mm in the arm's base frame)"
+    )
 
 
 def test_an_invalid_measured_layout_is_refused_in_one_line(anywhere_table):
@@ -228,6 +248,32 @@ def test_a_lattice_layout_measured_within_2_mm_runs_the_tables_episode():
     assert default[0] == 0 and len(commands(default[1])) > 10
     assert cli("robot", "--object", "170,-10", "--bin", "240,0", "--gcode") == default
     assert cli("robot", "--object", "171.5,-10", "--bin", "240,-1.5", "--gcode") == default
+
+
+def test_a_lattice_scene_with_several_layouts_plays_the_one_measured(tmp_path, monkeypatch):
+    """The default scene with [scene.layout] object = "random": 4 layouts, the object at x -0.30 or -0.28 and
+    y -0.10 or -0.08 (170 or 190, -10 or 10 mm). Measured at (190, -10) mm, the episode is layout 2's, and the
+    fingers close over that point (the lattice object stands on it)."""
+    from uarm_tui.sim.factory import make_env
+
+    (tmp_path / "random.toml").write_text('[scene.layout]\nobject = "random"\n')
+    rc, _, err = cli(
+        "train", "--config", str(tmp_path / "random.toml"), "--episodes", "2", "--out-dir", str(tmp_path), "--name", "r",
+        "--no-replays", "--quiet",
+    )
+    assert rc == 0, err
+    env = make_env(load_table(tmp_path / "r.npz").scene)
+    k = next(i for i, info in enumerate(env.layouts) if info["object"] == pytest.approx((-0.28, -0.10)))
+    _, plan, n = plan_of(env, k)
+    monkeypatch.setattr("uarm_tui.learn.agents.make_agent", lambda *a, **kw: PlanAgent(plan, n))
+    t = str(tmp_path / "r.npz")
+    rc, out, err = cli("robot", "--table", t, "--object", "190.5,-10", "--bin", "240,0")
+    assert rc == 0, err
+    assert f"the scene's layout {k}, 0.5 mm from the measured one): {len(plan)} actions, success" in out.splitlines()[0]
+    rc, out, err = cli("robot", "--table", t, "--object", "190.5,-10", "--bin", "240,0", "--gcode")
+    program = commands(out)
+    close = program.index("M2232 V1")
+    assert program[close - 1].startswith("G0 X190 Y-10 ")
 
 
 def test_a_lattice_layout_measured_off_is_refused_naming_the_nearest():

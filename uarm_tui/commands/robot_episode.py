@@ -54,6 +54,11 @@ def _greedy_episode(table: Path | None, measured: Any = None) -> Episode:
     env: Any = PickPlaceEnv(loaded.scene)
     agent = make_agent(loaded.agent, loaded.values, loaded.learn)
     layout, where = None, ""
+    if measured is None and loaded.scene.layout.uniform:  # reset would draw a layout nobody laid out on the table
+        raise UarmError(
+            "this table's scene draws a new layout every episode ([scene.layout] uniform): give --object X,Y and "
+            "--bin X,Y, where they stand (mm in the arm's base frame)", path,
+        )
     if measured is not None:
         placed = place(loaded.scene, env.layouts, measured, Path(path))
         env, layout = MeasuredEnv(env, placed.options), placed.layout
