@@ -45,11 +45,27 @@ def register(sub: argparse._SubParsersAction) -> None:
         help="save the (first) test episode as a replay (default: the first free replays/<table-stem>-test[-N].jsonl)",
     )
     p.add_argument("--force", action="store_true", help="overwrite an existing --record file")
+    from uarm_tui.commands.greedy_test_layouts import MAX_SAMPLED, layouts_arg
+    from uarm_tui.commands.greedy_test_noise import MAX_NOISE_LEVELS, NOISE_RANGE, noise_levels
+    from uarm_tui.settings import SEED_RANGE
+
     p.add_argument(
-        "--layouts", nargs="?", const="all", choices=("all", "training", "held-out"), metavar="SET",
-        help="run the greedy policy once from every start layout (random scenes) and report success and optimal "
-        "rates, extra actions and the worst layouts; SET: all (default), or the training or held-out part of the "
-        "scene's [scene.layout] held_out split",
+        "--layouts", nargs="?", const="all", type=layouts_arg, metavar="SET|N",
+        help="run the greedy policy once from every start layout (random scenes) and report success (with its 95%% "
+        "interval) and optimal rates, actions against the optimum's and the worst layouts; SET: all (default; a "
+        "uniform scene's check sample), or the training or held-out part of the scene's [scene.layout] held_out split; "
+        f"N (uniform scenes): N new layouts drawn with --layout-seed, each solved exactly, N in [1, {MAX_SAMPLED:,}]",
+    )
+    p.add_argument(
+        "--layout-seed", type=number_type("--layout-seed", SEED_RANGE, True), metavar="S",
+        help="with --layouts N: the seed the N layouts are drawn with (default 1; never the scene's "
+        f"[scene.layout] split_seed, whose layouts are the check sample); an integer in {SEED_RANGE}",
+    )
+    p.add_argument(
+        "--noise", type=noise_levels, metavar="MM[,MM...]",
+        help="with --layouts N: also play each layout with the policy told the object MM millimetres from where it "
+        "stands (a direction drawn per layout from --layout-seed) and report the success rate per level, e.g. "
+        f"0,1,2,3,4,5; at most {MAX_NOISE_LEVELS} levels, each in {NOISE_RANGE}",
     )
     add_output(p)
     p.set_defaults(run=run)
@@ -76,6 +92,9 @@ class GreedyTestOutcome:
 
 
 def run(args: argparse.Namespace) -> int:
+    from uarm_tui.commands.greedy_test_sampled import refuse_flags_without_number
+
+    refuse_flags_without_number(args)
     plan = resolve(args)
     if args.layouts is not None:
         from uarm_tui.commands.greedy_test_layouts import report_layouts

@@ -1,11 +1,14 @@
 """``uarm-tui test --layouts``: the greedy policy from every start layout of a random scene.
 
 Each layout is one deterministic greedy episode, compared with that layout's
-exact optimum (solved here): success rate, optimal rate (the layout's own least
-actions and best return reached), mean extra actions over the successes, and
-the worst layouts by name (failures first, then the most extra actions).
-``--layouts training`` and ``--layouts held-out`` take the two parts of the
-scene's held-out split (``[scene.layout] held_out``); ``all`` (the default) both.
+exact optimum (solved here): success rate (with its 95 % Wilson interval),
+optimal rate (the layout's own least actions and best return reached), the
+successes' actions against the optimum's, and the worst layouts by name
+(failures first, then the most extra actions). ``--layouts training`` and
+``--layouts held-out`` take the two parts of the scene's held-out split
+(``[scene.layout] held_out``); ``all`` (the default) both. On a uniform scene
+``all`` is the check sample and ``--layouts N`` draws N other layouts
+(``greedy_test_sampled.py``).
 """
 
 from __future__ import annotations
@@ -13,9 +16,30 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 from typing import Any
+
 from uarm_tui.width import say
 
 WORST_SHOWN = 5
+LAYOUT_SETS = ("all", "training", "held-out")
+# sim.factory.MAX_SAMPLED_LAYOUTS, repeated so that parsing loads no simulator (a test checks the two agree)
+MAX_SAMPLED = 10_000
+
+
+def layouts_arg(text: str) -> str | int:
+    """An argparse ``type``: a named set of layouts, or a number of sampled ones (uniform scenes)."""
+    if text in LAYOUT_SETS:
+        return text
+    try:
+        n = int(text, 10)
+    except ValueError:
+        n = 0
+    if not 1 <= n <= MAX_SAMPLED:
+        from uarm_tui.settings import show_value
+
+        raise argparse.ArgumentTypeError(
+            f"must be all, training, held-out or a number of sampled layouts in [1, {MAX_SAMPLED:,}], got {show_value(text)}"
+        )
+    return n
 
 
 def chosen_layouts(env: Any, which: str, where: Path) -> list[int]:
@@ -24,6 +48,11 @@ def chosen_layouts(env: Any, which: str, where: Path) -> list[int]:
 
     if which == "all":
         return list(range(len(env.layouts)))
+    if which == "held-out" and env.scene.layout.uniform:
+        raise UarmError(
+            "--layouts held-out: a uniform scene has no held-out split (every training episode is a new layout); "
+            "--layouts N tests N layouts drawn with --layout-seed", where,
+        )
     picked = list(env.training_layouts if which == "training" else env.held_out_layouts)
     if not picked:
         raise UarmError(
@@ -32,34 +61,17 @@ def chosen_layouts(env: Any, which: str, where: Path) -> list[int]:
     return picked
 
 
-def _where(xy: Any) -> str:
-    return f"({xy[0]:.2f}, {xy[1]:.2f})"
+def _where(xy: Any, digits: int) -> str:
+    return f"({xy[0]:.{digits}f}, {xy[1]:.{digits}f})"
 
 
-def _layout_name(r: Any) -> str:
+def layout_name(r: Any, digits: int = 2) -> str:
     o = r.optimum
-    return f"layout {o.index}: object {_where(o.object)}, bin {_where(o.bin)}"
+    return f"layout {o.index}: object {_where(o.object, digits)}, bin {_where(o.bin, digits)}"
 
 
-def report_layouts(args: argparse.Namespace, table_path: Path, loaded: Any, scene: Any, learn: Any) -> int:
-    from uarm_tui.commands.common import plural, print_json
-    from uarm_tui.learn.run import TrainingRun
-    from uarm_tui.learn.run_state import RunState
-    from uarm_tui.sim.factory import make_env
-
-    env = make_env(scene)
-    run = TrainingRun(env, RunState(learn, loaded.seed, loaded.agent, loaded.values))
-    results = run.test_layouts(chosen_layouts(env, args.layouts, table_path))
-    n = len(results)
-    successes = [r for r in results if r.result.success]
-    optimal = sum(r.optimal for r in results)
-    extra = [r.extra_actions for r in successes]
-    mean_extra = sum(extra) / len(extra) if extra else None  # type: ignore[arg-type]
-    worst = sorted(
-        (r for r in results if not r.optimal),
-        key=lambda r: (r.result.success, -(r.extra_actions or 0), r.optimum.index),
-    )
-    rows = [
+def layout_rows(results: list) -> list[dict[str, Any]]:
+    return [
         {
             "index": r.optimum.index, "object": list(r.optimum.object), "bin": list(r.optimum.bin),
             "success": r.result.success, "actions": r.result.actions, "return": r.result.reward,
@@ -67,34 +79,57 @@ def report_layouts(args: argparse.Namespace, table_path: Path, loaded: Any, scen
         }
         for r in results
     ]
-    out = {
-        "command": "test",
-        "table": str(table_path),
-        "set": args.layouts,
-        "layouts": rows,
-        "success_rate": len(successes) / n,
-        "optimal_rate": optimal / n,
-        "mean_extra_actions": mean_extra,
-        "worst": [r.optimum.index for r in worst[:WORST_SHOWN]],
-    }
-    if args.json:
-        print_json(out)
-        return 0
-    line = (
-        f"{table_path}: greedy policy on {plural(n, 'layout')}{_set_name(args.layouts)}: {len(successes)}/{n} succeed ({out['success_rate']:.0%}), "
-        f"{optimal}/{n} optimal ({out['optimal_rate']:.0%})"
-        + (f", {mean_extra:.2f} extra actions on average" if mean_extra is not None else "")
+
+
+def worst_of(results: list) -> list:
+    """The layouts not played optimally: failures first, then the most extra actions."""
+    return sorted(
+        (r for r in results if not r.optimal),
+        key=lambda r: (r.result.success, -(r.extra_actions or 0), r.optimum.index),
     )
-    say(line)
-    if args.quiet:
-        return 0
+
+
+def say_worst(worst: list, digits: int = 2) -> None:
+    from uarm_tui.commands.common import plural
+
     for r in worst[:WORST_SHOWN]:
         what = (
             f"{plural(r.extra_actions or 0, 'extra action')} "
             f"({r.result.actions} vs {r.optimum.least_actions})" if r.result.success
             else f"{r.result.outcome} after {r.result.actions} actions"
         )
-        say(f"  worst: {_layout_name(r)}: {what}")
+        say(f"  worst: {layout_name(r, digits)}: {what}")
+
+
+def report_layouts(args: argparse.Namespace, table_path: Path, loaded: Any, scene: Any, learn: Any) -> int:
+    from uarm_tui.commands.common import plural, print_json
+    from uarm_tui.commands.greedy_test_sampled import check_sampled_flags, report_sampled
+    from uarm_tui.commands.greedy_test_stats import LayoutsSummary
+    from uarm_tui.learn.run import TrainingRun
+    from uarm_tui.learn.run_state import RunState
+    from uarm_tui.sim.factory import make_env
+
+    if check_sampled_flags(args, scene, table_path):
+        return report_sampled(args, table_path, loaded, scene, learn)
+    env = make_env(scene)
+    run = TrainingRun(env, RunState(learn, loaded.seed, loaded.agent, loaded.values))
+    results = run.test_layouts(chosen_layouts(env, args.layouts, table_path))
+    summary = LayoutsSummary.of(results)
+    worst = worst_of(results)
+    out = {
+        "command": "test",
+        "table": str(table_path),
+        "set": args.layouts,
+        "layouts": layout_rows(results),
+        **summary.json(),
+        "worst": [r.optimum.index for r in worst[:WORST_SHOWN]],
+    }
+    if args.json:
+        print_json(out)
+        return 0
+    say(f"{table_path}: greedy policy on {plural(summary.n, 'layout')}{_set_name(args.layouts)}: {summary.line()}")
+    if not args.quiet:
+        say_worst(worst, 4 if scene.layout.uniform else 2)
     return 0
 
 

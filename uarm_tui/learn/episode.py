@@ -133,14 +133,17 @@ def run_episode(
     layout: int | None = None,
     gripper: tuple[int, int, int] | None = None,
     on_transition: Callable[[Any, int, float, Any, bool], None] | None = None,
+    reset_options: dict[str, Any] | None = None,
 ) -> EpisodeResult:
     """Play one episode. ``greedy`` uses the test policy (no exploration, no
     random ties); ``record`` keeps a :class:`StepRecord` per action. The start
     layout is ``layout``, or drawn by the environment from ``reset_seed``; the
     gripper starts at the scene's start, or at lattice point ``gripper``.
     ``on_transition(obs, action, reward, next_obs, terminated)`` hears every step
-    (an actor's way of handing its experience to the learner)."""
-    options: dict[str, Any] = {}
+    (an actor's way of handing its experience to the learner). ``reset_options``
+    go to ``env.reset`` as they are (``test --noise``: a uniform layout and where
+    the policy is told the object is)."""
+    options: dict[str, Any] = dict(reset_options or {})
     if layout is not None:
         options["layout"] = layout
     if gripper is not None:
