@@ -19,7 +19,6 @@ from typing import Any
 
 from uarm_tui.width import say
 
-WORST_SHOWN = 5
 LAYOUT_SETS = ("all", "training", "held-out")
 # sim.factory.MAX_SAMPLED_LAYOUTS, repeated so that parsing loads no simulator (a test checks the two agree)
 MAX_SAMPLED = 10_000
@@ -61,50 +60,17 @@ def chosen_layouts(env: Any, which: str, where: Path) -> list[int]:
     return picked
 
 
-def _where(xy: Any, digits: int) -> str:
-    return f"({xy[0]:.{digits}f}, {xy[1]:.{digits}f})"
+def _layout_name(r: Any) -> str:
+    """How the report names a layout (the dashboard's pick-from map names them the same way)."""
+    from uarm_tui.commands.greedy_test_stats import layout_name
 
-
-def layout_name(r: Any, digits: int = 2) -> str:
-    o = r.optimum
-    return f"layout {o.index}: object {_where(o.object, digits)}, bin {_where(o.bin, digits)}"
-
-
-def layout_rows(results: list) -> list[dict[str, Any]]:
-    return [
-        {
-            "index": r.optimum.index, "object": list(r.optimum.object), "bin": list(r.optimum.bin),
-            "success": r.result.success, "actions": r.result.actions, "return": r.result.reward,
-            "least_actions": r.optimum.least_actions, "best_return": r.optimum.best_return, "optimal": r.optimal,
-        }
-        for r in results
-    ]
-
-
-def worst_of(results: list) -> list:
-    """The layouts not played optimally: failures first, then the most extra actions."""
-    return sorted(
-        (r for r in results if not r.optimal),
-        key=lambda r: (r.result.success, -(r.extra_actions or 0), r.optimum.index),
-    )
-
-
-def say_worst(worst: list, digits: int = 2) -> None:
-    from uarm_tui.commands.common import plural
-
-    for r in worst[:WORST_SHOWN]:
-        what = (
-            f"{plural(r.extra_actions or 0, 'extra action')} "
-            f"({r.result.actions} vs {r.optimum.least_actions})" if r.result.success
-            else f"{r.result.outcome} after {r.result.actions} actions"
-        )
-        say(f"  worst: {layout_name(r, digits)}: {what}")
+    return layout_name(r)
 
 
 def report_layouts(args: argparse.Namespace, table_path: Path, loaded: Any, scene: Any, learn: Any) -> int:
     from uarm_tui.commands.common import plural, print_json
     from uarm_tui.commands.greedy_test_sampled import check_sampled_flags, report_sampled
-    from uarm_tui.commands.greedy_test_stats import LayoutsSummary
+    from uarm_tui.commands.greedy_test_stats import WORST_SHOWN, LayoutsSummary, layout_rows, say_worst, worst_of
     from uarm_tui.learn.run import TrainingRun
     from uarm_tui.learn.run_state import RunState
     from uarm_tui.sim.factory import make_env

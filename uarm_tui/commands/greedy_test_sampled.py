@@ -53,9 +53,8 @@ def layout_seed(args: argparse.Namespace, scene: Any) -> int:
 
 def report_sampled(args: argparse.Namespace, table_path: Path, loaded: Any, scene: Any, learn: Any) -> int:
     from uarm_tui.commands.common import plural, print_json
-    from uarm_tui.commands.greedy_test_layouts import WORST_SHOWN, layout_rows, say_worst, worst_of
     from uarm_tui.commands.greedy_test_noise import noise_curve
-    from uarm_tui.commands.greedy_test_stats import LayoutsSummary
+    from uarm_tui.commands.greedy_test_stats import WORST_SHOWN, LayoutsSummary, layout_rows, say_worst, worst_of
     from uarm_tui.learn.run import TrainingRun
     from uarm_tui.learn.run_state import RunState
     from uarm_tui.sim.factory import sampled_env

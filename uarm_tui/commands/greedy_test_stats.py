@@ -1,4 +1,4 @@
-"""The figures of ``test --layouts``: rates, the Wilson interval, actions against the optimum.
+"""The figures of ``test --layouts``: rates, the Wilson interval, actions against the optimum, the worst layouts.
 
 A success rate over a few hundred layouts is an estimate; the Wilson score
 interval says how far it may be from the policy's true rate (it stays inside
@@ -11,6 +11,7 @@ import dataclasses
 import math
 from typing import Any, Sequence
 
+WORST_SHOWN = 5
 Z95 = 1.959963984540054  # the standard normal's 97.5 % quantile: a two-sided 95 % interval
 
 
@@ -83,6 +84,47 @@ class LayoutsSummary:
                 f"{self.total_ratio:.3f}x, {self.mean_extra:.2f} extra actions)"
             )
         return text
+
+
+def _where(xy: Any, digits: int) -> str:
+    return f"({xy[0]:.{digits}f}, {xy[1]:.{digits}f})"
+
+
+def layout_name(r: Any, digits: int = 2) -> str:
+    o = r.optimum
+    return f"layout {o.index}: object {_where(o.object, digits)}, bin {_where(o.bin, digits)}"
+
+
+def layout_rows(results: list) -> list[dict[str, Any]]:
+    return [
+        {
+            "index": r.optimum.index, "object": list(r.optimum.object), "bin": list(r.optimum.bin),
+            "success": r.result.success, "actions": r.result.actions, "return": r.result.reward,
+            "least_actions": r.optimum.least_actions, "best_return": r.optimum.best_return, "optimal": r.optimal,
+        }
+        for r in results
+    ]
+
+
+def worst_of(results: list) -> list:
+    """The layouts not played optimally: failures first, then the most extra actions."""
+    return sorted(
+        (r for r in results if not r.optimal),
+        key=lambda r: (r.result.success, -(r.extra_actions or 0), r.optimum.index),
+    )
+
+
+def say_worst(worst: list, digits: int = 2) -> None:
+    from uarm_tui.commands.common import plural
+    from uarm_tui.width import say
+
+    for r in worst[:WORST_SHOWN]:
+        what = (
+            f"{plural(r.extra_actions or 0, 'extra action')} "
+            f"({r.result.actions} vs {r.optimum.least_actions})" if r.result.success
+            else f"{r.result.outcome} after {r.result.actions} actions"
+        )
+        say(f"  worst: {layout_name(r, digits)}: {what}")
 
 
 def _pct(x: float, sign: bool = True) -> str:
