@@ -52,8 +52,11 @@ def layout_seed(args: argparse.Namespace, scene: Any) -> int:
 
 
 def report_sampled(args: argparse.Namespace, table_path: Path, loaded: Any, scene: Any, learn: Any) -> int:
+    import sys
+
     from uarm_tui.commands.common import plural, print_json
     from uarm_tui.commands.greedy_test_noise import noise_curve
+    from uarm_tui.commands.solve_progress import SolverStatus
     from uarm_tui.commands.greedy_test_stats import WORST_SHOWN, LayoutsSummary, layout_rows, say_worst, worst_of
     from uarm_tui.learn.run import TrainingRun
     from uarm_tui.learn.run_state import RunState
@@ -65,6 +68,8 @@ def report_sampled(args: argparse.Namespace, table_path: Path, loaded: Any, scen
     except ValueError as exc:
         raise UarmError(str(exc), args.config or table_path) from None
     run = TrainingRun(env, RunState(learn, loaded.seed, loaded.agent, loaded.values))
+    with SolverStatus(not (args.quiet or args.json) and sys.stderr.isatty(), "solving the sampled layouts") as status:
+        run.solve(progress=status)  # each layout's optimum (about 3 ms each), with a status line on a terminal
     results = run.test_layouts()
     summary = LayoutsSummary.of(results)
     worst = worst_of(results)
