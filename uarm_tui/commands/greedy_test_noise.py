@@ -52,7 +52,10 @@ Box = tuple[tuple[float, float], tuple[float, float]]
 
 def told_position(true_xy: tuple[float, float], mm: float, angle: float, box: Box) -> tuple[tuple[float, float], bool]:
     """Where the policy is told the object is: ``mm`` off ``true_xy`` along ``angle``,
-    clipped to ``box`` (the object's range); and whether it was clipped."""
+    clipped to ``box`` (the object's range); and whether it was clipped. At 0 mm it is
+    the true position, whatever the range's last micrometre."""
+    if mm == 0.0:
+        return (true_xy[0], true_xy[1]), False
     r = mm / 1000.0
     x, y = true_xy[0] + r * math.cos(angle), true_xy[1] + r * math.sin(angle)
     (x0, x1), (y0, y1) = box

@@ -56,8 +56,8 @@ def report_sampled(args: argparse.Namespace, table_path: Path, loaded: Any, scen
 
     from uarm_tui.commands.common import plural, print_json
     from uarm_tui.commands.greedy_test_noise import noise_curve
-    from uarm_tui.commands.solve_progress import SolverStatus
     from uarm_tui.commands.greedy_test_stats import WORST_SHOWN, LayoutsSummary, layout_rows, say_worst, worst_of
+    from uarm_tui.commands.solve_progress import SolverStatus
     from uarm_tui.learn.run import TrainingRun
     from uarm_tui.learn.run_state import RunState
     from uarm_tui.sim.factory import sampled_env
