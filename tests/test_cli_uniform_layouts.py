@@ -256,6 +256,7 @@ def test_told_positions_are_off_by_the_level_or_clipped_to_the_object_range():
     assert told_position((-0.201, -0.08), 5.0, 0.0, box) == ((-0.2, pytest.approx(-0.08)), True)
     assert told_position((-0.25, -0.099), 5.0, -math.pi / 2, box) == ((pytest.approx(-0.25), -0.1), True)
     assert told_position((-0.25, -0.08), 0.0, 1.0, box) == ((-0.25, -0.08), False)
+    assert told_position((-0.19, -0.08), 0.0, 1.0, box) == ((-0.19, -0.08), False)  # 0 mm: the truth, unclipped
 
 
 def test_noise_directions_come_from_the_seed_and_the_layout():
