@@ -177,6 +177,8 @@ def test_same_seed_same_report_another_seed_other_layouts(files):
     assert run_test(files, "--layouts", "4", "--layout-seed", "7", "--noise", "0,2", "--json") == a
     other = report(files, "--layouts", "4", "--layout-seed", "8")
     assert [x["object"] for x in other["layouts"]] != [x["object"] for x in json.loads(a[1])["layouts"]]
+    first = report(files, "--layouts", "2", "--layout-seed", "7")  # the first M of N are --layouts M's
+    assert first["layouts"] == json.loads(a[1])["layouts"][:2]
 
 
 # --- position noise --------------------------------------------------------------
