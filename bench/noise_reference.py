@@ -10,8 +10,8 @@ and its plan is played open-loop where the object really stands. A told layout
 that is not valid (the told object too close to the bin) is skipped and
 counted. Not a timing benchmark: it prints success rates with their 95 % Wilson
 intervals, the figure a learnt policy's ``test --noise`` curve reads against
-(a policy that trusts the told position as fully as this one does no better,
-unless it reads the physics' answer after a missed grasp).
+(a reference, not a bound: the solver takes any shortest plan, not the most
+robust grasp point).
 """
 
 from __future__ import annotations
