@@ -469,3 +469,29 @@ def test_reset_with_one_part_given_draws_the_other_to_fit_it(part, at):
     assert len(drawn) == 50
     with pytest.raises(ValueError, match="outside its range"):
         env.reset(options={part: (-0.50, -0.10)})
+
+
+def test_the_features_carry_the_continuous_positions_and_offsets():
+    """By hand: a position scaled from the space to [-1, 1], an offset of ``d``
+    lattice steps as ``d / (1 + |d|)`` (features.py's documented scaling), for
+    drawn layouts before the first grasp; ``positions`` reads them back within
+    float32's resolution."""
+    env = PickPlaceEnv(ANY)
+    (x0, x1), (y0, y1), (z0, z1) = ANY.x_range, ANY.y_range, ANY.z_range
+    at = {name: i for i, name in enumerate(FEATURE_NAMES)}
+    for seed in range(10):
+        obs, info = env.reset(seed=seed)
+        (ox, oy), (bx, by) = info["layout"]["object"], info["layout"]["bin"]
+        gx, gy, gz = info["gripper"]
+        want = {
+            "object_x": 2 * (ox - x0) / (x1 - x0) - 1, "object_y": 2 * (oy - y0) / (y1 - y0) - 1,
+            "bin_x": 2 * (bx - x0) / (x1 - x0) - 1, "bin_y": 2 * (by - y0) / (y1 - y0) - 1,
+        }
+        for name, d in (("object_dx", (ox - gx) / ANY.step), ("object_dy", (oy - gy) / ANY.step),
+                        ("object_dz", -gz / ANY.step), ("bin_from_object_dx", (bx - ox) / ANY.step),
+                        ("bin_from_object_dy", (by - oy) / ANY.step)):
+            want[name] = d / (1 + abs(d))
+        for name, value in want.items():
+            assert obs[at[name]] == pytest.approx(value, abs=1e-6), name
+        (px, py), (qx, qy) = env.features.positions(obs)
+        assert (px, py, qx, qy) == pytest.approx((ox, oy, bx, by), abs=1e-7)
