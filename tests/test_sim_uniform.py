@@ -46,8 +46,10 @@ ROOT = Path(__file__).parents[1]
 TABLE = tomllib.loads((ROOT / "scenes" / "anywhere.toml").read_text())["scene"]
 ANY = scene_from_mapping(TABLE)
 # lattice moves on a smaller space (fewer actions: the search below stays quick)
-LATTICE = scene_from_mapping({**TABLE, "actions": "lattice", "x_range": [-0.34, -0.20], "z_range": [0.0, 0.12], "bin": {"x": -0.23, "y": -0.10},
-                              "start": [-0.30, -0.10, 0.12]})
+LATTICE = scene_from_mapping({
+    **TABLE, "actions": "lattice", "x_range": [-0.34, -0.20], "z_range": [0.0, 0.12], "start": [-0.30, -0.10, 0.12],
+    "bin": {"x": -0.23, "y": -0.10},
+})
 SCENES = {"anywhere": ANY, "lattice moves": LATTICE}
 EPS = 1e-9
 
@@ -362,7 +364,7 @@ def test_the_solvers_optimum_on_sampled_layouts_is_the_breadth_first_searchs(nam
         play_env = PickPlaceEnv(scene)
         play_env.reset(options={"object": lay["object"], "bin": lay["bin"]})
         total, ended = 0.0, False
-        for i, a in enumerate(opt.optimum.actions):
+        for a in opt.optimum.actions:
             assert not ended
             _, reward, ended, _, info = play_env.step(a)
             total += reward
@@ -377,6 +379,7 @@ def _write(tmp_path: Path, name: str, text: str) -> Path:
 
 
 ANYWHERE = (ROOT / "scenes" / "anywhere.toml").read_text()
+NEEDS_FEATURES = 'scene.layout.object = "uniform"'
 
 
 @pytest.mark.parametrize("agent", ["qlearning", "dyna-q"])
@@ -396,8 +399,8 @@ def test_a_table_learner_refuses_a_uniform_scene_in_one_line(tmp_path, agent):
         (("capture = 0.0145", "capture = 0.015"), ("scene.gripper.capture = 0.015", "radii together")),
         (('bin = "uniform"', 'bin = "random"'), ("scene.layout", 'mixes "random" and "uniform"')),
         (("checks = 60", "checks = 60\nheld_out = 0.2"), ("scene.layout.held_out = 0.2",)),
-        (('observation = "features"', 'observation = "egocentric"'), ('scene.layout.object = "uniform"', 'observation = "features"')),
-        (('observation = "features"\nbin_sight = 3', 'observation = "absolute"'), ('scene.layout.object = "uniform"', 'observation = "features"')),
+        (('observation = "features"', 'observation = "egocentric"'), (NEEDS_FEATURES, 'observation = "features"')),
+        (('observation = "features"\nbin_sight = 3', 'observation = "absolute"'), (NEEDS_FEATURES, 'observation = "features"')),
     ],
     ids=["capture below step/sqrt2", "capture at finger+object", "mixed", "held_out", "egocentric", "absolute"],
 )
@@ -477,7 +480,7 @@ def test_the_features_carry_the_continuous_positions_and_offsets():
     drawn layouts before the first grasp; ``positions`` reads them back within
     float32's resolution."""
     env = PickPlaceEnv(ANY)
-    (x0, x1), (y0, y1), (z0, z1) = ANY.x_range, ANY.y_range, ANY.z_range
+    (x0, x1), (y0, y1) = ANY.x_range, ANY.y_range
     at = {name: i for i, name in enumerate(FEATURE_NAMES)}
     for seed in range(10):
         obs, info = env.reset(seed=seed)
