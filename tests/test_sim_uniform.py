@@ -318,10 +318,13 @@ def test_the_check_samples_transitions_are_a_drawn_episodes():
 
 
 # --- 3. the solver against a plain breadth-first search -----------------------------------
-def breadth_first(env, start: int, limit: int) -> tuple[int, float]:
+def breadth_first(env, start: int, limit: int, bound_checks: list[int] | None = None) -> tuple[int, float]:
     """The fewest actions to success from ``start`` and the best return among
     successes that short: layer by layer over ``plan_transition`` (``None``: the
-    action ends in a contact, which ends the episode in failure)."""
+    action ends in a contact, which ends the episode in failure). With
+    ``bound_checks``, every edge met also checks that the solver's lower bound is
+    consistent (no action lowers it by more than its cost of one; at most 1 before
+    a success), which with its 0 at success makes it admissible."""
     layer, met = {start: 0.0}, {start}
     for depth in range(1, limit + 1):
         nxt: dict[int, float] = {}
@@ -331,6 +334,10 @@ def breadth_first(env, start: int, limit: int) -> tuple[int, float]:
                 t = env.plan_transition(obs, a)
                 if t is None:
                     continue
+                if bound_checks is not None and (t.success or not t.terminated):
+                    after = 0 if t.success else env.lower_bound(env.encode(t.state))
+                    assert env.lower_bound(obs) <= 1 + after, (env.decode(obs), a)
+                    bound_checks.append(1)
                 if t.success:
                     best = ret + t.reward if best is None else max(best, ret + t.reward)
                 elif not t.terminated:
@@ -350,7 +357,8 @@ def test_the_solvers_optimum_on_sampled_layouts_is_the_breadth_first_searchs(nam
     (the report's table: one +10 success, at most one +5 first grasp, every other
     action at most -1, so a success in n actions returns at most 17 - n, which the
     search's shortest reaches: nothing longer can do better). The solver's plan,
-    played in a drawn episode of that layout, succeeds in that many actions."""
+    played in a drawn episode of that layout, succeeds in that many actions; its
+    bound is consistent on every edge the search meets."""
     scene = SCENES[name]
     env = sampled_env(scene, n, seed)
     optima = solve_layouts(env)
@@ -358,7 +366,9 @@ def test_the_solvers_optimum_on_sampled_layouts_is_the_breadth_first_searchs(nam
     for k, opt in enumerate(optima):
         lay = env.layouts[k]
         assert (opt.object, opt.bin) == (lay["object"], lay["bin"])
-        depth, best = breadth_first(env, env.layout_start_obs(k), scene.max_actions)
+        checks: list[int] = []
+        depth, best = breadth_first(env, env.layout_start_obs(k), scene.max_actions, checks)
+        assert len(checks) > 1000
         assert best == 17 - depth, (k, depth, best)
         assert (opt.least_actions, opt.best_return) == (depth, best), k
         play_env = PickPlaceEnv(scene)
