@@ -18,12 +18,14 @@ from uarm_tui.sim.interface import LayoutInfo, Place
 def start_snapshot(scene: SceneConfig, layout: LayoutInfo | None = None, start: Sequence[int] | None = None) -> SceneSnapshot:
     """Where everything is after ``reset``: gripper at the start (or at lattice point
     ``start``: an exploring start), open; object standing, bin in place, both where
-    ``layout`` (random scenes) or the scene puts them."""
+    ``layout`` (random scenes) or the scene puts them (a uniform object at its
+    continuous position, any other on its lattice xy)."""
     lat = Lattice(scene)
     o, b = scene.object, scene.bin
     gripper = lat.cell_point(lat.cell_of_point(scene.start) if start is None else lat.cell(*start))
     (ox, oy), (bx, by) = (layout["object"], layout["bin"]) if layout is not None else ((o.x, o.y), (b.x, b.y))
-    ox, oy = lat.xy_point(lat.xy_of_point(ox, oy))
+    if scene.layout.object != "uniform":  # a uniform object stands where its layout put it, off the lattice
+        ox, oy = lat.xy_point(lat.xy_of_point(ox, oy))
     return SceneSnapshot(gripper, False, False, (ox, oy, 0.0), Place.STANDING, (float(bx), float(by), 0.0))
 
 

@@ -28,6 +28,7 @@ from uarm_tui.learn.episode import StepRecord
 from uarm_tui.numbers import plural, signed, value, words
 from uarm_tui.replay.format import Replay
 from uarm_tui.replay.frames import snapshots
+from uarm_tui.replay.schema import DRAWN
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.factory import Lattice, SceneSnapshot, draw, glyphs
 from uarm_tui.sim.interface import Outcome
@@ -84,6 +85,13 @@ def scene_lines(scene: SceneConfig, digest: str) -> list[str]:
     ]
 
 
+def uniform_layout_words(index: int, at: dict[str, Any]) -> str:
+    """A uniform scene's start layout: ``drawn for this episode: object (-0.242, -0.126) ·
+    bin (-0.306, -0.114)``, or ``check layout 3: ...`` (one of the scene's check sample)."""
+    which = "drawn for this episode" if index == DRAWN else f"check layout {index}"
+    return f"{which}: object {fmt_point(tuple(at['object']))} · bin {fmt_point(tuple(at['bin']))}"
+
+
 def header_panel(replay: Replay) -> Panel:
     h = replay.header
     grid = Table.grid(padding=(0, 2))
@@ -105,6 +113,8 @@ def header_panel(replay: Replay) -> Panel:
         grid.add_row(Text(key), Text(str(shown)))
     for i, line in enumerate(scene_lines(replay.scene, h["scene_digest"])):
         grid.add_row(Text("scene" if i == 0 else ""), Text(line))
+    if replay.scene.layout.uniform and h.get("layout_at") is not None:  # the scene's own positions say nothing here
+        grid.add_row(Text("layout"), Text(uniform_layout_words(h["layout"], h["layout_at"])))
     grid.add_row(Text("outcome"), outcome_text(replay.outcome))
     return Panel(grid, title=Text(f"replay {replay.path.name}"), title_align="left")
 

@@ -14,13 +14,14 @@ MAX_LINE_BYTES = 4 * 1024 * 1024  # one step: 62 Q-values and <= 30 path points 
 MAX_SEED = 2**63
 MAX_EPISODE = 10**12
 MAX_REWARD = 1e6
+DRAWN = -1  # "layout" of a uniform scene's training episode: a layout drawn for it alone, placed by "layout_at"
 OBJECT_STATUSES = (Place.STANDING, Place.HELD, *TERMINAL_PLACES)
 
 HEADER_KEYS = (
     "format", "version", "package_version", "created", "tag", "agent", "seed", "episode",
     "greedy", "epsilon", "rng", "table_checksum", "outcome", "scene_digest", "scene", "learn",
-    "layout",  # only for scenes with random layouts: the episode's start layout
-    "layout_at",  # with "layout" (written since it exists): that layout's object and bin centres, {"object": [x, y], "bin": [x, y]}
+    "layout",  # only for scenes with random layouts: the episode's start layout (-1, DRAWN: a uniform scene's drawn one)
+    "layout_at",  # with "layout" (written since it exists; required with -1): that layout's object and bin centres, {"object": [x, y], "bin": [x, y]}
     "start",  # only for exploring starts: the gripper's start lattice point [ix, iy, iz]
     "actor",  # only for a run with parallel actors: which actor played the episode (0 to 63)
 )  # fmt: skip

@@ -20,6 +20,7 @@ from uarm_tui.learn.config import MAX_ACTORS, LearnConfig, learn_from_mapping
 from uarm_tui.learn.episode import StepRecord
 from uarm_tui.replay.checks import MAX_COORD, Fields, line_error
 from uarm_tui.replay.schema import (
+    DRAWN,
     HEADER_KEYS,
     MAX_EPISODE,
     MAX_REWARD,
@@ -59,6 +60,17 @@ def _learn(text: str) -> LearnConfig:
 
 
 @functools.lru_cache(maxsize=32)
+def _drawn_layout_problem(scene: SceneConfig, obj: tuple[float, float], bin_xy: tuple[float, float]) -> str | None:
+    """Why a drawn layout cannot start an episode of ``scene`` (``None``: it can); a
+    fixed part must stand where the scene puts it."""
+    from uarm_tui.sim.uniform import valid_layout
+
+    for name, (x, y), spec in (("object", obj, scene.object), ("bin", bin_xy, scene.bin)):
+        if getattr(scene.layout, name) != "uniform" and (abs(x - spec.x) > 1e-9 or abs(y - spec.y) > 1e-9):
+            return f"the {name} is fixed at ({spec.x:g}, {spec.y:g}) in this scene, not at ({x:g}, {y:g})"
+    return valid_layout(scene, obj, bin_xy)
+
+
 def _lattice(scene: SceneConfig) -> tuple[Lattice, StateCodec]:
     codec = state_codec(scene)
     return codec.lattice, codec
@@ -116,18 +128,28 @@ def check_header(obj: dict[str, Any], path: Path) -> Context:
     o.boolean("truncated")
     rule = o.integer("rule", 1, len(RULE_BY_NUMBER))
     o.text("rule_name", [RULE_BY_NUMBER[rule].name])
+    layout = None
     if "layout" in obj:
-        f.integer("layout", 0, MAX_EPISODE)
+        # a uniform scene's training episode plays a layout drawn for it alone: index -1, placed by layout_at
+        layout = f.integer("layout", DRAWN if scene.layout.uniform else 0, scene.layout.checks - 1 if scene.layout.uniform else MAX_EPISODE)
+        if layout == DRAWN and "layout_at" not in obj:
+            f.fail(f"layout {DRAWN} (a layout drawn for the episode) needs layout_at, where it put the object and the bin")
     if "layout_at" in obj:
         if "layout" not in obj:
             f.fail("layout_at needs the layout it places")
         at = f.sub("layout_at", "object, bin")
         at.only(("object", "bin"))
         (x0, x1), (y0, y1), _ = scene.ranges()
+        placed = []
         for key in ("object", "bin"):
             x, y = at.numbers(key, 2, MAX_COORD)
             if not (x0 - 1e-6 <= x <= x1 + 1e-6 and y0 - 1e-6 <= y <= y1 + 1e-6):
                 at.fail(f"layout_at.{key} = [{x!r}, {y!r}] is outside the active space")
+            placed.append((x, y))
+        if layout == DRAWN:  # the closed-form check every drawn layout passed (sim/uniform.py): no physics
+            why = _drawn_layout_problem(scene, placed[0], placed[1])
+            if why is not None:
+                at.fail(f"layout_at cannot be a start layout: {why}")
     if "actor" in obj:
         f.integer("actor", 0, MAX_ACTORS - 1)
     lattice, codec = _lattice(scene)

@@ -29,7 +29,7 @@ import numpy as np
 from uarm_tui.learn.agents import make_agent
 from uarm_tui.learn.episode import step_record
 from uarm_tui.replay.format import Replay
-from uarm_tui.replay.schema import HUMAN
+from uarm_tui.replay.schema import DRAWN, HUMAN
 from uarm_tui.numbers import plural, signed, words
 from uarm_tui.sim.factory import PickPlaceEnv
 
@@ -151,9 +151,12 @@ class RecordedValues:
 def verify_replay(replay: Replay) -> Verification:
     h = replay.header
     env = PickPlaceEnv(replay.scene)
-    options = {k: v for k, v in (("layout", h.get("layout")), ("gripper", h.get("start"))) if v is not None}
-    obs, start_info = env.reset(options=options or None)  # the recorded start layout (and exploring start)
     at = h.get("layout_at")
+    options = {k: v for k, v in (("layout", h.get("layout")), ("gripper", h.get("start"))) if v is not None}
+    if options.get("layout") == DRAWN:  # a uniform scene's drawn layout: played where it was, as reset(options) plays one
+        del options["layout"]
+        options.update((name, tuple(at[name])) for name in ("object", "bin") if getattr(replay.scene.layout, name) == "uniform")
+    obs, start_info = env.reset(options=options or None)  # the recorded start layout (and exploring start)
     if at is not None:
         actual = start_info["layout"]
         for name in ("object", "bin"):
