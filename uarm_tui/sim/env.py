@@ -226,6 +226,12 @@ class PickPlaceEnv(gym.Env):
         self.last = None
         return self._own(drawn.observe(self.codec.encode(drawn.state))), self._copy_info(drawn.info)
 
+    @property
+    def episode_layout(self) -> LayoutInfo:
+        """The current (or last) episode's start layout, as ``reset``'s ``info["layout"]``
+        gave it (a uniform scene's drawn one: index -1), for drawings of it."""
+        return (self.layouts[self.layout] if self._drawn is None else self._drawn.layout).copy()
+
     def _choose_layout(self, options: dict[str, Any] | None) -> int:
         n = len(self.layouts)
         if options and "layout" in options:

@@ -12,11 +12,12 @@ import dataclasses
 from typing import Any
 
 from uarm_tui.replay.frames import start_snapshot, step_snapshot
+from uarm_tui.replay.schema import DRAWN
 from uarm_tui.sim.factory import SceneSnapshot
 from uarm_tui.sim.interface import Place, Point
 from uarm_tui.numbers import signed
 
-__all__ = ["SceneFrame", "start_snapshot", "snapshot_of", "caption_of", "move_frames", "rule_text", "layout_text"]
+__all__ = ["SceneFrame", "start_snapshot", "snapshot_of", "caption_of", "move_frames", "rule_text", "layout_text", "layout_name"]
 
 
 @dataclasses.dataclass(frozen=True)
@@ -31,11 +32,21 @@ class SceneFrame:
     layout: dict[str, Any] | None = None  # the episode's start layout (``info["layout"]``), random scenes only
 
 
-def layout_text(layout: dict[str, Any]) -> str:
+def layout_name(layout: dict[str, Any], uniform: bool = False) -> str:
+    """``layout 3``; in a uniform scene ``drawn layout`` (a training episode's own,
+    index -1) or ``check layout 3`` (one of the check sample, ``env.layouts``)."""
+    if not uniform:
+        return f"layout {layout['index']}"
+    return "drawn layout" if layout["index"] == DRAWN else f"check layout {layout['index']}"
+
+
+def layout_text(layout: dict[str, Any], uniform: bool = False) -> str:
     """``layout 3: object (-0.28, -0.10) · bin (-0.23, -0.09)``; numbered from 0,
-    as ``solve --layouts``, ``test --layouts`` and ``reset(options={"layout": 3})``."""
+    as ``solve --layouts``, ``test --layouts`` and ``reset(options={"layout": 3})``.
+    A uniform scene's positions are continuous: to the millimetre."""
     (ox, oy), (bx, by) = layout["object"], layout["bin"]
-    return f"layout {layout['index']}: object ({ox:+.2f}, {oy:+.2f}) · bin ({bx:+.2f}, {by:+.2f})"
+    d = 3 if uniform else 2
+    return f"{layout_name(layout, uniform)}: object ({ox:+.{d}f}, {oy:+.{d}f}) · bin ({bx:+.{d}f}, {by:+.{d}f})"
 
 
 def snapshot_of(rec: Any) -> SceneSnapshot:

@@ -185,15 +185,19 @@ def _cell_label(lattice: Lattice, cell: int) -> str:
     return f"gripper at ({x:.2f}, {y:.2f}, {z:.2f})"
 
 
-def describe_state(codec: StateCodec, state: ArmState) -> str:
+def describe_state(codec: StateCodec, state: ArmState, standing: Callable[[ArmState], tuple[float, float]] | None = None) -> str:
     """A short name for the grip/object situation a position view holds fixed:
-    ``open · object at (-0.30, -0.10)``, ``holding (grasp level 1)``."""
+    ``open · object at (-0.30, -0.10)``, ``holding (grasp level 1)``. ``standing``:
+    the model's ``standing_xy`` (a uniform object stands off the lattice until its
+    first grasp: then its position to the millimetre)."""
     if state.holding:
         return f"holding the object (grasp level {state.slot})"
     grip = "engaged, empty" if state.engaged else "open"
     if state.place == Place.STANDING:
-        x, y = codec.lattice.xy_point(state.slot)
-        obj = f"object at ({x:.2f}, {y:.2f})" + (", grasped before" if state.grasped else "")
+        lattice_xy = codec.lattice.xy_point(state.slot)
+        x, y = lattice_xy if standing is None else standing(state)
+        places = 2 if (x, y) == lattice_xy else 3
+        obj = f"object at ({x:.{places}f}, {y:.{places}f})" + (", grasped before" if state.grasped else "")
     else:
         obj = f"object {state.place}"
     return f"{grip} · {obj}"
@@ -214,16 +218,17 @@ class HeatViews:
 
 def heat_views(
     lattice: Lattice, codec: StateCodec, values: LearnedValues, code: int, title: str,
-    observe: Callable[[int], Any] = _same, view=None,
+    observe: Callable[[int], Any] = _same, view=None, standing: Callable[[ArmState], tuple[float, float]] | None = None,
 ) -> HeatViews:
     """The action view of the state ``code`` (a state code, not an observation)
     and the position view of its situation. ``observe`` maps a state code to the
     observation the values are read at (``env.observe``); ``view`` is the env's
     egocentric view (``env.view``, None for absolute observations), whose
-    description of the observation the action view's note adds."""
+    description of the observation the action view's note adds; ``standing`` places
+    a standing object (``describe_state``)."""
     state = codec.decode(code)
     obs = observe(code)
-    situation = describe_state(codec, state)
+    situation = describe_state(codec, state, standing)
     seen = situation if view is None else f"{situation} · sees: {view.describe(obs)}"
     note = seen if values.has_values(obs) else f"{seen} (not visited yet)"
     blocked = lattice.blocked_moves(state.gripper)

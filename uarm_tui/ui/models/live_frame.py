@@ -11,6 +11,7 @@ from uarm_tui.numbers import count, plural, signed
 from uarm_tui.sim.interface import Outcome
 from uarm_tui.ui.models.frames import SceneFrame, start_snapshot
 from uarm_tui.ui.models.heatmap_model import HeatViews
+from uarm_tui.ui.models.layout_models import LayoutModels, drawn
 from uarm_tui.ui.models.history import EpisodeSummary
 from uarm_tui.ui.models.pickmap_model import PickMap
 
@@ -44,16 +45,22 @@ def ready_frame(env: "PickPlaceEnv", caption: str) -> SceneFrame:
 
 
 def layout_now(env: "PickPlaceEnv") -> dict[str, Any] | None:
-    """The current episode's start layout, in a scene with several (else ``None``)."""
+    """The current episode's start layout, in a scene with several (else ``None``):
+    in a uniform scene, the one drawn for it (index -1), never ``layouts[-1]``."""
     if len(env.layouts) < 2:
         return None
-    return dict(env.layouts[env.layout])
+    return dict(env.episode_layout)
 
 
-def start_of(env: "PickPlaceEnv", layout: dict[str, Any] | None) -> int:
+def start_of(env: "PickPlaceEnv", layout: dict[str, Any] | None, models: LayoutModels | None = None) -> int:
     """The start state code of ``layout`` (the scene's start when there is one
-    layout); the values are read at ``env.observe`` of it."""
-    return env.start_obs if layout is None else env.layout_start_obs(layout["index"])
+    layout); the values are read at ``env.observe`` of it. A drawn layout (index
+    -1) has its code in a model of its own (``models``, ``layout_models.py``)."""
+    if layout is None:
+        return env.start_obs
+    if drawn(layout):
+        return (models or LayoutModels(env)).start(layout)
+    return env.layout_start_obs(layout["index"])
 
 
 def after_batch(env: "PickPlaceEnv", last: EpisodeSummary) -> SceneFrame:

@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING
 
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.episode import EpisodeResult, StepRecord, step_record
-from uarm_tui.replay.schema import HUMAN  # the replay's agent
+from uarm_tui.replay.schema import DRAWN, HUMAN  # HUMAN: the replay's agent
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.factory import PickPlaceEnv
 from uarm_tui.ui.models.frames import SceneFrame, caption_of, snapshot_of, start_snapshot
@@ -26,6 +26,7 @@ from uarm_tui.numbers import count, signed
 
 if TYPE_CHECKING:
     from uarm_tui.learn.values import LearnedValues
+    from uarm_tui.sim.model import SceneModel
 
 PLAY_TAG = "play"  # the replay's tag
 CHOOSER = "chosen by you"
@@ -161,24 +162,45 @@ class PlayEpisode:
         """The episode as a recorded result (no exploration: every action was chosen)."""
         return EpisodeResult(
             0, self.success, self.reward, len(self.records), 0, 0.0, self.rule, self.truncated, tuple(self.records),
-            layout=self.layout["index"],
+            layout=self.layout["index"], layout_info=self.layout,  # a drawn layout's replay needs where it was
         )
+
+    @property
+    def drawn(self) -> bool:
+        """Was the layout drawn for this episode (a uniform scene: not one of ``env.layouts``)?"""
+        return self.layout["index"] == DRAWN
+
+
+def drawn_env(base: "SceneModel", layout: dict) -> PickPlaceEnv:
+    """An environment whose one layout is the drawn ``layout`` (its index 0 there),
+    sharing ``base``'s lattice and physics: the solver and the greedy policy on it."""
+    from uarm_tui.sim.uniform import one_layout
+
+    return PickPlaceEnv(model=base.sibling(one_layout(tuple(layout["object"]), tuple(layout["bin"]), 0)))
 
 
 def benchmarks(
-    scene: SceneConfig, learn: LearnConfig, seed: int, agent: str, table: "LearnedValues | None", layout: int = 0
+    scene: SceneConfig, learn: LearnConfig, seed: int, agent: str, table: "LearnedValues | None", layout: int = 0,
+    drawn: tuple["SceneModel", dict] | None = None,
 ) -> tuple[Score, Score | None]:
     """The exact optimum of the scene and the greedy episode of ``table`` (a private
     copy), each on an environment of its own. Takes a moment (the solver): call it
-    off the event loop."""
+    off the event loop. ``drawn``: (a model of the scene, the layout) of a uniform
+    scene's drawn layout, which no ``layout`` index names."""
+    from uarm_tui.learn.episode import greedy_within
     from uarm_tui.learn.run import TrainingRun
     from uarm_tui.learn.run_state import RunState
 
-    run = TrainingRun(PickPlaceEnv(scene), RunState(learn, seed, agent, table))
-    best = run.optima[layout]  # the played layout's own optimum
+    env = PickPlaceEnv(scene) if drawn is None else drawn_env(*drawn)
+    k = 0 if drawn is not None else layout
+    run = TrainingRun(env, RunState(learn, seed, agent, table))
+    best = run.optima[k]  # the played layout's own optimum
     optimum = Score(best.least_actions, best.best_return, True)
     if table is None:
         return optimum, None
+    if drawn is not None:  # reset() would draw another layout: walk this one's model, as the greedy checks do
+        success, actions, ret = greedy_within(env, run.learner, scene.max_actions, 0)
+        return optimum, Score(actions, ret, success)
     g = run.test_episode(layout=layout if run.layouts > 1 else None)
     return optimum, Score(g.actions, g.reward, g.success)
 

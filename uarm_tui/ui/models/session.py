@@ -21,6 +21,7 @@ from uarm_tui.ui.models.commanded import Commanded
 from uarm_tui.ui.models.frames import SceneFrame, caption_of, move_frames, snapshot_of, start_snapshot
 from uarm_tui.ui.models.heatmap_model import HeatViews, heat_views
 from uarm_tui.ui.models.history import EpisodeSummary
+from uarm_tui.ui.models.layout_models import LayoutModels, drawn
 from uarm_tui.ui.models.live_frame import LiveFrame, after_batch, episode_caption, layout_now, ready_frame, start_of
 from uarm_tui.ui.models.pace import DEFAULT_PACE
 from uarm_tui.ui.models.session_measures import DISTANCE_EVERY, DISTANCE_KEPT, MAP_INTERVAL, Measures  # noqa: F401  (their old home: the race and tests read them here)
@@ -46,6 +47,7 @@ class TrainingSession(Measures, Commanded):
         measure_qstar: bool = False,
     ) -> None:
         self.env = env
+        self._models = LayoutModels(env)  # a drawn layout's own model, for its frames' heatmaps
         self.measure_qstar = measure_qstar
         self.frame_interval = 1.0 / frame_hz
         Commanded.__init__(self)
@@ -284,6 +286,7 @@ class TrainingSession(Measures, Commanded):
             r, stop = self.run_.run_one(rule=self.rule_armed)
             self.generation += 1
             batch.append(EpisodeSummary.of(r))
+            self._count_drawn(r)
             self._sample_distance(r.episode)
             self._consume_episode_request()
             if self._after_episode(r, stop):
@@ -327,6 +330,7 @@ class TrainingSession(Measures, Commanded):
             self._in_episode = False
             self._boundary = None
         self._consume_episode_request()
+        self._count_drawn(r)
         self._sample_distance(r.episode)
         summary = EpisodeSummary.of(r)
         self._after_episode(r, stop)
@@ -387,9 +391,9 @@ class TrainingSession(Measures, Commanded):
         assert self.publisher is not None
         state = self.env.state  # on the worker, between this step and the next: the state after ``rec``
         if state.terminal:
-            code, title = start_of(self.env, layout_now(self.env)), "start (episode over)"
-        else:
-            code, title = self.env.encode(state), f"after step {rec.index}"
+            code, title = start_of(self.env, frame.layout, self._models), "start (episode over)"
+        else:  # a drawn layout's state: a code of its own model
+            code, title = self._models.of(frame.layout)[0].codec.encode(state), f"after step {rec.index}"
         self.publisher.frame(self._frame(frame, code, title, rec.action, True))
 
     def _publish_between(self, frame: SceneFrame, full_speed: bool = False) -> None:
@@ -411,26 +415,32 @@ class TrainingSession(Measures, Commanded):
         if frame.layout is None:
             return self._frame(frame, self.env.start_obs, "next episode's start", None, False, fresh)
         k = frame.layout["index"]  # random layouts: the next one is drawn at reset, so the last episode's
-        return self._frame(frame, start_of(self.env, frame.layout), f"layout {k}'s start", None, False, fresh)
+        title = "the last episode's start (its drawn layout)" if drawn(frame.layout) else f"layout {k}'s start"
+        if self.env.scene.layout.uniform and not drawn(frame.layout):
+            title = f"check layout {k}'s start"
+        return self._frame(frame, start_of(self.env, frame.layout, self._models), title, None, False, fresh)
 
     def _frame(self, scene: SceneFrame, code: int, title: str, chosen: int | None, in_episode: bool, fresh: bool = True) -> LiveFrame:
         """``code`` is a state code; the heatmap reads the values at ``env.observe(code)``."""
         p = self.progress
         eps = self.run_.next_epsilon()  # the running (or next) episode's
         values = self.run_.values
-        heat, q_obs = self._heat_of(code, title, fresh)
+        heat, q_obs = self._heat_of(code, title, fresh, scene.layout)
         return LiveFrame(
             scene, heat, len(values), q_obs, chosen, dataclasses.replace(p), eps, in_episode,
             self._picks, tuple(self._distances), self.qstar_note(), self.actor_counts(),
         )
 
-    def _heat_of(self, code: int, title: str, fresh: bool) -> tuple[HeatViews, int]:
+    def _heat_of(self, code: int, title: str, fresh: bool, layout: Any = None) -> tuple[HeatViews, int]:
         """The heatmap's numbers (the costliest part of a frame) and the observation
-        they show; not ``fresh``: the last ones, if built less than HEAT_INTERVAL ago."""
+        they show; not ``fresh``: the last ones, if built less than HEAT_INTERVAL ago.
+        ``code`` is a state code of ``layout``'s model (a drawn layout's own)."""
         now = time.perf_counter()
         if fresh or self._heat is None or now - self._heat_at >= HEAT_INTERVAL:
             env = self.env
-            self._heat = (heat_views(env.lattice, env.codec, self.run_.values, code, title, env.observe, env.view), env.observe(code))
+            model, observe = self._models.of(layout)
+            views = heat_views(env.lattice, model.codec, self.run_.values, code, title, observe, env.view, standing=model.standing_xy)
+            self._heat = (views, observe(code))
             self._heat_at = now
         return self._heat
 

@@ -7,7 +7,7 @@ import time
 from collections import deque
 from typing import TYPE_CHECKING, Any, Callable
 
-from uarm_tui.ui.models.pickmap_model import PickMap, pick_map
+from uarm_tui.ui.models.pickmap_model import DensityCounter, PickMap, pick_map
 
 if TYPE_CHECKING:
     from uarm_tui.learn.config import LearnConfig
@@ -37,12 +37,19 @@ class Measures:
         self._distances: deque[tuple[int, float]] = deque(maxlen=DISTANCE_KEPT)
         self._picks: PickMap | None = None
         self._picks_at = 0.0
+        # a uniform scene: this run's drawn training episodes by position (the map's density), from now on
+        self._density = DensityCounter(self.env.scene) if self.env.scene.layout.uniform else None
+
+    def _count_drawn(self, result: Any) -> None:
+        """Count a training episode's drawn layout in the map's density (a uniform scene)."""
+        if self._density is not None:
+            self._density.add(result)
 
     def _refresh_map(self, force: bool = False) -> None:
         """The pick-from map, at most every MAP_INTERVAL seconds (and at once after a switch)."""
         now = time.perf_counter()
         if force or self._picks is None or now - self._picks_at >= MAP_INTERVAL:
-            self._picks = pick_map(self.run_)
+            self._picks = pick_map(self.run_, None if self._density is None else self._density.frozen())
             self._picks_at = now
 
     def _sample_distance(self, episode: int, now: bool = False) -> None:

@@ -188,7 +188,8 @@ class PlayScreen(Screen):
     def _finish(self) -> None:
         """The optimum, the arm's greedy episode and the replay: a moment's work, off the loop."""
         self._table_ready.wait(TABLE_WAIT)
-        optimum, arm = benchmarks(self.scene, self.learn, self.seed, self.agent, self._table, self.play.layout["index"])
+        drawn = (self.play.env.model, self.play.layout) if self.play.drawn else None  # a uniform scene's own draw
+        optimum, arm = benchmarks(self.scene, self.learn, self.seed, self.agent, self._table, self.play.layout["index"], drawn)
         line = comparison(self.play.score(), optimum, arm)
         saved, note = None, ""
         try:

@@ -43,7 +43,8 @@ def lane_lines(u: LaneUpdate, h: EpisodeHistory, width: int) -> list[Line]:
             how = "optimal" if m.optimal else ("succeeds" if m.success else "fails")
             greedy = f"greedy: {how} in {plural(m.actions, 'action')}"
         else:
-            greedy = f"greedy: optimal on {count(u.picks.optimal)} of {count(len(marks))} layouts ({percent(u.picks.optimal, len(marks))})"
+            which = "check layouts" if u.picks.check_sample is not None else "layouts"  # a uniform scene's check sample
+            greedy = f"greedy: optimal on {count(u.picks.optimal)} of {count(len(marks))} {which} ({percent(u.picks.optimal, len(marks))})"
     rate = f"{100 * h.success_rate[-1]:.0f}%" if h.success_rate else "-"
     last = f"last return {signed(h.last.reward)}" if h.last is not None else "no episode yet"
     phrases = [

@@ -260,5 +260,7 @@ class TrainingScreen(TrainingPanels, TrainingTables, TrainingLearners, TrainingQ
 
 def distance_title(env) -> str:
     """The distance chart's title; with several layouts, Q* is that of the first one's start."""
-    return "distance to Q*" if len(env.layouts) < 2 else "distance to Q* (layout 0)"
+    if len(env.layouts) < 2:
+        return "distance to Q*"
+    return "distance to Q* (check layout 0)" if env.scene.layout.uniform else "distance to Q* (layout 0)"
 

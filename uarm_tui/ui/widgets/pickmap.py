@@ -111,6 +111,10 @@ def _maps(scene, picks: PickMap) -> tuple[list[Line], list[Line]]:
 def draw_pickmap(scene, picks: PickMap | None, width: int, height: int) -> list[Line]:
     if picks is None or not picks.marks:
         return wrap([("pick-from map: not measured yet", "grey50")], width)[:height]
+    if picks.check_sample is not None:  # continuous layouts: a density, not a mark per layout
+        from uarm_tui.ui.widgets.pickmap_density import draw_uniform
+
+        return draw_uniform(picks, width, height)
     left, right = _maps(scene, picks)
     w = max(len(line) for line in left)
     lines: list[Line] = wrap([(summary(picks), "")], width)  # first: what a short panel must show

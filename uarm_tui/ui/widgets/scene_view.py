@@ -18,7 +18,7 @@ import math
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.factory import Lattice, ViewGrid, glyphs, paint_side, paint_top, span
 from uarm_tui.sim.interface import Place
-from uarm_tui.ui.models.frames import SceneFrame, layout_text
+from uarm_tui.ui.models.frames import SceneFrame, layout_name, layout_text
 from uarm_tui.numbers import value
 from uarm_tui.ui.widgets.lines import Canvas, Line, LinesWidget, Phrase, wrap
 
@@ -271,10 +271,11 @@ def status_lines(scene: SceneConfig, frame: SceneFrame, width: int = 10**6) -> l
     unremarkable = s.holding or s.object_status in (Place.STANDING, Place.HELD)
     if not (narrow and not displaced and unremarkable):
         groups.append([(text, "") for text in (obj, bin_words) if text])
+    uniform = scene.layout.uniform
     if frame.layout is not None and narrow:  # the drawing places both; the number says which layout
-        groups[0].append((f"layout {frame.layout['index']}", ""))
+        groups[0].append((layout_name(frame.layout, uniform), ""))
     elif frame.layout is not None:
-        groups.append([(layout_text(frame.layout), "")])
+        groups.append([(layout_text(frame.layout, uniform), "")])
     if frame.caption:
         groups.append([(frame.caption, "")])
     return groups
