@@ -82,7 +82,7 @@ async def test_a_drawn_episode_is_shown_in_its_own_layout_not_the_last_check_lay
     # the heatmap: that layout's start (the scene's start point), read at its own features
     obs, _ = PickPlaceEnv(ANYWHERE).reset(options={"object": lay["object"], "bin": lay["bin"]})
     assert np.array_equal(q_obs, obs)
-    assert heat.actions.title == "Q of each action · the last episode's start (its drawn layout)"
+    assert heat.actions.title == "Q of each action · the last drawn layout's start"
     assert f"object at ({ox:.3f}, {oy:.3f})" in heat.actions.note
 
 
@@ -155,9 +155,10 @@ def test_the_density_grid_shows_each_points_share_and_count():
 
 
 def test_play_starts_in_a_drawn_layout_and_its_replay_verifies(tmp_path, model):
-    play = PlayEpisode(ANYWHERE, 0)
-    _, info = PickPlaceEnv(ANYWHERE).reset(seed=0)
+    play = PlayEpisode(ANYWHERE, 0, episodes=4)
+    _, info = PickPlaceEnv(ANYWHERE).reset(seed=reset_seed(0, 5))  # what training's next episode, the 5th, draws
     assert play.drawn and play.layout == info["layout"]
+    assert info["layout"]["object"] not in [lay.object for lay in model.layouts]  # not one of the check sample
     assert play.frame().layout == info["layout"]
     assert play.snapshot.object[:2] == info["layout"]["object"]  # where the draw put it, off the lattice
     while not play.done:  # down to the floor, then blocked moves to the action limit (a replay is a finished episode)

@@ -33,7 +33,7 @@ from uarm_tui.replay.schema import (
     VERSION,
 )
 from uarm_tui.sim.config import SceneConfig
-from uarm_tui.sim.factory import Lattice, StateCodec, scene_from_mapping, space_sizes, state_codec
+from uarm_tui.sim.factory import Lattice, StateCodec, scene_from_mapping, space_sizes, state_codec, valid_layout
 from uarm_tui.sim.interface import MAX_PATH_POINTS, RULE_BY_NUMBER, Place
 
 
@@ -63,8 +63,6 @@ def _learn(text: str) -> LearnConfig:
 def _drawn_layout_problem(scene: SceneConfig, obj: tuple[float, float], bin_xy: tuple[float, float]) -> str | None:
     """Why a drawn layout cannot start an episode of ``scene`` (``None``: it can); a
     fixed part must stand where the scene puts it."""
-    from uarm_tui.sim.uniform import valid_layout
-
     for name, (x, y), spec in (("object", obj, scene.object), ("bin", bin_xy, scene.bin)):
         if getattr(scene.layout, name) != "uniform" and (abs(x - spec.x) > 1e-9 or abs(y - spec.y) > 1e-9):
             return f"the {name} is fixed at ({spec.x:g}, {spec.y:g}) in this scene, not at ({x:g}, {y:g})"

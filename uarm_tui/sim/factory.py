@@ -34,7 +34,7 @@ from uarm_tui.sim.egocentric import EgocentricView
 from uarm_tui.sim.interface import LayoutInfo, PlanningEnv
 from uarm_tui.sim.lattice import Lattice
 from uarm_tui.sim.layouts import LayoutSet, observation_count
-from uarm_tui.sim.uniform import candidate_count, candidate_layouts
+from uarm_tui.sim.uniform import candidate_count, candidate_layouts, valid_layout
 from uarm_tui.sim import glyphs
 from uarm_tui.sim.render import SceneSnapshot, ViewGrid, draw, gripper_char, paint_side, paint_top, span
 from uarm_tui.sim.state import ArmState, StateCodec
@@ -46,7 +46,7 @@ if TYPE_CHECKING:
 __all__ = [
     "ArmState", "Lattice", "PickPlaceEnv", "SceneModel", "SceneSnapshot", "StateCodec", "ViewGrid", "check_scene", "draw",
     "glyphs", "gripper_char", "load_scene", "make_env", "paint_side", "paint_top", "scene_from_mapping", "scene_model",
-    "sampled_env", "space_sizes", "span", "start_layouts", "state_codec",
+    "sampled_env", "space_sizes", "span", "start_layouts", "state_codec", "layout_env", "valid_layout",
 ]  # fmt: skip
 
 
@@ -112,6 +112,17 @@ def scene_model(scene: SceneConfig | None = None, cache: bool = True) -> "SceneM
     scene = scene or SceneConfig()
     check_scene(scene)
     return SceneModel(scene, cache=cache, layouts=start_layouts(scene))
+
+
+def layout_env(base: "SceneModel", obj: tuple[float, float], bin_xy: tuple[float, float]) -> "PickPlaceEnv":
+    """An environment whose one layout (index 0) is ``obj``, ``bin_xy`` (a uniform
+    scene's drawn one, say), sharing ``base``'s lattice and physics: nothing rebuilt.
+    Its model, ``observe`` and ``transition`` speak of that layout (its ``reset()``
+    still draws anew in a uniform scene). The dashboard's drawings and play mode use it."""
+    from uarm_tui.sim.env import PickPlaceEnv
+    from uarm_tui.sim.uniform import one_layout
+
+    return PickPlaceEnv(model=base.sibling(one_layout(tuple(obj), tuple(bin_xy), 0)))  # type: ignore[arg-type]
 
 
 MAX_SAMPLED_LAYOUTS = 10_000  # test --layouts N on a uniform scene: each is solved exactly

@@ -45,18 +45,7 @@ class LayoutModels:
 
 
 def _drawn_model(env: "PickPlaceEnv", obj: tuple, bin_xy: tuple) -> tuple[Any, Callable[[int], Any]]:
-    from uarm_tui.sim.features import FeatureView
-    from uarm_tui.sim.uniform import one_layout
+    from uarm_tui.sim.factory import layout_env
 
-    model = env.model.sibling(one_layout(obj, bin_xy))
-    view = FeatureView(model.lattice, model.bins, model.start_objects)  # as the episode's own (sim/uniform_episode.py)
-    seen: dict[int, Any] = {}  # this layout's states shown so far: a frame's cells at most, per situation
-
-    def observe(code: int) -> Any:
-        obs = seen.get(code)
-        if obs is None:
-            obs = seen[code] = view.features(model.codec.decode(code))
-            obs.flags.writeable = False
-        return obs
-
-    return model, observe
+    own = layout_env(env.model, obj, bin_xy)  # features as the episode's own (sim/uniform_episode.py)
+    return own.model, own.observe

@@ -56,6 +56,10 @@ class PickMap:
         return _group(self.marks, lambda m: m.bin)
 
 
+def percent(part: int, whole: int) -> str:
+    return f"{100 * part / whole:.0f}%" if whole else "-"
+
+
 def _group(marks: tuple[LayoutMark, ...], key: Any) -> dict[XY, tuple[LayoutMark, ...]]:
     out: dict[XY, list[LayoutMark]] = {}
     for m in marks:

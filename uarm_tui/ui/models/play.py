@@ -17,16 +17,16 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from uarm_tui.learn.config import LearnConfig
-from uarm_tui.learn.episode import EpisodeResult, StepRecord, step_record
+from uarm_tui.learn.episode import EpisodeResult, StepRecord, reset_seed, step_record
 from uarm_tui.replay.schema import DRAWN, HUMAN  # HUMAN: the replay's agent
 from uarm_tui.sim.config import SceneConfig
-from uarm_tui.sim.factory import PickPlaceEnv
+from uarm_tui.sim.factory import PickPlaceEnv, layout_env
 from uarm_tui.ui.models.frames import SceneFrame, caption_of, snapshot_of, start_snapshot
 from uarm_tui.numbers import count, signed
 
 if TYPE_CHECKING:
     from uarm_tui.learn.values import LearnedValues
-    from uarm_tui.sim.model import SceneModel
+    from uarm_tui.sim.factory import SceneModel
 
 PLAY_TAG = "play"  # the replay's tag
 CHOOSER = "chosen by you"
@@ -58,11 +58,14 @@ def comparison(you: Score, optimum: Score, arm: Score | None) -> str:
 class PlayEpisode:
     """One episode played by keys: a cursor over the move targets, and actions."""
 
-    def __init__(self, scene: SceneConfig, seed: int) -> None:
+    def __init__(self, scene: SceneConfig, seed: int, episodes: int = 0) -> None:
         self.scene = scene
         self.env = PickPlaceEnv(scene)
         self.lattice = self.env.lattice
-        self.obs, info = self.env.reset(seed=seed)  # a random scene: the layout this seed draws
+        # a random scene: the layout this seed draws; a uniform one: the layout training's next episode
+        # (after ``episodes``) draws, so a play after more training is a new one (reset(seed) would be check layout 0)
+        draw = reset_seed(seed, episodes + 1) if scene.layout.uniform else seed
+        self.obs, info = self.env.reset(seed=draw)
         self.layout = info["layout"]
         self.records: list[StepRecord] = []
         self.reward = 0.0
@@ -171,14 +174,6 @@ class PlayEpisode:
         return self.layout["index"] == DRAWN
 
 
-def drawn_env(base: "SceneModel", layout: dict) -> PickPlaceEnv:
-    """An environment whose one layout is the drawn ``layout`` (its index 0 there),
-    sharing ``base``'s lattice and physics: the solver and the greedy policy on it."""
-    from uarm_tui.sim.uniform import one_layout
-
-    return PickPlaceEnv(model=base.sibling(one_layout(tuple(layout["object"]), tuple(layout["bin"]), 0)))
-
-
 def benchmarks(
     scene: SceneConfig, learn: LearnConfig, seed: int, agent: str, table: "LearnedValues | None", layout: int = 0,
     drawn: tuple["SceneModel", dict] | None = None,
@@ -191,7 +186,7 @@ def benchmarks(
     from uarm_tui.learn.run import TrainingRun
     from uarm_tui.learn.run_state import RunState
 
-    env = PickPlaceEnv(scene) if drawn is None else drawn_env(*drawn)
+    env = PickPlaceEnv(scene) if drawn is None else layout_env(drawn[0], drawn[1]["object"], drawn[1]["bin"])
     k = 0 if drawn is not None else layout
     run = TrainingRun(env, RunState(learn, seed, agent, table))
     best = run.optima[k]  # the played layout's own optimum

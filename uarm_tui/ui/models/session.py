@@ -415,7 +415,7 @@ class TrainingSession(Measures, Commanded):
         if frame.layout is None:
             return self._frame(frame, self.env.start_obs, "next episode's start", None, False, fresh)
         k = frame.layout["index"]  # random layouts: the next one is drawn at reset, so the last episode's
-        title = "the last episode's start (its drawn layout)" if drawn(frame.layout) else f"layout {k}'s start"
+        title = "the last drawn layout's start" if drawn(frame.layout) else f"layout {k}'s start"
         if self.env.scene.layout.uniform and not drawn(frame.layout):
             title = f"check layout {k}'s start"
         return self._frame(frame, start_of(self.env, frame.layout, self._models), title, None, False, fresh)

@@ -89,7 +89,7 @@ class PlayScreen(Screen):
         self.replay_dir = replay_dir
         self.episodes = episodes  # the table's training episodes (named in the replay)
         self.session = session
-        self.play = PlayEpisode(scene, seed)
+        self.play = PlayEpisode(scene, seed, episodes)
         self.result_line = ""
         self.saved: Path | None = None
         self.note = ""

@@ -126,7 +126,7 @@ class RaceScreen(Screen):
                 yield MultiChart("return per episode", id="race-reward")
                 yield MultiChart(f"success rate (last {ROLLING})", lo=0, hi=1, id="race-success")
             with Panel(classes="panel", title="Distance to Q*"):
-                where = "" if self.layouts < 2 else " (layout 0)"
+                where = "" if self.layouts < 2 else (" (check layout 0)" if self.ctx.scene.layout.uniform else " (layout 0)")
                 yield MultiChart(f"max |Q-Q*|, greedy path{where}", lo=0, id="race-distance")
         yield KeyBar(type(self).BINDINGS, id="keybar")
         yield Footer()

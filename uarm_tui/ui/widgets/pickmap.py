@@ -14,7 +14,8 @@ from __future__ import annotations
 import itertools
 
 from uarm_tui.numbers import count
-from uarm_tui.ui.models.pickmap_model import LayoutMark, PickMap
+from uarm_tui.ui.models.pickmap_model import LayoutMark, PickMap, percent  # noqa: F401  (percent: the race reads it here)
+from uarm_tui.ui.widgets.pickmap_density import draw_uniform
 from uarm_tui.ui.widgets.lines import Canvas, Line, LinesWidget, wrap
 
 MARKS = {
@@ -36,10 +37,6 @@ def grade(marks: tuple[LayoutMark, ...]) -> str:
     if all(m.success for m in marks):
         return "success"
     return "fails" if not any(m.success for m in marks) else "some"
-
-
-def percent(part: int, whole: int) -> str:
-    return f"{100 * part / whole:.0f}%" if whole else "-"
 
 
 def summary(picks: PickMap) -> str:
@@ -112,8 +109,6 @@ def draw_pickmap(scene, picks: PickMap | None, width: int, height: int) -> list[
     if picks is None or not picks.marks:
         return wrap([("pick-from map: not measured yet", "grey50")], width)[:height]
     if picks.check_sample is not None:  # continuous layouts: a density, not a mark per layout
-        from uarm_tui.ui.widgets.pickmap_density import draw_uniform
-
         return draw_uniform(picks, width, height)
     left, right = _maps(scene, picks)
     w = max(len(line) for line in left)

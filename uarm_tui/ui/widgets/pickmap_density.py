@@ -14,7 +14,7 @@ are counted instead.
 from __future__ import annotations
 
 from uarm_tui.numbers import count
-from uarm_tui.ui.models.pickmap_model import Density, PickMap
+from uarm_tui.ui.models.pickmap_model import Density, PickMap, percent
 from uarm_tui.ui.widgets.lines import Canvas, Line, wrap
 
 CELL = 4  # characters per lattice step across: a right-aligned 3-character number and a space
@@ -32,8 +32,6 @@ COUNT = "grey62"
 def check_summary(picks: PickMap) -> str:
     """``60 check layouts (drawn with split_seed 0: the greedy checks', the stopping rule's):
     greedy succeeds on 3 (5%), optimal on 1 (2%) · after episode 1,200``."""
-    from uarm_tui.ui.widgets.pickmap import percent
-
     n, seed = picks.check_sample or (len(picks.marks), 0)
     return (
         f"{count(n)} check layout{'s' if n != 1 else ''} (drawn with split_seed {seed}: the greedy checks', "
@@ -43,8 +41,6 @@ def check_summary(picks: PickMap) -> str:
 
 
 def density_summary(d: Density) -> str:
-    from uarm_tui.ui.widgets.pickmap import percent
-
     cm = d.step * 100 / 2
     return (
         f"drawn training episodes (since the dashboard opened): {count(d.episodes)}, {percent(d.successes, d.episodes)} "
