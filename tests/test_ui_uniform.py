@@ -196,3 +196,35 @@ async def test_one_action_of_a_drawn_episode_reads_the_values_at_that_layouts_fe
     obs, *_ = env.step(action)
     assert layout == drawn(1) and np.array_equal(q_obs, obs)
     assert "drawn layout" in text  # the narrow form at 80x24
+
+
+def test_the_map_takes_at_most_a_fifth_of_the_workers_time_while_training(monkeypatch):
+    """A map that took 1 s waits 4 s before the next (0.5 s when cheap); forced (training
+    rests) it is made at once. A fake clock: nothing is timed."""
+    import types
+
+    import uarm_tui.ui.models.session_measures as measures
+
+    clock = [100.0]
+    made = []
+
+    def slow_map(run, density=None):
+        made.append(clock[0])
+        clock[0] += 1.0  # the map "takes" a second of the fake clock
+        return object()
+
+    monkeypatch.setattr(measures.time, "perf_counter", lambda: clock[0])
+    monkeypatch.setattr(measures, "pick_map", slow_map)
+    m = measures.Measures()
+    m.env, m.run_, m.learn, m.measure_qstar = types.SimpleNamespace(scene=ANYWHERE), None, LEARN, False
+    m._start_measures()
+    m._refresh_map()  # the first: at once
+    for step in (0.5, 1.0, 3.9):  # seconds after the first map ended
+        clock[0] = 101.0 + step
+        m._refresh_map()
+    assert made == [100.0]  # not before 4 s (1 s of map: 20 %)
+    clock[0] = 105.0
+    m._refresh_map()
+    clock[0] = 106.5
+    m._refresh_map(force=True)
+    assert made == [100.0, 105.0, 106.5]

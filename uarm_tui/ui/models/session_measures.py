@@ -14,6 +14,8 @@ if TYPE_CHECKING:
     from uarm_tui.learn.run import TrainingRun
 
 MAP_INTERVAL = 0.5  # s: the pick-from map (every layout tried greedily) at most this often
+MAP_SHARE = 0.2  # ... and while training, at most this share of the worker's time (a uniform scene's 60 check
+# layouts with dqn took 0.3-0.6 s a map on the shared machine: every 0.5 s, about half the time went to it)
 DISTANCE_EVERY = 10  # episodes between measurements of the distance to Q*
 DISTANCE_KEPT = 50  # measurements kept: the charts' last 500 episodes
 
@@ -36,7 +38,8 @@ class Measures:
             self.qstar = QStarWatch.of(self.env.scene, self.learn.discount, self.env.codec.n, self.env.action_space.n)
         self._distances: deque[tuple[int, float]] = deque(maxlen=DISTANCE_KEPT)
         self._picks: PickMap | None = None
-        self._picks_at = 0.0
+        self._picks_at = 0.0  # when the last map was done
+        self._picks_cost = 0.0  # s it took
         # a uniform scene: this run's drawn training episodes by position (the map's density), from now on
         self._density = DensityCounter(self.env.scene) if self.env.scene.layout.uniform else None
 
@@ -46,11 +49,14 @@ class Measures:
             self._density.add(result)
 
     def _refresh_map(self, force: bool = False) -> None:
-        """The pick-from map, at most every MAP_INTERVAL seconds (and at once after a switch)."""
+        """The pick-from map, at most every MAP_INTERVAL seconds and at most MAP_SHARE of the
+        time (at once when ``force``d: training rests, or after a switch)."""
         now = time.perf_counter()
-        if force or self._picks is None or now - self._picks_at >= MAP_INTERVAL:
+        wait = max(MAP_INTERVAL, self._picks_cost * (1 - MAP_SHARE) / MAP_SHARE)
+        if force or self._picks is None or now - self._picks_at >= wait:
             self._picks = pick_map(self.run_, None if self._density is None else self._density.frozen())
-            self._picks_at = now
+            self._picks_at = time.perf_counter()
+            self._picks_cost = self._picks_at - now
 
     def _sample_distance(self, episode: int, now: bool = False) -> None:
         """Every DISTANCE_EVERY episodes (``now``: at once, e.g. when Q* has just become ready)."""
