@@ -228,3 +228,10 @@ def test_the_map_takes_at_most_a_fifth_of_the_workers_time_while_training(monkey
     clock[0] = 106.5
     m._refresh_map(force=True)
     assert made == [100.0, 105.0, 106.5]
+
+
+def test_a_density_with_no_episode_yet_says_so():
+    empty = tuple(tuple(0 for _ in range(9)) for _ in range(5))
+    picks = PickMap(63, _marks(60), (), (60, 0), Density("object", -0.34, -0.14, 0.02, empty, empty))
+    words = " ".join(" ".join(line.plain for line in draw_pickmap(ANYWHERE, picks, 78, 20)).split())
+    assert "drawn training episodes (since the dashboard opened): none yet" in words and "- succeed" not in words

@@ -42,6 +42,8 @@ def check_summary(picks: PickMap) -> str:
 
 def density_summary(d: Density) -> str:
     cm = d.step * 100 / 2
+    if not d.episodes:
+        return f"drawn training episodes (since the dashboard opened): none yet; they are counted by the {d.what}'s nearest lattice point"
     return (
         f"drawn training episodes (since the dashboard opened): {count(d.episodes)}, {percent(d.successes, d.episodes)} "
         f"succeed; by the {d.what}'s nearest lattice point (within {cm:g} cm):"
