@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 from uarm_tui.errors import UarmError
-from uarm_tui.learn.config import LearnConfig
+from uarm_tui.learn.config import load_learn
 from uarm_tui.learn.episode import reset_seed
 from uarm_tui.learn.run import TrainingRun
 from uarm_tui.learn.run_state import RunState
@@ -26,7 +26,8 @@ from cli_helpers import cli
 ROOT = Path(__file__).resolve().parents[1]
 # scenes/anywhere.toml with short episodes (the replay's length does not matter here)
 ANYWHERE = dataclasses.replace(load_scene(ROOT / "scenes" / "anywhere.toml"), max_actions=40)
-LEARN = LearnConfig(min_episodes=10**6, max_episodes=10**6)
+# its [learn] too (novelty = "egocentric": a uniform scene's states never repeat), never stopping
+LEARN = dataclasses.replace(load_learn(ROOT / "scenes" / "anywhere.toml"), min_episodes=10**6, max_episodes=10**6)
 
 
 @pytest.fixture(scope="module")

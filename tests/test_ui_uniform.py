@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from uarm_tui.learn.config import LearnConfig
+from uarm_tui.learn.config import load_learn
 from uarm_tui.learn.episode import reset_seed
 from uarm_tui.learn.run import TrainingRun
 from uarm_tui.learn.run_state import RunState
@@ -35,7 +35,8 @@ from ui_helpers import run_async, screen_text, wait_for
 ROOT = Path(__file__).resolve().parents[1]
 # scenes/anywhere.toml, episodes cut short (a few actions each: the drawing is what is tested)
 ANYWHERE = dataclasses.replace(load_scene(ROOT / "scenes" / "anywhere.toml"), max_actions=40)
-LEARN = LearnConfig(min_episodes=10**6, max_episodes=10**6)
+# its [learn] too (novelty = "egocentric": a uniform scene's states never repeat), never stopping
+LEARN = dataclasses.replace(load_learn(ROOT / "scenes" / "anywhere.toml"), min_episodes=10**6, max_episodes=10**6)
 AGENT = "linear-q"  # a feature learner without torch: fast to start
 
 
