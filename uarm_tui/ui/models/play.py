@@ -17,15 +17,16 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from uarm_tui.learn.config import LearnConfig
-from uarm_tui.learn.episode import EpisodeResult, StepRecord, step_record
-from uarm_tui.replay.schema import HUMAN  # the replay's agent
+from uarm_tui.learn.episode import EpisodeResult, StepRecord, reset_seed, step_record
+from uarm_tui.replay.schema import DRAWN, HUMAN  # HUMAN: the replay's agent
 from uarm_tui.sim.config import SceneConfig
-from uarm_tui.sim.factory import PickPlaceEnv
+from uarm_tui.sim.factory import PickPlaceEnv, layout_env
 from uarm_tui.ui.models.frames import SceneFrame, caption_of, snapshot_of, start_snapshot
 from uarm_tui.numbers import count, signed
 
 if TYPE_CHECKING:
     from uarm_tui.learn.values import LearnedValues
+    from uarm_tui.sim.factory import SceneModel
 
 PLAY_TAG = "play"  # the replay's tag
 CHOOSER = "chosen by you"
@@ -57,11 +58,14 @@ def comparison(you: Score, optimum: Score, arm: Score | None) -> str:
 class PlayEpisode:
     """One episode played by keys: a cursor over the move targets, and actions."""
 
-    def __init__(self, scene: SceneConfig, seed: int) -> None:
+    def __init__(self, scene: SceneConfig, seed: int, episodes: int = 0) -> None:
         self.scene = scene
         self.env = PickPlaceEnv(scene)
         self.lattice = self.env.lattice
-        self.obs, info = self.env.reset(seed=seed)  # a random scene: the layout this seed draws
+        # a random scene: the layout this seed draws; a uniform one: the layout training's next episode
+        # (after ``episodes``) draws, so a play after more training is a new one (reset(seed) would be check layout 0)
+        draw = reset_seed(seed, episodes + 1) if scene.layout.uniform else seed
+        self.obs, info = self.env.reset(seed=draw)
         self.layout = info["layout"]
         self.records: list[StepRecord] = []
         self.reward = 0.0
@@ -161,24 +165,37 @@ class PlayEpisode:
         """The episode as a recorded result (no exploration: every action was chosen)."""
         return EpisodeResult(
             0, self.success, self.reward, len(self.records), 0, 0.0, self.rule, self.truncated, tuple(self.records),
-            layout=self.layout["index"],
+            layout=self.layout["index"], layout_info=self.layout,  # a drawn layout's replay needs where it was
         )
+
+    @property
+    def drawn(self) -> bool:
+        """Was the layout drawn for this episode (a uniform scene: not one of ``env.layouts``)?"""
+        return self.layout["index"] == DRAWN
 
 
 def benchmarks(
-    scene: SceneConfig, learn: LearnConfig, seed: int, agent: str, table: "LearnedValues | None", layout: int = 0
+    scene: SceneConfig, learn: LearnConfig, seed: int, agent: str, table: "LearnedValues | None", layout: int = 0,
+    drawn: tuple["SceneModel", dict] | None = None,
 ) -> tuple[Score, Score | None]:
     """The exact optimum of the scene and the greedy episode of ``table`` (a private
     copy), each on an environment of its own. Takes a moment (the solver): call it
-    off the event loop."""
+    off the event loop. ``drawn``: (a model of the scene, the layout) of a uniform
+    scene's drawn layout, which no ``layout`` index names."""
+    from uarm_tui.learn.episode import greedy_within
     from uarm_tui.learn.run import TrainingRun
     from uarm_tui.learn.run_state import RunState
 
-    run = TrainingRun(PickPlaceEnv(scene), RunState(learn, seed, agent, table))
-    best = run.optima[layout]  # the played layout's own optimum
+    env = PickPlaceEnv(scene) if drawn is None else layout_env(drawn[0], drawn[1]["object"], drawn[1]["bin"])
+    k = 0 if drawn is not None else layout
+    run = TrainingRun(env, RunState(learn, seed, agent, table))
+    best = run.optima[k]  # the played layout's own optimum
     optimum = Score(best.least_actions, best.best_return, True)
     if table is None:
         return optimum, None
+    if drawn is not None:  # reset() would draw another layout: walk this one's model, as the greedy checks do
+        success, actions, ret = greedy_within(env, run.learner, scene.max_actions, 0)
+        return optimum, Score(actions, ret, success)
     g = run.test_episode(layout=layout if run.layouts > 1 else None)
     return optimum, Score(g.actions, g.reward, g.success)
 
