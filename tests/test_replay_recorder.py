@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import json
 from pathlib import Path
 
@@ -125,3 +127,25 @@ def test_refuses_unrecorded_episodes_and_unknown_tags(run, tmp_path: Path) -> No
         rec.save(trainer.test_episode(), "test")
     with pytest.raises(ValueError, match="unknown replay tag"):
         rec.save(trainer.test_episode(record=True), "best")
+
+
+def test_a_replay_that_cannot_be_written_is_a_warning_not_the_end_of_the_run(run, tmp_path: Path, monkeypatch, capsys) -> None:
+    """A first-success replay refused by its writer (here: the writer raises as a full
+    disk would) once ended a 23-minute run with nothing saved; the observer warns."""
+    import uarm_tui.replay.recorder as recorder_module
+
+    trainer, _, _ = run
+    rec = recorder(tmp_path)
+
+    def full_disk(*a, **k):
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(recorder_module, "save_replay", full_disk)
+    first = trainer.test_episode(record=True)
+    first = dataclasses.replace(first, episode=trainer.progress.first_success)
+    assert first.success
+    rec.on_episode(trainer, first)  # must not raise
+    assert len(rec.failed) == 1 and "No space left" in rec.failed[0] and rec.saved == []
+    assert "warning: a replay was not saved" in capsys.readouterr().err
+    with pytest.raises(OSError):  # saving on request still says why it failed
+        rec.after_episode(trainer, first)

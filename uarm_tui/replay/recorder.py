@@ -5,6 +5,7 @@
 from __future__ import annotations
 
 import itertools
+import sys
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, Callable
 
@@ -67,6 +68,7 @@ class ReplayRecorder:
         self.every = every
         self.checksum = checksum
         self.name = name  # the run's file stem: replays are NAME-ep01366-first-success.jsonl
+        self.failed: list[str] = []  # replays that could not be written (on_episode warns and goes on)
         self.saved: list[Path] = []
         self.last_episode = 0  # the latest training episode passed to wants()
 
@@ -130,8 +132,14 @@ class ReplayRecorder:
         raise UarmError(f"{MAX_NAME_ATTEMPTS} replays of this episode already exist", self.directory)
 
     def on_episode(self, run: "TrainingRun", result: EpisodeResult) -> None:
-        """As an observer of a :class:`~uarm_tui.learn.run.TrainingRun`."""
-        self.after_episode(run, result)
+        """As an observer of a :class:`~uarm_tui.learn.run.TrainingRun`. A replay
+        that cannot be written (a full disk, a refused header) is a warning, not
+        the end of the run: the table, the CSV and the log still get saved."""
+        try:
+            self.after_episode(run, result)
+        except (UarmError, OSError) as exc:
+            self.failed.append(str(exc))
+            print(f"uarm-tui: warning: a replay was not saved: {exc}", file=sys.stderr)
 
     def after_episode(self, run: Any, result: EpisodeResult) -> list[Path]:
         """The default recording of a training run, to call after each episode.
