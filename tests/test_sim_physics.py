@@ -90,8 +90,9 @@ def swept_depth(scene: SceneConfig, start, target, engaged, hang, object_xy, bin
     depths = [-math.inf]
     surround = (
         not engaged and object_xy is not None and abs(sx - tx) < EPS and abs(sy - ty) < EPS
-        and abs(sx - object_xy[0]) < EPS and abs(sy - object_xy[1]) < EPS
-    )
+        and (math.hypot(sx - object_xy[0], sy - object_xy[1]) <= g.capture if g.capture
+             else abs(sx - object_xy[0]) < EPS and abs(sy - object_xy[1]) < EPS)
+    )  # an open gripper moving vertically at the object's xy (within the fingers' capture) passes around it
     # fingers [z, z + gh] against the bin's walls [0, bh] and the standing object [0, oh]
     span = _overlap_interval(sz, dz, EPS - g.height, b.height - EPS)
     if span:

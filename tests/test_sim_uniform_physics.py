@@ -23,7 +23,7 @@ import pytest
 from hypothesis import HealthCheck, assume, event, given, settings
 from hypothesis import strategies as st
 
-from test_sim_physics import BAND, CLEAR, _overlap_interval, _segment_distance, walls
+from test_sim_physics import BAND, CLEAR, swept_depth
 from test_sim_properties import SEQUENCES, run, transition_bits
 
 from uarm_tui.sim.config import MISSABLE_DEPTH, SceneConfig
@@ -190,39 +190,6 @@ def test_a_grasped_object_released_outside_the_bin_stands_under_the_gripper(name
 
 
 # --- 2. no missed contact over random continuous positions --------------------------------
-def swept_depth(scene: SceneConfig, start, target, engaged, hang, object_xy, bin_xy) -> float:
-    """``test_sim_physics.swept_depth`` with the fingers' capture: an open gripper
-    moving vertically within ``capture`` of the object passes around it."""
-    g, o, b = scene.gripper, scene.object, scene.bin
-    (sx, sy, sz), (tx, ty, tz) = start, target
-    dz = tz - sz
-
-    def path(t0, t1):
-        return (sx + (tx - sx) * t0, sy + (ty - sy) * t0), (sx + (tx - sx) * t1, sy + (ty - sy) * t1)
-
-    depths = [-math.inf]
-    surround = (
-        not engaged and object_xy is not None and abs(sx - tx) < EPS and abs(sy - ty) < EPS
-        and math.hypot(sx - object_xy[0], sy - object_xy[1]) <= g.capture
-    )
-    span = _overlap_interval(sz, dz, EPS - g.height, b.height - EPS)
-    if span:
-        p, q = path(*span)
-        depths += [g.radius + b.wall / 2 - _segment_distance(p, q, c, d) for c, d in walls(scene, bin_xy)]
-    if object_xy is not None and not surround:
-        span = _overlap_interval(sz, dz, EPS - g.height, o.height - EPS)
-        if span:
-            p, q = path(*span)
-            depths.append(g.radius + o.radius - _segment_distance(p, q, object_xy, object_xy))
-    if hang is not None:
-        span = _overlap_interval(sz, dz, hang + EPS - o.height, hang + b.height - EPS)
-        if span:
-            p, q = path(*span)
-            depths += [o.radius + b.wall / 2 - _segment_distance(p, q, c, d) for c, d in walls(scene, bin_xy)]
-        depths.append(hang - min(sz, tz))
-    return max(depths)
-
-
 def random_moves(scene: SceneConfig, n: int, seed: int):
     """``n`` random moves: a lattice start and one of its moves (relative: one step;
     lattice: to any target), open, engaged or holding at a grasp level, the object
