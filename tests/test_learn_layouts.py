@@ -102,3 +102,16 @@ def test_episodes_draw_their_layout_from_the_run_seed():
     first = layouts(0)
     assert first == layouts(0) and first != layouts(1)
     assert len(set(first)) > 1
+
+
+def test_a_plain_test_episode_starts_in_the_first_layout_every_time(capsys, trained, tmp_path):
+    """``test`` without ``--layouts`` plays the first layout, as train's greedy test does
+    (it once drew the layout with an unseeded generator: another one each run)."""
+    d, res = trained
+    layouts = set()
+    for k in range(3):
+        path = tmp_path / f"t{k}.jsonl"
+        rc, out, err = run_cli(capsys, "test", "--table", str(d / res["table"]), "--record", str(path), "--quiet")
+        assert rc == 0, err
+        layouts.add(load_replay(path).header["layout"])
+    assert layouts == {0}

@@ -135,11 +135,15 @@ def execute(plan: GreedyTestPlan, force: bool = False) -> GreedyTestOutcome:
     env = PickPlaceEnv(plan.scene)
     agent = make_agent(loaded.agent, loaded.values, plan.learn)
     greedy = epsilon == 0.0
+    # several layouts (random or uniform): every test episode starts in the first, as train's greedy test
+    # does (without it the layout was drawn by an unseeded generator, another each run); --layouts runs all
+    first = 0 if len(env.layouts) > 1 else None
     results = []
     for k in range(1, plan.episodes + 1):
         rng = random.Random(_rng_seed(plan.seed, k))
         keep = plan.record is not None and k == 1
-        results.append(run_episode(env, agent, 0 if greedy else k, epsilon, rng, learn=False, greedy=greedy, record=keep))
+        results.append(run_episode(env, agent, 0 if greedy else k, epsilon, rng, learn=False, greedy=greedy, record=keep,
+                                   layout=first))
     replay = None
     if plan.record is not None:
         trained = loaded.manifest["progress"]["episodes"]
