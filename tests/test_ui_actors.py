@@ -27,7 +27,7 @@ from uarm_tui.ui.models.race import RaceSession
 from uarm_tui.ui.screens.training import TrainingScreen
 from uarm_tui.ui.widgets.metrics import MetricsPanel
 
-from ui_helpers import run_async, wait_for
+from ui_helpers import run_async, wait_for, press, settle
 
 SCENE = SceneConfig()
 SIZE = (120, 40)
@@ -79,14 +79,14 @@ async def test_the_dashboard_trains_with_actors_as_train_does_and_shows_them(tmp
     per_actor = [sum(row[-1] == str(i) for row in ref_rows) for i in range(2)]
     app = make_app(tmp_path, model, ACTORS)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
         assert "2 actors" in str(app.screen.query_one("#title").render())
-        await pilot.press("e")  # one episode: the actors start
+        await press(pilot, "e")  # one episode: the actors start
         await wait_for(pilot, lambda: screen.history.count == 1, what="one episode")
         pids = actor_pids(screen)
         assert len(pids) == 2 and all(alive(p) for p in pids)
-        await pilot.press("space")
+        await press(pilot, "space")
         await wait_for(pilot, lambda: not screen.session.running and screen.history.count == EPISODES, what=f"{EPISODES} episodes")
         text = screen.query_one(MetricsPanel).text
         assert f"actors    2: {per_actor[0]:,} + {per_actor[1]:,} episodes" in text, text
@@ -98,14 +98,14 @@ async def test_the_dashboard_trains_with_actors_as_train_does_and_shows_them(tmp
         assert scene.snapshot == start_snapshot(SCENE), scene.snapshot
         assert scene.caption.startswith(f"episode {EPISODES}: ") and f"played by actor {ref_rows[-1][-1]}" in scene.caption
         wait_until_gone(pids)  # max_episodes: nothing more to play, the processes stop
-        await pilot.press("s")
+        await press(pilot, "s")
         await wait_for(pilot, lambda: screen.table_name != "new", what="the save")
         saved = tmp_path / "tables" / screen.table_name
         assert saved.with_name(saved.stem + ".episodes.csv").read_text() == ref_csv  # byte for byte, actor column included
         from uarm_tui.learn.storage import load_table, table_checksum
 
         assert table_checksum(load_table(saved).values) == reference.table_checksum
-        await pilot.press("q")
+        await press(pilot, "q")
 
 
 @run_async
@@ -113,25 +113,25 @@ async def test_quitting_and_resetting_stop_the_actor_processes(tmp_path, model):
     learn = LearnConfig(actors=2, min_episodes=100_000, max_episodes=100_000)
     app = make_app(tmp_path, model, learn)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
-        await pilot.press("space")
+        await press(pilot, "space")
         await wait_for(pilot, lambda: screen.history.count > 20, what="some episodes")
         first = actor_pids(screen)
-        await pilot.press("space")  # paused: the actors stay, idle
+        await press(pilot, "space")  # paused: the actors stay, idle
         await wait_for(pilot, lambda: not screen.session.running, what="the pause")
         assert all(alive(p) for p in first)
-        await pilot.press("r")
-        await pilot.press("d")  # reset anyway: the old run's actors stop
+        await press(pilot, "r")
+        await press(pilot, "d")  # reset anyway: the old run's actors stop
         await wait_for(pilot, lambda: screen.session.progress.episodes == 0, what="the reset")
         wait_until_gone(first)
-        await pilot.press("e")
+        await press(pilot, "e")
         await wait_for(pilot, lambda: screen.history.count == 1, what="an episode of the new table")
         second = actor_pids(screen)
         assert set(second).isdisjoint(first) and all(alive(p) for p in second)
-        await pilot.press("q")
-        await pilot.press("d")  # quit without saving
-        await pilot.pause()
+        await press(pilot, "q")
+        await press(pilot, "d")  # quit without saving
+        await settle(pilot)
     wait_until_gone(second)
 
 
@@ -145,23 +145,23 @@ async def test_watching_moves_and_a_learner_actors_cannot_play_for_are_refused(t
 
     app = make_app(tmp_path, model, ACTORS)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
-        await pilot.press("m")
-        await pilot.press("a")
-        await pilot.pause()
+        await press(pilot, "m")
+        await press(pilot, "a")
+        await settle(pilot)
         assert not screen.session.animated and screen.session._want_actions == 0
         assert "no moves to watch" in notes(app) and "animated mode" in notes(app) and "single actions" in notes(app)
-        await pilot.press("e")
+        await press(pilot, "e")
         await wait_for(pilot, lambda: screen.history.count == 1, what="one episode")
-        await pilot.press("n")
-        await pilot.pause()
-        await pilot.press(*["down"] * tabular_learners().index("dyna-q"), "enter")  # the list starts at qlearning
-        await pilot.pause()
+        await press(pilot, "n")
+        await settle(pilot)
+        await press(pilot, *["down"] * tabular_learners().index("dyna-q"), "enter")  # the list starts at qlearning
+        await settle(pilot)
         assert "cannot switch to dyna-q" in notes(app) and "count-based bonus" in notes(app), notes(app)
         assert screen.session.learner_name == "qlearning" and screen.session.progress.episodes == 1
-        await pilot.press("q")
-        await pilot.press("d")
+        await press(pilot, "q")
+        await press(pilot, "d")
 
 
 def test_the_race_trains_its_lanes_serially(model):

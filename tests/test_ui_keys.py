@@ -14,7 +14,7 @@ from uarm_tui.ui.screens.replay import ReplayScreen
 from uarm_tui.ui.screens.training import TrainingScreen
 from uarm_tui.ui.widgets.keybar import footer_fits, key_phrases
 
-from ui_helpers import run_async, screen_text
+from ui_helpers import run_async, screen_text, press, settle, wait_for
 
 SCREENS = [TrainingScreen, PlayScreen, ReplayScreen, RaceScreen]
 
@@ -32,13 +32,9 @@ def footer_app(bindings) -> App:
 async def footer_line(bindings, width: int) -> tuple[str, list[tuple[str, str]]]:
     app = footer_app(bindings)
     async with app.run_test(size=(width, 3)) as pilot:
-        line = ""
-        for _ in range(50):  # a loaded machine may need more than one pause before the footer has drawn its keys
-            await pilot.pause()
-            line = screen_text(app).splitlines()[-1]
-            if line.strip():
-                break
-        return line, key_phrases(app, list(bindings))
+        # a loaded machine may need more than one round of messages before the footer has drawn its keys
+        await wait_for(pilot, lambda: screen_text(app).splitlines()[-1].strip(), what="the footer's keys")
+        return screen_text(app).splitlines()[-1], key_phrases(app, list(bindings))
 
 
 @pytest.mark.parametrize("screen", SCREENS, ids=lambda s: s.__name__)
@@ -63,10 +59,9 @@ async def test_the_play_screen_at_80x24_shows_every_key(tmp_path):
 
     app = UarmApp(DashboardContext(SceneConfig(), LearnConfig(), 0, table_dir=tmp_path / "t", replay_dir=tmp_path / "r", model=SceneModel(SceneConfig())))
     async with app.run_test(size=(80, 24)) as pilot:
-        await pilot.pause()
-        await pilot.press("p")
-        await pilot.pause(0.3)
-        assert isinstance(app.screen, PlayScreen)
+        await settle(pilot)
+        await press(pilot, "p")
+        await wait_for(pilot, lambda: isinstance(app.screen, PlayScreen), what="the play screen")
         text = screen_text(app)
         for key, what in key_phrases(app, PlayScreen.BINDINGS)[:-1]:  # the key bar leaves the palette to ?
             assert f"{key} {what}" in text, (key, what, text[-400:])

@@ -24,7 +24,7 @@ from uarm_tui.ui.models.context import DashboardContext
 from uarm_tui.ui.widgets.lines import LinesWidget, plain, wrap
 from uarm_tui.ui.widgets.scene_view import SceneView, status_lines
 
-from ui_helpers import run_async, screen_text, wait_for
+from ui_helpers import run_async, screen_text, wait_for, press, settle
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "replays" / "default-test.jsonl"
@@ -96,8 +96,8 @@ async def pages(pilot):
     for i in range(n):
         yield i
         if n > 1:
-            await pilot.press("tab")
-            await pilot.pause()
+            await press(pilot, "tab")
+            await settle(pilot)
 
 
 def dashboard(tmp_path: Path, scene: SceneConfig, model: SceneModel) -> UarmApp:
@@ -140,7 +140,7 @@ async def train(pilot, episodes: int) -> None:
 async def test_the_training_screen_shows_all_its_text(tmp_path, model, size):
     app = training_app(tmp_path, model)
     async with app.run_test(size=size) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = app.screen
         for _ in range(300):
             screen.session.step_episode()
@@ -156,7 +156,7 @@ async def test_the_training_screen_shows_all_its_text(tmp_path, model, size):
                    region_text(text, screen.query_one("#strip").content_region).splitlines()[1:-1])  # its blocks show
         for _ in range(2):  # in the middle of an episode: the longest captions
             generation = screen.session.generation
-            await pilot.press("a")
+            await press(pilot, "a")
             await wait_for(pilot, lambda: screen.session.generation == generation + 1, what="one action")
         assert screen.frame.in_episode or screen.history.count > 300
         async for _ in pages(pilot):
@@ -170,10 +170,10 @@ async def test_the_play_screen_shows_all_its_text(tmp_path, model, size):
 
     app = training_app(tmp_path, model)
     async with app.run_test(size=size) as pilot:
-        await pilot.pause()
-        await pilot.press("p")
+        await settle(pilot)
+        await press(pilot, "p")
         await wait_for(pilot, lambda: isinstance(app.screen, PlayScreen), what="the play screen")
-        await pilot.press(*"ddddd", "enter", "e")
+        await press(pilot, *"ddddd", "enter", "e")
         await wait_for(pilot, lambda: len(app.screen.play.records) == 2, what="two actions")
         assert cut_off(app) == []
         text = screen_text(app)
@@ -213,17 +213,17 @@ async def test_the_pick_from_map_shows_every_position_and_it_and_the_race_all_th
 
     app = random_scene_app(tmp_path, random_model)
     async with app.run_test(size=size) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         await train(pilot, 200)
-        await pilot.press("f")
+        await press(pilot, "f")
         await pilot.pause(0.2)
         async for _ in pages(pilot):
             assert cut_off(app) == []
         assert "pick-from map: not measured yet" not in screen_text(app)
         await check_every_position(pilot, app)
-        await pilot.press("c")
+        await press(pilot, "c")
         await wait_for(pilot, lambda: isinstance(app.screen, RacePicker), what="the picker")
-        await pilot.press("enter")
+        await press(pilot, "enter")
         await wait_for(pilot, lambda: isinstance(app.screen, RaceScreen), what="the race")
         race = app.screen
         race.session.toggle()
@@ -310,7 +310,7 @@ async def test_every_panel_shows_its_essentials(tmp_path, scene_models, name, si
     scene, model = scene_models[name]
     app = dashboard(tmp_path, scene, model)
     async with app.run_test(size=size) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = app.screen
         await train(pilot, 40)
         layouts = screen.frame.scene.layout is not None
@@ -332,7 +332,7 @@ async def test_every_panel_shows_its_essentials(tmp_path, scene_models, name, si
                     assert chart_rows(text, title) >= 3, f"{title}: its level cannot be read in\n{text}"
                 assert "distance to Q*" in text
         assert seen == {"scene-panel", "metrics-panel", "heat-panel", "charts-panel"}  # every panel on some page
-        await pilot.press("v")  # the position view: every level, the gripper's cell, the scale
+        await press(pilot, "v")  # the position view: every level, the gripper's cell, the scale
         await pilot.pause(0.2)
         assert screen.heatmap_data().view == "positions"
         assert cut_off(app) == []
@@ -358,10 +358,10 @@ def expected_marks(picks) -> dict[str, int]:
 async def test_the_replay_screen_shows_all_its_text_and_every_q_value(size):
     replay, app = replay_app()
     async with app.run_test(size=size) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = app.screen
         for k in (2, 3, len(replay.steps)):  # step 2 engages: its row must show
-            await pilot.press("home", *["right"] * k)
+            await press(pilot, "home", *["right"] * k)
             await wait_for(pilot, lambda: not screen.animating, what="still")
             seen = set()
             async for _ in pages(pilot):

@@ -8,7 +8,7 @@ from types import SimpleNamespace
 
 from textual.app import App
 
-from tests.ui_helpers import run_async
+from tests.ui_helpers import run_async, settle
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.run_state import RunState
 from uarm_tui.sim.config import SceneConfig
@@ -67,7 +67,7 @@ async def test_a_panel_given_a_frame_redraws_itself_from_it_at_its_own_rate():
     heat = HeatPanel(SCENE, titles.append, pace, first, id="heat-panel")
     charts = ChartsPanel("distance to Q*", pace, first, EpisodeHistory(500, 100), id="charts-panel")
     async with PanelsApp(scene, heat, charts).run_test(size=(120, 60)) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         for panel in (scene, heat, charts):
             panel.refresh_if_stale(force=True)  # what was stale at the start
         drawn = {p: _counting(p) for p in (scene, heat, charts)}
@@ -122,7 +122,7 @@ async def test_the_learning_panel_draws_its_numbers_every_tick_while_running_and
     first = session.between_frame(ready_frame(env, "ready"))
     panel = LearningPanel(session, RateMeter(), lambda: ("a table", ""), first, EpisodeHistory(500, 100), id="metrics-panel")
     async with PanelsApp(panel).run_test(size=(100, 30)) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         panel.refresh_if_stale(force=True)
         numbers = _counting(panel)
         strip = panel.query_one(EpisodeStrip)

@@ -19,7 +19,7 @@ from uarm_tui.ui.screens.play import PlayScreen
 from uarm_tui.ui.screens.training import TrainingScreen
 from uarm_tui.learn.run_state import RunState
 
-from ui_helpers import run_async, screen_text, wait_for, save_trained
+from ui_helpers import run_async, screen_text, wait_for, save_trained, press, settle
 
 SCENE = SceneConfig()
 SIZE = (120, 40)
@@ -48,10 +48,10 @@ async def play(pilot, keys) -> PlayScreen:
     app = pilot.app
     training = app.screen
     assert isinstance(training, TrainingScreen)
-    await pilot.press("p")
+    await press(pilot, "p")
     await wait_for(pilot, lambda: isinstance(app.screen, PlayScreen), what="the play screen")
     screen = app.screen
-    await pilot.press(*keys)
+    await press(pilot, *keys)
     await wait_for(pilot, lambda: screen.finished, what="the end of the episode")
     return screen
 
@@ -67,7 +67,7 @@ def expected_rewards(labels: list[str]) -> list[float]:
 @run_async
 async def test_a_played_episode_to_a_success(tmp_path, model):
     async with make_app(tmp_path, model).run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = await play(pilot, OPTIMAL_KEYS)
         p = screen.play
         labels = [r.label for r in p.records]
@@ -78,14 +78,14 @@ async def test_a_played_episode_to_a_success(tmp_path, model):
         info = " ".join(screen.query_one("#play-info").text.split())
         assert "compare you: 5 actions, +12 · optimum: 5, +12 · the arm: " in info and "outcome success" in info
         assert "IN THE BIN" in screen_text(pilot.app)
-        await pilot.press("escape")
+        await press(pilot, "escape")
         assert isinstance(pilot.app.screen, TrainingScreen)
 
 
 @run_async
 async def test_a_played_episode_to_a_failure(tmp_path, model):
     async with make_app(tmp_path, model).run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = await play(pilot, INTO_THE_WALL_KEYS)
         p = screen.play
         assert p.done and not p.success and [r.label for r in p.records][-1] == "move (-0.24, -0.10, 0.08)"
@@ -95,7 +95,7 @@ async def test_a_played_episode_to_a_failure(tmp_path, model):
         text = screen_text(pilot.app)
         assert "bin DISPLACED" in text and "object held" in text
         before = len(p.records)
-        await pilot.press("enter", "e")  # the episode is over: keys change nothing
+        await press(pilot, "enter", "e")  # the episode is over: keys change nothing
         assert len(p.records) == before
 
 
@@ -110,7 +110,7 @@ async def test_the_arm_is_the_current_greedy_policy(tmp_path, model):
     path = save_trained(tmp_path, trainer)
     ctx = DashboardContext(SCENE, LearnConfig(), 0, loaded=load_table(path, SCENE), table_dir=tmp_path / "t", replay_dir=tmp_path / "r", model=model)
     async with UarmApp(ctx).run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = await play(pilot, INTO_THE_WALL_KEYS)
         assert screen.result_line.endswith("optimum: 5, +12 · the arm: 5, +12")
 
@@ -121,7 +121,7 @@ async def test_a_played_episode_is_saved_as_a_human_replay_that_verifies(tmp_pat
     from uarm_tui.replay.verify import verify_replay
 
     async with make_app(tmp_path, model).run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = await play(pilot, OPTIMAL_KEYS)
         assert screen.saved is not None, screen.note
     header = json.loads(screen.saved.read_text().splitlines()[0])
@@ -157,14 +157,14 @@ async def test_a_persons_replay_shows_no_q_values_not_a_grid_of_zeros(tmp_path, 
     from uarm_tui.ui.widgets.heatmap import Heatmap
 
     async with make_app(tmp_path, model).run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = await play(pilot, OPTIMAL_KEYS)
         assert screen.saved is not None, screen.note
     replay = load_replay(screen.saved)
     app = UarmApp(DashboardContext(replay.scene, replay.learn, 0, replay_dir=screen.saved.parent), replay=replay)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
-        await pilot.press("right")
+        await settle(pilot)
+        await press(pilot, "right")
         await pilot.pause(0.3)
         assert isinstance(app.screen, ReplayScreen)
         data = app.screen.heatmap_data()

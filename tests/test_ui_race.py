@@ -23,7 +23,7 @@ from uarm_tui.ui.widgets.pickmap import PickMapView
 from uarm_tui.ui.widgets.scene_view import SceneView
 from uarm_tui.learn.run_state import RunState
 
-from ui_helpers import run_async, screen_text, wait_for
+from ui_helpers import run_async, screen_text, wait_for, press, settle
 
 ROOT = Path(__file__).resolve().parents[1]
 RANDOM = scene_from_mapping({"layout": {"object": "random"}})  # the report's scene, the object anywhere below reach: 4 layouts
@@ -53,7 +53,7 @@ async def test_the_pick_from_map_is_the_headless_greedy_policy_on_every_layout(t
     async with app.run_test(size=(120, 40)) as pilot:
         screen = app.screen
         await train(pilot, n)
-        await pilot.press("f")
+        await press(pilot, "f")
         await wait_for(pilot, lambda: screen.query_one(PickMapView).picks is not None and screen.query_one(PickMapView).picks.episode == n, what="the map")
         picks = screen.query_one(PickMapView).picks
         text = screen_text(app)
@@ -93,14 +93,14 @@ async def test_switching_the_learner_asks_then_starts_an_empty_table(tmp_path):
     async with app.run_test(size=(120, 40)) as pilot:
         screen = app.screen
         await train(pilot, 20)
-        await pilot.press("n")
-        await pilot.pause()
+        await press(pilot, "n")
+        await settle(pilot)
         from uarm_tui.learn.agents import learner_names
 
-        await pilot.press(*["down"] * learner_names().index("sarsa"), "enter")  # the list starts at the current one, qlearning
-        await pilot.pause()
+        await press(pilot, *["down"] * learner_names().index("sarsa"), "enter")  # the list starts at the current one, qlearning
+        await settle(pilot)
         assert "unsaved learning" in screen_text(app)
-        await pilot.press("d")  # switch anyway
+        await press(pilot, "d")  # switch anyway
         await wait_for(pilot, lambda: screen.session.learner_name == "sarsa", what="the switch")
         await wait_for(pilot, lambda: screen.frame.progress.episodes == 0, what="the empty table's frame")
         assert "sarsa" in screen.query_one("#title").render().plain
@@ -116,10 +116,10 @@ async def test_the_race_trains_each_learner_as_a_headless_run_would(tmp_path):
     app = app_on(tmp_path, model, scene=scene)
     rounds = 80
     async with app.run_test(size=(120, 40)) as pilot:
-        await pilot.pause()
-        await pilot.press("c")
+        await settle(pilot)
+        await press(pilot, "c")
         await wait_for(pilot, lambda: isinstance(app.screen, RacePicker), what="the picker")
-        await pilot.press("enter")  # the default three
+        await press(pilot, "enter")  # the default three
         await wait_for(pilot, lambda: isinstance(app.screen, RaceScreen), what="the race")
         race = app.screen
         race.session.toggle()  # it started running: pause, then a fixed number of rounds
@@ -133,7 +133,7 @@ async def test_the_race_trains_each_learner_as_a_headless_run_would(tmp_path):
         text = screen_text(app)
         assert all(f"• {name}" in text for name in race.names)  # the legend, one colour each
         assert all(f"episode {done + rounds:,}" in race.query_one(f"#lane-view-{i}", LaneView).text for i in range(3))
-        await pilot.press("escape")
+        await press(pilot, "escape")
         await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen), what="back")
     for name, (successes, steps) in got.items():
         run = TrainingRun(PickPlaceEnv(scene, model=model), RunState(LEARN, 0, name))
@@ -146,18 +146,18 @@ async def test_the_race_trains_each_learner_as_a_headless_run_would(tmp_path):
 async def test_the_race_picker_wants_two_to_four_learners(tmp_path):
     app = app_on(tmp_path, SceneModel(SceneConfig()), scene=SceneConfig())
     async with app.run_test(size=(120, 40)) as pilot:
-        await pilot.pause()
-        await pilot.press("c")
+        await settle(pilot)
+        await press(pilot, "c")
         await wait_for(pilot, lambda: isinstance(app.screen, RacePicker), what="the picker")
         from uarm_tui.learn.agents import learner_names
 
         gap = learner_names().index("sarsa") - learner_names().index("qlearning")
-        await pilot.press("space", *["down"] * gap, "space")  # untick qlearning and sarsa: dyna-q alone
-        await pilot.press("enter")
-        await pilot.pause()
+        await press(pilot, "space", *["down"] * gap, "space")  # untick qlearning and sarsa: dyna-q alone
+        await press(pilot, "enter")
+        await settle(pilot)
         assert isinstance(app.screen, RacePicker)
         assert "tick 2 to 4 learners (1 ticked)" in screen_text(app)
-        await pilot.press("escape")
+        await press(pilot, "escape")
         await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen), what="back")
 
 
@@ -216,14 +216,14 @@ async def test_a_replay_of_a_random_scene_starts_at_its_layout_and_steps_to_the_
     verify_replay(replay)  # it re-creates the recorded layout
     app = UarmApp(DashboardContext(RANDOM, LEARN, 0, replay_dir=tmp_path), replay=replay)
     async with app.run_test(size=(120, 40)) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = app.screen
         assert isinstance(screen, ReplayScreen)
         start = screen.query_one(SceneView).frame
         ox, oy = model.layouts[k].object
         assert start.layout["index"] == k and start.snapshot.object[:2] == (ox, oy)
         assert (ox, oy) != (RANDOM.object.x, RANDOM.object.y)
-        await pilot.press("end")
+        await press(pilot, "end")
         await wait_for(pilot, lambda: not screen.animating, what="still")
         assert screen.position == len(replay.steps)
         assert f"layout {k}: object ({ox:+.2f}, {oy:+.2f})" in screen_text(app)
@@ -249,8 +249,8 @@ def test_the_pick_from_map_numbers_layouts_from_0_as_test_layouts_does(model):
 async def test_the_race_picker_says_ticked_and_unticked_in_marks_not_colour(tmp_path, size):
     app = app_on(tmp_path, SceneModel(SceneConfig()), scene=SceneConfig())
     async with app.run_test(size=size) as pilot:
-        await pilot.pause()
-        await pilot.press("c")
+        await settle(pilot)
+        await press(pilot, "c")
         await wait_for(pilot, lambda: isinstance(app.screen, RacePicker), what="the picker")
         from uarm_tui.learn.agents import function_learners, tabular_learners
 
@@ -260,10 +260,10 @@ async def test_the_race_picker_says_ticked_and_unticked_in_marks_not_colour(tmp_
             assert f"{mark} {name}" in text, (name, text)
         assert not any(f"] {name}" in text for name in function_learners())
         assert "▐X▌" not in text and "space: tick [x] / untick [ ]   enter: start   esc: cancel" in text
-        await pilot.press("space")  # untick the first, qlearning
-        await pilot.pause()
+        await press(pilot, "space")  # untick the first, qlearning
+        await settle(pilot)
         assert "[ ] qlearning" in screen_text(app) and app.screen.chosen() == ["sarsa", "dyna-q"]
-        await pilot.press("escape")
+        await press(pilot, "escape")
 
 
 @run_async
@@ -276,7 +276,7 @@ async def test_the_race_builds_its_scene_model_behind_a_first_screen(tmp_path, m
 
     app = app_on(tmp_path, SceneModel(SceneConfig()), scene=SceneConfig())
     async with app.run_test(size=(120, 40)) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         release, real = threading.Event(), env_module.scene_model
 
         def slow_env(*args, **kwargs):
@@ -284,13 +284,13 @@ async def test_the_race_builds_its_scene_model_behind_a_first_screen(tmp_path, m
             return real(*args, **kwargs)
 
         monkeypatch.setattr(env_module, "scene_model", slow_env)
-        await pilot.press("c")
+        await press(pilot, "c")
         await wait_for(pilot, lambda: isinstance(app.screen, RacePicker), what="the picker")
-        await pilot.press("enter")
+        await press(pilot, "enter")
         await wait_for(pilot, lambda: isinstance(app.screen, PreparingScreen), what="the first screen")
         assert "preparing scene default" in screen_text(app)
         monkeypatch.setattr(env_module, "scene_model", real)
         release.set()
         await wait_for(pilot, lambda: isinstance(app.screen, RaceScreen), what="the race")
-        await pilot.press("escape")
+        await press(pilot, "escape")
         await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen), what="back")

@@ -22,7 +22,7 @@ from uarm_tui.ui.screens.training import TrainingScreen
 from uarm_tui.ui.widgets.heatmap import Heatmap, layout
 from uarm_tui.learn.run_state import RunState
 
-from ui_helpers import run_async, screen_text, wait_for
+from ui_helpers import run_async, screen_text, wait_for, press, settle
 
 ROOT = Path(__file__).resolve().parents[1]
 FINE = load_scene(ROOT / "scenes" / "fine.toml")
@@ -53,7 +53,7 @@ def training(app: UarmApp) -> TrainingScreen:
 async def train_episodes(pilot, screen: TrainingScreen, n: int) -> None:
     """``n`` episodes, then wait until the worker rests (the table is then safe to read)."""
     for _ in range(n):
-        await pilot.press("e")
+        await press(pilot, "e")
     await wait_for(pilot, lambda: screen.history.count >= n and not screen.session.busy, what=f"{n} episodes")
 
 
@@ -64,7 +64,7 @@ async def train_episodes(pilot, screen: TrainingScreen, n: int) -> None:
 async def test_fine_scene_heatmap_is_a_compass_of_the_eight_actions(tmp_path, fine_model):
     app = make_app(tmp_path, FINE, fine_model)
     async with app.run_test(size=(120, 40)) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
         await train_episodes(pilot, screen, 3)
         data = screen.heatmap_data()
@@ -92,14 +92,14 @@ async def test_fine_scene_heatmap_is_a_compass_of_the_eight_actions(tmp_path, fi
         assert minus_x[1] < plus_y[1] < plus_x[1] and minus_x[1] < minus_y[1] < plus_x[1]
         # the cursor walks the compass and names the move under it
         heat.set_cursor(lat.relative_action(0, -1))
-        await pilot.press("right")
+        await press(pilot, "right")
         assert heat.cursor == lat.relative_action(0, 1)
-        await pilot.press("up")
+        await press(pilot, "up")
         assert heat.cursor == lat.relative_action(1, 1)
-        await pilot.press("down")
+        await press(pilot, "down")
         assert heat.cursor == lat.relative_action(1, -1)  # across the centre, to -y
         heat.set_cursor(lat.relative_action(2, 1))
-        await pilot.pause()
+        await settle(pilot)
         assert f"cursor: move up (blocked here)  Q = " in screen_text(app)
 
 
@@ -164,8 +164,8 @@ PLAY_MOVES = ((2, -1), (2, -1), (0, -1), (1, 1), (0, 1), (1, -1), (2, 1), (2, 1)
 async def test_play_mode_steps_with_the_relative_keys(tmp_path, fine_model):
     app = make_app(tmp_path, FINE, fine_model)
     async with app.run_test(size=(120, 40)) as pilot:
-        await pilot.pause()
-        await pilot.press("p")
+        await settle(pilot)
+        await press(pilot, "p")
         await wait_for(pilot, lambda: isinstance(app.screen, PlayScreen), what="the play screen")
         screen = app.screen
         assert isinstance(screen, RelativePlayScreen)
@@ -174,8 +174,8 @@ async def test_play_mode_steps_with_the_relative_keys(tmp_path, fine_model):
             assert word in text, word
         blocked = screen.play.blocked_moves()
         assert "up" in blocked and "blocked  " + ", ".join(blocked) in text  # the start is on the top plane
-        await pilot.press(*PLAY_KEYS)
-        await pilot.pause()
+        await press(pilot, *PLAY_KEYS)
+        await settle(pilot)
         lat = screen.play.lattice
         want = [lat.relative_action(axis, sign) for axis, sign in PLAY_MOVES] + [lat.engage, lat.disengage]
         assert [r.action for r in screen.play.records] == want
@@ -198,7 +198,7 @@ async def test_play_mode_steps_with_the_relative_keys(tmp_path, fine_model):
 async def test_an_egocentric_scene_trains_and_steps_in_the_dashboard(tmp_path, ego_model):
     app = make_app(tmp_path, EGO, ego_model)
     async with app.run_test(size=(80, 24)) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
         await train_episodes(pilot, screen, 5)
         env, table = screen.session.env, screen.session.run_.values
@@ -210,7 +210,7 @@ async def test_an_egocentric_scene_trains_and_steps_in_the_dashboard(tmp_path, e
         # step three actions (too few to end an episode from the start): the heatmap
         # follows the env's state, read through observe
         for k in range(1, 4):
-            await pilot.press("a")
+            await press(pilot, "a")
             await wait_for(pilot, lambda: not screen.session.busy and f"after step {k}" in screen.heatmap_data().title, what=f"step {k}")
         assert screen.frame.in_episode
         code = env.encode(env.state)
@@ -218,8 +218,8 @@ async def test_an_egocentric_scene_trains_and_steps_in_the_dashboard(tmp_path, e
         data = screen.heatmap_data()
         assert data.blocked == tuple(a for a in range(6) if env.lattice.blocked(env.state.gripper, a))
         assert data.note.startswith(describe_state(env.codec, env.state))
-        await pilot.press("v")
-        await pilot.pause()
+        await press(pilot, "v")
+        await settle(pilot)
         pos = screen.heatmap_data()
         assert pos.view == POSITIONS and pos.current == env.state.gripper
         here = pos.cell(pos.current)

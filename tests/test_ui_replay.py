@@ -20,7 +20,7 @@ from uarm_tui.ui.screens.replay import ReplayScreen
 from uarm_tui.ui.widgets.heatmap import Heatmap
 from uarm_tui.ui.widgets.scene_view import SceneView
 
-from ui_helpers import run_async, screen_text, wait_for
+from ui_helpers import run_async, screen_text, wait_for, press, settle
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "replays" / "default-test.jsonl"
@@ -36,11 +36,11 @@ async def test_step_through_the_shipped_replay_to_its_last_step():
     replay = load_replay(SHIPPED)
     steps = replay.steps
     async with replay_app(replay).run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = pilot.app.screen
         assert isinstance(screen, ReplayScreen) and screen.position == 0
         assert f"start of {len(steps)}" in screen_text(pilot.app)
-        await pilot.press("right")
+        await press(pilot, "right")
         assert screen.position == 1
         scene = screen.query_one(SceneView)
         assert scene.frame.trail and scene.frame.trail[0] == steps[0].path[0]  # the move is drawn along its path
@@ -51,7 +51,7 @@ async def test_step_through_the_shipped_replay_to_its_last_step():
             steps[0].q_values[c.key] for c in heat.data.cells()
         ]
         for _ in range(len(steps) - 1):
-            await pilot.press("right")
+            await press(pilot, "right")
         await wait_for(pilot, lambda: not screen.animating, what="the last animation")
         last = steps[-1]
         assert screen.position == len(steps)
@@ -60,11 +60,11 @@ async def test_step_through_the_shipped_replay_to_its_last_step():
         assert f"reward    {last.reward:+g}" in text and f"rule      {last.rule} {last.rule_name}" in text
         assert f"{replay.outcome['return']:+g} so far" in text
         assert "IN THE BIN" in text  # the shipped replay is a success
-        await pilot.press("right")  # past the end: stays at the end
+        await press(pilot, "right")  # past the end: stays at the end
         assert screen.position == len(steps)
-        await pilot.press("home")
+        await press(pilot, "home")
         assert screen.position == 0 and "start of" in screen_text(pilot.app)
-        await pilot.press("end")
+        await press(pilot, "end")
         assert screen.position == len(steps) and not screen.animating
 
 
@@ -72,12 +72,12 @@ async def test_step_through_the_shipped_replay_to_its_last_step():
 async def test_play_runs_to_the_end_and_stops():
     replay = load_replay(SHIPPED)
     async with replay_app(replay).run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = pilot.app.screen
-        await pilot.press("plus", "plus", "plus", "plus")  # the fastest pace
+        await press(pilot, "plus", "plus", "plus", "plus")  # the fastest pace
         assert screen.pace == min(PACES)
         assert screen.position == 0
-        await pilot.press("space")
+        await press(pilot, "space")
         assert screen.playing or screen.position == len(replay.steps)  # at this pace it may be done already
         await wait_for(pilot, lambda: not screen.playing, timeout=10, what="play to finish")
         assert screen.position == len(replay.steps)
@@ -91,16 +91,16 @@ async def test_open_a_replay_from_the_training_screen(tmp_path):
     (directory / "broken.jsonl").write_text("{not json\n")  # invalid files are left out, not fatal
     app = UarmApp(DashboardContext(SceneConfig(), LearnConfig(), 0, table_dir=tmp_path / "t", replay_dir=directory))
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         training = app.screen
-        await pilot.press("o")
+        await press(pilot, "o")
         await wait_for(pilot, lambda: isinstance(app.screen, FilePicker), what="the picker")
         assert [p.name for p, _ in app.screen.entries] == [SHIPPED.name]
-        await pilot.press("enter")
+        await press(pilot, "enter")
         await wait_for(pilot, lambda: isinstance(app.screen, ReplayScreen), what="the replay")
-        await pilot.press("end")
+        await press(pilot, "end")
         assert app.screen.position == len(load_replay(SHIPPED).steps)
-        await pilot.press("escape")
+        await press(pilot, "escape")
         assert app.screen is training
 
 

@@ -19,7 +19,7 @@ from uarm_tui.sim.model import SceneModel
 from uarm_tui.ui.app import UarmApp
 from uarm_tui.ui.models.context import DashboardContext
 
-from ui_helpers import wait_for
+from ui_helpers import wait_for, press
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = ROOT / "replays" / "default-test.jsonl"
@@ -53,7 +53,7 @@ def test_training_screen_compact_q_table_page(snap_compare, tmp_path):
 
     async def run_before(pilot) -> None:
         await train_some(pilot)
-        await pilot.press("tab")
+        await press(pilot, "tab")
 
     assert snap_compare(trained_app(tmp_path), terminal_size=(80, 24), run_before=run_before)
 
@@ -61,7 +61,7 @@ def test_training_screen_compact_q_table_page(snap_compare, tmp_path):
 def test_heatmap_best_value_per_position(snap_compare, tmp_path):
     async def run_before(pilot) -> None:
         await train_some(pilot)
-        await pilot.press("v", "z", "z", "z")  # the position view, zoomed
+        await press(pilot, "v", "z", "z", "z")  # the position view, zoomed
 
     assert snap_compare(trained_app(tmp_path), terminal_size=(120, 40), run_before=run_before)
 
@@ -71,7 +71,7 @@ def replay_at_step(size: tuple[int, int]):
     app = UarmApp(DashboardContext(replay.scene, replay.learn, 0, replay_dir=SHIPPED.parent), replay=replay)
 
     async def run_before(pilot) -> None:
-        await pilot.press("end", "left", "left")  # step n-2: no animation in flight
+        await press(pilot, "end", "left", "left")  # step n-2: no animation in flight
         await wait_for(pilot, lambda: not pilot.app.screen.animating, what="still")
 
     return dict(app=app, terminal_size=size, run_before=run_before)
@@ -101,7 +101,7 @@ def test_pick_from_map(snap_compare, tmp_path):
         for _ in range(600):
             screen.session.step_episode()
         await wait_for(pilot, lambda: screen.frame.progress.episodes == 600 and not screen.session.busy, what="the episodes")
-        await pilot.press("f")
+        await press(pilot, "f")
 
     assert snap_compare(random_app(tmp_path), terminal_size=(120, 40), run_before=run_before)
 

@@ -18,7 +18,7 @@ from uarm_tui.ui.models.scene_names import scene_labels
 from uarm_tui.ui.screens.dialogs import LearnerPicker
 from uarm_tui.ui.screens.training import TrainingScreen
 
-from ui_helpers import run_async, screen_text, wait_for
+from ui_helpers import run_async, screen_text, wait_for, press, settle
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENE = SceneConfig()
@@ -59,20 +59,20 @@ async def test_the_learner_picker_offers_every_learner_and_switches_the_view_as_
     async with app.run_test(size=(120, 40)) as pilot:
         await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen), what="the training screen")
         first = app.screen
-        await pilot.press("n")
+        await press(pilot, "n")
         await wait_for(pilot, lambda: isinstance(app.screen, LearnerPicker), what="the picker")
         assert app.screen.agents == learner_names()
         text = screen_text(app)
         assert all(name in text for name in learner_names()) and "dqn  (reads the features view)" in text, text
-        await pilot.press(*["down"] * learner_names().index("linear-q"), "enter")
+        await press(pilot, *["down"] * learner_names().index("linear-q"), "enter")
         await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen) and app.screen is not first, what="the features dashboard")
         second = app.screen
         assert second.ctx.scene == FEATURES and second.session.learner_name == "linear-q"
         assert "scene default (features)" in screen_text(app).splitlines()[0] and "linear-q" in screen_text(app).splitlines()[0]
-        await pilot.press("n")
+        await press(pilot, "n")
         await wait_for(pilot, lambda: isinstance(app.screen, LearnerPicker), what="the picker")
         assert "qlearning  (reads the absolute view)" in screen_text(app)
-        await pilot.press(*["up"] * learner_names().index("linear-q"), "enter")  # from linear-q up to qlearning
+        await press(pilot, *["up"] * learner_names().index("linear-q"), "enter")  # from linear-q up to qlearning
         await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen) and app.screen is not second, what="back to the tables")
         assert app.screen.ctx.scene == SCENE and app.screen.session.learner_name == "qlearning"
         assert "scene default ·" in screen_text(app).splitlines()[0]
@@ -83,7 +83,7 @@ async def test_a_view_set_in_the_file_offers_only_its_learners(tmp_path):
     app = app_on(tmp_path, SCENE, view_chosen=True)
     async with app.run_test(size=(120, 40)) as pilot:
         await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen), what="the training screen")
-        await pilot.press("n")
+        await press(pilot, "n")
         await wait_for(pilot, lambda: isinstance(app.screen, LearnerPicker), what="the picker")
         assert app.screen.agents == tabular_learners() and not any(name in screen_text(app) for name in function_learners())
 
@@ -104,15 +104,15 @@ async def test_a_space_pressed_while_the_scene_is_prepared_starts_training(tmp_p
     async with app.run_test(size=(80, 24)) as pilot:
         await pilot.pause(0.2)
         assert isinstance(app.screen, PreparingScreen)
-        await pilot.press("space")
-        await pilot.pause()
+        await press(pilot, "space")
+        await settle(pilot)
         assert "starts as soon as it is ready" in screen_text(app)
         release.set()
         await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen), what="the training screen")
         screen = app.screen
         await wait_for(pilot, lambda: screen.session.progress.episodes > 0, what="an episode")
         assert screen.session.running
-        await pilot.press("space")
+        await press(pilot, "space")
 
 
 def test_uarm_tui_agent_dqn_does_not_import_torch_before_its_first_screen(tmp_path):

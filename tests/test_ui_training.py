@@ -24,7 +24,7 @@ from uarm_tui.ui.widgets.metrics import MetricsPanel
 from uarm_tui.ui.widgets.scene_view import SceneView
 from uarm_tui.learn.run_state import RunState
 
-from ui_helpers import run_async, screen_text, wait_for, save_trained
+from ui_helpers import run_async, screen_text, wait_for, save_trained, press, settle, worker_waits
 
 SCENE = SceneConfig()
 SIZE = (120, 40)
@@ -49,11 +49,11 @@ def training(app: UarmApp) -> TrainingScreen:
 async def test_training_moves_the_episode_count_and_the_charts(tmp_path, model):
     app = make_app(tmp_path, model, LearnConfig(min_episodes=400, max_episodes=400))
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
         reward = screen.query_one("#reward-chart", EpisodeChart)
         assert "(no episodes yet)" in reward.text and "episode   0 /" in screen.query_one(MetricsPanel).text
-        await pilot.press("space")
+        await press(pilot, "space")
         await wait_for(pilot, lambda: not screen.session.running and screen.history.count == 400, what="400 episodes")
         assert screen.session.progress.episodes == 400
         assert len(reward.values) == 400 and reward.episodes[-1] == 400
@@ -76,18 +76,16 @@ async def test_training_moves_the_episode_count_and_the_charts(tmp_path, model):
 async def test_pause_then_step_one_action(tmp_path, model):
     app = make_app(tmp_path, model, LearnConfig(min_episodes=10**6, max_episodes=10**6))
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
-        await pilot.press("space")
+        await press(pilot, "space")
         await wait_for(pilot, lambda: screen.history.count > 0, what="some episodes")
-        await pilot.press("space")
-        await wait_for(pilot, lambda: not screen.session.running, what="pause")
-        await pilot.pause(0.2)
+        await press(pilot, "space")
+        await wait_for(pilot, lambda: not screen.session.running, what="pause")  # and the batch under way ended
         episodes, generation = screen.session.progress.episodes, screen.session.generation
-        await pilot.press("a")
+        await press(pilot, "a")
         await wait_for(pilot, lambda: screen.session.generation == generation + 1, what="one action")
-        await pilot.pause(0.2)
-        assert screen.session.generation == generation + 1  # exactly one, then it waits
+        assert worker_waits(screen.session) and screen.session.generation == generation + 1  # exactly one, then it waits
         assert screen.session.progress.episodes in (episodes, episodes + 1)  # +1 only if that action ended it
         assert screen.frame is not None and screen.frame.in_episode
         assert f"episode {episodes + 1:,}, step 1:" in screen.query_one(SceneView).text
@@ -110,7 +108,7 @@ async def test_heatmap_reflects_a_known_table(tmp_path, model):
     loaded = LoadedTable(manifest={"progress": {"episodes": 3, "successes": 0, "steps": 9, "first_success": None, "first_optimal": None}, "stop_reason": None, "agent": "qlearning", "seed": 0}, path=tmp_path / "hand.npz", scene=SCENE, learn=LearnConfig(), values=table)
     app = make_app(tmp_path, model, loaded=loaded)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
         heat = screen.query_one(Heatmap)
         assert heat.data.view == ACTIONS and heat.data.best == target
@@ -118,10 +116,10 @@ async def test_heatmap_reflects_a_known_table(tmp_path, model):
         text = heat.text
         assert "*3.50" in text.replace(" ", "") and "-9.75" in text and "-2.25" in text
         assert heat.cursor == target and "Q = 3.5" in screen.query_one("#cursor").render().plain
-        await pilot.press("right")  # the cursor moves to the next target along x
+        await press(pilot, "right")  # the cursor moves to the next target along x
         assert heat.cursor == lat.move_action(2, 1, 1)
         assert str(screen.query_one("#cursor").render()) == "cursor: move (-0.28, -0.10, 0.02)  Q = 0"
-        await pilot.press("v")
+        await press(pilot, "v")
         assert heat.data.view == POSITIONS and heat.data.best == elsewhere
         assert heat.data.cell(elsewhere).value == 8.125 and heat.data.cell(env.codec.decode(env.start_obs).gripper).value == 3.5
         assert heat.data.cell(lat.cell(0, 0, 0)).value is None
@@ -132,22 +130,22 @@ async def test_heatmap_reflects_a_known_table(tmp_path, model):
 async def test_save_writes_a_new_table_and_load_brings_it_back(tmp_path, model):
     app = make_app(tmp_path, model, LearnConfig(min_episodes=50, max_episodes=50))
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
-        await pilot.press("space")
+        await press(pilot, "space")
         await wait_for(pilot, lambda: not screen.session.running and screen.history.count == 50, what="50 episodes")
         trained = screen.session.run_.values.copy()
-        await pilot.press("s")
+        await press(pilot, "s")
         saved = tmp_path / "tables" / "dashboard-seed0-ep00050.npz"
         await wait_for(pilot, lambda: saved.exists() and not screen.session.unsaved, what="the save")
         assert load_table(saved, SCENE).values == trained
-        await pilot.press("s")  # a second save never overwrites the first
+        await press(pilot, "s")  # a second save never overwrites the first
         await wait_for(pilot, lambda: (tmp_path / "tables" / "dashboard-seed0-ep00050-2.npz").exists(), what="second save")
-        await pilot.press("r")  # saved: no question asked
+        await press(pilot, "r")  # saved: no question asked
         await wait_for(pilot, lambda: len(screen.session.run_.values) == 0, what="reset")
-        await pilot.press("l")
+        await press(pilot, "l")
         await wait_for(pilot, lambda: isinstance(app.screen, FilePicker), what="the picker")
-        await pilot.press("enter")
+        await press(pilot, "enter")
         await wait_for(pilot, lambda: screen.session.progress.episodes == 50, what="the load")
         assert screen.session.run_.values == trained and not screen.session.unsaved
 
@@ -156,18 +154,18 @@ async def test_save_writes_a_new_table_and_load_brings_it_back(tmp_path, model):
 async def test_quit_asks_when_learning_is_unsaved(tmp_path, model):
     app = make_app(tmp_path, model)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
-        await pilot.press("e")
+        await press(pilot, "e")
         await wait_for(pilot, lambda: screen.history.count == 1, what="one episode")
-        await pilot.press("ctrl+q")  # Textual's own quit key asks too
+        await press(pilot, "ctrl+q")  # Textual's own quit key asks too
         await wait_for(pilot, lambda: isinstance(app.screen, ConfirmDiscard), what="the question")
         assert "unsaved learning" in screen_text(app)
-        await pilot.press("escape")  # cancel: still here, still training-ready
+        await press(pilot, "escape")  # cancel: still here, still training-ready
         await wait_for(pilot, lambda: app.screen is screen, what="back")
-        await pilot.press("q")
+        await press(pilot, "q")
         await wait_for(pilot, lambda: isinstance(app.screen, ConfirmDiscard), what="the question again")
-        await pilot.press("s")  # save first, then quit
+        await press(pilot, "s")  # save first, then quit
         await wait_for(pilot, lambda: app.return_code is not None or not app.is_running, what="exit")
     saved = list((tmp_path / "tables").glob("*.npz"))
     assert [p.name for p in saved] == ["dashboard-seed0-ep00001.npz"]
@@ -177,8 +175,8 @@ async def test_quit_asks_when_learning_is_unsaved(tmp_path, model):
 async def test_quit_without_unsaved_learning_just_quits(tmp_path, model):
     app = make_app(tmp_path, model)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
-        await pilot.press("q")
+        await settle(pilot)
+        await press(pilot, "q")
         await wait_for(pilot, lambda: not app.is_running, what="exit")
 
 
@@ -186,22 +184,22 @@ async def test_quit_without_unsaved_learning_just_quits(tmp_path, model):
 async def test_compact_layout_at_80x24_still_draws_everything(tmp_path, model):
     app = make_app(tmp_path, model, LearnConfig(min_episodes=30, max_episodes=30))
     async with app.run_test(size=(80, 24)) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
         assert screen.has_class("-compact")
-        await pilot.press("space")
+        await press(pilot, "space")
         await wait_for(pilot, lambda: screen.history.count == 30, what="30 episodes")
         text = screen_text(app)  # one page of panels at a time, tab shows the next
         for words in ("top view", "side view", "episode", "space run", "tab ▸ Q-table"):
             assert words in text, words
-        await pilot.press("tab")
+        await press(pilot, "tab")
         assert "Q of each action" in screen_text(app) and "tab ▸ charts" in screen_text(app)
-        await pilot.press("tab")
+        await press(pilot, "tab")
         assert "reward per episode" in screen_text(app)
-        await pilot.press("tab")
-        await pilot.press("z", "z", "z")  # zoom the Q-table panel
+        await press(pilot, "tab")
+        await press(pilot, "z", "z", "z")  # zoom the Q-table panel
         assert screen.maximized is not None and screen.maximized.id == "heat-panel"
-        await pilot.press("z", "z")
+        await press(pilot, "z", "z")
         assert screen.maximized is None
 
 
@@ -209,7 +207,7 @@ async def test_compact_layout_at_80x24_still_draws_everything(tmp_path, model):
 async def test_palette_lists_the_screen_keys(tmp_path, model):
     app = make_app(tmp_path, model)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         titles = [c.title for c in app.get_system_commands(app.screen)]
         for want in ("Start or pause training", "Run one action of the current episode", "Save the table to saved_tables/ under a new name"):
             assert want in titles
@@ -228,20 +226,19 @@ async def test_palette_lists_the_screen_keys(tmp_path, model):
 async def test_animated_mode_draws_each_move_along_its_path(tmp_path, model):
     app = make_app(tmp_path, model, LearnConfig(min_episodes=10**6, max_episodes=10**6))
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
         scene = screen.query_one(SceneView)
         shown = []
         original = scene.show
         scene.show = lambda frame: (shown.append(frame), original(frame))
-        await pilot.press("m")
+        await press(pilot, "m")
         assert "animated" in screen.query_one(MetricsPanel).text
         moves_before = len(shown)
         for _ in range(3):  # three actions, at least one of them a move (an engage has no path)
             generation = screen.session.generation
-            await pilot.press("a")
-            await wait_for(pilot, lambda: screen.session.generation == generation + 1, what="an animated action")
-        await pilot.pause(0.6)
+            await press(pilot, "a")
+            await wait_for(pilot, lambda: screen.session.generation == generation + 1, what="an animated action")  # and its move drawn
         trails = [f.trail for f in shown[moves_before:] if f.trail]
         assert trails, "no move was drawn"
         growing = [t for t in trails if any(len(t) < len(u) and u[: len(t)] == t for u in trails)]
@@ -261,15 +258,15 @@ def metrics_row(screen: TrainingScreen, label: str) -> str:
 async def test_the_table_line_names_a_new_table_without_calling_it_empty(tmp_path, model):
     app = make_app(tmp_path, model)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
-        await pilot.press("e", "e", "e")
+        await press(pilot, "e", "e", "e")
         await wait_for(pilot, lambda: screen.history.count == 3 and not screen.session.busy, what="3 episodes")
         line = metrics_row(screen, "table")
         states = len(screen.session.run_.values)
         assert states > 0 and "empty" not in line
         assert line.split() == ["table", "new", f"{states:,}", "states", "unsaved"]
-        await pilot.press("s")
+        await press(pilot, "s")
         await wait_for(pilot, lambda: not screen.session.unsaved, what="the save")
         line = metrics_row(screen, "table")
         assert line.split() == ["table", "dashboard-seed0-ep00003.npz", f"{states:,}", "states", "saved"]
@@ -279,13 +276,13 @@ async def test_the_table_line_names_a_new_table_without_calling_it_empty(tmp_pat
 async def test_a_table_saved_by_save_first_is_in_the_list_that_opens_next(tmp_path, model):
     app = make_app(tmp_path, model)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
-        await pilot.press("e")
+        await press(pilot, "e")
         await wait_for(pilot, lambda: screen.history.count == 1 and not screen.session.busy, what="one episode")
-        await pilot.press("l")
+        await press(pilot, "l")
         await wait_for(pilot, lambda: isinstance(app.screen, ConfirmDiscard), what="the question")
-        await pilot.press("s")  # save first, then the list
+        await press(pilot, "s")  # save first, then the list
         await wait_for(pilot, lambda: isinstance(app.screen, FilePicker), what="the list")
         assert [p.name for p, _ in app.screen.entries] == ["dashboard-seed0-ep00001.npz"]
         assert "dashboard-seed0-ep00001.npz" in screen_text(app)
@@ -314,23 +311,23 @@ async def test_a_loaded_table_shows_its_history_in_the_charts(tmp_path, model):
     path, results = _trained_table_with_csv(tmp_path, model, 120)
     app = make_app(tmp_path, model, LearnConfig(min_episodes=10**6, max_episodes=10**6), loaded=load_table(path, SCENE))
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
         reward = screen.query_one("#reward-chart", EpisodeChart)
         await wait_for(pilot, lambda: len(reward.values) == 120, what="the history at start")
         assert list(reward.values) == [r.reward for r in results] and list(reward.episodes) == list(range(1, 121))
         assert list(screen.query_one("#actions-chart", EpisodeChart).values) == [r.actions for r in results]
         assert screen.history.successes == sum(r.success for r in results)
-        await pilot.press("e")  # training goes on after the history
+        await press(pilot, "e")  # training goes on after the history
         await wait_for(pilot, lambda: screen.history.count == 121, what="one more episode")
         assert reward.episodes[-1] == 121
-        await pilot.press("r")  # the episode since the load is unsaved: it asks
+        await press(pilot, "r")  # the episode since the load is unsaved: it asks
         await wait_for(pilot, lambda: isinstance(app.screen, ConfirmDiscard), what="the question")
-        await pilot.press("d")
+        await press(pilot, "d")
         await wait_for(pilot, lambda: screen.history.count == 0 and screen.frame.table_rows == 0, what="reset")
-        await pilot.press("l")  # loading it from the list brings the history back too
+        await press(pilot, "l")  # loading it from the list brings the history back too
         await wait_for(pilot, lambda: isinstance(app.screen, FilePicker), what="the list")
-        await pilot.press("enter")
+        await press(pilot, "enter")
         await wait_for(pilot, lambda: screen.history.count == 120, what="the loaded history")
         await wait_for(pilot, lambda: len(reward.values) == 120, what="the charts")
         assert list(reward.values) == [r.reward for r in results]
@@ -343,7 +340,7 @@ async def test_a_damaged_history_is_skipped_and_the_table_still_loads(tmp_path, 
     csv.write_text(csv.read_text().replace("\n7,", "\nseven,", 1))
     app = make_app(tmp_path, model, loaded=load_table(path, SCENE))
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
         await wait_for(pilot, lambda: any("history not shown" in n.message for n in app._notifications), what="the note")
         assert screen.history.count == 0 and screen.session.progress.episodes == 30
@@ -353,7 +350,7 @@ async def test_a_damaged_history_is_skipped_and_the_table_still_loads(tmp_path, 
 
 
 async def one_episode(pilot, screen: TrainingScreen) -> None:
-    await pilot.press("e")
+    await press(pilot, "e")
     await wait_for(pilot, lambda: screen.history.count == 1 and not screen.session.busy, what="one episode")
 
 ROOT_SCENES = Path(__file__).resolve().parents[1] / "scenes"
@@ -376,7 +373,7 @@ def wide_app(tmp_path: Path, wide_model: SceneModel, **kw) -> UarmApp:
 async def test_before_the_first_episode_the_scene_and_the_heatmap_show_the_same_layout(tmp_path, wide_model, size):
     app = wide_app(tmp_path, wide_model)
     async with app.run_test(size=size) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
         await wait_for(pilot, lambda: screen.frame.picks is not None, what="the worker's first frame")
         first = screen.session.env.layouts[0]
@@ -430,7 +427,7 @@ async def test_the_distance_to_qstar_is_charted_once_qstar_is_ready_even_when_pa
     monkeypatch.setattr(qstar_watch.QStarWatch, "of", classmethod(lambda cls, *a: watch))
     app = UarmApp(DashboardContext(SCENE, LearnConfig(min_episodes=10**6, max_episodes=10**6), 0, table_dir=tmp_path / "t", replay_dir=tmp_path / "r", model=model, measure_qstar=True))
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
         for _ in range(23):
             screen.session.step_episode()
@@ -493,7 +490,7 @@ async def test_the_header_names_the_scene_file_not_its_hash(tmp_path, wide_model
     monkeypatch.chdir(Path(__file__).resolve().parents[1])  # scenes/ is where names are found
     app = wide_app(tmp_path, wide_model)
     async with app.run_test(size=size) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         title = screen_text(app).splitlines()[0]
         assert "scene wide" in title and wide_model.scene.digest() not in screen_text(app)
 
@@ -504,12 +501,12 @@ async def test_the_load_dialog_names_each_tables_scene_and_opens_another_scenes_
     other_table, other_scene = _table_of_other_scene(tmp_path)
     app = make_app(tmp_path, model)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
         await one_episode(pilot, screen)
-        await pilot.press("s")
+        await press(pilot, "s")
         await wait_for(pilot, lambda: not screen.session.unsaved, what="the save")
-        await pilot.press("l")
+        await press(pilot, "l")
         await wait_for(pilot, lambda: isinstance(app.screen, FilePicker), what="the list")
         text = screen_text(app)
         names = [p.name for p, _ in app.screen.entries]
@@ -518,13 +515,13 @@ async def test_the_load_dialog_names_each_tables_scene_and_opens_another_scenes_
         assert about["dashboard-seed0-ep00001.npz"].startswith("scene default · 1 episode, seed 0")
         assert about[other_table.name].startswith("scene other · 5 episodes") and "opens with scene other" in about[other_table.name]
         assert "scene other" in text and other_scene.digest() not in text and SCENE.digest() not in text
-        await pilot.press("down", "enter")  # the other scene's table: it asks
+        await press(pilot, "down", "enter")  # the other scene's table: it asks
         from uarm_tui.ui.screens.dialogs import Choice
 
         await wait_for(pilot, lambda: isinstance(app.screen, Choice), what="the offer")
         text = screen_text(app)
         assert "made for scene other" in text and "Open with scene other (o)" in text and "Cancel (esc)" in text
-        await pilot.press("o")
+        await press(pilot, "o")
         await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen) and app.screen is not screen, what="the other scene's dashboard")
         other = training(app)
         await wait_for(pilot, lambda: other.frame.progress.episodes == 5, what="its table")
@@ -537,13 +534,13 @@ async def test_the_load_dialog_names_each_tables_scene_and_opens_another_scenes_
 async def test_the_palette_has_one_quit_and_the_footer_lists_the_pace_keys(tmp_path, model):
     app = make_app(tmp_path, model)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         titles = [c.title for c in app.get_system_commands(app.screen)]
         assert len([t for t in titles if t.lower().startswith("quit")]) == 1, titles
         assert "Keys" not in titles and "Every key of this screen, with what it does" in titles
         for size in ((120, 40), (80, 24)):
             await pilot.resize_terminal(*size)
-            await pilot.pause(0.2)
+            await settle(pilot)
             keys = "\n".join(screen_text(app).splitlines()[-3:])
             assert "-/+ pace" in keys and "? keys" in keys and "q quit" in keys, (size, keys)
 
@@ -555,9 +552,9 @@ async def test_question_mark_lists_every_key_of_the_screen(tmp_path, model, size
 
     app = make_app(tmp_path, model)
     async with app.run_test(size=size) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
-        await pilot.press("question_mark")
+        await press(pilot, "question_mark")
         await wait_for(pilot, lambda: isinstance(app.screen, HelpScreen), what="the help")
         help_ = app.screen
         listed = dict(help_.keys)
@@ -573,11 +570,11 @@ async def test_question_mark_lists_every_key_of_the_screen(tmp_path, model, size
         if size == (80, 24):  # the list is longer than the box: the hint says so, then follows the scrolling
             assert scroller.max_scroll_y > 0 and "↓ more keys below (arrows scroll)" in text, text
             scroller.scroll_end(animate=False)
-            await pilot.pause(0.2)
+            await settle(pilot)
             assert "↑ more keys above" in screen_text(app)
         else:
             assert scroller.max_scroll_y == 0 and "more keys" not in text
-        await pilot.press("escape")
+        await press(pilot, "escape")
         await wait_for(pilot, lambda: app.screen is screen, what="back")
 
 
@@ -586,12 +583,11 @@ async def test_question_mark_lists_every_key_of_the_screen(tmp_path, model, size
 async def test_the_quit_dialog_fits_a_small_terminal(tmp_path, model, size):
     app = make_app(tmp_path, model)
     async with app.run_test(size=size) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
         await one_episode(pilot, screen)
-        await pilot.press("q")
+        await press(pilot, "q")
         await wait_for(pilot, lambda: isinstance(app.screen, ConfirmDiscard), what="the question")
-        await pilot.pause(0.2)
         text = screen_text(app)
         for button in ("Save first (s)", "Quit without saving (d)", "Cancel (esc)"):
             assert button in text, (button, text)
@@ -602,11 +598,11 @@ async def test_the_quit_dialog_fits_a_small_terminal(tmp_path, model, size):
 async def test_a_terminal_below_80x24_says_the_size_needed(tmp_path, model, size):
     app = make_app(tmp_path, model)
     async with app.run_test(size=size) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         w, h = size
         assert f"the dashboard needs 80x24 (this is {w}x{h}): panels hidden" in screen_text(app)
         await pilot.resize_terminal(80, 24)
-        await pilot.pause(0.2)
+        await settle(pilot)
         assert "dashboard needs" not in screen_text(app)  # large enough now: the note goes
 
 
@@ -620,13 +616,12 @@ def _rows_without_notices(lines: list[str]) -> list[str]:
 async def test_notifications_hide_neither_the_title_nor_the_keys_nor_the_panels_borders(tmp_path, model, size):
     app = make_app(tmp_path, model)
     async with app.run_test(size=size, notifications=True) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         screen = training(app)
         await one_episode(pilot, screen)
         before = screen_text(app).splitlines()
-        await pilot.press("s")
-        await wait_for(pilot, lambda: not screen.session.unsaved, what="the save")
-        await pilot.pause(0.5)
+        await press(pilot, "s")
+        await wait_for(pilot, lambda: not screen.session.unsaved, what="the save")  # and its notice shown
         after = screen_text(app).splitlines()
         assert after[0] == before[0] and "uarm-tui · training" in after[0]  # the title, whole
         notice = [line for line in after if line.startswith("▌")]
@@ -645,10 +640,9 @@ async def test_notifications_hide_neither_the_title_nor_the_keys_nor_the_panels_
 async def test_a_long_notice_at_80x24_shows_every_line_of_its_advice(tmp_path, model):
     app = make_app(tmp_path, model, LearnConfig(actors=2))
     async with app.run_test(size=(80, 24), notifications=True) as pilot:
-        await pilot.pause()
+        await settle(pilot)
         before = screen_text(app).splitlines()
-        await pilot.press("m")
-        await pilot.pause(0.5)
+        await press(pilot, "m")  # and its notice shown
         after = screen_text(app).splitlines()
         notice = " ".join(line.removeprefix("▌").strip() for line in after if line.startswith("▌"))
         message = next(n.message for n in app._notifications)
@@ -704,13 +698,12 @@ async def test_a_long_history_loads_in_the_background_after_the_first_paint(tmp_
     monkeypatch.setattr(training_module, "read_history", held)
     app = make_app(tmp_path, model, loaded=load_table(path, SCENE))
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause(0.3)
+        await settle(pilot)
         screen = training(app)
         first = screen_text(app)
         release.set()
         assert "loading history..." in first and "Learning" in first and screen.history.count == 0, first[-1500:]  # drawn before the CSV is read
-        await wait_for(pilot, lambda: screen.history.count == 100_000, timeout=60, what="the history")
-        await pilot.pause(0.3)
+        await wait_for(pilot, lambda: screen.history.count == 100_000, timeout=60, what="the history")  # and the charts drawn
         text = screen_text(app)
         assert "loading history" not in text and "ep 100,000" in text
 
@@ -746,7 +739,7 @@ async def test_the_dashboard_draws_a_first_screen_while_the_scene_model_is_built
     monkeypatch.setattr(env_module, "scene_model", slow_env)
     app = UarmApp(DashboardContext(SCENE, LearnConfig(), 0, table_dir=tmp_path / "t", replay_dir=tmp_path / "r"))
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause(0.3)
+        await settle(pilot)
         assert isinstance(app.screen, PreparingScreen) and "preparing scene default" in screen_text(app)
         monkeypatch.setattr(env_module, "scene_model", real)
         release.set()
