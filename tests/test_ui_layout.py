@@ -97,7 +97,6 @@ async def pages(pilot):
         yield i
         if n > 1:
             await press(pilot, "tab")
-            await settle(pilot)
 
 
 def dashboard(tmp_path: Path, scene: SceneConfig, model: SceneModel) -> UarmApp:
@@ -193,7 +192,7 @@ async def check_every_position(pilot, app) -> None:
     picks = dataclasses.replace(measured, marks=marks)
     screen.frame = dataclasses.replace(screen.frame, picks=picks)
     screen._update_heatmap()
-    await pilot.pause(0.2)
+    await settle(pilot)
     assert cut_off(app) == []
     text = panel_text(app, "heat-panel")
     (x0, x1), (y0, y1), _ = scene.ranges()
@@ -215,8 +214,7 @@ async def test_the_pick_from_map_shows_every_position_and_it_and_the_race_all_th
     async with app.run_test(size=size) as pilot:
         await settle(pilot)
         await train(pilot, 200)
-        await press(pilot, "f")
-        await pilot.pause(0.2)
+        await press(pilot, "f")  # and the map the worker measured drawn
         async for _ in pages(pilot):
             assert cut_off(app) == []
         assert "pick-from map: not measured yet" not in screen_text(app)
@@ -227,8 +225,7 @@ async def test_the_pick_from_map_shows_every_position_and_it_and_the_race_all_th
         await wait_for(pilot, lambda: isinstance(app.screen, RaceScreen), what="the race")
         race = app.screen
         race.session.toggle()
-        await wait_for(pilot, lambda: not race.session.busy, what="paused")
-        await pilot.pause(0.3)
+        await wait_for(pilot, lambda: not race.session.busy, what="paused")  # and the race redrawn
         assert cut_off(app) == []
         text = screen_text(app)
         for word in ("space run", "esc back", "• qlearning", "• sarsa", "• dyna-q"):
@@ -333,7 +330,6 @@ async def test_every_panel_shows_its_essentials(tmp_path, scene_models, name, si
                 assert "distance to Q*" in text
         assert seen == {"scene-panel", "metrics-panel", "heat-panel", "charts-panel"}  # every panel on some page
         await press(pilot, "v")  # the position view: every level, the gripper's cell, the scale
-        await pilot.pause(0.2)
         assert screen.heatmap_data().view == "positions"
         assert cut_off(app) == []
         text = panel_text(app, "heat-panel")

@@ -165,7 +165,6 @@ async def test_a_persons_replay_shows_no_q_values_not_a_grid_of_zeros(tmp_path, 
     async with app.run_test(size=SIZE) as pilot:
         await settle(pilot)
         await press(pilot, "right")
-        await pilot.pause(0.3)
         assert isinstance(app.screen, ReplayScreen)
         data = app.screen.heatmap_data()
         assert data.value_range() is None and data.best is None and data.chosen == replay.steps[0].action

@@ -126,8 +126,7 @@ async def test_the_race_trains_each_learner_as_a_headless_run_would(tmp_path):
         await wait_for(pilot, lambda: not race.session.busy, what="paused")
         done = race.latest[0].progress.episodes if race.latest[0] else 0
         race.session.step_rounds(rounds)
-        await wait_for(pilot, lambda: all(u is not None and u.progress.episodes == done + rounds for u in race.latest) and not race.session.busy, what="the rounds")
-        await pilot.pause(0.2)
+        await wait_for(pilot, lambda: all(u is not None and u.progress.episodes == done + rounds for u in race.latest) and not race.session.busy, what="the rounds")  # and the race redrawn
         assert race.names == ("qlearning", "sarsa", "dyna-q")
         got = {u.name: (u.progress.successes, u.progress.steps) for u in race.latest}
         text = screen_text(app)

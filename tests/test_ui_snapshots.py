@@ -116,8 +116,7 @@ def race_app(tmp_path: Path, rounds: int) -> tuple[UarmApp, object]:
         race = RaceScreen(pilot.app.ctx, pilot.app.ctx.learn, 0, ("qlearning", "sarsa", "dyna-q"), start=False, model=MODEL)
         await pilot.app.push_screen(race)
         race.session.step_rounds(rounds)
-        await wait_for(pilot, lambda: all(u is not None and u.progress.episodes == rounds for u in race.latest) and not race.session.busy, what="the rounds")
-        await pilot.pause(0.3)
+        await wait_for(pilot, lambda: all(u is not None and u.progress.episodes == rounds for u in race.latest) and not race.session.busy, what="the rounds")  # and the race redrawn
 
     return app, run_before
 

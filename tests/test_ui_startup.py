@@ -102,7 +102,7 @@ async def test_a_space_pressed_while_the_scene_is_prepared_starts_training(tmp_p
     monkeypatch.setattr(factory, "scene_model", slow)
     app = app_on(tmp_path, SCENE)
     async with app.run_test(size=(80, 24)) as pilot:
-        await pilot.pause(0.2)
+        await settle(pilot)
         assert isinstance(app.screen, PreparingScreen)
         await press(pilot, "space")
         await settle(pilot)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import functools
 import html
 import re
 import sys
@@ -63,6 +64,7 @@ async def settle(pilot, deadline: float | None = None, what: str = "the screen")
             raise AssertionError(f"timed out waiting for the screen to settle after {what}")
 
     app = pilot.app
+    await _drain(pilot, check)  # first what was sent (a key may change the screen, or queue work)
     if not app.is_running or not app.screen_stack:  # it has quit: nothing is shown any more
         return
     session = getattr(app.screen, "session", None)
@@ -117,17 +119,35 @@ def worker_waits(session: Any) -> bool | None:
     """Is the thread serving ``session`` blocked until it is given work: in ``Condition.wait``
     without a timeout (a paced move's sleep has one), called by one of the session's own
     methods? None: no thread is in the session's code (no worker, or it has ended)."""
+    files = _code_files(type(session))
     serving = False
-    for top in sys._current_frames().values():
+    main = threading.main_thread().ident
+    for ident, top in sys._current_frames().items():
+        if ident == main:  # the event loop: it is here, asking
+            continue
         if top.f_code is threading.Condition.wait.__code__ and top.f_locals.get("timeout") is None:
             caller = top.f_back
-            if caller is not None and caller.f_locals.get("self") is session:
+            if caller is not None and caller.f_code.co_filename in files and caller.f_locals.get("self") is session:
                 return True
         frame = top
         while frame is not None and not serving:
-            serving = frame.f_locals.get("self") is session
+            serving = frame.f_code.co_filename in files and frame.f_locals.get("self") is session
             frame = frame.f_back
     return False if serving else None
+
+
+@functools.lru_cache(maxsize=None)
+def _code_files(cls: type) -> frozenset[str]:
+    """The source files of ``cls`` and its bases: where a frame running its methods is."""
+    import inspect
+
+    files = set()
+    for base in cls.__mro__:
+        try:
+            files.add(inspect.getfile(base))
+        except TypeError:  # built in (object)
+            pass
+    return frozenset(files)
 
 
 def _panels(screen) -> tuple:
@@ -179,8 +199,6 @@ async def _drain(pilot, check: Callable[[], None]) -> None:
 
 def run_async(test):
     """Run an ``async def`` test with asyncio (no pytest plugin needed); fixtures still work."""
-    import functools
-
     @functools.wraps(test)
     def wrapper(*args, **kwargs):
         return asyncio.run(test(*args, **kwargs))
