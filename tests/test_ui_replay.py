@@ -91,7 +91,9 @@ async def test_open_a_replay_from_the_training_screen(tmp_path):
     (directory / "broken.jsonl").write_text("{not json\n")  # invalid files are left out, not fatal
     app = UarmApp(DashboardContext(SceneConfig(), LearnConfig(), 0, table_dir=tmp_path / "t", replay_dir=directory))
     async with app.run_test(size=SIZE) as pilot:
-        await settle(pilot)
+        from uarm_tui.ui.screens.training import TrainingScreen
+
+        await wait_for(pilot, lambda: isinstance(app.screen, TrainingScreen), what="the training screen")  # after the scene's model
         training = app.screen
         await press(pilot, "o")
         await wait_for(pilot, lambda: isinstance(app.screen, FilePicker), what="the picker")
