@@ -30,7 +30,7 @@ from uarm_tui.ui.models.play import PlayEpisode, benchmarks, save_play_replay
 from uarm_tui.ui.widgets.pickmap import PickMapView, draw_pickmap
 from uarm_tui.ui.widgets.scene_view import SceneView
 
-from ui_helpers import run_async, screen_text, wait_for
+from ui_helpers import press, run_async, screen_text, wait_for
 
 ROOT = Path(__file__).resolve().parents[1]
 # scenes/anywhere.toml, episodes cut short (a few actions each: the drawing is what is tested)
@@ -107,7 +107,7 @@ async def test_the_pick_from_map_counts_the_drawn_episodes_by_position(tmp_path,
     async with app.run_test(size=(120, 40)) as pilot:
         screen = app.screen
         await train(pilot, n)
-        await pilot.press("f")
+        await press(pilot, "f")
         view = screen.query_one(PickMapView)
         await wait_for(pilot, lambda: view.picks is not None and view.picks.episode == n, what="the map")
         picks = view.picks
