@@ -42,7 +42,7 @@ def _greedy_episode(table: Path | None, measured: Any = None) -> Episode:
     import random
 
     from uarm_tui.commands.common import default_table
-    from uarm_tui.commands.robot_layout import MeasuredEnv, place
+    from uarm_tui.commands.robot_layout import place
     from uarm_tui.errors import UarmError
     from uarm_tui.learn.agents import make_agent
     from uarm_tui.learn.episode import run_episode
@@ -53,7 +53,7 @@ def _greedy_episode(table: Path | None, measured: Any = None) -> Episode:
     loaded = load_table(path)
     env: Any = PickPlaceEnv(loaded.scene)
     agent = make_agent(loaded.agent, loaded.values, loaded.learn)
-    layout, where = None, ""
+    layout, where, options = None, "", None
     if measured is None and loaded.scene.layout.uniform:  # reset would draw a layout nobody laid out on the table
         raise UarmError(
             "this table's scene draws a new layout every episode ([scene.layout] uniform): give --object X,Y and "
@@ -61,9 +61,10 @@ def _greedy_episode(table: Path | None, measured: Any = None) -> Episode:
         )
     if measured is not None:
         placed = place(loaded.scene, env.layouts, measured, Path(path))
-        env, layout = MeasuredEnv(env, placed.options), placed.layout
+        layout, options = placed.layout, placed.options or None  # a uniform scene's positions go in reset's options
         where = f" in the measured layout ({measured.describe()}{'; ' + placed.note if placed.note else ''})"
-    r = run_episode(env, agent, 0, 0.0, random.Random(0), learn=False, greedy=True, record=True, layout=layout)
+    r = run_episode(env, agent, 0, 0.0, random.Random(0), learn=False, greedy=True, record=True, layout=layout,
+                    reset_options=options)
     outcome = _outcome(r.success, r.truncated)
     if measured is not None and not r.success:
         raise UarmError(

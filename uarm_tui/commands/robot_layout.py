@@ -128,20 +128,6 @@ def _lattice(layouts: Any, measured: Measured, where: Path) -> Placed:
     return Placed(nearest["index"], {}, f"the scene's layout {nearest['index']}, {off(nearest):.1f} mm from the measured one")
 
 
-class MeasuredEnv:
-    """The environment, its resets in the measured layout: ``run_episode`` resets with a layout index or
-    none, and a uniform scene's measured positions go in ``reset``'s options."""
-
-    def __init__(self, env: Any, options: dict[str, Any]) -> None:
-        self._env, self._options = env, options
-
-    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> Any:
-        return self._env.reset(seed=seed, options={**(options or {}), **self._options})
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._env, name)
-
-
 def _mm(p: tuple[float, float]) -> str:
     return f"({p[0]:g}, {p[1]:g})"
 
