@@ -274,6 +274,13 @@ def test_a_lattice_scene_with_several_layouts_plays_the_one_measured(tmp_path, m
     program = commands(out)
     close = program.index("M2232 V1")
     assert program[close - 1].startswith("G0 X190 Y-10 ")
+    # none measured: the first layout every time (it was drawn by an unseeded generator; the plan agent
+    # plays only layout 0's episode, so any other layout fails it)
+    _, first_plan, n0 = plan_of(env, 0)
+    monkeypatch.setattr("uarm_tui.learn.agents.make_agent", lambda *a, **kw: PlanAgent(first_plan, n0))
+    for _ in range(4):
+        rc, out, err = cli("robot", "--table", t, "--gcode")
+        assert rc == 0, err
 
 
 def test_a_lattice_layout_measured_off_is_refused_naming_the_nearest():

@@ -53,7 +53,8 @@ def _greedy_episode(table: Path | None, measured: Any = None) -> Episode:
     loaded = load_table(path)
     env: Any = PickPlaceEnv(loaded.scene)
     agent = make_agent(loaded.agent, loaded.values, loaded.learn)
-    layout, where, options = None, "", None
+    # several lattice layouts and none measured: the first, as test and train's greedy test play it
+    layout, where, options = (0 if len(env.layouts) > 1 else None), "", None
     if measured is None and loaded.scene.layout.uniform:  # reset would draw a layout nobody laid out on the table
         raise UarmError(
             "this table's scene draws a new layout every episode ([scene.layout] uniform): give --object X,Y and "
