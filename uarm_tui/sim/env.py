@@ -307,7 +307,7 @@ class PickPlaceEnv(gym.Env):
         tuples; only the nested dicts need copying), with the episode's layout."""
         out = info.copy()
         out["state"] = info["state"].copy()
-        out["layout"] = (self.layouts[self.layout] if self._drawn is None else self._drawn.layout).copy()
+        out["layout"] = self.episode_layout
         return out
 
     def transition(self, obs: int, action: int) -> Transition:
