@@ -59,21 +59,23 @@ def fits_in_opening(scene: SceneConfig, x: float, y: float, bin_xy: XY | None = 
     return abs(x - bx) + r <= b.half_width - b.wall + H_EPS and abs(y - by) + r <= b.half_depth - b.wall + H_EPS
 
 
+def outline_distance(scene: SceneConfig, p: XY, bin_xy: XY) -> float:
+    """How far the point ``p`` is from the bin's outer outline (0 inside it), the bin at ``bin_xy``."""
+    b = scene.bin
+    dx = max(abs(p[0] - bin_xy[0]) - b.half_width, 0.0)
+    dy = max(abs(p[1] - bin_xy[1]) - b.half_depth, 0.0)
+    return math.hypot(dx, dy)
+
+
 def touches_bin(scene: SceneConfig, x: float, y: float, bin_xy: XY | None = None) -> bool:
     """Does a dropped object's footprint overlap the bin's outer outline?"""
-    b, r = scene.bin, scene.object.radius
-    bx, by = (b.x, b.y) if bin_xy is None else bin_xy
-    dx = max(abs(x - bx) - b.half_width, 0.0)
-    dy = max(abs(y - by) - b.half_depth, 0.0)
-    return math.hypot(dx, dy) < r - H_EPS
+    b = scene.bin
+    return outline_distance(scene, (x, y), (b.x, b.y) if bin_xy is None else bin_xy) < scene.object.radius - H_EPS
 
 
 def clear_of_bin(scene: SceneConfig, obj: XY, bin_xy: XY) -> bool:
     """The bin leaves room for the gripper beside the object (``check_geometry``'s rule)."""
-    b = scene.bin
-    dx = max(abs(obj[0] - bin_xy[0]) - b.half_width, 0.0)
-    dy = max(abs(obj[1] - bin_xy[1]) - b.half_depth, 0.0)
-    return math.hypot(dx, dy) > scene.object.radius + scene.gripper.radius
+    return outline_distance(scene, obj, bin_xy) > scene.object.radius + scene.gripper.radius
 
 
 def _interior_xy(scene: SceneConfig) -> list[XY]:

@@ -15,7 +15,7 @@ from typing import Any
 
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.interface import XY
-from uarm_tui.sim.layouts import H_EPS, Layout, LayoutSet, count_layouts, drop_points, enumerate_layouts
+from uarm_tui.sim.layouts import H_EPS, Layout, LayoutSet, count_layouts, drop_points, enumerate_layouts, outline_distance
 
 DIGITS = 6  # a micrometre
 MAX_DRAWS = 10_000  # tries for one valid pair before the scene is refused
@@ -54,14 +54,6 @@ def uniform_bin_box(scene: SceneConfig) -> Box | None:
     return uniform_ranges(scene)[1] if scene.layout.uniform else None
 
 
-def _outline_distance(scene: SceneConfig, p: XY, bin_xy: XY) -> float:
-    """How far ``p`` is from the bin's outer outline (0 inside it)."""
-    b = scene.bin
-    dx = max(abs(p[0] - bin_xy[0]) - b.half_width, 0.0)
-    dy = max(abs(p[1] - bin_xy[1]) - b.half_depth, 0.0)
-    return math.hypot(dx, dy)
-
-
 def grasp_points(scene: SceneConfig, obj: XY) -> list[XY]:
     """The lattice xy (in the gripper's reach) over which the open fingers, coming
     straight down, close around an object standing at ``obj``."""
@@ -80,8 +72,7 @@ def grasp_points(scene: SceneConfig, obj: XY) -> list[XY]:
 
 def valid_layout(scene: SceneConfig, obj: XY, bin_xy: XY) -> str | None:
     """Why the pair cannot be a start layout (``None``: it can succeed)."""
-    (ox0, ox1), (oy0, oy1) = uniform_ranges(scene)[0]
-    (bx0, bx1), (by0, by1) = uniform_ranges(scene)[1]
+    ((ox0, ox1), (oy0, oy1)), ((bx0, bx1), (by0, by1)) = uniform_ranges(scene)
     if not (ox0 - H_EPS <= obj[0] <= ox1 + H_EPS and oy0 - H_EPS <= obj[1] <= oy1 + H_EPS):
         return f"the object at ({obj[0]:g}, {obj[1]:g}) is outside its range x {ox0:g}..{ox1:g}, y {oy0:g}..{oy1:g}"
     if not (bx0 - H_EPS <= bin_xy[0] <= bx1 + H_EPS and by0 - H_EPS <= bin_xy[1] <= by1 + H_EPS):
@@ -93,7 +84,7 @@ def valid_layout(scene: SceneConfig, obj: XY, bin_xy: XY) -> str | None:
     # every grasping xy is within capture of the object: clear of the bin by the fingers' and the held
     # object's radius when the object is; a fixed object stands on its grasping xy (check_geometry's rule)
     clearance = max(g.radius, o.radius) + g.capture if scene.layout.object == "uniform" else g.radius + o.radius
-    if _outline_distance(scene, obj, bin_xy) <= clearance:
+    if outline_distance(scene, obj, bin_xy) <= clearance:
         return "the bin is too close to the object (no room for the fingers between them)"
     if not drop_points(scene, bin_xy):
         return f"the bin at ({bin_xy[0]:g}, {bin_xy[1]:g}) has no drop point (no lattice xy over its opening)"
