@@ -20,6 +20,7 @@ The physics of the grasp window and the missed-contact check are in
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
 from pathlib import Path
@@ -488,8 +489,8 @@ def test_the_features_carry_the_continuous_positions_and_offsets():
     """By hand: a position scaled from the space to [-1, 1], an offset of ``d``
     lattice steps as ``d / (1 + |d|)`` (features.py's documented scaling), for
     drawn layouts before the first grasp; ``positions`` reads them back within
-    float32's resolution."""
-    env = PickPlaceEnv(ANY)
+    float32's resolution (``offsets = "centre"``: to the object's and the bin's centres)."""
+    env = PickPlaceEnv(dataclasses.replace(ANY, offsets="centre"))
     (x0, x1), (y0, y1) = ANY.x_range, ANY.y_range
     at = {name: i for i, name in enumerate(FEATURE_NAMES)}
     for seed in range(10):
@@ -508,3 +509,88 @@ def test_the_features_carry_the_continuous_positions_and_offsets():
             assert obs[at[name]] == pytest.approx(value, abs=1e-6), name
         (px, py), (qx, qy) = env.features.positions(obs)
         assert (px, py, qx, qy) == pytest.approx((ox, oy, bx, by), abs=1e-7)
+
+
+def _nearest(values: list[float], v: float) -> float:
+    return min(values, key=lambda u: abs(u - v))
+
+
+def _drop_target(scene: SceneConfig, bin_xy: tuple[float, float]) -> tuple[float, float]:
+    """The interior lattice xy over the bin's opening (the object's footprint inside
+    the walls, by hand) nearest the bin's centre."""
+    (x0, x1), (y0, y1), _ = scene.ranges()
+    b, r = scene.bin, scene.object.radius
+    xs, ys = lattice_xs(x0, x1, scene.step)[1:-1], lattice_xs(y0, y1, scene.step)[1:-1]
+    over = [(x, y) for x in xs for y in ys
+            if abs(x - bin_xy[0]) + r <= b.half_width - b.wall + EPS and abs(y - bin_xy[1]) + r <= b.half_depth - b.wall + EPS]
+    return min(over, key=lambda p: ((p[0] - bin_xy[0]) ** 2 + (p[1] - bin_xy[1]) ** 2, p))
+
+
+def test_target_offsets_count_whole_steps_to_the_grasp_and_the_drop_point():
+    """``offsets = "target"`` (scenes/anywhere.toml): the object's offsets are whole
+    steps from the gripper to the lattice xy nearest the object, the bin's to its
+    drop point nearest its centre, both worked out here from the coordinates;
+    the continuous positions stay in ``object_x`` ... ``bin_y``. Checked at every
+    step of the solver's plan on sampled layouts: the approach, and the carry
+    (the object's offsets then 0, the bin's from the gripper)."""
+    assert ANY.offsets == "target"
+    sample = sampled_env(ANY, 6, 5)
+    (x0, x1), (y0, y1), _ = ANY.ranges()
+    xs, ys = lattice_xs(x0, x1, ANY.step), lattice_xs(y0, y1, ANY.step)
+    at = {name: i for i, name in enumerate(FEATURE_NAMES)}
+    places = set()
+    for opt in solve_layouts(sample):
+        env = PickPlaceEnv(ANY)
+        obs, info = env.reset(options={"object": opt.object, "bin": opt.bin})
+        (ox, oy), (bx, by) = opt.object, opt.bin
+        grasp = (_nearest(xs, ox), _nearest(ys, oy))
+        assert math.hypot(grasp[0] - ox, grasp[1] - oy) <= ANY.gripper.capture  # it can grasp there
+        drop = _drop_target(ANY, (bx, by))
+        for action in opt.optimum.actions:
+            gx, gy, _ = info["gripper"]
+            place = str(info["state"]["object"])
+            places.add(place)
+            target = grasp if place == "standing" else (gx, gy)
+            d = {"object_dx": (target[0] - gx) / ANY.step, "object_dy": (target[1] - gy) / ANY.step,
+                 "bin_dx": (drop[0] - gx) / ANY.step, "bin_dy": (drop[1] - gy) / ANY.step,
+                 "bin_from_object_dx": (drop[0] - target[0]) / ANY.step,
+                 "bin_from_object_dy": (drop[1] - target[1]) / ANY.step}
+            for name, steps in d.items():
+                assert steps == pytest.approx(round(steps), abs=1e-6), name  # whole steps
+                assert obs[at[name]] == pytest.approx(steps / (1 + abs(steps)), abs=1e-6), name
+            want = {"bin_x": 2 * (bx - x0) / (x1 - x0) - 1, "bin_y": 2 * (by - y0) / (y1 - y0) - 1}
+            if place == "standing":
+                want |= {"object_x": 2 * (ox - x0) / (x1 - x0) - 1, "object_y": 2 * (oy - y0) / (y1 - y0) - 1}
+            for name, value in want.items():
+                assert obs[at[name]] == pytest.approx(value, abs=1e-6), name
+            obs, _, _, _, info = env.step(action)
+        assert info["is_success"]
+    assert places == {"standing", "held"}
+
+
+def test_target_offsets_keep_a_lattice_objects_offsets_and_need_features(tmp_path):
+    """On a lattice scene the object's nearest lattice xy is its own, so
+    ``"target"`` changes only the bin's offsets (the bin sits between lattice
+    points); without the feature view the setting is refused in one line."""
+    lattice = scene_from_mapping(tomllib.loads((ROOT / "scenes" / "wide-features.toml").read_text())["scene"])
+    centre, target = PickPlaceEnv(lattice), PickPlaceEnv(dataclasses.replace(lattice, offsets="target"))
+    at = {name: i for i, name in enumerate(FEATURE_NAMES)}
+    rng = np.random.default_rng(3)
+    moved = 0
+    for seed in range(20):
+        a, _ = centre.reset(seed=seed)
+        b, _ = target.reset(seed=seed)
+        for _ in range(30):
+            for name in ("object_dx", "object_dy", "object_dz", "object_x", "object_y", "bin_x", "bin_y"):
+                assert a[at[name]] == b[at[name]], name
+            moved += a[at["bin_dx"]] != b[at["bin_dx"]] or a[at["bin_dy"]] != b[at["bin_dy"]]
+            action = int(rng.integers(centre.action_space.n))
+            a, _, done, trunc, _ = centre.step(action)
+            b, *_ = target.step(action)
+            if done or trunc:
+                break
+    assert moved > 0
+    text = (ROOT / "scenes" / "wide.toml").read_text().replace("[scene]\n", '[scene]\noffsets = "target"\n', 1)
+    assert 'offsets = "target"' in text
+    rc, out, err = cli("train", "--config", str(_write(tmp_path, "off", text)), "--out-dir", str(tmp_path / "runs"))
+    assert rc == 2 and out == "" and err.count("\n") == 1 and 'scene.offsets = "target"' in err and "features" in err, err

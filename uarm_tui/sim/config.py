@@ -31,6 +31,7 @@ MISSABLE_DEPTH = 1e-4  # m: the deepest overlap a contact can have and still fal
 LAYOUT_MODE = Choice(("fixed", "random", "uniform"))
 ACTION_SET = Choice(("lattice", "relative"))
 OBSERVATION = Choice(("absolute", "egocentric", "features"))
+OFFSETS = Choice(("centre", "target"))
 
 
 @dataclasses.dataclass(frozen=True)
@@ -143,6 +144,13 @@ class SceneConfig:
         "(a float vector, for linear-q and dqn)",
         OBSERVATION,
     )
+    offsets: str = setting(
+        "centre",
+        'features: the offsets to the object and the bin are to their centres ("centre") or, in whole steps, to '
+        'the lattice xy the gripper grasps the object over and drops it from ("target": its nearest lattice xy, '
+        "the bin's drop point nearest its centre)",
+        OFFSETS,
+    )
     gripper: GripperSpec = dataclasses.field(default_factory=GripperSpec)
     object: ObjectSpec = dataclasses.field(default_factory=ObjectSpec)
     bin: BinSpec = dataclasses.field(default_factory=BinSpec)
@@ -176,7 +184,7 @@ class SceneConfig:
             del out["layout"]
         else:
             out["layout"] = self.layout.to_dict()
-        for key, default in (("actions", "lattice"), ("observation", "absolute"), ("bin_sight", 0)):
+        for key, default in (("actions", "lattice"), ("observation", "absolute"), ("bin_sight", 0), ("offsets", "centre")):
             if out[key] == default:
                 del out[key]
         if out["gripper"]["capture"] == 0.0:  # digests made before the setting stay what they were
@@ -301,6 +309,8 @@ def check_geometry(s: SceneConfig) -> None:
         )
     check_view(s)
     check_layout_modes(s)
+    if s.offsets != "centre" and not s.features:
+        raise ValueError(f'scene.offsets = "{s.offsets}" needs scene.observation = "features" (it shapes the feature vector)')
 
 
 def least_bin_sight(s: SceneConfig) -> int:

@@ -11,7 +11,7 @@ import numpy as np
 
 from uarm_tui.sim.interface import FEATURE_NAMES, TERMINAL_PLACES, Place
 from uarm_tui.sim.lattice import Lattice
-from uarm_tui.sim.layouts import XY
+from uarm_tui.sim.layouts import XY, drop_points
 from uarm_tui.sim.state import ArmState
 
 PLACES: tuple[Place, ...] = (Place.STANDING, Place.HELD, *TERMINAL_PLACES)  # the one-hot's order
@@ -60,6 +60,12 @@ class FeatureView:
     objects: dict[int, XY] | None = None
 
     @cached_property
+    def target_offsets(self) -> bool:
+        """``scene.offsets = "target"``: offsets in whole steps to where the gripper
+        acts (docs/simulator.md, "The feature observation")."""
+        return self.lattice.scene.offsets == "target"
+
+    @cached_property
     def grasp_levels(self) -> int:
         return self.lattice.grasp_levels
 
@@ -69,6 +75,25 @@ class FeatureView:
         (x0, _), (y0, _), _ = self.lattice.scene.ranges()
         step = self.lattice.scene.step
         return tuple(((bx - x0) / step, (by - y0) / step) for bx, by in self.bins)
+
+    @cached_property
+    def _bin_targets(self) -> tuple[tuple[float, float], ...]:
+        """Where the bin offsets point, by bin slot: the centre, or with
+        ``scene.offsets = "target"`` the drop point nearest it (in whole lattice
+        indices; the bin's own position stays in ``bin_x``, ``bin_y``)."""
+        scene = self.lattice.scene
+        if scene.offsets != "target":
+            return self._bin_indices
+        (x0, _), (y0, _), _ = scene.ranges()
+        out = []
+        for (bx, by), centre in zip(self.bins, self._bin_indices):
+            points = drop_points(scene, (bx, by))
+            if not points:  # no drop point: nothing to aim at, the centre is as good as any
+                out.append(centre)
+                continue
+            px, py = min(points, key=lambda p: ((p[0] - bx) ** 2 + (p[1] - by) ** 2, p))
+            out.append((float(round((px - x0) / scene.step)), float(round((py - y0) / scene.step))))
+        return tuple(out)
 
     def _indices(self, p: XY) -> tuple[float, float]:
         """A uniform object's centre in (fractional) lattice indices, rounded: no
@@ -127,17 +152,19 @@ class FeatureView:
                 ox, oy = self._indices(self.objects[s.bin])  # type: ignore[assignment]
             else:
                 ox, oy = lat.xy_indices(s.slot)
-            odx, ody, odz = ox - ix, oy - iy, -iz
+            tx, ty = (round(ox), round(oy)) if self.target_offsets else (ox, oy)  # its nearest lattice xy grasps it
+            odx, ody, odz = tx - ix, ty - iy, -iz
         else:  # held: it hangs where the gripper is
-            ox, oy = ix, iy
+            ox, oy = tx, ty = ix, iy
             odx = ody = odz = 0
+        dbx, dby = self._bin_targets[s.bin]
         out[GRIPPER] = (_scaled_index(ix, nx), _scaled_index(iy, ny), _scaled_index(iz, nz), float(s.engaged))
         out[AT["grasped_before"]] = float(s.grasped)
         out[AT["grasp_level"]] = s.slot / self.grasp_levels if s.place == Place.HELD and self.grasp_levels else 0.0
         out[OBJECT_AND_BIN] = (_scaled_index(ox, nx), _scaled_index(oy, ny), _scaled_index(bx, nx), _scaled_index(by, ny))
         out[OBJECT_OFFSET] = (_scaled_offset(odx, nx), _scaled_offset(ody, ny), _scaled_offset(odz, nz))
         out[BIN_OFFSETS] = (
-            _scaled_offset(bx - ix, nx), _scaled_offset(by - iy, ny),
-            _scaled_offset(bx - ox, nx), _scaled_offset(by - oy, ny),
+            _scaled_offset(dbx - ix, nx), _scaled_offset(dby - iy, ny),
+            _scaled_offset(dbx - tx, nx), _scaled_offset(dby - ty, ny),
         )
         return out
