@@ -25,15 +25,28 @@ N = 6  # sampled layouts per run: enough for a rate, fast to solve (~3 ms each)
 
 
 @pytest.fixture(scope="module")
-def files(tmp_path_factory):
-    """scenes/anywhere.toml with a check sample of 3, and a one-episode linear-q table of it."""
+def trained(tmp_path_factory):
+    """scenes/anywhere.toml with a check sample of 3, a one-episode linear-q table of
+    it, and that run's ``--json`` summary."""
     d = tmp_path_factory.mktemp("uniform")
     config = d / "anywhere.toml"
     config.write_text((ROOT / "scenes" / "anywhere.toml").read_text().replace("checks = 60", "checks = 3"))
     rc, out, err = cli("train", "--agent", "linear-q", "--config", str(config), "--episodes", "1",
-                       "--out-dir", str(d), "--name", "t", "--no-replays", "--quiet")
+                       "--out-dir", str(d), "--name", "t", "--no-replays", "--json")
     assert rc == 0, err
-    return config, d / "t.npz"
+    return config, d / "t.npz", json.loads(out)
+
+
+@pytest.fixture(scope="module")
+def files(trained):
+    return trained[:2]
+
+
+def test_a_continuous_runs_summary_counts_views_from_the_gripper_not_states(trained):
+    """No exact state repeats between drawn episodes, so the count a function learner
+    keeps there is of the views from the gripper it first tried; the summary says so."""
+    summary = trained[2]
+    assert summary["visited_what"] == "views from the gripper" and summary["visited_states"] > 0
 
 
 def scene_of(config):

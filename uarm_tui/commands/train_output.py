@@ -116,6 +116,7 @@ def result_json(summary: Any, paths: Any, replays: list[Path]) -> dict[str, Any]
         "log": str(paths.log),
         "replays": [str(p) for p in replays],
         "visited_states": summary.visited_states,
+        "visited_what": summary.visited_what,
         "first_success": summary.first_success,
         "first_optimal": summary.first_optimal,
         "optimum": {"least_actions": summary.least_actions, "best_return": summary.best_return},
@@ -204,7 +205,7 @@ def print_summary(result: dict, test: Any, replays_dir: Path | None, *, quiet: b
     add("wall time", f"{result['wall_time']:.2f} s")
     if "actors" in result:
         add("actors", actors_line(result["actors"]))
-    add("table", f"{result['table']} ({result['table_bytes'] / 1024:,.1f} KiB, {result['visited_states']:,} states)")
+    add("table", f"{result['table']} ({result['table_bytes'] / 1024:,.1f} KiB, {result['visited_states']:,} {result.get('visited_what', 'states')})")
     add("episode CSV", result["csv"])
     add("run log", result["log"])
     if replays_dir is not None:

@@ -77,6 +77,9 @@ class RunSummary:
     curves: EpisodeCurves | None = dataclasses.field(default=None, repr=False, compare=False)
     # parallel actors: how many, where, the work shared (None: a serial run)
     actor_report: dict[str, Any] | None = dataclasses.field(default=None, repr=False, compare=False)
+    # what ``visited_states`` counts: exact states, or on a continuous scene (where none
+    # repeats) the distinct views from the gripper a function learner first tried
+    visited_what: str = dataclasses.field(default="states", compare=False)
 
     def row(self) -> dict[str, object]:
         """Every field but ``test`` and ``curves``, JSON-safe."""
@@ -101,8 +104,13 @@ class FinishedRun(Protocol):
     @property
     def values(self) -> LearnedValues: ...
     @property
+    def scene(self) -> Any: ...
+    @property
     def actor_stats(self) -> "ActorStats | None": ...
     def test_layouts(self, layouts: "list[int] | None" = None) -> list[LayoutResult]: ...
+
+
+VIEWS = "views from the gripper"
 
 
 def summarize(run: FinishedRun, test: EpisodeResult, wall_time: float, curves: EpisodeCurves | None = None) -> RunSummary:
@@ -125,4 +133,5 @@ def summarize(run: FinishedRun, test: EpisodeResult, wall_time: float, curves: E
         layouts=run.layouts, optimal_layouts=optimal, visited_states=len(run.values),
         table_checksum=table_checksum(run.values), wall_time=round(wall_time, 4), test=test, curves=curves,
         actor_report=None if stats is None else stats.report(wall_time),
+        visited_what=VIEWS if run.scene.continuous else "states",
     )

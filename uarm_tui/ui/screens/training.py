@@ -54,7 +54,7 @@ class TrainingScreen(TrainingPanels, TrainingTables, TrainingLearners, TrainingQ
         Binding("a", "action", "step", tooltip="run one action of the current episode"),
         Binding("m", "animate", "animate", tooltip="switch between full speed and animated moves"),
         Binding("v", "view", "view", tooltip="heatmap: Q of each action here / best Q at each position"),
-        Binding("f", "pickmap", "map", tooltip="pick-from map: the greedy policy from every layout / back to the Q-table"),
+        Binding("f", "pickmap", "map", tooltip="pick-from map: the greedy policy from every layout (a continuous scene: a density of drawn episodes) / back to the Q-table"),
         Binding("n", "learner", "learner", tooltip="choose the learner (starts an empty table)"),
         Binding("c", "race", "race", tooltip="race 2 to 4 learners side by side on this scene and seed"),
         Binding("tab", "page", "panels", show=False, tooltip="small terminals: show the next panels (one page at a time)"),
