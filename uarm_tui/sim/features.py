@@ -95,6 +95,12 @@ class FeatureView:
             out.append((float(round((px - x0) / scene.step)), float(round((py - y0) / scene.step))))
         return tuple(out)
 
+    @cached_property
+    def _scaled_bins(self) -> tuple[tuple[float, float], ...]:
+        """Each bin centre as its ``bin_x``, ``bin_y`` components (``state_of`` matches them)."""
+        nx, ny, _ = self.lattice.shape
+        return tuple((_scaled_index(bx, nx), _scaled_index(by, ny)) for bx, by in self._bin_indices)
+
     def _indices(self, p: XY) -> tuple[float, float]:
         """A uniform object's centre in (fractional) lattice indices, rounded: no
         float dust on a lattice point (the bins keep their unrounded indices, which
@@ -110,7 +116,7 @@ class FeatureView:
         ix, iy, iz = (_unscaled_index(float(x[AT[k]]), n) for k, n in zip(("gripper_x", "gripper_y", "gripper_z"), (nx, ny, nz)))
         place = PLACES[int(np.argmax(x[ONE_HOT]))]
         scaled_bin = (float(x[AT["bin_x"]]), float(x[AT["bin_y"]]))
-        bins = [(_scaled_index(bx, nx), _scaled_index(by, ny)) for bx, by in self._bin_indices]
+        bins = self._scaled_bins
         b = min(range(len(bins)), key=lambda k: abs(bins[k][0] - scaled_bin[0]) + abs(bins[k][1] - scaled_bin[1]))
         engaged = bool(x[AT["engaged"]] == 1.0)
         cell = lat.cell(ix, iy, iz)
