@@ -594,3 +594,43 @@ def test_target_offsets_keep_a_lattice_objects_offsets_and_need_features(tmp_pat
     assert 'offsets = "target"' in text
     rc, out, err = cli("train", "--config", str(_write(tmp_path, "off", text)), "--out-dir", str(tmp_path / "runs"))
     assert rc == 2 and out == "" and err.count("\n") == 1 and 'scene.offsets = "target"' in err and "features" in err, err
+
+
+# --- exploring starts at every height above the object ------------------------------------
+def test_a_continuous_scenes_starts_cover_every_height_above_the_object():
+    """Every lattice xy the gripper reaches, at every level above the object's top
+    (worked out here from the scene's numbers), where the lattice scenes keep the
+    start height alone."""
+    env = PickPlaceEnv(ANY)
+    nx, ny, nz = env.lattice.shape
+    above = [iz for iz in range(nz) if iz * ANY.step > ANY.object.height + EPS]
+    assert above == list(range(3, 8))  # 0.06 ... 0.14 m over a 0.04 m object
+    assert sorted(env.start_positions) == sorted((ix, iy, iz) for ix in range(nx) for iy in range(ny) for iz in above)
+    lattice = PickPlaceEnv(scene_from_mapping(tomllib.loads((ROOT / "scenes" / "wide-features.toml").read_text())["scene"]))
+    assert {p[2] for p in lattice.start_positions} == {nz - 1}
+
+
+def test_a_start_beside_the_bin_below_its_rim_is_lifted_and_no_start_touches_anything():
+    """From each of 400 (drawn layout, start) pairs: the gripper starts where it was
+    asked, or at the start height when that xy is within the fingers' radius of the
+    bin's outline below its rim (plane geometry here); and the first move up knocks
+    nothing (a start touching a body would push it)."""
+    env = PickPlaceEnv(ANY)
+    up = [env.action_label(a) for a in range(env.action_space.n)].index("move up")
+    rng = np.random.default_rng(11)
+    b, g = ANY.bin, ANY.gripper
+    lifted = kept_low = 0
+    for seed in range(400):
+        where = env.start_positions[int(rng.integers(len(env.start_positions)))]
+        _, info = env.reset(seed=seed, options={"gripper": where})
+        x, y, z = env.lattice.point(*where)
+        bx, by = info["layout"]["bin"]
+        outside = math.hypot(max(abs(x - bx) - b.half_width, 0.0), max(abs(y - by) - b.half_depth, 0.0))
+        touches = z < b.height - EPS and outside <= g.radius + EPS
+        want = (x, y, ANY.start[2]) if touches else (x, y, z)
+        assert info["gripper"] == pytest.approx(want, abs=1e-9), (seed, where)
+        lifted += touches
+        kept_low += not touches and z < b.height - EPS
+        _, reward, done, _, step = env.step(up)
+        assert step["rule_name"] in ("default",) and not done, (seed, where, step["rule_name"])
+    assert lifted > 10 and kept_low > 50

@@ -19,7 +19,7 @@ from uarm_tui.sim.model import SceneModel, Transition
 from uarm_tui.sim.render import SceneSnapshot, draw
 from uarm_tui.sim.rules import RULES
 from uarm_tui.sim.state import ArmState
-from uarm_tui.sim.uniform import uniform_bin_box
+from uarm_tui.sim.uniform import start_heights, uniform_bin_box
 from uarm_tui.sim.uniform_episode import DrawnEpisode
 from uarm_tui.sim.witness import start_layouts
 
@@ -268,7 +268,11 @@ class PickPlaceEnv(gym.Env):
             return (lat.cell_indices(self.model.start_state.gripper),)
         nx, ny, _ = lat.shape
         edge = 0 if lat.relative else 1
-        return tuple((ix, iy, iz) for ix in range(edge, nx - edge) for iy in range(edge, ny - edge))
+        # a continuous scene: every height above the object (a drawn episode lifts a start
+        # beside its bin to the start height: DrawnEpisode.start), so the grasp is a few
+        # actions from some starts; its layouts differ every episode, so nothing repeats
+        heights = start_heights(scene) if scene.continuous else (iz,)
+        return tuple((ix, iy, jz) for ix in range(edge, nx - edge) for iy in range(edge, ny - edge) for jz in heights)
 
     def gripper_start_cell(self, gripper: Any) -> int:
         """The cell of ``reset(options={"gripper": ...})``'s lattice point, checked."""

@@ -70,6 +70,23 @@ def grasp_points(scene: SceneConfig, obj: XY) -> list[XY]:
     return out
 
 
+def start_heights(scene: SceneConfig) -> range:
+    """A continuous scene's exploring-start levels: every lattice height above the
+    object's top (so an open gripper starting there touches no object, wherever it
+    stands; the bin is checked per layout by ``clear_start``)."""
+    nz = scene.counts()[2]
+    lowest = int(math.floor(scene.object.height / scene.step + 1e-9)) + 1
+    return range(min(lowest, nz - 1), nz)
+
+
+def clear_start(scene: SceneConfig, gripper: tuple[float, float, float], bin_xy: XY) -> bool:
+    """Does an open gripper at ``gripper`` touch nothing of a layout whose bin is at
+    ``bin_xy``? Above the bin's rim, or below it with the fingers clear of its outline
+    (the object is below every ``start_heights`` level; at the rim, as at the start, nothing touches)."""
+    x, y, z = gripper
+    return z >= scene.bin.height - H_EPS or outline_distance(scene, (x, y), bin_xy) > scene.gripper.radius + H_EPS
+
+
 def valid_layout(scene: SceneConfig, obj: XY, bin_xy: XY) -> str | None:
     """Why the pair cannot be a start layout (``None``: it can succeed)."""
     ((ox0, ox1), (oy0, oy1)), ((bx0, bx1), (by0, by1)) = uniform_ranges(scene)

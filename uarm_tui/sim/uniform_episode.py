@@ -22,7 +22,7 @@ from uarm_tui.sim.features import FeatureView
 from uarm_tui.sim.interface import XY, LayoutInfo, StepInfo
 from uarm_tui.sim.model import SceneModel
 from uarm_tui.sim.state import ArmState
-from uarm_tui.sim.uniform import draw_layout, one_layout, valid_layout
+from uarm_tui.sim.uniform import clear_start, draw_layout, one_layout, valid_layout
 
 
 @dataclasses.dataclass
@@ -43,7 +43,12 @@ class DrawnEpisode:
         model = scene_model.sibling(one_layout(obj, bin_xy))
         state = model.start_state_of(0)
         if options and "gripper" in options:
-            state = state._replace(gripper=gripper_cell(options["gripper"]))
+            cell = gripper_cell(options["gripper"])
+            lat = model.lattice
+            if not clear_start(model.scene, lat.point(*lat.cell_indices(cell)), bin_xy):  # beside the bin, below its rim
+                ix, iy, _ = lat.cell_indices(cell)
+                cell = lat.cell(ix, iy, lat.index_of(model.scene.start[2], 2))
+            state = state._replace(gripper=cell)
         seen = model.start_objects
         if options and "object_seen" in options:  # position noise: the policy is told another place
             if seen is None:
