@@ -13,7 +13,7 @@ import pytest
 from cli_helpers import run_cli
 
 from uarm_tui.learn.config import LearnConfig
-from uarm_tui.learn.episode import exploring_start
+from uarm_tui.learn.episode import exploring_positions, exploring_start
 from uarm_tui.learn.run import TrainingRun
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.factory import load_scene, scene_from_mapping
@@ -73,6 +73,26 @@ def test_reset_can_start_the_gripper_at_a_start_position_and_refuses_others():
         env.reset(options={"gripper": (1, 1, 1)})  # beside the object, below its top
     lattice_env = PickPlaceEnv()  # lattice moves never reach the faces: interior xy only
     assert all(0 < ix < nx - 1 and 0 < iy < ny - 1 for ix, iy, _ in lattice_env.start_positions)
+
+
+def test_exploring_heights_draws_from_every_offered_height_else_the_start_height_alone():
+    """A continuous scene's env offers every height above the object; by default the
+    learner draws from the start height's positions only (the order the env gives,
+    so a run is what it was before the env offered more), with
+    ``[learn] exploring_heights = true`` from all of them; on a lattice scene,
+    which offers the start height alone, the setting changes nothing."""
+    from pathlib import Path
+
+    anywhere = PickPlaceEnv(load_scene(Path(__file__).parents[1] / "scenes" / "anywhere.toml"))
+    top = int(round(anywhere.scene.start[2] / anywhere.scene.step))
+    offered = anywhere.start_positions
+    assert len({p[2] for p in offered}) > 1
+    assert list(exploring_positions(anywhere, False)) == [p for p in offered if p[2] == top]
+    assert list(exploring_positions(anywhere, True)) == list(offered)
+    lattice = PickPlaceEnv(RELATIVE)
+    assert list(exploring_positions(lattice, False)) == list(exploring_positions(lattice, True)) == list(lattice.start_positions)
+    assert LearnConfig(exploring_heights=True).to_dict()["exploring_heights"] is True
+    assert "exploring_heights" not in LearnConfig().to_dict()  # manifests made before it stay what they were
 
 
 def test_training_with_exploring_starts_is_reproducible_and_tests_from_the_scene_start():

@@ -48,6 +48,10 @@ class LearnConfig:
     exploring_starts: float = setting(
         0.0, "share of training episodes that start with the gripper above a random point (tests never do)", UNIT
     )
+    exploring_heights: bool = setting(
+        False, "exploring starts at every height above the object, not only the start height (continuous scenes, "
+        "whose env offers them; elsewhere no effect)"
+    )
     actors: int = setting(
         1, "actor processes playing episodes for this one learner (1: the learner plays its own, the serial run)",
         Range(1, MAX_ACTORS),
@@ -88,6 +92,8 @@ class LearnConfig:
         out = to_mapping(self)
         if self.exploring_starts == 0.0:
             del out["exploring_starts"]
+        if not self.exploring_heights:
+            del out["exploring_heights"]
         if self.network == NetworkConfig():
             del out["network"]
         for name, default in ACTOR_DEFAULTS.items():

@@ -13,7 +13,7 @@ from typing import Any, Callable, Protocol
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch, Played, Publication
 from uarm_tui.learn.tried_pairs import tried_key
 from uarm_tui.learn.config import ASYNC, LearnConfig
-from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, exploring_start, reset_seed
+from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, exploring_positions, exploring_start, reset_seed
 from uarm_tui.learn.learner import Learner
 from uarm_tui.learn.run_state import Progress
 from uarm_tui.sim.interface import SharingEnv
@@ -206,8 +206,8 @@ class ActorDriver:
         return Assignment(
             episode, t.learn.actor_epsilon_for(episode, actor), seed,
             None if t.layouts == 1 else (reset_seed(t.seed, episode) if numbered else _seed_int(seed)),
-            exploring_start(t.seed, episode, t.learn.exploring_starts, t.env.start_positions) if numbered
-            else _exploring_start(seed, t.learn.exploring_starts, t.env.start_positions),
+            exploring_start(t.seed, episode, t.learn.exploring_starts, exploring_positions(t.env, t.learn.exploring_heights)) if numbered
+            else _exploring_start(seed, t.learn.exploring_starts, exploring_positions(t.env, t.learn.exploring_heights)),
             record,
         )
 

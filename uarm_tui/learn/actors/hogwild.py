@@ -15,7 +15,7 @@ from typing import Any, Callable
 from uarm_tui.learn.actors.driver import ActorStats
 from uarm_tui.learn.actors.host import MAX_RESTARTS, READY_SECONDS, ActorLost
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment
-from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, exploring_start, reset_seed, run_episode
+from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, exploring_positions, exploring_start, reset_seed, run_episode
 from uarm_tui.learn.shared_table import SharedSegment
 from uarm_tui.sim.interface import SharingEnv
 
@@ -58,7 +58,7 @@ def numbered_assignment(t: Any, episode: int, actor: int, record: bool) -> Assig
     return Assignment(
         episode, t.learn.actor_epsilon_for(episode, actor), episode_seed(t.seed, episode),
         None if t.layouts == 1 else reset_seed(t.seed, episode),
-        exploring_start(t.seed, episode, t.learn.exploring_starts, t.env.start_positions),
+        exploring_start(t.seed, episode, t.learn.exploring_starts, exploring_positions(t.env, t.learn.exploring_heights)),
         record,
     )
 
