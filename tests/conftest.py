@@ -62,6 +62,31 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     items.sort(key=lambda item: rank.get(_group(item), len(HEAVY_FIRST)))  # stable: files keep their order
 
 
+@pytest.fixture(scope="session", autouse=True)
+def one_preload_for_every_fork_server():
+    """A process has one fork server: the first kind of worker it forks (sweep workers, tabular
+    actors, a network's actors) sets what it preloads, and every later kind forks from it
+    without its own modules; a network's actors then import torch each (2.5 s of CPU apiece).
+    In the suite, whichever test starts a worker's fork server, it preloads every kind's modules
+    (uarm_tui.hosting.processes.worker_context: a name it cannot import is skipped)."""
+    from multiprocessing import forkserver
+
+    real = forkserver.set_forkserver_preload
+
+    def every_kind(names: list[str]) -> None:
+        from uarm_tui.learn.actors.hogwild import PRELOAD
+        from uarm_tui.learn.actors.local import ACTOR_PRELOAD
+        from uarm_tui.learn.function_values import TORCH_PRELOAD_MODULES
+        from uarm_tui.sweep.executors import FORKSERVER_PRELOAD
+
+        union = [*names, *FORKSERVER_PRELOAD, *ACTOR_PRELOAD, *PRELOAD, *TORCH_PRELOAD_MODULES]
+        real(list(dict.fromkeys(union)))  # the caller's first: the lifeline leads
+
+    forkserver.set_forkserver_preload = every_kind
+    yield
+    forkserver.set_forkserver_preload = real
+
+
 @pytest.fixture(autouse=True)
 def no_columns(monkeypatch):
     """Headless output folds to COLUMNS when it is set (uarm_tui/width.py): the suite reads

@@ -175,3 +175,30 @@ def test_without_torch_dqn_says_how_to_install_it_in_one_line():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.count("\n") == 1 and "pip install 'uarm-tui[deep]'" in out and "torch==2.13.0" in out
+
+
+def test_a_network_actor_imports_no_torch_module_its_fork_server_did_not_preload():
+    """What a network's actors fork from (the actors' preload and TORCH_PRELOAD_MODULES) holds
+    every heavy torch module a dqn agent's first episodes import: torch._dynamo, which the
+    first optimiser step pulls in (about 900 modules, 1.2 s of CPU in each actor otherwise)."""
+    code = (
+        "import random, sys\n"
+        "from uarm_tui.learn.actors.local import ACTOR_PRELOAD\n"
+        "from uarm_tui.learn.function_values import TORCH_PRELOAD_MODULES\n"
+        "for name in ACTOR_PRELOAD + list(TORCH_PRELOAD_MODULES):\n    __import__(name)\n"
+        "before = set(sys.modules)\n"
+        "from uarm_tui.learn.agents import make_agent\n"
+        "from uarm_tui.learn.config import LearnConfig\n"
+        "from uarm_tui.learn.episode import run_episode\n"
+        "from uarm_tui.learn.network_config import NetworkConfig\n"
+        "from uarm_tui.sim.config import SceneConfig\n"
+        "from uarm_tui.sim.factory import make_env\n"
+        "env = make_env(SceneConfig(observation='features'))\n"
+        "agent = make_agent('dqn', None, LearnConfig(network=NetworkConfig(hidden_units=8, learning_starts=2, batch_size=2)), env, 0)\n"
+        "for e in range(3):\n    run_episode(env, agent, e + 1, 0.5, random.Random(e))\n"
+        "assert agent.values.learnt_from > 0\n"
+        "print(sorted(m for m in set(sys.modules) - before if m.startswith(('torch._dynamo', 'torch._inductor'))))\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert out.stdout == "[]\n", out.stdout[:500]

@@ -18,6 +18,10 @@ from uarm_tui.sim.interface import FEATURE_NAMES
 N_FEATURES = len(FEATURE_NAMES)
 LINEAR, DQN = "linear", "dqn"
 INSTALL_HINT = f"--agent dqn needs PyTorch (torch==2.13.0, the CPU build): {install_hint('deep')}"
+# What the fork server of a network's actors imports before it forks them: torch, and torch._dynamo,
+# which a network's first optimiser step imports (torch.optim's add_param_group is wrapped by it):
+# about 900 modules, 1.2 s of CPU in every actor process otherwise.
+TORCH_PRELOAD_MODULES = ("uarm_tui.learn.function_values", "torch", "torch._dynamo")
 
 
 def as_features(obs: Any, n_features: int) -> np.ndarray:

@@ -249,8 +249,9 @@ class HogwildDriver:
             return
         started = time.perf_counter()
         from uarm_tui.learn.agents import learner_entry
+        from uarm_tui.learn.function_values import TORCH_PRELOAD_MODULES
 
-        torch = ["uarm_tui.learn.function_values", "torch"] if learner_entry(t.learner.name).needs_torch else []
+        torch = list(TORCH_PRELOAD_MODULES) if learner_entry(t.learner.name).needs_torch else []
         self._ctx = worker_context(PRELOAD + torch)
         self._procs = [None] * (self.n - 1)
         self._conns = [None] * (self.n - 1)

@@ -48,10 +48,11 @@ class LocalActors(ActorHost):
     def __init__(self, specs: list[ActorSpec], full: Callable[[], Any]) -> None:
         from uarm_tui.hosting.processes import worker_context
 
-        # a network's actors fork from a server that has imported torch already (2 s each otherwise)
+        # a network's actors fork from a server that has imported torch and torch._dynamo already (2.5 s each otherwise)
         from uarm_tui.learn.agents import learner_entry
+        from uarm_tui.learn.function_values import TORCH_PRELOAD_MODULES
 
-        torch = ["uarm_tui.learn.function_values", "torch"] if specs and learner_entry(specs[0].agent).needs_torch else []
+        torch = list(TORCH_PRELOAD_MODULES) if specs and learner_entry(specs[0].agent).needs_torch else []
         self._ctx = worker_context(ACTOR_PRELOAD + torch)
         if specs and specs[0].share_simulated and specs[0].table_bytes:
             from uarm_tui.learn.shared_table import SharedSegment
