@@ -15,6 +15,9 @@ from uarm_tui.sim.env import PickPlaceEnv
 DEFAULT_GRAPH_FILES = (
     "test_learn_qstar.py", "test_learn_optimum_log.py", "test_learn_solver.py", "test_learn_planners.py", "test_learn_values.py",
 )
+# Test files that share one local Ray (`local_ray`, started once per process: seconds of
+# start-up, and about 5 s of CPU in Ray's own processes): one worker runs them both.
+RAY_FILES = ("test_learn_hogwild_ray.py", "test_sweep_executors.py")
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -36,8 +39,8 @@ def pytest_xdist_auto_num_workers(config: pytest.Config) -> int | None:
 # from starting last on one worker while the other has nothing left. Measured with
 # `--durations=0`; a file not listed simply comes after these, in collection order.
 HEAVY_FIRST = (
-    "test_ui_training.py", "test_learn_actors.py", "test_sweep_executors.py", "test_ui_layout.py",
-    "test_learn_actors_hosts.py", "test_learn_hogwild_ray.py", "test_learn_hogwild.py", "default-graph",
+    "local-ray", "test_ui_training.py", "test_learn_actors.py", "test_ui_layout.py",
+    "test_learn_actors_hosts.py", "test_learn_hogwild.py", "default-graph",
     "test_reliability_interrupts.py", "test_learn_actors_faults.py", "test_ui_snapshots.py", "test_ui_race.py",
     "test_learn_agents_converge.py", "test_reliability_fuzz.py", "test_learn_function_integration.py",
     "test_ui_play.py", "test_ui_startup.py", "test_sim_features.py",
@@ -52,11 +55,12 @@ def _group(item: pytest.Item) -> str:
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """Under `--dist loadgroup` a worker takes a whole group: each file is one (its module
     fixtures are built once), except the files that share the default scene's graph,
-    which are one group together. An explicit `xdist_group` mark wins. The heaviest groups
+    which are one group together, and those that share a local Ray. An explicit `xdist_group` mark wins. The heaviest groups
     come first (HEAVY_FIRST); the order within each stays as collected."""
     for item in items:
         if item.get_closest_marker("xdist_group") is None:
-            name = "default-graph" if item.path.name in DEFAULT_GRAPH_FILES else item.path.name
+            name = item.path.name
+            name = "default-graph" if name in DEFAULT_GRAPH_FILES else "local-ray" if name in RAY_FILES else name
             item.add_marker(pytest.mark.xdist_group(name))
     rank = {name: i for i, name in enumerate(HEAVY_FIRST)}
     items.sort(key=lambda item: rank.get(_group(item), len(HEAVY_FIRST)))  # stable: files keep their order
@@ -117,6 +121,21 @@ def default_env() -> PickPlaceEnv:
 def default_optimum(default_env) -> Optimum:
     """The exact optimum of the default scene (solved once per test session)."""
     return solve(default_env)
+
+
+@pytest.fixture(scope="session")
+def local_ray():
+    """One local Ray of 2 CPUs for the Ray tests of this process (RAY_FILES), which ``--ray``
+    uses as it finds it; left running to the session's end (started once: it takes seconds)."""
+    import logging
+
+    ray = pytest.importorskip("ray", reason="Ray is not installed (pip install 'uarm-tui[ray]'); CI installs it")
+    started = not ray.is_initialized()
+    if started:
+        ray.init(num_cpus=2, include_dashboard=False, logging_level=logging.ERROR, log_to_driver=False)
+    yield ray
+    if started:
+        ray.shutdown()
 
 
 @pytest.fixture(scope="module")

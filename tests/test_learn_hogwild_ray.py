@@ -3,12 +3,11 @@ against an independent reference, one actor-learner over Ray as the serial run, 
 reaching the stopping rule with the solver's optimum, a killed Ray actor started
 again, Ctrl-C saving consistent files, and Ray missing in one line.
 
-One local Ray for the module (started once: it takes seconds), which ``train
---ray`` uses as it finds it."""
+One local Ray (conftest's ``local_ray``, shared with test_sweep_executors.py), which
+``train --ray`` uses as it finds it."""
 
 from __future__ import annotations
 
-import logging
 import os
 import signal
 import sys
@@ -36,14 +35,8 @@ from uarm_tui.sim.factory import make_env
 
 
 @pytest.fixture(scope="module")
-def ray():
-    ray = pytest.importorskip("ray", reason="Ray is not installed (pip install 'uarm-tui[ray]'); CI installs it")
-    started = not ray.is_initialized()
-    if started:
-        ray.init(num_cpus=2, include_dashboard=False, logging_level=logging.ERROR, log_to_driver=False)
-    yield ray
-    if started:
-        ray.shutdown()
+def ray(local_ray):
+    return local_ray
 
 
 # --- the merge ------------------------------------------------------------------------------

@@ -36,16 +36,10 @@ class Flag:
 
 
 @pytest.fixture(scope="session")
-def ray_session():
-    """One local Ray for the whole session: its start-up is the expensive part."""
-    ray = pytest.importorskip("ray", reason="Ray is not installed (pip install 'uarm-tui[ray]'); CI installs it")
-    started = not ray.is_initialized()
-    if started:
-        ray.init(num_cpus=2, include_dashboard=False, logging_level="ERROR", log_to_driver=False)
-    ray.cloudpickle.register_pickle_by_value(sweep_fakes)  # Ray workers do not have tests/ on their path
-    yield ray
-    if started:
-        ray.shutdown()
+def ray_session(local_ray):
+    """One local Ray for the whole session (conftest's): its start-up is the expensive part."""
+    local_ray.cloudpickle.register_pickle_by_value(sweep_fakes)  # Ray workers do not have tests/ on their path
+    return local_ray
 
 
 def rows_without_wall_time(path):
