@@ -111,7 +111,7 @@ def test_compare_refuses_bad_agents_and_seeds(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
-def test_a_race_interrupted_by_ctrl_c_resumes_and_then_draws_its_figures(tmp_path, config):
+def test_a_race_interrupted_by_ctrl_c_resumes_and_then_draws_its_figures(tmp_path, config, monkeypatch):
     out = tmp_path / "race"
     args = ("compare", "--agents", "qlearning,random", "--seeds", "0-2", "--config", str(config), "--out", str(out),
             "--workers", "1")
@@ -129,7 +129,10 @@ def test_a_race_interrupted_by_ctrl_c_resumes_and_then_draws_its_figures(tmp_pat
     assert (data["already_done"], data["runs"]) == (kept, 6 - kept) and f"resuming the race in {out}" in err
     assert len(load_rows(out / "compare.csv")) == 6 and [t["runs"] for t in data["table"]] == [3, 3]
     assert data["figures"] == [str(out / "compare.png"), str(out / "compare.svg")]
-    # a row whose curves are missing is redone (its curves are needed for the figure)
+    # a row whose curves are missing is redone (its curves are needed for the figure). What is checked
+    # from here on is the rows and curves, which compare keeps whether or not it can draw: without
+    # matplotlib it draws nothing (2 s a figure)
+    monkeypatch.setitem(sys.modules, "matplotlib", None)
     (one,) = list((out / "curves").glob("*.npz"))[:1]
     one.unlink()
     rc, stdout, err = cli(*args, "--json")
