@@ -138,25 +138,41 @@ def actor_run(
     return table_checksum(run.values), summary.actor_report["restarts"]
 
 
+@pytest.fixture(scope="module")
+def reference():
+    """The checksum of a run none of whose actors is killed, made once per (agent, episodes,
+    max_actions) for the module: the "before" and "after" kills are compared with the same run."""
+    made: dict[tuple[str, int, int], str] = {}
+
+    def of(agent: str, episodes: int, max_actions: int = 100) -> str:
+        key = (agent, episodes, max_actions)
+        if key not in made:
+            checksum, restarts = actor_run(agent, episodes, max_actions=max_actions)
+            assert restarts == 0
+            made[key] = checksum
+        return made[key]
+
+    return of
+
+
 @pytest.mark.parametrize("agent", ["qlearning", "sarsa", "double-q"])
 @pytest.mark.parametrize("when", ["before", "after"])
-def test_a_killed_actor_is_started_again_and_the_run_is_unchanged(agent, when):
+def test_a_killed_actor_is_started_again_and_the_run_is_unchanged(agent, when, reference):
     episodes = 600
-    reference, restarts = actor_run(agent, episodes)
-    assert restarts == 0
+    expected = reference(agent, episodes)
     killed, restarts = actor_run(agent, episodes, killer={"at": 20, "when": when})
     assert restarts == 1
-    assert killed == reference
+    assert killed == expected
 
 
 @pytest.mark.parametrize("when", ["before", "after"])
-def test_a_killed_sarsa_actor_whose_last_episode_was_cut_short_is_started_again_unchanged(when):
+def test_a_killed_sarsa_actor_whose_last_episode_was_cut_short_is_started_again_unchanged(when, reference):
     """Episodes of at most 5 actions (the optimum's length) are often truncated; SARSA
     defers a truncated episode's last update to the next episode's start. Actor 1's 9th
     request ended with one (episode 144), which its restarted self never played."""
-    reference, _ = actor_run("sarsa", 300, max_actions=5)
+    expected = reference("sarsa", 300, max_actions=5)
     killed, restarts = actor_run("sarsa", 300, killer={"at": 10, "when": when}, max_actions=5)
-    assert restarts == 1 and killed == reference
+    assert restarts == 1 and killed == expected
 
 
 def test_a_killed_actor_in_async_mode_is_started_again_and_the_run_finishes():
