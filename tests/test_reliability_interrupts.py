@@ -12,6 +12,7 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import shutil
 import signal
 import subprocess
 import sys
@@ -205,11 +206,27 @@ def test_ctrl_c_while_the_command_line_starts_is_one_line_and_130(work, command)
 
 
 # --- SIGKILL in the middle of a save ------------------------------------------------------
-@pytest.fixture
-def previous_run(work):
-    """A finished run (table, CSV, log, replays) that a killed run must not damage."""
-    rc, _, err = cli("train", "--episodes", "1500", "--json", "--out-dir", "out", "--replays-dir", "replays")
+@pytest.fixture(scope="module")
+def previous_run_made(tmp_path_factory):
+    """The finished run of ``previous_run``, trained once for the module (1,500 episodes), in a
+    directory of its own, with the same relative paths as in a test's working directory."""
+    made = tmp_path_factory.mktemp("previous-run")
+    (made / "out").mkdir()
+    with pytest.MonkeyPatch.context() as patch:
+        patch.chdir(made)
+        patch.setenv("COLUMNS", "0")  # as no_columns (function-scoped) leaves it for a test
+        patch.delenv("COLUMNS")
+        rc, _, err = cli("train", "--episodes", "1500", "--json", "--out-dir", "out", "--replays-dir", "replays")
     assert rc == 0, err
+    return made
+
+
+@pytest.fixture
+def previous_run(work, previous_run_made):
+    """A finished run (table, CSV, log, replays) that a killed run must not damage: a copy,
+    byte for byte, of the module's (none of its files names the directory it is in)."""
+    for name in ("out", "replays"):
+        shutil.copytree(previous_run_made / name, work / name, dirs_exist_ok=True)
     return snapshot(work / "out"), snapshot(work / "replays")
 
 
