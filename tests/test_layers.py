@@ -27,6 +27,7 @@
 from __future__ import annotations
 
 import ast
+import functools
 import json
 import subprocess
 import sys
@@ -125,9 +126,11 @@ def _modules_of(sub: str) -> list[str]:
     return sorted(p.stem for p in (PACKAGE / sub).glob("*.py") if p.stem != "__init__")
 
 
-def imports_of(path: Path) -> list[tuple[str, tuple[str, ...] | None, int, bool]]:
+@functools.lru_cache(maxsize=None)
+def imports_of(path: Path) -> tuple[tuple[str, tuple[str, ...] | None, int, bool], ...]:
     """Every import in a file, including those inside functions, as
-    ``(absolute module, names imported from it or None, line, at module level?)``."""
+    ``(absolute module, names imported from it or None, line, at module level?)``.
+    Parsed once per file for the module's checks (the package does not change under them)."""
     parts = list(path.relative_to(PACKAGE.parent).with_suffix("").parts)
     package = parts[:-1]
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
@@ -147,7 +150,7 @@ def imports_of(path: Path) -> list[tuple[str, tuple[str, ...] | None, int, bool]
             else:
                 module = node.module or ""
             found.append((module, tuple(a.name for a in node.names), node.lineno, top))
-    return found
+    return tuple(found)
 
 
 def python_files(sub: str | None = None) -> list[Path]:
