@@ -19,6 +19,10 @@ from uarm_tui.learn.storage import load_table
 from uarm_tui.sim.env import PickPlaceEnv
 from uarm_tui.learn.run_state import RunState
 
+# every train run of the module steps one model of the default scene (conftest): these tests
+# are about episodes, files and stops, which a model's outcomes do not depend on being shared
+pytestmark = pytest.mark.usefixtures("shared_models")
+
 
 def train(capsys, out_dir, *args: str) -> dict:
     rc = main(["train", "--out-dir", str(out_dir), "--no-replays", "--json", *args])
