@@ -231,16 +231,16 @@ def test_a_silent_stop_command_is_waited_for_at_most_timeout(quick):
 
 def test_a_pause_gives_the_next_line_more_time(tmp_path):
     """G2004 is answered at once; the firmware then holds the next command until the pause is over."""
-    cfg = config(tmp_path, "grip_wait = 1600\n")
+    cfg = config(tmp_path, "grip_wait = 800\n")
     with FakeFirmware() as fw:
-        # 1.6 s pause > 1.2 s timeout: allowed for (no park: its first line would wait out the last pause too)
-        rc, out, err = send(fw, cfg, "--timeout", "1.2", "--no-park")
+        # 0.8 s pause > 0.5 s timeout: allowed for (no park: its first line would wait out the last pause too)
+        rc, out, err = send(fw, cfg, "--timeout", "0.5", "--no-park")
     assert rc == 0, err
     # the line after the first pause was answered more than --timeout after it was sent: the model paused
-    pause = fw.received.index("G2004 P1600")  # its line number (P2220 is #0)
+    pause = fw.received.index("G2004 P800")  # its line number (P2220 is #0)
     paused_at = [t for t, data in fw.replies if f"${pause} ok".encode() in data][0]
     answered_at = [t for t, data in fw.replies if f"${pause + 1} ok".encode() in data][0]
-    assert answered_at - paused_at >= 1.6
+    assert answered_at - paused_at >= 0.8
 
 
 def test_garbage_as_from_a_wrong_baud_rate_is_one_line(zero):
