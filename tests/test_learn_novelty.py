@@ -7,6 +7,7 @@ against a hand computation."""
 from __future__ import annotations
 
 import dataclasses
+import functools
 import random
 from collections import deque
 
@@ -21,9 +22,16 @@ from uarm_tui.learn.function_values import N_FEATURES, LinearValues
 from uarm_tui.learn.network_config import EGOCENTRIC, NetworkConfig
 from uarm_tui.learn.novelty import novelty_key, state_key
 from uarm_tui.sim.config import LayoutSpec, SceneConfig
-from uarm_tui.sim.factory import make_env
+from uarm_tui.sim.factory import make_env as fresh_env
 
 RANDOM = LayoutSpec(object="random", bin="random")
+
+
+@functools.lru_cache(maxsize=None)
+def make_env(scene: SceneConfig):
+    """One environment per scene for the module: the searches below read its model's states
+    and features and never step it, so a model another test explored gives the same states."""
+    return fresh_env(scene)
 
 
 def reachable(env, limit: int) -> list:
