@@ -91,10 +91,14 @@ def test_a_table_over_the_size_bound_is_refused_before_anything_is_allocated(mon
 
 
 # --- N = 1 is the serial run ------------------------------------------------------------------
-@pytest.mark.parametrize("agent", ["qlearning", "sarsa"])
-def test_one_actor_learner_on_the_shared_table_is_the_serial_run_byte_for_byte(work, agent):
-    serial = train("--seed", "2", "--agent", agent, "--no-replays", "--out-dir", "out", "--name", "serial")
-    shared = train("--seed", "2", "--agent", agent, "--hogwild", "--actors", "1", "--no-replays", "--out-dir", "out", "--name", "hw")
+# To the stopping rule, from episode 100 on: seeds whose serial runs stop soonest (Q-learning seed 2 at
+# episode 1,018 rather than at the default min_episodes' 2,500; SARSA seed 1 at 3,409, seed 2 at 6,078)
+@pytest.mark.parametrize("agent, seed", [("qlearning", "2"), ("sarsa", "1")])
+def test_one_actor_learner_on_the_shared_table_is_the_serial_run_byte_for_byte(work, agent, seed):
+    flags = ("--seed", seed, "--agent", agent, "--min-episodes", "100", "--no-replays", "--out-dir", "out")
+    serial = train(*flags, "--name", "serial")
+    shared = train(*flags, "--hogwild", "--actors", "1", "--name", "hw")
+    assert serial["stop_reason"] == shared["stop_reason"] == "stopping_rule"
     assert Path(serial["csv"]).read_bytes() == Path(shared["csv"]).read_bytes()
     a, b = table_bytes(serial["table"]), table_bytes(shared["table"])
     assert a["states"] == b["states"] and a["values"] == b["values"]
