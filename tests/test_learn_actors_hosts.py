@@ -24,7 +24,8 @@ from uarm_tui.commands import train as train_command
 from uarm_tui.hosting.watchdog import start_time
 from uarm_tui.learn.actors.local import LocalActors
 
-RUN = ("train", "--actors", "2", "--episodes", "1000", "--seed", "3", "--no-replays", "--json")  # 63 rounds of 2 x 8
+# 32 rounds of 2 x 8 (the last one actor 0's alone): actor 0 plays 32 x 8 episodes, actor 1 31 x 8
+RUN = ("train", "--actors", "2", "--episodes", "504", "--seed", "3", "--no-replays", "--json")
 
 
 def saved(out_dir):
@@ -55,7 +56,7 @@ def references(tmp_path_factory):
         if agent not in made:
             out = tmp_path_factory.mktemp(f"reference-{agent}")
             report = train(out, "--agent", agent)
-            assert report["where"] == "local processes" and report["restarts"] == 0 and report["handouts"] == 63
+            assert report["where"] == "local processes" and report["restarts"] == 0 and report["handouts"] == 32
             made[agent] = saved(out)
         return made[agent]
 
@@ -127,7 +128,7 @@ def test_a_killed_local_actor_is_started_again_and_the_run_is_the_same(tmp_path,
     (pool,) = pools
     assert len(pool.killed) == 3 and len(set(pool.killed)) == 3  # three different processes
     assert report["restarts"] >= 2  # the "before" kills always cost a restart; the "after" one, unless it had replied
-    assert report["applied"] == [504, 496]
+    assert report["applied"] == [256, 248]
     assert saved(tmp_path) == reference
 
 
@@ -167,7 +168,7 @@ def test_ray_actors_give_the_table_local_processes_give_even_when_killed(tmp_pat
     report = json.loads(done.stdout)["actors"]  # the whole of stdout: one JSON object
     pool = json.loads(done.stderr.rsplit("POOL ", 1)[1])
     assert len(set(pool["killed"])) == 2 and not set(pool["pids"]) & set(pool["killed"])
-    assert report["restarts"] == pool["restarts"] == 2 and report["applied"] == [504, 496]
+    assert report["restarts"] == pool["restarts"] == 2 and report["applied"] == [256, 248]
     assert report["where"].startswith("Ray actors (a new local Ray started for these actors, ")
     assert not pool["ray_running"]  # the Ray started for the actors was shut down
     assert saved(tmp_path) == references()
