@@ -347,8 +347,9 @@ async def main(d):
                            table_dir=Path(d), replay_dir=Path(d) / "replays")
     app = UarmApp(ctx)
     async with app.run_test(size=(120, 40)) as pilot:
-        await pilot.press("space")  # train at full speed
-        await pilot.pause(1.0)
+        await pilot.press("space")  # train at full speed, until there is learning to save
+        while getattr(getattr(app.screen, "session", None), "progress", None) is None or app.screen.session.progress.episodes < 20:
+            await pilot.pause(0.02)
         await pilot.press("s")  # save: the save pauses half-written (UARM_TUI_PAUSE_IN_SAVE)
         await asyncio.sleep(120)
 
