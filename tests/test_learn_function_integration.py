@@ -97,7 +97,8 @@ GUIDED = CONFIG.replace('observation = "features"\n', 'observation = "features"\
 def test_a_guided_run_is_deterministic_and_its_replays_verify(agent, capsys, tmp_path) -> None:
     config = tmp_path / "guided.toml"
     config.write_text(GUIDED)
-    runs = [train(capsys, config, tmp_path / k, agent, "--episodes", "14", "--record-every", "3") for k in "ab"]
+    # episodes 3, 6 and 9 recorded: the guide (every other episode, test_learn_novelty) plays 6, the learner 3 and 9
+    runs = [train(capsys, config, tmp_path / k, agent, "--episodes", "9", "--record-every", "3") for k in "ab"]
     a, b = (load_table(r["table"]).values.to_arrays() for r in runs)
     assert all(a[k].tobytes() == b[k].tobytes() for k in a)
     assert Path(runs[0]["csv"]).read_bytes() == Path(runs[1]["csv"]).read_bytes()
