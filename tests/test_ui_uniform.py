@@ -197,6 +197,8 @@ async def test_one_action_of_a_drawn_episode_reads_the_values_at_that_layouts_fe
     obs, *_ = env.step(action)
     assert layout == drawn(1) and np.array_equal(q_obs, obs)
     assert "drawn layout" in text  # the narrow form at 80x24
+    table_line = next(line for line in text.splitlines() if "table" in line and "new" in line)
+    assert "view" in table_line and "state" not in table_line, table_line  # no state repeats: it counts views
 
 
 def test_the_map_takes_at_most_a_fifth_of_the_workers_time_while_training(monkeypatch):

@@ -98,6 +98,7 @@ class LearningPanel(LivePanel):
                 unsaved=s.unsaved,
                 stop_note=note,
                 actors=self.frame.actors,
+                rows_noun="view" if s.env.scene.continuous else "state",
             ),
             self.history,
         )

@@ -26,6 +26,7 @@ class MetricsState:
     unsaved: bool
     stop_note: str
     actors: tuple[int, ...] = ()  # parallel actors: episodes each contributed to this run (empty: serial)
+    rows_noun: str = "state"  # what table_rows counts: a continuous scene's network counts views from the gripper
 
 
 def _row(label: str, width: int, *phrases: Phrase) -> list[Line]:
@@ -53,7 +54,7 @@ def metrics_lines(m: MetricsState, h: EpisodeHistory, width: int) -> list[Line]:
         saved = ("unsaved", "bold yellow")
     else:  # a table nothing has been learnt into yet has nothing to save, and was never saved
         saved = ("nothing learnt yet", "grey62") if m.table_rows == 0 and p.episodes == 0 else ("saved", "grey62")
-    lines += _row("table", width, (m.table_name, ""), (plural(m.table_rows, "state"), "grey62"), saved)
+    lines += _row("table", width, (m.table_name, ""), (plural(m.table_rows, m.rows_noun), "grey62"), saved)
     if m.stop_note:
         lines += _row("note", width, (m.stop_note, "italic"))
     return lines
