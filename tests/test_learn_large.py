@@ -87,10 +87,10 @@ def test_exploring_heights_draws_from_every_offered_height_else_the_start_height
     top = int(round(anywhere.scene.start[2] / anywhere.scene.step))
     offered = anywhere.start_positions
     assert len({p[2] for p in offered}) > 1
-    assert list(exploring_positions(anywhere, False)) == [p for p in offered if p[2] == top]
-    assert list(exploring_positions(anywhere, True)) == list(offered)
+    assert list(exploring_positions(anywhere, LearnConfig())) == [p for p in offered if p[2] == top]
+    assert list(exploring_positions(anywhere, LearnConfig(exploring_heights=True))) == list(offered)
     lattice = PickPlaceEnv(RELATIVE)
-    assert list(exploring_positions(lattice, False)) == list(exploring_positions(lattice, True)) == list(lattice.start_positions)
+    assert list(exploring_positions(lattice, LearnConfig())) == list(exploring_positions(lattice, LearnConfig(exploring_heights=True))) == list(lattice.start_positions)
     assert LearnConfig(exploring_heights=True).to_dict()["exploring_heights"] is True
     assert "exploring_heights" not in LearnConfig().to_dict()  # manifests made before it stay what they were
 

@@ -192,7 +192,7 @@ async def test_one_action_of_a_drawn_episode_reads_the_values_at_that_layouts_fe
         action, q_obs, layout = screen.frame.chosen, screen.frame.q_obs, screen.frame.scene.layout
         text = screen_text(app)
     env = PickPlaceEnv(ANYWHERE)
-    start = exploring_start(0, 1, LEARN.exploring_starts, exploring_positions(env, LEARN.exploring_heights))  # as episode 1
+    start = exploring_start(0, 1, LEARN.exploring_starts, exploring_positions(env, LEARN))  # as episode 1
     env.reset(seed=reset_seed(0, 1), options=None if start is None else {"gripper": start})
     obs, *_ = env.step(action)
     assert layout == drawn(1) and np.array_equal(q_obs, obs)

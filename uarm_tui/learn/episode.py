@@ -108,12 +108,12 @@ def reset_seed(seed: int, episode: int) -> int:
     return int.from_bytes(digest[:8], "little")
 
 
-def exploring_positions(env: Any, every_height: bool) -> Sequence[tuple[int, int, int]]:
+def exploring_positions(env: Any, learn: Any) -> Sequence[tuple[int, int, int]]:
     """The starts exploring starts draw from: the env's at the scene's start height,
-    or (``[learn] exploring_heights``) all it offers (a continuous scene's every
+    or (``learn.exploring_heights``) all it offers (a continuous scene's every
     height above the object), in the env's order either way."""
     starts = env.start_positions
-    if every_height:
+    if learn.exploring_heights:
         return starts
     iz = int(round(env.scene.start[2] / env.scene.step))  # z starts at 0 (the floor)
     return [p for p in starts if p[2] == iz] or starts

@@ -246,7 +246,7 @@ class TrainingRun:
         k = self.progress.episodes + 1
         rng = random.Random(episode_seed(self.seed, k))
         start = None if self.layouts == 1 else reset_seed(self.seed, k)  # one layout: nothing to draw
-        gripper = exploring_start(self.seed, k, self.learn.exploring_starts, exploring_positions(self.env, self.learn.exploring_heights))
+        gripper = exploring_start(self.seed, k, self.learn.exploring_starts, exploring_positions(self.env, self.learn))
         r = run_episode(
             self.env, self.learner, k, self.learn.epsilon_for(k), rng, record=record, on_step=on_step, reset_seed=start,
             gripper=gripper,

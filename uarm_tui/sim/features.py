@@ -81,9 +81,9 @@ class FeatureView:
         """Where the bin offsets point, by bin slot: the centre, or with
         ``scene.offsets = "target"`` the drop point nearest it (in whole lattice
         indices; the bin's own position stays in ``bin_x``, ``bin_y``)."""
-        scene = self.lattice.scene
-        if scene.offsets != "target":
+        if not self.target_offsets:
             return self._bin_indices
+        scene = self.lattice.scene
         (x0, _), (y0, _), _ = scene.ranges()
         out = []
         for (bx, by), centre in zip(self.bins, self._bin_indices):

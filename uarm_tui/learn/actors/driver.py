@@ -206,8 +206,8 @@ class ActorDriver:
         return Assignment(
             episode, t.learn.actor_epsilon_for(episode, actor), seed,
             None if t.layouts == 1 else (reset_seed(t.seed, episode) if numbered else _seed_int(seed)),
-            exploring_start(t.seed, episode, t.learn.exploring_starts, exploring_positions(t.env, t.learn.exploring_heights)) if numbered
-            else _exploring_start(seed, t.learn.exploring_starts, exploring_positions(t.env, t.learn.exploring_heights)),
+            exploring_start(t.seed, episode, t.learn.exploring_starts, exploring_positions(t.env, t.learn)) if numbered
+            else _exploring_start(seed, t.learn.exploring_starts, exploring_positions(t.env, t.learn)),
             record,
         )
 

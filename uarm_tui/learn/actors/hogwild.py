@@ -58,7 +58,7 @@ def numbered_assignment(t: Any, episode: int, actor: int, record: bool) -> Assig
     return Assignment(
         episode, t.learn.actor_epsilon_for(episode, actor), episode_seed(t.seed, episode),
         None if t.layouts == 1 else reset_seed(t.seed, episode),
-        exploring_start(t.seed, episode, t.learn.exploring_starts, exploring_positions(t.env, t.learn.exploring_heights)),
+        exploring_start(t.seed, episode, t.learn.exploring_starts, exploring_positions(t.env, t.learn)),
         record,
     )
 
