@@ -159,8 +159,9 @@ def test_python_dash_m_runs_test_and_solve(tmp_path):
         assert json.loads(p.stdout)["command"] == args[0]
 
 
-def test_ctrl_c_stops_after_the_episode_and_saves_a_consistent_table(tmp_path):
-    """SIGINT once training is under way: exit 130, and the table, CSV and log agree."""
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM], ids=["ctrl-c", "sigterm"])
+def test_ctrl_c_stops_after_the_episode_and_saves_a_consistent_table(tmp_path, signum):
+    """SIGINT (or SIGTERM, as ``kill`` sends) once training is under way: exit 130, and the table, CSV and log agree."""
     cmd = [sys.executable, "-m", "uarm_tui", "train", "--no-replays", "--min-episodes", "1000000",
            "--max-episodes", "1000000", "--json", "--out-dir", "out"]
     (tmp_path / "out").mkdir()
@@ -170,7 +171,7 @@ def test_ctrl_c_stops_after_the_episode_and_saves_a_consistent_table(tmp_path):
         assert proc.poll() is None and time.monotonic() < deadline
         time.sleep(0.02)
     time.sleep(0.3)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(signum)
     out, err = proc.communicate(timeout=60)
     assert proc.returncode == 130, err
     res = json.loads(out)

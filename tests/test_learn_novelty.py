@@ -10,6 +10,7 @@ import dataclasses
 import functools
 import random
 from collections import deque
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,10 +20,10 @@ from uarm_tui.learn.actors.actor import check_actors
 from uarm_tui.learn.agents.linear_q import LinearQAgent
 from uarm_tui.learn.config import LearnConfig
 from uarm_tui.learn.function_values import N_FEATURES, LinearValues
-from uarm_tui.learn.network_config import EGOCENTRIC, NetworkConfig
+from uarm_tui.learn.network_config import EGOCENTRIC, LOCAL, LOCAL_REACH, NetworkConfig
 from uarm_tui.learn.novelty import novelty_key, state_key
 from uarm_tui.sim.config import LayoutSpec, SceneConfig
-from uarm_tui.sim.factory import make_env as fresh_env
+from uarm_tui.sim.factory import load_scene, make_env as fresh_env
 
 RANDOM = LayoutSpec(object="random", bin="random")
 
@@ -100,6 +101,35 @@ def test_another_bin_sight_gives_other_keys_exactly_where_the_bin_is_out_of_sigh
     for s in states:  # and within sight (or holding), the two sights agree on where the bin is
         if s.holding or not _bin_out_of_sight(always, s, 3):
             assert near.seen_from_gripper(near.features.features(s)) == always.seen_from_gripper(always.features.features(s))
+
+
+def _object_steps(env, s) -> tuple[int, int] | None:
+    """From the positions themselves: a standing object's offset from the gripper in whole steps (None: held or ended)."""
+    if s.terminal or s.holding:
+        return None
+    gx, gy, _ = env.lattice.cell_point(s.gripper)
+    ox, oy = env.lattice.xy_point(s.slot)
+    return round((ox - gx) / env.scene.step), round((oy - gy) / env.scene.step)
+
+
+def test_the_local_key_sees_an_object_beyond_reach_as_if_it_stood_reach_steps_away():
+    """Independently: the state with its object moved (along each axis) to at most
+    LOCAL_REACH steps from the gripper, seen by the plain egocentric key."""
+    env = make_env(load_scene(Path(__file__).parents[1] / "scenes" / "wide-features.toml"))  # 9 x 5 xy: offsets to 4
+    ego, local = novelty_key(EGOCENTRIC, env), novelty_key(LOCAL, env)
+    lat, clip = env.lattice, lambda d: max(-LOCAL_REACH, min(LOCAL_REACH, d))  # noqa: E731
+    beyond = [0, 0]
+    for s in reachable(env, 4000):
+        steps = _object_steps(env, s)
+        if steps is None:
+            assert local(env.features.features(s)) == ego(env.features.features(s))
+            continue
+        ix, iy, _ = lat.cell_indices(s.gripper)
+        moved = s._replace(slot=lat.xy_cell(ix + clip(steps[0]), iy + clip(steps[1])))
+        assert local(env.features.features(s)) == ego(env.features.features(moved))
+        for axis in (0, 1):
+            beyond[axis] += abs(steps[axis]) > LOCAL_REACH
+    assert min(beyond) > 0  # both axes had objects beyond reach
 
 
 def test_the_egocentric_key_needs_the_environment():

@@ -13,7 +13,8 @@ from typing import Any
 from uarm_tui.settings import Choice, Range, setting, to_mapping, validate_ranges
 
 MAX_PARAMETERS = 2_000_000  # a network larger than this is refused before it is built
-STATE, EGOCENTRIC = "state", "egocentric"
+STATE, EGOCENTRIC, LOCAL = "state", "egocentric", "local"
+LOCAL_REACH = 2  # steps along an axis within which novelty = "local" sees the object's offset
 NATIVE, PORTABLE = "native", "portable"  # [learn.network] kernels
 PORTABLE_ENVIRONMENT = {"ATEN_CPU_CAPABILITY": "default", "MKL_CBWR": "COMPATIBLE"}  # what counts as the same state for the untried-pairs optimism
 
@@ -48,8 +49,10 @@ class NetworkConfig:
         STATE, "what the untried-pairs optimism counts as one state: 'state', the exact state; 'egocentric', what the "
         "gripper sees (the simulator's egocentric view: the object's offset, the bin's within [scene] bin_sight steps until "
         "the grasp, height, faces, grip, place), "
-        "so a pair tried in one layout is tried in every layout that looks the same from the gripper",
-        Choice((STATE, EGOCENTRIC)),
+        "so a pair tried in one layout is tried in every layout that looks the same from the gripper; 'local', the "
+        "egocentric view with the object's offset seen within 2 steps along each axis (further, only its direction): "
+        "what one move can touch, so a pair is tried once per neighbourhood, not once per distance",
+        Choice((STATE, EGOCENTRIC, LOCAL)),
     )
     guide: float = setting(
         0.0, "share of training episodes whose behaviour is a guide table's: a Q-table over the novelty keys "

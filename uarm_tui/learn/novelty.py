@@ -1,6 +1,7 @@
 """What the untried-pairs optimism counts as one state (``[learn.network] novelty``).
 
-``"state"``: the exact state; ``"egocentric"``: what the gripper sees, as the simulator's own view says (docs/learners.md)."""
+``"state"``: the exact state; ``"egocentric"``: what the gripper sees, as the simulator's own view says;
+``"local"``: that view with the object seen within ``LOCAL_REACH`` steps (docs/learners.md)."""
 
 from __future__ import annotations
 
@@ -8,7 +9,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from uarm_tui.learn.network_config import EGOCENTRIC, STATE
+from uarm_tui.learn.network_config import EGOCENTRIC, LOCAL, LOCAL_REACH, STATE
 from uarm_tui.sim.interface import LearningEnv
 
 
@@ -20,9 +21,10 @@ def state_key(obs: Any) -> bytes:
     return np.asarray(obs, dtype=np.float32).tobytes()
 
 
-def egocentric_key(env: LearningEnv) -> Callable[[Any], bytes]:
+def egocentric_key(env: LearningEnv, reach: int | None = None) -> Callable[[Any], bytes]:
     """What the gripper sees of the state ``obs`` names, as bytes: ``env.seen_from_gripper``
-    (the egocentric view's digits, the scene's ``bin_sight``), remembered per state."""
+    (the egocentric view's digits, the scene's ``bin_sight``; the object within ``reach``
+    steps), remembered per state."""
     known: dict[bytes, bytes] = {}  # a memo: bounded (a continuous scene's states never repeat)
 
     def key(obs: Any) -> bytes:
@@ -31,7 +33,7 @@ def egocentric_key(env: LearningEnv) -> Callable[[Any], bytes]:
         if k is None:
             if len(known) >= KNOWN_KEYS:
                 known.clear()  # the keys are a function of the state: forgetting costs only time
-            k = known[exact] = np.array(env.seen_from_gripper(obs), dtype=np.int64).tobytes()
+            k = known[exact] = np.array(env.seen_from_gripper(obs, reach), dtype=np.int64).tobytes()
         return k
 
     return key
@@ -45,6 +47,6 @@ def novelty_key(kind: str, env: LearningEnv | None) -> Callable[[Any], bytes]:
     """The key function for ``[learn.network] novelty = kind`` in ``env`` (None: not known yet)."""
     if kind == STATE:
         return state_key
-    if kind == EGOCENTRIC:
-        return _needs_env if env is None else egocentric_key(env)
+    if kind in (EGOCENTRIC, LOCAL):
+        return _needs_env if env is None else egocentric_key(env, LOCAL_REACH if kind == LOCAL else None)
     raise ValueError(f"unknown novelty {kind!r}")

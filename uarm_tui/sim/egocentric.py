@@ -120,6 +120,20 @@ class EgocentricView:
             bdx, bdy = bx1 + 1, by0  # out of sight: one code
         return (place, odx, ody, bdx - bx0, bdy - by0, iz, self.edges(ix, nx), self.edges(iy, ny), int(s.engaged))
 
+    def within(self, digits: tuple[int, ...], reach: int) -> tuple[int, ...]:
+        """``digits`` with a standing object's offset clipped to ``reach`` steps along
+        each axis: beyond it only its direction is seen (what one move can touch is a
+        step away; the rest is navigation, which values learn without trying every
+        pair at every distance). Held, terminal and out-of-place digits are unchanged."""
+        place, odx, ody = digits[0], digits[1], digits[2]
+        if place >= 2:  # held (the offset is already 0) or terminal
+            return digits
+        nx, ny, _ = self.lattice.shape
+        cx, cy = nx - 1, ny - 1
+        odx = cx + max(-reach, min(reach, odx - cx))
+        ody = cy + max(-reach, min(reach, ody - cy))
+        return (place, odx, ody, *digits[3:])
+
     def observe(self, s: ArmState) -> int:
         out = 0
         for digit, radix in zip(self.digits(s), self.radices):

@@ -181,9 +181,15 @@ class PickPlaceEnv(gym.Env):
             return self.view
         return EgocentricView(self.lattice, self.model.bins, uniform_bin_box(self.scene))
 
-    def seen_from_gripper(self, obs: Any) -> tuple[int, ...]:
+    def seen_from_gripper(self, obs: Any, reach: int | None = None) -> tuple[int, ...]:
         """What the gripper sees in the state ``obs`` names: the digits of the egocentric
-        view (``sim/egocentric.py``, the scene's ``bin_sight``), for any observation."""
+        view (``sim/egocentric.py``, the scene's ``bin_sight``), for any observation;
+        with ``reach``, a standing object further than that many steps along an axis
+        is seen at ``reach`` (its direction only: ``EgocentricView.within``)."""
+        digits = self._seen_digits(obs)
+        return digits if reach is None else self._gripper_view.within(digits, reach)
+
+    def _seen_digits(self, obs: Any) -> tuple[int, ...]:
         if self.features is not None and self.scene.layout.uniform:
             return self._seen_in_uniform(np.asarray(obs, dtype=np.float32))
         if self.features is not None:

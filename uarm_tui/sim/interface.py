@@ -210,8 +210,9 @@ class LearningEnv(Protocol):
     def obs_index(self, obs: Any) -> int: ...
 
     # what the gripper sees in the state an observation names: the egocentric view's
-    # digits (with the scene's bin_sight), whatever the observation (exploration keys)
-    def seen_from_gripper(self, obs: Any) -> tuple[int, ...]: ...
+    # digits (with the scene's bin_sight), whatever the observation (exploration keys);
+    # with reach, a standing object's offset clipped to reach steps along each axis
+    def seen_from_gripper(self, obs: Any, reach: int | None = None) -> tuple[int, ...]: ...
 
 
 class PlanningEnv(LearningEnv, Protocol):

@@ -45,8 +45,8 @@ class DrawnEpisode:
         if options and "gripper" in options:
             cell = gripper_cell(options["gripper"])
             lat = model.lattice
-            if not clear_start(model.scene, lat.point(*lat.cell_indices(cell)), bin_xy):  # beside the bin, below its rim
-                ix, iy, _ = lat.cell_indices(cell)
+            ix, iy, iz = lat.cell_indices(cell)
+            if not clear_start(model.scene, lat.point(ix, iy, iz), bin_xy):  # beside the bin, below its rim
                 cell = lat.cell(ix, iy, lat.index_of(model.scene.start[2], 2))
             state = state._replace(gripper=cell)
         seen = model.start_objects
