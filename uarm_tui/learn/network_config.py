@@ -50,7 +50,7 @@ class NetworkConfig:
         "gripper sees (the simulator's egocentric view: the object's offset, the bin's within [scene] bin_sight steps until "
         "the grasp, height, faces, grip, place), "
         "so a pair tried in one layout is tried in every layout that looks the same from the gripper; 'local', the "
-        "egocentric view with the object's offset seen within 2 steps along each axis (further, only its direction): "
+        f"egocentric view with the object's offset seen within {LOCAL_REACH} steps along each axis (further, only its direction): "
         "what one move can touch, so a pair is tried once per neighbourhood, not once per distance",
         Choice((STATE, EGOCENTRIC, LOCAL)),
     )

@@ -124,7 +124,7 @@ class EgocentricView:
         """``digits`` with a standing object's offset clipped to ``reach`` steps along
         each axis: beyond it only its direction is seen (what one move can touch is a
         step away; the rest is navigation, which values learn without trying every
-        pair at every distance). Held, terminal and out-of-place digits are unchanged."""
+        pair at every distance). A held object's digits and a terminal state's are unchanged."""
         place, odx, ody = digits[0], digits[1], digits[2]
         if place >= 2:  # held (the offset is already 0) or terminal
             return digits
