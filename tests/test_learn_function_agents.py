@@ -67,23 +67,34 @@ def test_untried_pairs_are_valued_at_q_init_for_exploration_only():
     np.testing.assert_array_equal(agent.behaviour_values(x), [0.0, -2.0, 0.0])
 
 
+def forward(p, x):
+    """The MLP by hand: its outputs and each layer's input."""
+    h = x
+    acts = [h]
+    for k in range(0, len(p) - 2, 2):
+        h = np.maximum(p[k] @ h.T + p[k + 1][:, None], 0).T
+        acts.append(h)
+    return (p[-2] @ h.T + p[-1][:, None]).T, acts
+
+
+def numpy_targets(params, target_params, batch, discount, double, blocked=None):
+    """The (Double-)DQN targets by hand; ``blocked`` (a function of the next
+    observations, as ``skip_blocked``'s) leaves moves out of the max."""
+    _, _, reward, nxt, done = batch
+    q_next_online, _ = forward(params, nxt)
+    q_next_target, _ = forward(target_params, nxt)
+    if blocked is not None:
+        mask = blocked(nxt.astype(np.float32))
+        q_next_online, q_next_target = np.where(mask, -np.inf, q_next_online), np.where(mask, -np.inf, q_next_target)
+    best = q_next_online.argmax(1) if double else q_next_target.argmax(1)
+    return reward + discount * (1 - done) * q_next_target[np.arange(len(best)), best]
+
+
 def numpy_dqn_step(params, target_params, batch, discount, lr, double):
     """One DQN step by hand: forward, Double-DQN target, Huber gradient, backprop,
     gradient clipping (not reached here) and Adam's first step."""
-    obs, action, reward, nxt, done = batch
-
-    def forward(p, x):
-        h = x
-        acts = [h]
-        for k in range(0, len(p) - 2, 2):
-            h = np.maximum(p[k] @ h.T + p[k + 1][:, None], 0).T
-            acts.append(h)
-        return (p[-2] @ h.T + p[-1][:, None]).T, acts
-
-    q_next_online, _ = forward(params, nxt)
-    q_next_target, _ = forward(target_params, nxt)
-    best = q_next_online.argmax(1) if double else q_next_target.argmax(1)
-    y = reward + discount * (1 - done) * q_next_target[np.arange(len(best)), best]
+    obs, action, _, _, _ = batch
+    y = numpy_targets(params, target_params, batch, discount, double)
     q, acts = forward(params, obs)
     diff = q[np.arange(len(action)), action] - y
     dloss = np.where(np.abs(diff) < 1, diff, np.sign(diff)) / len(diff)  # smooth_l1, mean
@@ -132,6 +143,51 @@ def test_dqn_step_is_the_double_dqn_huber_adam_step_by_hand(double):
     assert agent.values.gradient_steps == 1
     for got, want in zip(agent.values.online.parameters(), expected):
         np.testing.assert_allclose(got.detach().numpy(), want, rtol=1e-4, atol=1e-5)
+
+
+def first_choices(values):
+    """A stand-in for ``env.blocked_actions``: in each state of ``x``, the actions
+    ``values``' online or target network ranks first are blocked."""
+    def blocked(x):
+        with torch.no_grad():
+            t = torch.from_numpy(np.asarray(x, np.float32))
+            online, target = values.online(t).argmax(-1).numpy(), values.target(t).argmax(-1).numpy()
+        return (np.arange(4) == online[..., None]) | (np.arange(4) == target[..., None])
+    return blocked
+
+
+@pytest.mark.parametrize("double", [True, False])
+def test_skip_blocked_leaves_the_blocked_moves_out_of_the_targets_max(double):
+    net = NetworkConfig(hidden_units=4, hidden_layers=1, batch_size=3, learning_starts=10, learn_rate=0.01,
+                        double=double, untried_first=False, prioritized=False, skip_blocked=True)
+    agent = dqn(LearnConfig(discount=0.8, network=net), 4, seed=7)
+    with torch.no_grad():  # a target that ranks the actions in reverse
+        for p in list(agent.values.target.parameters())[-2:]:
+            p.mul_(-1.0)
+    agent.values.blocked = blocked = first_choices(agent.values.copy())
+    params = [p.detach().numpy().astype(np.float64).copy() for p in agent.values.online.parameters()]
+    target_params = [p.detach().numpy().astype(np.float64).copy() for p in agent.values.target.parameters()]
+    gen = np.random.default_rng(2)
+    steps = [(gen.normal(size=N_FEATURES), a, r, gen.normal(size=N_FEATURES), 0.0) for a, r in ((0, -1.0), (3, 5.0), (1, -3.0))]
+    for x, a, r, x2, d in steps:  # fewer than learning_starts: stored, no step
+        agent.learn(x.astype(np.float32), a, r, x2.astype(np.float32), bool(d))
+    assert agent.values.gradient_steps == 0
+    agent._rng = random.Random(3)
+    loss = agent.train_step()
+    draw = random.Random(3)
+    idx = [draw.randrange(3) for _ in range(3)]
+    f32 = lambda v: np.array(v, dtype=np.float32).astype(np.float64)  # noqa: E731
+    batch = tuple(np.array([f32(steps[i][k]) if k in (0, 3) else steps[i][k] for i in idx]) for k in range(5))
+    q = forward(params, batch[0])[0][np.arange(3), batch[1].astype(int)]
+
+    def huber(y):
+        d = np.abs(q - y)
+        return float(np.mean(np.where(d < 1, 0.5 * d * d, d - 0.5)))
+
+    want = huber(numpy_targets(params, target_params, batch, 0.8, double, blocked))
+    unmasked = huber(numpy_targets(params, target_params, batch, 0.8, double))
+    assert abs(want - unmasked) > 1e-3  # the mask changes the targets here
+    assert loss == pytest.approx(want, rel=1e-5)
 
 
 def test_parameter_shapes_are_the_state_dicts():

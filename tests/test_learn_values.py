@@ -57,6 +57,8 @@ class DictValues:
         row = self.q.get(obs)
         return np.zeros(self._n_actions) if row is None else row.copy()
 
+    blocked = None
+
     def greedy_action(self, obs: Any) -> int:
         return int(np.argmax(self.action_values(obs)))
 

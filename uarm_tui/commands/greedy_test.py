@@ -133,7 +133,7 @@ def execute(plan: GreedyTestPlan, force: bool = False) -> GreedyTestOutcome:
 
     loaded, epsilon = plan.loaded, plan.epsilon
     env = PickPlaceEnv(plan.scene)
-    agent = make_agent(loaded.agent, loaded.values, plan.learn)
+    agent = make_agent(loaded.agent, loaded.values, plan.learn, env)  # env: what the learner reads of it (skip_blocked)
     greedy = epsilon == 0.0
     # several layouts (random or uniform): every test episode starts in the first, as train's greedy test
     # does (without it the layout was drawn by an unseeded generator, another each run); --layouts runs all

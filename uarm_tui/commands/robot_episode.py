@@ -52,7 +52,7 @@ def _greedy_episode(table: Path | None, measured: Any = None) -> Episode:
     path = table if table is not None else default_table()
     loaded = load_table(path)
     env: Any = PickPlaceEnv(loaded.scene)
-    agent = make_agent(loaded.agent, loaded.values, loaded.learn)
+    agent = make_agent(loaded.agent, loaded.values, loaded.learn, env)  # env: what the learner reads of it (skip_blocked)
     # several lattice layouts and none measured: the first, as test and train's greedy test play it
     layout, where, options = (0 if len(env.layouts) > 1 else None), "", None
     if measured is None and loaded.scene.layout.uniform:  # reset would draw a layout nobody laid out on the table

@@ -6,13 +6,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 
 from uarm_tui.errors import UarmError, install_hint
 from uarm_tui.learn.network_config import MAX_PARAMETERS, NetworkConfig
-from uarm_tui.learn.values import ValuesKind
+from uarm_tui.learn.values import ValuesKind, choice_values
 from uarm_tui.sim.interface import FEATURE_NAMES
 
 N_FEATURES = len(FEATURE_NAMES)
@@ -56,6 +56,7 @@ class _FunctionValues:
         self.n_states = int(n_states)
         self._n_actions = int(n_actions)
         self.learnt_from = 0  # distinct states learnt from (the learner keeps it)
+        self.blocked: Callable[[Any], np.ndarray] | None = None  # skip_blocked: set by the learner from its env
 
     @property
     def n_actions(self) -> int:
@@ -68,7 +69,7 @@ class _FunctionValues:
         raise NotImplementedError
 
     def greedy_action(self, obs: Any) -> int:
-        return int(np.argmax(self.action_values(obs)))  # ties to the lowest action
+        return int(np.argmax(choice_values(self, obs)))  # ties to the lowest action (of those not blocked)
 
     def has_values(self, obs: Any) -> bool:
         return True
@@ -90,6 +91,7 @@ class LinearValues(_FunctionValues):
     def copy(self) -> "LinearValues":
         other = LinearValues(self.n_states, self.n_actions)
         other.weights, other.bias, other.learnt_from = self.weights.copy(), self.bias.copy(), self.learnt_from
+        other.blocked = self.blocked
         return other
 
     def to_arrays(self) -> dict[str, np.ndarray]:
@@ -226,7 +228,7 @@ class NetworkValues(_FunctionValues):
     def copy(self) -> "NetworkValues":
         other = NetworkValues(self.n_states, self.n_actions, self.network, None)
         other.load_arrays(self.to_arrays())
-        other.learnt_from = self.learnt_from
+        other.learnt_from, other.blocked = self.learnt_from, self.blocked
         return other
 
     # --- saving --------------------------------------------------------------------

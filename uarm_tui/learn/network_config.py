@@ -54,6 +54,11 @@ class NetworkConfig:
         "what one move can touch, so a pair is tried once per neighbourhood, not once per distance",
         Choice((STATE, EGOCENTRIC, LOCAL)),
     )
+    skip_blocked: bool = setting(
+        False, "leave out the moves the gripper's position blocks (off the lattice or onto the floor: they cost a "
+        "move and change nothing, so none is ever optimal): exploration, the greedy policy and the targets' max "
+        "choose among the others (the network still computes a value for every action)",
+    )
     guide: float = setting(
         0.0, "share of training episodes whose behaviour is a guide table's: a Q-table over the novelty keys "
         "(q_init for new rows, [learn] learn_rate and discount) learnt from every transition; the other episodes "

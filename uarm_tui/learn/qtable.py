@@ -17,6 +17,7 @@ KIND = "qtable"
 class QTable:
     kind = KIND
     publishes_changes = True  # a publication carries the changed rows alone
+    blocked = None  # a table chooses among every action (the report's)
 
     def __init__(self, n_states: int, n_actions: int, q_init: float = 0.0) -> None:
         self.n_states = n_states

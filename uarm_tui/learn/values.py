@@ -18,6 +18,9 @@ class LearnedValues(Protocol):
     """What every reader of a learner's values needs (and nothing else)."""
 
     kind: str  # names the ValuesKind that loads these values back
+    # the moves every choice leaves out in a state (the function learners' [learn.network]
+    # skip_blocked: the env's blocked_actions, a boolean per action), or None: none is
+    blocked: Callable[[Any], np.ndarray] | None
 
     @property
     def n_actions(self) -> int: ...
@@ -28,7 +31,8 @@ class LearnedValues(Protocol):
         ...
 
     def greedy_action(self, obs: Any) -> int:
-        """The test policy's action: the highest value, ties to the lowest action."""
+        """The test policy's action: the highest value, ties to the lowest action
+        (among the actions ``blocked`` leaves)."""
         ...
 
     def has_values(self, obs: Any) -> bool:
@@ -53,6 +57,13 @@ class LearnedValues(Protocol):
         """JSON facts saved in the manifest beside the arrays; ``n_states`` and
         ``n_actions`` (the scene's) are required of every kind."""
         ...
+
+
+def choice_values(values: LearnedValues, obs: Any) -> np.ndarray:
+    """``values.action_values(obs)`` as every choice reads them: each move
+    ``values.blocked`` leaves out at minus infinity (a table's: unchanged)."""
+    q = values.action_values(obs)
+    return q if values.blocked is None else np.where(values.blocked(obs), -np.inf, q)
 
 
 @runtime_checkable

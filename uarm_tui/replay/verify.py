@@ -28,6 +28,7 @@ import numpy as np
 
 from uarm_tui.learn.agents import make_agent
 from uarm_tui.learn.episode import step_record
+from uarm_tui.learn.values import choice_values
 from uarm_tui.replay.format import Replay
 from uarm_tui.replay.schema import DRAWN, HUMAN
 from uarm_tui.numbers import plural, signed, words
@@ -117,28 +118,36 @@ class RecordedValues:
 
     kind = "recorded"
 
-    def __init__(self, n_actions: int) -> None:
+    def __init__(self, n_actions: int, skips: bool = False) -> None:
         self.n_actions = n_actions
         self.rows: dict[Any, tuple[float, ...]] = {}
+        self.masks: dict[Any, np.ndarray] = {}  # skips: each code's blocked moves, as the learner read them
+        self.blocked = self.masks.__getitem__ if skips else None
 
     def __len__(self) -> int:
         return len(self.rows)
 
-    def record(self, obs: Any, q_values: tuple[float, ...]) -> None:
+    def record(self, obs: Any, q_values: tuple[float, ...], blocked: np.ndarray | None = None) -> None:
         self.rows[obs] = q_values
+        if blocked is not None:
+            self.masks[obs] = blocked
 
     def action_values(self, obs: Any) -> np.ndarray:
         return np.array(self.rows[obs], dtype=np.float64)
 
     def greedy_action(self, obs: Any) -> int:
-        return int(np.argmax(self.action_values(obs)))  # ties to the lowest action
+        """The highest recorded value (ties to the lowest action), among the moves the
+        learner does not skip (``skips``: the masks recorded beside the values)."""
+        return int(np.argmax(choice_values(self, obs)))
 
     def has_values(self, obs: Any) -> bool:
         return obs in self.rows
 
     def copy(self) -> "RecordedValues":
-        other = RecordedValues(self.n_actions)
-        other.rows = dict(self.rows)
+        other = RecordedValues(self.n_actions, self.blocked is not None)
+        other.rows, other.masks = dict(self.rows), dict(self.masks)
+        if other.blocked is not None:
+            other.blocked = other.masks.__getitem__
         return other
 
     def to_arrays(self) -> dict[str, np.ndarray]:
@@ -163,9 +172,10 @@ def verify_replay(replay: Replay) -> Verification:
             if _deviation(tuple(at[name]), tuple(actual[name])) > POSITION_TOLERANCE:
                 diff = Difference(0, f"start layout's {name}", tuple(at[name]), tuple(actual[name]))
                 return Verification(replay, diff, 0, 0.0)
-    seen = RecordedValues(int(env.action_space.n))  # the recorded Q-values so far
     human = h["agent"] == HUMAN  # a person chose every action: only the simulator is checked
     agent = None if human else make_agent(h["agent"], None, replay.learn, env)
+    skip = None if agent is None else agent.values.blocked  # a function learner's skip_blocked (env.blocked_actions)
+    seen = RecordedValues(int(env.action_space.n), skip is not None)  # the recorded Q-values so far
     rng = random.Random(h["rng"])  # None for greedy episodes, which draw nothing
     largest = 0.0
     n = len(replay.steps)
@@ -180,7 +190,7 @@ def verify_replay(replay: Replay) -> Verification:
         index = env.obs_index(obs)  # what a record keeps (a feature vector's state code)
         if rec.obs != index:
             return done(Difference(k, "obs", rec.obs, index), k - 1)
-        seen.record(index, rec.q_values)
+        seen.record(index, rec.q_values, None if skip is None else skip(obs))
         if as_recorded:
             # a person's choices, or a learner whose exploration depends on counts a replay
             # does not record: the actions are taken as recorded, the simulator still checked

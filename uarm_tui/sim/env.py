@@ -213,6 +213,18 @@ class PickPlaceEnv(gym.Env):
             view = self._bin_views[bin_xy] = EgocentricView(self.lattice, (bin_xy,), uniform_bin_box(self.scene))
         return view.digits(state._replace(bin=0))
 
+    def blocked_actions(self, obs: Any) -> np.ndarray:
+        """The moves that cannot leave the gripper's cell in the state ``obs`` names
+        (relative moves off the lattice or onto the floor: they cost a move and change
+        nothing; none for lattice moves): ``(n_actions,)`` booleans, or ``(n, n_actions)``
+        for a 2-D batch of feature vectors. Feature and plain state observations only."""
+        table = self.lattice.blocked_table
+        if self.features is not None:
+            return table[self.features.gripper_cells(obs)]
+        if self.view is not None:
+            raise TypeError("blocked_actions reads feature vectors or state codes, not the egocentric view")
+        return table[self.decode(int(obs)).gripper]
+
     def action_label(self, action: int) -> str:
         """E.g. ``move (-0.24, -0.08, 0.06)`` or ``engage`` (precomputed: replays ask per step)."""
         return self.lattice.labels[int(action)]

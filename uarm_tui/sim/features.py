@@ -109,6 +109,20 @@ class FeatureView:
         step = self.lattice.scene.step
         return (round((p[0] - x0) / step, 9), round((p[1] - y0) / step, 9))
 
+    def gripper_cells(self, x: np.ndarray) -> np.ndarray:
+        """The gripper's cell in each feature vector of ``x`` (one vector or a 2-D batch):
+        its lattice indices undone from the scaling, as ``state_of`` reads them."""
+        half, top, strides = self._cell_scaling
+        g = np.asarray(x, dtype=np.float64)[..., GRIPPER.start:GRIPPER.start + 3]
+        return np.clip(np.rint((g + 1.0) * half), 0, top).astype(np.int64) @ strides
+
+    @cached_property
+    def _cell_scaling(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Per axis: (n - 1) / 2 (index from scaled value), the last index, the cell stride."""
+        nx, ny, nz = self.lattice.shape
+        shape = np.array([nx, ny, nz], dtype=np.float64)
+        return (shape - 1.0) / 2.0, shape - 1.0, np.array([ny * nz, nz, 1], dtype=np.int64)
+
     def state_of(self, x: np.ndarray) -> ArmState:
         """The state whose feature vector ``x`` is (the vector names its state exactly)."""
         lat = self.lattice

@@ -214,6 +214,10 @@ class LearningEnv(Protocol):
     # with reach, a standing object's offset clipped to reach steps along each axis
     def seen_from_gripper(self, obs: Any, reach: int | None = None) -> tuple[int, ...]: ...
 
+    # the moves that cannot leave the gripper's cell in the state obs names (booleans,
+    # one per action; a row each for a 2-D batch of feature vectors)
+    def blocked_actions(self, obs: Any) -> Any: ...
+
 
 class PlanningEnv(LearningEnv, Protocol):
     """Also the exact model, for the solver and for measurement (never for learners

@@ -17,6 +17,8 @@ from __future__ import annotations
 import dataclasses
 from functools import cached_property
 
+import numpy as np
+
 from uarm_tui.sim.config import SceneConfig
 from uarm_tui.sim.interface import RELATIVE_MOVES, Point
 
@@ -163,6 +165,15 @@ class Lattice:
         if not self.relative:
             return ()
         return tuple(a for a in range(self.n_moves) if self.blocked(cell, a))
+
+    @cached_property
+    def blocked_table(self) -> np.ndarray:
+        """``(n_cells, n_actions)`` booleans: ``blocked`` of every cell and action, for
+        masks over many states at once (``PickPlaceEnv.blocked_actions``)."""
+        table = np.zeros((self.n_cells, self.n_actions), dtype=bool)
+        for cell in range(self.n_cells):
+            table[cell, list(self.blocked_moves(cell))] = True
+        return table
 
     def target_indices(self, action: int) -> tuple[int, int, int]:
         """Lattice indices (ix, iy, iz) of a lattice move action's target."""

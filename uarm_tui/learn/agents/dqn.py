@@ -103,6 +103,10 @@ class DQNAgent(FunctionAgent):
                 untried = torch.from_numpy(self.untried_mask(batch.next_id))
                 online_next = online_next.masked_fill(untried, self.config.q_init)
                 target_next = target_next.masked_fill(untried, self.config.q_init)
+            if self.blocked is not None:  # skip_blocked: the max runs over the moves that can be made
+                blocked = torch.from_numpy(self.blocked(batch.next_obs))
+                online_next = online_next.masked_fill(blocked, -torch.inf)
+                target_next = target_next.masked_fill(blocked, -torch.inf)
             if net.double:
                 next_value = target_next.gather(1, online_next.argmax(dim=1, keepdim=True)).squeeze(1)
             else:

@@ -38,7 +38,8 @@ class FunctionAgent(LearnerBase):
         self.config = config
         self.n_actions = values.n_actions
         # act() is a function of (values, epsilon, generator) only without the untried-first optimism and the guide
-        self.choices_replayable = not config.network.untried_first and config.network.guide == 0
+        # (and without skip_blocked, whose choices read the env's blocked moves)
+        self.choices_replayable = not config.network.untried_first and config.network.guide == 0 and not config.network.skip_blocked
         # the states learnt from are counted exactly (``len(values)``), whatever the novelty keys
         self.tried = TriedPairs(self.n_actions, novelty_key(config.network.novelty, None), config.network.novelty != STATE)
         self._guide = np.zeros((0, self.n_actions)) if config.network.guide > 0 else None  # per state id (see guide)
@@ -52,6 +53,13 @@ class FunctionAgent(LearnerBase):
         # (that set would grow by every state met): there the count is of the novelty keys first tried
         exact = novelty != STATE and not env.scene.continuous
         self.tried = TriedPairs(self.n_actions, novelty_key(novelty, env), exact)
+        if self.config.network.skip_blocked:
+            self.values.blocked = env.blocked_actions  # the greedy policy, wherever it is read, skips them too
+
+    @property
+    def blocked(self) -> Any:
+        """``[learn.network] skip_blocked``: the env's ``blocked_actions`` (None: nothing is skipped)."""
+        return self.values.blocked
 
     # --- the training loop's calls -----------------------------------------------------
     def begin_episode(self) -> None:
@@ -71,13 +79,17 @@ class FunctionAgent(LearnerBase):
         :meth:`behaviour_values` (random ties); ``explored``: not the test policy's."""
         self.epsilon = epsilon
         self._rng = rng  # the episode's generator: dqn draws its minibatches from it
+        blocked = None if self.blocked is None else self.blocked(obs)
         if rng.random() < epsilon:
-            return rng.randrange(self.n_actions), True
+            if blocked is None:
+                return rng.randrange(self.n_actions), True
+            allowed = np.flatnonzero(~blocked)
+            return int(allowed[rng.randrange(len(allowed))]), True
         values = self.values.action_values(obs)  # one forward pass serves both choices
-        if self._guided:
-            action = self._best(self._guide_row(self.state_id(obs)), rng)
-        else:
-            action = self._best(self._optimistic(obs, values), rng)
+        row = self._guide_row(self.state_id(obs)) if self._guided else self._optimistic(obs, values)
+        if blocked is not None:
+            row, values = np.where(blocked, -np.inf, row), np.where(blocked, -np.inf, values)
+        action = self._best(row, rng)
         return action, action != int(np.argmax(values))  # the test policy: ties to the lowest
 
     def choose(self, values: Sequence[float], epsilon: float, rng: random.Random) -> tuple[int, bool]:
@@ -105,8 +117,10 @@ class FunctionAgent(LearnerBase):
 
     # --- optimism for untried pairs ------------------------------------------------------
     def behaviour_values(self, obs: Any) -> np.ndarray:
-        """The learnt values with every pair never tried in this exact state at ``q_init``."""
-        return self._optimistic(obs, self.values.action_values(obs))
+        """The learnt values with every pair never tried in this exact state at ``q_init``
+        (and, with ``skip_blocked``, every blocked move at minus infinity)."""
+        values = self._optimistic(obs, self.values.action_values(obs))
+        return values if self.blocked is None else np.where(self.blocked(obs), -np.inf, values)
 
     def _optimistic(self, obs: Any, values: np.ndarray) -> np.ndarray:
         if not self.config.network.untried_first:
@@ -140,7 +154,8 @@ class FunctionAgent(LearnerBase):
         k = self._mark_tried(obs, action)
         if self._guide is not None:
             nxt = self.state_id(next_obs)
-            target = reward if terminated else reward + self.config.discount * float(self._guide_row(nxt).max())
+            row = self._guide_row(nxt) if self.blocked is None else np.where(self.blocked(next_obs), -np.inf, self._guide_row(nxt))
+            target = reward if terminated else reward + self.config.discount * float(row.max())
             row = self._guide_row(k)
             row[action] += self.config.learn_rate * (target - row[action])
 

@@ -19,6 +19,8 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Callable, Collection, Sequence
 
+import numpy as np
+
 from uarm_tui.learn.values import LearnedValues
 from uarm_tui.ui.models.many_values import best_values
 from uarm_tui.sim.factory import ArmState, Lattice, StateCodec
@@ -92,13 +94,14 @@ def greedy_index(values: Sequence[float]) -> int:
 
 def action_view(
     lattice: Lattice, values: Sequence[float], title: str, chosen: int | None = None, note: str = "",
-    blocked: Collection[int] = (),
+    blocked: Collection[int] = (), best: int | None = None,
 ) -> HeatmapData:
     """The Q-values of one state, moves laid out at their targets (relative moves:
     as a compass, see :func:`compass_view`; ``blocked`` names the moves that
-    cannot leave the gripper's cell)."""
+    cannot leave the gripper's cell); ``best``, the test policy's action (None:
+    the first highest value; a learner that skips blocked moves passes its own)."""
     if lattice.relative:
-        return compass_view(lattice, values, title, chosen, note, blocked)
+        return compass_view(lattice, values, title, chosen, note, blocked, best)
     tx, ty, tz = lattice.target_shape
     panels = []
     for jz in range(tz):
@@ -111,12 +114,12 @@ def action_view(
             ))
         panels.append(HeatPanel(f"z={lattice.coord(iz, 2):.2f}", tuple(rows)))
     extras = tuple(HeatCell(a, lattice.label(a), float(values[a])) for a in (lattice.engage, lattice.disengage))
-    return HeatmapData(ACTIONS, title, tuple(panels), extras, greedy_index(values), chosen, None, note)
+    return HeatmapData(ACTIONS, title, tuple(panels), extras, greedy_index(values) if best is None else best, chosen, None, note)
 
 
 def compass_view(
     lattice: Lattice, values: Sequence[float], title: str, chosen: int | None = None, note: str = "",
-    blocked: Collection[int] = (),
+    blocked: Collection[int] = (), best: int | None = None,
 ) -> HeatmapData:
     """The eight Q-values of a relative-move state: panel ``x/y`` (rows +y; -x, +x;
     -y, as seen from above), panel ``height`` (up; down), the grip actions as extras.
@@ -133,7 +136,8 @@ def compass_view(
     panels = (panel("x/y (from above)", COMPASS_XY), panel("height", COMPASS_Z))
     extras = tuple(cell(a) for a in (lattice.engage, lattice.disengage))
     return HeatmapData(
-        ACTIONS, title, panels, extras, greedy_index(values), chosen, None, note, COMPASS, tuple(sorted(blocked)),
+        ACTIONS, title, panels, extras, greedy_index(values) if best is None else best, chosen, None, note, COMPASS,
+        tuple(sorted(blocked)),
     )
 
 
@@ -160,7 +164,10 @@ def position_view(
     cells = [lattice.cell(ix, iy, iz) for iz in range(nz) for iy in reversed(range(ny)) for ix in range(nx)]  # drawing order
     others = [c for c in cells if own is None or c != state.gripper]
     read = iter(best_values(values, [observe(codec.encode(state._replace(gripper=c))) for c in others]))
-    own_best = None if own is None else (float(max(own)) if values.has_values(observe(codec.encode(state))) else None)
+    own_obs = observe(codec.encode(state))
+    own_best = None if own is None else (float(max(own)) if values.has_values(own_obs) else None)
+    if own_best is not None and values.blocked is not None:  # skip_blocked: the best move that can be made
+        own_best = float(np.max(np.where(values.blocked(own_obs), -np.inf, np.asarray(own, dtype=np.float64))))
     best_key, best_val = None, None
     panels = []
     at = 0
@@ -233,6 +240,8 @@ def heat_views(
     note = seen if values.has_values(obs) else f"{seen} (not visited yet)"
     blocked = lattice.blocked_moves(state.gripper)
     here = values.action_values(obs).tolist()  # one state, read as the learner reads it (its greedy mark is the test policy's)
-    actions = action_view(lattice, here, f"Q of each action · {title}", note=note, blocked=blocked)
+    skip = values.blocked  # skip_blocked: the test policy's mark leaves the blocked moves out
+    best = None if skip is None else int(np.argmax(np.where(skip(obs), -np.inf, np.asarray(here, dtype=np.float64))))
+    actions = action_view(lattice, here, f"Q of each action · {title}", note=note, blocked=blocked, best=best)
     positions = position_view(lattice, codec, values, state, "best Q at each gripper position (@ gripper, * best)", observe, here)
     return HeatViews(actions, dataclasses.replace(positions, note=situation))

@@ -13,7 +13,7 @@ from typing import Any, Protocol, Sequence, runtime_checkable
 
 import numpy as np
 
-from uarm_tui.learn.values import LearnedValues
+from uarm_tui.learn.values import LearnedValues, choice_values
 
 
 @runtime_checkable
@@ -30,7 +30,10 @@ def best_values(values: LearnedValues, observations: Sequence[Any]) -> list[floa
     false). Batched values answer in one call: equal to the one-state pass within
     float32 rounding (a batch is summed in another order), not bit for bit."""
     learnt = [values.has_values(o) for o in observations]
+    skip = values.blocked  # [learn.network] skip_blocked: the best of the moves that can be made
     if observations and isinstance(values, BatchedValues):
-        best = values.batch_values(np.stack([np.asarray(o, dtype=np.float64) for o in observations])).max(axis=1)
+        rows = np.stack([np.asarray(o, dtype=np.float64) for o in observations])
+        q = values.batch_values(rows)
+        best = (q if skip is None else np.where(skip(rows.astype(np.float32)), -np.inf, q)).max(axis=1)
         return [float(b) if k else None for b, k in zip(best, learnt)]
-    return [float(values.action_values(o).max()) if k else None for o, k in zip(observations, learnt)]
+    return [float(choice_values(values, o).max()) if k else None for o, k in zip(observations, learnt)]
