@@ -122,7 +122,7 @@ class RecordedValues:
         self.n_actions = n_actions
         self.rows: dict[Any, tuple[float, ...]] = {}
         self.masks: dict[Any, np.ndarray] = {}  # skips: each code's blocked moves, as the learner read them
-        self.blocked = self.masks.__getitem__ if skips else None
+        self.blocked = self._recorded_mask if skips else None
 
     def __len__(self) -> int:
         return len(self.rows)
@@ -135,6 +135,9 @@ class RecordedValues:
     def action_values(self, obs: Any) -> np.ndarray:
         return np.array(self.rows[obs], dtype=np.float64)
 
+    def _recorded_mask(self, obs: Any) -> np.ndarray:
+        return self.masks[obs]
+
     def greedy_action(self, obs: Any) -> int:
         """The highest recorded value (ties to the lowest action), among the moves the
         learner does not skip (``skips``: the masks recorded beside the values)."""
@@ -146,8 +149,6 @@ class RecordedValues:
     def copy(self) -> "RecordedValues":
         other = RecordedValues(self.n_actions, self.blocked is not None)
         other.rows, other.masks = dict(self.rows), dict(self.masks)
-        if other.blocked is not None:
-            other.blocked = other.masks.__getitem__
         return other
 
     def to_arrays(self) -> dict[str, np.ndarray]:

@@ -154,8 +154,10 @@ class FunctionAgent(LearnerBase):
         k = self._mark_tried(obs, action)
         if self._guide is not None:
             nxt = self.state_id(next_obs)
-            row = self._guide_row(nxt) if self.blocked is None else np.where(self.blocked(next_obs), -np.inf, self._guide_row(nxt))
-            target = reward if terminated else reward + self.config.discount * float(row.max())
+            ahead = self._guide_row(nxt)
+            if self.blocked is not None and not terminated:  # skip_blocked: the best move that can be made
+                ahead = np.where(self.blocked(next_obs), -np.inf, ahead)
+            target = reward if terminated else reward + self.config.discount * float(ahead.max())
             row = self._guide_row(k)
             row[action] += self.config.learn_rate * (target - row[action])
 
