@@ -13,7 +13,7 @@ from uarm_tui.learn.network_config import EGOCENTRIC, LOCAL, LOCAL_REACH, STATE
 from uarm_tui.sim.interface import LearningEnv
 
 
-KNOWN_KEYS = 1 << 18  # states whose key is remembered (about 90 MB at most)
+KNOWN_KEYS = 1 << 16  # states whose key is remembered (about 20 MB at most; a miss costs microseconds)
 
 
 def state_key(obs: Any) -> bytes:

@@ -317,7 +317,10 @@ class PickPlaceEnv(gym.Env):
         ends = t.rule.ends
         truncated = not ends and self.steps >= self._max_actions
         obs = self.observe(t.obs) if drawn is None else drawn.observe(t.obs)
-        return self._own(obs), t.reward, ends, truncated, self._copy_info(t.info)
+        info = t.info  # a new dict: only its shared ``state`` needs copying
+        info["state"] = info["state"].copy()
+        info["layout"] = self.episode_layout
+        return self._own(obs), t.reward, ends, truncated, info
 
     def _own(self, obs: Any) -> Any:
         """What ``reset`` and ``step`` hand out: a feature vector is the caller's own

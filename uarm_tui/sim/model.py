@@ -15,7 +15,7 @@ import threading
 from functools import cached_property
 
 from uarm_tui.sim.config import SceneConfig
-from uarm_tui.sim.interface import BinPose, Place, StepInfo
+from uarm_tui.sim.interface import BinPose, Place, StateInfo, StepInfo
 from uarm_tui.sim.lattice import Lattice, Point
 from uarm_tui.sim.layouts import XY, Layout, LayoutSet, drop_points, enumerate_layouts, fits_in_opening, touches_bin
 from uarm_tui.sim.model_sharing import TransitionSharing
@@ -29,9 +29,10 @@ from uarm_tui.sim.uniform import grasp_points
 __all__ = ["SceneModel", "Transition", "Prediction", "step_info"]
 
 
-# transitions a model keeps as objects (about 1.7 kB each with their info: the wide scene meets 280,000,
-# so it never reaches this; a deep dqn run met 355,000 in 6,000 episodes); past it the oldest half
-# live on as records of about 70 bytes (sim/shared_transitions.py), rebuilt in microseconds when met again
+# transitions a model keeps as objects (about 370 bytes each, sharing their next state and its
+# description: the wide scene meets 280,000, so it never reaches this; a deep dqn run met 355,000 in
+# 6,000 episodes); past it the oldest half live on as records of about 70 bytes
+# (sim/shared_transitions.py), rebuilt in microseconds when met again
 CACHE_LIMIT = 400_000
 
 
@@ -66,6 +67,8 @@ class SceneModel(TransitionSharing):
         self._world_lock = threading.Lock() if base is None else base._world_lock
         self.cache_enabled = cache
         self._cache: dict[tuple[ArmState, int], Transition] = {}
+        self._states: dict[int, tuple[ArmState, StateInfo, int, Point | None]] = {}  # see interned
+        self._rest_poses: dict[int, BinPose] = {}  # see rest_pose
         self.cache_limit = cache_limit  # transitions kept as objects; the rest as compact records (model_sharing.py)
         self._failures: set[tuple[ArmState, int]] = set()  # plan_step's unresolved contacts
         self._drops: dict[int, tuple[tuple[int, int], ...]] = {}
@@ -375,7 +378,24 @@ class SceneModel(TransitionSharing):
         if place is not None:
             obj = dropped if dropped is not None else self.object_position(nxt)
             nxt = ArmState(nxt.gripper, nxt.engaged and place != Place.IN_BIN, place, 0, False, nxt.bin)
-        else:
-            obj = self.object_position(nxt)
-        info = step_info(self.codec, nxt, rule, path, obj, bin_pose)
-        return Transition(nxt, rule.reward, rule, path, obj, bin_pose, self.codec.encode(nxt), info)
+        nxt, described, code, at = self.interned(nxt, self.codec.encode(nxt))
+        if place is None:
+            obj = at
+        return Transition(nxt, rule.reward, rule, path, obj, self.rest_pose(bin_pose, nxt.bin), code, described)
+
+    def interned(self, s: ArmState, code: int) -> tuple[ArmState, StateInfo, int, Point | None]:
+        """One shared copy, for every transition into the state ``s`` (of code ``code``),
+        of the state, its description, its code and (not terminal) the object's position:
+        a cached transition then takes about 60 % of the bytes (the copies are bounded by
+        the states met, as the environment's memos are)."""
+        kept = self._states.get(code)
+        if kept is None or kept[0] != s:
+            kept = self._states[code] = (s, self.codec.describe(s), code, None if s.terminal else self.object_position(s))
+        return kept
+
+    def rest_pose(self, pose: BinPose, slot: int) -> BinPose:
+        """``pose``, as the one shared tuple of bin ``slot``'s untouched pose when it is that."""
+        rest = self._rest_poses.get(slot)
+        if rest is None:
+            rest = self._rest_poses[slot] = self.bin_pose(ArmState(0, False, Place.STANDING, 0, False, slot))
+        return rest if pose == rest else pose

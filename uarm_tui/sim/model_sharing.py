@@ -14,7 +14,7 @@ from typing import Any
 from uarm_tui.sim.interface import RULE_BY_NUMBER
 from uarm_tui.sim.shared_transitions import PATH_NONE, PATH_STORED, PATH_STRAIGHT, SharedRecord, SharedTransitions, table_bytes
 from uarm_tui.sim.state import ArmState
-from uarm_tui.sim.transition import Transition, step_info
+from uarm_tui.sim.transition import Transition
 
 
 class TransitionSharing:
@@ -28,6 +28,8 @@ class TransitionSharing:
     cache_limit: int
     # the model's, read here
     codec: Any
+    interned: Any
+    rest_pose: Any
     lattice: Any
     world: Any
     n_actions: int
@@ -78,8 +80,8 @@ class TransitionSharing:
                  bin_pose: Any, code: int) -> Transition:
         """A transition rebuilt from its plain data (another process's entry, or a record), now cached here."""
         rule = RULE_BY_NUMBER[rule_number]
-        info = step_info(self.codec, nxt, rule, path, obj, bin_pose)
-        t = Transition(nxt, rule.reward, rule, path, obj, bin_pose, code, info)
+        nxt, described, code, _ = self.interned(nxt, code)
+        t = Transition(nxt, rule.reward, rule, path, obj, self.rest_pose(bin_pose, nxt.bin), code, described)
         if self.cache_enabled:
             self._remember(key, t)
         return t
