@@ -317,10 +317,7 @@ class PickPlaceEnv(gym.Env):
         ends = t.rule.ends
         truncated = not ends and self.steps >= self._max_actions
         obs = self.observe(t.obs) if drawn is None else drawn.observe(t.obs)
-        info = t.info  # a new dict: only its shared ``state`` needs copying
-        info["state"] = info["state"].copy()
-        info["layout"] = self.episode_layout
-        return self._own(obs), t.reward, ends, truncated, info
+        return self._own(obs), t.reward, ends, truncated, self._hand_out(t.info)  # t.info is a new dict
 
     def _own(self, obs: Any) -> Any:
         """What ``reset`` and ``step`` hand out: a feature vector is the caller's own
@@ -330,10 +327,14 @@ class PickPlaceEnv(gym.Env):
     def _copy_info(self, info: StepInfo) -> StepInfo:
         """A caller's own copy of a precomputed ``info`` (its values are immutable
         tuples; only the nested dicts need copying), with the episode's layout."""
-        out = info.copy()
-        out["state"] = info["state"].copy()
-        out["layout"] = self.episode_layout
-        return out
+        return self._hand_out(info.copy())
+
+    def _hand_out(self, info: StepInfo) -> StepInfo:
+        """``info``, a dict of the caller's own whose ``state`` is shared, made wholly
+        the caller's (``state`` copied), with the episode's layout."""
+        info["state"] = info["state"].copy()
+        info["layout"] = self.episode_layout
+        return info
 
     def transition(self, obs: int, action: int) -> Transition:
         """The model's outcome of ``action`` in ``obs``, without changing the episode.

@@ -386,8 +386,8 @@ class SceneModel(TransitionSharing):
     def interned(self, s: ArmState, code: int) -> tuple[ArmState, StateInfo, int, Point | None]:
         """One shared copy, for every transition into the state ``s`` (of code ``code``),
         of the state, its description, its code and (not terminal) the object's position:
-        a cached transition then takes about 60 % of the bytes (the copies are bounded by
-        the states met, as the environment's memos are)."""
+        a cached transition then takes about a third of the bytes (the copies are bounded
+        by the states met, as the environment's memos are)."""
         kept = self._states.get(code)
         if kept is None or kept[0] != s:
             kept = self._states[code] = (s, self.codec.describe(s), code, None if s.terminal else self.object_position(s))
