@@ -26,7 +26,9 @@ simulate to themselves: what sharing saves; only with ``--unshared``), ``rounds-
 each other what they simulate as pickles through the learner, as on Ray, not through the shared table;
 only with ``--unshared``) and
 ``rounds-ape-x`` (actor i explores at epsilon^(1 + 7i/(N-1)); with
-``--apex``) and ``ray`` (``--actors 2 --ray``: a new local Ray; skipped without the ``[ray]``
+``--apex``), ``serial-pair`` (two independent serial runs of the seed side by side,
+one per process, sharing nothing: what two busy processes cost each other on this
+machine, the floor under any two-process design's CPU per episode) and ``ray`` (``--actors 2 --ray``: a new local Ray; skipped without the ``[ray]``
 extra; its start-up is counted).
 
 Per run it prints wall time, episodes to the stop (staleness may cost episodes),
@@ -121,6 +123,27 @@ def train(scene: Any, learn: LearnConfig, agent: str, seed: int, variant: str) -
     )
 
 
+def _train_alone(task: tuple) -> Measured:
+    return train(*task)
+
+
+def pair(scene: Any, learn: LearnConfig, agent: str, seed: int) -> Measured:
+    """Two serial runs of ``seed`` at once, each in a fresh process of its own: the
+    same work twice, sharing nothing (the two start about a second apart, as the
+    pool spawns them; each clocks its own training only). Wall time is the later one's; the CPU per
+    episode (``learner_cpu`` / ``episodes``) is the two processes' mean, so it reads
+    against one serial run's as the price of two busy processes on the machine."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
+        runs = list(pool.map(_train_alone, [(scene, learn, agent, seed, "serial")] * 2))
+    a, b = runs
+    if a.checksum != b.checksum:
+        raise UarmError(f"two serial runs of seed {seed} gave different tables ({a.checksum}, {b.checksum})")
+    return dataclasses.replace(a, variant="serial-pair", wall=max(a.wall, b.wall), learner_cpu=(a.learner_cpu + b.learner_cpu) / 2)
+
+
 def variants_of(args: argparse.Namespace) -> list[tuple[str, dict[str, Any]]]:
     out: list[tuple[str, dict[str, Any]]] = [("serial", {"actors": 1})]
     for k in args.publish_every:
@@ -140,6 +163,7 @@ def variants_of(args: argparse.Namespace) -> list[tuple[str, dict[str, Any]]]:
         out.append(("hogwild-own-cache", {"actors": args.actors, "actor_mode": "hogwild"}))
     out.append(("hogwild-shared-adam", {"actors": args.actors, "actor_mode": "hogwild"}))  # dqn only
     out.append(("hogwild-1", {"actors": 1, "actor_mode": "hogwild"}))
+    out.append(("serial-pair", {"actors": 1}))
     if args.only:
         out = [v for v in out if v[0] == "serial" or v[0].split(" ")[0] in args.only]
     if not args.no_ray:
@@ -169,7 +193,8 @@ def part(name: str, scene: Any, learn: LearnConfig, agent: str, args: argparse.N
                 if base == "hogwild-shared-adam" and agent != "dqn":
                     continue  # a table has no optimiser
                 try:
-                    m = train(scene, dataclasses.replace(learn, **overrides), agent, seed, base)
+                    settings = dataclasses.replace(learn, **overrides)
+                    m = pair(scene, settings, agent, seed) if base == "serial-pair" else train(scene, settings, agent, seed, base)
                 except UarmError as exc:  # e.g. rounds with a guide table (scenes/deep.toml)
                     print(f"{variant:<22} {seed:>4} refused: {exc}", flush=True)
                     continue
@@ -224,6 +249,12 @@ def summarise(rows: list[Measured]) -> None:
         print(f"  {variant:<22} {statistics.median(ratios):.2f}x  (of {len(ratios)}: {', '.join(f'{x:.2f}' for x in ratios)})")
     if serial_rows:
         hogwild_model(rows, serial_rows)
+        pairs = [r for r in rows if r.variant == "serial-pair"]
+        if pairs:
+            alone = statistics.median(s.learner_cpu / s.episodes for s in serial_rows)
+            both = statistics.median(r.learner_cpu / r.episodes for r in pairs)
+            print(f"\nserial-pair: two serial runs side by side, sharing nothing: CPU per episode {both * 1e3:.3f} ms, "
+                  f"{both / alone:.2f}x one alone ({alone * 1e3:.3f} ms): what two busy processes cost each other here")
     rounds = [r for r in rows if r.variant.startswith("rounds") and r.learner_share is not None]
     if rounds and serial_rows:
         learner_per_episode = statistics.median(r.learner_cpu / r.episodes for r in rounds)

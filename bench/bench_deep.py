@@ -20,7 +20,9 @@ Each runs to the stopping rule (SB3: to its first optimal greedy policy) or
 ``--budget`` episodes. Printed per learner and seed: episodes to the first
 optimal greedy policy (on every training layout, walked exactly through the
 model, for SB3 with ``predict(deterministic=True)``: after every episode on one
-layout, every 100 on several, as our trainer checks), wall time, and with a
+layout, every 100 on several, as our trainer checks), the actions taken
+through that episode (environment steps: the other usual measure of sample
+efficiency; a run that never got there, all it took), wall time, and with a
 held-out split the share of held-out layouts whose greedy episode succeeds (and
 is optimal). Then per learner the median over seeds (never counts as infinity)
 with its 95 % bootstrap interval. Compare rows of one run, not runs.
@@ -69,11 +71,14 @@ def ours(scene, learn, agent: str, seed: int, budget: int) -> dict:
     run = TrainingRun(env, RunState(dataclasses.replace(learn, max_episodes=budget), seed, agent))
     run.solve()
     t0 = time.perf_counter()
+    steps = None  # actions taken through the episode whose check found the policy optimal
     for _ in run.episodes():
-        pass
+        if steps is None and run.progress.first_optimal is not None:
+            steps = run.progress.steps
     wall = time.perf_counter() - t0
     return {"first_optimal": run.progress.first_optimal, "episodes": run.progress.episodes, "wall_s": wall,
-            "held_out": held_out(run, env), "stop": run.stop_reason}
+            "held_out": held_out(run, env), "stop": run.stop_reason,
+            "steps": run.progress.steps if steps is None else steps}
 
 
 def held_out(run, env) -> tuple[int, int, int] | None:
@@ -107,7 +112,7 @@ def sb3(scene, learn, config: str, seed: int, budget: int) -> dict:
         held = (wins, opt, len(env.held_out_layouts))
     stop = "optimal" if out["reached"] else ("step budget" if out["episodes"] < budget else "budget")
     return {"first_optimal": out["episodes"] if out["reached"] else None, "episodes": out["episodes"],
-            "wall_s": out["wall_s"], "held_out": held, "stop": stop, "note": out["epsilon"].summary()}
+            "wall_s": out["wall_s"], "steps": out["steps"], "held_out": held, "stop": stop, "note": out["epsilon"].summary()}
 
 
 def measure(task: tuple) -> dict:
@@ -225,24 +230,26 @@ def main(argv: list[str] | None = None) -> int:
         for split in splits:
             title = args.scene or "the default scene"
             print(f"\n{title} (features){'' if split is None else f', split seed {split}'}; budget {args.budget:,} episodes")
-            print(f"{'learner':<14} {'seed':>4} {'first optimal':>14} {'episodes':>9} {'wall s':>8}  held-out")
+            print(f"{'learner':<14} {'seed':>4} {'first optimal':>14} {'episodes':>9} {'actions':>9} {'wall s':>8}  held-out")
             for learner in learners:
                 tasks = [(args.scene, split, learner, seed, args.budget, cpu) for seed in seeds]
                 results = pool.map(measure, tasks) if pool else map(measure, tasks)
-                firsts = []
+                firsts, actions = [], []
                 for seed, r in zip(seeds, results):
                     if "missing" in r:
                         print(f"{learner:<14} {r['missing']}")
                         break
                     firsts.append(r["first_optimal"])
+                    actions.append(r["steps"] if r["first_optimal"] is not None else None)
                     h = r["held_out"]
                     held = "-" if h is None else f"{h[0]}/{h[2]} succeed ({100 * h[0] / h[2]:.0f} %), {h[1]} optimal"
                     print(f"{learner:<14} {seed:>4} {episodes_text(r['first_optimal']):>14} {r['episodes']:>9,} "
-                          f"{r['wall_s']:>8.1f}  {held}", flush=True)
+                          f"{r['steps']:>9,} {r['wall_s']:>8.1f}  {held}", flush=True)
                     if r.get("note"):
                         print(f"{'':<20}{r['note']}")
                 if firsts:
                     print(f"{learner:<14} median episodes to optimal: {median_interval(firsts)}", flush=True)
+                    print(f"{learner:<14} median actions to optimal: {median_interval(actions)}", flush=True)
     finally:
         if pool:
             pool.shutdown()

@@ -25,6 +25,7 @@ from uarm_tui.sim.interface import MAX_PATH_POINTS, BinPose, Point
 
 # crc32, body length, the pair it is of, next state code, rule number, path kind, path points, has object
 _HEAD = struct.Struct("<IIqqBBBB4x")
+_CRC, _CHECKED = struct.Struct("<I"), struct.Struct("<IqqBBBB4x")  # the head's first field, and the rest (what the check covers)
 _BIN = struct.Struct("<3d")
 _POINT = struct.Struct("<3d")
 _CURSOR = struct.Struct("<q")
@@ -97,11 +98,11 @@ class SharedTransitions:
         if self.full:
             return
         stored_path = record.path if record.path_kind == PATH_STORED else ()
-        parts = [_BIN.pack(*record.bin)]
+        body = _BIN.pack(*record.bin)
         if record.object is not None:
-            parts.append(_POINT.pack(*record.object))
-        parts.extend(_POINT.pack(*p) for p in stored_path)
-        body = b"".join(parts)
+            body += _POINT.pack(*record.object)
+        if stored_path:
+            body += b"".join([_POINT.pack(*p) for p in stored_path])
         size = _HEAD.size + len(body)
         with self._lock:  # threads of one process (the dashboard's) share an arena's cursor
             at = self._cursor
@@ -110,10 +111,9 @@ class SharedTransitions:
                 return
             self._cursor = at + (size + 7) // 8 * 8
             _CURSOR.pack_into(self._buf, self._arena_start, self._cursor)
-        head = _HEAD.pack(0, len(body), pair, record.next_code, record.rule, record.path_kind, len(stored_path),
-                          int(record.object is not None))
-        checked = head[4:] + body  # the check covers every field after itself, and the body
-        self._buf[at : at + size] = _HEAD.pack(zlib.crc32(checked), *_HEAD.unpack(head)[1:]) + body
+        checked = _CHECKED.pack(len(body), pair, record.next_code, record.rule, record.path_kind, len(stored_path),
+                                int(record.object is not None)) + body  # every field after the check, and the body
+        self._buf[at : at + size] = _CRC.pack(zlib.crc32(checked)) + checked
         if self._index[pair]:
             self.duplicated += 1
         self._index[pair] = at + 1
