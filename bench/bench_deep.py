@@ -71,14 +71,13 @@ def ours(scene, learn, agent: str, seed: int, budget: int) -> dict:
     run = TrainingRun(env, RunState(dataclasses.replace(learn, max_episodes=budget), seed, agent))
     run.solve()
     t0 = time.perf_counter()
-    steps = None  # actions taken through the episode whose check found the policy optimal
-    for _ in run.episodes():
-        if steps is None and run.progress.first_optimal is not None:
-            steps = run.progress.steps
+    through: dict[int, int] = {}  # actions taken through each episode (to read off the first optimal one's)
+    for r in run.episodes():
+        through[r.episode] = run.progress.steps
     wall = time.perf_counter() - t0
     return {"first_optimal": run.progress.first_optimal, "episodes": run.progress.episodes, "wall_s": wall,
             "held_out": held_out(run, env), "stop": run.stop_reason,
-            "steps": run.progress.steps if steps is None else steps}
+            "steps": through.get(run.progress.first_optimal, run.progress.steps)}
 
 
 def held_out(run, env) -> tuple[int, int, int] | None:
