@@ -123,10 +123,6 @@ def train(scene: Any, learn: LearnConfig, agent: str, seed: int, variant: str) -
     )
 
 
-def _train_alone(task: tuple) -> Measured:
-    return train(*task)
-
-
 def pair(scene: Any, learn: LearnConfig, agent: str, seed: int) -> Measured:
     """Two serial runs of ``seed`` at once, each in a fresh process of its own: the
     same work twice, sharing nothing (the two start about a second apart, as the
@@ -137,8 +133,7 @@ def pair(scene: Any, learn: LearnConfig, agent: str, seed: int) -> Measured:
     from concurrent.futures import ProcessPoolExecutor
 
     with ProcessPoolExecutor(2, mp_context=multiprocessing.get_context("spawn")) as pool:
-        runs = list(pool.map(_train_alone, [(scene, learn, agent, seed, "serial")] * 2))
-    a, b = runs
+        a, b = [f.result() for f in [pool.submit(train, scene, learn, agent, seed, "serial") for _ in range(2)]]
     if a.checksum != b.checksum:
         raise UarmError(f"two serial runs of seed {seed} gave different tables ({a.checksum}, {b.checksum})")
     return dataclasses.replace(a, variant="serial-pair", wall=max(a.wall, b.wall), learner_cpu=(a.learner_cpu + b.learner_cpu) / 2)
