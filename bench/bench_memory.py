@@ -7,7 +7,7 @@ Every ``--every`` episodes it prints the process's resident memory (and its peak
 the transitions the model keeps as objects (``cache_size``; past ``CACHE_LIMIT``
 the oldest half are dropped, living on as compact records), the states the learner
 learnt from (``len(values)``) and, for a function learner, the rows its tried-pairs
-memory holds. Memory is the kernel's count (``/proc/self/status``), so it includes
+memory holds. Memory is the kernel's count (``/proc/self/statm`` and ``getrusage``), so it includes
 what the allocators keep for reuse. Pinned to one CPU (bench_common).
 """
 
@@ -22,6 +22,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "bench"))
 
 from bench_common import add_cpu_flag, pin_to_one_core, where  # noqa: E402
+from process_memory import rss_now, rss_peak  # noqa: E402
 
 from uarm_tui.learn.config import load_learn  # noqa: E402
 from uarm_tui.learn.run import TrainingRun  # noqa: E402
@@ -30,13 +31,10 @@ from uarm_tui.sim.factory import load_scene, make_env  # noqa: E402
 
 
 def resident_mb() -> tuple[float, float]:
-    """(resident now, peak resident) in MB, from ``/proc/self/status``."""
-    found = {}
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith(("VmRSS:", "VmHWM:")):
-                found[line.split(":")[0]] = int(line.split()[1]) / 1024
-    return found.get("VmRSS", 0.0), found.get("VmHWM", 0.0)
+    """(resident now, peak resident) in MB (process_memory, as the soak benchmarks read them;
+    getrusage's peak lags the current count, so the peak is at least now's, as /proc's VmHWM is)."""
+    now = rss_now()
+    return now / 2**20, max(now, rss_peak()) / 2**20
 
 
 def main() -> int:
