@@ -25,7 +25,7 @@ from uarm_tui.sim.interface import MAX_PATH_POINTS, BinPose, Point
 
 # crc32, body length, the pair it is of, next state code, rule number, path kind, path points, has object
 _HEAD = struct.Struct("<IIqqBBBB4x")
-_CRC, _CHECKED = struct.Struct("<I"), struct.Struct("<IqqBBBB4x")  # the head's first field, and the rest (what the check covers)
+_CRC, _CHECKED = struct.Struct("<I"), struct.Struct("<" + _HEAD.format[2:])  # the head's first field, and the rest (what the check covers)
 _BIN = struct.Struct("<3d")
 _POINT = struct.Struct("<3d")
 _CURSOR = struct.Struct("<q")
