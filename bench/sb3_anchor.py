@@ -101,12 +101,13 @@ def sb3_first_optimal(env: Any, optima: Any, training_layouts: Any, seed: int, b
                     self.episodes += 1
                     self.episode_started = True
                     current["episode"] = self.episodes + 1
+                    current["began_at"] = self.num_timesteps  # the step the next episode begins on (our opening)
                     if self.episodes % check_every == 0 and greedy_optimal(self.model):
                         self.first = self.episodes
                         return False
             return self.episodes < budget
 
-    current = {"episode": 1}
+    current = {"episode": 1, "began_at": 0}
     if config == "sb3-ours":
         kwargs = dict(
             learning_rate=network.learn_rate, buffer_size=network.replay_size, learning_starts=network.learning_starts,
@@ -129,8 +130,9 @@ def sb3_first_optimal(env: Any, optima: Any, training_layouts: Any, seed: int, b
         raise ValueError(f"unknown SB3 configuration {config!r} (known: {', '.join(CONFIGS)})")
     model = DQN("MlpPolicy", env, seed=seed, device="cpu", gamma=discount, **kwargs)
     if config == "sb3-ours":
-        model.exploration_schedule = lambda _progress: epsilon_for(current["episode"])
-        model.exploration_rate = epsilon_for(1)  # SB3 starts at 0 and sets the rate after the first step
+        # our schedule per episode, raised by [learn.network]'s opening as dqn raises it
+        model.exploration_schedule = lambda _progress: network.opened(epsilon_for(current["episode"]), current["began_at"])
+        model.exploration_rate = network.opened(epsilon_for(1), 0)  # SB3 starts at 0 and sets the rate after the first step
     callback = FirstOptimal()
     start = time.perf_counter()
     model.learn(total_timesteps=total_timesteps, callback=callback)

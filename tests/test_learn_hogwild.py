@@ -43,7 +43,7 @@ def shm_names() -> set[str]:
 
 
 # --- the shared table is a QTable -----------------------------------------------------------
-OPS = st.lists(st.tuples(st.sampled_from(["row", "set", "best", "greedy", "values"]), st.integers(0, 19), st.integers(0, 3),
+OPS = st.lists(st.tuples(st.sampled_from(["row", "set", "towards", "best", "greedy", "values"]), st.integers(0, 19), st.integers(0, 3),
                          st.floats(-50, 50, allow_nan=False)), max_size=60)
 
 
@@ -59,6 +59,8 @@ def test_the_shared_table_answers_every_call_as_the_plain_table_does(ops, q_init
             elif op == "set":
                 shared.row(s)[a] = v
                 plain.row(s)[a] = v
+            elif op == "towards":  # one cell written in place, against the plain table's row
+                assert shared.move_towards(s, a, v, 0.7) == plain.move_towards(s, a, v, 0.7)
             elif op == "best":
                 assert shared.best_value(s) == plain.best_value(s)
             elif op == "greedy":

@@ -96,6 +96,8 @@ class LearnConfig:
             del out["exploring_heights"]
         if self.network == NetworkConfig():
             del out["network"]
+        else:
+            out["network"] = self.network.to_dict()
         for name, default in ACTOR_DEFAULTS.items():
             if out[name] == default:
                 del out[name]

@@ -16,6 +16,7 @@ MAX_PARAMETERS = 2_000_000  # a network larger than this is refused before it is
 STATE, EGOCENTRIC, LOCAL = "state", "egocentric", "local"
 LOCAL_REACH = 2  # steps along an axis within which novelty = "local" sees the object's offset
 NATIVE, PORTABLE = "native", "portable"  # [learn.network] kernels
+OPENING_DEFAULTS = {"opening_epsilon": 0.0, "opening_steps": 0}  # to_dict leaves them out at these
 PORTABLE_ENVIRONMENT = {"ATEN_CPU_CAPABILITY": "default", "MKL_CBWR": "COMPATIBLE"}  # what counts as the same state for the untried-pairs optimism
 
 
@@ -65,6 +66,13 @@ class NetworkConfig:
         "act on the network, whose errors only its own actions expose (0: no guide)",
         Range(0.0, 1.0),
     )
+    opening_epsilon: float = setting(
+        0.0, "dqn's opening: an episode begun at environment step t < opening_steps explores at least "
+        "opening_epsilon + (e - opening_epsilon) * t / opening_steps, e its [learn] epsilon, so the first episodes "
+        "are (nearly) random and fill the buffer widely, as SB3's exploration_initial_eps falls over its "
+        "exploration_fraction (0: no opening)", Range(0.0, 1.0),
+    )
+    opening_steps: int = setting(0, "environment steps the opening lasts (dqn; 0: no opening)", Range(0, 100_000_000))
     kernels: str = setting(
         NATIVE, "the CPU kernels dqn computes with: 'native', the fastest this CPU has (a seed's exact bytes then "
         "repeat on the same kind of CPU only); 'portable', ATen's default kernels and MKL's conditional numerical "
@@ -80,4 +88,16 @@ class NetworkConfig:
         return (n_features, *([self.hidden_units] * self.hidden_layers), n_actions)
 
     def to_dict(self) -> dict[str, Any]:
-        return to_mapping(self)
+        """Plain data; the opening only when used (so the keys and manifests made before it stay what they were)."""
+        out = to_mapping(self)
+        for name, default in OPENING_DEFAULTS.items():
+            if out[name] == default:
+                del out[name]
+        return out
+
+    def opened(self, epsilon: float, step: int) -> float:
+        """The exploration rate of an episode begun at environment step ``step`` whose
+        schedule gives ``epsilon``: the opening's line while it lasts, never below the schedule."""
+        if step >= self.opening_steps:
+            return epsilon
+        return max(epsilon, self.opening_epsilon + (epsilon - self.opening_epsilon) * step / self.opening_steps)

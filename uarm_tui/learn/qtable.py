@@ -36,6 +36,14 @@ class QTable:
             r = self.rows[obs] = [self.q_init] * self.n_actions
         return r
 
+    def move_towards(self, obs: int, action: int, target: float, rate: float) -> tuple[float, float]:
+        """``Q[obs, action] += rate * (target - Q[obs, action])`` (the row created on first
+        visit); returns the old and the new value. One cell: a shared table writes it in place."""
+        row = self.row(obs)
+        old = row[action]
+        row[action] = new = old + rate * (target - old)
+        return old, new
+
     def values(self, obs: int) -> list[float]:
         """The Q-values of ``obs`` without creating a row."""
         r = self.rows.get(obs)

@@ -136,15 +136,28 @@ class SharedQTable(QTable):
         return False
 
     # --- for the learners ------------------------------------------------------------
-    def row(self, obs: int) -> list[float]:
+    def _ensure(self, obs: int) -> None:
+        """Create the row of ``obs`` at q_init on first visit (noted for the parent)."""
         if not self._exists(obs):
             self._write_row(obs, [self.q_init] * self.n_actions)
             self.created.append(obs)
+
+    def row(self, obs: int) -> list[float]:
+        self._ensure(obs)
         base = obs * self.n_actions
         r = SharedRow(self._values[base : base + self.n_actions])
         r._values = self._values
         r._base = base
         return r
+
+    def move_towards(self, obs: int, action: int, target: float, rate: float) -> tuple[float, float]:
+        """The one cell, read and written in place (not the whole row copied out: a step's update
+        touches one value of 62)."""
+        self._ensure(obs)
+        i = obs * self.n_actions + action
+        old = self._values[i]
+        self._values[i] = new = old + rate * (target - old)
+        return old, new
 
     def values(self, obs: int) -> list[float]:
         return self._read(obs) if self._exists(obs) else [self.q_init] * self.n_actions

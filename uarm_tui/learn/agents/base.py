@@ -107,9 +107,7 @@ class TabularAgent(LearnerBase):
 
     def step_towards(self, obs: int, action: int, target: float, reward: float, next_obs: int, terminated: bool) -> float:
         """``Q[s,a] += learn_rate * (target - Q[s,a])`` on ``table``; returns the change."""
-        row = self.table.row(obs)
-        old = row[action]
-        row[action] = new = old + self.config.learn_rate * (target - old)
+        old, new = self.table.move_towards(obs, action, target, self.config.learn_rate)
         if self.update_hook is not None:
             self.update_hook(obs, action, old, new, reward, next_obs, terminated)
         return new - old

@@ -56,18 +56,25 @@ class DQNAgent(FunctionAgent):
         )
         self._n_step = NStepReturns(net.n_step, config.discount)  # n = 1: each step stored as it comes
         self._last_next: Any = None  # the last step's arrival: a truncated episode's rest bootstraps there
+        self._began_at = values.env_steps  # the environment step the episode began on (the opening reads it)
 
     def begin_episode(self) -> None:
-        """With n-step returns, a truncated episode's last transitions are stored now."""
+        """With n-step returns, a truncated episode's last transitions are stored now;
+        the episode's opening is fixed at the step it begins on."""
         if self._n_step.pending:
             self._store(self._n_step.end_episode(self._last_next))
+        self._began_at = self.values.env_steps
         super().begin_episode()
+
+    def behaviour_epsilon(self, epsilon: float) -> float:
+        """The schedule's epsilon, raised by ``[learn.network]``'s opening while it lasts."""
+        return self.config.network.opened(epsilon, self._began_at)
 
     def act(self, obs: Any, epsilon: float, rng: Any) -> tuple[int, bool]:
         """With n-step returns, an action other than the test policy's ends the pending
         returns here (Watkins's cut): they bootstrap from this state, so what exploring
         costs later is never charged to the greedy actions before it."""
-        action, explored = super().act(obs, epsilon, rng)
+        action, explored = super().act(obs, self.behaviour_epsilon(epsilon), rng)
         if explored and self._n_step.pending:
             self._store(self._n_step.end_episode(self._last_next))
         return action, explored
