@@ -95,6 +95,20 @@ class LazySteps(Sequence):
         return f"LazySteps({len(self)} steps)"
 
 
+RECORD_IF_SUCCESS = "if-success"  # a record decision: keep the steps only if the episode succeeds
+
+
+def steps_to_send(r: EpisodeResult, record: "bool | str") -> "tuple[StepRecord, ...] | None":
+    """The step records that the process which played ``r`` sends to the one that keeps
+    them, built (the receiver's env need not rebuild them): none where ``record`` was
+    :data:`RECORD_IF_SUCCESS` and the episode failed. Until the first success every
+    episode is recorded for its replay, and most fail: building and pickling their
+    steps cost an actor more than playing them."""
+    if r.steps is None or (record == RECORD_IF_SUCCESS and not r.success):
+        return None
+    return tuple(r.steps)
+
+
 def episode_seed(seed: int, episode: int) -> str:
     """Each episode's generator is seeded from (run seed, episode number), so a
     resumed run draws exactly what an uninterrupted one would."""

@@ -13,7 +13,7 @@ from uarm_tui.atomic import ensure_dir
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.agents import DEFAULT_LEARNER
 from uarm_tui.learn.config import LearnConfig
-from uarm_tui.learn.episode import EpisodeResult
+from uarm_tui.learn.episode import RECORD_IF_SUCCESS, EpisodeResult
 from uarm_tui.replay.format import SUFFIX, TAGS, ReplayExistsError, make_header, save_replay
 from uarm_tui.sim.config import SceneConfig
 
@@ -72,10 +72,14 @@ class ReplayRecorder:
         self.saved: list[Path] = []
         self.last_episode = 0  # the latest training episode passed to wants()
 
-    def wants(self, episode: int, first_success_seen: bool) -> bool:
-        """Keep step records for training episode ``episode``?"""
+    def wants(self, episode: int, first_success_seen: bool) -> "bool | str":
+        """Keep step records for training episode ``episode``? Every ``every``-th: True;
+        before the first success: only if it succeeds (``RECORD_IF_SUCCESS``: an actor
+        then sends none of a failed episode's); else False."""
         self.last_episode = episode
-        return not first_success_seen or (self.every is not None and episode % self.every == 0)
+        if self.every is not None and episode % self.every == 0:
+            return True
+        return RECORD_IF_SUCCESS if not first_success_seen else False
 
     def save(
         self,

@@ -15,7 +15,7 @@ from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch, Played,
 from uarm_tui.learn.agents import hogwild_learners, learner_entry, make_agent
 from uarm_tui.learn.tried_pairs import tried_key
 from uarm_tui.learn.config import HOGWILD, LearnConfig
-from uarm_tui.learn.episode import run_episode
+from uarm_tui.learn.episode import run_episode, steps_to_send
 from uarm_tui.sim.factory import make_env
 from uarm_tui.sim.interface import SharingEnv
 
@@ -135,5 +135,5 @@ class Actor:
             self.env, agent, a.episode, a.epsilon, random.Random(a.seed), learn=self._learns, record=a.record,
             reset_seed=a.reset_seed, gripper=a.gripper, on_transition=heard,
         )
-        steps = tuple(r.steps) if r.steps is not None else None  # built here: the learner's env need not rebuild them
+        steps = steps_to_send(r, a.record)  # built here, and only those that are kept
         return Played(a, dataclasses.replace(r, steps=steps, actor=self.index, rng=a.seed), transitions)

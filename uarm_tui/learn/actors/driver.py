@@ -201,7 +201,7 @@ class ActorDriver:
     # --- handing out and collecting --------------------------------------------------
     def _assignment(self, episode: int, actor: int, seed: str) -> Assignment:
         t = self.trainer
-        record = self.record_all or bool(self.record and self.record(episode))
+        record = True if self.record_all else ((self.record(episode) if self.record else False) or False)
         numbered = seed == episode_seed(t.seed, episode)
         return Assignment(
             episode, t.learn.actor_epsilon_for(episode, actor), seed,

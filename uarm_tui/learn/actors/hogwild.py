@@ -15,7 +15,9 @@ from typing import Any, Callable
 from uarm_tui.learn.actors.driver import ActorStats
 from uarm_tui.learn.actors.host import MAX_RESTARTS, READY_SECONDS, ActorLost
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment
-from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, exploring_positions, exploring_start, reset_seed, run_episode
+from uarm_tui.learn.episode import (
+    EpisodeResult, StepRecord, episode_seed, exploring_positions, exploring_start, reset_seed, run_episode, steps_to_send,
+)
 from uarm_tui.learn.shared_table import SharedSegment
 from uarm_tui.sim.interface import SharingEnv
 
@@ -47,12 +49,12 @@ def play(
         env, agent, a.episode, a.epsilon, random.Random(a.seed), record=a.record, on_step=on_step,
         reset_seed=a.reset_seed, gripper=a.gripper, on_transition=heard,
     )
-    if actor > 0 and r.steps is not None:  # a child's records travel built (the parent's env need not rebuild them)
-        r = dataclasses.replace(r, steps=tuple(r.steps))
+    if actor > 0 and r.steps is not None:  # a child's records travel built, and only those that are kept
+        r = dataclasses.replace(r, steps=steps_to_send(r, a.record))
     return dataclasses.replace(r, actor=actor)
 
 
-def numbered_assignment(t: Any, episode: int, actor: int, record: bool) -> Assignment:
+def numbered_assignment(t: Any, episode: int, actor: int, record: "bool | str") -> Assignment:
     """Episode ``episode`` for ``actor`` of trainer ``t``: every draw seeded from (run seed,
     episode number), as in a serial run; the exploration rate the actor's."""
     return Assignment(
@@ -213,7 +215,7 @@ class HogwildDriver:
 
     # --- the parent's own share ------------------------------------------------------
     def _assignment(self, episode: int, actor: int) -> Assignment:
-        return numbered_assignment(self.trainer, episode, actor, bool(self.record and self.record(episode)))
+        return numbered_assignment(self.trainer, episode, actor, (self.record(episode) if self.record else False) or False)
 
     def _take_number(self, k: int) -> int | None:
         """The next number for this process to play (None: the window is full)."""

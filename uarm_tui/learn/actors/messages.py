@@ -49,7 +49,7 @@ class Assignment:
     seed: str  # the episode generator's seed (random.Random)
     reset_seed: int | None  # the start layout's draw (None: a fixed scene)
     gripper: tuple[int, int, int] | None  # an exploring start, or None
-    record: bool
+    record: bool | str  # keep its step records: True, False, or episode.RECORD_IF_SUCCESS
 
 
 @dataclasses.dataclass(frozen=True)

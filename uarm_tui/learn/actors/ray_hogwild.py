@@ -20,7 +20,7 @@ from uarm_tui.learn.actors.hogwild import numbered_assignment
 from uarm_tui.learn.actors.host import MAX_RESTARTS, READY_SECONDS, ActorLost
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment
 from uarm_tui.learn.actors.parameter_server import NetworkServer, ParameterServer, Reply
-from uarm_tui.learn.episode import EpisodeResult, StepRecord, run_episode
+from uarm_tui.learn.episode import EpisodeResult, StepRecord, run_episode, steps_to_send
 from uarm_tui.learn.agents import learner_entry
 from uarm_tui.sim.interface import SharingEnv
 
@@ -74,7 +74,7 @@ class RayActorLearner:
             )
             learnt.extend(self.copy.learnt_from(heard))
             if r.steps is not None:
-                r = dataclasses.replace(r, steps=tuple(r.steps))
+                r = dataclasses.replace(r, steps=steps_to_send(r, a.record))
             results.append(dataclasses.replace(r, actor=self.index))
         self.agent.flush()  # a deferred update (SARSA's) belongs in this push, as begin_episode would apply it
         push = self.copy.push()
