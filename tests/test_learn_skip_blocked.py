@@ -124,7 +124,7 @@ def test_verify_rederives_a_greedy_replay_with_the_blocked_moves_left_out(capsys
     from uarm_tui.replay.verify import verify_replay
 
     config = tmp_path / "skip.toml"
-    config.write_text((SCENES / "wide-features.toml").read_text().replace("[learn.network]", "[learn.network]\nskip_blocked = true"))
+    config.write_text((SCENES / "wide-features.toml").read_text().replace("\n[learn.network]\n", "\n[learn.network]\nskip_blocked = true\n"))
     out = tmp_path / "tables"
     rc, _, err = run_cli(capsys, "train", "--agent", "linear-q", "--config", str(config), "--episodes", "20",
                          "--out-dir", str(out), "--no-replays")

@@ -24,6 +24,7 @@ from uarm_tui.commands.common import (
 from uarm_tui.commands.train_ray import host_actors  # light; here so a test can replace train.host_actors
 from uarm_tui.errors import UarmError
 from uarm_tui.learn.agents import DEFAULT_FEATURE_LEARNER, DEFAULT_LEARNER, learner_names
+from uarm_tui.learn.config import ASYNC
 from uarm_tui.paths import REPLAY_DIR, TABLE_DIR
 from uarm_tui.settings import Range
 
@@ -176,7 +177,8 @@ def execute(args: argparse.Namespace, plan: TrainPlan, started: float) -> TrainO
         try:
             log_start(args, plan.settings, run_, outputs, optimum)
             show_bar = not (args.quiet or args.json) and sys.stderr.isatty()
-            wants = None if recorder is None else (lambda k: recorder.wants(k, run_.progress.first_success is not None))
+            numbered = not (learn.actors > 1 and learn.actor_mode == ASYNC)  # async: numbered as they arrive
+            wants = None if recorder is None else (lambda k: recorder.wants(k, run_.progress.first_success is not None, numbered))
             with ProgressBar(show_bar, run_, plan.settings.budget) as bar:
                 run_.observe(recorder, bar)
                 summary = run_.execute(

@@ -72,12 +72,14 @@ class ReplayRecorder:
         self.saved: list[Path] = []
         self.last_episode = 0  # the latest training episode passed to wants()
 
-    def wants(self, episode: int, first_success_seen: bool) -> "bool | str":
+    def wants(self, episode: int, first_success_seen: bool, numbered: bool = True) -> "bool | str":
         """Keep step records for training episode ``episode``? Every ``every``-th: True;
         before the first success: only if it succeeds (``RECORD_IF_SUCCESS``: an actor
-        then sends none of a failed episode's); else False."""
+        then sends none of a failed episode's); else False. ``numbered`` False: the
+        episode is applied under a number not known yet (async actors', in arrival
+        order), so with ``every`` set any episode may become an every-th one: True."""
         self.last_episode = episode
-        if self.every is not None and episode % self.every == 0:
+        if self.every is not None and (episode % self.every == 0 or not numbered):
             return True
         return RECORD_IF_SUCCESS if not first_success_seen else False
 
