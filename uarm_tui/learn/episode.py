@@ -98,6 +98,15 @@ class LazySteps(Sequence):
 RECORD_IF_SUCCESS = "if-success"  # a record decision: keep the steps only if the episode succeeds
 
 
+RecordChoice = Callable[[int], "bool | str"]  # does episode k keep its steps: True, False or RECORD_IF_SUCCESS
+
+
+def record_decision(record: "RecordChoice | None", episode: int) -> "bool | str":
+    """What ``record`` (a run's choice, or None: record nothing) says of ``episode``,
+    as an :class:`~uarm_tui.learn.actors.messages.Assignment` carries it."""
+    return (record(episode) or False) if record is not None else False
+
+
 def steps_to_send(r: EpisodeResult, record: "bool | str") -> "tuple[StepRecord, ...] | None":
     """The step records that the process which played ``r`` sends to the one that keeps
     them, built (the receiver's env need not rebuild them): none where ``record`` was

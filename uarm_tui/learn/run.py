@@ -18,6 +18,7 @@ from uarm_tui.learn.config import HOGWILD, LearnConfig
 from uarm_tui.learn.episode import (
     Agent,
     EpisodeResult,
+    RecordChoice,
     StepRecord,
     episode_seed,
     exploring_positions,
@@ -282,7 +283,7 @@ class TrainingRun:
         return r, self.after_episode(r, rule=rule)
 
     def episodes(
-        self, budget: int | None = None, record: Callable[[int], bool] | None = None, interrupted: Callable[[], bool] = lambda: False
+        self, budget: int | None = None, record: RecordChoice | None = None, interrupted: Callable[[], bool] = lambda: False
     ) -> Iterator[EpisodeResult]:
         """Episodes until a stop (``stop_reason`` says which): the stopping rule,
         ``max_episodes``, the ``budget``, or ``interrupted()`` after an episode (asked
@@ -358,7 +359,7 @@ class TrainingRun:
         *,
         outputs: "RunOutputs | None" = None,
         latch: "SigintLatch | None" = None,
-        record: Callable[[int], bool] | None = None,
+        record: RecordChoice | None = None,
         record_test: bool = False,
         keep_curves: bool = False,
         started: float | None = None,

@@ -13,7 +13,9 @@ from typing import Any, Callable, Protocol
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment, Batch, Played, Publication
 from uarm_tui.learn.tried_pairs import tried_key
 from uarm_tui.learn.config import ASYNC, LearnConfig
-from uarm_tui.learn.episode import EpisodeResult, StepRecord, episode_seed, exploring_positions, exploring_start, reset_seed
+from uarm_tui.learn.episode import (
+    EpisodeResult, RecordChoice, StepRecord, episode_seed, exploring_positions, exploring_start, record_decision, reset_seed,
+)
 from uarm_tui.learn.learner import Learner
 from uarm_tui.learn.run_state import Progress
 from uarm_tui.sim.interface import SharingEnv
@@ -90,7 +92,7 @@ class ActorDriver:
         self._table: Any = None  # the learner env's view of a local pool's shared transition table
         self.pending: collections.deque[Played] = collections.deque()
         self.limit = learn.max_episodes  # the last episode number that may be applied
-        self.record: Callable[[int], bool] | None = None
+        self.record: RecordChoice | None = None
         self.record_all = False
         self.stats = ActorStats(self.n, per_actor=[0] * self.n)
         # a publication carries what changed (a table's rows), so the changed rows are tracked; else everything
@@ -201,7 +203,7 @@ class ActorDriver:
     # --- handing out and collecting --------------------------------------------------
     def _assignment(self, episode: int, actor: int, seed: str) -> Assignment:
         t = self.trainer
-        record = True if self.record_all else ((self.record(episode) if self.record else False) or False)
+        record = True if self.record_all else record_decision(self.record, episode)
         numbered = seed == episode_seed(t.seed, episode)
         return Assignment(
             episode, t.learn.actor_epsilon_for(episode, actor), seed,

@@ -17,6 +17,7 @@ from uarm_tui.learn.actors.host import MAX_RESTARTS, READY_SECONDS, ActorLost
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment
 from uarm_tui.learn.episode import (
     EpisodeResult, StepRecord, episode_seed, exploring_positions, exploring_start, reset_seed, run_episode, steps_to_send,
+    RecordChoice, record_decision,
 )
 from uarm_tui.learn.shared_table import SharedSegment
 from uarm_tui.sim.interface import SharingEnv
@@ -141,7 +142,7 @@ class HogwildDriver:
         self.n = learn.actors
         self.batch = learn.publish_every  # episodes a child plays between two reports
         self.limit = learn.max_episodes
-        self.record: Callable[[int], bool] | None = None
+        self.record: RecordChoice | None = None
         self.stats = ActorStats(self.n, where="actor-learners on one shared table", per_actor=[0] * self.n, hogwild=True)
         self.pool_factory = None  # a Ray host is refused before this driver is made (check_actors)
         self.shared: Any = None  # a TableShare or a NetworkShare while the children run
@@ -215,7 +216,7 @@ class HogwildDriver:
 
     # --- the parent's own share ------------------------------------------------------
     def _assignment(self, episode: int, actor: int) -> Assignment:
-        return numbered_assignment(self.trainer, episode, actor, (self.record(episode) if self.record else False) or False)
+        return numbered_assignment(self.trainer, episode, actor, record_decision(self.record, episode))
 
     def _take_number(self, k: int) -> int | None:
         """The next number for this process to play (None: the window is full)."""

@@ -20,7 +20,7 @@ from uarm_tui.learn.actors.hogwild import numbered_assignment
 from uarm_tui.learn.actors.host import MAX_RESTARTS, READY_SECONDS, ActorLost
 from uarm_tui.learn.actors.messages import ActorSpec, Assignment
 from uarm_tui.learn.actors.parameter_server import NetworkServer, ParameterServer, Reply
-from uarm_tui.learn.episode import EpisodeResult, StepRecord, run_episode, steps_to_send
+from uarm_tui.learn.episode import EpisodeResult, RecordChoice, StepRecord, record_decision, run_episode, steps_to_send
 from uarm_tui.learn.agents import learner_entry
 from uarm_tui.sim.interface import SharingEnv
 
@@ -144,7 +144,7 @@ class RayHogwildDriver:
         self.k = learn.publish_every
         self.address = address
         self.limit = learn.max_episodes
-        self.record: Callable[[int], bool] | None = None
+        self.record: RecordChoice | None = None
         self.pool_factory = None
         self.stats = ServerStats(self.n, where="Ray actor-learners", per_actor=[0] * self.n, hogwild=True)
         self.server: ParameterServer | NetworkServer | None = None
@@ -287,7 +287,7 @@ class RayHogwildDriver:
 
     # --- handing out and taking in ---------------------------------------------------------
     def _assignment(self, episode: int, actor: int) -> Assignment:
-        return numbered_assignment(self.trainer, episode, actor, bool(self.record and self.record(episode)))
+        return numbered_assignment(self.trainer, episode, actor, record_decision(self.record, episode))
 
     def _numbers(self, k: int) -> list[int]:
         """The next batch to hand out (empty: at the limit, or the window is full)."""
