@@ -80,9 +80,10 @@ def test_two_actor_learners_differences_are_summed_and_each_pulls_what_it_lacks(
 
 # --- one actor-learner over Ray is the serial run ------------------------------------------------
 def test_one_actor_learner_over_ray_with_publish_every_1_is_the_serial_run_byte_for_byte(work, ray):
-    """To the stopping rule (at episode 1,018 for this seed): checked after every
-    episode on the server's values, which are then the serial run's."""
-    flags = ("--seed", "2", "--min-episodes", "100", "--no-replays", "--out-dir", "out")
+    """To the stopping rule (at episode 825 for this seed, the earliest of seeds 0-40: a round
+    trip an episode): checked after every episode on the server's values, which are then the
+    serial run's."""
+    flags = ("--seed", "28", "--min-episodes", "100", "--no-replays", "--out-dir", "out")
     serial = train(*flags, "--name", "serial")
     remote = train(*flags, "--hogwild", "--actors", "1", "--publish-every", "1", "--ray", "--name", "ray")
     assert remote["actors"]["where"].startswith("Ray actor-learners") and serial["stop_reason"] == "stopping_rule"
